@@ -1,0 +1,1 @@
+"""Installed as bb_usd.asset_prims."""

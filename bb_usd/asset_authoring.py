@@ -1,0 +1,240 @@
+"""Writes the component asset library into asset_prims/ (run: python -m bb_usd.asset_authoring).
+
+The written USD files are checked in and are the source of truth at run time: the library
+reader (`bb_usd.asset_library`) and every planner take their allowed styles and materials from
+them, never from this script. This script only exists so the library can be regenerated
+consistently; adding a style means adding an entry here (or writing a USD file by hand) and
+re-running it.
+
+Each style is one file, asset_prims/<category>/<style>.usda, holding:
+- a root Xform (kind = component) with assetInfo and customData `bb` = {category, styleTags,
+  description, sizeRatio, materials, defaultMaterial, stretch (per sub-component)};
+- one Mesh per sub-component at the asset's natural size, centred at the origin.
+asset_prims/materials.usda holds one UsdPreviewSurface material per material name.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdShade, Vt
+
+import bb_usd  # noqa: F401  (registers the schema plugin before any stage use)
+
+LIBRARY_VERSION = "1"
+
+
+@dataclass(frozen=True)
+class StyleEntry:
+    name: str
+    description: str
+    tags: tuple[str, ...]
+    size_ratio: tuple[float, float, float]          # natural width, depth, height (metres)
+    subcomponents: dict[str, str] = field(default_factory=lambda: {"body": "scale"})
+    # Sub-components whose material never follows the component's `material` variant.
+    fixed_materials: dict[str, str] = field(default_factory=dict)
+
+
+# Materials: name -> (diffuse RGB, roughness, metallic, opacity).
+MATERIALS: dict[str, tuple[tuple[float, float, float], float, float, float]] = {
+    "brick_red": ((0.55, 0.22, 0.16), 0.85, 0.0, 1.0),
+    "brick_yellow": ((0.80, 0.68, 0.42), 0.85, 0.0, 1.0),
+    "stone": ((0.62, 0.60, 0.55), 0.9, 0.0, 1.0),
+    "concrete": ((0.66, 0.66, 0.64), 0.9, 0.0, 1.0),
+    "stucco": ((0.92, 0.89, 0.82), 0.9, 0.0, 1.0),
+    "timber": ((0.52, 0.36, 0.22), 0.7, 0.0, 1.0),
+    "glass": ((0.55, 0.70, 0.80), 0.05, 0.0, 0.35),
+    "metal_panel": ((0.55, 0.58, 0.62), 0.4, 0.8, 1.0),
+    "aluminium": ((0.78, 0.79, 0.80), 0.3, 0.9, 1.0),
+    "steel": ((0.35, 0.36, 0.38), 0.35, 0.9, 1.0),
+    "pvc": ((0.95, 0.95, 0.95), 0.5, 0.0, 1.0),
+    "clay_tile": ((0.66, 0.30, 0.18), 0.8, 0.0, 1.0),
+    "slate": ((0.25, 0.27, 0.30), 0.7, 0.0, 1.0),
+    "metal": ((0.50, 0.52, 0.55), 0.4, 0.9, 1.0),
+    "copper": ((0.36, 0.60, 0.52), 0.5, 0.7, 1.0),
+    "bitumen": ((0.15, 0.15, 0.16), 0.9, 0.0, 1.0),
+    "marble": ((0.93, 0.92, 0.90), 0.3, 0.0, 1.0),
+    "wrought_iron": ((0.12, 0.12, 0.13), 0.6, 0.8, 1.0),
+    "canvas": ((0.72, 0.20, 0.18), 0.9, 0.0, 1.0),
+    "zinc": ((0.60, 0.62, 0.64), 0.5, 0.8, 1.0),
+    "plastic": ((0.85, 0.85, 0.82), 0.6, 0.0, 1.0),
+}
+
+OPENING_PARTS = {"frame": "fixed-border", "glass": "scale"}
+DOOR_PARTS = {"frame": "fixed-border", "leaf": "scale"}
+GLASS = {"glass": "glass"}
+
+# category -> (materials, default material, styles)
+LIBRARY: dict[str, tuple[tuple[str, ...], str, tuple[StyleEntry, ...]]] = {
+    "wall": (("brick_red", "brick_yellow", "stone", "concrete", "stucco", "timber", "glass", "metal_panel"), "stucco", (
+        StyleEntry("plain", "a plain rendered or brick wall with a flat face", ("residential", "traditional"), (6.0, 0.3, 3.0)),
+        StyleEntry("panelled", "a wall clad in regular rectangular panels, modern and tidy", ("modern", "office"), (6.0, 0.3, 3.0)),
+        StyleEntry("curtain", "a glass curtain wall with thin metal mullions, for offices and towers", ("modern", "office", "glass"), (6.0, 0.15, 3.5)),
+        StyleEntry("rusticated", "a heavy stone wall with deep rusticated joints, classical and monumental", ("classical", "civic"), (6.0, 0.45, 3.5)),
+        StyleEntry("timber_frame", "a half-timbered wall with exposed wooden beams and infill", ("traditional", "rural", "north_european"), (6.0, 0.25, 2.8)),
+        StyleEntry("industrial", "a corrugated metal or blockwork wall of a factory or warehouse", ("industrial",), (8.0, 0.25, 6.0)),
+    )),
+    "window": (("timber", "aluminium", "steel", "pvc"), "timber", (
+        StyleEntry("casement", "a casement window with side-hinged sashes and a painted frame", ("residential", "traditional"), (1.0, 0.3, 1.4), OPENING_PARTS, GLASS),
+        StyleEntry("sliding", "a horizontal sliding window with a slim frame", ("modern", "residential"), (1.6, 0.3, 1.2), OPENING_PARTS, GLASS),
+        StyleEntry("double_hung", "a tall double-hung sash window of Victorian and colonial houses", ("victorian", "colonial"), (0.9, 0.3, 1.6), OPENING_PARTS, GLASS),
+        StyleEntry("arched", "an arched window with a round head, classical and religious", ("classical", "church"), (1.0, 0.3, 1.8), OPENING_PARTS, GLASS),
+        StyleEntry("round", "a round oculus window", ("classical", "church"), (0.9, 0.3, 0.9), OPENING_PARTS, GLASS),
+        StyleEntry("curtain", "a floor-to-ceiling band of reflective glass in metal frames", ("modern", "office", "glass"), (6.0, 0.2, 3.0), OPENING_PARTS, GLASS),
+    )),
+    "door": (("timber", "aluminium", "steel", "glass"), "timber", (
+        StyleEntry("panel", "a solid panelled front door", ("residential", "traditional"), (1.0, 0.3, 2.1), DOOR_PARTS),
+        StyleEntry("glazed", "a glazed door with a large glass panel, for shops and offices", ("modern", "shop", "office"), (1.0, 0.3, 2.2), DOOR_PARTS),
+        StyleEntry("double", "a wide double door for entrances of public buildings", ("civic", "school", "church"), (1.8, 0.3, 2.2), DOOR_PARTS),
+        StyleEntry("roller", "a wide roller shutter door for garages and warehouses", ("industrial",), (4.0, 0.3, 4.0), DOOR_PARTS),
+        StyleEntry("arched", "an arched doorway with a rounded head", ("classical", "church", "mediterranean"), (1.2, 0.3, 2.6), DOOR_PARTS),
+        StyleEntry("revolving", "a glass revolving door of an office lobby", ("modern", "office"), (2.2, 0.3, 2.4), DOOR_PARTS),
+    )),
+    "roof": (("clay_tile", "slate", "metal", "concrete", "copper", "bitumen"), "clay_tile", (
+        StyleEntry("flat", "a flat roof with a low parapet", ("modern", "office", "industrial"), (10.0, 10.0, 1.0)),
+        StyleEntry("gable", "a pitched gable roof with two sloping sides", ("residential", "traditional"), (10.0, 8.0, 3.5)),
+        StyleEntry("hip", "a hipped roof sloping down on all four sides", ("residential", "villa"), (10.0, 8.0, 3.0)),
+        StyleEntry("shed", "a single-pitch shed roof", ("modern", "industrial"), (10.0, 8.0, 2.0)),
+        StyleEntry("pyramid", "a pyramid roof rising to a single point", ("pavilion", "tower"), (8.0, 8.0, 4.0)),
+        StyleEntry("mansard", "a mansard roof with steep lower slopes, Parisian style", ("classical", "victorian"), (10.0, 8.0, 3.5)),
+        StyleEntry("dome", "a rounded dome roof of temples and civic buildings", ("classical", "church", "civic"), (8.0, 8.0, 4.0)),
+    )),
+    "floor": (("concrete", "stone", "timber"), "concrete", (
+        StyleEntry("slab", "a plain floor slab between storeys", ("modern",), (10.0, 10.0, 0.25)),
+        StyleEntry("plinth", "a raised stone plinth the building stands on", ("classical", "civic"), (10.0, 10.0, 0.6)),
+        StyleEntry("terrace", "an open terrace deck", ("residential", "pavilion"), (10.0, 10.0, 0.2)),
+    )),
+    "balcony": (("concrete", "steel", "timber", "stone"), "concrete", (
+        StyleEntry("slab", "a simple projecting concrete balcony slab", ("modern", "apartment"), (3.0, 1.5, 0.2)),
+        StyleEntry("cantilever", "a slim cantilevered steel balcony", ("modern",), (3.0, 1.5, 0.15)),
+        StyleEntry("loggia", "a recessed loggia balcony with stone edges", ("classical", "mediterranean"), (3.0, 1.5, 0.25)),
+    )),
+    "railing": (("steel", "wrought_iron", "glass", "timber"), "steel", (
+        StyleEntry("bars", "a railing of vertical bars between posts", ("traditional", "residential"), (3.0, 0.05, 1.05)),
+        StyleEntry("glass", "a frameless glass balustrade", ("modern", "glass"), (3.0, 0.05, 1.05)),
+        StyleEntry("solid", "a solid parapet-like balustrade", ("modern", "classical"), (3.0, 0.15, 1.0)),
+    )),
+    "stair": (("concrete", "stone", "timber", "steel"), "stone", (
+        StyleEntry("straight", "a straight flight of entrance steps", ("residential",), (2.0, 1.5, 0.6)),
+        StyleEntry("flared", "wide flared entrance steps of a grand building", ("classical", "civic"), (4.0, 2.0, 0.9)),
+        StyleEntry("stepped_plinth", "steps running along a temple plinth", ("classical", "church"), (8.0, 1.5, 0.9)),
+    )),
+    "pillar": (("stone", "concrete", "marble", "timber"), "stone", (
+        StyleEntry("doric", "a plain classical doric column", ("classical", "church"), (0.6, 0.6, 4.0)),
+        StyleEntry("ionic", "an ionic column with scroll capitals", ("classical", "civic"), (0.6, 0.6, 4.5)),
+        StyleEntry("square", "a square modern pillar", ("modern",), (0.4, 0.4, 3.0)),
+    )),
+    "chimney": (("brick_red", "stone", "metal", "stucco"), "brick_red", (
+        StyleEntry("brick_stack", "a brick chimney stack with a cap", ("residential", "traditional"), (0.7, 0.7, 1.5)),
+        StyleEntry("metal_flue", "a slim metal flue pipe", ("modern", "industrial"), (0.4, 0.4, 1.5)),
+        StyleEntry("stone_stack", "a heavy stone chimney", ("rural", "traditional"), (0.9, 0.9, 1.5)),
+    )),
+    "awning": (("canvas", "glass", "metal"), "canvas", (
+        StyleEntry("fabric", "a sloped striped fabric awning over a shop front", ("shop", "traditional"), (3.0, 1.5, 0.6)),
+        StyleEntry("glass", "a glass canopy on steel brackets", ("modern", "office"), (3.0, 1.5, 0.3)),
+        StyleEntry("metal", "a flat metal canopy", ("industrial", "modern"), (3.0, 1.5, 0.3)),
+    )),
+    "pipe": (("zinc", "copper", "pvc", "steel"), "zinc", (
+        StyleEntry("downpipe", "a round rainwater downpipe", ("residential",), (0.12, 0.12, 6.0)),
+        StyleEntry("duct", "a large industrial duct", ("industrial",), (0.4, 0.4, 6.0)),
+        StyleEntry("vent", "a slim vent pipe", ("modern",), (0.15, 0.15, 3.0)),
+    )),
+    "accessory": (("metal", "timber", "plastic"), "metal", (
+        StyleEntry("rooftop_unit", "a rooftop air-conditioning unit", ("modern", "office", "industrial"), (2.0, 1.5, 1.2)),
+        StyleEntry("antenna", "a thin rooftop antenna mast", ("modern",), (0.3, 0.3, 2.0)),
+        StyleEntry("dormer", "a small dormer on a pitched roof", ("residential", "victorian"), (1.5, 1.5, 1.5)),
+        StyleEntry("sign", "a shop sign board", ("shop",), (2.0, 0.1, 0.6)),
+        StyleEntry("lamp", "a wall lamp", ("traditional",), (0.3, 0.3, 0.5)),
+    )),
+}
+
+
+def _box_mesh(stage: Usd.Stage, path: str, size: tuple[float, float, float]) -> None:
+    sx, sy, sz = (s / 2 for s in size)
+    corners = [(x, y, z) for z in (-sz, sz) for y in (-sy, sy) for x in (-sx, sx)]
+    quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    mesh.CreatePointsAttr(Vt.Vec3fArray([Gf.Vec3f(*c) for c in corners]))
+    mesh.CreateFaceVertexCountsAttr([4] * 6)
+    mesh.CreateFaceVertexIndicesAttr([i for q in quads for i in q])
+    mesh.CreateExtentAttr([Gf.Vec3f(-sx, -sy, -sz), Gf.Vec3f(sx, sy, sz)])
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+
+
+def _new_stage(path: Path, default_prim: str) -> Usd.Stage:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    stage.GetRootLayer().defaultPrim = default_prim
+    return stage
+
+
+def write_style_asset(folder: Path, category: str, materials: tuple[str, ...], default_material: str,
+                      entry: StyleEntry) -> Path:
+    path = folder / category / f"{entry.name}.usda"
+    if path.exists():
+        path.unlink()
+    stage = _new_stage(path, entry.name)
+    root = UsdGeom.Xform.Define(stage, f"/{entry.name}").GetPrim()
+    Usd.ModelAPI(root).SetKind(Kind.Tokens.component)
+    Usd.ModelAPI(root).SetAssetInfo({
+        "identifier": Sdf.AssetPath(f"./{entry.name}.usda"),
+        "name": f"{category}/{entry.name}",
+        "version": LIBRARY_VERSION,
+    })
+    root.SetCustomDataByKey("bb", {
+        "category": category,
+        "styleTags": Vt.StringArray(list(entry.tags)),
+        "description": entry.description,
+        "sizeRatio": Gf.Vec3d(*entry.size_ratio),
+        "materials": Vt.StringArray(list(materials)),
+        "defaultMaterial": default_material,
+        "stretch": dict(entry.subcomponents),
+        "fixedMaterials": dict(entry.fixed_materials),
+    })
+    for sub in entry.subcomponents:
+        _box_mesh(stage, f"/{entry.name}/{sub}", entry.size_ratio)
+    stage.GetRootLayer().Save()
+    return path
+
+
+def write_materials(folder: Path) -> Path:
+    path = folder / "materials.usda"
+    if path.exists():
+        path.unlink()
+    stage = _new_stage(path, "Looks")
+    stage.DefinePrim("/Looks", "Scope")
+    for name, (rgb, roughness, metallic, opacity) in MATERIALS.items():
+        material = UsdShade.Material.Define(stage, f"/Looks/{name}")
+        shader = UsdShade.Shader.Define(stage, f"/Looks/{name}/PreviewSurface")
+        shader.CreateIdAttr("UsdPreviewSurface")
+        shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*rgb))
+        shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(roughness)
+        shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(metallic)
+        shader.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(opacity)
+        material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+    stage.GetRootLayer().Save()
+    return path
+
+
+def write_library(folder: Path) -> list[Path]:
+    written = [write_materials(folder)]
+    for category, (materials, default_material, styles) in LIBRARY.items():
+        for entry in styles:
+            written.append(write_style_asset(folder, category, materials, default_material, entry))
+    return written
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parent.parent / "asset_prims")
+    args = parser.parse_args()
+    paths = write_library(args.out)
+    print(f"wrote {len(paths)} files into {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,134 @@
+"""Reads the component asset library (asset_prims/, installed as bb_usd.asset_prims).
+
+The library is the only source of allowed style families and materials: templates and planners
+ask it, so adding an asset file extends every planner with no code change. Only layer metadata
+is read here (no stage is composed), which keeps loading the whole library cheap.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from pxr import Sdf, UsdShade, Usd
+
+from bb_usd.errors import InputError
+from bb_usd.layout import CATEGORIES
+
+
+@dataclass(frozen=True)
+class AssetStyle:
+    category: str
+    name: str
+    description: str
+    tags: tuple[str, ...]
+    size_ratio: tuple[float, float, float]
+    materials: tuple[str, ...]
+    default_material: str
+    stretch: dict[str, str]
+    fixed_materials: dict[str, str]
+    path: Path
+
+    @property
+    def asset_id(self) -> str:
+        return f"{self.category}/{self.name}"
+
+    @property
+    def subcomponents(self) -> tuple[str, ...]:
+        return tuple(self.stretch)
+
+
+@dataclass(frozen=True)
+class MaterialLook:
+    name: str
+    diffuse: tuple[float, float, float]
+    roughness: float
+    metallic: float
+    opacity: float
+
+
+def _read_style(path: Path) -> AssetStyle:
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    if layer is None:
+        raise InputError(f"{path}: cannot open asset layer")
+    root = layer.GetPrimAtPath(Sdf.Path.absoluteRootPath.AppendChild(layer.defaultPrim))
+    if root is None or "bb" not in root.customData:
+        raise InputError(f"{path}: asset has no bb customData on its default prim")
+    meta = root.customData["bb"]
+    try:
+        return AssetStyle(
+            category=meta["category"], name=layer.defaultPrim, description=meta["description"],
+            tags=tuple(meta["styleTags"]), size_ratio=tuple(float(v) for v in meta["sizeRatio"]),
+            materials=tuple(meta["materials"]), default_material=meta["defaultMaterial"],
+            stretch=dict(meta["stretch"]), fixed_materials=dict(meta["fixedMaterials"]), path=path)
+    except KeyError as exc:
+        raise InputError(f"{path}: asset metadata lacks {exc.args[0]!r}") from None
+
+
+def _read_looks(path: Path) -> dict[str, MaterialLook]:
+    stage = Usd.Stage.Open(str(path), Usd.Stage.LoadNone)
+    looks = {}
+    for prim in stage.GetPrimAtPath("/Looks").GetChildren():
+        shader = UsdShade.Shader(prim.GetChild("PreviewSurface"))
+        value = lambda name: shader.GetInput(name).Get()  # noqa: E731
+        looks[prim.GetName()] = MaterialLook(
+            name=prim.GetName(), diffuse=tuple(float(c) for c in value("diffuseColor")),
+            roughness=float(value("roughness")), metallic=float(value("metallic")),
+            opacity=float(value("opacity")))
+    return looks
+
+
+class AssetLibrary:
+    def __init__(self, folder: Path):
+        self.folder = folder
+        self.materials_path = folder / "materials.usda"
+        self._styles: dict[str, dict[str, AssetStyle]] = {c: {} for c in CATEGORIES}
+        for path in sorted(folder.glob("*/*.usda")):
+            style = _read_style(path)
+            if style.category not in self._styles:
+                raise InputError(f"{path}: unknown category {style.category!r}")
+            self._styles[style.category][style.name] = style
+        self.looks = _read_looks(self.materials_path)
+        for styles in self._styles.values():
+            for style in styles.values():
+                missing = [m for m in (*style.materials, *style.fixed_materials.values()) if m not in self.looks]
+                if missing:
+                    raise InputError(f"{style.path}: materials {missing} are not in {self.materials_path}")
+
+    def styles(self, category: str) -> list[AssetStyle]:
+        return list(self._styles[category].values())
+
+    def style(self, category: str, name: str) -> AssetStyle:
+        try:
+            return self._styles[category][name]
+        except KeyError:
+            allowed = ", ".join(self._styles.get(category, {}))
+            raise InputError(f"style: {name!r} is not a {category} style (allowed: {allowed})") from None
+
+    def materials(self, category: str) -> tuple[str, ...]:
+        """Allowed materials of a category: the union over its styles, in library order."""
+        seen: dict[str, None] = {}
+        for style in self._styles[category].values():
+            seen.update(dict.fromkeys(style.materials))
+        return tuple(seen)
+
+    def retrieve(self, category: str, family: str | None, size: tuple[float, float, float]) -> AssetStyle:
+        """Category, then style, then the closest size ratio; ties break on the style name."""
+        candidates = [self.style(category, family)] if family else self.styles(category)
+        if not candidates:
+            raise InputError(f"asset library has no {category} styles")
+
+        def ratio_distance(style: AssetStyle) -> tuple[float, str]:
+            want = sorted(size)
+            have = sorted(style.size_ratio)
+            distance = sum(abs(w / want[-1] - h / have[-1]) for w, h in zip(want, have))
+            return distance, style.name
+
+        return min(candidates, key=ratio_distance)
+
+
+@functools.cache
+def load_library() -> AssetLibrary:
+    return AssetLibrary(Path(str(resources.files("bb_usd.asset_prims"))))

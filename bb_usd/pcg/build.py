@@ -1,0 +1,87 @@
+"""Builds every component's geometry payloads for a styled RuleLayout.
+
+By default every style variant of every component is baked, so switching a variant in a DCC
+needs no rerun; `bake_all=False` builds only the variants the stage can select without edits
+(the planner's choice and the layout's default).
+
+Each component's inputs hash covers everything its geometry depends on: its box, its category,
+PCG_VERSION, and for a wall the boxes of the openings it carries. Styles are not in the hash
+because every baked variant is built from the same inputs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from bb_usd.asset_library import AssetLibrary
+from bb_usd.layout import OPENINGS, Component, RuleLayout
+from bb_usd.pcg.parts import PartMesh, build_parts
+from bb_usd.pcg.payload import write_geometry_payload
+
+PCG_VERSION = 1
+
+
+@dataclass(frozen=True)
+class ComponentGeometry:
+    """What PCG recorded for a component: its inputs hash and the layout's default style."""
+
+    inputs_hash: str
+    pcg_version: int
+    default_style: str
+
+
+def geometry_path(component_id: str, style: str) -> str:
+    """The payload of one component and style variant, relative to the output folder."""
+    return f"geometry/{component_id}/{style}.usdc"
+
+
+def openings_of(wall: Component, layout: RuleLayout) -> list[Component]:
+    return [c for c in layout.children(wall.id) if c.category in OPENINGS]
+
+
+def inputs_hash(comp: Component, layout: RuleLayout) -> str:
+    def box(c: Component) -> dict:
+        return {"category": c.category, "center": c.center_m, "size": c.size_m}
+
+    inputs = {"pcg": PCG_VERSION, "self": box(comp)}
+    if comp.category == "wall":
+        inputs["openings"] = [box(o) for o in openings_of(comp, layout)]
+    if comp.category in OPENINGS and comp.parent:
+        inputs["wall"] = box(layout.component(comp.parent))
+    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def component_parts(comp: Component, style_name: str, layout: RuleLayout, library: AssetLibrary) -> list[PartMesh]:
+    style = library.style(comp.category, style_name)
+    wall = layout.component(comp.parent) if comp.parent and comp.category in OPENINGS else None
+    openings = openings_of(comp, layout) if comp.category == "wall" else []
+    return build_parts(comp, style, wall=wall, openings=openings)
+
+
+def styles_to_bake(comp: Component, default_style: str, library: AssetLibrary, bake_all: bool) -> list[str]:
+    if bake_all:
+        return [s.name for s in library.styles(comp.category)]
+    chosen = [default_style] + ([comp.style.family] if comp.style else [])
+    return list(dict.fromkeys(chosen))
+
+
+def build_geometry(out_dir: Path, layout: RuleLayout, library: AssetLibrary, *, bake_all: bool = True,
+                   only: Iterable[str] | None = None, progress: bool = False) -> dict[str, ComponentGeometry]:
+    """Write geometry/<id>/<style>.usdc for the components (all, or those in `only`)."""
+    wanted = set(only) if only is not None else None
+    records: dict[str, ComponentGeometry] = {}
+    for comp in tqdm(layout.components, desc="geometry", unit="component", disable=not progress, leave=False):
+        default_style = library.retrieve(comp.category, None, comp.size_m).name
+        records[comp.id] = ComponentGeometry(inputs_hash(comp, layout), PCG_VERSION, default_style)
+        if wanted is not None and comp.id not in wanted:
+            continue
+        for style_name in styles_to_bake(comp, default_style, library, bake_all):
+            parts = component_parts(comp, style_name, layout, library)
+            write_geometry_payload(out_dir / geometry_path(comp.id, style_name), parts)
+    return records

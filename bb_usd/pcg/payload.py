@@ -1,0 +1,54 @@
+"""Writes one component's geometry for one style variant as a small .usdc payload layer.
+
+Layout of the layer: defaultPrim `/Geom` (an Xform), one Mesh per sub-component below it, in
+the component's local frame, each with per-face normals, an extent and MaterialBindingAPI
+applied. Bindings themselves are authored by layout.usda's variants: a payload cannot target
+materials outside its own root prim.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Usd, UsdGeom, UsdShade, Vt
+
+from bb_usd.pcg.parts import PartMesh
+
+GEOM_PRIM = "Geom"
+
+
+def face_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    a, b, c = (vertices[triangles[:, i]] for i in range(3))
+    n = np.cross(b - a, c - a)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.where(length > 0, length, 1.0)
+
+
+def write_geometry_payload(path: Path, parts: list[PartMesh]) -> Path:
+    """Write `parts` to `path` (.usdc), replacing it atomically."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.usdc")
+    stage = Usd.Stage.CreateNew(str(tmp))
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    root = UsdGeom.Xform.Define(stage, f"/{GEOM_PRIM}")
+    stage.SetDefaultPrim(root.GetPrim())
+    for part in parts:
+        mesh = UsdGeom.Mesh.Define(stage, f"/{GEOM_PRIM}/{part.name}")
+        vertices = part.vertices.astype(np.float32)
+        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(vertices))
+        mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(part.triangles), 3, np.int32)))
+        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(part.triangles.reshape(-1).astype(np.int32)))
+        mesh.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(
+            face_normals(part.vertices, part.triangles).astype(np.float32)))
+        mesh.SetNormalsInterpolation(UsdGeom.Tokens.uniform)
+        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+        mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]))
+        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
+    stage.GetRootLayer().Save()
+    del stage
+    os.replace(tmp, path)
+    return path

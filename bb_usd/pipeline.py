@@ -1,0 +1,149 @@
+"""The Python API: the whole pipeline as functions, wired in one place.
+
+    prompt -> layout source -> rules -> planner -> PCG -> stage -> previews
+
+`generate` starts from a prompt, `build` from a user's layout file. Both write the output
+folder atomically: everything goes into a temporary sibling folder, which replaces `out_dir`
+only once complete, so a failure never leaves a half-written building behind.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bb_usd.asset_library import load_library
+from bb_usd.errors import InputError
+from bb_usd.layout import (
+    DEFAULT_SLOTS, MAX_SLOTS, Box, BoxLayout, Generator, MetricLayout, RuleLayout, read_layout,
+)
+from bb_usd.pcg.build import build_geometry
+from bb_usd.planners import get_planner
+from bb_usd.render import save_layout_png
+from bb_usd.rules import build_rule_layout, rescale_metric
+from bb_usd.usd.preview import write_preview
+from bb_usd.usd.stage import ROOT_FILE, write_stage
+
+LAYOUT_SOURCES = ("procedural",)
+
+
+@dataclass(frozen=True)
+class BuildOptions:
+    planner: str = "keyword"
+    bake_all: bool = True
+    storeys: int | None = None
+    height_m: float | None = None
+    slots: int = DEFAULT_SLOTS
+    progress: bool = False
+    preview: bool = True
+
+
+def _check_options(options: BuildOptions) -> None:
+    if options.storeys is not None and not 1 <= options.storeys <= 200:
+        raise InputError(f"--storeys: must be between 1 and 200, got {options.storeys}")
+    if options.height_m is not None and not (np.isfinite(options.height_m) and options.height_m > 0):
+        raise InputError(f"--height: must be a positive number of metres, got {options.height_m}")
+    if not 1 <= options.slots <= MAX_SLOTS:
+        raise InputError(f"--slots: must be between 1 and {MAX_SLOTS}, got {options.slots}")
+
+
+def _check_out_dir(out_dir: Path) -> None:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"--out: {out_dir} is a file, expected a folder")
+    if out_dir.is_dir() and any(out_dir.iterdir()) and not (out_dir / ROOT_FILE).exists():
+        raise InputError(f"--out: {out_dir} is not empty and holds no bb-usd building; use an empty folder")
+
+
+def _publish(tmp: Path, out_dir: Path) -> None:
+    """Swap the finished temporary folder into place."""
+    if out_dir.exists():
+        old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}")
+        os.replace(out_dir, old)
+        os.replace(tmp, out_dir)
+        shutil.rmtree(old)
+    else:
+        os.replace(tmp, out_dir)
+
+
+def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> Path:
+    """Plan styles, build geometry, write the stage and previews into `out_dir`."""
+    out_dir = Path(out_dir)
+    _check_out_dir(out_dir)
+    library = load_library()
+    styled = get_planner(options.planner).plan(layout.prompt, layout)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
+    try:
+        geometry = build_geometry(tmp, styled, library, bake_all=options.bake_all, progress=options.progress)
+        write_stage(tmp, styled, library, geometry, name=out_dir.name or "building")
+        (tmp / "layout.json").write_text(styled.to_json(), encoding="utf-8")
+        if options.preview:
+            boxes = [Box(category=c.category, center=c.center_m, size=c.size_m) for c in styled.components]
+            save_layout_png(BoxLayout.from_metric(boxes), tmp / "layout.png", view="oblique", size=512)
+            write_preview(tmp / ROOT_FILE, tmp / "preview.png")
+        _publish(tmp, out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir / ROOT_FILE
+
+
+def _rule_layout_from_boxes(boxes: list[Box], *, prompt: str, seed: int | None, generator: Generator,
+                            options: BuildOptions, storeys: int | None = None,
+                            footprint: str | None = None) -> RuleLayout:
+    boxes = rescale_metric(boxes, options.height_m, options.storeys)
+    return build_rule_layout(boxes, prompt=prompt, seed=seed, generator=generator,
+                             storeys=options.storeys or storeys, footprint=footprint)
+
+
+def procedural_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
+    """The grammar as layout source, driven by the attributes parsed from the prompt."""
+    from bb_usd.dataset.grammar import generate_building, sample_spec
+    from bb_usd.prompt import parse_prompt
+
+    attrs = parse_prompt(prompt)
+    if options.storeys is not None:
+        attrs = attrs.model_copy(update={"storeys": options.storeys})
+    rng = np.random.default_rng(seed)
+    building = generate_building(sample_spec(rng, attrs), rng)
+    metric = building.to_metric_layout()
+    metric.check_slots(options.slots, "procedural layout")
+    return _rule_layout_from_boxes(
+        metric.boxes, prompt=prompt, seed=seed, generator=Generator(source="procedural", model="blocks-grammar"),
+        options=options, storeys=building.spec.storeys, footprint=building.spec.footprint)
+
+
+def generate(prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = "procedural",
+             options: BuildOptions = BuildOptions()) -> Path:
+    """Text prompt -> a layered USD building in `out_dir`. Returns the root layer's path."""
+    _check_options(options)
+    if not prompt.strip():
+        raise InputError("PROMPT: must not be empty")
+    if layout_source not in LAYOUT_SOURCES:
+        raise InputError(f"--layout-source: unknown source {layout_source!r} (available: {', '.join(LAYOUT_SOURCES)})")
+    _check_out_dir(Path(out_dir))
+    layout = procedural_layout(prompt, seed, options)
+    return write_building(layout, Path(out_dir), options)
+
+
+def build(layout_path: Path, out_dir: Path, *, options: BuildOptions = BuildOptions()) -> Path:
+    """A user's box layout (metres) or RuleLayout JSON -> a layered USD building in `out_dir`."""
+    _check_options(options)
+    _check_out_dir(Path(out_dir))
+    source = read_layout(Path(layout_path))
+    if isinstance(source, MetricLayout):
+        source.check_slots(options.slots, str(layout_path))
+        layout = _rule_layout_from_boxes(
+            list(source.boxes), prompt=source.prompt, seed=source.seed,
+            generator=Generator(source="user"), options=options)
+    else:
+        if len(source.components) > options.slots:
+            raise InputError(f"{layout_path}: components: {len(source.components)} components do not fit "
+                             f"in {options.slots} slots")
+        layout = source
+    return write_building(layout, Path(out_dir), options)

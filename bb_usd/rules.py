@@ -1,0 +1,279 @@
+"""Rules: a box layout in metres becomes a RuleLayout (ids, attachments, hierarchy, alignment).
+
+The rules, in order:
+
+1. **Metric scale** (`recover_metres`, for normalised layouts). The first that applies wins:
+   `height_m` (the building's total height), then `storeys` (STOREY_M per storey over the wall
+   height), then the median door height (DOOR_HEIGHT_M), then rows of windows (one storey each),
+   then DEFAULT_EXTENT_M for the largest extent. Layouts already in metres keep their scale
+   unless `height_m` or `storeys` is given, in which case they are rescaled the same way.
+   The ground is put at z = 0.
+2. **Grid.** Every box corner is snapped to a 1 mm grid, so booleans later see exact
+   coordinates.
+3. **Attachment.** A door or window attaches to the wall whose slab it overlaps most, on the
+   wall's outer face. Balconies, awnings and pipes attach to the nearest wall face; railings to
+   the nearest balcony, stair or roof; chimneys to a roof; accessories to a roof or a wall.
+   "Nearest" means within ATTACH_TOLERANCE_M. A component that must attach but cannot is
+   marked floating and stays free-standing.
+4. **Hierarchy.** An attached component's parent is its attachment target, so openings nest
+   under their wall and railing -> balcony -> wall nests twice.
+5. **Alignment.** Openings under one wall share sill, head and centre lines: values within
+   ALIGN_TOLERANCE_M of each other are snapped to their cluster's median.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bb_usd.layout import (
+    OPENINGS, Attachment, Box, BoxLayout, Component, Generator, RuleLayout, component_id,
+)
+
+STOREY_M = 3.0
+DOOR_HEIGHT_M = 2.1
+DEFAULT_EXTENT_M = 12.0
+GRID_M = 0.001
+ATTACH_TOLERANCE_M = 0.5
+ALIGN_TOLERANCE_M = 0.05
+ROW_TOLERANCE_M = 0.5
+
+# category -> the categories it may attach to, in order of preference for equal distance.
+ATTACH_TARGETS: dict[str, tuple[str, ...]] = {
+    "balcony": ("wall",),
+    "awning": ("wall",),
+    "pipe": ("wall",),
+    "railing": ("balcony", "stair", "roof"),
+    "chimney": ("roof",),
+    "accessory": ("roof", "wall"),
+}
+
+
+# --- Box geometry ------------------------------------------------------------------------------
+
+def _bounds(box: Box) -> tuple[np.ndarray, np.ndarray]:
+    return box.min, box.max
+
+
+def overlap_volume(a: Box, b: Box) -> float:
+    (alo, ahi), (blo, bhi) = _bounds(a), _bounds(b)
+    return float(np.prod(np.clip(np.minimum(ahi, bhi) - np.maximum(alo, blo), 0.0, None)))
+
+
+def gap_distance(a: Box, b: Box) -> float:
+    """Euclidean distance between two boxes; 0 when they touch or overlap."""
+    (alo, ahi), (blo, bhi) = _bounds(a), _bounds(b)
+    gap = np.maximum(0.0, np.maximum(alo - bhi, blo - ahi))
+    return float(np.linalg.norm(gap))
+
+
+def wall_normal_axis(wall: Box) -> int:
+    """A wall's slab is thin along x (0) or y (1)."""
+    return 0 if wall.size[0] <= wall.size[1] else 1
+
+
+def _box_from_bounds(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
+    return Box(category=category, center=tuple(float(v) for v in (lo + hi) / 2),
+               size=tuple(float(v) for v in hi - lo))
+
+
+def snap_to_grid(box: Box) -> Box:
+    lo = np.round(box.min / GRID_M) * GRID_M
+    hi = np.maximum(np.round(box.max / GRID_M) * GRID_M, lo + GRID_M)
+    return _box_from_bounds(box.category, np.round(lo, 3), np.round(hi, 3))
+
+
+# --- Metric scale --------------------------------------------------------------------------------
+
+def _window_rows(boxes: list[Box]) -> int:
+    sills = sorted(float(b.min[2]) for b in boxes if b.category == "window")
+    return len(_clusters(sills, ROW_TOLERANCE_M)) if sills else 0
+
+
+def _wall_height(boxes: list[Box]) -> float:
+    walls = [b for b in boxes if b.category == "wall"] or boxes
+    return float(max(b.max[2] for b in walls) - min(b.min[2] for b in walls))
+
+
+def metric_scale(unit: BoxLayout, height_m: float | None = None, storeys: int | None = None) -> float:
+    """Metres per unit of a normalised layout, by the rule in this module's docstring."""
+    boxes = unit.boxes
+    if height_m is not None:
+        return height_m / float(max(b.max[2] for b in boxes) - min(b.min[2] for b in boxes))
+    if storeys is not None:
+        return storeys * STOREY_M / _wall_height(boxes)
+    doors = [b.size[2] for b in boxes if b.category == "door"]
+    if doors:
+        return DOOR_HEIGHT_M / float(np.median(doors))
+    rows = _window_rows(boxes)
+    if rows:
+        return rows * STOREY_M / _wall_height(boxes)
+    return DEFAULT_EXTENT_M
+
+
+def recover_metres(unit: BoxLayout, height_m: float | None = None, storeys: int | None = None) -> list[Box]:
+    """Boxes in metres with the ground at z = 0."""
+    scale = metric_scale(unit, height_m, storeys)
+    ground = min(b.min[2] for b in unit.boxes)
+    out = []
+    for b in unit.boxes:
+        c = (np.asarray(b.center) - (0.5, 0.5, ground)) * scale
+        out.append(Box(category=b.category, center=tuple(float(v) for v in c),
+                       size=tuple(float(v) * scale for v in b.size)))
+    return out
+
+
+def rescale_metric(boxes: list[Box], height_m: float | None = None, storeys: int | None = None) -> list[Box]:
+    """Apply a --height or --storeys override to boxes that are already in metres."""
+    if height_m is None and storeys is None:
+        return boxes
+    return recover_metres(BoxLayout.from_metric(boxes), height_m, storeys)
+
+
+def infer_storeys(boxes: list[Box]) -> int | None:
+    """Storeys legible from the boxes: rows of windows, else floor slabs."""
+    rows = _window_rows(boxes)
+    if rows:
+        return rows
+    slabs = sorted(float(b.min[2]) for b in boxes if b.category == "floor")
+    return len(_clusters(slabs, ROW_TOLERANCE_M)) or None
+
+
+# --- Attachment --------------------------------------------------------------------------------
+
+def _outer_sign(wall: Box, building_centre: np.ndarray) -> int:
+    axis = wall_normal_axis(wall)
+    return 1 if wall.center[axis] >= building_centre[axis] else -1
+
+
+def _face_name(axis: int, sign: int) -> str:
+    return ("+" if sign > 0 else "-") + "xyz"[axis] if axis < 2 else ("top" if sign > 0 else "bottom")
+
+
+def _face_uv(target: Box, face: str, point: np.ndarray) -> tuple[float, float]:
+    """Where `point` lies on a face of `target`, as fractions of that face."""
+    lo, size = target.min, np.asarray(target.size)
+    frac = np.clip((point - lo) / size, 0.0, 1.0)
+    if face in ("+x", "-x"):
+        return float(frac[1]), float(frac[2])
+    if face in ("+y", "-y"):
+        return float(frac[0]), float(frac[2])
+    return float(frac[0]), float(frac[1])
+
+
+def _nearest_face(target: Box, box: Box) -> str:
+    offset = (np.asarray(box.center) - np.asarray(target.center)) / (np.asarray(target.size) / 2)
+    axis = int(np.argmax(np.abs(offset)))
+    return _face_name(axis, 1 if offset[axis] >= 0 else -1)
+
+
+def _attach(box: Box, index: int, boxes: list[Box], building_centre: np.ndarray) -> Attachment | None | str:
+    """The attachment of box `index`, None when it needs none, or "floating"."""
+    centre = np.asarray(box.center)
+    if box.category in OPENINGS:
+        walls = [(overlap_volume(box, w), -j, j) for j, w in enumerate(boxes) if w.category == "wall"]
+        best = max(walls, default=(0.0, 0, -1))
+        if best[0] <= 0.0:
+            return "floating"
+        wall_index = best[2]
+        wall = boxes[wall_index]
+        face = _face_name(wall_normal_axis(wall), _outer_sign(wall, building_centre))
+        return Attachment(target=str(wall_index), face=face, uv=_face_uv(wall, face, centre))
+    if box.category not in ATTACH_TARGETS:
+        return None
+    preference = ATTACH_TARGETS[box.category]
+    candidates = [
+        (gap_distance(box, t), -overlap_volume(box, t), preference.index(t.category), j)
+        for j, t in enumerate(boxes) if j != index and t.category in preference
+    ]
+    candidates = [c for c in candidates if c[0] <= ATTACH_TOLERANCE_M]
+    if not candidates:
+        return "floating"
+    target_index = min(candidates)[3]
+    target = boxes[target_index]
+    if target.category == "wall":
+        axis = wall_normal_axis(target)
+        face = _face_name(axis, 1 if centre[axis] >= target.center[axis] else -1)
+    else:
+        face = _nearest_face(target, box)
+    return Attachment(target=str(target_index), face=face, uv=_face_uv(target, face, centre))
+
+
+# --- Alignment ---------------------------------------------------------------------------------
+
+def _clusters(values: list[float], tolerance: float) -> list[list[float]]:
+    """Group sorted values whose neighbours are within `tolerance` (single linkage)."""
+    groups: list[list[float]] = []
+    for v in sorted(values):
+        if groups and v - groups[-1][-1] <= tolerance:
+            groups[-1].append(v)
+        else:
+            groups.append([v])
+    return groups
+
+
+def _snap_values(values: list[float], tolerance: float) -> dict[float, float]:
+    snapped = {}
+    for group in _clusters(values, tolerance):
+        line = round(float(np.median(group)), 3)
+        snapped.update({v: line for v in group})
+    return snapped
+
+
+def align_siblings(wall: Box, openings: list[Box]) -> list[Box]:
+    """Snap the sills, heads and centres (along the wall) of one wall's openings onto shared lines."""
+    if len(openings) < 2:
+        return openings
+    along = 1 - wall_normal_axis(wall)
+    sills = _snap_values([float(b.min[2]) for b in openings], ALIGN_TOLERANCE_M)
+    heads = _snap_values([float(b.max[2]) for b in openings], ALIGN_TOLERANCE_M)
+    centres = _snap_values([float(b.center[along]) for b in openings], ALIGN_TOLERANCE_M)
+    out = []
+    for b in openings:
+        lo, hi = b.min.copy(), b.max.copy()
+        lo[2], hi[2] = sills[float(b.min[2])], heads[float(b.max[2])]
+        shift = centres[float(b.center[along])] - b.center[along]
+        lo[along] += shift
+        hi[along] += shift
+        if hi[2] - lo[2] <= GRID_M:  # snapping would collapse it: keep the original
+            out.append(b)
+            continue
+        out.append(snap_to_grid(_box_from_bounds(b.category, lo, hi)))
+    return out
+
+
+# --- The rule layout -----------------------------------------------------------------------------
+
+def build_rule_layout(boxes: list[Box], *, prompt: str, seed: int | None, generator: Generator,
+                      storeys: int | None = None, footprint: str | None = None) -> RuleLayout:
+    """Apply the grid, attachment, hierarchy and alignment rules to boxes in metres."""
+    boxes = [snap_to_grid(b) for b in boxes]
+    lo = np.min([b.min for b in boxes], axis=0)
+    hi = np.max([b.max for b in boxes], axis=0)
+    building_centre = (lo + hi) / 2
+    ids = [component_id(b.category, i) for i, b in enumerate(boxes)]
+    attachments = [_attach(b, i, boxes, building_centre) for i, b in enumerate(boxes)]
+
+    for wall_index, wall in enumerate(boxes):
+        if wall.category != "wall":
+            continue
+        members = [i for i, a in enumerate(attachments)
+                   if isinstance(a, Attachment) and a.target == str(wall_index) and boxes[i].category in OPENINGS]
+        for i, aligned in zip(members, align_siblings(wall, [boxes[i] for i in members])):
+            boxes[i] = aligned
+            a = attachments[i]
+            attachments[i] = Attachment(target=a.target, face=a.face, uv=_face_uv(wall, a.face, np.asarray(aligned.center)))
+
+    components = []
+    for i, (box, attachment) in enumerate(zip(boxes, attachments)):
+        floating = attachment == "floating"
+        resolved = None
+        if isinstance(attachment, Attachment):
+            resolved = Attachment(target=ids[int(attachment.target)], face=attachment.face, uv=attachment.uv)
+        components.append(Component(
+            id=ids[i], category=box.category, center_m=box.center, size_m=box.size,
+            parent=resolved.target if resolved else None, attachment=resolved,
+            floating=floating, box_index=i))
+    return RuleLayout(
+        prompt=prompt, seed=seed, scale_m=float(np.max(hi - lo)), generator=generator,
+        footprint=footprint, storeys=storeys if storeys is not None else infer_storeys(boxes),
+        components=components)

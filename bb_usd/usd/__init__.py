@@ -1,0 +1,1 @@
+"""USD authoring and reading: schema registration, stage writing, validation."""

@@ -1,0 +1,219 @@
+"""Authors a building's layered stage from a styled RuleLayout (DESIGN.md §3).
+
+Files, all in one output folder:
+- `layout.usda`: the hierarchy, schemas, box attributes, semantics labels, extentsHint, and
+  the `style` and `material` variant sets with every variant's payload and bindings. Its
+  default selections are the planner-free choice (the asset retrieved by size ratio, with its
+  default material).
+- `styles.usda`: only the planner's variant selections and the BBStyleAPI attributes, so
+  re-planning never touches layout.usda.
+- `edits.usda`: created empty once and never overwritten; user edits land there.
+- `building.usda`: the root: sublayers [edits, styles, layout] (strongest first).
+
+Every layer sets metersPerUnit = 1, upAxis = Z and defaultPrim = Building. Paths in the stage
+are built only from validated component ids (USD identifiers), never from raw user text.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
+
+from bb_usd.asset_library import AssetLibrary
+from bb_usd.layout import Component, RuleLayout
+from bb_usd.pcg.build import ComponentGeometry, geometry_path
+from bb_usd.pcg.payload import GEOM_PRIM
+from bb_usd.usd import schemas as S
+
+ROOT_PRIM = "Building"
+LOOKS = "Looks"
+STYLE_SET = "style"
+MATERIAL_SET = "material"
+SEMANTIC_TAXONOMY = "category"
+LAYER_FILES = ("edits.usda", "styles.usda", "layout.usda")   # strongest first
+ROOT_FILE = "building.usda"
+ASSET_VERSION = "1"
+
+
+def prim_paths(layout: RuleLayout) -> dict[str, Sdf.Path]:
+    """Each component's prim path: nested under its parent, so openings live under their wall."""
+    by_id = {c.id: c for c in layout.components}
+    paths: dict[str, Sdf.Path] = {}
+
+    def path_of(comp: Component) -> Sdf.Path:
+        if comp.id not in paths:
+            parent = path_of(by_id[comp.parent]) if comp.parent else Sdf.Path(f"/{ROOT_PRIM}")
+            paths[comp.id] = parent.AppendChild(comp.id)
+        return paths[comp.id]
+
+    for comp in layout.components:
+        path_of(comp)
+    return paths
+
+
+def _new_layer_stage(path: Path) -> Usd.Stage:
+    if path.exists():
+        path.unlink()
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    stage.GetRootLayer().defaultPrim = ROOT_PRIM
+    return stage
+
+
+def _subtree_extent(comp: Component, layout: RuleLayout) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = np.asarray(comp.center_m) - np.asarray(comp.size_m) / 2, np.asarray(comp.center_m) + np.asarray(comp.size_m) / 2
+    for child in layout.children(comp.id):
+        clo, chi = _subtree_extent(child, layout)
+        lo, hi = np.minimum(lo, clo), np.maximum(hi, chi)
+    return lo, hi
+
+
+def _vec3f_range(lo, hi) -> list[Gf.Vec3f]:
+    return [Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]
+
+
+def _define_building(stage: Usd.Stage, layout: RuleLayout, name: str) -> Usd.Prim:
+    building = stage.DefinePrim(f"/{ROOT_PRIM}", S.BUILDING_TYPE)
+    model = Usd.ModelAPI(building)
+    model.SetKind(Kind.Tokens.assembly)
+    model.SetAssetInfo({"identifier": Sdf.AssetPath(f"./{ROOT_FILE}"), "name": name, "version": ASSET_VERSION})
+    building.GetAttribute(S.ATTR_PROMPT).Set(layout.prompt)
+    if layout.seed is not None:
+        building.GetAttribute(S.ATTR_SEED).Set(int(layout.seed))
+    building.GetAttribute(S.ATTR_GENERATOR).Set(layout.generator.label())
+    building.GetAttribute(S.ATTR_SCALE).Set(float(layout.scale_m))
+    if layout.storeys is not None:
+        building.GetAttribute(S.ATTR_STOREYS).Set(int(layout.storeys))
+    return building
+
+
+def _define_looks(stage: Usd.Stage, library: AssetLibrary) -> None:
+    source = Sdf.Layer.FindOrOpen(str(library.materials_path))
+    Sdf.CopySpec(source, f"/{LOOKS}", stage.GetRootLayer(), f"/{ROOT_PRIM}/{LOOKS}")
+
+
+def _look_path(material: str) -> Sdf.Path:
+    return Sdf.Path(f"/{ROOT_PRIM}/{LOOKS}/{material}")
+
+
+def _bind(stage: Usd.Stage, prim_path: Sdf.Path, material: str) -> None:
+    prim = stage.OverridePrim(prim_path)
+    binding = UsdShade.MaterialBindingAPI.Apply(prim)
+    binding.Bind(UsdShade.Material(stage.GetPrimAtPath(_look_path(material))))
+
+
+def _define_component(stage: Usd.Stage, comp: Component, path: Sdf.Path, layout: RuleLayout,
+                      library: AssetLibrary, geometry: ComponentGeometry, paths: dict[str, Sdf.Path]) -> None:
+    prim = stage.DefinePrim(path, S.COMPONENT_TYPE)
+    Usd.ModelAPI(prim).SetKind(Kind.Tokens.group)
+    prim.GetAttribute(S.ATTR_CATEGORY).Set(comp.category)
+    prim.GetAttribute(S.ATTR_SIZE).Set(Gf.Vec3f(*comp.size_m))
+    if comp.box_index is not None:
+        prim.GetAttribute(S.ATTR_BOX_INDEX).Set(int(comp.box_index))
+    prim.GetAttribute(S.ATTR_FLOATING).Set(bool(comp.floating))
+
+    labels = UsdSemantics.LabelsAPI.Apply(prim, SEMANTIC_TAXONOMY)
+    labels.CreateLabelsAttr([comp.category])
+
+    parent_centre = np.asarray(layout.component(comp.parent).center_m) if comp.parent else np.zeros(3)
+    UsdGeom.Xformable(prim).AddTranslateOp().Set(Gf.Vec3d(*(np.asarray(comp.center_m) - parent_centre)))
+    lo, hi = _subtree_extent(comp, layout)
+    centre = np.asarray(comp.center_m)
+    UsdGeom.ModelAPI(prim).SetExtentsHint(_vec3f_range(lo - centre, hi - centre))
+
+    if comp.attachment is not None:
+        prim.ApplyAPI(S.ATTACHMENT_API)
+        prim.GetRelationship(S.REL_ATTACHMENT_TARGET).SetTargets([paths[comp.attachment.target]])
+        prim.GetAttribute(S.ATTR_ATTACHMENT_FACE).Set(comp.attachment.face)
+        prim.GetAttribute(S.ATTR_ATTACHMENT_UV).Set(Gf.Vec2f(*comp.attachment.uv))
+
+    default = library.style(comp.category, geometry.default_style)
+    prim.ApplyAPI(S.PROCEDURAL_API)
+    prim.GetAttribute(S.ATTR_PCG_ASSET).Set(default.asset_id)
+    prim.GetAttribute(S.ATTR_PCG_INPUTS_HASH).Set(geometry.inputs_hash)
+    prim.GetAttribute(S.ATTR_PCG_VERSION).Set(int(geometry.pcg_version))
+
+    geom = UsdGeom.Xform.Define(stage, path.AppendChild(GEOM_PRIM)).GetPrim()
+    Usd.ModelAPI(geom).SetKind(Kind.Tokens.component)
+    UsdGeom.ModelAPI(geom).SetExtentsHint(_vec3f_range(-np.asarray(comp.size_m) / 2, np.asarray(comp.size_m) / 2))
+    UsdShade.MaterialBindingAPI.Apply(geom)
+
+    styles = prim.GetVariantSets().AddVariantSet(STYLE_SET)
+    for style in library.styles(comp.category):
+        styles.AddVariant(style.name)
+        styles.SetVariantSelection(style.name)
+        with styles.GetVariantEditContext():
+            geom.GetPayloads().AddPayload(Sdf.Payload(f"./{geometry_path(comp.id, style.name)}"))
+            for part, material in style.fixed_materials.items():
+                _bind(stage, geom.GetPath().AppendChild(part), material)
+    styles.SetVariantSelection(default.name)
+
+    materials = prim.GetVariantSets().AddVariantSet(MATERIAL_SET)
+    for material in library.materials(comp.category):
+        materials.AddVariant(material)
+        materials.SetVariantSelection(material)
+        with materials.GetVariantEditContext():
+            _bind(stage, geom.GetPath(), material)
+    materials.SetVariantSelection(default.default_material)
+
+
+def write_layout_layer(path: Path, layout: RuleLayout, library: AssetLibrary,
+                       geometry: dict[str, ComponentGeometry], name: str) -> Path:
+    """Author layout.usda: everything except the planner's choices and the user's edits."""
+    stage = _new_layer_stage(path)
+    _define_building(stage, layout, name)
+    _define_looks(stage, library)
+    paths = prim_paths(layout)
+    for comp in sorted(layout.components, key=lambda c: len(paths[c.id].pathString)):
+        _define_component(stage, comp, paths[comp.id], layout, library, geometry[comp.id], paths)
+    S.author_fallback_prim_types(stage)
+    stage.GetRootLayer().Save()
+    return path
+
+
+def write_styles_layer(path: Path, layout: RuleLayout) -> Path:
+    """Author styles.usda: the planner's variant selections and BBStyleAPI attributes only."""
+    stage = _new_layer_stage(path)
+    stage.OverridePrim(f"/{ROOT_PRIM}")
+    for comp_id, prim_path in prim_paths(layout).items():
+        comp = layout.component(comp_id)
+        if comp.style is None:
+            continue
+        prim = stage.OverridePrim(prim_path)
+        prim.ApplyAPI(S.STYLE_API)
+        prim.GetVariantSets().GetVariantSet(STYLE_SET).SetVariantSelection(comp.style.family)
+        prim.GetVariantSets().GetVariantSet(MATERIAL_SET).SetVariantSelection(comp.style.material)
+        prim.CreateAttribute(S.ATTR_STYLE_FAMILY, Sdf.ValueTypeNames.String).Set(comp.style.family)
+        prim.CreateAttribute(S.ATTR_STYLE_MATERIAL, Sdf.ValueTypeNames.String).Set(comp.style.material)
+        prim.CreateAttribute(S.ATTR_STYLE_SOURCE, Sdf.ValueTypeNames.String).Set(comp.style.source)
+        prim.CreateAttribute(S.ATTR_STYLE_RATIONALE, Sdf.ValueTypeNames.String).Set(comp.style.rationale)
+    stage.GetRootLayer().Save()
+    return path
+
+
+def ensure_edits_layer(path: Path) -> Path:
+    """Create an empty edits.usda unless one exists: user edits are never overwritten."""
+    if not path.exists():
+        stage = _new_layer_stage(path)
+        stage.GetRootLayer().Save()
+    return path
+
+
+def write_root_layer(path: Path) -> Path:
+    stage = _new_layer_stage(path)
+    stage.GetRootLayer().subLayerPaths = [f"./{name}" for name in LAYER_FILES]
+    S.author_fallback_prim_types(stage)
+    stage.GetRootLayer().Save()
+    return path
+
+
+def write_stage(out_dir: Path, layout: RuleLayout, library: AssetLibrary,
+                geometry: dict[str, ComponentGeometry], name: str) -> Path:
+    """Write all four layers into `out_dir` and return the root layer's path."""
+    write_layout_layer(out_dir / "layout.usda", layout, library, geometry, name)
+    write_styles_layer(out_dir / "styles.usda", layout)
+    ensure_edits_layer(out_dir / "edits.usda")
+    return write_root_layer(out_dir / ROOT_FILE)

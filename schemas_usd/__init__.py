@@ -1,0 +1,1 @@
+"""Installed as bb_usd.schemas_usd."""
