@@ -1,0 +1,26 @@
+# The two commands of the README. Both set up everything they need on a fresh machine.
+#   make demo   installs into .venv, generates a building into out/ and validates it
+#   make test   installs into .venv (with the test extras) and runs the test suite
+VENV ?= .venv
+PROMPT ?= a three-storey red brick townhouse with a gable roof and two balconies
+SOURCES := pyproject.toml $(shell find bb_usd model schemas_usd asset_prims -type f -not -name '*.pyc' 2>/dev/null)
+
+.PHONY: demo test install clean
+
+demo: $(VENV)/.installed
+	$(VENV)/bin/bb-usd generate "$(PROMPT)" --out out --seed 0
+	$(VENV)/bin/bb-usd validate out
+
+test: $(VENV)/.installed
+	$(VENV)/bin/pytest
+
+install: $(VENV)/.installed
+
+# A real (non-editable) install: what users get from `pip install .`.
+$(VENV)/.installed: $(SOURCES)
+	test -x $(VENV)/bin/python || python3 -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check ".[test]"
+	touch $@
+
+clean:
+	rm -rf $(VENV) build *.egg-info out

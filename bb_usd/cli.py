@@ -1,0 +1,191 @@
+"""The `bb-usd` command line. Each subcommand is a thin shell over a Python API function.
+
+Exit codes: 0 success; 1 failure (e.g. validation errors found); 2 bad input or usage; 70 an
+internal error (a bug: set BB_DEBUG=1 to see its traceback); 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from bb_usd.errors import BBError, InputError
+
+
+def _cmd_generate(args: argparse.Namespace) -> int:
+    from bb_usd.pipeline import generate
+
+    root = generate(args.prompt, args.out, seed=args.seed, layout_source=args.layout_source, options=_options(args))
+    print(root)
+    return 0
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from bb_usd.pipeline import build
+
+    root = build(args.layout, args.out, options=_options(args))
+    print(root)
+    return 0
+
+
+def _options(args: argparse.Namespace):
+    from bb_usd.pipeline import BuildOptions
+
+    return BuildOptions(planner=args.planner, bake_all=not args.no_bake, storeys=args.storeys,
+                        height_m=args.height, slots=args.slots, progress=sys.stderr.isatty())
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from bb_usd.usd.validate import validate_building
+
+    report = validate_building(args.dir, max_combinations=args.max_combinations)
+    for issue in report.issues:
+        print(issue.line())
+    print(report.summary())
+    return 0 if report.error_count == 0 else 1
+
+
+def _cmd_preview(args: argparse.Namespace) -> int:
+    from bb_usd.usd.preview import write_preview
+    from bb_usd.usd.stage import ROOT_FILE
+
+    root = Path(args.dir) / ROOT_FILE
+    if not root.is_file():
+        raise InputError(f"{args.dir}: no {ROOT_FILE} in this folder")
+    print(write_preview(root, args.out or Path(args.dir) / "preview.png", size=args.size))
+    return 0
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    from bb_usd.layout import MetricLayout, RuleLayout
+
+    model = RuleLayout if args.kind == "rule" else MetricLayout
+    print(json.dumps(model.model_json_schema(), indent=2))
+    return 0
+
+
+def _cmd_dataset_build(args: argparse.Namespace) -> int:
+    from bb_usd.dataset.build import build_dataset
+
+    stats = build_dataset(args.out, buildings=args.buildings, seed=args.seed, progress=sys.stderr.isatty())
+    print(json.dumps({k: stats[k] for k in ("buildings", "boxes_per_building", "splits") if k in stats}))
+    return 0
+
+
+def _cmd_dataset_stats(args: argparse.Namespace) -> int:
+    from bb_usd.dataset.build import dataset_stats
+
+    print(json.dumps(dataset_stats(args.dir), indent=2, sort_keys=True))
+    return 0
+
+
+def _cmd_dataset_import(args: argparse.Namespace) -> int:
+    from bb_usd.dataset.importer import import_layouts
+
+    report = import_layouts(args.src, args.out, skip_unknown=args.skip_unknown)
+    print(report.summary())
+    return 0
+
+
+def _cmd_bench_render(args: argparse.Namespace) -> int:
+    from bb_usd.render import bench_render
+
+    print(json.dumps(bench_render(n=args.n, repeats=args.repeats, seed=args.seed), indent=2))
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
+    return value
+
+
+def _add_build_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, required=True, help="output folder (created; replaced if it holds a building)")
+    p.add_argument("--planner", default="keyword", help="style planner (default: keyword)")
+    p.add_argument("--storeys", type=int, help="override the storey count used for the metric scale")
+    p.add_argument("--height", type=float, help="override the building height in metres")
+    p.add_argument("--slots", type=int, default=64, help="box slots N (default 64, at most 128)")
+    p.add_argument("--no-bake", action="store_true", help="build only the selected and default style variants")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="bb-usd", description="Text to structured, editable OpenUSD buildings.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("generate", help="prompt -> layered USD building")
+    p.add_argument("prompt")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--layout-source", default="procedural", help="where the box layout comes from (procedural)")
+    _add_build_flags(p)
+    p.set_defaults(run=_cmd_generate)
+
+    p = sub.add_parser("build", help="box layout or RuleLayout JSON -> layered USD building")
+    p.add_argument("layout", type=Path)
+    _add_build_flags(p)
+    p.set_defaults(run=_cmd_build)
+
+    p = sub.add_parser("validate", help="run Pixar's and bb-usd's validators on a building folder")
+    p.add_argument("dir", type=Path)
+    p.add_argument("--max-combinations", type=_positive_int, default=32,
+                   help="cap on the variant combinations checked (default 32)")
+    p.set_defaults(run=_cmd_validate)
+
+    p = sub.add_parser("preview", help="render preview.png from a building folder's composed stage")
+    p.add_argument("dir", type=Path)
+    p.add_argument("--out", type=Path)
+    p.add_argument("--size", type=_positive_int, default=768)
+    p.set_defaults(run=_cmd_preview)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of RuleLayout (or of the box layout)")
+    p.add_argument("--kind", choices=("rule", "boxes"), default="rule")
+    p.set_defaults(run=_cmd_schema)
+
+    dataset = sub.add_parser("dataset", help="the Blocks dataset").add_subparsers(dest="action", required=True, metavar="ACTION")
+    p = dataset.add_parser("build", help="generate the procedural Blocks dataset")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--buildings", type=_positive_int, default=2000)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(run=_cmd_dataset_build)
+    p = dataset.add_parser("stats", help="statistics of a built dataset")
+    p.add_argument("dir", type=Path)
+    p.set_defaults(run=_cmd_dataset_stats)
+    p = dataset.add_parser("import", help="import a folder of per-building box JSON files")
+    p.add_argument("src", type=Path)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--skip-unknown", action="store_true", help="drop (and count) boxes with unknown labels")
+    p.set_defaults(run=_cmd_dataset_import)
+
+    bench = sub.add_parser("bench", help="benchmarks").add_subparsers(dest="target", required=True, metavar="TARGET")
+    p = bench.add_parser("render", help="layout renderer throughput (layouts/s, median of repeats)")
+    p.add_argument("--n", type=_positive_int, default=200)
+    p.add_argument("--repeats", type=_positive_int, default=5)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(run=_cmd_bench_render)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except BBError as exc:
+        print(f"bb-usd: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("bb-usd: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug, not bad input: one line, the traceback only on request
+        if os.environ.get("BB_DEBUG"):
+            raise
+        print(f"bb-usd: internal error: {type(exc).__name__}: {exc} (set BB_DEBUG=1 for the traceback)",
+              file=sys.stderr)
+        return 70
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,135 @@
+"""Rules on hand-made layouts: attachment, hierarchy, alignment, grid and metric scale."""
+
+import numpy as np
+import pytest
+
+import bb_usd  # noqa: F401
+from bb_usd.layout import Box, BoxLayout, Generator
+from bb_usd.rules import (
+    DOOR_HEIGHT_M, STOREY_M, build_rule_layout, infer_storeys, metric_scale, recover_metres, snap_to_grid,
+)
+
+USER = Generator(source="user")
+
+
+def wall(x, y, sx, sy, h=6.0):
+    return Box(category="wall", center=(x, y, h / 2), size=(sx, sy, h))
+
+
+def rule(boxes):
+    return build_rule_layout(boxes, prompt="", seed=0, generator=USER)
+
+
+def test_window_attaches_to_the_wall_it_overlaps_most_on_its_outer_face():
+    boxes = [wall(0, -4, 10, 0.3), wall(0, 4, 10, 0.3),
+             Box(category="window", center=(2, -4, 1.5), size=(1.2, 0.3, 1.4))]
+    layout = rule(boxes)
+    window = layout.component("Window_0002")
+    assert window.parent == "Wall_0000"
+    assert window.attachment.target == "Wall_0000" and window.attachment.face == "-y"
+    assert window.attachment.uv[0] == pytest.approx(0.7)
+    assert not window.floating
+
+
+def test_opening_spanning_two_walls_goes_to_the_larger_overlap():
+    # A corner window: 0.7 m of it in the -y wall, 0.3 m in the +x wall's slab.
+    boxes = [wall(0, -4, 10, 0.3), wall(5, 0, 0.3, 8),
+             Box(category="window", center=(4.6, -4, 1.5), size=(1.0, 0.3, 1.4))]
+    assert rule(boxes).component("Window_0002").parent == "Wall_0000"
+    boxes[2] = Box(category="window", center=(5.0, -3.4, 1.5), size=(0.3, 1.6, 1.4))
+    assert rule(boxes).component("Window_0002").parent == "Wall_0001"
+
+
+def test_window_in_no_wall_is_floating():
+    boxes = [wall(0, -4, 10, 0.3), Box(category="window", center=(0, 0, 1.5), size=(1.2, 0.3, 1.4))]
+    window = rule(boxes).component("Window_0001")
+    assert window.floating and window.parent is None and window.attachment is None
+
+
+def test_wall_with_no_openings_stands_alone():
+    layout = rule([wall(0, 0, 10, 0.3)])
+    assert layout.components[0].parent is None and not layout.components[0].floating
+    assert layout.children("Wall_0000") == []
+
+
+def test_nested_attachment_railing_to_balcony_to_wall():
+    boxes = [wall(0, -4, 10, 0.3),
+             Box(category="balcony", center=(0, -4.9, 3.1), size=(3, 1.5, 0.2)),
+             Box(category="railing", center=(0, -5.6, 3.7), size=(3, 0.05, 1.05))]
+    layout = rule(boxes)
+    balcony, railing = layout.component("Balcony_0001"), layout.component("Railing_0002")
+    assert balcony.parent == "Wall_0000" and balcony.attachment.face == "-y"
+    assert railing.parent == "Balcony_0001" and railing.attachment.face == "top"
+
+
+def test_chimney_attaches_to_the_roof_and_floats_without_one():
+    roof = Box(category="roof", center=(0, 0, 7), size=(10, 8, 2))
+    chimney = Box(category="chimney", center=(3, 2, 8.5), size=(0.7, 0.7, 2))
+    assert rule([roof, chimney]).component("Chimney_0001").attachment.target == "Roof_0000"
+    assert rule([wall(0, 0, 10, 0.3), chimney]).component("Chimney_0001").floating
+
+
+def test_far_away_balcony_is_floating():
+    boxes = [wall(0, -4, 10, 0.3), Box(category="balcony", center=(0, -10, 3), size=(3, 1.5, 0.2))]
+    assert rule(boxes).component("Balcony_0001").floating
+
+
+def test_siblings_snap_sills_heads_and_centres():
+    boxes = [wall(0, -4, 10, 0.3, h=6),
+             Box(category="window", center=(-3.00, -4, 1.50), size=(1.2, 0.3, 1.4)),
+             Box(category="window", center=(3.00, -4, 1.53), size=(1.2, 0.3, 1.4)),
+             Box(category="window", center=(-2.98, -4, 4.50), size=(1.2, 0.3, 1.4))]
+    layout = rule(boxes)
+    w1, w2, w3 = (layout.component(f"Window_000{i}") for i in (1, 2, 3))
+    sill = lambda c: c.center_m[2] - c.size_m[2] / 2  # noqa: E731
+    assert sill(w1) == pytest.approx(sill(w2))
+    assert w1.center_m[0] == pytest.approx(w3.center_m[0])
+    assert sill(w3) != pytest.approx(sill(w1))            # another storey stays apart
+
+
+def test_alignment_beyond_tolerance_is_left_alone():
+    boxes = [wall(0, -4, 10, 0.3),
+             Box(category="window", center=(-3, -4, 1.5), size=(1.2, 0.3, 1.4)),
+             Box(category="window", center=(3, -4, 1.8), size=(1.2, 0.3, 1.4))]
+    layout = rule(boxes)
+    assert layout.component("Window_0002").center_m[2] == pytest.approx(1.8)
+
+
+def test_coordinates_snap_to_a_millimetre_grid():
+    box = snap_to_grid(Box(category="wall", center=(0.00041, 1.23456, 2.0), size=(1.00033, 0.3, 4)))
+    for corner in (box.min, box.max):
+        assert np.allclose(corner * 1000, np.round(corner * 1000), atol=1e-6)
+
+
+def test_ids_are_category_and_box_index():
+    layout = rule([wall(0, -4, 10, 0.3), Box(category="door", center=(0, -4, 1.05), size=(1, 0.3, 2.1))])
+    assert [c.id for c in layout.components] == ["Wall_0000", "Door_0001"]
+    assert [c.box_index for c in layout.components] == [0, 1]
+
+
+def _unit_house():
+    metric = [wall(0, -4, 10, 0.3), wall(0, 4, 10, 0.3),
+              Box(category="door", center=(0, -4, 1.05), size=(1, 0.3, 2.1)),
+              Box(category="window", center=(3, -4, 1.6), size=(1.2, 0.3, 1.4)),
+              Box(category="window", center=(3, -4, 4.6), size=(1.2, 0.3, 1.4))]
+    return BoxLayout.from_metric(metric)
+
+
+def test_metric_scale_priority_height_then_storeys_then_doors():
+    unit = _unit_house()
+    height = max(b.max[2] for b in unit.boxes) - min(b.min[2] for b in unit.boxes)
+    assert metric_scale(unit, height_m=12.0) == pytest.approx(12.0 / height)
+    assert metric_scale(unit, storeys=4) == pytest.approx(4 * STOREY_M / height)
+    door = next(b for b in unit.boxes if b.category == "door")
+    assert metric_scale(unit) == pytest.approx(DOOR_HEIGHT_M / door.size[2])
+
+
+def test_recovered_metres_put_the_door_at_its_height_and_the_ground_at_zero():
+    boxes = recover_metres(_unit_house())
+    door = next(b for b in boxes if b.category == "door")
+    assert door.size[2] == pytest.approx(DOOR_HEIGHT_M)
+    assert min(b.min[2] for b in boxes) == pytest.approx(0.0)
+
+
+def test_storeys_from_window_rows():
+    assert infer_storeys(_unit_house().to_metric()) == 2
