@@ -1,0 +1,187 @@
+"""`build` from a hand-made box layout: the file set, the hierarchy, variants, payloads, geometry."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from pxr import Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
+
+import bb_usd  # noqa: F401
+from bb_usd.errors import InputError
+from bb_usd.pipeline import BuildOptions, build
+from bb_usd.usd import schemas as S
+
+DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
+
+
+@pytest.fixture(scope="module")
+def house(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("house") / "out"
+    build(DATA, out, options=BuildOptions())
+    return out
+
+
+def test_the_file_set(house):
+    for name in ("building.usda", "layout.usda", "styles.usda", "edits.usda", "layout.json",
+                 "preview.png", "layout.png"):
+        assert (house / name).is_file(), name
+    assert sorted(p.name for p in (house / "geometry" / "Window_0005").iterdir()) == [
+        "arched.usdc", "casement.usdc", "curtain.usdc", "double_hung.usdc", "round.usdc", "sliding.usdc"]
+    assert not [p for p in house.parent.iterdir() if p.name.startswith(".")], "temporary folders left behind"
+
+
+def test_root_layer_sublayers_strongest_first(house):
+    root = Sdf.Layer.FindOrOpen(str(house / "building.usda"))
+    assert list(root.subLayerPaths) == ["./edits.usda", "./styles.usda", "./layout.usda"]
+    assert root.defaultPrim == "Building"
+
+
+@pytest.mark.parametrize("name", ["building.usda", "layout.usda", "styles.usda", "edits.usda",
+                                  "geometry/Wall_0000/plain.usdc"])
+def test_every_layer_has_units_up_axis_and_default_prim(house, name):
+    stage = Usd.Stage.Open(str(house / name), Usd.Stage.LoadNone)
+    assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.z
+    assert stage.GetRootLayer().defaultPrim
+
+
+def test_hierarchy_is_assembly_group_component(house):
+    stage = Usd.Stage.Open(str(house / "building.usda"))
+    building = stage.GetPrimAtPath("/Building")
+    assert building.GetTypeName() == S.BUILDING_TYPE
+    assert Usd.ModelAPI(building).GetKind() == "assembly"
+    components = [p for p in stage.Traverse() if p.GetTypeName() == S.COMPONENT_TYPE]
+    assert len(components) == len(json.loads(DATA.read_text())["boxes"])
+    for prim in components:
+        assert Usd.ModelAPI(prim).GetKind() == "group"
+        assert Usd.ModelAPI(prim.GetParent()).GetKind() in ("group", "assembly")
+        geom = prim.GetChild("Geom")
+        assert Usd.ModelAPI(geom).GetKind() == "component"
+        assert geom.HasAuthoredPayloads()
+        assert UsdGeom.ModelAPI(prim).GetExtentsHint() and UsdGeom.ModelAPI(geom).GetExtentsHint()
+        labels = UsdSemantics.LabelsAPI(prim, "category").GetLabelsAttr().Get()
+        assert list(labels) == [prim.GetAttribute(S.ATTR_CATEGORY).Get()]
+    payload_prims = [p for p in stage.Traverse() if p.HasAuthoredPayloads()]
+    assert all(p.GetName() == "Geom" for p in payload_prims)
+
+
+def test_every_opening_is_under_its_wall_and_targets_it(house):
+    stage = Usd.Stage.Open(str(house / "building.usda"))
+    openings = [p for p in stage.Traverse() if p.GetTypeName() == S.COMPONENT_TYPE
+                and p.GetAttribute(S.ATTR_CATEGORY).Get() in ("window", "door")]
+    assert len(openings) == 5
+    for prim in openings:
+        parent = prim.GetParent()
+        assert parent.GetAttribute(S.ATTR_CATEGORY).Get() == "wall"
+        assert prim.HasAPI(S.ATTACHMENT_API)
+        assert prim.GetRelationship(S.REL_ATTACHMENT_TARGET).GetTargets() == [parent.GetPath()]
+
+
+def test_transforms_place_components_at_their_boxes(house):
+    stage = Usd.Stage.Open(str(house / "building.usda"))
+    cache = UsdGeom.XformCache()
+    boxes = json.loads(DATA.read_text())["boxes"]
+    layout = json.loads((house / "layout.json").read_text())
+    for comp in layout["components"]:
+        prim = next(p for p in stage.Traverse() if p.GetName() == comp["id"])
+        world = cache.GetLocalToWorldTransform(prim).ExtractTranslation()
+        assert np.allclose(world, comp["center_m"], atol=1e-6)
+        assert np.allclose(comp["center_m"], boxes[comp["box_index"]]["center"], atol=0.02)
+
+
+def _payload_of(stage, prim_path):
+    geom = stage.GetPrimAtPath(prim_path).GetChild("Geom")
+    for spec in geom.GetPrimStack():
+        if spec.payloadList.GetAddedOrExplicitItems():
+            return spec.payloadList.GetAddedOrExplicitItems()[0].assetPath
+    return None
+
+
+def test_style_switch_in_a_new_layer_changes_the_payload(house, tmp_path):
+    stage = Usd.Stage.Open(str(house / "building.usda"))
+    path = "/Building/Wall_0000/Window_0005"
+    before = stage.GetPrimAtPath(path).GetVariantSets().GetVariantSelection("style")
+    assert _payload_of(stage, path).endswith(f"/{before}.usdc")
+    other = "arched" if before != "arched" else "round"
+
+    override = Sdf.Layer.CreateNew(str(tmp_path / "my_edit.usda"))
+    stage.GetRootLayer().subLayerPaths.insert(0, str(tmp_path / "my_edit.usda"))
+    with Usd.EditContext(stage, override):
+        stage.GetPrimAtPath(path).GetVariantSets().GetVariantSet("style").SetVariantSelection(other)
+    assert _payload_of(stage, path).endswith(f"/{other}.usdc")
+    assert stage.GetPrimAtPath(path + "/Geom/glass").IsValid()
+    stage.GetRootLayer().subLayerPaths.remove(str(tmp_path / "my_edit.usda"))
+
+
+def test_material_switch_changes_the_binding_not_the_geometry(house):
+    stage = Usd.Stage.Open(str(house / "building.usda"))
+    wall = stage.GetPrimAtPath("/Building/Wall_0000")
+    body = stage.GetPrimAtPath("/Building/Wall_0000/Geom/body")
+    points = np.asarray(UsdGeom.Mesh(body).GetPointsAttr().Get())
+    stage.SetEditTarget(stage.GetSessionLayer())
+    for material in ("stone", "concrete"):
+        wall.GetVariantSets().GetVariantSet("material").SetVariantSelection(material)
+        bound, _ = UsdShade.MaterialBindingAPI(body).ComputeBoundMaterial()
+        assert bound.GetPath() == Sdf.Path(f"/Building/Looks/{material}")
+        assert np.array_equal(np.asarray(UsdGeom.Mesh(body).GetPointsAttr().Get()), points)
+
+
+def test_planner_choices_live_in_styles_usda(house):
+    styles = Sdf.Layer.FindOrOpen(str(house / "styles.usda"))
+    spec = styles.GetPrimAtPath("/Building/Wall_0000")
+    assert spec.specifier == Sdf.SpecifierOver
+    assert spec.variantSelections["material"] == "brick_red"     # "red brick" in the prompt
+    layout_layer = Sdf.Layer.FindOrOpen(str(house / "layout.usda"))
+    assert layout_layer.GetPrimAtPath("/Building/Wall_0000").variantSelections["style"]
+
+
+def _mesh(path: Path, prim: str) -> trimesh.Trimesh:
+    stage = Usd.Stage.Open(str(path))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath(prim))
+    faces = np.asarray(mesh.GetFaceVertexIndicesAttr().Get()).reshape(-1, 3)
+    return trimesh.Trimesh(np.asarray(mesh.GetPointsAttr().Get(), dtype=np.float64), faces, process=True)
+
+
+def test_wall_is_carved_through_by_its_openings(house):
+    wall = _mesh(house / "geometry/Wall_0000/plain.usdc", "/Geom/body")
+    assert wall.is_watertight
+    boxes = json.loads(DATA.read_text())["boxes"]
+    slab = np.prod(boxes[0]["size"])
+    holes = sum(np.prod(b["size"][:1] + b["size"][2:]) * 0.3 for b in boxes
+                if b["category"] in ("door", "window") and abs(b["center"][1] + 4) < 0.01)
+    assert wall.volume == pytest.approx(slab - holes, rel=1e-3)
+    # A ray through the middle of the door crosses no wall.
+    hits = wall.ray.intersects_any([[0, -10, 1.0]], [[0, 1, 0]])
+    assert not hits[0]
+
+
+def test_window_frame_keeps_its_border_and_glass_fills_it(house):
+    frame = _mesh(house / "geometry/Window_0005/casement.usdc", "/Geom/frame")
+    glass = _mesh(house / "geometry/Window_0005/casement.usdc", "/Geom/glass")
+    assert frame.is_watertight and glass.is_watertight
+    fx = frame.bounds[1] - frame.bounds[0]
+    gx = glass.bounds[1] - glass.bounds[0]
+    assert fx[0] - gx[0] == pytest.approx(0.12, abs=1e-4)   # two 6 cm borders
+
+
+def test_rebuilding_replaces_the_folder(house, tmp_path):
+    out = tmp_path / "again"
+    build(DATA, out, options=BuildOptions(preview=False))
+    (out / "layout.json").write_text("stale")
+    build(DATA, out, options=BuildOptions(preview=False))
+    assert json.loads((out / "layout.json").read_text())["components"]
+
+
+def test_a_foreign_non_empty_folder_is_refused(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(InputError, match="is not empty and holds no bb-usd building"):
+        build(DATA, tmp_path, options=BuildOptions(preview=False))
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+
+
+def test_no_bake_builds_only_selected_and_default_variants(tmp_path):
+    out = tmp_path / "lean"
+    build(DATA, out, options=BuildOptions(bake_all=False, preview=False))
+    assert 1 <= len(list((out / "geometry" / "Window_0005").iterdir())) <= 2
