@@ -97,6 +97,13 @@ def _cmd_bench_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench_generate(args: argparse.Namespace) -> int:
+    from bb_usd.bench import bench_generate
+
+    print(json.dumps(bench_generate(args.prompt, runs=args.repeats, seed=args.seed), indent=2))
+    return 0
+
+
 def _positive_int(text: str) -> int:
     value = int(text)
     if value <= 0:
@@ -166,6 +173,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=_cmd_bench_render)
+    p = bench.add_parser("generate", help="end-to-end generate time (median of repeats, after one warm-up)")
+    p.add_argument("--prompt", help="prompt to generate (default: the README's townhouse)")
+    p.add_argument("--repeats", type=_positive_int, default=5)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(run=_cmd_bench_generate)
     return parser
 
 
