@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from manifold3d import Manifold, Mesh
 from pxr import Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
 
 import bb_usd  # noqa: F401
@@ -152,9 +153,14 @@ def test_wall_is_carved_through_by_its_openings(house):
     holes = sum(np.prod(b["size"][:1] + b["size"][2:]) * 0.3 for b in boxes
                 if b["category"] in ("door", "window") and abs(b["center"][1] + 4) < 0.01)
     assert wall.volume == pytest.approx(slab - holes, rel=1e-3)
-    # A ray through the middle of the door crosses no wall.
-    hits = wall.ray.intersects_any([[0, -10, 1.0]], [[0, 1, 0]])
-    assert not hits[0]
+    # A thin rod pushed through the middle of the door meets no wall material (the mesh is in
+    # the wall's local frame, centred on (0, -4, 3)).
+    solid = Manifold(Mesh(vert_properties=np.asarray(wall.vertices, np.float32),
+                          tri_verts=np.asarray(wall.faces, np.uint32)))
+    rod = Manifold.cube((0.05, 2.0, 0.05), True).translate((0.0, 0.0, -2.0))
+    assert (solid ^ rod).volume() == pytest.approx(0.0, abs=1e-9)
+    beside = Manifold.cube((0.05, 2.0, 0.05), True).translate((1.5, 0.0, -2.0))
+    assert (solid ^ beside).volume() > 0
 
 
 def test_window_frame_keeps_its_border_and_glass_fills_it(house):
