@@ -45,9 +45,10 @@ class LabelledBox(BaseModel):
         return Box(category=self.category, center=self.center, size=self.size)
 
     def to_json(self) -> dict:
+        # "+ 0.0" turns -0.0 into 0.0, so mirrored buildings do not differ by a sign bit.
         return {"category": self.category,
-                "center": [round(v, DECIMALS) for v in self.center],
-                "size": [round(v, DECIMALS) for v in self.size],
+                "center": [round(v, DECIMALS) + 0.0 for v in self.center],
+                "size": [round(v, DECIMALS) + 0.0 for v in self.size],
                 "style": self.style, "material": self.material}
 
 
