@@ -8,30 +8,16 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from pydantic import BaseModel, ConfigDict, field_validator
-
-from bb_usd.layout import Box, MetricLayout, PositiveFloat, Vec3, canonical_category
+from bb_usd.layout import Box, MetricLayout
 
 DECIMALS = 4    # 0.1 mm: fine enough for any building, short and stable in JSON
 
 
-class LabelledBox(BaseModel):
-    """An axis-aligned box in metres (z up, ground at z = 0): centre, full size, category."""
+class LabelledBox(Box):
+    """A layout box in metres (z up, ground at z = 0) with its ground-truth labels."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    category: str
-    center: Vec3
-    size: tuple[PositiveFloat, PositiveFloat, PositiveFloat]
     style: str | None = None
     material: str | None = None
-
-    @field_validator("category", mode="before")
-    @classmethod
-    def _known_category(cls, value: object) -> str:
-        if not isinstance(value, str):
-            raise ValueError("must be a category name")
-        return canonical_category(value)
 
     @property
     def lo(self) -> tuple[float, float, float]:

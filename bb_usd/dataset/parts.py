@@ -66,7 +66,9 @@ def overlap(p: Part, q: Part) -> bool:
     return all(p.lo[i] < q.hi[i] - GAP and q.lo[i] < p.hi[i] - GAP for i in range(3))
 
 
-def subtract(span: tuple[float, float], holes: list[tuple[float, float]], keep: float):
+def subtract(span: tuple[float, float], holes: list[tuple[float, float]],
+             keep: float = 0.0) -> list[tuple[float, float]]:
+    """The pieces of `span` outside every hole, keeping those longer than `keep`."""
     pieces = [span]
     for h0, h1 in holes:
         nxt = []
@@ -76,4 +78,4 @@ def subtract(span: tuple[float, float], holes: list[tuple[float, float]], keep: 
                 continue
             nxt += [(p0, min(h0, p1)), (max(h1, p0), p1)]
         pieces = nxt
-    return [(a, b) for a, b in pieces if b - a >= keep]
+    return [(a, b) for a, b in pieces if b - a > keep]

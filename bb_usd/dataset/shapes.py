@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bb_usd.dataset.parts import subtract
+
 EPS = 1e-6
 MIN_FACADE = 1.0      # shorter exposed strips (slivers at flush corners) get no wall box
 
@@ -113,22 +115,6 @@ def _covered(mass: Mass, side: str, other: Mass) -> tuple[float, float] | None:
     return (lo, hi) if touching and hi - lo > EPS else None
 
 
-def _subtract(span: tuple[float, float], holes: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    pieces = [span]
-    for h0, h1 in holes:
-        nxt = []
-        for p0, p1 in pieces:
-            if h1 <= p0 or h0 >= p1:
-                nxt.append((p0, p1))
-                continue
-            if h0 > p0:
-                nxt.append((p0, h0))
-            if h1 < p1:
-                nxt.append((h1, p1))
-        pieces = nxt
-    return pieces
-
-
 def find_facades(masses: list[Mass], thickness: float) -> list[Facade]:
     """Every exposed strip of every mass side, as a facade. Where a strip ends against another
     mass (a re-entrant corner), its wall runs on by one wall thickness so the corner is closed."""
@@ -139,7 +125,7 @@ def find_facades(masses: list[Mass], thickness: float) -> list[Facade]:
             plane = {"-y": mass.y0, "+y": mass.y1, "-x": mass.x0, "+x": mass.x1}[side]
             holes = [c for j, other in enumerate(masses) if j != index
                      if (c := _covered(mass, side, other)) is not None]
-            for ua, ub in _subtract(span, sorted(holes)):
+            for ua, ub in subtract(span, sorted(holes)):
                 if ub - ua < MIN_FACADE:
                     continue
                 a = ua - thickness if ua > span[0] + EPS else ua
