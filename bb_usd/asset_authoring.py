@@ -35,6 +35,8 @@ class StyleEntry:
     subcomponents: dict[str, str] = field(default_factory=lambda: {"body": "scale"})
     # Sub-components whose material never follows the component's `material` variant.
     fixed_materials: dict[str, str] = field(default_factory=dict)
+    # The material this style is usually built in; None takes the category's default.
+    default_material: str | None = None
 
 
 # Materials: name -> (diffuse RGB, roughness, metallic, opacity).
@@ -70,82 +72,82 @@ GLASS = {"glass": "glass"}
 LIBRARY: dict[str, tuple[tuple[str, ...], str, tuple[StyleEntry, ...]]] = {
     "wall": (("brick_red", "brick_yellow", "stone", "concrete", "stucco", "timber", "glass", "metal_panel"), "stucco", (
         StyleEntry("plain", "a plain rendered or brick wall with a flat face", ("residential", "traditional"), (6.0, 0.3, 3.0)),
-        StyleEntry("panelled", "a wall clad in regular rectangular panels, modern and tidy", ("modern", "office"), (6.0, 0.3, 3.0)),
-        StyleEntry("curtain", "a glass curtain wall with thin metal mullions, for offices and towers", ("modern", "office", "glass"), (6.0, 0.15, 3.5)),
-        StyleEntry("rusticated", "a heavy stone wall with deep rusticated joints, classical and monumental", ("classical", "civic"), (6.0, 0.45, 3.5)),
-        StyleEntry("timber_frame", "a half-timbered wall with exposed wooden beams and infill", ("traditional", "rural", "north_european"), (6.0, 0.25, 2.8)),
-        StyleEntry("industrial", "a corrugated metal or blockwork wall of a factory or warehouse", ("industrial",), (8.0, 0.25, 6.0)),
+        StyleEntry("panelled", "a wall clad in regular rectangular panels, modern and tidy", ("modern", "office"), (6.0, 0.3, 3.0), default_material="concrete"),
+        StyleEntry("curtain", "a glass curtain wall with thin metal mullions, for offices and towers", ("modern", "office", "glass"), (6.0, 0.15, 3.5), default_material="glass"),
+        StyleEntry("rusticated", "a heavy stone wall with deep rusticated joints, classical and monumental", ("classical", "civic"), (6.0, 0.45, 3.5), default_material="stone"),
+        StyleEntry("timber_frame", "a half-timbered wall with exposed wooden beams and infill", ("traditional", "rural", "north_european"), (6.0, 0.25, 2.8), default_material="timber"),
+        StyleEntry("industrial", "a corrugated metal or blockwork wall of a factory or warehouse", ("industrial",), (8.0, 0.25, 6.0), default_material="metal_panel"),
     )),
     "window": (("timber", "aluminium", "steel", "pvc"), "timber", (
         StyleEntry("casement", "a casement window with side-hinged sashes and a painted frame", ("residential", "traditional"), (1.0, 0.3, 1.4), OPENING_PARTS, GLASS),
-        StyleEntry("sliding", "a horizontal sliding window with a slim frame", ("modern", "residential"), (1.6, 0.3, 1.2), OPENING_PARTS, GLASS),
+        StyleEntry("sliding", "a horizontal sliding window with a slim frame", ("modern", "residential"), (1.6, 0.3, 1.2), OPENING_PARTS, GLASS, default_material="aluminium"),
         StyleEntry("double_hung", "a tall double-hung sash window of Victorian and colonial houses", ("victorian", "colonial"), (0.9, 0.3, 1.6), OPENING_PARTS, GLASS),
         StyleEntry("arched", "an arched window with a round head, classical and religious", ("classical", "church"), (1.0, 0.3, 1.8), OPENING_PARTS, GLASS),
         StyleEntry("round", "a round oculus window", ("classical", "church"), (0.9, 0.3, 0.9), OPENING_PARTS, GLASS),
-        StyleEntry("curtain", "a floor-to-ceiling band of reflective glass in metal frames", ("modern", "office", "glass"), (6.0, 0.2, 3.0), OPENING_PARTS, GLASS),
+        StyleEntry("curtain", "a floor-to-ceiling band of reflective glass in metal frames", ("modern", "office", "glass"), (6.0, 0.2, 3.0), OPENING_PARTS, GLASS, default_material="aluminium"),
     )),
     "door": (("timber", "aluminium", "steel", "glass"), "timber", (
         StyleEntry("panel", "a solid panelled front door", ("residential", "traditional"), (1.0, 0.3, 2.1), DOOR_PARTS),
-        StyleEntry("glazed", "a glazed door with a large glass panel, for shops and offices", ("modern", "shop", "office"), (1.0, 0.3, 2.2), DOOR_PARTS),
+        StyleEntry("glazed", "a glazed door with a large glass panel, for shops and offices", ("modern", "shop", "office"), (1.0, 0.3, 2.2), DOOR_PARTS, default_material="aluminium"),
         StyleEntry("double", "a wide double door for entrances of public buildings", ("civic", "school", "church"), (1.8, 0.3, 2.2), DOOR_PARTS),
-        StyleEntry("roller", "a wide roller shutter door for garages and warehouses", ("industrial",), (4.0, 0.3, 4.0), DOOR_PARTS),
+        StyleEntry("roller", "a wide roller shutter door for garages and warehouses", ("industrial",), (4.0, 0.3, 4.0), DOOR_PARTS, default_material="steel"),
         StyleEntry("arched", "an arched doorway with a rounded head", ("classical", "church", "mediterranean"), (1.2, 0.3, 2.6), DOOR_PARTS),
-        StyleEntry("revolving", "a glass revolving door of an office lobby", ("modern", "office"), (2.2, 0.3, 2.4), DOOR_PARTS),
+        StyleEntry("revolving", "a glass revolving door of an office lobby", ("modern", "office"), (2.2, 0.3, 2.4), DOOR_PARTS, default_material="glass"),
     )),
     "roof": (("clay_tile", "slate", "metal", "concrete", "copper", "bitumen"), "clay_tile", (
-        StyleEntry("flat", "a flat roof with a low parapet", ("modern", "office", "industrial"), (10.0, 10.0, 1.0)),
+        StyleEntry("flat", "a flat roof with a low parapet", ("modern", "office", "industrial"), (10.0, 10.0, 1.0), default_material="bitumen"),
         StyleEntry("gable", "a pitched gable roof with two sloping sides", ("residential", "traditional"), (10.0, 8.0, 3.5)),
         StyleEntry("hip", "a hipped roof sloping down on all four sides", ("residential", "villa"), (10.0, 8.0, 3.0)),
-        StyleEntry("shed", "a single-pitch shed roof", ("modern", "industrial"), (10.0, 8.0, 2.0)),
-        StyleEntry("pyramid", "a pyramid roof rising to a single point", ("pavilion", "tower"), (8.0, 8.0, 4.0)),
-        StyleEntry("mansard", "a mansard roof with steep lower slopes, Parisian style", ("classical", "victorian"), (10.0, 8.0, 3.5)),
-        StyleEntry("dome", "a rounded dome roof of temples and civic buildings", ("classical", "church", "civic"), (8.0, 8.0, 4.0)),
+        StyleEntry("shed", "a single-pitch shed roof", ("modern", "industrial"), (10.0, 8.0, 2.0), default_material="metal"),
+        StyleEntry("pyramid", "a pyramid roof rising to a single point", ("pavilion", "tower"), (8.0, 8.0, 4.0), default_material="slate"),
+        StyleEntry("mansard", "a mansard roof with steep lower slopes, Parisian style", ("classical", "victorian"), (10.0, 8.0, 3.5), default_material="slate"),
+        StyleEntry("dome", "a rounded dome roof of temples and civic buildings", ("classical", "church", "civic"), (8.0, 8.0, 4.0), default_material="copper"),
     )),
     "floor": (("concrete", "stone", "timber"), "concrete", (
         StyleEntry("slab", "a plain floor slab between storeys", ("modern",), (10.0, 10.0, 0.25)),
-        StyleEntry("plinth", "a raised stone plinth the building stands on", ("classical", "civic"), (10.0, 10.0, 0.6)),
-        StyleEntry("terrace", "an open terrace deck", ("residential", "pavilion"), (10.0, 10.0, 0.2)),
+        StyleEntry("plinth", "a raised stone plinth the building stands on", ("classical", "civic"), (10.0, 10.0, 0.6), default_material="stone"),
+        StyleEntry("terrace", "an open terrace deck", ("residential", "pavilion"), (10.0, 10.0, 0.2), default_material="timber"),
     )),
     "balcony": (("concrete", "steel", "timber", "stone"), "concrete", (
         StyleEntry("slab", "a simple projecting concrete balcony slab", ("modern", "apartment"), (3.0, 1.5, 0.2)),
-        StyleEntry("cantilever", "a slim cantilevered steel balcony", ("modern",), (3.0, 1.5, 0.15)),
-        StyleEntry("loggia", "a recessed loggia balcony with stone edges", ("classical", "mediterranean"), (3.0, 1.5, 0.25)),
+        StyleEntry("cantilever", "a slim cantilevered steel balcony", ("modern",), (3.0, 1.5, 0.15), default_material="steel"),
+        StyleEntry("loggia", "a recessed loggia balcony with stone edges", ("classical", "mediterranean"), (3.0, 1.5, 0.25), default_material="stone"),
     )),
     "railing": (("steel", "wrought_iron", "glass", "timber"), "steel", (
-        StyleEntry("bars", "a railing of vertical bars between posts", ("traditional", "residential"), (3.0, 0.05, 1.05)),
-        StyleEntry("glass", "a frameless glass balustrade", ("modern", "glass"), (3.0, 0.05, 1.05)),
+        StyleEntry("bars", "a railing of vertical bars between posts", ("traditional", "residential"), (3.0, 0.05, 1.05), default_material="wrought_iron"),
+        StyleEntry("glass", "a frameless glass balustrade", ("modern", "glass"), (3.0, 0.05, 1.05), default_material="glass"),
         StyleEntry("solid", "a solid parapet-like balustrade", ("modern", "classical"), (3.0, 0.15, 1.0)),
     )),
     "stair": (("concrete", "stone", "timber", "steel"), "stone", (
-        StyleEntry("straight", "a straight flight of entrance steps", ("residential",), (2.0, 1.5, 0.6)),
+        StyleEntry("straight", "a straight flight of entrance steps", ("residential",), (2.0, 1.5, 0.6), default_material="concrete"),
         StyleEntry("flared", "wide flared entrance steps of a grand building", ("classical", "civic"), (4.0, 2.0, 0.9)),
         StyleEntry("stepped_plinth", "steps running along a temple plinth", ("classical", "church"), (8.0, 1.5, 0.9)),
     )),
     "pillar": (("stone", "concrete", "marble", "timber"), "stone", (
         StyleEntry("doric", "a plain classical doric column", ("classical", "church"), (0.6, 0.6, 4.0)),
-        StyleEntry("ionic", "an ionic column with scroll capitals", ("classical", "civic"), (0.6, 0.6, 4.5)),
-        StyleEntry("square", "a square modern pillar", ("modern",), (0.4, 0.4, 3.0)),
+        StyleEntry("ionic", "an ionic column with scroll capitals", ("classical", "civic"), (0.6, 0.6, 4.5), default_material="marble"),
+        StyleEntry("square", "a square modern pillar", ("modern",), (0.4, 0.4, 3.0), default_material="concrete"),
     )),
     "chimney": (("brick_red", "stone", "metal", "stucco"), "brick_red", (
         StyleEntry("brick_stack", "a brick chimney stack with a cap", ("residential", "traditional"), (0.7, 0.7, 1.5)),
-        StyleEntry("metal_flue", "a slim metal flue pipe", ("modern", "industrial"), (0.4, 0.4, 1.5)),
-        StyleEntry("stone_stack", "a heavy stone chimney", ("rural", "traditional"), (0.9, 0.9, 1.5)),
+        StyleEntry("metal_flue", "a slim metal flue pipe", ("modern", "industrial"), (0.4, 0.4, 1.5), default_material="metal"),
+        StyleEntry("stone_stack", "a heavy stone chimney", ("rural", "traditional"), (0.9, 0.9, 1.5), default_material="stone"),
     )),
     "awning": (("canvas", "glass", "metal"), "canvas", (
         StyleEntry("fabric", "a sloped striped fabric awning over a shop front", ("shop", "traditional"), (3.0, 1.5, 0.6)),
-        StyleEntry("glass", "a glass canopy on steel brackets", ("modern", "office"), (3.0, 1.5, 0.3)),
-        StyleEntry("metal", "a flat metal canopy", ("industrial", "modern"), (3.0, 1.5, 0.3)),
+        StyleEntry("glass", "a glass canopy on steel brackets", ("modern", "office"), (3.0, 1.5, 0.3), default_material="glass"),
+        StyleEntry("metal", "a flat metal canopy", ("industrial", "modern"), (3.0, 1.5, 0.3), default_material="metal"),
     )),
     "pipe": (("zinc", "copper", "pvc", "steel"), "zinc", (
         StyleEntry("downpipe", "a round rainwater downpipe", ("residential",), (0.12, 0.12, 6.0)),
-        StyleEntry("duct", "a large industrial duct", ("industrial",), (0.4, 0.4, 6.0)),
-        StyleEntry("vent", "a slim vent pipe", ("modern",), (0.15, 0.15, 3.0)),
+        StyleEntry("duct", "a large industrial duct", ("industrial",), (0.4, 0.4, 6.0), default_material="steel"),
+        StyleEntry("vent", "a slim vent pipe", ("modern",), (0.15, 0.15, 3.0), default_material="pvc"),
     )),
     "accessory": (("metal", "timber", "plastic"), "metal", (
         StyleEntry("rooftop_unit", "a rooftop air-conditioning unit", ("modern", "office", "industrial"), (2.0, 1.5, 1.2)),
         StyleEntry("antenna", "a thin rooftop antenna mast", ("modern",), (0.3, 0.3, 2.0)),
-        StyleEntry("dormer", "a small dormer on a pitched roof", ("residential", "victorian"), (1.5, 1.5, 1.5)),
-        StyleEntry("sign", "a shop sign board", ("shop",), (2.0, 0.1, 0.6)),
+        StyleEntry("dormer", "a small dormer on a pitched roof", ("residential", "victorian"), (1.5, 1.5, 1.5), default_material="timber"),
+        StyleEntry("sign", "a shop sign board", ("shop",), (2.0, 0.1, 0.6), default_material="plastic"),
         StyleEntry("lamp", "a wall lamp", ("traditional",), (0.3, 0.3, 0.5)),
     )),
 }
@@ -191,7 +193,7 @@ def write_style_asset(folder: Path, category: str, materials: tuple[str, ...], d
         "description": entry.description,
         "sizeRatio": Gf.Vec3d(*entry.size_ratio),
         "materials": Vt.StringArray(list(materials)),
-        "defaultMaterial": default_material,
+        "defaultMaterial": entry.default_material or default_material,
         "stretch": dict(entry.subcomponents),
         "fixedMaterials": dict(entry.fixed_materials),
     })
