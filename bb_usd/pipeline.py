@@ -23,7 +23,7 @@ from bb_usd.layout import (
     DEFAULT_SLOTS, MAX_SLOTS, Box, BoxLayout, Generator, MetricLayout, RuleLayout, read_layout,
 )
 from bb_usd.pcg.build import build_geometry
-from bb_usd.planners import get_planner
+from bb_usd.planners import plan_layout
 from bb_usd.render import save_layout_png
 from bb_usd.rules import build_rule_layout, rescale_metric
 from bb_usd.usd.preview import write_preview
@@ -75,7 +75,7 @@ def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> 
     out_dir = Path(out_dir)
     _check_out_dir(out_dir)
     library = load_library()
-    styled = get_planner(options.planner).plan(layout.prompt, layout)
+    styled = plan_layout(options.planner, layout, library)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
     try:

@@ -191,3 +191,36 @@ def test_no_bake_builds_only_selected_and_default_variants(tmp_path):
     out = tmp_path / "lean"
     build(DATA, out, options=BuildOptions(bake_all=False, preview=False))
     assert 1 <= len(list((out / "geometry" / "Window_0005").iterdir())) <= 2
+
+
+def test_a_rule_layout_keeps_its_given_styles(house, tmp_path):
+    layout = json.loads((house / "layout.json").read_text())
+    for comp in layout["components"]:
+        if comp["category"] == "wall":
+            comp["style"] = {"family": "timber_frame", "material": "timber", "params": {},
+                             "source": "user", "rationale": "mine"}
+        elif comp["category"] == "roof":
+            comp["style"] = None
+    path = tmp_path / "styled.json"
+    path.write_text(json.dumps(layout))
+    out = tmp_path / "out"
+    build(path, out, options=BuildOptions(preview=False))
+    again = json.loads((out / "layout.json").read_text())
+    walls = [c for c in again["components"] if c["category"] == "wall"]
+    assert {(c["style"]["family"], c["style"]["source"]) for c in walls} == {("timber_frame", "user")}
+    roof = next(c for c in again["components"] if c["category"] == "roof")
+    assert roof["style"]["source"] == "keyword"
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("family", "gothic", "component Wall_0000: style.family: 'gothic' is not a wall style"),
+    ("material", "cheese", "component Wall_0000: style.material: 'cheese' is not a wall material"),
+])
+def test_a_given_style_outside_the_library_is_refused(house, tmp_path, field, value, message):
+    layout = json.loads((house / "layout.json").read_text())
+    layout["components"][0]["style"][field] = value
+    path = tmp_path / "styled.json"
+    path.write_text(json.dumps(layout))
+    with pytest.raises(InputError, match=message):
+        build(path, tmp_path / "out", options=BuildOptions(preview=False))
+    assert not (tmp_path / "out").exists()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
+from bb_usd.asset_library import AssetLibrary
 from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout
 
@@ -25,3 +26,36 @@ def get_planner(name: str) -> Planner:
 
         return KeywordPlanner()
     raise InputError(f"--planner: unknown planner {name!r} (available: keyword)")
+
+
+def check_styles(layout: RuleLayout, library: AssetLibrary) -> None:
+    """Every given style must name a library style of its category and one of its materials."""
+    for comp in layout.components:
+        if comp.style is None:
+            continue
+        style = library.styles(comp.category)
+        names = [s.name for s in style]
+        if comp.style.family not in names:
+            raise InputError(f"component {comp.id}: style.family: {comp.style.family!r} is not a "
+                             f"{comp.category} style (allowed: {', '.join(names)})")
+        allowed = library.materials(comp.category)
+        if comp.style.material not in allowed:
+            raise InputError(f"component {comp.id}: style.material: {comp.style.material!r} is not a "
+                             f"{comp.category} material (allowed: {', '.join(allowed)})")
+
+
+def plan_layout(planner_name: str, layout: RuleLayout, library: AssetLibrary) -> RuleLayout:
+    """Styles for every component: a style given in the layout is kept (after checking it
+    against the library); the planner fills in the rest."""
+    planner = get_planner(planner_name)
+    check_styles(layout, library)
+    if all(c.style is not None for c in layout.components):
+        return layout
+    planned = planner.plan(layout.prompt, layout)
+    given = {c.id: c for c in layout.components if c.style is not None}
+    components = [given.get(c.id, c) for c in planned.components]
+    for i, comp in enumerate(components):
+        if comp.id in given and not comp.subcomponents:
+            subcomponents = list(library.style(comp.category, comp.style.family).subcomponents)
+            components[i] = comp.model_copy(update={"subcomponents": subcomponents})
+    return planned.model_copy(update={"components": components})
