@@ -1,18 +1,16 @@
 """Every bad input of the data model reaches the user as one line, exit code 2, and no files."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-BB_USD = [sys.executable, "-m", "bb_usd.cli"]
 DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
 
 
-def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([*BB_USD, *args], capture_output=True, text=True, cwd=cwd)
+@pytest.fixture
+def run(bb_usd):
+    return bb_usd
 
 
 def _boxes() -> dict:
@@ -59,7 +57,7 @@ CASES = {
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_bad_layout_gets_one_line_exit_2_and_no_output(case, tmp_path):
+def test_bad_layout_gets_one_line_exit_2_and_no_output(case, tmp_path, run):
     text, message = CASES[case]
     path = tmp_path / "layout.json"
     path.write_text(text)
@@ -74,7 +72,7 @@ def test_bad_layout_gets_one_line_exit_2_and_no_output(case, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["layout.json"]
 
 
-def test_missing_layout_file(tmp_path):
+def test_missing_layout_file(tmp_path, run):
     result = run("build", str(tmp_path / "nope.json"), "--out", str(tmp_path / "out"))
     assert result.returncode == 2
     assert result.stderr.strip() == f"bb-usd: error: {tmp_path / 'nope.json'}: file not found"
@@ -86,20 +84,20 @@ def test_missing_layout_file(tmp_path):
     (["--height", "nan"], "--height: must be a positive number of metres, got nan"),
     (["--planner", "oracle"], "--planner: unknown planner 'oracle'"),
 ])
-def test_bad_flags_are_named(flags, message, tmp_path):
+def test_bad_flags_are_named(flags, message, tmp_path, run):
     result = run("build", str(DATA), "--out", str(tmp_path / "out"), *flags)
     assert result.returncode == 2
     assert result.stderr.strip().startswith(f"bb-usd: error: {message}")
     assert not (tmp_path / "out").exists()
 
 
-def test_empty_prompt_is_refused(tmp_path):
+def test_empty_prompt_is_refused(tmp_path, run):
     result = run("generate", "   ", "--out", str(tmp_path / "out"))
     assert result.returncode == 2
     assert result.stderr.strip() == "bb-usd: error: PROMPT: must not be empty"
 
 
-def test_schema_prints_valid_json():
+def test_schema_prints_valid_json(run):
     result = run("schema")
     assert result.returncode == 0
     schema = json.loads(result.stdout)

@@ -1,17 +1,16 @@
 """`bb-usd dataset build|stats|import` as a user runs them."""
 
 import json
-import subprocess
-import sys
 
-BB_USD = [sys.executable, "-m", "bb_usd.cli"]
+import pytest
 
 
-def run(*args):
-    return subprocess.run([*BB_USD, *args], capture_output=True, text=True)
+@pytest.fixture
+def run(bb_usd):
+    return bb_usd
 
 
-def test_build_then_stats(tmp_path):
+def test_build_then_stats(tmp_path, run):
     out = tmp_path / "blocks"
     result = run("dataset", "build", "--out", str(out), "--buildings", "20", "--seed", "3")
     assert result.returncode == 0, result.stderr
@@ -23,7 +22,7 @@ def test_build_then_stats(tmp_path):
     assert json.loads(stats.stdout)["buildings"] == 20
 
 
-def test_build_refuses_a_non_empty_folder(tmp_path):
+def test_build_refuses_a_non_empty_folder(tmp_path, run):
     (tmp_path / "keep.txt").write_text("x")
     result = run("dataset", "build", "--out", str(tmp_path), "--buildings", "20")
     assert result.returncode == 2
@@ -42,7 +41,7 @@ def _paper_style_folder(tmp_path):
     return src
 
 
-def test_import_reports_unknown_labels(tmp_path):
+def test_import_reports_unknown_labels(tmp_path, run):
     src = _paper_style_folder(tmp_path)
     result = run("dataset", "import", str(src), "--out", str(tmp_path / "imported"))
     assert result.returncode == 2
@@ -50,7 +49,7 @@ def test_import_reports_unknown_labels(tmp_path):
     assert not (tmp_path / "imported").exists()
 
 
-def test_import_with_skip_unknown_counts_what_it_dropped(tmp_path):
+def test_import_with_skip_unknown_counts_what_it_dropped(tmp_path, run):
     src = _paper_style_folder(tmp_path)
     out = tmp_path / "imported"
     result = run("dataset", "import", str(src), "--out", str(out), "--skip-unknown")

@@ -10,14 +10,12 @@ from pathlib import Path
 import pytest
 
 PROMPT = "a three-storey red brick townhouse with a gable roof and two balconies"
-BB_USD = [sys.executable, "-m", "bb_usd.cli"]
 
 
 @pytest.fixture(scope="module")
-def townhouse(tmp_path_factory) -> Path:
+def townhouse(tmp_path_factory, bb_usd) -> Path:
     out = tmp_path_factory.mktemp("e2e") / "out"
-    result = subprocess.run([*BB_USD, "generate", PROMPT, "--out", str(out), "--seed", "0"],
-                            capture_output=True, text=True)
+    result = bb_usd("generate", PROMPT, "--out", out, "--seed", "0")
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == str(out / "building.usda")
     return out
@@ -32,9 +30,8 @@ def test_generate_writes_the_file_set(townhouse):
     assert {p.parent.name for p in payloads} == {c["id"] for c in layout["components"]}
 
 
-def test_validate_reports_zero_errors(townhouse):
-    result = subprocess.run([*BB_USD, "validate", str(townhouse), "--max-combinations", "80"],
-                            capture_output=True, text=True)
+def test_validate_reports_zero_errors(townhouse, bb_usd):
+    result = bb_usd("validate", townhouse, "--max-combinations", "80")
     assert result.returncode == 0, result.stdout + result.stderr
     assert ": 0 errors, 0 warnings" in result.stdout.splitlines()[-1]
 
@@ -52,10 +49,9 @@ def test_the_prompt_is_honoured(townhouse):
     assert 8 <= len(layout["components"]) <= 64
 
 
-def test_same_seed_same_files(townhouse, tmp_path):
+def test_same_seed_same_files(townhouse, tmp_path, bb_usd):
     again = tmp_path / "out"   # same folder name: it is the asset name in assetInfo
-    subprocess.run([*BB_USD, "generate", PROMPT, "--out", str(again), "--seed", "0"], check=True,
-                   capture_output=True)
+    bb_usd("generate", PROMPT, "--out", again, "--seed", "0", check=True)
     for name in ("layout.json", "layout.usda", "styles.usda", "building.usda", "geometry/Wall_0000/plain.usdc"):
         assert (again / name).read_bytes() == (townhouse / name).read_bytes(), name
 
@@ -91,7 +87,7 @@ PLAIN_USD_CHECK = textwrap.dedent("""
 
 def test_plain_usd_core_sees_the_hierarchy_and_attachments(townhouse):
     result = subprocess.run([sys.executable, "-c", PLAIN_USD_CHECK, str(townhouse / "building.usda")],
-                            capture_output=True, text=True)
+                            capture_output=True, text=True, cwd=townhouse)
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert report["bad"] == []

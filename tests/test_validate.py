@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import shutil
-import subprocess
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +23,6 @@ from bb_usd.usd import validate as V
 from bb_usd.usd.validate import validate_building
 
 DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
-BB_USD = [sys.executable, "-m", "bb_usd.cli"]
 
 
 @pytest.fixture(scope="module")
@@ -426,11 +423,10 @@ def test_missing_folder_or_root_layer_is_an_input_error(tmp_path):
         validate_building(tmp_path)
 
 
-def _cli(*args) -> subprocess.CompletedProcess:
-    return subprocess.run([*BB_USD, "validate", *map(str, args)], capture_output=True, text=True)
+def test_cli_exit_codes(house, facts, tmp_path, bb_usd):
+    def _cli(*args):
+        return bb_usd("validate", *args)
 
-
-def test_cli_exit_codes(house, facts, tmp_path):
     good = _cli(house, "--max-combinations", "2")
     assert good.returncode == 0, good.stdout + good.stderr
     assert good.stdout.strip().splitlines()[-1].startswith("validated 2 variant combinations")

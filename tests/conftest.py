@@ -1,0 +1,25 @@
+"""Shared fixtures.
+
+`bb_usd` runs the installed console script, as a user does, from an empty folder: run from the
+repository root, `python -m bb_usd.cli` would import the source tree's bb_usd/ instead of the
+installed package (which alone has model/, schemas_usd/ and asset_prims/ inside it).
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BB_USD_SCRIPT = Path(sys.executable).parent / "bb-usd"
+
+
+@pytest.fixture(scope="session")
+def bb_usd(tmp_path_factory):
+    cwd = tmp_path_factory.mktemp("cwd")
+
+    def run(*args, check: bool = False) -> subprocess.CompletedProcess:
+        return subprocess.run([str(BB_USD_SCRIPT), *map(str, args)], capture_output=True, text=True,
+                              cwd=cwd, check=check)
+
+    return run
