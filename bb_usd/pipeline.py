@@ -4,7 +4,8 @@
 
 `generate` starts from a prompt, `build` from a user's layout file. Both write the output
 folder atomically: everything goes into a temporary sibling folder, which replaces `out_dir`
-only once complete, so a failure never leaves a half-written building behind.
+only once complete, so a failure never leaves a half-written building behind. Writing over an
+earlier building keeps its edits.usda: user edits are never thrown away.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from bb_usd.planners import plan_layout
 from bb_usd.render import save_layout_png
 from bb_usd.rules import build_rule_layout, rescale_metric
 from bb_usd.usd.preview import write_preview
-from bb_usd.usd.stage import ROOT_FILE, write_stage
+from bb_usd.usd.stage import EDITS_FILE, ROOT_FILE, write_stage
 
 LAYOUT_SOURCES = ("procedural",)
 
@@ -79,6 +80,8 @@ def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> 
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
     try:
+        if (out_dir / EDITS_FILE).is_file():           # a user's edits survive a regeneration
+            shutil.copy2(out_dir / EDITS_FILE, tmp / EDITS_FILE)
         geometry = build_geometry(tmp, styled, library, bake_all=options.bake_all, progress=options.progress)
         write_stage(tmp, styled, library, geometry, name=out_dir.name or "building")
         (tmp / "layout.json").write_text(styled.to_json(), encoding="utf-8")

@@ -224,3 +224,19 @@ def test_a_given_style_outside_the_library_is_refused(house, tmp_path, field, va
     with pytest.raises(InputError, match=message):
         build(path, tmp_path / "out", options=BuildOptions(preview=False))
     assert not (tmp_path / "out").exists()
+
+
+def test_rebuilding_keeps_the_users_edits(tmp_path):
+    out = tmp_path / "kept"
+    build(DATA, out, options=BuildOptions(preview=False))
+    edits = Sdf.Layer.FindOrOpen(str(out / "edits.usda"))
+    spec = Sdf.CreatePrimInLayer(edits, "/Building/Wall_0000")
+    spec.specifier = Sdf.SpecifierOver
+    spec.variantSelections["style"] = "rusticated"
+    edits.Save()
+    before = (out / "edits.usda").read_bytes()
+    build(DATA, out, options=BuildOptions(preview=False))
+    assert (out / "edits.usda").read_bytes() == before
+    stage = Usd.Stage.Open(str(out / "building.usda"))
+    wall = stage.GetPrimAtPath("/Building/Wall_0000")
+    assert wall.GetVariantSets().GetVariantSelection("style") == "rusticated"

@@ -32,7 +32,8 @@ LOOKS = "Looks"
 STYLE_SET = "style"
 MATERIAL_SET = "material"
 SEMANTIC_TAXONOMY = "category"
-LAYER_FILES = ("edits.usda", "styles.usda", "layout.usda")   # strongest first
+EDITS_FILE = "edits.usda"
+LAYER_FILES = (EDITS_FILE, "styles.usda", "layout.usda")   # strongest first
 ROOT_FILE = "building.usda"
 ASSET_VERSION = "1"
 
@@ -215,5 +216,5 @@ def write_stage(out_dir: Path, layout: RuleLayout, library: AssetLibrary,
     """Write all four layers into `out_dir` and return the root layer's path."""
     write_layout_layer(out_dir / "layout.usda", layout, library, geometry, name)
     write_styles_layer(out_dir / "styles.usda", layout)
-    ensure_edits_layer(out_dir / "edits.usda")
+    ensure_edits_layer(out_dir / EDITS_FILE)
     return write_root_layer(out_dir / ROOT_FILE)
