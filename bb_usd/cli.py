@@ -104,6 +104,25 @@ def _cmd_bench_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from bb_usd.model.train import load_config, train
+
+    config = load_config(args.config, data=args.data, out=args.out, steps=args.steps)
+    print(train(config, progress=sys.stderr.isatty()))
+    return 0
+
+
+def _cmd_sample(args: argparse.Namespace) -> int:
+    from bb_usd.model.sampling_io import write_samples
+
+    prompts = [args.prompt] if args.prompt else None
+    count = write_samples(args.out, prompts=prompts, prompts_file=args.prompts, n=args.n, seed=args.seed,
+                          checkpoint=args.checkpoint, sampler=args.sampler, steps=args.steps,
+                          guidance=args.guidance, storeys=args.storeys, height_m=args.height)
+    print(f"wrote {count} layouts to {args.out}")
+    return 0
+
+
 def _positive_int(text: str) -> int:
     value = int(text)
     if value <= 0:
@@ -118,6 +137,12 @@ def _add_build_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--height", type=float, help="override the building height in metres")
     p.add_argument("--slots", type=int, default=64, help="box slots N (default 64, at most 128)")
     p.add_argument("--no-bake", action="store_true", help="build only the selected and default style variants")
+
+
+def _add_sampler_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim")
+    p.add_argument("--steps", type=int, default=50, help="DDIM steps (DDPM always takes 1000)")
+    p.add_argument("--guidance", type=float, default=2.0, help="classifier-free guidance scale")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -151,6 +176,25 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("schema", help="print the JSON Schema of RuleLayout (or of the box layout)")
     p.add_argument("--kind", choices=("rule", "boxes"), default="rule")
     p.set_defaults(run=_cmd_schema)
+
+    p = sub.add_parser("train", help="train a layout model (resumes from its run folder)")
+    p.add_argument("--config", type=Path, required=True, help="TOML config, e.g. model/configs/transformer.toml")
+    p.add_argument("--data", type=Path, help="override the config's dataset folder")
+    p.add_argument("--out", type=Path, help="override the config's run folder")
+    p.add_argument("--steps", type=_positive_int, help="override the config's step count")
+    p.set_defaults(run=_cmd_train)
+
+    p = sub.add_parser("sample", help="sample box layouts (metres) from a trained model into JSONL")
+    p.add_argument("prompt", nargs="?")
+    p.add_argument("--prompts", type=Path, help="a file with one prompt per line")
+    p.add_argument("--n", type=_positive_int, default=1, help="layouts per prompt")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--checkpoint", type=Path, help="default: the shipped model")
+    _add_sampler_flags(p)
+    p.add_argument("--storeys", type=int)
+    p.add_argument("--height", type=float)
+    p.set_defaults(run=_cmd_sample)
 
     dataset = sub.add_parser("dataset", help="the Blocks dataset").add_subparsers(dest="action", required=True, metavar="ACTION")
     p = dataset.add_parser("build", help="generate the procedural Blocks dataset")

@@ -1,0 +1,91 @@
+"""Sampling layouts from a trained model: batched across prompts, reproducible from a seed.
+
+The decoded layouts are in the unit cube (`BoxLayout` with scale 1); `bb_usd.rules.recover_metres`
+turns them into metres by the metric-scale rule.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import torch
+
+from bb_usd.errors import InputError
+from bb_usd.layout import BoxLayout
+from bb_usd.model.checkpoint import LoadedModel
+from bb_usd.model.diffusion import Condition, Inpaint
+from bb_usd.model.text import text_encoder
+
+Sampler = Literal["ddpm", "ddim"]
+
+
+@dataclass(frozen=True)
+class SamplerSettings:
+    sampler: Sampler = "ddim"
+    steps: int = 50
+    guidance: float = 2.0
+    temperature: float = 1.0       # ATISS only
+
+    def check(self) -> None:
+        if self.sampler not in ("ddpm", "ddim"):
+            raise InputError(f"--sampler: must be ddpm or ddim, got {self.sampler!r}")
+        if not 1 <= self.steps <= 1000:
+            raise InputError(f"--steps: must be between 1 and 1000, got {self.steps}")
+        if not (np.isfinite(self.guidance) and 0 <= self.guidance <= 20):
+            raise InputError(f"--guidance: must be between 0 and 20, got {self.guidance}")
+
+
+def _condition(prompts: list[str]) -> Condition:
+    return text_encoder().encode(prompts)
+
+
+def _run(model: LoadedModel, cond: Condition, settings: SamplerSettings, generator: torch.Generator,
+         inpaint: Inpaint | None = None) -> torch.Tensor:
+    shape = (cond.tokens.shape[0], model.n_slots, 20)
+    if model.diffusion is None:
+        if inpaint is not None:
+            raise InputError("inpainting needs a diffusion model, not the autoregressive baseline")
+        return model.network.sample(cond, model.n_slots, generator=generator, temperature=settings.temperature)
+    if settings.sampler == "ddpm":
+        return model.diffusion.sample_ddpm(model.network, shape, cond, guidance=settings.guidance,
+                                           inpaint=inpaint, generator=generator)
+    return model.diffusion.sample_ddim(model.network, shape, cond, steps=settings.steps, guidance=settings.guidance,
+                                       inpaint=inpaint, generator=generator)
+
+
+def decode(slots: torch.Tensor) -> list[BoxLayout]:
+    return [BoxLayout.from_array(row.float().numpy(), scale_m=1.0, origin_m=(0.5, 0.5, 0.5)) for row in slots]
+
+
+def sample_layouts(model: LoadedModel, prompts: list[str], *, n_per_prompt: int = 1, seed: int = 0,
+                   settings: SamplerSettings = SamplerSettings(), batch_size: int = 64) -> list[list[BoxLayout]]:
+    """`n_per_prompt` layouts for every prompt, batched across prompts."""
+    settings.check()
+    generator = torch.Generator().manual_seed(seed)
+    flat = [p for p in prompts for _ in range(n_per_prompt)]
+    layouts: list[BoxLayout] = []
+    for start in range(0, len(flat), batch_size):
+        chunk = flat[start:start + batch_size]
+        layouts.extend(decode(_run(model, _condition(chunk), settings, generator)))
+    return [layouts[i * n_per_prompt:(i + 1) * n_per_prompt] for i in range(len(prompts))]
+
+
+def regenerate(model: LoadedModel, layout: BoxLayout, keep: list[int], prompt: str, *, seed: int = 0,
+               settings: SamplerSettings = SamplerSettings()) -> BoxLayout:
+    """Inpainting: hold the boxes at indices `keep` fixed and regenerate everything else, in the
+    layout's own normalised frame (the edit "regenerate the roof")."""
+    settings.check()
+    if len(layout.boxes) > model.n_slots:
+        raise InputError(f"layout: {len(layout.boxes)} boxes do not fit in {model.n_slots} slots")
+    known = torch.zeros(1, model.n_slots, dtype=torch.bool)
+    for index in keep:
+        if not 0 <= index < len(layout.boxes):
+            raise InputError(f"keep: box index {index} is out of range 0..{len(layout.boxes) - 1}")
+        known[0, index] = True
+    x0 = torch.from_numpy(layout.to_array(model.n_slots, padding="zero"))[None]
+    generator = torch.Generator().manual_seed(seed)
+    slots = _run(model, _condition([prompt]), settings, generator, Inpaint(x0=x0, known=known))
+    decoded = decode(slots)[0]
+    return BoxLayout(boxes=decoded.boxes, scale_m=layout.scale_m, origin_m=layout.origin_m)

@@ -1,0 +1,239 @@
+"""Training: one loop for the Transformer, the DiffuScene-style and the ATISS-style models.
+
+`bb-usd train --config CONFIG.toml` runs `train(load_config(path))`. The run folder holds
+train.jsonl (one line per log interval), last.pt (everything needed to resume: weights, EMA,
+optimizer, data and torch RNG states, elapsed wall time) and, at the end, model.pt (the EMA
+weights as a shippable checkpoint). Re-running the same command resumes from last.pt.
+
+Scale-out: under `torchrun --nproc-per-node K`, each process trains on its own batches and
+DistributedDataParallel averages gradients (gloo on CPU, NCCL on CUDA); rank 0 alone writes.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import time
+import tomllib
+from pathlib import Path
+from typing import Literal
+
+import torch
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from torch import distributed as dist
+from torch import nn
+from tqdm import tqdm
+
+from bb_usd.errors import InputError
+from bb_usd.layout import DEFAULT_SLOTS, MAX_SLOTS
+from bb_usd.model.checkpoint import FAMILIES, build_network, save_checkpoint
+from bb_usd.model.data import LayoutBatches, prepare
+from bb_usd.model.diffusion import Condition, GaussianDiffusion
+from bb_usd.model.text import ENCODER_ID, TEXT_DIM, cached_token_embeddings
+
+STATE_FORMAT = "bb-usd-train-state/1"
+
+
+class TrainConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    data: Path
+    out: Path
+    family: Literal["transformer", "diffuscene", "atiss"] = "transformer"
+    network: dict = Field(default_factory=dict)          # constructor kwargs of the family
+    prediction: Literal["eps", "v"] = "eps"
+    padding: Literal["real", "zero"] = "real"
+    n_slots: int = Field(DEFAULT_SLOTS, ge=8, le=MAX_SLOTS)
+    steps: int = Field(6000, ge=1)
+    batch: int = Field(64, ge=1)
+    lr: float = Field(3e-4, gt=0)
+    warmup: int = Field(200, ge=0)
+    ema: float = Field(0.999, ge=0, lt=1)
+    bf16: bool = True
+    cond_drop: float = Field(0.1, ge=0, le=1)
+    box_weight: float = 1.0
+    class_weight: float = 1.0
+    iou_weight: float = 0.1
+    seed: int = 0
+    log_every: int = Field(25, ge=1)
+    checkpoint_every: int = Field(250, ge=1)
+    threads: int | None = None
+
+
+def load_config(path: Path, **overrides) -> TrainConfig:
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{path}: config not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: malformed TOML: {exc}") from None
+    for key in ("data", "out"):                       # relative paths are relative to the config
+        if key in raw and not Path(raw[key]).is_absolute():
+            raw[key] = str((path.parent / raw[key]).resolve())
+    raw.update({k: str(v) if isinstance(v, Path) else v for k, v in overrides.items() if v is not None})
+    try:
+        return TrainConfig.model_validate(raw)
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        field = ".".join(str(p) for p in first["loc"])
+        raise InputError(f"{path}: {field}: {first['msg']}") from None
+
+
+class Objective(nn.Module):
+    """The family's training loss as a module, so DDP's forward hooks see every family alike."""
+
+    def __init__(self, config: TrainConfig, network: nn.Module, diffusion: GaussianDiffusion | None):
+        super().__init__()
+        self.config = config
+        self.network = network
+        self.diffusion = diffusion
+
+    def forward(self, x0: torch.Tensor, tokens: torch.Tensor, mask: torch.Tensor) -> dict[str, torch.Tensor]:
+        cond = Condition(tokens=tokens, mask=mask)
+        if self.diffusion is None:
+            return self.network.loss(x0, cond)
+        c = self.config
+        return self.diffusion.loss(self.network, x0, cond, box_weight=c.box_weight, class_weight=c.class_weight,
+                                   iou_weight=c.iou_weight, cond_drop=c.cond_drop)
+
+
+def learning_rate(config: TrainConfig, step: int) -> float:
+    """Linear warm-up, then cosine decay to a tenth."""
+    if step < config.warmup:
+        return config.lr * (step + 1) / config.warmup
+    progress = (step - config.warmup) / max(1, config.steps - config.warmup)
+    return config.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
+
+
+def _distributed() -> tuple[int, int]:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    return (dist.get_rank(), world) if world > 1 else (0, 1)
+
+
+def model_kwargs(config: TrainConfig) -> dict:
+    kwargs = dict(config.network)
+    kwargs.setdefault("text_dim", TEXT_DIM)
+    if config.family == "diffuscene":
+        kwargs.setdefault("n_slots", config.n_slots)
+    return kwargs
+
+
+def diffusion_kwargs(config: TrainConfig) -> dict | None:
+    return None if config.family == "atiss" else {"steps": 1000, "prediction": config.prediction}
+
+
+def _resumable(config: dict | None) -> dict | None:
+    """What must match to resume: everything but the step budget (a run may be extended)."""
+    return None if config is None else {k: v for k, v in config.items() if k != "steps"}
+
+
+def train(config: TrainConfig, progress: bool = True) -> Path:
+    from bb_usd.dataset.build import load_split
+
+    rank, world = _distributed()
+    if config.threads:
+        torch.set_num_threads(config.threads)
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    torch.manual_seed(config.seed + rank)
+    out = config.out
+    out.mkdir(parents=True, exist_ok=True)
+
+    records = load_split(config.data, "train")
+    buildings = prepare(records, config.n_slots)
+    cache = out / "text_tokens.pt"
+    if rank == 0:
+        tokens = cached_token_embeddings([t for b in buildings for t in b.texts], cache)
+    if world > 1:
+        dist.barrier()
+        if rank != 0:
+            tokens = cached_token_embeddings([t for b in buildings for t in b.texts], cache)
+    batches = LayoutBatches(buildings, tokens, n_slots=config.n_slots, padding=config.padding,
+                            seed=config.seed * 1000 + rank)
+
+    kwargs = model_kwargs(config)
+    network = build_network(config.family, kwargs).to(device)
+    ema = copy.deepcopy(network).eval().requires_grad_(False)
+    d_kwargs = diffusion_kwargs(config)
+    objective = Objective(config, network, GaussianDiffusion(**d_kwargs) if d_kwargs else None)
+    trained = (nn.parallel.DistributedDataParallel(objective, find_unused_parameters=True)
+               if world > 1 else objective)
+    optimizer = torch.optim.AdamW(network.parameters(), lr=config.lr, weight_decay=0.0)
+
+    state_path = out / "last.pt"
+    step, elapsed = 0, 0.0
+    if state_path.is_file():
+        state = torch.load(state_path, map_location=device, weights_only=False)
+        if state.get("format") != STATE_FORMAT or _resumable(state.get("config")) != _resumable(config.model_dump(mode="json")):
+            raise InputError(f"{state_path}: a run with another config is in this folder; use another `out`")
+        network.load_state_dict(state["network"])
+        ema.load_state_dict(state["ema"])
+        optimizer.load_state_dict(state["optimizer"])
+        batches.restore(state["batches"][rank] if rank < len(state["batches"]) else state["batches"][0])
+        torch.set_rng_state(state["torch_rng"])
+        step, elapsed = int(state["step"]), float(state["elapsed_s"])
+
+    def save_state() -> None:
+        gathered = [None] * world
+        if world > 1:
+            dist.all_gather_object(gathered, batches.state())
+        else:
+            gathered = [batches.state()]
+        if rank == 0:
+            tmp = state_path.with_name(".last.pt.tmp")
+            torch.save({"format": STATE_FORMAT, "config": config.model_dump(mode="json"),
+                        "network": network.state_dict(), "ema": ema.state_dict(),
+                        "optimizer": optimizer.state_dict(), "batches": gathered,
+                        "torch_rng": torch.get_rng_state(), "step": step, "elapsed_s": elapsed}, tmp)
+            os.replace(tmp, state_path)
+
+    log = (out / "train.jsonl").open("a") if rank == 0 else None
+    bar = tqdm(total=config.steps, initial=step, desc=f"train {config.family}", unit="step",
+               disable=not progress or rank != 0)
+    autocast = torch.autocast(device_type=device, dtype=torch.bfloat16, enabled=config.bf16)
+    window: dict[str, float] = {}
+    while step < config.steps:
+        started = time.perf_counter()
+        for group in optimizer.param_groups:
+            group["lr"] = learning_rate(config, step)
+        x0, cond = batches.next(config.batch)
+        with autocast:
+            losses = trained(x0.to(device), cond.tokens.to(device), cond.mask.to(device))
+        optimizer.zero_grad(set_to_none=True)
+        losses["total"].float().backward()
+        nn.utils.clip_grad_norm_(network.parameters(), 1.0)
+        optimizer.step()
+        with torch.no_grad():
+            for e, p in zip(ema.parameters(), network.parameters()):
+                e.lerp_(p, 1 - config.ema)
+        step += 1
+        elapsed += time.perf_counter() - started
+        for name, value in losses.items():
+            window[name] = window.get(name, 0.0) + float(value.detach())
+        bar.update(1)
+        if step % config.log_every == 0 and log is not None:
+            entry = {"step": step, "lr": learning_rate(config, step - 1), "elapsed_s": round(elapsed, 1),
+                     **{k: round(v / config.log_every, 5) for k, v in window.items()}}
+            log.write(json.dumps(entry) + "\n")
+            log.flush()
+            bar.set_postfix(loss=f"{entry['total']:.4f}")
+            window = {}
+        if step % config.checkpoint_every == 0 or step == config.steps:
+            save_state()
+    bar.close()
+    final = out / "model.pt"
+    if rank == 0:
+        meta = {"n_slots": config.n_slots, "padding": config.padding, "text_encoder": ENCODER_ID,
+                "steps": step, "wall_time_s": round(elapsed, 1), "world_size": world,
+                "device": device, "config": config.model_dump(mode="json")}
+        save_checkpoint(final, family=config.family, network=ema, model_kwargs=kwargs,
+                        diffusion_kwargs=d_kwargs, step=step, meta=meta)
+        log.close()
+    if world > 1:
+        dist.barrier()
+        dist.destroy_process_group()
+    return final

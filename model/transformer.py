@@ -1,0 +1,134 @@
+"""The layout denoiser: a Point·E-style Transformer over box slots, conditioned DiT-style.
+
+Input: noised slots x_t (B, N, 20) in network space ([-1, 1] for l and s, ±1 for classes), the
+diffusion step t (B,), and text token embeddings (B, L, text_dim) with their mask. Output: the
+prediction (B, N, 20), ε or v depending on the diffusion's parameterisation.
+
+Design choices, stated where they are made:
+- No positional encoding anywhere over slots, so the network is permutation-equivariant: a box
+  layout is a set. (Tested: permuting input slots permutes the output.)
+- Time enters through adaLN-Zero (DiT): each block's LayerNorms are modulated by scale/shift
+  and each residual branch is gated, all regressed from the time embedding by a linear layer
+  initialised to zero, so every block starts as the identity.
+- Text enters through cross-attention after self-attention in every block.
+- Spatial encoding (BuildingBlock): a one-hidden-layer MLP of the noised box corners l ± s/2,
+  computed in [0, 1] space and clamped there, added to the slot tokens.
+- The output projection is zero-initialised, so the untrained model predicts zero.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from bb_usd.layout import SLOT_DIM
+
+
+def timestep_embedding(t: torch.Tensor, dim: int, max_period: float = 10_000.0) -> torch.Tensor:
+    """Sinusoidal embedding of (possibly fractional) diffusion steps, (B,) -> (B, dim)."""
+    half = dim // 2
+    freqs = torch.exp(-math.log(max_period) * torch.arange(half, device=t.device, dtype=torch.float32) / half)
+    args = t.float()[:, None] * freqs[None]
+    return torch.cat([torch.cos(args), torch.sin(args)], dim=-1)
+
+
+def box_corners(x: torch.Tensor) -> torch.Tensor:
+    """Min and max corners of each slot's box in [0, 1] space: (B, N, 20) -> (B, N, 6)."""
+    centre = ((x[..., 0:3] + 1) / 2).clamp(0, 1)
+    size = ((x[..., 3:6] + 1) / 2).clamp(0, 1)
+    return torch.cat([(centre - size / 2).clamp(0, 1), (centre + size / 2).clamp(0, 1)], dim=-1)
+
+
+def modulate(x: torch.Tensor, shift: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
+    return x * (1 + scale[:, None]) + shift[:, None]
+
+
+class Block(nn.Module):
+    """Self-attention, cross-attention to text, MLP; each branch adaLN-modulated and gated."""
+
+    def __init__(self, width: int, heads: int, mlp_ratio: float = 4.0):
+        super().__init__()
+        self.norm1 = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
+        self.self_attn = nn.MultiheadAttention(width, heads, batch_first=True)
+        self.norm2 = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
+        self.cross_attn = nn.MultiheadAttention(width, heads, batch_first=True)
+        self.norm3 = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
+        hidden = int(width * mlp_ratio)
+        self.mlp = nn.Sequential(nn.Linear(width, hidden), nn.GELU(approximate="tanh"), nn.Linear(hidden, width))
+        # adaLN-Zero: 3 branches x (shift, scale, gate), regressed from the time embedding.
+        self.modulation = nn.Sequential(nn.SiLU(), nn.Linear(width, 9 * width))
+        nn.init.zeros_(self.modulation[1].weight)
+        nn.init.zeros_(self.modulation[1].bias)
+
+    def forward(self, x: torch.Tensor, c: torch.Tensor, text: torch.Tensor, text_pad: torch.Tensor) -> torch.Tensor:
+        (s1, sc1, g1, s2, sc2, g2, s3, sc3, g3) = self.modulation(c).chunk(9, dim=-1)
+        h = modulate(self.norm1(x), s1, sc1)
+        x = x + g1[:, None] * self.self_attn(h, h, h, need_weights=False)[0]
+        h = modulate(self.norm2(x), s2, sc2)
+        x = x + g2[:, None] * self.cross_attn(h, text, text, key_padding_mask=text_pad, need_weights=False)[0]
+        h = modulate(self.norm3(x), s3, sc3)
+        return x + g3[:, None] * self.mlp(h)
+
+
+class LayoutDenoiser(nn.Module):
+    """Permutation-equivariant Transformer denoiser for box layouts."""
+
+    def __init__(self, width: int = 256, depth: int = 8, heads: int = 8, text_dim: int = 384,
+                 spatial_encoding: bool = True, slot_dim: int = SLOT_DIM):
+        super().__init__()
+        self.slot_dim = slot_dim
+        self.input_proj = nn.Linear(slot_dim, width)
+        self.spatial = (nn.Sequential(nn.Linear(6, width), nn.GELU(approximate="tanh"), nn.Linear(width, width))
+                        if spatial_encoding else None)
+        self.time_embed = nn.Sequential(nn.Linear(width, width), nn.SiLU(), nn.Linear(width, width))
+        self.text_proj = nn.Linear(text_dim, width)
+        # Classifier-free guidance: a dropped condition is this one learned token instead of text.
+        self.null_text = nn.Parameter(torch.zeros(1, 1, text_dim))
+        self.blocks = nn.ModuleList([Block(width, heads) for _ in range(depth)])
+        self.final_norm = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
+        self.final_modulation = nn.Sequential(nn.SiLU(), nn.Linear(width, 2 * width))
+        self.output_proj = nn.Linear(width, slot_dim)
+        self._init_weights()
+
+    def _init_weights(self) -> None:
+        # Xavier for the token-wise linears (DiT), then zero the modulations and the output so the
+        # initial network is the identity on its residual stream and predicts zero.
+        for module in self.modules():
+            if isinstance(module, nn.Linear):
+                nn.init.xavier_uniform_(module.weight)
+                if module.bias is not None:
+                    nn.init.zeros_(module.bias)
+        for block in self.blocks:
+            nn.init.zeros_(block.modulation[1].weight)
+            nn.init.zeros_(block.modulation[1].bias)
+        nn.init.normal_(self.time_embed[0].weight, std=0.02)
+        nn.init.normal_(self.time_embed[2].weight, std=0.02)
+        for layer in (self.final_modulation[1], self.output_proj):
+            nn.init.zeros_(layer.weight)
+            nn.init.zeros_(layer.bias)
+
+    def forward(self, x_t: torch.Tensor, t: torch.Tensor, text: torch.Tensor,
+                text_mask: torch.Tensor, drop_text: torch.Tensor | None = None) -> torch.Tensor:
+        """x_t (B, N, 20); t (B,); text (B, L, text_dim); text_mask (B, L) True for real tokens;
+        drop_text (B,) bool: use the null condition for these rows (CFG training and sampling)."""
+        h = self.input_proj(x_t)
+        if self.spatial is not None:
+            h = h + self.spatial(box_corners(x_t))
+        width = h.shape[-1]
+        c = self.time_embed(timestep_embedding(t, width))
+        if drop_text is not None and bool(drop_text.any()):
+            null = self.null_text.expand(text.shape[0], text.shape[1], -1)
+            keep = ~drop_text[:, None, None]
+            text = torch.where(keep, text, null)
+            # A dropped row attends to exactly one null token.
+            first = torch.zeros_like(text_mask)
+            first[:, 0] = True
+            text_mask = torch.where(drop_text[:, None], first, text_mask)
+        tokens = self.text_proj(text)
+        text_pad = ~text_mask
+        for block in self.blocks:
+            h = block(h, c, tokens, text_pad)
+        shift, scale = self.final_modulation(c).chunk(2, dim=-1)
+        return self.output_proj(modulate(self.final_norm(h), shift, scale))
