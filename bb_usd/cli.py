@@ -34,8 +34,9 @@ def _cmd_build(args: argparse.Namespace) -> int:
 def _options(args: argparse.Namespace):
     from bb_usd.pipeline import BuildOptions
 
+    sampling = {k: getattr(args, k) for k in ("sampler", "steps", "guidance", "checkpoint") if hasattr(args, k)}
     return BuildOptions(planner=args.planner, bake_all=not args.no_bake, storeys=args.storeys,
-                        height_m=args.height, slots=args.slots, progress=sys.stderr.isatty())
+                        height_m=args.height, slots=args.slots, progress=sys.stderr.isatty(), **sampling)
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -100,7 +101,8 @@ def _cmd_bench_render(args: argparse.Namespace) -> int:
 def _cmd_bench_generate(args: argparse.Namespace) -> int:
     from bb_usd.bench import bench_generate
 
-    print(json.dumps(bench_generate(args.prompt, runs=args.repeats, seed=args.seed), indent=2))
+    print(json.dumps(bench_generate(args.prompt, runs=args.repeats, seed=args.seed,
+                                    layout_source=args.layout_source), indent=2))
     return 0
 
 
@@ -152,7 +154,10 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("generate", help="prompt -> layered USD building")
     p.add_argument("prompt")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--layout-source", default="procedural", help="where the box layout comes from (procedural)")
+    p.add_argument("--layout-source", default="model", choices=("model", "procedural"),
+                   help="the shipped diffusion model (default) or the procedural grammar")
+    p.add_argument("--checkpoint", type=Path, help="a layout model other than the shipped one")
+    _add_sampler_flags(p)
     _add_build_flags(p)
     p.set_defaults(run=_cmd_generate)
 
@@ -219,6 +224,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_bench_render)
     p = bench.add_parser("generate", help="end-to-end generate time (median of repeats, after one warm-up)")
     p.add_argument("--prompt", help="prompt to generate (default: the README's townhouse)")
+    p.add_argument("--layout-source", default="model", choices=("model", "procedural"))
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=_cmd_bench_generate)
@@ -235,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("bb-usd: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:            # e.g. `bb-usd ... | head`: the reader left, nothing to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except Exception as exc:  # a bug, not bad input: one line, the traceback only on request
         if os.environ.get("BB_DEBUG"):
             raise

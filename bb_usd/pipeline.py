@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from bb_usd.asset_library import load_library
-from bb_usd.errors import InputError
+from bb_usd.errors import BBError, InputError
 from bb_usd.layout import (
     DEFAULT_SLOTS, MAX_SLOTS, Box, BoxLayout, Generator, MetricLayout, RuleLayout, read_layout,
 )
@@ -30,7 +30,7 @@ from bb_usd.rules import build_rule_layout, rescale_metric
 from bb_usd.usd.preview import write_preview
 from bb_usd.usd.stage import EDITS_FILE, ROOT_FILE, write_stage
 
-LAYOUT_SOURCES = ("procedural",)
+LAYOUT_SOURCES = ("model", "procedural")
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,11 @@ class BuildOptions:
     slots: int = DEFAULT_SLOTS
     progress: bool = False
     preview: bool = True
+    # Model layout source only: sampler, steps, guidance, and a checkpoint other than the shipped one.
+    sampler: str = "ddim"
+    steps: int = 50
+    guidance: float = 2.0
+    checkpoint: Path | None = None
 
 
 def _check_options(options: BuildOptions) -> None:
@@ -121,7 +126,27 @@ def procedural_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayo
         options=options, storeys=building.spec.storeys, footprint=building.spec.footprint)
 
 
-def generate(prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = "procedural",
+def model_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
+    """A layout sampled by the diffusion model, put into metres by the metric-scale rule (a
+    storey count stated in the prompt counts as --storeys)."""
+    from bb_usd.model.checkpoint import load_checkpoint, shipped_checkpoint
+    from bb_usd.model.sample import SamplerSettings, sample_layouts
+    from bb_usd.prompt import parse_prompt
+    from bb_usd.rules import recover_metres
+
+    settings = SamplerSettings(sampler=options.sampler, steps=options.steps, guidance=options.guidance)
+    settings.check()
+    model = load_checkpoint(options.checkpoint or shipped_checkpoint())
+    unit = sample_layouts(model, [prompt], seed=seed, settings=settings)[0][0]
+    if not unit.boxes:
+        raise BBError(f"the model sampled an empty layout for this prompt with seed {seed}; try another --seed")
+    storeys = options.storeys or parse_prompt(prompt).storeys
+    boxes = recover_metres(unit, options.height_m, storeys)
+    generator = Generator(source="model", model=f"bb-usd-layout/{model.family}", checkpoint=model.sha256[:12])
+    return build_rule_layout(boxes, prompt=prompt, seed=seed, generator=generator, storeys=options.storeys)
+
+
+def generate(prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = "model",
              options: BuildOptions = BuildOptions()) -> Path:
     """Text prompt -> a layered USD building in `out_dir`. Returns the root layer's path."""
     _check_options(options)
@@ -130,7 +155,8 @@ def generate(prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = 
     if layout_source not in LAYOUT_SOURCES:
         raise InputError(f"--layout-source: unknown source {layout_source!r} (available: {', '.join(LAYOUT_SOURCES)})")
     _check_out_dir(Path(out_dir))
-    layout = procedural_layout(prompt, seed, options)
+    source = model_layout if layout_source == "model" else procedural_layout
+    layout = source(prompt, seed, options)
     return write_building(layout, Path(out_dir), options)
 
 

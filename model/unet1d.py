@@ -115,7 +115,7 @@ class DiffuSceneDenoiser(nn.Module):
     """1×1-conv 1D U-Net denoiser with a per-slot instance embedding (not permutation-equivariant)."""
 
     def __init__(self, n_slots: int = DEFAULT_SLOTS, width: int = 128,
-                 channel_mults: tuple[int, ...] = (1, 2, 2), heads: int = 4, dim_head: int = 32,
+                 channel_mults: tuple[int, ...] = (1, 1, 2), heads: int = 4, dim_head: int = 32,
                  groups: int = 8, text_dim: int = 384, text_width: int = 256, slot_dim: int = SLOT_DIM):
         super().__init__()
         if n_slots < 1:

@@ -1,5 +1,5 @@
-"""The issue's "done when", as a user runs it: `bb-usd generate`, then `bb-usd validate`, then a
-plain usd-core (without our plugin) opening the result."""
+"""The foundation's "done when", as a user runs it: `bb-usd generate` (procedural layout source),
+then `bb-usd validate`, then a plain usd-core (without our plugin) opening the result."""
 
 import json
 import subprocess
@@ -15,7 +15,7 @@ PROMPT = "a three-storey red brick townhouse with a gable roof and two balconies
 @pytest.fixture(scope="module")
 def townhouse(tmp_path_factory, bb_usd) -> Path:
     out = tmp_path_factory.mktemp("e2e") / "out"
-    result = bb_usd("generate", PROMPT, "--out", out, "--seed", "0")
+    result = bb_usd("generate", PROMPT, "--out", out, "--seed", "0", "--layout-source", "procedural")
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == str(out / "building.usda")
     return out
@@ -51,7 +51,7 @@ def test_the_prompt_is_honoured(townhouse):
 
 def test_same_seed_same_files(townhouse, tmp_path, bb_usd):
     again = tmp_path / "out"   # same folder name: it is the asset name in assetInfo
-    bb_usd("generate", PROMPT, "--out", again, "--seed", "0", check=True)
+    bb_usd("generate", PROMPT, "--out", again, "--seed", "0", "--layout-source", "procedural", check=True)
     for name in ("layout.json", "layout.usda", "styles.usda", "building.usda", "geometry/Wall_0000/plain.usdc"):
         assert (again / name).read_bytes() == (townhouse / name).read_bytes(), name
 

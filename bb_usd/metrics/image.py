@@ -36,6 +36,7 @@ from PIL import Image
 
 from bb_usd.errors import BBError, InputError
 from bb_usd.layout import Box, BoxLayout
+from bb_usd.metrics._threads import torch_threads
 from bb_usd.metrics.common import as_box_layout
 from bb_usd.render import BACKGROUND, render_layout
 
@@ -136,12 +137,18 @@ def efficientnet_image_features(images: Sequence[Image.Image], batch_size: int =
 
 
 def efficientnet_features(layouts: Sequence[BoxLayout | Sequence[Box]], size: int = IMAGE_SIZE,
-                          batch_size: int = 50) -> np.ndarray:
-    """Render layouts (the evaluation view) and featurise them: (n, 1280), rendered in batches."""
+                          batch_size: int = 50, threads: int | None = None) -> np.ndarray:
+    """Render layouts (the evaluation view) and featurise them: (n, 1280), rendered in batches.
+
+    `threads`: torch intra-op threads for the network (None: torch's setting). On a busy
+    machine 1 can be faster than all cores (measured 42 s vs 65 s per 600 on a loaded 2-core box).
+    """
+    layouts = list(layouts)
     out = []
-    for start in range(0, len(layouts), batch_size):
-        images = [render_for_eval(layout, size) for layout in layouts[start:start + batch_size]]
-        out.append(efficientnet_image_features(images, batch_size))
+    with torch_threads(threads):
+        for start in range(0, len(layouts), batch_size):
+            images = [render_for_eval(layout, size) for layout in layouts[start:start + batch_size]]
+            out.append(efficientnet_image_features(images, batch_size))
     return np.concatenate(out) if out else np.zeros((0, EFFICIENTNET_DIM))
 
 

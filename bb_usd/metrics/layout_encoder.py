@@ -45,6 +45,7 @@ from torch import nn
 
 from bb_usd.errors import InputError
 from bb_usd.layout import EMPTY_INDEX, SLOT_DIM, BoxLayout
+from bb_usd.metrics._threads import torch_threads
 from bb_usd.metrics.common import LayoutLike, as_box_layout
 from bb_usd.prompt import FOOTPRINTS, FUNCTIONS, ROOF_KINDS
 
@@ -58,6 +59,8 @@ CHIMNEY_BINS = 4          # 0, 1, 2, 3+
 TEMPERATURE = 0.2
 CENTRE_JITTER = 0.02      # network space ([-1, 1]), i.e. 0.01 of the building's largest extent
 SIZE_LOG_JITTER = 0.03
+DEFAULT_STEPS = 600
+FEATURE_THREADS = 1         # small ops: one intra-op thread (see train_layout_encoder)
 
 # head name -> number of classes
 HEADS: dict[str, int] = {
@@ -95,7 +98,7 @@ class _Block(nn.Module):
 class SetEncoder(nn.Module):
     """Slots (b, n, 20) + mask (b, n) -> feature (b, FEATURE_DIM); invariant to slot order."""
 
-    def __init__(self, width: int = 128, layers: int = 2, heads: int = 4, feature_dim: int = FEATURE_DIM):
+    def __init__(self, width: int = 64, layers: int = 2, heads: int = 4, feature_dim: int = FEATURE_DIM):
         super().__init__()
         self.embed = nn.Sequential(nn.Linear(INPUT_DIM, width), nn.GELU(), nn.Linear(width, width))
         self.blocks = nn.ModuleList([_Block(width, heads) for _ in range(layers)])
@@ -222,8 +225,9 @@ def _feature_batches(encoder: LayoutEncoder, layouts: Sequence[LayoutLike], batc
     layouts = list(layouts)
     for start in range(0, len(layouts), batch_size):
         slots, mask = layouts_to_slots(layouts[start:start + batch_size])
-        with torch.no_grad():
-            yield net(torch.from_numpy(slots), torch.from_numpy(mask))
+        with torch.no_grad(), torch_threads(FEATURE_THREADS):
+            feats = net(torch.from_numpy(slots), torch.from_numpy(mask))
+        yield feats
 
 
 def layout_features(encoder: LayoutEncoder, layouts: Sequence[LayoutLike], batch_size: int = 256) -> np.ndarray:
@@ -232,15 +236,27 @@ def layout_features(encoder: LayoutEncoder, layouts: Sequence[LayoutLike], batch
     return np.concatenate(chunks) if chunks else np.zeros((0, encoder.config["feature_dim"]))
 
 
-def train_layout_encoder(train_records: Sequence, out_path: str | Path, steps: int = 1500, seed: int = 0,
-                         *, batch_size: int = 128, lr: float = 1e-3, head_weight: float = 1.0,
-                         width: int = 128, layers: int = 2, heads: int = 4,
+def train_layout_encoder(train_records: Sequence, out_path: str | Path, steps: int = DEFAULT_STEPS,
+                         seed: int = 0, *, batch_size: int = 64, lr: float = 2e-3, head_weight: float = 1.0,
+                         width: int = 64, layers: int = 2, heads: int = 4, threads: int | None = 1,
                          progress: Callable[[int, float], None] | None = None) -> Path:
     """Train on the *training split's* records (BuildingRecord: .boxes in metres, .spec, .id)
     and write the checkpoint to out_path. Returns out_path.
 
-    CPU, deterministic for a seed (up to thread scheduling). About 1.5k steps in a few minutes.
+    CPU, deterministic for a seed (up to thread scheduling). The defaults (width 64, 2 blocks,
+    batch 64 buildings x 2 views, DEFAULT_STEPS steps) take a few minutes on 2 cores.
+
+    `threads` (default 1) is torch's intra-op thread count during training: the network's ops
+    are small, and on a shared 2-core machine one thread ran a step in 0.45 s where two took
+    3.5 s (threads waiting on each other). None keeps torch's setting.
     """
+    with torch_threads(threads):
+        return _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, width,
+                      layers, heads, progress)
+
+
+def _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, width, layers, heads,
+           progress) -> Path:
     records = list(train_records)
     if len(records) < 2:
         raise InputError(f"layout encoder: need at least 2 training layouts, got {len(records)}")
@@ -285,9 +301,10 @@ def train_layout_encoder(train_records: Sequence, out_path: str | Path, steps: i
         loss.backward()
         opt.step()
         sched.step()
-        last = {"loss": float(loss), "contrastive": float(loss_con), "heads": float(loss_head) / len(HEADS)}
+        last = {"loss": round(loss.item(), 4), "contrastive": round(loss_con.item(), 4),
+                "heads": round(loss_head.item() / len(HEADS), 4)}
         if progress is not None:
-            progress(step, float(loss))
+            progress(step, last["loss"])
 
     ids = sorted(str(getattr(r, "id", "")) for r in records)
     info = {

@@ -1,0 +1,59 @@
+"""Writes the model card (model/MODEL_CARD.md) from a checkpoint's own metadata.
+
+Everything the card states about training (data, config, steps, wall time, machine, command)
+comes from the checkpoint, so the card cannot drift from the weights it describes. Metrics come
+from eval.json when one exists beside it; a card without one says so.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from bb_usd.model.checkpoint import LoadedModel
+
+
+def _count_parameters(model: LoadedModel) -> int:
+    return sum(p.numel() for p in model.network.parameters())
+
+
+def model_card(model: LoadedModel, *, command: str, machine: str, eval_report: dict | None,
+               notes: str = "") -> str:
+    meta = model.meta
+    config = meta.get("config", {})
+    lines = [
+        "# bb-usd layout model",
+        "",
+        f"- **File:** `{model.path.name}` ({model.path.stat().st_size / 1e6:.1f} MB, sha256 `{model.sha256[:16]}…`)",
+        f"- **Family:** {model.family}: {_count_parameters(model) / 1e6:.2f} M parameters, "
+        f"network {json.dumps(config.get('network', {}))}",
+        f"- **Diffusion:** DDPM T = 1000, linear betas 1e-4..0.02, {config.get('prediction', 'eps')}-prediction; "
+        f"classifier-free guidance with condition dropout {config.get('cond_drop')}",
+        f"- **Slots:** {meta.get('n_slots')}, padding `{meta.get('padding')}` "
+        "(PadReal: padding slots copy real boxes' l and s, class empty)",
+        f"- **Text encoder:** {meta.get('text_encoder')}, token embeddings through cross-attention",
+        f"- **Data:** the procedural Blocks dataset, train split only (`{config.get('data')}`), "
+        "8-fold D4 augmentation",
+        f"- **Training:** {meta.get('steps')} steps at batch {config.get('batch')}, lr {config.get('lr')} "
+        f"(warm-up {config.get('warmup')}, cosine to 1/10), EMA {config.get('ema')}, "
+        f"bf16 autocast {config.get('bf16')}, IoU-loss weight {config.get('iou_weight')}, seed {config.get('seed')}",
+        f"- **Wall time:** {meta.get('wall_time_s', 0) / 60:.1f} min on {machine} "
+        f"({meta.get('world_size', 1)} process, device {meta.get('device')})",
+        f"- **Command:** `{command}`",
+        "",
+    ]
+    if eval_report is None:
+        lines += ["## Metrics", "", "No eval.json has been written for this checkpoint yet.", ""]
+    else:
+        lines += ["## Metrics", "", "From `eval.json` (protocol below).", "",
+                  "```json", json.dumps(eval_report, indent=2, sort_keys=True), "```", ""]
+    if notes:
+        lines += ["## Notes", "", notes.strip(), ""]
+    return "\n".join(lines)
+
+
+def write_card(model: LoadedModel, path: Path, **kwargs) -> Path:
+    eval_path = model.path.parent / "eval.json"
+    report = json.loads(eval_path.read_text()) if eval_path.is_file() else None
+    path.write_text(model_card(model, eval_report=report, **kwargs), encoding="utf-8")
+    return path
