@@ -197,7 +197,11 @@ class ATISSModel(nn.Module):
         done = torch.zeros(batch, dtype=torch.bool, device=device)
         placed = torch.zeros(batch, n_slots, dtype=torch.bool, device=device)
         for step in range(n_slots):
-            f = self.encode(out, placed, cond)
+            # Slots before `step` hold every placed box (a finished row's stay unplaced). At
+            # least one (masked) slot goes in: MultiheadAttention's inference fast path rejects
+            # a key padding mask over a length-1 sequence.
+            seen = max(step, 1)
+            f = self.encode(out[:, :seen], placed[:, :seen], cond)
             logits = self.class_head(f)
             if step == 0:
                 logits[:, END] = float("-inf")

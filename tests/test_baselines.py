@@ -14,7 +14,7 @@ TINY_UNET = dict(width=32, channel_mults=(1, 2), heads=2, dim_head=16, groups=4,
 TINY_ATISS = dict(width=64, depth=2, heads=4, bins=32, frequencies=4)
 
 
-@pytest.fixture
+@pytest.fixture(autouse=True)
 def one_thread():
     """Tiny networks are overhead-bound: one thread is faster, and immune to a busy machine."""
     threads = torch.get_num_threads()
@@ -109,12 +109,12 @@ def test_unet_dropped_text_uses_the_null_condition():
     assert not torch.allclose(net(x, t, a.tokens, a.mask), net(x, t, b.tokens, b.mask))
 
 
-def test_unet_overfits_one_batch(one_thread):
+def test_unet_overfits_one_batch():
     torch.manual_seed(0)
     net = DiffuSceneDenoiser(n_slots=8, **TINY_UNET)
     diffusion = GaussianDiffusion()
     x0, cond = _layouts([2, 3, 5, 4], 8), _cond(4)
-    opt = torch.optim.Adam(net.parameters(), lr=2e-3)
+    opt = torch.optim.Adam(net.parameters(), lr=5e-3)
 
     def fixed_loss() -> float:
         with torch.no_grad():
@@ -123,8 +123,9 @@ def test_unet_overfits_one_batch(one_thread):
                          generator=torch.Generator().manual_seed(123))["total"])
 
     before = fixed_loss()
-    for _ in range(150):
-        loss = diffusion.loss(net, x0, cond, iou_weight=0, cond_drop=0)["total"]
+    batch = Condition(cond.tokens.repeat(4, 1, 1), cond.mask.repeat(4, 1))
+    for _ in range(100):
+        loss = diffusion.loss(net, x0.repeat(4, 1, 1), batch, iou_weight=0, cond_drop=0)["total"]
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -184,7 +185,7 @@ def test_atiss_loss_parts_and_edge_cases():
     only_end["total"].backward()
 
 
-def test_atiss_overfits_one_batch(one_thread):
+def test_atiss_overfits_one_batch():
     torch.manual_seed(0)
     net = ATISSModel(**TINY_ATISS)
     x0, cond = _layouts([2, 3, 5, 4], 8), _cond(4)
@@ -203,7 +204,7 @@ def test_atiss_overfits_one_batch(one_thread):
         loss.backward()
         opt.step()
     after = fixed_loss()
-    assert after < before / 3
+    assert after < before / 5
 
 
 def test_atiss_sample_is_valid_and_respects_n_slots():

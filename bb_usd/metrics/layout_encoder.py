@@ -6,8 +6,9 @@ l -/+ s/2 (6 more numbers, so the network sees extents directly). Padding slots 
 out; n is the largest box count in the batch, so no layout is ever truncated. A layout with no
 boxes is encoded as its single `empty` padding slot, so it still gets a (distinct) feature.
 
-**Network.** A per-slot MLP, two pre-norm self-attention blocks with a key-padding mask and no
-positional encoding, then masked mean- and max-pooling and a linear map to FEATURE_DIM = 128.
+**Network.** A per-slot MLP, two pre-norm self-attention blocks (width 64, 4 heads) with a
+key-padding mask and no positional encoding, then masked mean- and max-pooling plus the log box
+count, and a linear map to FEATURE_DIM = 128.
 Nothing depends on slot order, so the feature is exactly invariant to permuting the boxes
 (a test checks it).
 
@@ -24,9 +25,10 @@ sorted ids it was trained on, so `check_disjoint` can prove a reference set was 
   without a spec (imported layouts) only take part in the contrastive loss.
 
 The feature used for FD / KID is the pooled 128-d vector *before* the contrastive projection
-head, as usual for SimCLR features.
+head, as usual for SimCLR features, standardised per dimension with the mean and std of the
+training split's features (stored in the checkpoint), so FD / KID values have a stable scale.
 
-The checkpoint is a torch file of plain tensors and JSON-like metadata (about 1.2 MB in fp32).
+The checkpoint is a torch file of plain tensors and JSON-like metadata (about 0.5 MB in fp32 at the default width 64).
 """
 
 from __future__ import annotations
@@ -103,9 +105,13 @@ class SetEncoder(nn.Module):
         self.embed = nn.Sequential(nn.Linear(INPUT_DIM, width), nn.GELU(), nn.Linear(width, width))
         self.blocks = nn.ModuleList([_Block(width, heads) for _ in range(layers)])
         self.norm = nn.LayerNorm(width)
-        self.feature = nn.Linear(2 * width, feature_dim)
+        self.feature = nn.Linear(2 * width + 1, feature_dim)
         self.projection = nn.Sequential(nn.GELU(), nn.Linear(feature_dim, feature_dim))
         self.heads = nn.ModuleDict({name: nn.Linear(feature_dim, k) for name, k in HEADS.items()})
+        # Per-dimension mean and std of the training split's features, set after training:
+        # `layout_features` returns standardised features, so FD / KID have a stable scale.
+        self.register_buffer("feature_mean", torch.zeros(feature_dim))
+        self.register_buffer("feature_std", torch.ones(feature_dim))
 
     def forward(self, slots: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         corners = torch.cat([slots[..., 0:3] - slots[..., 3:6] / 2, slots[..., 0:3] + slots[..., 3:6] / 2], -1)
@@ -117,7 +123,9 @@ class SetEncoder(nn.Module):
         mean = (x * m).sum(1) / m.sum(1).clamp_min(1.0)
         big = torch.finfo(x.dtype).max
         peak = x.masked_fill(~mask[..., None], -big).amax(1)
-        return self.feature(torch.cat([mean, peak], -1))
+        # Mean and max pooling alone cannot count; the box count goes in explicitly.
+        count = torch.log1p(m.sum(1)) / math.log1p(64.0)
+        return self.feature(torch.cat([mean, peak, count], -1))
 
 
 # --- Slots ---------------------------------------------------------------------------------------
@@ -231,8 +239,11 @@ def _feature_batches(encoder: LayoutEncoder, layouts: Sequence[LayoutLike], batc
 
 
 def layout_features(encoder: LayoutEncoder, layouts: Sequence[LayoutLike], batch_size: int = 256) -> np.ndarray:
-    """(n, FEATURE_DIM) float64 features; layouts are BoxLayouts or boxes in metres."""
-    chunks = [f.double().numpy() for f in _feature_batches(encoder, layouts, batch_size)]
+    """(n, FEATURE_DIM) float64 features, standardised per dimension with the training split's
+    feature mean and std; layouts are BoxLayouts or boxes in metres."""
+    net = encoder.network
+    chunks = [((f - net.feature_mean) / net.feature_std).double().numpy()
+              for f in _feature_batches(encoder, layouts, batch_size)]
     return np.concatenate(chunks) if chunks else np.zeros((0, encoder.config["feature_dim"]))
 
 
@@ -314,6 +325,11 @@ def _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, wi
         "wall_s": round(time.perf_counter() - start_time, 2), "final_losses": last,
         "objective": "NT-Xent between D4+jitter views + spec-label heads",
     }
+    net.eval()
+    with torch.no_grad():
+        raw = torch.cat([net(slots_all[i:i + 256], mask_all[i:i + 256]) for i in range(0, len(records), 256)])
+        net.feature_mean.copy_(raw.mean(0))
+        net.feature_std.copy_(raw.std(0).clamp_min(1e-6))
     state = {k: v.detach().clone().contiguous() for k, v in net.state_dict().items()}
     out_path.parent.mkdir(parents=True, exist_ok=True)
     tmp = out_path.with_name(out_path.name + ".partial")

@@ -70,13 +70,14 @@ def evaluate(named_sets: dict[str, Sequence[tuple[PromptAttributes | dict | None
              reference: Sequence[Sequence[Box]], layout_encoder: LayoutEncoder | None,
              protocol: dict, *, image: bool = True, inception_weights: str | None = None,
              kid_subsets: int = KID_SUBSETS, kid_subset_size: int = KID_SUBSET_SIZE,
-             encoder_faithfulness: bool = True,
+             encoder_faithfulness: bool = True, image_threads: int | None = None,
              progress: Callable[[str], None] | None = None) -> dict:
     """All metrics for every named set against `reference` (see the module docstring).
 
     protocol["seed"] (default 0) seeds the KID subsets; protocol["image_size"] (default 224)
     is the render size. `layout_encoder=None` skips layout-space FD/KID, `image=False` the
-    EfficientNet features (both are recorded in report["method"]).
+    EfficientNet features (both are recorded in report["method"]). `image_threads` sets torch's
+    intra-op threads for the image network (None: torch's setting; 1 is faster on a busy machine).
     """
     if not isinstance(protocol, dict):
         raise InputError("protocol: must be a dict")
@@ -96,7 +97,8 @@ def evaluate(named_sets: dict[str, Sequence[tuple[PromptAttributes | dict | None
 
     extractors: dict[str, Callable] = {}
     if image:
-        extractors[EFFICIENTNET_NAME] = lambda layouts: efficientnet_features(layouts, size=size)
+        extractors[EFFICIENTNET_NAME] = lambda layouts: efficientnet_features(layouts, size=size,
+                                                                              threads=image_threads)
     if inception_weights:
         extractors["inception"] = lambda layouts: inception_features(layouts, inception_weights)
 
