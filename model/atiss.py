@@ -23,6 +23,11 @@ object at a time: the next box is predicted from the text and the SET of boxes p
   building per step, all buildings in one batched forward.
 - Text: cross-attention to the projected text tokens; a learned null token stands in for dropped
   rows (condition dropout is optional, `cond_drop` in loss(); guidance is not used).
+
+Default size (width 256, depth 4, 8 heads, 128 bins): 4.9M parameters; a training step at batch
+64, N = 64, L = 24 encodes 65 tokens per building, 33 GFLOP forward (LayoutDenoiser(192, 6, 6):
+27.6). Sampling re-encodes the growing set once per box (no cache is possible: the set encoder
+is bidirectional), so a layout of n boxes costs n encoder passes.
 """
 
 from __future__ import annotations

@@ -23,6 +23,12 @@ GaussianDiffusion. Following DiffuScene (Tang et al., CVPR 2024, `Unet1D` in its
 - Norms are GroupNorm (statistics over a channel group and all slots, as in DiffuScene), convs
   are plain (no weight standardisation). The output convolution is zero-initialised, so the
   untrained model predicts zero.
+
+Default size (width 128, channel_mults (1, 2, 2), time embedding 4 × width): 7.3M parameters and
+27.5 GFLOP per forward at batch 64, N = 64, L = 24, the same FLOPs as LayoutDenoiser(width=192,
+depth=6, heads=6) (27.6 GFLOP, 5.8M parameters). The extra parameters are mostly the per-block
+time projections, which run once per sample, not per slot. Matching parameters instead:
+channel_mults (1, 1, 2) gives 5.7M parameters and 19.1 GFLOP.
 """
 
 from __future__ import annotations
@@ -115,7 +121,7 @@ class DiffuSceneDenoiser(nn.Module):
     """1×1-conv 1D U-Net denoiser with a per-slot instance embedding (not permutation-equivariant)."""
 
     def __init__(self, n_slots: int = DEFAULT_SLOTS, width: int = 128,
-                 channel_mults: tuple[int, ...] = (1, 1, 2), heads: int = 4, dim_head: int = 32,
+                 channel_mults: tuple[int, ...] = (1, 2, 2), heads: int = 4, dim_head: int = 32,
                  groups: int = 8, text_dim: int = 384, text_width: int = 256, slot_dim: int = SLOT_DIM):
         super().__init__()
         if n_slots < 1:

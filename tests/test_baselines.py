@@ -80,7 +80,7 @@ def test_unet_shapes_and_zero_init():
 
 def test_unet_default_size_is_comparable_to_the_transformer():
     params = sum(p.numel() for p in DiffuSceneDenoiser().parameters())
-    assert 4.5e6 < params < 7e6
+    assert 4.5e6 < params < 8e6
 
 
 def test_unet_is_not_permutation_equivariant_because_of_the_instance_embedding():

@@ -24,6 +24,16 @@ def test_fd_rank_deficient_covariance_itself_is_zero():
     assert frechet_distance(x, x) == pytest.approx(0.0, abs=1e-6)
 
 
+def test_fd_few_samples_path_matches_the_covariance_path():
+    from bb_usd.metrics.distances import gaussian_stats
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(30, 80)) * rng.uniform(0.2, 2.0, 80)
+    b = rng.normal(size=(45, 80)) + 0.3
+    via_cov = frechet_from_stats(*gaussian_stats(a), *gaussian_stats(b))
+    assert frechet_distance(a, b) == pytest.approx(via_cov, rel=1e-6)   # the d x d path adds sqrt(round-off)
+    assert frechet_distance(b, a) == pytest.approx(via_cov, rel=1e-6)
+
+
 def test_fd_closed_form_diagonal_gaussians():
     # N(mu_a, diag(sa^2)) vs N(mu_b, diag(sb^2)): FD = |mu_a - mu_b|^2 + sum (sa - sb)^2.
     mu_a, mu_b = np.array([0.0, 1.0, -2.0]), np.array([1.0, 1.0, 0.0])
@@ -81,6 +91,16 @@ def test_kid_is_seeded_and_subset_size_is_capped():
     full = mmd2_unbiased(x[:40], y)
     assert np.isfinite(a[0]) and a[0] > 0
     assert kernel_inception_distance(x[:40], y, subsets=3)[0] == pytest.approx(full)
+
+
+def test_kid_cached_kernels_match_per_subset_computation(monkeypatch):
+    from bb_usd.metrics import distances
+    rng = np.random.default_rng(8)
+    x, y = rng.normal(size=(60, 10)), rng.normal(size=(50, 10)) + 0.2
+    cached = kernel_inception_distance(x, y, subsets=7, subset_size=30, seed=2)
+    monkeypatch.setattr(distances, "_FULL_KERNEL_ENTRIES", 0)
+    direct = kernel_inception_distance(x, y, subsets=7, subset_size=30, seed=2)
+    assert cached == pytest.approx(direct, rel=1e-10)
 
 
 def test_bad_inputs_are_one_line_errors():

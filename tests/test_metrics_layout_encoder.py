@@ -6,7 +6,7 @@ import torch
 
 from bb_usd.dataset.build import assign_splits, blocks_record
 from bb_usd.errors import InputError
-from bb_usd.layout import Box, BoxLayout
+from bb_usd.layout import BoxLayout
 from bb_usd.metrics.distances import frechet_distance
 from bb_usd.metrics.layout_encoder import (SetEncoder, check_disjoint, d4_augment, layout_features,
                                            layouts_to_slots, load_layout_encoder, train_layout_encoder)

@@ -80,3 +80,14 @@ def test_bad_arguments(data):
         evaluate({}, reference[:1], encoder, {})
     with pytest.raises(InputError, match=r"x\[0\]: prompt attributes"):
         evaluate({"x": [("storeys three", reference[0])]}, reference, encoder, {}, image=False)
+
+
+def test_a_set_too_small_for_distances_still_reports_valid_json(data):
+    splits, encoder = data
+    reference = [[b.to_box() for b in r.boxes] for r in splits["test"][:5]]
+    report = evaluate({"one": pairs_of(splits["test"][:1]), "empty layout": [(None, [])] * 3},
+                      reference, encoder, {"seed": 0}, image=False, kid_subsets=2)
+    assert report["sets"]["one"]["layout_fd"] is None
+    assert report["sets"]["empty layout"]["structure"]["empty_layouts"] == 3
+    json.dumps(report, allow_nan=False)
+    assert "| one | 1 |" in markdown_table(report)

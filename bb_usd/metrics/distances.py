@@ -14,7 +14,9 @@ symmetric positive semi-definite R S_b R, so
     tr((S_a S_b)^(1/2)) = sum_i sqrt(lambda_i(R S_b R)),   lambda_i clipped to >= 0.
 
 This is exact for PSD covariances, including the rank-deficient ones that appear when there are
-fewer samples than feature dimensions, and it never produces an imaginary part.
+fewer samples than feature dimensions, and it never produces an imaginary part. With fewer
+samples than dimensions, `frechet_distance` computes the same quantity from the n x n product
+of the centred data matrices (see there), which is much cheaper than d x d eigen-decompositions.
 
 **KID** (Binkowski et al. 2018) is the unbiased estimate of the squared MMD under the cubic
 polynomial kernel k(x, y) = (x.y / d + 1)^3, averaged over `subsets` random subsets of
@@ -28,6 +30,9 @@ from __future__ import annotations
 import numpy as np
 
 from bb_usd.errors import InputError
+
+
+_FULL_KERNEL_ENTRIES = 16_000_000     # 4000 x 4000 float64 = 128 MB per kernel matrix
 
 
 def _as_features(feats: object, name: str) -> np.ndarray:
@@ -78,10 +83,34 @@ def frechet_from_stats(mu_a: np.ndarray, cov_a: np.ndarray, mu_b: np.ndarray, co
 
 
 def frechet_distance(feats_a: object, feats_b: object) -> float:
-    """The Fréchet distance between Gaussians fitted to two feature sets (n, d)."""
+    """The Fréchet distance between Gaussians fitted to two feature sets (n, d).
+
+    With at least d samples in each set it goes through the d x d covariances
+    (`frechet_from_stats`). With fewer (the usual case for 1280-d image features) it uses the
+    centred data matrices A (n_a x d), B (n_b x d) instead: S_a = A'A / (n_a - 1), and the
+    non-zero eigenvalues of S_a S_b are those of the symmetric PSD (M M') / ((n_a - 1)(n_b - 1))
+    with M = A B' (n_a x n_b), so tr((S_a S_b)^(1/2)) comes from `eigvalsh` of an n x n matrix.
+    Both give the same number (a test checks it); the second is far cheaper when n << d.
+    """
     a, b = _as_features(feats_a, "feats_a"), _as_features(feats_b, "feats_b")
     _check_pair(a, b)
-    return frechet_from_stats(*gaussian_stats(a), *gaussian_stats(b))
+    d = a.shape[1]
+    if min(len(a), len(b)) >= d:
+        return frechet_from_stats(*gaussian_stats(a), *gaussian_stats(b))
+    return _frechet_from_samples(a, b)
+
+
+def _frechet_from_samples(a: np.ndarray, b: np.ndarray) -> float:
+    mu_a, mu_b = a.mean(axis=0), b.mean(axis=0)
+    ca, cb = a - mu_a, b - mu_b
+    na, nb = len(a) - 1, len(b) - 1
+    m = ca @ cb.T
+    small = m @ m.T if m.shape[0] <= m.shape[1] else m.T @ m
+    w = np.linalg.eigvalsh((small + small.T) / 2)
+    trace_sqrt = float(np.sum(np.sqrt(np.clip(w, 0.0, None)))) / np.sqrt(na * nb)
+    diff = mu_a - mu_b
+    fd = float(diff @ diff + np.sum(ca * ca) / na + np.sum(cb * cb) / nb - 2.0 * trace_sqrt)
+    return max(fd, 0.0)
 
 
 def polynomial_kernel(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -104,7 +133,9 @@ def kernel_inception_distance(a: object, b: object, subsets: int = 100, subset_s
     """KID between two feature sets: (mean, std) of the unbiased MMD^2 over random subsets.
 
     The subset size is min(subset_size, len(a), len(b)); each subset draws that many rows of
-    each set without replacement, from numpy default_rng(seed).
+    each set without replacement, from numpy default_rng(seed). When both sets are no larger
+    than the subset size, every subset is the whole of both sets, so the std is 0: it measures
+    subset variation, not the sampling error of the sets.
     """
     x, y = _as_features(a, "a"), _as_features(b, "b")
     _check_pair(x, y)
@@ -113,8 +144,19 @@ def kernel_inception_distance(a: object, b: object, subsets: int = 100, subset_s
     m = min(subset_size, len(x), len(y))
     rng = np.random.default_rng(seed)
     values = np.empty(subsets)
+    # Small enough sets: the kernel matrices are computed once and each subset indexes them.
+    full = len(x) * len(y) <= _FULL_KERNEL_ENTRIES and len(x) ** 2 <= _FULL_KERNEL_ENTRIES \
+        and len(y) ** 2 <= _FULL_KERNEL_ENTRIES
+    if full:
+        kxx, kyy, kxy = polynomial_kernel(x, x), polynomial_kernel(y, y), polynomial_kernel(x, y)
+    off = m * (m - 1)
     for i in range(subsets):
-        xi = x[rng.choice(len(x), m, replace=False)]
-        yi = y[rng.choice(len(y), m, replace=False)]
-        values[i] = mmd2_unbiased(xi, yi)
+        ix = rng.choice(len(x), m, replace=False)
+        iy = rng.choice(len(y), m, replace=False)
+        if full:
+            sxx, syy = kxx[np.ix_(ix, ix)], kyy[np.ix_(iy, iy)]
+            values[i] = ((sxx.sum() - np.trace(sxx)) / off + (syy.sum() - np.trace(syy)) / off
+                         - 2.0 * kxy[np.ix_(ix, iy)].mean())
+        else:
+            values[i] = mmd2_unbiased(x[ix], y[iy])
     return float(values.mean()), float(values.std())

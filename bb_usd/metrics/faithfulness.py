@@ -22,9 +22,12 @@ them: `function_by_encoder`, `roof_kind_by_encoder`, `footprint_by_encoder`. Tho
 learned classifier's opinion, bounded by its accuracy on real data, so the report also gives
 the reference set's own numbers; wall material and region need style labels and are skipped.
 
-Every check's share is over the prompts that state that attribute; `overall` is the share of
-all (prompt, check) pairs satisfied and `all_satisfied` the share of prompts whose every check
-holds. The headline "storeys within +-1" target is `storeys`.
+Every check's share is over the prompts that state that attribute. `overall` is the share of
+all (prompt, check) pairs satisfied over the box-measured checks (PRIMARY_CHECKS: storeys +-1,
+roof present, balcony presence, chimney count, porch, stair; the `_exact` variants are extra),
+`overall_encoder` the same over the encoder-judged checks, and `all_satisfied` the share of
+prompts whose every box-measured check holds. The headline "storeys within +-1" target is
+`storeys`.
 """
 
 from __future__ import annotations
@@ -86,7 +89,7 @@ def check_layout(stated: PromptAttributes, layout: LayoutLike,
 def faithfulness(pairs: Sequence[tuple[PromptAttributes, LayoutLike]], encoder=None) -> dict:
     """Shares of satisfied checks over (stated attributes, layout) pairs.
 
-    Returns {"checks": {name: {"share", "prompts"}}, "overall", "overall_primary",
+    Returns {"checks": {name: {"share", "prompts"}}, "overall", "overall_encoder",
     "all_satisfied", "prompts", "prompts_with_checks"}; a check no prompt states is absent.
     """
     pairs = list(pairs)
@@ -96,30 +99,28 @@ def faithfulness(pairs: Sequence[tuple[PromptAttributes, LayoutLike]], encoder=N
         predicted = [{k: heads[k][i] for k in ("function", "roof", "footprint")} for i in range(len(pairs))]
     tallies: dict[str, list[int]] = {}
     all_ok, with_checks = 0, 0
-    primary = [0, 0]
     for (stated, layout), pred in zip(pairs, predicted):
         result = check_layout(stated, layout, pred)
         for name, ok in result.items():
             tallies.setdefault(name, [0, 0])
             tallies[name][0] += int(ok)
             tallies[name][1] += 1
-            if name in PRIMARY_CHECKS:
-                primary[0] += int(ok)
-                primary[1] += 1
-        scored = {k: v for k, v in result.items() if k not in ("storeys_exact", "balconies_exact")}
+        scored = {k: v for k, v in result.items() if k in PRIMARY_CHECKS}
         if scored:
             with_checks += 1
             all_ok += int(all(scored.values()))
     order = [c for c in BOX_CHECKS + ENCODER_CHECKS if c in tallies]
     checks = {name: {"share": tallies[name][0] / tallies[name][1], "prompts": tallies[name][1]}
               for name in order}
-    headline = [name for name in order if name not in ("storeys_exact", "balconies_exact")]
-    satisfied = sum(tallies[n][0] for n in headline)
-    total = sum(tallies[n][1] for n in headline)
+
+    def pooled(names: Sequence[str]) -> float | None:
+        total = sum(tallies[n][1] for n in names if n in tallies)
+        return sum(tallies[n][0] for n in names if n in tallies) / total if total else None
+
     return {
         "checks": checks,
-        "overall": satisfied / total if total else None,
-        "overall_primary": primary[0] / primary[1] if primary[1] else None,
+        "overall": pooled(PRIMARY_CHECKS),
+        "overall_encoder": pooled(ENCODER_CHECKS),
         "all_satisfied": all_ok / with_checks if with_checks else None,
         "prompts": len(pairs),
         "prompts_with_checks": with_checks,

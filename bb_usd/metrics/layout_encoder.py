@@ -46,7 +46,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from bb_usd.errors import InputError
-from bb_usd.layout import EMPTY_INDEX, SLOT_DIM, BoxLayout
+from bb_usd.layout import EMPTY_INDEX, SLOT_DIM
 from bb_usd.metrics._threads import torch_threads
 from bb_usd.metrics.common import LayoutLike, as_box_layout
 from bb_usd.prompt import FOOTPRINTS, FUNCTIONS, ROOF_KINDS

@@ -58,9 +58,11 @@ def _attrs(value: object, where: str) -> PromptAttributes | None:
                      f"got {type(value).__name__}")
 
 
-def _distances(feats: np.ndarray, ref: np.ndarray, seed: int, subsets: int, subset_size: int) -> tuple[float, dict]:
+def _distances(feats: np.ndarray, ref: np.ndarray, seed: int, subsets: int,
+               subset_size: int) -> tuple[float | None, dict]:
+    """FD and KID of a set against the reference; None (valid JSON) for a set of < 2 layouts."""
     if len(feats) < 2:
-        return math.nan, {"mean": math.nan, "std": math.nan}
+        return None, {"mean": None, "std": None}
     fd = frechet_distance(feats, ref)
     mean, std = kernel_inception_distance(feats, ref, subsets=subsets, subset_size=subset_size, seed=seed)
     return fd, {"mean": mean, "std": std}
@@ -131,7 +133,8 @@ def evaluate(named_sets: dict[str, Sequence[tuple[PromptAttributes | dict | None
         sets[name] = entry
 
     method = {
-        "fd": "Frechet distance of Gaussian fits; tr sqrt(S_a S_b) from eigh of S_a^1/2 S_b S_a^1/2 (float64)",
+        "fd": "Frechet distance of Gaussian fits; tr sqrt(S_a S_b) from eigh of S_a^1/2 S_b S_a^1/2, or of the "
+              "n x n product of centred data matrices when n < d (float64)",
         "kid": {"kernel": "(x.y/d + 1)^3", "estimator": "unbiased MMD^2", "subsets": kid_subsets,
                 "subset_size": f"min({kid_subset_size}, n_set, n_reference)", "seed": seed},
         "layout_features": None if layout_encoder is None else {
@@ -188,7 +191,9 @@ def markdown_table(report: dict) -> str:
                      f"{lf.get('steps')} steps)")
     for ext, text in (method.get("image_features") or {}).items():
         lines.append(f"- image features [{ext}]: {text}")
-    lines += ["", "KID values are x 10^3. Histogram distances are total variation (0 = identical).", ""]
+    lines += ["", "KID values are x 10^3 (std over subsets in eval.json; 0 when the sets are no larger than "
+                  "the subset size). Histogram distances are total variation (0 = identical). "
+                  "Encoder-judged checks are a classifier's opinion: compare with a real split's row.", ""]
 
     header = ["set", "n"]
     if has_layout:
@@ -196,7 +201,7 @@ def markdown_table(report: dict) -> str:
     for ext in extractors:
         header += [f"image FD [{ext}]", f"image KID [{ext}]"]
     header += ["floating openings", "floating attachable", "non-wall IoU", "support",
-               "box-count TV", "category TV", "storeys ±1", "faithful (all checks)"]
+               "box-count TV", "category TV", "storeys ±1", "faithful (box checks)", "type/roof/footprint (encoder)"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
 
     def row(name: str, entry: dict | None, structure: dict, n: int) -> str:
@@ -213,7 +218,8 @@ def markdown_table(report: dict) -> str:
         cells += [_pct(structure.get("floating_openings")), _pct(structure.get("floating_attachable")),
                   _num(structure.get("overlap_iou"), 4), _pct(structure.get("support")),
                   _num(hist.get("box_count_tv"), 3), _num(hist.get("category_tv"), 3),
-                  _pct(storeys), _pct(faith.get("overall") if faith else None)]
+                  _pct(storeys), _pct(faith.get("overall") if faith else None),
+                  _pct(faith.get("overall_encoder") if faith else None)]
         return "| " + " | ".join(cells) + " |"
 
     for name, entry in sets.items():
