@@ -125,6 +125,17 @@ def _cmd_sample(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from bb_usd.model.checkpoint import shipped_checkpoint
+    from bb_usd.model.evaluate import EvalSettings, parse_checkpoints, run_eval
+
+    checkpoints = parse_checkpoints(args.model) if args.model else {"ours": shipped_checkpoint()}
+    run_eval(EvalSettings(data=args.data, checkpoints=checkpoints, out=args.out, seed=args.seed,
+                          quick=args.quick, steps=args.steps, guidance=args.guidance))
+    print((args.out / "eval.md").read_text(), end="")
+    return 0
+
+
 def _positive_int(text: str) -> int:
     value = int(text)
     if value <= 0:
@@ -200,6 +211,17 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--storeys", type=int)
     p.add_argument("--height", type=float)
     p.set_defaults(run=_cmd_sample)
+
+    p = sub.add_parser("eval", help="score layout models on the test prompts (eval.json, eval.md)")
+    p.add_argument("--data", type=Path, default=Path("data/blocks"), help="a built Blocks dataset")
+    p.add_argument("--model", action="append", metavar="NAME=CHECKPOINT",
+                   help="a model to score (repeatable); default: ours = the shipped model")
+    p.add_argument("--out", type=Path, default=Path("model"), help="folder for eval.json and eval.md")
+    p.add_argument("--quick", action="store_true", help="100 test prompts, no full DDPM-1000 set")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--steps", type=_positive_int, default=50)
+    p.add_argument("--guidance", type=float, default=2.0)
+    p.set_defaults(run=_cmd_eval)
 
     dataset = sub.add_parser("dataset", help="the Blocks dataset").add_subparsers(dest="action", required=True, metavar="ACTION")
     p = dataset.add_parser("build", help="generate the procedural Blocks dataset")

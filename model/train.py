@@ -209,8 +209,11 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
         nn.utils.clip_grad_norm_(network.parameters(), 1.0)
         optimizer.step()
         with torch.no_grad():
+            # Warm-up of the EMA decay: a plain 0.999 would still hold 37 % of the initial
+            # weights after 1000 steps.
+            decay = min(config.ema, (1 + step) / (10 + step))
             for e, p in zip(ema.parameters(), network.parameters()):
-                e.lerp_(p, 1 - config.ema)
+                e.lerp_(p, 1 - decay)
         step += 1
         elapsed += time.perf_counter() - started
         for name, value in losses.items():

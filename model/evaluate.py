@@ -1,0 +1,129 @@
+"""`bb-usd eval`: sample every available model on the test prompts and score them together.
+
+The protocol, pinned and written into every report:
+- reference set: the Blocks test split's boxes (never tuned on);
+- prompts: for test building i, description number i mod (its description count), in id order;
+- one sample per prompt, seed `seed`, DDIM `steps` with guidance `guidance` for diffusion models;
+- floor: the val split's real buildings, the same count (the test split scores 0 against itself);
+- image metrics: EfficientNet-Lite0 features of the 224 px top-view renders;
+- layout metrics: the shipped layout encoder (model/layout_encoder.pt), trained on train only;
+- speed: layouts per second for each model and sampler at equal steps, measured in this run.
+`--quick` uses the first 100 test buildings and skips DDPM-1000 sampling of the full set.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import torch
+
+from bb_usd.errors import InputError
+from bb_usd.model.checkpoint import LoadedModel, load_checkpoint
+from bb_usd.model.sample import SamplerSettings, sample_layouts
+from bb_usd.rules import recover_metres
+
+SPEED_BATCH = 16
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    data: Path
+    checkpoints: dict[str, Path]
+    out: Path
+    seed: int = 0
+    quick: bool = False
+    steps: int = 50
+    guidance: float = 2.0
+
+
+def shipped_layout_encoder() -> Path:
+    return Path(str(resources.files("bb_usd.model"))) / "layout_encoder.pt"
+
+
+def test_prompts(records) -> list[tuple[str, object]]:
+    """(prompt text, stated attributes) per test building, by the protocol's rule."""
+    pairs = []
+    for i, record in enumerate(records):
+        description = record.descriptions[i % len(record.descriptions)]
+        pairs.append((description.text, description.stated))
+    return pairs
+
+
+def _metric(layouts) -> list:
+    return [recover_metres(unit) if unit.boxes else [] for unit in layouts]
+
+
+def sample_set(model: LoadedModel, prompts: list[str], seed: int, settings: SamplerSettings) -> tuple[list, float]:
+    started = time.perf_counter()
+    layouts = [group[0] for group in sample_layouts(model, prompts, seed=seed, settings=settings)]
+    return _metric(layouts), time.perf_counter() - started
+
+
+def layouts_per_second(model: LoadedModel, prompt: str, settings: SamplerSettings, seed: int) -> float:
+    sample_layouts(model, [prompt] * 2, seed=seed, settings=settings)               # warm-up
+    started = time.perf_counter()
+    sample_layouts(model, [prompt] * SPEED_BATCH, seed=seed, settings=settings)
+    return SPEED_BATCH / (time.perf_counter() - started)
+
+
+def run_eval(settings: EvalSettings) -> dict:
+    from bb_usd.dataset.build import load_split
+    from bb_usd.metrics.layout_encoder import load_layout_encoder
+    from bb_usd.metrics.report import evaluate, markdown_table
+
+    test = load_split(settings.data, "test")
+    val = load_split(settings.data, "val")
+    if settings.quick:
+        test, val = test[:100], val[:100]
+    count = min(len(test), len(val))
+    test, val = test[:count], val[:count]
+    pairs = test_prompts(test)
+    prompts = [p for p, _ in pairs]
+    stated = [s for _, s in pairs]
+    ddim = SamplerSettings(sampler="ddim", steps=settings.steps, guidance=settings.guidance)
+
+    named: dict[str, list] = {"val split (floor)": [(None, [b.to_box() for b in r.boxes]) for r in val]}
+    speed: dict[str, dict] = {}
+    models = {name: load_checkpoint(path) for name, path in settings.checkpoints.items()}
+    for name, model in models.items():
+        boxes, seconds = sample_set(model, prompts, settings.seed, ddim)
+        named[name] = list(zip(stated, boxes))
+        speed[name] = {"ddim_%d_layouts_per_s" % settings.steps: round(layouts_per_second(model, prompts[0], ddim, settings.seed), 3),
+                       "eval_set_seconds": round(seconds, 1)}
+        if model.diffusion is not None:
+            ddpm = SamplerSettings(sampler="ddpm", guidance=settings.guidance)
+            speed[name]["ddpm_1000_layouts_per_s"] = round(layouts_per_second(model, prompts[0], ddpm, settings.seed), 3)
+            if not settings.quick:
+                ddpm_boxes, _ = sample_set(model, prompts, settings.seed, ddpm)
+                named[f"{name} (ddpm-1000)"] = list(zip(stated, ddpm_boxes))
+    encoder = load_layout_encoder(shipped_layout_encoder())
+    protocol = {
+        "reference": f"Blocks test split of {settings.data} ({count} buildings{', first 100' if settings.quick else ''})",
+        "prompts": "test building i -> its description i mod n, in id order",
+        "samples_per_prompt": 1, "seed": settings.seed,
+        "sampler": f"ddim-{settings.steps}, guidance {settings.guidance}",
+        "floor": "val split, same count", "image_size": 224, "image_features": "EfficientNet-Lite0 (ImageNet)",
+        "checkpoints": {name: {"path": str(m.path), "sha256": m.sha256, "steps": m.step} for name, m in models.items()},
+        "quick": settings.quick, "torch_threads": torch.get_num_threads(),
+    }
+    report = evaluate(named, [[b.to_box() for b in r.boxes] for r in test], encoder, protocol)
+    report["speed"] = speed
+    settings.out.mkdir(parents=True, exist_ok=True)
+    (settings.out / "eval.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    (settings.out / "eval.md").write_text(markdown_table(report) + "\n")
+    return report
+
+
+def parse_checkpoints(items: list[str]) -> dict[str, Path]:
+    """NAME=PATH pairs from the command line."""
+    out = {}
+    for item in items:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not path:
+            raise InputError(f"--model: expected NAME=CHECKPOINT, got {item!r}")
+        out[name] = Path(path)
+    return out
