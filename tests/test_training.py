@@ -106,3 +106,17 @@ def test_two_process_ddp_run_on_cpu(tmp_path, blocks):
     assert result.returncode == 0, result.stderr[-2000:]
     model = load_checkpoint(tmp_path / "run" / "model.pt")
     assert model.meta["world_size"] == 2 and model.step == 4
+
+
+CONFIGS = sorted((Path(__file__).resolve().parent.parent / "model" / "configs").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+def test_every_shipped_config_loads_and_builds_its_network(path):
+    from bb_usd.model.checkpoint import build_network
+    from bb_usd.model.train import model_kwargs
+
+    config = load_config(path)
+    network = build_network(config.family, model_kwargs(config))
+    assert sum(p.numel() for p in network.parameters()) > 1e6
+    assert config.steps == 4000 and config.batch == 64     # one step budget for every compared model
