@@ -9,6 +9,7 @@ from bb_usd.layout import EMPTY_INDEX, SLOT_DIM
 from bb_usd.model.atiss import END, ATISSModel
 from bb_usd.model.diffusion import Condition, GaussianDiffusion
 from bb_usd.model.unet1d import DiffuSceneDenoiser
+from model_helpers import randomised, text_condition
 
 TINY_UNET = dict(width=32, channel_mults=(1, 2), heads=2, dim_head=16, groups=4, text_width=32)
 TINY_ATISS = dict(width=64, depth=2, heads=4, bins=32, frequencies=4)
@@ -21,23 +22,6 @@ def one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(threads)
-
-
-def _randomised(net: torch.nn.Module, seed: int = 0) -> torch.nn.Module:
-    """Undo the zero initialisations so that the network computes something non-trivial."""
-    g = torch.Generator().manual_seed(seed)
-    with torch.no_grad():
-        for p in net.parameters():
-            if torch.count_nonzero(p) == 0:
-                p.copy_(torch.randn(p.shape, generator=g) * 0.1)
-    return net.eval()
-
-
-def _cond(batch: int, tokens: int = 7, seed: int = 0) -> Condition:
-    g = torch.Generator().manual_seed(seed)
-    mask = torch.ones(batch, tokens, dtype=torch.bool)
-    mask[0, 5:] = False
-    return Condition(tokens=torch.randn(batch, tokens, 384, generator=g), mask=mask)
 
 
 def _layouts(counts: list[int], n_slots: int, seed: int = 0) -> torch.Tensor:
@@ -69,7 +53,7 @@ def _check_slots(out: torch.Tensor) -> torch.Tensor:
 
 def test_unet_shapes_and_zero_init():
     net = DiffuSceneDenoiser(n_slots=16, **TINY_UNET)
-    cond = _cond(2)
+    cond = text_condition(2)
     x = torch.randn(2, 16, SLOT_DIM)
     out = net(x, torch.tensor([10, 900]), cond.tokens, cond.mask)
     assert out.shape == x.shape
@@ -84,8 +68,8 @@ def test_unet_default_size_is_comparable_to_the_transformer():
 
 
 def test_unet_is_not_permutation_equivariant_because_of_the_instance_embedding():
-    net = _randomised(DiffuSceneDenoiser(n_slots=16, **TINY_UNET))
-    x, cond, t = torch.randn(2, 16, SLOT_DIM), _cond(2), torch.tensor([3, 700])
+    net = randomised(DiffuSceneDenoiser(n_slots=16, **TINY_UNET))
+    x, cond, t = torch.randn(2, 16, SLOT_DIM), text_condition(2), torch.tensor([3, 700])
     perm = torch.randperm(16, generator=torch.Generator().manual_seed(1))
     out = net(x, t, cond.tokens, cond.mask)
     out_perm = net(x[:, perm], t, cond.tokens, cond.mask)
@@ -101,9 +85,9 @@ def test_unet_is_not_permutation_equivariant_because_of_the_instance_embedding()
 
 
 def test_unet_dropped_text_uses_the_null_condition():
-    net = _randomised(DiffuSceneDenoiser(n_slots=16, **TINY_UNET))
+    net = randomised(DiffuSceneDenoiser(n_slots=16, **TINY_UNET))
     x, t = torch.randn(2, 16, SLOT_DIM), torch.tensor([3, 700])
-    a, b = _cond(2, seed=1), _cond(2, seed=2)
+    a, b = text_condition(2, seed=1), text_condition(2, seed=2)
     drop = torch.tensor([True, True])
     assert torch.allclose(net(x, t, a.tokens, a.mask, drop), net(x, t, b.tokens, b.mask, drop))
     assert not torch.allclose(net(x, t, a.tokens, a.mask), net(x, t, b.tokens, b.mask))
@@ -113,7 +97,7 @@ def test_unet_overfits_one_batch():
     torch.manual_seed(0)
     net = DiffuSceneDenoiser(n_slots=8, **TINY_UNET)
     diffusion = GaussianDiffusion()
-    x0, cond = _layouts([2, 3, 5, 4], 8), _cond(4)
+    x0, cond = _layouts([2, 3, 5, 4], 8), text_condition(4)
     opt = torch.optim.Adam(net.parameters(), lr=5e-3)
 
     def fixed_loss() -> float:
@@ -143,7 +127,7 @@ def test_unet_bad_constructor_args_raise(kwargs):
 
 def test_unet_too_many_slots_raise():
     net = DiffuSceneDenoiser(n_slots=8, **TINY_UNET)
-    cond = _cond(1)
+    cond = text_condition(1)
     with pytest.raises(ValueError, match="n_slots=8"):
         net(torch.zeros(1, 9, SLOT_DIM), torch.tensor([0]), cond.tokens, cond.mask)
 
@@ -157,7 +141,7 @@ def test_atiss_default_size():
 
 def test_atiss_set_encoder_is_permutation_invariant():
     net = ATISSModel(**TINY_ATISS).eval()
-    x, cond = _layouts([6, 4], 10), _cond(2)
+    x, cond = _layouts([6, 4], 10), text_condition(2)
     placed = x[..., 6:].argmax(-1) != EMPTY_INDEX
     perm = torch.randperm(10, generator=torch.Generator().manual_seed(3))
     f = net.encode(x, placed, cond)
@@ -170,7 +154,7 @@ def test_atiss_set_encoder_is_permutation_invariant():
 
 def test_atiss_loss_parts_and_edge_cases():
     net = ATISSModel(**TINY_ATISS)
-    x0, cond = _layouts([0, 1, 8, 3], 8), _cond(4)     # an empty building and a full one
+    x0, cond = _layouts([0, 1, 8, 3], 8), text_condition(4)     # an empty building and a full one
     g = torch.Generator().manual_seed(0)
     losses = net.loss(x0, cond, generator=g)
     assert set(losses) == {"class", "centre", "size", "total"}
@@ -180,7 +164,7 @@ def test_atiss_loss_parts_and_edge_cases():
     b = net.loss(x0, cond, generator=torch.Generator().manual_seed(5), lengths=torch.tensor([0, 1, 8, 3]))["total"]
     assert torch.allclose(a, b)
     # Only empty buildings: every target is END and the box parts vanish.
-    only_end = net.loss(_layouts([0, 0], 8), _cond(2), generator=g)
+    only_end = net.loss(_layouts([0, 0], 8), text_condition(2), generator=g)
     assert float(only_end["centre"].detach()) == 0 and float(only_end["size"].detach()) == 0
     only_end["total"].backward()
 
@@ -188,7 +172,7 @@ def test_atiss_loss_parts_and_edge_cases():
 def test_atiss_overfits_one_batch():
     torch.manual_seed(0)
     net = ATISSModel(**TINY_ATISS)
-    x0, cond = _layouts([2, 3, 5, 4], 8), _cond(4)
+    x0, cond = _layouts([2, 3, 5, 4], 8), text_condition(4)
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)
     big_x0 = x0.repeat(16, 1, 1)
     big_cond = Condition(cond.tokens.repeat(16, 1, 1), cond.mask.repeat(16, 1))
@@ -208,8 +192,8 @@ def test_atiss_overfits_one_batch():
 
 
 def test_atiss_sample_is_valid_and_respects_n_slots():
-    net = _randomised(ATISSModel(**TINY_ATISS))
-    cond = _cond(3)
+    net = randomised(ATISSModel(**TINY_ATISS))
+    cond = text_condition(3)
     out = net.sample(cond, n_slots=6, generator=torch.Generator().manual_seed(0))
     assert out.shape == (3, 6, SLOT_DIM)
     counts = _check_slots(out)
@@ -220,7 +204,7 @@ def test_atiss_sample_is_valid_and_respects_n_slots():
 
 def test_atiss_sample_stops_at_end():
     net = ATISSModel(**TINY_ATISS).eval()
-    cond = _cond(2)
+    cond = text_condition(2)
     with torch.no_grad():
         net.class_head.weight.zero_()
         net.class_head.bias.fill_(-30.0)
@@ -243,6 +227,6 @@ def test_atiss_bad_constructor_args_raise(kwargs):
 def test_atiss_bad_sample_args_raise():
     net = ATISSModel(**TINY_ATISS)
     with pytest.raises(ValueError):
-        net.sample(_cond(1), n_slots=0)
+        net.sample(text_condition(1), n_slots=0)
     with pytest.raises(ValueError):
-        net.sample(_cond(1), n_slots=4, temperature=0)
+        net.sample(text_condition(1), n_slots=4, temperature=0)

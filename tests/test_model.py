@@ -1,8 +1,5 @@
 """The layout model: equivariance, losses, samplers, inpainting, checkpoints, training runs."""
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,27 +10,11 @@ import bb_usd  # noqa: F401
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, EMPTY_INDEX, Box, BoxLayout
 from bb_usd.model.checkpoint import load_checkpoint, save_checkpoint
-from bb_usd.model.diffusion import Condition, GaussianDiffusion, Inpaint, box_iou, iou_pair_mask
+from bb_usd.model.diffusion import GaussianDiffusion, Inpaint, box_iou, iou_pair_mask
 from bb_usd.model.transformer import LayoutDenoiser
+from model_helpers import randomised, text_condition
 
 WALL, WINDOW, ROOF = (CATEGORIES.index(c) for c in ("wall", "window", "roof"))
-
-
-def _randomised(net: torch.nn.Module, seed: int = 0) -> torch.nn.Module:
-    """Undo the zero initialisations so that the network computes something non-trivial."""
-    g = torch.Generator().manual_seed(seed)
-    with torch.no_grad():
-        for p in net.parameters():
-            if torch.count_nonzero(p) == 0:
-                p.copy_(torch.randn(p.shape, generator=g) * 0.1)
-    return net.eval()
-
-
-def _cond(batch: int, tokens: int = 7, seed: int = 0) -> Condition:
-    g = torch.Generator().manual_seed(seed)
-    mask = torch.ones(batch, tokens, dtype=torch.bool)
-    mask[0, 5:] = False
-    return Condition(tokens=torch.randn(batch, tokens, 384, generator=g), mask=mask)
 
 
 def _slots(batch: int = 2, n: int = 16, seed: int = 0) -> torch.Tensor:
@@ -42,14 +23,14 @@ def _slots(batch: int = 2, n: int = 16, seed: int = 0) -> torch.Tensor:
 
 def test_untrained_denoiser_predicts_zero():
     net = LayoutDenoiser(width=32, depth=2, heads=4)
-    cond = _cond(2)
+    cond = text_condition(2)
     out = net(_slots(), torch.tensor([10, 500]), cond.tokens, cond.mask)
     assert torch.count_nonzero(out) == 0
 
 
 def test_permuting_slots_permutes_the_output():
-    net = _randomised(LayoutDenoiser(width=32, depth=2, heads=4))
-    x, cond, t = _slots(), _cond(2), torch.tensor([3, 700])
+    net = randomised(LayoutDenoiser(width=32, depth=2, heads=4))
+    x, cond, t = _slots(), text_condition(2), torch.tensor([3, 700])
     perm = torch.randperm(x.shape[1], generator=torch.Generator().manual_seed(1))
     out = net(x, t, cond.tokens, cond.mask)
     out_perm = net(x[:, perm], t, cond.tokens, cond.mask)
@@ -58,9 +39,9 @@ def test_permuting_slots_permutes_the_output():
 
 
 def test_dropped_text_uses_the_null_condition():
-    net = _randomised(LayoutDenoiser(width=32, depth=2, heads=4))
+    net = randomised(LayoutDenoiser(width=32, depth=2, heads=4))
     x, t = _slots(), torch.tensor([3, 700])
-    a, b = _cond(2, seed=1), _cond(2, seed=2)
+    a, b = text_condition(2, seed=1), text_condition(2, seed=2)
     drop = torch.tensor([True, True])
     assert torch.allclose(net(x, t, a.tokens, a.mask, drop), net(x, t, b.tokens, b.mask, drop))
     assert not torch.allclose(net(x, t, a.tokens, a.mask), net(x, t, b.tokens, b.mask))
@@ -104,13 +85,13 @@ def test_iou_loss_penalises_overlap_only_where_masked():
         g = torch.Generator().manual_seed(0)
         torch.randint(0, 1000, (1,), generator=g)           # the loss draws t, then the noise
         oracle.noise = torch.randn(x0.shape, generator=g)
-        losses = diffusion.loss(oracle, x0, _cond(1), generator=torch.Generator().manual_seed(0), cond_drop=0)
+        losses = diffusion.loss(oracle, x0, text_condition(1), generator=torch.Generator().manual_seed(0), cond_drop=0)
         assert (losses["iou"] > 0) == expect_penalty, (first, second)
 
 
 def test_ddim_with_one_step_runs():
-    net = _randomised(LayoutDenoiser(width=32, depth=1, heads=4))
-    out = GaussianDiffusion().sample_ddim(net, (2, 16, 20), _cond(2), steps=1, guidance=2.0)
+    net = randomised(LayoutDenoiser(width=32, depth=1, heads=4))
+    out = GaussianDiffusion().sample_ddim(net, (2, 16, 20), text_condition(2), steps=1, guidance=2.0)
     assert out.shape == (2, 16, 20) and torch.isfinite(out).all() and out.abs().max() <= 1
 
 
@@ -123,16 +104,16 @@ def test_ddim_timesteps_cover_the_chain():
 
 @pytest.mark.parametrize("sampler", ["ddim", "ddpm"])
 def test_inpainting_keeps_fixed_boxes_exactly(sampler):
-    net = _randomised(LayoutDenoiser(width=32, depth=1, heads=4))
+    net = randomised(LayoutDenoiser(width=32, depth=1, heads=4))
     diffusion = GaussianDiffusion(steps=50) if sampler == "ddpm" else GaussianDiffusion()
     x0 = _slots(1, 16, seed=5)
     known = torch.zeros(1, 16, dtype=torch.bool)
     known[0, [0, 3, 7]] = True
     inpaint = Inpaint(x0=x0, known=known)
     if sampler == "ddpm":
-        out = diffusion.sample_ddpm(net, (1, 16, 20), _cond(1), inpaint=inpaint)
+        out = diffusion.sample_ddpm(net, (1, 16, 20), text_condition(1), inpaint=inpaint)
     else:
-        out = diffusion.sample_ddim(net, (1, 16, 20), _cond(1), steps=5, inpaint=inpaint)
+        out = diffusion.sample_ddim(net, (1, 16, 20), text_condition(1), steps=5, inpaint=inpaint)
     assert torch.equal(out[known], x0[known])
     assert not torch.equal(out[~known], x0[~known])
 
@@ -145,7 +126,7 @@ def test_tiny_overfit_loss_falls():
                                   Box(category="window", center=(2, 0, 1.5), size=(1.2, 0.3, 1.4)),
                                   Box(category="roof", center=(0, 3, 7), size=(10, 6, 2))])
     x0 = torch.from_numpy(np.stack([unit.augmented(k).to_array(8, padding="zero") for k in range(4)]))
-    cond = _cond(4)
+    cond = text_condition(4)
     optimizer = torch.optim.AdamW(net.parameters(), lr=2e-3)
 
     def mean_loss(seed: int) -> float:
