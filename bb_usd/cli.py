@@ -136,6 +136,14 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench_sample(args: argparse.Namespace) -> int:
+    from bb_usd.bench import bench_sample
+
+    print(json.dumps(bench_sample(batch=args.batch, steps=args.steps, repeats=args.repeats,
+                                  ddpm=not args.no_ddpm), indent=2))
+    return 0
+
+
 def _positive_int(text: str) -> int:
     value = int(text)
     if value <= 0:
@@ -250,6 +258,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=_cmd_bench_generate)
+    p = bench.add_parser("sample", help="sampling throughput per model family and sampler, in one run")
+    p.add_argument("--batch", type=_positive_int, default=16)
+    p.add_argument("--steps", type=_positive_int, default=50)
+    p.add_argument("--repeats", type=_positive_int, default=3)
+    p.add_argument("--no-ddpm", action="store_true", help="skip DDPM-1000 (slow)")
+    p.set_defaults(run=_cmd_bench_sample)
     return parser
 
 

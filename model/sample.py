@@ -41,7 +41,7 @@ def _condition(prompts: list[str]) -> Condition:
     return text_encoder().encode(prompts)
 
 
-def _run(model: LoadedModel, cond: Condition, settings: SamplerSettings, generator: torch.Generator,
+def run_sampler(model: LoadedModel, cond: Condition, settings: SamplerSettings, generator: torch.Generator,
          inpaint: Inpaint | None = None) -> torch.Tensor:
     shape = (cond.tokens.shape[0], model.n_slots, 20)
     if model.diffusion is None:
@@ -68,7 +68,7 @@ def sample_layouts(model: LoadedModel, prompts: list[str], *, n_per_prompt: int 
     layouts: list[BoxLayout] = []
     for start in range(0, len(flat), batch_size):
         chunk = flat[start:start + batch_size]
-        layouts.extend(decode(_run(model, _condition(chunk), settings, generator)))
+        layouts.extend(decode(run_sampler(model, _condition(chunk), settings, generator)))
     return [layouts[i * n_per_prompt:(i + 1) * n_per_prompt] for i in range(len(prompts))]
 
 
@@ -86,6 +86,6 @@ def regenerate(model: LoadedModel, layout: BoxLayout, keep: list[int], prompt: s
         known[0, index] = True
     x0 = torch.from_numpy(layout.to_array(model.n_slots, padding="zero"))[None]
     generator = torch.Generator().manual_seed(seed)
-    slots = _run(model, _condition([prompt]), settings, generator, Inpaint(x0=x0, known=known))
+    slots = run_sampler(model, _condition([prompt]), settings, generator, Inpaint(x0=x0, known=known))
     decoded = decode(slots)[0]
     return BoxLayout(boxes=decoded.boxes, scale_m=layout.scale_m, origin_m=layout.origin_m)
