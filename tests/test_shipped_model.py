@@ -1,0 +1,93 @@
+"""The shipped layout model, as a user meets it: `sample`, `generate`, inpainting, the card."""
+
+import json
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import bb_usd  # noqa: F401
+from bb_usd.layout import Box, BoxLayout
+from bb_usd.model.checkpoint import load_checkpoint, shipped_checkpoint
+from bb_usd.model.sample import SamplerSettings, regenerate
+
+MODEL_DIR = Path(str(resources.files("bb_usd.model")))
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return load_checkpoint(shipped_checkpoint())
+
+
+def test_the_checkpoint_ships_small_with_its_card_and_eval(shipped):
+    assert shipped.path.stat().st_size <= 25 * 1024 * 1024
+    assert shipped.family == "transformer" and shipped.meta["padding"] == "real"
+    assert shipped.meta["config"]["network"]["spatial_encoding"] is True
+    card = (MODEL_DIR / "MODEL_CARD.md").read_text()
+    assert shipped.sha256[:16] in card and "bb-usd train --config" in card
+    report = json.loads((MODEL_DIR / "eval.json").read_text())
+    assert report["protocol"]["checkpoints"]["ours"]["sha256"] == shipped.sha256
+
+
+def test_sample_writes_layouts_in_metres(bb_usd, tmp_path):
+    prompts = tmp_path / "prompts.txt"
+    prompts.write_text("a five-storey office building with a flat roof\n\na small house with a gable roof\n")
+    out = tmp_path / "samples.jsonl"
+    result = bb_usd("sample", "--prompts", prompts, "--n", "2", "--steps", "10", "--out", out)
+    assert result.returncode == 0, result.stderr
+    lines = [json.loads(line) for line in out.read_text().splitlines()]
+    assert len(lines) == 4
+    assert [line["prompt"] for line in lines][::2] == ["a five-storey office building with a flat roof",
+                                                      "a small house with a gable roof"]
+    for line in lines:
+        assert set(line) == {"boxes", "scale_m", "prompt", "seed"}
+        assert line["boxes"], "the model sampled an empty layout"
+        for box in line["boxes"]:
+            assert set(box) == {"category", "center", "size"} and min(box["size"]) > 0
+        assert min(b["center"][2] - b["size"][2] / 2 for b in line["boxes"]) == pytest.approx(0, abs=1e-3)
+
+
+def test_a_sampled_layout_builds_with_bring_your_own_layout(bb_usd, tmp_path):
+    out = tmp_path / "one.jsonl"
+    assert bb_usd("sample", "a two-storey house", "--steps", "10", "--out", out).returncode == 0
+    layout = tmp_path / "layout.json"
+    layout.write_text(out.read_text().splitlines()[0])
+    result = bb_usd("build", layout, "--out", tmp_path / "b", "--no-bake")
+    assert result.returncode == 0, result.stderr
+
+
+def test_generate_uses_the_shipped_model_and_validates(bb_usd, tmp_path, shipped):
+    out = tmp_path / "office"
+    result = bb_usd("generate", "a five-storey office building with a flat roof", "--out", out, "--seed", "0")
+    assert result.returncode == 0, result.stderr
+    layout = json.loads((out / "layout.json").read_text())
+    assert layout["generator"]["source"] == "model"
+    assert layout["generator"]["checkpoint"] == shipped.sha256[:12]
+    check = bb_usd("validate", out)
+    assert check.returncode == 0, check.stdout
+    assert ": 0 errors" in check.stdout.splitlines()[-1]
+
+
+def test_inpainting_with_the_shipped_model_keeps_the_held_boxes(shipped):
+    boxes = [Box(category="wall", center=(0, -4, 3), size=(10, 0.3, 6)),
+             Box(category="wall", center=(0, 4, 3), size=(10, 0.3, 6)),
+             Box(category="roof", center=(0, 0, 7), size=(10.6, 8.6, 2))]
+    unit = BoxLayout.from_metric(boxes)
+    result = regenerate(shipped, unit, keep=[0, 1], prompt="a two-storey house with a gable roof",
+                        settings=SamplerSettings(steps=10))
+    kept = {(b.category, tuple(np.round(b.center, 5)), tuple(np.round(b.size, 5))) for b in unit.boxes[:2]}
+    got = {(b.category, tuple(np.round(b.center, 5)), tuple(np.round(b.size, 5))) for b in result.boxes}
+    assert kept <= got
+    assert len(result.boxes) > 2
+
+
+@pytest.mark.parametrize("family", ["diffuscene", "atiss"])
+def test_the_baselines_ship_trained_on_the_same_data_and_budget(shipped, family):
+    baseline = load_checkpoint(MODEL_DIR / "baselines" / f"{family}.pt")
+    assert baseline.family == family
+    assert baseline.step == shipped.step
+    for key in ("data", "batch", "steps", "seed"):
+        assert baseline.meta["config"][key] == shipped.meta["config"][key], key
+    report = json.loads((MODEL_DIR / "eval.json").read_text())
+    assert report["protocol"]["checkpoints"][family]["sha256"] == baseline.sha256
