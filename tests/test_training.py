@@ -119,4 +119,5 @@ def test_every_shipped_config_loads_and_builds_its_network(path):
     config = load_config(path)
     network = build_network(config.family, model_kwargs(config))
     assert sum(p.numel() for p in network.parameters()) > 1e6
-    assert config.steps == 4000 and config.batch == 64     # one step budget for every compared model
+    shipped = load_config(path.with_name("transformer.toml"))
+    assert (config.steps, config.batch) == (shipped.steps, shipped.batch)  # one budget for every compared model
