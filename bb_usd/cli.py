@@ -131,7 +131,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     checkpoints = parse_checkpoints(args.model) if args.model else {"ours": shipped_checkpoint()}
     run_eval(EvalSettings(data=args.data, checkpoints=checkpoints, out=args.out, seed=args.seed,
-                          quick=args.quick, steps=args.steps, guidance=args.guidance))
+                          quick=args.quick, steps=args.steps, guidance=args.guidance,
+                          inception_weights=args.inception_weights))
     print((args.out / "eval.md").read_text(), end="")
     return 0
 
@@ -229,6 +230,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--steps", type=_positive_int, default=50)
     p.add_argument("--guidance", type=float, default=2.0)
+    p.add_argument("--inception-weights", type=Path, default=None,
+                   help="a TorchScript Inception (pt_inception-2015-12-05) file: adds Inception FID/KID")
     p.set_defaults(run=_cmd_eval)
 
     dataset = sub.add_parser("dataset", help="the Blocks dataset").add_subparsers(dest="action", required=True, metavar="ACTION")

@@ -38,6 +38,7 @@ class EvalSettings:
     quick: bool = False
     steps: int = 50
     guidance: float = 2.0
+    inception_weights: Path | None = None
 
 
 def shipped_layout_encoder() -> Path:
@@ -75,6 +76,8 @@ def run_eval(settings: EvalSettings) -> dict:
     from bb_usd.metrics.layout_encoder import load_layout_encoder
     from bb_usd.metrics.report import evaluate, markdown_table
 
+    if settings.inception_weights is not None and not settings.inception_weights.is_file():
+        raise InputError(f"{settings.inception_weights}: --inception-weights file not found")
     test = load_split(settings.data, "test")
     val = load_split(settings.data, "val")
     if settings.quick:
@@ -110,7 +113,8 @@ def run_eval(settings: EvalSettings) -> dict:
         "checkpoints": {name: {"path": str(m.path), "sha256": m.sha256, "steps": m.step} for name, m in models.items()},
         "quick": settings.quick, "torch_threads": torch.get_num_threads(),
     }
-    report = evaluate(named, [[b.to_box() for b in r.boxes] for r in test], encoder, protocol)
+    report = evaluate(named, [[b.to_box() for b in r.boxes] for r in test], encoder, protocol,
+                      inception_weights=str(settings.inception_weights) if settings.inception_weights else None)
     report["speed"] = speed
     settings.out.mkdir(parents=True, exist_ok=True)
     (settings.out / "eval.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")

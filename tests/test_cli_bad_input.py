@@ -103,3 +103,12 @@ def test_schema_prints_valid_json(run):
     schema = json.loads(result.stdout)
     assert schema["title"] == "RuleLayout"
     assert "Component" in schema["$defs"]
+
+
+def test_eval_with_a_missing_inception_file_fails_before_any_work(tmp_path, run):
+    weights = tmp_path / "inception.pt"
+    result = run("eval", "--data", str(tmp_path / "no_data"), "--out", str(tmp_path / "report"),
+                 "--inception-weights", str(weights))
+    assert result.returncode == 2
+    assert result.stderr.strip() == f"bb-usd: error: {weights}: --inception-weights file not found"
+    assert not (tmp_path / "report").exists()
