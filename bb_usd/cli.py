@@ -132,7 +132,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     checkpoints = parse_checkpoints(args.model) if args.model else {"ours": shipped_checkpoint()}
     run_eval(EvalSettings(data=args.data, checkpoints=checkpoints, out=args.out, seed=args.seed,
                           quick=args.quick, steps=args.steps, guidance=args.guidance,
-                          inception_weights=args.inception_weights))
+                          inception_weights=args.inception_weights, split=args.split, speed=not args.no_speed))
     print((args.out / "eval.md").read_text(), end="")
     return 0
 
@@ -232,6 +232,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--guidance", type=float, default=2.0)
     p.add_argument("--inception-weights", type=Path, default=None,
                    help="a TorchScript Inception (pt_inception-2015-12-05) file: adds Inception FID/KID")
+    p.add_argument("--split", choices=("test", "val"), default="test",
+                   help="reference split; tune settings on val (its floor is then the train split)")
+    p.add_argument("--no-speed", action="store_true", help="skip the layouts-per-second timings")
     p.set_defaults(run=_cmd_eval)
 
     dataset = sub.add_parser("dataset", help="the Blocks dataset").add_subparsers(dest="action", required=True, metavar="ACTION")

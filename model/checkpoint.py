@@ -1,7 +1,9 @@
 """Checkpoints: building a model from its config, saving it, and loading it back safely.
 
 A checkpoint is a torch file holding {format, family, model (constructor kwargs), diffusion
-(schedule kwargs), state_dict, step, meta}. Loading checks each of those and turns any failure
+(schedule kwargs), state_dict, step, meta}. Floating-point weights are stored in float16, which
+halves the file (the shipped model must stay under 25 MB) at a relative rounding error of about
+5e-4; `load_state_dict` copies them back into the float32 network. Loading checks each of those and turns any failure
 (a corrupted file, another format, a state that does not fit the config) into one InputError
 line that names the file.
 """
@@ -67,12 +69,17 @@ class LoadedModel:
         return int(self.meta["n_slots"])
 
 
+def _storage(tensor: torch.Tensor) -> torch.Tensor:
+    tensor = tensor.detach().cpu()
+    return tensor.half() if tensor.is_floating_point() else tensor
+
+
 def save_checkpoint(path: Path, *, family: str, network: nn.Module, model_kwargs: dict,
                     diffusion_kwargs: dict | None, step: int, meta: dict) -> Path:
     """Write atomically: a half-written checkpoint never replaces a good one."""
     path.parent.mkdir(parents=True, exist_ok=True)
     payload = {"format": FORMAT, "family": family, "model": model_kwargs, "diffusion": diffusion_kwargs,
-               "state_dict": {k: v.detach().cpu() for k, v in network.state_dict().items()},
+               "state_dict": {k: _storage(v) for k, v in network.state_dict().items()},
                "step": int(step), "meta": meta}
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     torch.save(payload, tmp)

@@ -9,6 +9,10 @@ The protocol, pinned and written into every report:
 - layout metrics: the shipped layout encoder (model/layout_encoder.pt), trained on train only;
 - speed: layouts per second for each model and sampler at equal steps, measured in this run.
 `--quick` uses the first 100 test buildings and skips DDPM-1000 sampling of the full set.
+
+Tuning (guidance, sampler steps) happens on `--split val` instead: the val split is then the
+reference and the prompts, and the first buildings of the train split are the floor, so the
+test split is never looked at while choosing settings. `--no-speed` skips the speed timings.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ class EvalSettings:
     steps: int = 50
     guidance: float = 2.0
     inception_weights: Path | None = None
+    split: str = "test"
+    speed: bool = True
 
 
 def shipped_layout_encoder() -> Path:
@@ -46,7 +52,7 @@ def shipped_layout_encoder() -> Path:
 
 
 def test_prompts(records) -> list[tuple[str, object]]:
-    """(prompt text, stated attributes) per test building, by the protocol's rule."""
+    """(prompt text, stated attributes) per reference building, by the protocol's rule."""
     pairs = []
     for i, record in enumerate(records):
         description = record.descriptions[i % len(record.descriptions)]
@@ -78,48 +84,63 @@ def run_eval(settings: EvalSettings) -> dict:
 
     if settings.inception_weights is not None and not settings.inception_weights.is_file():
         raise InputError(f"{settings.inception_weights}: --inception-weights file not found")
-    test = load_split(settings.data, "test")
-    val = load_split(settings.data, "val")
+    if settings.split not in ("test", "val"):
+        raise InputError(f"--split: must be test or val, got {settings.split!r}")
+    floor_split = "val" if settings.split == "test" else "train"
+    reference = load_split(settings.data, settings.split)
+    floor = load_split(settings.data, floor_split)
     if settings.quick:
-        test, val = test[:100], val[:100]
-    count = min(len(test), len(val))
-    test, val = test[:count], val[:count]
-    pairs = test_prompts(test)
+        reference, floor = reference[:100], floor[:100]
+    count = min(len(reference), len(floor))
+    reference, floor = reference[:count], floor[:count]
+    pairs = test_prompts(reference)
     prompts = [p for p, _ in pairs]
     stated = [s for _, s in pairs]
     ddim = SamplerSettings(sampler="ddim", steps=settings.steps, guidance=settings.guidance)
 
-    named: dict[str, list] = {"val split (floor)": [(None, [b.to_box() for b in r.boxes]) for r in val]}
+    named: dict[str, list] = {f"{floor_split} split (floor)": [(None, [b.to_box() for b in r.boxes]) for r in floor]}
     speed: dict[str, dict] = {}
     models = {name: load_checkpoint(path) for name, path in settings.checkpoints.items()}
     for name, model in models.items():
         boxes, seconds = sample_set(model, prompts, settings.seed, ddim)
         named[name] = list(zip(stated, boxes))
-        speed[name] = {"ddim_%d_layouts_per_s" % settings.steps: round(layouts_per_second(model, prompts[0], ddim, settings.seed), 3),
-                       "eval_set_seconds": round(seconds, 1)}
-        if model.diffusion is not None:
-            ddpm = SamplerSettings(sampler="ddpm", guidance=settings.guidance)
-            speed[name]["ddpm_1000_layouts_per_s"] = round(layouts_per_second(model, prompts[0], ddpm, settings.seed), 3)
-            if not settings.quick:
-                ddpm_boxes, _ = sample_set(model, prompts, settings.seed, ddpm)
-                named[f"{name} (ddpm-1000)"] = list(zip(stated, ddpm_boxes))
+        speed[name] = {"eval_set_seconds": round(seconds, 1)}
+        ddpm = SamplerSettings(sampler="ddpm", guidance=settings.guidance)
+        if settings.speed:
+            speed[name]["ddim_%d_layouts_per_s" % settings.steps] = round(layouts_per_second(model, prompts[0], ddim, settings.seed), 3)
+            if model.diffusion is not None:
+                speed[name][f"ddpm_{model.diffusion.steps}_layouts_per_s"] = round(layouts_per_second(model, prompts[0], ddpm, settings.seed), 3)
+        if model.diffusion is not None and not settings.quick:
+            ddpm_boxes, _ = sample_set(model, prompts, settings.seed, ddpm)
+            named[f"{name} (ddpm-{model.diffusion.steps})"] = list(zip(stated, ddpm_boxes))
     encoder = load_layout_encoder(shipped_layout_encoder())
     protocol = {
-        "reference": f"Blocks test split of {settings.data} ({count} buildings{', first 100' if settings.quick else ''})",
-        "prompts": "test building i -> its description i mod n, in id order",
+        "reference": f"Blocks {settings.split} split of {settings.data} ({count} buildings{', first 100' if settings.quick else ''})",
+        "prompts": f"{settings.split} building i -> its description i mod n, in id order",
         "samples_per_prompt": 1, "seed": settings.seed,
         "sampler": f"ddim-{settings.steps}, guidance {settings.guidance}",
-        "floor": "val split, same count", "image_size": 224, "image_features": "EfficientNet-Lite0 (ImageNet)",
+        "floor": f"{floor_split} split, same count", "image_size": 224, "image_features": "EfficientNet-Lite0 (ImageNet)",
         "checkpoints": {name: {"path": str(m.path), "sha256": m.sha256, "steps": m.step} for name, m in models.items()},
         "quick": settings.quick, "torch_threads": torch.get_num_threads(),
     }
-    report = evaluate(named, [[b.to_box() for b in r.boxes] for r in test], encoder, protocol,
+    report = evaluate(named, [[b.to_box() for b in r.boxes] for r in reference], encoder, protocol,
                       inception_weights=str(settings.inception_weights) if settings.inception_weights else None)
     report["speed"] = speed
     settings.out.mkdir(parents=True, exist_ok=True)
     (settings.out / "eval.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
-    (settings.out / "eval.md").write_text(markdown_table(report) + "\n")
+    (settings.out / "eval.md").write_text(markdown_table(report) + "\n\n" + speed_table(speed) + "\n")
     return report
+
+
+def speed_table(speed: dict[str, dict]) -> str:
+    """Markdown rows of the speed section: one row per model, one column per timing."""
+    columns = sorted({key for timings in speed.values() for key in timings})
+    lines = [f"**Speed** (this run, batch {SPEED_BATCH}, {torch.get_num_threads()} torch threads; "
+             "ATISS is autoregressive, so its row has no DDPM)", "",
+             "| model | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
+    for name, timings in speed.items():
+        lines.append(f"| {name} | " + " | ".join(str(timings.get(c, "—")) for c in columns) + " |")
+    return "\n".join(lines)
 
 
 def parse_checkpoints(items: list[str]) -> dict[str, Path]:

@@ -129,8 +129,8 @@ def diffusion_kwargs(config: TrainConfig) -> dict | None:
 
 def _resumable(config: dict | None) -> dict | None:
     """What must match to resume: everything but the step budget (a run may be extended or cut
-    short) and the thread count (a machine detail)."""
-    return None if config is None else {k: v for k, v in config.items() if k not in ("steps", "threads")}
+    short), the thread count (a machine detail) and the run folder itself (it may be moved)."""
+    return None if config is None else {k: v for k, v in config.items() if k not in ("steps", "threads", "out")}
 
 
 def train(config: TrainConfig, progress: bool = True) -> Path:

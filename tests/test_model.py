@@ -155,6 +155,22 @@ def test_checkpoint_round_trip(tmp_path):
     assert loaded.family == "transformer" and loaded.n_slots == 16 and len(loaded.sha256) == 64
 
 
+def test_checkpoints_store_half_precision_and_load_float32(tmp_path):
+    torch.manual_seed(0)
+    net = LayoutDenoiser(width=32, depth=1, heads=4)
+    for p in net.parameters():
+        torch.nn.init.normal_(p)                    # the zero-initialised layers too
+    path = save_checkpoint(tmp_path / "m.pt", family="transformer", network=net,
+                           model_kwargs={"width": 32, "depth": 1, "heads": 4}, diffusion_kwargs={"steps": 1000},
+                           step=0, meta={"n_slots": 16})
+    stored = torch.load(path, weights_only=True)["state_dict"]
+    assert all(v.dtype == torch.float16 for v in stored.values() if v.is_floating_point())
+    loaded = load_checkpoint(path).network.state_dict()
+    for name, original in net.state_dict().items():
+        assert loaded[name].dtype == torch.float32
+        torch.testing.assert_close(loaded[name], original, rtol=1e-3, atol=1e-4)
+
+
 @pytest.mark.parametrize("corrupt, message", [
     (lambda p: p.write_bytes(p.read_bytes()[:200]), "not a readable checkpoint"),
     (lambda p: p.write_bytes(b"hello"), "not a readable checkpoint"),

@@ -84,6 +84,15 @@ def test_a_run_folder_with_another_config_is_refused(tmp_path, blocks):
         train(changed, progress=False)
 
 
+def test_a_moved_run_folder_still_resumes(tmp_path, blocks):
+    config = load_config(_config(tmp_path, blocks, steps=4))
+    train(config, progress=False)
+    moved = tmp_path / "moved"
+    config.out.rename(moved)
+    final = train(config.model_copy(update={"out": moved, "steps": 6}), progress=False)
+    assert load_checkpoint(final).step == 6
+
+
 @pytest.mark.parametrize("text, message", [
     ("steps = 0\n", "steps: Input should be greater than or equal to 1"),
     ("family = 'gan'\n", "family: Input should be"),
