@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import statistics
-from importlib import resources
 import tempfile
 import time
+from importlib import resources
 from pathlib import Path
 
 from bb_usd.pipeline import BuildOptions, generate
@@ -60,7 +60,7 @@ def bench_sample(batch: int = 16, steps: int = 50, repeats: int = 3, seed: int =
         if ddpm and model.diffusion is not None:
             samplers.append(SamplerSettings(sampler="ddpm"))
         for settings in samplers:
-            label = f"{family} {settings.sampler}-{settings.steps if settings.sampler == 'ddim' else 1000}"
+            label = f"{family} {settings.sampler}-{settings.steps if settings.sampler == 'ddim' else model.diffusion.steps}"
             if model.diffusion is None:
                 label = f"{family} autoregressive"
             times = []

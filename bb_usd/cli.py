@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from bb_usd.errors import BBError, InputError
+from bb_usd.model import defaults
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
@@ -132,8 +133,25 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     checkpoints = parse_checkpoints(args.model) if args.model else {"ours": shipped_checkpoint()}
     run_eval(EvalSettings(data=args.data, checkpoints=checkpoints, out=args.out, seed=args.seed,
                           quick=args.quick, steps=args.steps, guidance=args.guidance,
-                          inception_weights=args.inception_weights, split=args.split, speed=not args.no_speed))
+                          inception_weights=args.inception_weights, split=args.split, speed=not args.no_speed,
+                          ddpm_set=True if args.ddpm_set else None))
     print((args.out / "eval.md").read_text(), end="")
+    return 0
+
+
+def _cmd_card(args: argparse.Namespace) -> int:
+    from bb_usd.model.card import write_card
+    from bb_usd.model.checkpoint import load_checkpoint
+
+    notes = ""
+    if args.notes is not None:
+        try:
+            notes = args.notes.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"{args.notes}: cannot read the notes file ({exc.strerror})") from None
+    out = args.out or args.checkpoint.parent / "MODEL_CARD.md"
+    print(write_card(load_checkpoint(args.checkpoint), out, command=args.train_command,
+                     machine=args.machine, notes=notes))
     return 0
 
 
@@ -162,9 +180,9 @@ def _add_build_flags(p: argparse.ArgumentParser) -> None:
 
 
 def _add_sampler_flags(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim")
-    p.add_argument("--steps", type=int, default=50, help="DDIM steps (DDPM always takes 1000)")
-    p.add_argument("--guidance", type=float, default=2.0, help="classifier-free guidance scale")
+    p.add_argument("--sampler", choices=("ddim", "ddpm"), default=defaults.SAMPLER)
+    p.add_argument("--steps", type=int, default=defaults.STEPS, help="DDIM steps (DDPM always takes 1000)")
+    p.add_argument("--guidance", type=float, default=defaults.GUIDANCE, help="classifier-free guidance scale")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -221,6 +239,14 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--height", type=float)
     p.set_defaults(run=_cmd_sample)
 
+    p = sub.add_parser("card", help="write a model card from a checkpoint, the eval.json beside it and notes")
+    p.add_argument("checkpoint", type=Path)
+    p.add_argument("--train-command", required=True, help="the exact training command, as it was run")
+    p.add_argument("--machine", required=True, help="the machine it was trained on, in words")
+    p.add_argument("--notes", type=Path, help="Markdown for the card's Notes section")
+    p.add_argument("--out", type=Path, help="default: MODEL_CARD.md beside the checkpoint")
+    p.set_defaults(run=_cmd_card)
+
     p = sub.add_parser("eval", help="score layout models on the test prompts (eval.json, eval.md)")
     p.add_argument("--data", type=Path, default=Path("data/blocks"), help="a built Blocks dataset")
     p.add_argument("--model", action="append", metavar="NAME=CHECKPOINT",
@@ -228,13 +254,15 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("model"), help="folder for eval.json and eval.md")
     p.add_argument("--quick", action="store_true", help="100 test prompts, no full DDPM-1000 set")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--steps", type=_positive_int, default=50)
-    p.add_argument("--guidance", type=float, default=2.0)
+    p.add_argument("--steps", type=_positive_int, default=defaults.STEPS)
+    p.add_argument("--guidance", type=float, default=defaults.GUIDANCE)
     p.add_argument("--inception-weights", type=Path, default=None,
                    help="a TorchScript Inception (pt_inception-2015-12-05) file: adds Inception FID/KID")
     p.add_argument("--split", choices=("test", "val"), default="test",
                    help="reference split; tune settings on val (its floor is then the train split)")
     p.add_argument("--no-speed", action="store_true", help="skip the layouts-per-second timings")
+    p.add_argument("--ddpm-set", action="store_true",
+                   help="also score a DDPM (full chain) sample of the set; a full run always does")
     p.set_defaults(run=_cmd_eval)
 
     dataset = sub.add_parser("dataset", help="the Blocks dataset").add_subparsers(dest="action", required=True, metavar="ACTION")

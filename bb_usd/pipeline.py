@@ -23,6 +23,7 @@ from bb_usd.errors import BBError, InputError
 from bb_usd.layout import (
     DEFAULT_SLOTS, MAX_SLOTS, Box, BoxLayout, Generator, MetricLayout, RuleLayout, read_layout,
 )
+from bb_usd.model import defaults
 from bb_usd.pcg.build import build_geometry
 from bb_usd.planners import plan_layout
 from bb_usd.render import save_layout_png
@@ -43,9 +44,9 @@ class BuildOptions:
     progress: bool = False
     preview: bool = True
     # Model layout source only: sampler, steps, guidance, and a checkpoint other than the shipped one.
-    sampler: str = "ddim"
-    steps: int = 50
-    guidance: float = 2.0
+    sampler: str = defaults.SAMPLER
+    steps: int = defaults.STEPS
+    guidance: float = defaults.GUIDANCE
     checkpoint: Path | None = None
 
 

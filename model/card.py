@@ -2,7 +2,8 @@
 
 Everything the card states about training (data, config, steps, wall time, machine, command)
 comes from the checkpoint, so the card cannot drift from the weights it describes. Metrics come
-from eval.json when one exists beside it; a card without one says so.
+from the eval.md/eval.json pair beside it, and only when that report scored this very file (its
+sha256 is in the report's protocol); otherwise the card says there is no report for it yet.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ def _count_parameters(model: LoadedModel) -> int:
     return sum(p.numel() for p in model.network.parameters())
 
 
-def model_card(model: LoadedModel, *, command: str, machine: str, eval_report: dict | None,
+def model_card(model: LoadedModel, *, command: str, machine: str, eval_markdown: str | None,
                notes: str = "") -> str:
     meta = model.meta
     config = meta.get("config", {})
@@ -42,18 +43,31 @@ def model_card(model: LoadedModel, *, command: str, machine: str, eval_report: d
         f"- **Command:** `{command}`",
         "",
     ]
-    if eval_report is None:
-        lines += ["## Metrics", "", "No eval.json has been written for this checkpoint yet.", ""]
+    if eval_markdown is None:
+        lines += ["## Metrics", "", "No eval report beside this checkpoint has scored it yet.", ""]
     else:
-        lines += ["## Metrics", "", "From `eval.json` (protocol below).", "",
-                  "```json", json.dumps(eval_report, indent=2, sort_keys=True), "```", ""]
+        lines += ["## Metrics", "", "The `bb-usd eval` report beside this checkpoint (`eval.md`; raw values, "
+                  "KID standard deviations and the full protocol in `eval.json`).", "",
+                  eval_markdown.replace("## Evaluation", "### Evaluation").strip(), ""]
     if notes:
         lines += ["## Notes", "", notes.strip(), ""]
     return "\n".join(lines)
 
 
+def _matching_report(model: LoadedModel) -> str | None:
+    folder = model.path.parent
+    if not (folder / "eval.json").is_file() or not (folder / "eval.md").is_file():
+        return None
+    scored = json.loads((folder / "eval.json").read_text())["protocol"]["checkpoints"]
+    if model.sha256 not in {entry["sha256"] for entry in scored.values()}:
+        return None
+    return (folder / "eval.md").read_text(encoding="utf-8")
+
+
 def write_card(model: LoadedModel, path: Path, **kwargs) -> Path:
-    eval_path = model.path.parent / "eval.json"
-    report = json.loads(eval_path.read_text()) if eval_path.is_file() else None
-    path.write_text(model_card(model, eval_report=report, **kwargs), encoding="utf-8")
+    """Write the card atomically: a failed write never leaves half a card."""
+    text = model_card(model, eval_markdown=_matching_report(model), **kwargs)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
     return path

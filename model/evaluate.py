@@ -8,7 +8,8 @@ The protocol, pinned and written into every report:
 - image metrics: EfficientNet-Lite0 features of the 224 px top-view renders;
 - layout metrics: the shipped layout encoder (model/layout_encoder.pt), trained on train only;
 - speed: layouts per second for each model and sampler at equal steps, measured in this run.
-`--quick` uses the first 100 test buildings and skips DDPM-1000 sampling of the full set.
+`--quick` uses the first 100 test buildings and skips DDPM-1000 sampling of the set unless
+`--ddpm-set` asks for it.
 
 Tuning (guidance, sampler steps) happens on `--split val` instead: the val split is then the
 reference and the prompts, and the first buildings of the train split are the floor, so the
@@ -26,6 +27,7 @@ from pathlib import Path
 import torch
 
 from bb_usd.errors import InputError
+from bb_usd.model import defaults
 from bb_usd.model.checkpoint import LoadedModel, load_checkpoint
 from bb_usd.model.sample import SamplerSettings, sample_layouts
 from bb_usd.rules import recover_metres
@@ -40,11 +42,12 @@ class EvalSettings:
     out: Path
     seed: int = 0
     quick: bool = False
-    steps: int = 50
-    guidance: float = 2.0
+    steps: int = defaults.STEPS
+    guidance: float = defaults.GUIDANCE
     inception_weights: Path | None = None
     split: str = "test"
     speed: bool = True
+    ddpm_set: bool | None = None        # sample the set with DDPM too; default: only in a full run
 
 
 def shipped_layout_encoder() -> Path:
@@ -110,7 +113,8 @@ def run_eval(settings: EvalSettings) -> dict:
             speed[name]["ddim_%d_layouts_per_s" % settings.steps] = round(layouts_per_second(model, prompts[0], ddim, settings.seed), 3)
             if model.diffusion is not None:
                 speed[name][f"ddpm_{model.diffusion.steps}_layouts_per_s"] = round(layouts_per_second(model, prompts[0], ddpm, settings.seed), 3)
-        if model.diffusion is not None and not settings.quick:
+        ddpm_set = not settings.quick if settings.ddpm_set is None else settings.ddpm_set
+        if model.diffusion is not None and ddpm_set:
             ddpm_boxes, _ = sample_set(model, prompts, settings.seed, ddpm)
             named[f"{name} (ddpm-{model.diffusion.steps})"] = list(zip(stated, ddpm_boxes))
     encoder = load_layout_encoder(shipped_layout_encoder())

@@ -14,6 +14,7 @@ import torch
 
 from bb_usd.errors import InputError
 from bb_usd.layout import BoxLayout
+from bb_usd.model import defaults
 from bb_usd.model.checkpoint import LoadedModel
 from bb_usd.model.diffusion import Condition, Inpaint
 from bb_usd.model.text import text_encoder
@@ -23,9 +24,9 @@ Sampler = Literal["ddpm", "ddim"]
 
 @dataclass(frozen=True)
 class SamplerSettings:
-    sampler: Sampler = "ddim"
-    steps: int = 50
-    guidance: float = 2.0
+    sampler: Sampler = defaults.SAMPLER
+    steps: int = defaults.STEPS
+    guidance: float = defaults.GUIDANCE
     temperature: float = 1.0       # ATISS only
 
     def check(self) -> None:

@@ -45,7 +45,8 @@ def test_val_split_tuning_never_reads_the_test_split(tmp_path, blocks, checkpoin
 
 def test_test_split_report_times_both_samplers(tmp_path, blocks, checkpoint):
     report = run_eval(EvalSettings(data=blocks, checkpoints={"tiny": checkpoint}, out=tmp_path, quick=True,
-                                   steps=2, split="test"))
+                                   steps=2, split="test", ddpm_set=True))
+    assert {"tiny", "tiny (ddpm-20)"} <= set(report["sets"])
     assert report["protocol"]["reference"].startswith("Blocks test split")
     assert report["protocol"]["floor"] == "val split, same count"
     timings = report["speed"]["tiny"]
