@@ -20,12 +20,23 @@ class Planner(Protocol):
     def plan(self, prompt: str, layout: RuleLayout) -> RuleLayout: ...
 
 
-def get_planner(name: str) -> Planner:
+PLANNERS = ("keyword", "openai")
+# The offline planner: what get_planner() gives by default and what `openai` falls back to when
+# its server fails. The issue names `embedding` for that role; until it exists, `keyword` stands
+# in, and switching is this one line.
+DEFAULT_PLANNER = "keyword"
+
+
+def get_planner(name: str = DEFAULT_PLANNER) -> Planner:
     if name == "keyword":
         from bb_usd.planners.keyword import KeywordPlanner
 
         return KeywordPlanner()
-    raise InputError(f"--planner: unknown planner {name!r} (available: keyword)")
+    if name == "openai":
+        from bb_usd.planners.openai_chat import OpenAIPlanner
+
+        return OpenAIPlanner()
+    raise InputError(f"--planner: unknown planner {name!r} (available: {', '.join(PLANNERS)})")
 
 
 def check_styles(layout: RuleLayout, library: AssetLibrary) -> None:

@@ -1,0 +1,284 @@
+"""The `openai` planner: one OpenAI-compatible chat client (OpenAI, Ollama, vLLM, llama.cpp
+server, LM Studio all speak `POST {base_url}/chat/completions`).
+
+The model picks one style family and material per category present in the layout (one palette
+per building, as the keyword planner does), constrained by a JSON Schema built from the asset
+library, so a new asset style extends the schema with no code change. The answer is validated
+again here (servers differ in how strictly they enforce a schema). Bad answers and transient HTTP
+failures are retried within a bounded number of attempts and one total time budget; when they run
+out, the offline default planner styles the layout instead, after one warning line.
+
+The API key only ever goes into the Authorization header. Every text that comes back from the
+server (error bodies, answers, rationales) passes through `_redact`, so a server that echoes the
+key cannot leak it into a warning, an exception or a layer.
+"""
+
+from __future__ import annotations
+
+import http.client
+import itertools
+import json
+import logging
+import os
+import time
+import urllib.error
+import urllib.request
+from collections import Counter
+
+from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
+
+from bb_usd.asset_library import AssetLibrary, load_library
+from bb_usd.errors import InputError
+from bb_usd.layout import RuleLayout, Style
+from bb_usd.planners import get_planner
+
+log = logging.getLogger(__name__)
+
+SCHEMA_NAME = "bb_usd_styles"
+# Transient server states worth another try; any other 4xx (bad key, unknown model, a schema the
+# server rejects) fails the same way every time, so it goes straight to the fallback.
+RETRYABLE_HTTP = frozenset({408, 409, 429, 500, 502, 503, 504})
+RETRY_PAUSE_S = 0.5          # after a transport failure only: a bad answer is retried at once
+RATIONALE_CHARS = 240        # a rationale lands in a USD attribute; a rambling model is clipped
+REASON_CHARS = 200
+TOKENS_PER_CATEGORY = 96     # bounds the answer, so a model that rambles in a rationale stops
+
+SYSTEM_PROMPT = (
+    "You are an architect choosing the style and material of every component category of a "
+    "building from its description. Keep the building coherent: one palette, consistent with "
+    "the description; infer what it does not say from the building's kind. Answer with JSON only, "
+    "matching the schema: for each category a `family` and a `material` allowed for that family, "
+    "and a `rationale` of at most 20 words."
+)
+
+
+class CategoryChoice(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    family: str
+    material: str
+    rationale: str
+
+
+ANSWER = TypeAdapter(dict[str, CategoryChoice])
+
+
+class AttemptFailed(Exception):
+    """One attempt's failure and whether another try may help. Its reason may hold server text:
+    `_ask` redacts it before it goes anywhere."""
+
+    def __init__(self, reason: str, retryable: bool = True):
+        super().__init__(reason)
+        self.retryable = retryable
+
+
+def style_schema(library: AssetLibrary, categories: list[str]) -> dict:
+    """The structured-output schema: per category, enums of its styles and materials.
+
+    Only keywords every listed server accepts in strict mode are used (no maxLength or
+    per-family anyOf), so the family/material pairing is checked after the answer arrives.
+    """
+    def choice(category: str) -> dict:
+        return {
+            "type": "object",
+            "properties": {
+                "family": {"type": "string", "enum": [s.name for s in library.styles(category)]},
+                "material": {"type": "string", "enum": list(library.materials(category))},
+                "rationale": {"type": "string", "description": "why, in at most 20 words"},
+            },
+            "required": ["family", "material", "rationale"],
+            "additionalProperties": False,
+        }
+
+    return {
+        "type": "object",
+        "properties": {c: choice(c) for c in categories},
+        "required": list(categories),
+        "additionalProperties": False,
+    }
+
+
+def describe_options(library: AssetLibrary, categories: list[str]) -> str:
+    """The library's descriptions, so the model chooses by meaning and not by name alone."""
+    lines = []
+    for category in categories:
+        lines.append(f"{category}:")
+        for style in library.styles(category):
+            materials = ", ".join(style.materials)
+            lines.append(f"  - {style.name}: {style.description.rstrip('.')}. Materials: {materials} "
+                         f"(default {style.default_material}).")
+    return "\n".join(lines)
+
+
+class OpenAIPlanner:
+    name = "openai"
+
+    def __init__(self, base_url: str | None = None, model: str | None = None, api_key: str | None = None,
+                 timeout_s: float = 120.0, retries: int = 2):
+        base_url = base_url or os.environ.get("BB_LLM_BASE_URL", "")
+        model = model or os.environ.get("BB_LLM_MODEL", "")
+        if not base_url:
+            raise InputError("BB_LLM_BASE_URL: not set; the openai planner needs the server's base URL "
+                             "(e.g. http://127.0.0.1:8080/v1)")
+        if not base_url.startswith(("http://", "https://")):
+            raise InputError(f"BB_LLM_BASE_URL: expected an http:// or https:// URL, got {base_url!r}")
+        if not model:
+            raise InputError("BB_LLM_MODEL: not set; the openai planner needs a model name")
+        if not timeout_s > 0:
+            raise InputError(f"timeout_s: must be positive, got {timeout_s!r}")
+        if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+            raise InputError(f"retries: must be a whole number >= 0, got {retries!r}")
+        self.url = base_url.rstrip("/") + "/chat/completions"
+        self.model = model
+        key = api_key or os.environ.get("BB_LLM_API_KEY", "")
+        # http.client would quote a bad header value, the key, in its exception: refuse it first.
+        if not (key.isascii() and key.isprintable()) or " " in key:
+            raise InputError("BB_LLM_API_KEY: must be printable ASCII without spaces")
+        self._api_key = key
+        self.timeout_s = float(timeout_s)
+        self.retries = retries
+        self.library = load_library()
+
+    def __repr__(self) -> str:  # never the key
+        return f"OpenAIPlanner(url={self.url!r}, model={self.model!r})"
+
+    def plan(self, prompt: str, layout: RuleLayout) -> RuleLayout:
+        categories = list(dict.fromkeys(c.category for c in layout.components))
+        try:
+            answer = self._ask(prompt, layout, categories)
+        except AttemptFailed as exc:
+            # The issue names `embedding` as the fallback. It does not exist yet, so the fallback is
+            # whatever get_planner() defaults to, switched in one place (bb_usd.planners).
+            fallback = get_planner()
+            log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner",
+                        exc, fallback.name)
+            return fallback.plan(prompt, layout)
+        palette = {
+            category: Style(family=choice.family, material=choice.material, source=self.name,
+                            rationale=self._redact(choice.rationale, RATIONALE_CHARS) or "no reason given")
+            for category, choice in answer.items()
+        }
+        components = [
+            c.model_copy(update={
+                "style": palette[c.category],
+                "subcomponents": list(self.library.style(c.category, palette[c.category].family).subcomponents),
+            })
+            for c in layout.components
+        ]
+        return layout.model_copy(update={"components": components})
+
+    def _ask(self, prompt: str, layout: RuleLayout, categories: list[str]) -> dict[str, CategoryChoice]:
+        """Up to 1 + retries attempts within timeout_s in all; raises the last failure, redacted."""
+        counts = Counter(c.category for c in layout.components)
+        building = "\n".join(filter(None, [
+            f"Building description: {prompt or '(none)'}",
+            f"Storeys: {layout.storeys}" if layout.storeys else "",
+            "Components: " + ", ".join(f"{counts[c]} {c}" for c in categories),
+            "Allowed choices:\n" + describe_options(self.library, categories),
+        ]))
+        messages = [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": building}]
+        # Every listed server takes max_tokens and temperature; 0 makes a re-plan repeatable.
+        request = {
+            "model": self.model,
+            "messages": messages,
+            "temperature": 0,
+            "max_tokens": TOKENS_PER_CATEGORY * len(categories) + 64,
+            "response_format": {"type": "json_schema", "json_schema": {
+                "name": SCHEMA_NAME, "strict": True, "schema": style_schema(self.library, categories)}},
+        }
+        deadline = time.monotonic() + self.timeout_s
+        attempts = 1 + self.retries
+        for attempt in itertools.count(1):
+            content = None
+            try:
+                content = self._post(request, deadline - time.monotonic())
+                return self._check(content, categories)
+            except AttemptFailed as exc:
+                reason = self._redact(str(exc), REASON_CHARS)
+                # A transport failure waits a little before the next try; a bad answer need not.
+                pause = RETRY_PAUSE_S if content is None else 0.0
+                if not exc.retryable:
+                    raise AttemptFailed(f"{reason}; not retried") from None
+                if attempt == attempts:
+                    raise AttemptFailed(f"{reason}; gave up at attempt {attempt} of {attempts}") from None
+                if time.monotonic() + pause >= deadline:
+                    raise AttemptFailed(f"{reason}; timeout_s={self.timeout_s:g} used up") from None
+                if content is None:
+                    time.sleep(pause)
+                else:  # show the model its mistake: at temperature 0 a bare retry repeats it
+                    messages.extend([{"role": "assistant", "content": content},
+                                     {"role": "user", "content": f"That answer was invalid ({reason}). "
+                                                                 "Answer again with JSON matching the schema."}])
+
+    def _post(self, body: dict, timeout_s: float) -> str:
+        """One chat-completion request; the answer's message content.
+
+        The stdlib client, because httpx is not among the dependencies and one JSON POST with a
+        timeout needs nothing more (the openai SDK is deliberately not used). Its timeout bounds
+        each socket wait, not the whole transfer, which is precise enough for a total budget.
+        """
+        headers = {"Content-Type": "application/json", "Accept": "application/json"}
+        if self._api_key:
+            headers["Authorization"] = f"Bearer {self._api_key}"
+        request = urllib.request.Request(self.url, data=json.dumps(body).encode(), headers=headers, method="POST")
+        try:
+            with urllib.request.urlopen(request, timeout=timeout_s) as response:
+                raw = response.read()
+        except urllib.error.HTTPError as exc:
+            detail = _error_message(exc.read())
+            raise AttemptFailed(f"HTTP {exc.code} from {self.url}" + (f": {detail}" if detail else ""),
+                                retryable=exc.code in RETRYABLE_HTTP) from None
+        except urllib.error.URLError as exc:  # connecting failed, timeouts while connecting included
+            if isinstance(exc.reason, TimeoutError):
+                raise AttemptFailed(f"no answer from {self.url} within {timeout_s:.1f} s") from None
+            raise AttemptFailed(f"cannot reach {self.url}: {exc.reason}") from None
+        except TimeoutError:
+            raise AttemptFailed(f"no answer from {self.url} within {timeout_s:.1f} s") from None
+        except (OSError, http.client.HTTPException) as exc:  # e.g. a reset or a cut-off answer
+            raise AttemptFailed(f"connection to {self.url} failed: {type(exc).__name__} {exc}") from None
+        try:
+            content = json.loads(raw)["choices"][0]["message"]["content"]
+        except (ValueError, KeyError, IndexError, TypeError):
+            raise AttemptFailed("the server's reply is not a chat completion") from None
+        if not isinstance(content, str):
+            raise AttemptFailed("the server's reply has no text content") from None
+        return content
+
+    def _check(self, content: str, categories: list[str]) -> dict[str, CategoryChoice]:
+        """The answer, valid against the library, or AttemptFailed naming the first fault."""
+        try:
+            answer = ANSWER.validate_json(content)
+        except ValidationError as exc:
+            error = exc.errors()[0]
+            where = ".".join(str(p) for p in error["loc"])
+            raise AttemptFailed(f"answer: {where + ': ' if where else ''}{error['msg']}") from None
+        for category in categories:
+            if category not in answer:
+                raise AttemptFailed(f"answer: {category}: missing")
+        for category, choice in answer.items():
+            if category not in categories:
+                raise AttemptFailed(f"answer: {category!r}: not a category of this layout")
+            styles = {s.name: s for s in self.library.styles(category)}
+            if choice.family not in styles:
+                raise AttemptFailed(f"answer: {category}.family: {choice.family!r} is not a {category} style")
+            if choice.material not in styles[choice.family].materials:
+                raise AttemptFailed(f"answer: {category}.material: {choice.material!r} is not a material "
+                                    f"of {category} style {choice.family}")
+        return answer
+
+    def _redact(self, text: str, limit: int) -> str:
+        """Server text made safe to show: the key removed, one line, at most `limit` characters."""
+        if self._api_key:
+            text = text.replace(self._api_key, "[redacted]")
+        text = " ".join(text.split())
+        return text if len(text) <= limit else text[:limit - 1] + "…"
+
+
+def _error_message(body: bytes) -> str:
+    """The `error.message` of an OpenAI-style error body, else its first line of text."""
+    text = body.decode("utf-8", "replace")
+    try:
+        error = json.loads(text)["error"]
+        return str(error["message"] if isinstance(error, dict) else error)
+    except (ValueError, KeyError, TypeError):
+        return text.strip().splitlines()[0] if text.strip() else ""
