@@ -36,7 +36,8 @@ def _options(args: argparse.Namespace):
     from bb_usd.pipeline import BuildOptions
 
     sampling = {k: getattr(args, k) for k in ("sampler", "steps", "guidance", "checkpoint") if hasattr(args, k)}
-    return BuildOptions(planner=args.planner, bake_all=not args.no_bake, storeys=args.storeys,
+    return BuildOptions(planner=args.planner, llm_base_url=args.llm_base_url, llm_model=args.llm_model,
+                        bake_all=not args.no_bake, storeys=args.storeys,
                         height_m=args.height, slots=args.slots, progress=sys.stderr.isatty(), **sampling)
 
 
@@ -172,7 +173,13 @@ def _positive_int(text: str) -> int:
 
 def _add_build_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder (created; replaced if it holds a building)")
-    p.add_argument("--planner", default="keyword", help="style planner (default: keyword)")
+    from bb_usd.planners import DEFAULT_PLANNER, PLANNERS
+
+    p.add_argument("--planner", default=DEFAULT_PLANNER,
+                   help=f"style planner: {', '.join(PLANNERS)} (default: {DEFAULT_PLANNER})")
+    p.add_argument("--llm-base-url", help="openai planner: an OpenAI-compatible server, e.g. http://127.0.0.1:8080/v1 "
+                                          "(default: $BB_LLM_BASE_URL; the key comes only from $BB_LLM_API_KEY)")
+    p.add_argument("--llm-model", help="openai planner: the model name (default: $BB_LLM_MODEL)")
     p.add_argument("--storeys", type=int, help="override the storey count used for the metric scale")
     p.add_argument("--height", type=float, help="override the building height in metres")
     p.add_argument("--slots", type=int, default=64, help="box slots N (default 64, at most 128)")

@@ -25,7 +25,7 @@ from bb_usd.layout import (
 )
 from bb_usd.model import defaults
 from bb_usd.pcg.build import build_geometry
-from bb_usd.planners import plan_layout
+from bb_usd.planners import DEFAULT_PLANNER, plan_layout
 from bb_usd.render import save_layout_png
 from bb_usd.rules import build_rule_layout, rescale_metric
 from bb_usd.usd.preview import write_preview
@@ -36,7 +36,9 @@ LAYOUT_SOURCES = ("model", "procedural")
 
 @dataclass(frozen=True)
 class BuildOptions:
-    planner: str = "keyword"
+    planner: str = DEFAULT_PLANNER
+    llm_base_url: str | None = None         # the openai planner only; else BB_LLM_BASE_URL
+    llm_model: str | None = None            # the openai planner only; else BB_LLM_MODEL
     bake_all: bool = True
     storeys: int | None = None
     height_m: float | None = None
@@ -82,7 +84,8 @@ def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> 
     out_dir = Path(out_dir)
     _check_out_dir(out_dir)
     library = load_library()
-    styled = plan_layout(options.planner, layout, library)
+    styled = plan_layout(options.planner, layout, library, llm_base_url=options.llm_base_url,
+                         llm_model=options.llm_model)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
     try:

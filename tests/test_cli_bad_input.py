@@ -91,6 +91,14 @@ def test_bad_flags_are_named(flags, message, tmp_path, run):
     assert not (tmp_path / "out").exists()
 
 
+def test_the_llm_planner_without_a_server_names_the_setting(tmp_path, run, monkeypatch):
+    monkeypatch.delenv("BB_LLM_BASE_URL", raising=False)
+    result = run("build", str(DATA), "--out", str(tmp_path / "out"), "--planner", "openai", "--llm-model", "m")
+    assert result.returncode == 2
+    assert result.stderr.strip().startswith("bb-usd: error: BB_LLM_BASE_URL: not set")
+    assert not (tmp_path / "out").exists()
+
+
 def test_empty_prompt_is_refused(tmp_path, run):
     result = run("generate", "   ", "--out", str(tmp_path / "out"))
     assert result.returncode == 2

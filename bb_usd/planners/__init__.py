@@ -27,7 +27,11 @@ PLANNERS = ("keyword", "openai")
 DEFAULT_PLANNER = "keyword"
 
 
-def get_planner(name: str = DEFAULT_PLANNER) -> Planner:
+def get_planner(name: str = DEFAULT_PLANNER, *, llm_base_url: str | None = None,
+                llm_model: str | None = None) -> Planner:
+    """The planner called `name`. The llm_* settings reach only the `openai` planner, which
+    otherwise reads BB_LLM_BASE_URL / BB_LLM_MODEL (and BB_LLM_API_KEY, which has no flag so it
+    never lands in shell history)."""
     if name == "keyword":
         from bb_usd.planners.keyword import KeywordPlanner
 
@@ -35,7 +39,7 @@ def get_planner(name: str = DEFAULT_PLANNER) -> Planner:
     if name == "openai":
         from bb_usd.planners.openai_chat import OpenAIPlanner
 
-        return OpenAIPlanner()
+        return OpenAIPlanner(base_url=llm_base_url, model=llm_model)
     raise InputError(f"--planner: unknown planner {name!r} (available: {', '.join(PLANNERS)})")
 
 
@@ -55,10 +59,10 @@ def check_styles(layout: RuleLayout, library: AssetLibrary) -> None:
                              f"{comp.category} material (allowed: {', '.join(allowed)})")
 
 
-def plan_layout(planner_name: str, layout: RuleLayout, library: AssetLibrary) -> RuleLayout:
+def plan_layout(planner_name: str, layout: RuleLayout, library: AssetLibrary, **planner_settings) -> RuleLayout:
     """Styles for every component: a style given in the layout is kept (after checking it
     against the library); the planner fills in the rest."""
-    planner = get_planner(planner_name)
+    planner = get_planner(planner_name, **planner_settings)
     check_styles(layout, library)
     if all(c.style is not None for c in layout.components):
         return layout
