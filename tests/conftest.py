@@ -23,3 +23,12 @@ def bb_usd(tmp_path_factory):
                               cwd=cwd, check=check)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def real_llm():
+    """(base_url, model) of a real OpenAI-compatible server (see tests/llm_server.py): the one
+    BB_LLM_TEST_BASE_URL names, else xllamacpp's serving Gemma 3 270M, started once for the session."""
+    import llm_server
+
+    yield from llm_server.session_server()

@@ -1,0 +1,112 @@
+"""The `openai` planner against a real OpenAI-compatible server, not a mock: llama.cpp's server
+(xllamacpp) serving Gemma 3 270M, started once per session by the `real_llm` fixture
+(tests/llm_server.py), or the server BB_LLM_TEST_BASE_URL names.
+
+A base 270M model chooses poorly: these tests check the protocol (the request is accepted, the
+structured output validates against the library, the choices land in styles.usda), not the taste.
+"""
+
+import json
+import logging
+import urllib.request
+from pathlib import Path
+
+import pytest
+from pxr import Sdf
+
+import bb_usd  # noqa: F401
+from bb_usd.asset_library import load_library
+from bb_usd.layout import Box, Generator, RuleLayout
+from bb_usd.planners import check_styles
+from bb_usd.planners.openai_chat import OpenAIPlanner
+from bb_usd.rules import build_rule_layout
+from bb_usd.usd.stage import MATERIAL_SET, STYLE_SET, prim_paths, write_styles_layer
+from bb_usd.usd import schemas as S
+
+DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
+# Generous: one answer takes ~10-60 s on two shared cores, and a retry may follow.
+TIMEOUT_S = 600.0
+
+
+@pytest.fixture(scope="module")
+def house() -> RuleLayout:
+    data = json.loads(DATA.read_text())
+    return build_rule_layout([Box(**b) for b in data["boxes"]], prompt=data["prompt"], seed=data["seed"],
+                             generator=Generator(source="user"))
+
+
+@pytest.fixture(autouse=True)
+def no_proxy_no_env(monkeypatch):
+    """The server is local: no proxy in between, and no LLM settings from the environment."""
+    for name in ("http_proxy", "HTTP_PROXY", "https_proxy", "HTTPS_PROXY", "all_proxy", "ALL_PROXY",
+                 "BB_LLM_BASE_URL", "BB_LLM_MODEL", "BB_LLM_API_KEY"):
+        monkeypatch.delenv(name, raising=False)
+
+
+def chat(base_url: str, body: dict) -> dict:
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    request = urllib.request.Request(f"{base_url}/chat/completions", data=json.dumps(body).encode(),
+                                     headers={"Content-Type": "application/json"}, method="POST")
+    with opener.open(request, timeout=TIMEOUT_S) as response:
+        return json.loads(response.read())
+
+
+def test_the_server_honours_a_json_schema(real_llm):
+    """The server constrains its output to response_format's schema (unconstrained, this base
+    model answers such a question by echoing it, not with JSON)."""
+    base_url, model = real_llm
+    colours = ["red", "green", "blue"]
+    schema = {"type": "object", "properties": {"colour": {"type": "string", "enum": colours}},
+              "required": ["colour"], "additionalProperties": False}
+    reply = chat(base_url, {
+        "model": model, "temperature": 0, "max_tokens": 64,
+        "messages": [{"role": "system", "content": "Answer with JSON only."},
+                     {"role": "user", "content": "Which colour is a fire engine?"}],
+        "response_format": {"type": "json_schema",
+                            "json_schema": {"name": "colour", "strict": True, "schema": schema}},
+    })
+    content = reply["choices"][0]["message"]["content"]
+    assert json.loads(content)["colour"] in colours, content
+
+
+def test_the_planner_styles_a_house_through_the_real_server(real_llm, house, caplog, tmp_path):
+    base_url, model = real_llm
+    planner = OpenAIPlanner(base_url=base_url, model=model, timeout_s=TIMEOUT_S, retries=2)
+    answers = []
+    post = planner._post
+
+    def recording_post(body, timeout_s):
+        answers.append(post(body, timeout_s))
+        return answers[-1]
+
+    planner._post = recording_post
+    with caplog.at_level(logging.WARNING):
+        styled = planner.plan(house.prompt, house)
+
+    print(f"{len(answers)} attempt(s); the last answer: {answers[-1] if answers else None}")
+    # The answer validated: no fallback to the offline planner.
+    messages = [r.getMessage() for r in caplog.records]
+    assert not any("falling back" in m for m in messages), (messages, answers)
+    library = load_library()
+    RuleLayout.model_validate(styled.model_dump())
+    check_styles(styled, library)
+    assert [c.id for c in styled.components] == [c.id for c in house.components]
+    for comp in styled.components:
+        assert comp.style.source == "openai", comp
+        assert comp.style.rationale.strip(), comp
+        assert comp.subcomponents == list(library.style(comp.category, comp.style.family).subcomponents)
+    # One palette per building: every component of a category has the same choice.
+    by_category = {}
+    for comp in styled.components:
+        by_category.setdefault(comp.category, set()).add((comp.style.family, comp.style.material))
+    assert all(len(choices) == 1 for choices in by_category.values()), by_category
+
+    # ... and the choices land in the stage's styles layer.
+    styles = Sdf.Layer.FindOrOpen(str(write_styles_layer(tmp_path / "styles.usda", styled)))
+    for comp_id, path in prim_paths(styled).items():
+        comp = styled.component(comp_id)
+        spec = styles.GetPrimAtPath(path)
+        assert spec.variantSelections[STYLE_SET] == comp.style.family
+        assert spec.variantSelections[MATERIAL_SET] == comp.style.material
+        assert spec.attributes[S.ATTR_STYLE_SOURCE].default == "openai"
+        assert spec.attributes[S.ATTR_STYLE_RATIONALE].default == comp.style.rationale
