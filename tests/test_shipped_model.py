@@ -91,3 +91,28 @@ def test_the_baselines_ship_trained_on_the_same_data_and_budget(shipped, family)
         assert baseline.meta["config"][key] == shipped.meta["config"][key], key
     report = json.loads((MODEL_DIR / "eval.json").read_text())
     assert report["protocol"]["checkpoints"][family]["sha256"] == baseline.sha256
+
+
+REPO_MODEL_DIR = Path(__file__).resolve().parent.parent / "model"
+
+
+def test_the_default_guidance_is_the_one_tuned_on_val(shipped):
+    from bb_usd.model import defaults
+
+    reports = {float(p.parent.name.removeprefix("guidance_")): json.loads(p.read_text())
+               for p in (REPO_MODEL_DIR / "tuning").glob("guidance_*/eval.json")}
+    assert len(reports) >= 3
+    assert all(r["protocol"]["reference"].startswith("Blocks val split") for r in reports.values())
+    assert {r["protocol"]["checkpoints"]["ours"]["sha256"] for r in reports.values()} == {shipped.sha256}
+    best = min(reports, key=lambda g: reports[g]["sets"]["ours"]["layout_fd"])
+    assert defaults.GUIDANCE == best
+    report = json.loads((MODEL_DIR / "eval.json").read_text())
+    assert report["protocol"]["sampler"] == f"ddim-{defaults.STEPS}, guidance {defaults.GUIDANCE}"
+
+
+def test_the_ablation_rows_share_one_budget_and_protocol():
+    report = json.loads((REPO_MODEL_DIR / "ablation" / "eval.json").read_text())
+    rows = report["protocol"]["checkpoints"]
+    assert set(rows) == {"padreal_se", "padzero_se", "padreal_nose", "padzero_nose"}
+    assert {row["steps"] for row in rows.values()} == {2000}
+    assert all(name in report["sets"] for name in rows)
