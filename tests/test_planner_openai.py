@@ -11,36 +11,31 @@ import sys
 import textwrap
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from pathlib import Path
 
 import pytest
 
 import bb_usd  # noqa: F401
 from bb_usd.asset_library import load_library
 from bb_usd.errors import InputError
-from bb_usd.layout import Box, Generator, RuleLayout
+from bb_usd.layout import RuleLayout
 from bb_usd.planners import check_styles, get_planner
 from bb_usd.planners.keyword import KeywordPlanner
 from bb_usd.planners.openai_chat import OpenAIPlanner
-from bb_usd.rules import build_rule_layout
+from planner_helpers import SMALL_HOUSE, small_house, unset_llm_environment
 
-DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
+DATA = SMALL_HOUSE
 KEY = "sk-test-DO-NOT-LEAK-7f3a9c1e5b"
 
 
 @pytest.fixture(scope="module")
 def house() -> RuleLayout:
-    data = json.loads(DATA.read_text())
-    return build_rule_layout([Box(**b) for b in data["boxes"]], prompt=data["prompt"], seed=data["seed"],
-                             generator=Generator(source="user"))
+    return small_house()
 
 
 @pytest.fixture(autouse=True)
 def no_proxy_no_env(monkeypatch):
     """The test server is local: no proxy in between, and no LLM settings from the environment."""
-    for name in ("http_proxy", "HTTP_PROXY", "https_proxy", "HTTPS_PROXY", "all_proxy", "ALL_PROXY",
-                 "BB_LLM_BASE_URL", "BB_LLM_MODEL", "BB_LLM_API_KEY"):
-        monkeypatch.delenv(name, raising=False)
+    unset_llm_environment(monkeypatch)
 
 
 def categories_of(layout: RuleLayout) -> list[str]:

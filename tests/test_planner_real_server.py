@@ -9,38 +9,32 @@ structured output validates against the library, the choices land in styles.usda
 import json
 import logging
 import urllib.request
-from pathlib import Path
 
 import pytest
 from pxr import Sdf
 
 import bb_usd  # noqa: F401
 from bb_usd.asset_library import load_library
-from bb_usd.layout import Box, Generator, RuleLayout
+from bb_usd.layout import RuleLayout
 from bb_usd.planners import check_styles
 from bb_usd.planners.openai_chat import OpenAIPlanner
-from bb_usd.rules import build_rule_layout
+from planner_helpers import small_house, unset_llm_environment
 from bb_usd.usd.stage import MATERIAL_SET, STYLE_SET, prim_paths, write_styles_layer
 from bb_usd.usd import schemas as S
 
-DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
 # Generous: one answer takes ~10-60 s on two shared cores, and a retry may follow.
 TIMEOUT_S = 600.0
 
 
 @pytest.fixture(scope="module")
 def house() -> RuleLayout:
-    data = json.loads(DATA.read_text())
-    return build_rule_layout([Box(**b) for b in data["boxes"]], prompt=data["prompt"], seed=data["seed"],
-                             generator=Generator(source="user"))
+    return small_house()
 
 
 @pytest.fixture(autouse=True)
 def no_proxy_no_env(monkeypatch):
     """The server is local: no proxy in between, and no LLM settings from the environment."""
-    for name in ("http_proxy", "HTTP_PROXY", "https_proxy", "HTTPS_PROXY", "all_proxy", "ALL_PROXY",
-                 "BB_LLM_BASE_URL", "BB_LLM_MODEL", "BB_LLM_API_KEY"):
-        monkeypatch.delenv(name, raising=False)
+    unset_llm_environment(monkeypatch)
 
 
 def chat(base_url: str, body: dict) -> dict:
