@@ -100,6 +100,8 @@ def run_eval(settings: EvalSettings) -> dict:
     prompts = [p for p, _ in pairs]
     stated = [s for _, s in pairs]
     ddim = SamplerSettings(sampler="ddim", steps=settings.steps, guidance=settings.guidance)
+    ddpm = SamplerSettings(sampler="ddpm", guidance=settings.guidance)
+    ddpm_set = not settings.quick if settings.ddpm_set is None else settings.ddpm_set
 
     named: dict[str, list] = {f"{floor_split} split (floor)": [(None, [b.to_box() for b in r.boxes]) for r in floor]}
     speed: dict[str, dict] = {}
@@ -108,12 +110,10 @@ def run_eval(settings: EvalSettings) -> dict:
         boxes, seconds = sample_set(model, prompts, settings.seed, ddim)
         named[name] = list(zip(stated, boxes))
         speed[name] = {"eval_set_seconds": round(seconds, 1)}
-        ddpm = SamplerSettings(sampler="ddpm", guidance=settings.guidance)
         if settings.speed:
             speed[name]["ddim_%d_layouts_per_s" % settings.steps] = round(layouts_per_second(model, prompts[0], ddim, settings.seed), 3)
             if model.diffusion is not None:
                 speed[name][f"ddpm_{model.diffusion.steps}_layouts_per_s"] = round(layouts_per_second(model, prompts[0], ddpm, settings.seed), 3)
-        ddpm_set = not settings.quick if settings.ddpm_set is None else settings.ddpm_set
         if model.diffusion is not None and ddpm_set:
             ddpm_boxes, _ = sample_set(model, prompts, settings.seed, ddpm)
             named[f"{name} (ddpm-{model.diffusion.steps})"] = list(zip(stated, ddpm_boxes))
