@@ -39,29 +39,30 @@ class StyleEntry:
     default_material: str | None = None
 
 
-# Materials: name -> (diffuse RGB, roughness, metallic, opacity).
-MATERIALS: dict[str, tuple[tuple[float, float, float], float, float, float]] = {
-    "brick_red": ((0.55, 0.22, 0.16), 0.85, 0.0, 1.0),
-    "brick_yellow": ((0.80, 0.68, 0.42), 0.85, 0.0, 1.0),
-    "stone": ((0.62, 0.60, 0.55), 0.9, 0.0, 1.0),
-    "concrete": ((0.66, 0.66, 0.64), 0.9, 0.0, 1.0),
-    "stucco": ((0.92, 0.89, 0.82), 0.9, 0.0, 1.0),
-    "timber": ((0.52, 0.36, 0.22), 0.7, 0.0, 1.0),
-    "glass": ((0.55, 0.70, 0.80), 0.05, 0.0, 0.35),
-    "metal_panel": ((0.55, 0.58, 0.62), 0.4, 0.8, 1.0),
-    "aluminium": ((0.78, 0.79, 0.80), 0.3, 0.9, 1.0),
-    "steel": ((0.35, 0.36, 0.38), 0.35, 0.9, 1.0),
-    "pvc": ((0.95, 0.95, 0.95), 0.5, 0.0, 1.0),
-    "clay_tile": ((0.66, 0.30, 0.18), 0.8, 0.0, 1.0),
-    "slate": ((0.25, 0.27, 0.30), 0.7, 0.0, 1.0),
-    "metal": ((0.50, 0.52, 0.55), 0.4, 0.9, 1.0),
-    "copper": ((0.36, 0.60, 0.52), 0.5, 0.7, 1.0),
-    "bitumen": ((0.15, 0.15, 0.16), 0.9, 0.0, 1.0),
-    "marble": ((0.93, 0.92, 0.90), 0.3, 0.0, 1.0),
-    "wrought_iron": ((0.12, 0.12, 0.13), 0.6, 0.8, 1.0),
-    "canvas": ((0.72, 0.20, 0.18), 0.9, 0.0, 1.0),
-    "zinc": ((0.60, 0.62, 0.64), 0.5, 0.8, 1.0),
-    "plastic": ((0.85, 0.85, 0.82), 0.6, 0.0, 1.0),
+# Materials: name -> (diffuse RGB, roughness, metallic, opacity, description). The description is
+# what the embedding planner reads, so it says how the material looks in plain words.
+MATERIALS: dict[str, tuple[tuple[float, float, float], float, float, float, str]] = {
+    "brick_red": ((0.55, 0.22, 0.16), 0.85, 0.0, 1.0, "red clay brick laid in courses"),
+    "brick_yellow": ((0.80, 0.68, 0.42), 0.85, 0.0, 1.0, "yellow or buff London stock brick"),
+    "stone": ((0.62, 0.60, 0.55), 0.9, 0.0, 1.0, "grey natural stone blocks"),
+    "concrete": ((0.66, 0.66, 0.64), 0.9, 0.0, 1.0, "grey cast or precast concrete"),
+    "stucco": ((0.92, 0.89, 0.82), 0.9, 0.0, 1.0, "smooth white or cream rendered plaster"),
+    "timber": ((0.52, 0.36, 0.22), 0.7, 0.0, 1.0, "natural wood, painted or stained"),
+    "glass": ((0.55, 0.70, 0.80), 0.05, 0.0, 0.35, "clear reflective glazing"),
+    "metal_panel": ((0.55, 0.58, 0.62), 0.4, 0.8, 1.0, "grey metal cladding panels"),
+    "aluminium": ((0.78, 0.79, 0.80), 0.3, 0.9, 1.0, "light silvery anodised aluminium metal"),
+    "steel": ((0.35, 0.36, 0.38), 0.35, 0.9, 1.0, "dark grey painted steel metal"),
+    "pvc": ((0.95, 0.95, 0.95), 0.5, 0.0, 1.0, "white plastic uPVC"),
+    "clay_tile": ((0.66, 0.30, 0.18), 0.8, 0.0, 1.0, "red-orange terracotta clay tiles"),
+    "slate": ((0.25, 0.27, 0.30), 0.7, 0.0, 1.0, "dark grey slate tiles"),
+    "metal": ((0.50, 0.52, 0.55), 0.4, 0.9, 1.0, "standing-seam sheet metal"),
+    "copper": ((0.36, 0.60, 0.52), 0.5, 0.7, 1.0, "green patinated copper"),
+    "bitumen": ((0.15, 0.15, 0.16), 0.9, 0.0, 1.0, "black bitumen roofing felt"),
+    "marble": ((0.93, 0.92, 0.90), 0.3, 0.0, 1.0, "polished white marble"),
+    "wrought_iron": ((0.12, 0.12, 0.13), 0.6, 0.8, 1.0, "black ornamental wrought iron"),
+    "canvas": ((0.72, 0.20, 0.18), 0.9, 0.0, 1.0, "coloured striped canvas fabric"),
+    "zinc": ((0.60, 0.62, 0.64), 0.5, 0.8, 1.0, "grey zinc sheet metal"),
+    "plastic": ((0.85, 0.85, 0.82), 0.6, 0.0, 1.0, "coloured plastic"),
 }
 
 OPENING_PARTS = {"frame": "fixed-border", "glass": "scale"}
@@ -209,8 +210,9 @@ def write_materials(folder: Path) -> Path:
         path.unlink()
     stage = _new_stage(path, "Looks")
     stage.DefinePrim("/Looks", "Scope")
-    for name, (rgb, roughness, metallic, opacity) in MATERIALS.items():
+    for name, (rgb, roughness, metallic, opacity, description) in MATERIALS.items():
         material = UsdShade.Material.Define(stage, f"/Looks/{name}")
+        material.GetPrim().SetDocumentation(description)
         shader = UsdShade.Shader.Define(stage, f"/Looks/{name}/PreviewSurface")
         shader.CreateIdAttr("UsdPreviewSurface")
         shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*rgb))

@@ -47,6 +47,7 @@ class MaterialLook:
     roughness: float
     metallic: float
     opacity: float
+    description: str
 
 
 def _read_style(path: Path) -> AssetStyle:
@@ -76,7 +77,7 @@ def _read_looks(path: Path) -> dict[str, MaterialLook]:
         looks[prim.GetName()] = MaterialLook(
             name=prim.GetName(), diffuse=tuple(float(c) for c in value("diffuseColor")),
             roughness=float(value("roughness")), metallic=float(value("metallic")),
-            opacity=float(value("opacity")))
+            opacity=float(value("opacity")), description=prim.GetDocumentation())
     return looks
 
 

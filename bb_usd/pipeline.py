@@ -84,7 +84,7 @@ def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> 
     out_dir = Path(out_dir)
     _check_out_dir(out_dir)
     library = load_library()
-    styled = plan_layout(options.planner, layout, library, llm_base_url=options.llm_base_url,
+    styled = plan_layout(options.planner, layout, llm_base_url=options.llm_base_url,
                          llm_model=options.llm_model)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))

@@ -209,7 +209,7 @@ def test_a_rule_layout_keeps_its_given_styles(house, tmp_path):
     walls = [c for c in again["components"] if c["category"] == "wall"]
     assert {(c["style"]["family"], c["style"]["source"]) for c in walls} == {("timber_frame", "user")}
     roof = next(c for c in again["components"] if c["category"] == "roof")
-    assert roof["style"]["source"] == "keyword"
+    assert roof["style"]["source"] == "embedding"
 
 
 @pytest.mark.parametrize("field, value, message", [

@@ -19,7 +19,8 @@ from bb_usd.asset_library import load_library
 from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout
 from bb_usd.planners import check_styles, get_planner
-from bb_usd.planners.keyword import KeywordPlanner
+from bb_usd.planners.embedding import EmbeddingPlanner
+from bb_usd.templates import templates
 from bb_usd.planners.openai_chat import OpenAIPlanner
 from planner_helpers import SMALL_HOUSE, small_house, unset_llm_environment
 
@@ -43,7 +44,7 @@ def categories_of(layout: RuleLayout) -> list[str]:
 
 
 def unusual_answer(layout: RuleLayout) -> dict:
-    """Each category's last style and its last material: not what the keyword planner picks."""
+    """Each category's last style and its last material: not what the embedding planner picks for this house."""
     library = load_library()
     answer = {}
     for category in categories_of(layout):
@@ -129,7 +130,7 @@ def test_a_good_answer_becomes_the_styles(server, house, caplog):
     assert len(server.requests) == 1 and not caplog.records
     library = load_library()
     RuleLayout.model_validate(styled.model_dump())
-    check_styles(styled, library)
+    check_styles(styled)
     for comp in styled.components:
         chosen = answer[comp.category]
         assert (comp.style.family, comp.style.material) == (chosen["family"], chosen["material"])
@@ -137,7 +138,7 @@ def test_a_good_answer_becomes_the_styles(server, house, caplog):
         assert comp.style.rationale == chosen["rationale"]
         assert comp.subcomponents == list(library.style(comp.category, chosen["family"]).subcomponents)
     assert [c.id for c in styled.components] == [c.id for c in house.components]
-    assert styled != KeywordPlanner().plan(house.prompt, house)
+    assert styled != EmbeddingPlanner().plan(house.prompt, house)
 
 
 def test_the_request_carries_the_schema_built_from_the_library(server, house):
@@ -251,13 +252,13 @@ FAILURES = [  # (reply, requests the server should see, what the warning says)
 
 
 def assert_fell_back(styled, house, caplog, *reasons: str):
-    assert styled == KeywordPlanner().plan(house.prompt, house)
+    assert styled == EmbeddingPlanner().plan(house.prompt, house)
     warnings = [r for r in caplog.records if r.levelname == "WARNING"]   # from any logger
     assert len(warnings) == 1, [r.getMessage() for r in warnings]
     message = warnings[0].getMessage()
     assert "\n" not in message
     assert message.startswith("bb-usd: warning: LLM planner failed (")
-    assert message.endswith("); falling back to the keyword planner")
+    assert message.endswith("); falling back to the embedding planner")
     for reason in reasons:
         assert reason in message
 
@@ -280,22 +281,14 @@ def test_failures_fall_back_after_one_warning_within_bounded_retries(make_reply,
 def test_a_material_outside_the_chosen_family_is_refused(server, house, caplog):
     """The schema's material enum is the category's union; the pairing is checked afterwards.
     The shipped library gives every wall style every wall material, so one style is narrowed."""
-    real = load_library()
-    curtain = real.style("wall", "curtain")
-    narrowed = dataclasses.replace(curtain, materials=(curtain.default_material,))
-
-    class NarrowedLibrary:
-        def styles(self, category):
-            return [narrowed if s is curtain else s for s in real.styles(category)]
-
-        def __getattr__(self, name):
-            return getattr(real, name)
+    wall = templates()["wall"]
+    narrowed = dataclasses.replace(wall, style_materials={**wall.style_materials, "curtain": ("glass",)})
 
     answer = unusual_answer(house)
     answer["wall"] = {"family": "curtain", "material": "brick_red", "rationale": "red curtain"}
     server.reply = lambda request: chat(json.dumps(answer))
     chosen = planner(server.base_url)
-    chosen.library = NarrowedLibrary()
+    chosen.templates = {**chosen.templates, "wall": narrowed}
     styled = chosen.plan(house.prompt, house)
     assert_fell_back(styled, house, caplog, "wall.material: 'brick_red' is not a material of wall style curtain")
     assert len(server.requests) == 3
@@ -333,7 +326,7 @@ def test_the_warning_is_one_line_on_stderr_without_logging_set_up(tmp_path):
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path,
                           env=env, timeout=60)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "keyword"
+    assert done.stdout.strip() == "embedding"
     lines = done.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("bb-usd: warning: LLM planner failed (cannot reach "), lines
     assert KEY not in done.stderr + done.stdout
@@ -372,5 +365,5 @@ def test_bad_settings_are_one_line_errors_naming_the_field(settings, field):
 
 
 def test_unknown_planner_lists_the_available_ones():
-    with pytest.raises(InputError, match=r"available: keyword, openai"):
+    with pytest.raises(InputError, match=r"available: embedding, openai"):
         get_planner("oracle")

@@ -83,7 +83,7 @@ def test_the_planner_styles_a_house_through_the_real_server(real_llm, house, cap
     assert not any("falling back" in m for m in messages), (messages, answers)
     library = load_library()
     RuleLayout.model_validate(styled.model_dump())
-    check_styles(styled, library)
+    check_styles(styled)
     assert [c.id for c in styled.components] == [c.id for c in house.components]
     for comp in styled.components:
         assert comp.style.source == "openai", comp

@@ -2,11 +2,12 @@
 server, LM Studio all speak `POST {base_url}/chat/completions`).
 
 The model picks one style family and material per category present in the layout (one palette
-per building, as the keyword planner does), constrained by a JSON Schema built from the asset
-library, so a new asset style extends the schema with no code change. The answer is validated
-again here (servers differ in how strictly they enforce a schema). Bad answers and transient HTTP
-failures are retried within a bounded number of attempts and one total time budget; when they run
-out, the offline default planner styles the layout instead, after one warning line.
+per building), constrained by a JSON Schema built from the category templates (bb_usd.templates,
+from the asset library), so a new asset style extends the schema with no code change. The answer
+is validated again here (servers differ in how strictly they enforce a schema). Bad answers and
+transient HTTP failures are retried within a bounded number of attempts and one total time
+budget; when they run out, the offline `embedding` planner styles the layout instead, after one
+warning line.
 
 The API key only ever goes into the Authorization header. Every text that comes back from the
 server (error bodies, answers, rationales) passes through `_redact`, so a server that echoes the
@@ -27,10 +28,10 @@ from collections import Counter
 
 from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
 
-from bb_usd.asset_library import AssetLibrary, load_library
 from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout, Style
 from bb_usd.planners import get_planner
+from bb_usd.templates import Template, templates
 
 log = logging.getLogger(__name__)
 
@@ -72,8 +73,8 @@ class AttemptFailed(Exception):
         self.retryable = retryable
 
 
-def style_schema(library: AssetLibrary, categories: list[str]) -> dict:
-    """The structured-output schema: per category, enums of its styles and materials.
+def style_schema(categories: list[str], vocabulary: dict[str, Template]) -> dict:
+    """The structured-output schema: per category, enums of its template's styles and materials.
 
     Only keywords every listed server accepts in strict mode are used (no maxLength or
     per-family anyOf), so the family/material pairing is checked after the answer arrives.
@@ -82,8 +83,8 @@ def style_schema(library: AssetLibrary, categories: list[str]) -> dict:
         return {
             "type": "object",
             "properties": {
-                "family": {"type": "string", "enum": [s.name for s in library.styles(category)]},
-                "material": {"type": "string", "enum": list(library.materials(category))},
+                "family": {"type": "string", "enum": list(vocabulary[category].style_names)},
+                "material": {"type": "string", "enum": list(vocabulary[category].material_names)},
                 "rationale": {"type": "string", "description": "why, in at most 20 words"},
             },
             "required": ["family", "material", "rationale"],
@@ -98,15 +99,17 @@ def style_schema(library: AssetLibrary, categories: list[str]) -> dict:
     }
 
 
-def describe_options(library: AssetLibrary, categories: list[str]) -> str:
-    """The library's descriptions, so the model chooses by meaning and not by name alone."""
+def describe_options(categories: list[str], vocabulary: dict[str, Template]) -> str:
+    """The templates' descriptions, so the model chooses by meaning and not by name alone."""
     lines = []
     for category in categories:
-        lines.append(f"{category}:")
-        for style in library.styles(category):
-            materials = ", ".join(style.materials)
+        template = vocabulary[category]
+        lines.append(f"{category} styles:")
+        for style in template.styles:
+            materials = ", ".join(template.style_materials[style.name])
             lines.append(f"  - {style.name}: {style.description.rstrip('.')}. Materials: {materials} "
-                         f"(default {style.default_material}).")
+                         f"(default {template.style_default_material[style.name]}).")
+        lines.append(f"{category} materials: " + "; ".join(f"{m.name} ({m.description})" for m in template.materials))
     return "\n".join(lines)
 
 
@@ -137,7 +140,7 @@ class OpenAIPlanner:
         self._api_key = key
         self.timeout_s = float(timeout_s)
         self.retries = retries
-        self.library = load_library()
+        self.templates = templates()
 
     def __repr__(self) -> str:  # never the key
         return f"OpenAIPlanner(url={self.url!r}, model={self.model!r})"
@@ -147,9 +150,7 @@ class OpenAIPlanner:
         try:
             answer = self._ask(prompt, layout, categories)
         except AttemptFailed as exc:
-            # The issue names `embedding` as the fallback. It does not exist yet, so the fallback is
-            # whatever get_planner() defaults to, switched in one place (bb_usd.planners).
-            fallback = get_planner()
+            fallback = get_planner()   # the offline default, `embedding`
             log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner",
                         exc, fallback.name)
             return fallback.plan(prompt, layout)
@@ -161,7 +162,7 @@ class OpenAIPlanner:
         components = [
             c.model_copy(update={
                 "style": palette[c.category],
-                "subcomponents": list(self.library.style(c.category, palette[c.category].family).subcomponents),
+                "subcomponents": list(self.templates[c.category].subcomponents[palette[c.category].family]),
             })
             for c in layout.components
         ]
@@ -174,7 +175,7 @@ class OpenAIPlanner:
             f"Building description: {prompt or '(none)'}",
             f"Storeys: {layout.storeys}" if layout.storeys else "",
             "Components: " + ", ".join(f"{counts[c]} {c}" for c in categories),
-            "Allowed choices:\n" + describe_options(self.library, categories),
+            "Allowed choices:\n" + describe_options(categories, self.templates),
         ]))
         messages = [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": building}]
         # Every listed server takes max_tokens and temperature; 0 makes a re-plan repeatable.
@@ -184,7 +185,7 @@ class OpenAIPlanner:
             "temperature": 0,
             "max_tokens": TOKENS_PER_CATEGORY * len(categories) + 64,
             "response_format": {"type": "json_schema", "json_schema": {
-                "name": SCHEMA_NAME, "strict": True, "schema": style_schema(self.library, categories)}},
+                "name": SCHEMA_NAME, "strict": True, "schema": style_schema(categories, self.templates)}},
         }
         deadline = time.monotonic() + self.timeout_s
         attempts = 1 + self.retries
@@ -258,10 +259,10 @@ class OpenAIPlanner:
         for category, choice in answer.items():
             if category not in categories:
                 raise AttemptFailed(f"answer: {category!r}: not a category of this layout")
-            styles = {s.name: s for s in self.library.styles(category)}
-            if choice.family not in styles:
+            template = self.templates[category]
+            if choice.family not in template.style_names:
                 raise AttemptFailed(f"answer: {category}.family: {choice.family!r} is not a {category} style")
-            if choice.material not in styles[choice.family].materials:
+            if choice.material not in template.style_materials[choice.family]:
                 raise AttemptFailed(f"answer: {category}.material: {choice.material!r} is not a material "
                                     f"of {category} style {choice.family}")
         return answer

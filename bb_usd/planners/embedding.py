@@ -1,0 +1,191 @@
+"""The `embedding` planner, the offline default: MiniLM zero-shot over the templates' descriptions.
+
+For every component it picks the phrase of the prompt that speaks most specifically about it
+(bb_usd.planners.phrases: a phrase naming its category beats one naming only its storey, which
+beats the building-wide phrases), embeds it with MiniLM-L6 and takes the allowed style and
+material whose descriptions lie nearest (cosine similarity). Around that zero-shot core:
+
+- What the prompt states outright is taken as said: a value named in the phrase ("a slate hip
+  roof", "arched windows"), or a roof kind or wall material the prompt parser (bb_usd.prompt)
+  reads ("hip-roofed", "clad in buff brick").
+- One palette per building: the choice is made once per (category, storey zone, phrase), so all
+  upper-storey windows match unless the prompt separates them ("glass ground floor, brick
+  above" gives the ground-storey walls glass and the upper ones brick).
+- Materials lean to the chosen style's own default (MATERIAL_DEFAULT_BONUS) and, for the other
+  categories, to the walls' material (PALETTE_BONUS) when no phrase says otherwise.
+
+It is deterministic: no sampling, ties broken by library order.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from bb_usd.layout import Box, Component, RuleLayout, Style
+from bb_usd.planners.phrases import Phrase, Side, Zone, has_content, split_phrases
+from bb_usd.prompt import parse_prompt
+from bb_usd.rules import wall_normal_axis
+from bb_usd.templates import Template, templates
+
+# Similarities of MiniLM sentence embeddings sit around 0.1-0.6; these bonuses are of the size
+# of one clear cue, so they decide only when the text itself does not.
+MATERIAL_DEFAULT_BONUS = 0.08
+PALETTE_BONUS = 0.05
+# A building-wide phrase still counts, at this weight, when a more specific one chose.
+GLOBAL_WEIGHT = 0.5
+ROOF_LEVEL = frozenset({"roof", "chimney"})
+FACADE = frozenset({"wall", "window", "door"})
+
+
+def storey_zone(comp: Component, storey_m: float) -> Zone | None:
+    """'ground' for a component within the ground storey, 'upper' above it, None if it spans."""
+    bottom = comp.center_m[2] - comp.size_m[2] / 2
+    top = comp.center_m[2] + comp.size_m[2] / 2
+    if top <= storey_m * 1.1:
+        return "ground"
+    if bottom >= storey_m * 0.9:
+        return "upper"
+    return None
+
+
+def component_side(comp: Component, centre: np.ndarray) -> Side | None:
+    """The side a component looks out of: its attachment face, or for a wall the side of the
+    building it stands on."""
+    if comp.attachment is not None and comp.attachment.face in ("+x", "-x", "+y", "-y"):
+        return comp.attachment.face
+    if comp.category == "wall":
+        axis = wall_normal_axis(Box(category="wall", center=comp.center_m, size=comp.size_m))
+        return ("+" if comp.center_m[axis] >= centre[axis] else "-") + "xy"[axis]
+    return None
+
+
+@dataclass(frozen=True)
+class _Query:
+    phrase: Phrase | None      # None: the building-wide text
+    text: str
+
+
+class EmbeddingPlanner:
+    name = "embedding"
+
+    def __init__(self, vocabulary: dict[str, Template] | None = None):
+        from bb_usd.model.text import text_encoder
+
+        self.encoder = text_encoder()
+        self.templates = vocabulary or templates()
+        self._vectors: dict[str, np.ndarray] = {}
+
+    def _embed(self, texts: list[str]) -> np.ndarray:
+        missing = [t for t in dict.fromkeys(texts) if t not in self._vectors]
+        if missing:
+            self._vectors.update(zip(missing, self.encoder.sentence_embeddings(missing)))
+        return np.stack([self._vectors[t] for t in texts])
+
+    def _similarities(self, query: str, candidates: list[str]) -> np.ndarray:
+        vectors = self._embed([query, *candidates])
+        return vectors[1:] @ vectors[0]
+
+    def _score(self, query: _Query, general: str, candidates: list[str]) -> np.ndarray:
+        scores = self._similarities(query.text, candidates)
+        if query.phrase is not None and query.text != general:
+            scores = scores + GLOBAL_WEIGHT * self._similarities(general, candidates)
+        return scores
+
+    def plan(self, prompt: str, layout: RuleLayout) -> RuleLayout:
+        stated = parse_prompt(prompt)
+        phrases = split_phrases(prompt)
+        general_phrases = [p for p in phrases if not p.categories and p.zone is None and p.side is None]
+        general = " ".join(p.text for p in general_phrases) or prompt or "a building"
+        storey_m = _storey_height(layout)
+        centre = _footprint_centre(layout)
+
+        choices: dict[tuple, Style] = {}
+        wall_materials: list[str] = []
+        # Walls first: the other categories lean to the walls' material.
+        ordered = sorted(layout.components, key=lambda c: c.category != "wall")
+        styled: dict[str, Component] = {}
+        for comp in ordered:
+            template = self.templates[comp.category]
+            zone = None if comp.category in ROOF_LEVEL else storey_zone(comp, storey_m)
+            query = _query_for(comp.category, zone, component_side(comp, centre), phrases, general)
+            key = (comp.category, query.text)
+            if key not in choices:
+                choices[key] = self._choose(template, query, general, stated, wall_materials)
+                if comp.category == "wall":
+                    wall_materials.append(choices[key].material)
+            style = choices[key]
+            styled[comp.id] = comp.model_copy(update={
+                "style": style, "subcomponents": list(template.subcomponents[style.family])})
+        return layout.model_copy(update={"components": [styled[c.id] for c in layout.components]})
+
+    def _choose(self, template: Template, query: _Query, general: str, stated, wall_materials: list[str]) -> Style:
+        category = template.category
+        about = f"'{query.text}'"
+        named_style = named_value(template.style_names, query.text)
+        if category == "roof" and stated.roof in template.style_names:
+            family, why_family = stated.roof, f"the prompt asks for a {stated.roof} roof"
+        elif named_style:
+            family, why_family = named_style, f"named in {about}"
+        else:
+            scores = self._score(query, general, [v.text for v in template.styles])
+            best = int(np.argmax(scores))
+            family = template.styles[best].name
+            why_family = f"nearest description to {about} (score {scores[best]:.2f})"
+
+        allowed = template.style_materials[family]
+        named_material = named_value(allowed, query.text)
+        if named_material:
+            material, why_material = named_material, f"named in {about}"
+        elif category == "wall" and stated.wall_material in allowed and not (query.phrase and query.phrase.zone):
+            material, why_material = stated.wall_material, f"the prompt states {stated.wall_material.replace('_', ' ')} walls"
+        else:
+            texts = [self._material_description(template, m) for m in allowed]
+            scores = self._score(query, general, texts)
+            scores = scores + MATERIAL_DEFAULT_BONUS * np.array([m == template.style_default_material[family] for m in allowed])
+            palette = wall_materials[0] if wall_materials and category != "wall" else None
+            scores = scores + PALETTE_BONUS * np.array([m == palette for m in allowed])
+            best = int(np.argmax(scores))
+            material = allowed[best]
+            why_material = f"nearest to {about} (score {scores[best]:.2f})"
+        return Style(family=family, material=material, source=self.name,
+                     rationale=f"{family}: {why_family}; {material}: {why_material}")
+
+    @staticmethod
+    def _material_description(template: Template, material: str) -> str:
+        return next(v.description for v in template.materials if v.name == material)
+
+
+def named_value(names: tuple[str, ...], text: str) -> str | None:
+    """The allowed value the text names outright ("red brick" names brick_red, "slate" names
+    slate); the longest name wins, then library order."""
+    words = {w.removesuffix("s") for w in re.findall(r"[a-z]+", text.lower())}
+    named = [n for n in names if {part.removesuffix("s") for part in n.split("_")} <= words]
+    return max(named, key=lambda n: (len(n.split("_")), -names.index(n)), default=None)
+
+
+def _footprint_centre(layout: RuleLayout) -> np.ndarray:
+    lo = np.min([np.asarray(c.center_m) - np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
+    hi = np.max([np.asarray(c.center_m) + np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
+    return (lo + hi) / 2
+
+
+def _storey_height(layout: RuleLayout) -> float:
+    walls = [c for c in layout.components if c.category == "wall"] or layout.components
+    top = max(c.center_m[2] + c.size_m[2] / 2 for c in walls)
+    return top / (layout.storeys or 1)
+
+
+def _query_for(category: str, zone: Zone | None, side: Side | None, phrases: list[Phrase], general: str) -> _Query:
+    """The most specific phrase that covers the component; an uncategorised phrase limited to a
+    storey or side speaks about that part's facade ("a glass ground floor": its walls, windows
+    and doors); else the building-wide text. A phrase that only names the category ("a chimney")
+    says nothing about its style, so it is passed over."""
+    covering = [p for p in phrases if (p.categories or category in FACADE) and (p.categories or p.zone or p.side)
+                and p.covers(category, zone, side) and has_content(p)]
+    if not covering:
+        return _Query(None, general)
+    best = max(covering, key=lambda p: (p.specificity, -phrases.index(p)))
+    return _Query(best, best.text)

@@ -1,0 +1,94 @@
+"""The embedding planner: MiniLM zero-shot, coherent per building, position-aware, deterministic."""
+
+import pytest
+
+from bb_usd.layout import Generator, RuleLayout
+from bb_usd.pipeline import BuildOptions, procedural_layout
+from bb_usd.planners import check_styles, get_planner
+from bb_usd.planners.phrases import has_content, split_phrases
+from bb_usd.rules import build_rule_layout
+from bb_usd.layout import Box
+
+OFFICE = "a modern glass office tower with metal window frames"
+
+
+@pytest.fixture(scope="module")
+def planner():
+    return get_planner("embedding")
+
+
+@pytest.fixture(scope="module")
+def office():
+    return procedural_layout(OFFICE, 0, BuildOptions())
+
+
+def test_the_default_planner_is_embedding(planner):
+    assert get_planner().name == "embedding" == planner.name
+
+
+def test_a_glass_office_gets_glass_curtain_walls_and_metal_glazed_windows(planner, office):
+    styled = planner.plan(OFFICE, office)
+    check_styles(styled)
+    by_category = {}
+    for comp in styled.components:
+        by_category.setdefault(comp.category, set()).add((comp.style.family, comp.style.material))
+        assert comp.style.source == "embedding" and comp.style.rationale
+    assert by_category["wall"] == {("curtain", "glass")}
+    ((window_style, window_material),) = by_category["window"]
+    assert window_style == "curtain" and window_material in ("aluminium", "steel")
+    window = next(c for c in styled.components if c.category == "window")
+    assert "metal window frames" in window.style.rationale
+
+
+def test_planning_is_deterministic(planner, office):
+    assert planner.plan(OFFICE, office) == planner.plan(OFFICE, office)
+
+
+def test_one_palette_per_category_when_the_prompt_does_not_split_it(planner, office):
+    styled = planner.plan("a red brick townhouse with sash windows", office)
+    for category in ("wall", "window"):
+        assert len({c.style.model_dump_json() for c in styled.components if c.category == category}) == 1
+    assert {c.style.material for c in styled.components if c.category == "wall"} == {"brick_red"}
+
+
+def storey_walls() -> RuleLayout:
+    """Two storeys of 3 m, each with its own wall box and a window: the ground storey's
+    facade and the upper one's can differ."""
+    boxes = [
+        Box(category="wall", center=(0, 0, 1.5), size=(8, 0.3, 3)),
+        Box(category="wall", center=(0, 0, 4.5), size=(8, 0.3, 3)),
+        Box(category="window", center=(0, 0, 1.6), size=(1.2, 0.3, 1.4)),
+        Box(category="window", center=(0, 0, 4.6), size=(1.2, 0.3, 1.4)),
+        Box(category="roof", center=(0, 2, 6.5), size=(8, 4, 1)),
+    ]
+    return build_rule_layout(boxes, prompt="", seed=0, generator=Generator(source="user"), storeys=2)
+
+
+def test_position_aware_glass_ground_floor_brick_above(planner):
+    styled = planner.plan("a shop with a glass ground floor, red brick above", storey_walls())
+    ground, upper = (c for c in styled.components if c.category == "wall")
+    assert ground.style.material == "glass" and "ground floor" in ground.style.rationale
+    assert upper.style.material == "brick_red" and "above" in upper.style.rationale
+
+
+def test_a_named_value_is_taken_as_said(planner):
+    styled = planner.plan("a house with arched windows and a slate roof", storey_walls())
+    windows = [c for c in styled.components if c.category == "window"]
+    assert {c.style.family for c in windows} == {"arched"}
+    roof = next(c for c in styled.components if c.category == "roof")
+    assert roof.style.material == "slate" and "named in" in roof.style.rationale
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("a modern glass office tower with metal window frames",
+     [("a modern glass office tower", set(), None), ("metal window frames", {"window"}, None)]),
+    ("glass ground floor, brick above", [("glass ground floor", set(), "ground"), ("brick above", set(), "upper")]),
+    ("Villa | 2 floors | hipped roof", [("Villa", set(), None), ("2 floors", set(), None), ("hipped roof", {"roof"}, None)]),
+])
+def test_phrases_name_their_categories_and_storey(text, expected):
+    assert [(p.text, set(p.categories), p.zone) for p in split_phrases(text)] == expected
+
+
+def test_a_phrase_that_only_names_a_category_has_no_content():
+    assert not has_content(split_phrases("two chimneys")[0])
+    assert has_content(split_phrases("bay windows")[0])
