@@ -41,6 +41,68 @@ def _options(args: argparse.Namespace):
                         height_m=args.height, slots=args.slots, progress=sys.stderr.isatty(), **sampling)
 
 
+def _edit_ops(args: argparse.Namespace) -> list:
+    from bb_usd.edit_ops import Remove, parse_add, parse_move, parse_set
+
+    ops = [parse_set(text) for text in args.set]
+    if args.add is not None:
+        ops.append(parse_add(args.add, args.on, args.uv, args.size))
+    elif args.on or args.uv or args.size:
+        raise InputError("--on, --uv and --size go with --add")
+    ops += [Remove(target=target) for target in args.remove]
+    ops += [parse_move(text) for text in args.move]
+    return ops
+
+
+def _cmd_edit(args: argparse.Namespace) -> int:
+    from bb_usd.edit_ops import EditSet
+    from bb_usd.usd.edits import apply_edit_set, undo_last_edit_set
+
+    ops = _edit_ops(args)
+    if args.undo:
+        if ops or args.instruction:
+            raise InputError("--undo: takes no other edit")
+        result = undo_last_edit_set(args.dir, bake_all=not args.no_bake)
+    else:
+        if args.instruction is not None:
+            from bb_usd.planners import get_planner
+            from bb_usd.usd.read_stage import open_building
+
+            if not args.instruction.strip():
+                raise InputError("INSTRUCTION: must not be empty")
+            planner = get_planner(args.planner, llm_base_url=args.llm_base_url, llm_model=args.llm_model)
+            reading = planner.instruct(args.instruction, open_building(args.dir).layout)
+            for line in reading.unmapped:
+                print(f"bb-usd: could not map {line}", file=sys.stderr)
+            if not reading.ops:
+                raise InputError(f"INSTRUCTION: nothing in {args.instruction!r} maps to an edit; nothing was written")
+            ops += reading.ops
+        if not ops:
+            raise InputError("edit: give an INSTRUCTION, --set, --add, --remove, --move or --undo")
+        result = apply_edit_set(args.dir, EditSet(ops=ops, instruction=args.instruction or ""),
+                                bake_all=not args.no_bake)
+    for line in result.applied:
+        print(line)
+    print(f"rebuilt: {', '.join(result.rebuilt) or 'nothing'}")
+    return 0
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from bb_usd.pipeline import BuildOptions, replan
+
+    print(replan(args.dir, BuildOptions(planner=args.planner, llm_base_url=args.llm_base_url,
+                                        llm_model=args.llm_model)))
+    return 0
+
+
+def _cmd_rebuild(args: argparse.Namespace) -> int:
+    from bb_usd.usd.edits import rebuild
+
+    rebuilt = rebuild(args.dir, bake_all=not args.no_bake)
+    print(f"rebuilt: {', '.join(rebuilt) or 'nothing'}")
+    return 0
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     from bb_usd.usd.validate import validate_building
 
@@ -173,6 +235,14 @@ def _positive_int(text: str) -> int:
 
 def _add_build_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output folder (created; replaced if it holds a building)")
+    _add_planner_flags(p)
+    p.add_argument("--storeys", type=int, help="override the storey count used for the metric scale")
+    p.add_argument("--height", type=float, help="override the building height in metres")
+    p.add_argument("--slots", type=int, default=64, help="box slots N (default 64, at most 128)")
+    p.add_argument("--no-bake", action="store_true", help="build only the selected and default style variants")
+
+
+def _add_planner_flags(p: argparse.ArgumentParser) -> None:
     from bb_usd.planners import DEFAULT_PLANNER, PLANNERS
 
     p.add_argument("--planner", default=DEFAULT_PLANNER,
@@ -180,10 +250,6 @@ def _add_build_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--llm-base-url", help="openai planner: an OpenAI-compatible server, e.g. http://127.0.0.1:8080/v1 "
                                           "(default: $BB_LLM_BASE_URL; the key comes only from $BB_LLM_API_KEY)")
     p.add_argument("--llm-model", help="openai planner: the model name (default: $BB_LLM_MODEL)")
-    p.add_argument("--storeys", type=int, help="override the storey count used for the metric scale")
-    p.add_argument("--height", type=float, help="override the building height in metres")
-    p.add_argument("--slots", type=int, default=64, help="box slots N (default 64, at most 128)")
-    p.add_argument("--no-bake", action="store_true", help="build only the selected and default style variants")
 
 
 def _add_sampler_flags(p: argparse.ArgumentParser) -> None:
@@ -210,6 +276,32 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("layout", type=Path)
     _add_build_flags(p)
     p.set_defaults(run=_cmd_build)
+
+    p = sub.add_parser("edit", help="edit a building non-destructively: operations land in edits.usda")
+    p.add_argument("dir", type=Path, help="a bb-usd output folder")
+    p.add_argument("instruction", nargs="?", help='in words, e.g. "switch the walls to red brick"')
+    p.add_argument("--set", action="append", default=[], metavar="ID.KEY=VALUE",
+                   help="a variant (style, material) or size: Wall_0003.material=stone, Window_0012.size=1.2,0,1.6")
+    p.add_argument("--add", metavar="CATEGORY", help="add a component (with --on, --uv, --size)")
+    p.add_argument("--on", metavar="ID", help="--add: the wall it goes on")
+    p.add_argument("--uv", metavar="U,V", help="--add: its centre on the wall face, as fractions")
+    p.add_argument("--size", metavar="W,H", help="--add: width along the face and height, metres")
+    p.add_argument("--remove", action="append", default=[], metavar="ID", help="remove (deactivate) a component")
+    p.add_argument("--move", action="append", default=[], metavar="ID=DX,DY,DZ", help="move by an offset in metres")
+    p.add_argument("--undo", action="store_true", help="undo the last edit set")
+    p.add_argument("--no-bake", action="store_true", help="rebuild only the selected style variants")
+    _add_planner_flags(p)
+    p.set_defaults(run=_cmd_edit)
+
+    p = sub.add_parser("plan", help="re-plan styles: rewrites styles.usda only")
+    p.add_argument("dir", type=Path, help="a bb-usd output folder")
+    _add_planner_flags(p)
+    p.set_defaults(run=_cmd_plan)
+
+    p = sub.add_parser("rebuild", help="rebuild the payloads the composed stage no longer matches")
+    p.add_argument("dir", type=Path, help="a bb-usd output folder")
+    p.add_argument("--no-bake", action="store_true", help="rebuild only the selected style variants")
+    p.set_defaults(run=_cmd_rebuild)
 
     p = sub.add_parser("validate", help="run Pixar's and bb-usd's validators on a building folder")
     p.add_argument("dir", type=Path)

@@ -29,7 +29,11 @@ from bb_usd.planners import DEFAULT_PLANNER, plan_layout
 from bb_usd.render import save_layout_png
 from bb_usd.rules import build_rule_layout, rescale_metric
 from bb_usd.usd.preview import write_preview
-from bb_usd.usd.stage import EDITS_FILE, ROOT_FILE, write_stage
+from pxr import Usd
+
+from bb_usd.usd.edits import rebuild_changed
+from bb_usd.usd.read_stage import composed_layout, open_building
+from bb_usd.usd.stage import EDITS_FILE, LAYOUT_FILE, ROOT_FILE, STYLES_FILE, write_stage, write_styles_layer
 
 LAYOUT_SOURCES = ("model", "procedural")
 
@@ -93,6 +97,7 @@ def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> 
             shutil.copy2(out_dir / EDITS_FILE, tmp / EDITS_FILE)
         geometry = build_geometry(tmp, styled, library, bake_all=options.bake_all, progress=options.progress)
         write_stage(tmp, styled, library, geometry, name=out_dir.name or "building")
+        rebuild_changed(open_building(tmp), bake_all=options.bake_all)   # what the kept edits change
         (tmp / "layout.json").write_text(styled.to_json(), encoding="utf-8")
         if options.preview:
             boxes = [Box(category=c.category, center=c.center_m, size=c.size_m) for c in styled.components]
@@ -103,6 +108,25 @@ def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> 
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out_dir / ROOT_FILE
+
+
+def replan(out_dir: Path, options: BuildOptions = BuildOptions()) -> Path:
+    """Re-plan a building's styles with `options.planner`: styles.usda is rewritten (atomically)
+    from the generated layout alone; layout.usda, edits.usda and the payloads are not touched."""
+    building = open_building(Path(out_dir))
+    layout_stage = Usd.Stage.Open(str(building.folder / LAYOUT_FILE), Usd.Stage.LoadNone)
+    generated, _ = composed_layout(layout_stage)
+    unstyled = generated.model_copy(update={"components": [c.model_copy(update={"style": None})
+                                                           for c in generated.components]})
+    styled = plan_layout(options.planner, unstyled, llm_base_url=options.llm_base_url, llm_model=options.llm_model)
+    target = building.folder / STYLES_FILE
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}.usda")
+    try:
+        write_styles_layer(tmp, styled)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return target
 
 
 def _rule_layout_from_boxes(boxes: list[Box], *, prompt: str, seed: int | None, generator: Generator,

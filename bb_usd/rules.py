@@ -149,7 +149,7 @@ def _face_name(axis: int, sign: int) -> str:
     return ("+" if sign > 0 else "-") + "xyz"[axis] if axis < 2 else ("top" if sign > 0 else "bottom")
 
 
-def _face_uv(target: Box, face: str, point: np.ndarray) -> tuple[float, float]:
+def face_uv(target: Box, face: str, point: np.ndarray) -> tuple[float, float]:
     """Where `point` lies on a face of `target`, as fractions of that face."""
     lo, size = target.min, np.asarray(target.size)
     frac = np.clip((point - lo) / size, 0.0, 1.0)
@@ -177,7 +177,7 @@ def _attach(box: Box, index: int, boxes: list[Box], building_centre: np.ndarray)
         wall_index = best[2]
         wall = boxes[wall_index]
         face = _face_name(wall_normal_axis(wall), _outer_sign(wall, building_centre))
-        return Attachment(target=str(wall_index), face=face, uv=_face_uv(wall, face, centre))
+        return Attachment(target=str(wall_index), face=face, uv=face_uv(wall, face, centre))
     if box.category not in ATTACH_TARGETS:
         return None
     preference = ATTACH_TARGETS[box.category]
@@ -195,7 +195,7 @@ def _attach(box: Box, index: int, boxes: list[Box], building_centre: np.ndarray)
         face = _face_name(axis, 1 if centre[axis] >= target.center[axis] else -1)
     else:
         face = _nearest_face(target, box)
-    return Attachment(target=str(target_index), face=face, uv=_face_uv(target, face, centre))
+    return Attachment(target=str(target_index), face=face, uv=face_uv(target, face, centre))
 
 
 # --- Alignment ---------------------------------------------------------------------------------
@@ -261,7 +261,7 @@ def build_rule_layout(boxes: list[Box], *, prompt: str, seed: int | None, genera
         for i, aligned in zip(members, align_siblings(wall, [boxes[i] for i in members])):
             boxes[i] = aligned
             a = attachments[i]
-            attachments[i] = Attachment(target=a.target, face=a.face, uv=_face_uv(wall, a.face, np.asarray(aligned.center)))
+            attachments[i] = Attachment(target=a.target, face=a.face, uv=face_uv(wall, a.face, np.asarray(aligned.center)))
 
     components = []
     for i, (box, attachment) in enumerate(zip(boxes, attachments)):

@@ -45,9 +45,13 @@ def openings_of(wall: Component, layout: RuleLayout) -> list[Component]:
     return [c for c in layout.children(wall.id) if c.category in OPENINGS]
 
 
+HASH_DECIMALS = 4   # 0.1 mm: boxes are on a 1 mm grid, and a stage stores sizes as float32
+
+
 def inputs_hash(comp: Component, layout: RuleLayout) -> str:
     def box(c: Component) -> dict:
-        return {"category": c.category, "center": c.center_m, "size": c.size_m}
+        return {"category": c.category, "center": [round(v, HASH_DECIMALS) + 0.0 for v in c.center_m],
+                "size": [round(v, HASH_DECIMALS) + 0.0 for v in c.size_m]}
 
     inputs = {"pcg": PCG_VERSION, "self": box(comp)}
     if comp.category == "wall":
@@ -83,5 +87,5 @@ def build_geometry(out_dir: Path, layout: RuleLayout, library: AssetLibrary, *, 
             continue
         for style_name in styles_to_bake(comp, default_style, library, bake_all):
             parts = component_parts(comp, style_name, layout, library)
-            write_geometry_payload(out_dir / geometry_path(comp.id, style_name), parts)
+            write_geometry_payload(out_dir / geometry_path(comp.id, style_name), parts, records[comp.id].inputs_hash)
     return records

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 
 import numpy as np
-from pxr import Gf, Usd, UsdGeom, UsdShade, Vt
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
 from bb_usd.pcg.parts import PartMesh
 
@@ -26,8 +26,12 @@ def face_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return n / np.where(length > 0, length, 1.0)
 
 
-def write_geometry_payload(path: Path, parts: list[PartMesh]) -> Path:
-    """Write `parts` to `path` (.usdc), replacing it atomically."""
+INPUTS_HASH_KEY = "bb:inputsHash"
+
+
+def write_geometry_payload(path: Path, parts: list[PartMesh], inputs_hash: str) -> Path:
+    """Write `parts` to `path` (.usdc), replacing it atomically. The layer records the inputs
+    hash it was built from, so a rebuild can tell a stale payload from the file alone."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.usdc")
     stage = Usd.Stage.CreateNew(str(tmp))
@@ -35,6 +39,7 @@ def write_geometry_payload(path: Path, parts: list[PartMesh]) -> Path:
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
     root = UsdGeom.Xform.Define(stage, f"/{GEOM_PRIM}")
     stage.SetDefaultPrim(root.GetPrim())
+    stage.GetRootLayer().customLayerData = {INPUTS_HASH_KEY: inputs_hash}
     for part in parts:
         mesh = UsdGeom.Mesh.Define(stage, f"/{GEOM_PRIM}/{part.name}")
         vertices = part.vertices.astype(np.float32)
@@ -52,3 +57,11 @@ def write_geometry_payload(path: Path, parts: list[PartMesh]) -> Path:
     del stage
     os.replace(tmp, path)
     return path
+
+
+def payload_inputs_hash(path: Path) -> str | None:
+    """The inputs hash a payload file was built from; None when it is missing or unreadable."""
+    if not path.is_file():
+        return None
+    layer = Sdf.Layer.OpenAsAnonymous(str(path), metadataOnly=True)
+    return None if layer is None else layer.customLayerData.get(INPUTS_HASH_KEY)

@@ -7,17 +7,23 @@ implementation.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout
 from bb_usd.templates import templates
+
+if TYPE_CHECKING:
+    from bb_usd.planners.instructions import Instruction
 
 
 class Planner(Protocol):
     name: str
 
     def plan(self, prompt: str, layout: RuleLayout) -> RuleLayout: ...
+
+    def instruct(self, instruction: str, layout: RuleLayout) -> "Instruction":
+        """An edit instruction in words -> edit operations, plus what could not be mapped."""
 
 
 PLANNERS = ("embedding", "openai")

@@ -19,16 +19,17 @@ It is deterministic: no sampling, ties broken by library order.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 
 import numpy as np
 
-from bb_usd.layout import Box, Component, RuleLayout, Style
-from bb_usd.planners.phrases import Phrase, Side, Zone, has_content, split_phrases
+from bb_usd.layout import Component, RuleLayout, Style
+from bb_usd.planners.phrases import (
+    Phrase, Side, Zone, component_side, footprint_centre, has_content, named_value, split_phrases, storey_height, storey_zone,
+)
 from bb_usd.prompt import parse_prompt
-from bb_usd.rules import wall_normal_axis
-from bb_usd.templates import Template, templates
+from bb_usd.planners.instructions import Instruction, parse_instruction
+from bb_usd.templates import Template, Value, templates
 
 # Similarities of MiniLM sentence embeddings sit around 0.1-0.6; these bonuses are of the size
 # of one clear cue, so they decide only when the text itself does not.
@@ -38,28 +39,6 @@ PALETTE_BONUS = 0.05
 GLOBAL_WEIGHT = 0.5
 ROOF_LEVEL = frozenset({"roof", "chimney"})
 FACADE = frozenset({"wall", "window", "door"})
-
-
-def storey_zone(comp: Component, storey_m: float) -> Zone | None:
-    """'ground' for a component within the ground storey, 'upper' above it, None if it spans."""
-    bottom = comp.center_m[2] - comp.size_m[2] / 2
-    top = comp.center_m[2] + comp.size_m[2] / 2
-    if top <= storey_m * 1.1:
-        return "ground"
-    if bottom >= storey_m * 0.9:
-        return "upper"
-    return None
-
-
-def component_side(comp: Component, centre: np.ndarray) -> Side | None:
-    """The side a component looks out of: its attachment face, or for a wall the side of the
-    building it stands on."""
-    if comp.attachment is not None and comp.attachment.face in ("+x", "-x", "+y", "-y"):
-        return comp.attachment.face
-    if comp.category == "wall":
-        axis = wall_normal_axis(Box(category="wall", center=comp.center_m, size=comp.size_m))
-        return ("+" if comp.center_m[axis] >= centre[axis] else "-") + "xy"[axis]
-    return None
 
 
 @dataclass(frozen=True)
@@ -99,8 +78,8 @@ class EmbeddingPlanner:
         phrases = split_phrases(prompt)
         general_phrases = [p for p in phrases if not p.categories and p.zone is None and p.side is None]
         general = " ".join(p.text for p in general_phrases) or prompt or "a building"
-        storey_m = _storey_height(layout)
-        centre = _footprint_centre(layout)
+        storey_m = storey_height(layout)
+        centre = footprint_centre(layout)
 
         choices: dict[tuple, Style] = {}
         wall_materials: list[str] = []
@@ -120,6 +99,16 @@ class EmbeddingPlanner:
             styled[comp.id] = comp.model_copy(update={
                 "style": style, "subcomponents": list(template.subcomponents[style.family])})
         return layout.model_copy(update={"components": [styled[c.id] for c in layout.components]})
+
+    def instruct(self, instruction: str, layout: RuleLayout) -> Instruction:
+        """An edit instruction as operations (bb_usd.planners.instructions), with MiniLM as the
+        fallback for a value the clause does not name outright."""
+        def nearest(query: str, values: tuple[Value, ...]) -> tuple[str, float]:
+            scores = self._similarities(query, [v.text for v in values])
+            best = int(np.argmax(scores))
+            return values[best].name, float(scores[best])
+
+        return parse_instruction(instruction, layout, nearest)
 
     def _choose(self, template: Template, query: _Query, general: str, stated, wall_materials: list[str]) -> Style:
         category = template.category
@@ -156,26 +145,6 @@ class EmbeddingPlanner:
     @staticmethod
     def _material_description(template: Template, material: str) -> str:
         return next(v.description for v in template.materials if v.name == material)
-
-
-def named_value(names: tuple[str, ...], text: str) -> str | None:
-    """The allowed value the text names outright ("red brick" names brick_red, "slate" names
-    slate); the longest name wins, then library order."""
-    words = {w.removesuffix("s") for w in re.findall(r"[a-z]+", text.lower())}
-    named = [n for n in names if {part.removesuffix("s") for part in n.split("_")} <= words]
-    return max(named, key=lambda n: (len(n.split("_")), -names.index(n)), default=None)
-
-
-def _footprint_centre(layout: RuleLayout) -> np.ndarray:
-    lo = np.min([np.asarray(c.center_m) - np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
-    hi = np.max([np.asarray(c.center_m) + np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
-    return (lo + hi) / 2
-
-
-def _storey_height(layout: RuleLayout) -> float:
-    walls = [c for c in layout.components if c.category == "wall"] or layout.components
-    top = max(c.center_m[2] + c.size_m[2] / 2 for c in walls)
-    return top / (layout.storeys or 1)
 
 
 def _query_for(category: str, zone: Zone | None, side: Side | None, phrases: list[Phrase], general: str) -> _Query:

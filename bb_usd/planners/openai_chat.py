@@ -30,7 +30,10 @@ from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
 
 from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout, Style
+from bb_usd.edit_ops import EditOp, SetVariant
 from bb_usd.planners import get_planner
+from bb_usd.planners.instructions import Instruction
+from bb_usd.planners.phrases import component_side, footprint_centre, storey_height, storey_zone
 from bb_usd.templates import Template, templates
 
 log = logging.getLogger(__name__)
@@ -62,6 +65,55 @@ class CategoryChoice(BaseModel):
 
 
 ANSWER = TypeAdapter(dict[str, CategoryChoice])
+
+
+EDIT_SYSTEM_PROMPT = (
+    "You turn an edit instruction for a building into edit operations on its components. "
+    "Operations: set (a component's style or material variant to an allowed value), remove, "
+    "resize (full size x,y,z in metres, 0 keeps an axis), move (offset x,y,z in metres) and add "
+    "(a window or door on a wall, at uv fractions of the wall face, with width and height in "
+    "metres). Use only the listed component ids and allowed values. Answer with JSON only."
+)
+OP_TOKENS = 48
+
+
+class EditAnswer(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    ops: list[EditOp]
+
+
+EDIT_ANSWER = TypeAdapter(EditAnswer)
+
+
+def ops_schema(layout: RuleLayout, vocabulary: dict[str, Template]) -> dict:
+    """The structured-output schema of an edit answer: one object shape per operation, with this
+    building's ids and its categories' values as enums."""
+    ids = [c.id for c in layout.components]
+    walls = [c.id for c in layout.components if c.category == "wall"] or ids
+    categories = list(dict.fromkeys(c.category for c in layout.components))
+    values = sorted({v for c in categories for v in (*vocabulary[c].style_names, *vocabulary[c].material_names)})
+    number = {"type": "number"}
+
+    def shape(op: str, **properties) -> dict:
+        properties = {"op": {"type": "string", "enum": [op]}, **properties}
+        return {"type": "object", "properties": properties, "required": list(properties), "additionalProperties": False}
+
+    def vector(n: int) -> dict:
+        return {"type": "array", "items": number, "minItems": n, "maxItems": n}
+
+    target = {"type": "string", "enum": ids}
+    operations = [
+        shape("set", target=target, key={"type": "string", "enum": ["style", "material"]},
+              value={"type": "string", "enum": values}),
+        shape("remove", target=target),
+        shape("resize", target=target, size=vector(3)),
+        shape("move", target=target, by=vector(3)),
+        shape("add", category={"type": "string", "enum": ["window", "door"]}, on={"type": "string", "enum": walls},
+              uv=vector(2), size=vector(2)),
+    ]
+    return {"type": "object", "properties": {"ops": {"type": "array", "items": {"anyOf": operations}}},
+            "required": ["ops"], "additionalProperties": False}
 
 
 class AttemptFailed(Exception):
@@ -148,7 +200,8 @@ class OpenAIPlanner:
     def plan(self, prompt: str, layout: RuleLayout) -> RuleLayout:
         categories = list(dict.fromkeys(c.category for c in layout.components))
         try:
-            answer = self._ask(prompt, layout, categories)
+            answer = self._ask(*self._style_request(prompt, layout, categories),
+                               check=lambda content: self._check(content, categories))
         except AttemptFailed as exc:
             fallback = get_planner()   # the offline default, `embedding`
             log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner",
@@ -168,8 +221,49 @@ class OpenAIPlanner:
         ]
         return layout.model_copy(update={"components": components})
 
-    def _ask(self, prompt: str, layout: RuleLayout, categories: list[str]) -> dict[str, CategoryChoice]:
-        """Up to 1 + retries attempts within timeout_s in all; raises the last failure, redacted."""
+    def instruct(self, instruction: str, layout: RuleLayout) -> Instruction:
+        """An edit instruction as operations, chosen by the model under a JSON Schema whose enums
+        are this building's component ids and its templates' values; on failure, the embedding
+        planner's reading of it, after one warning line."""
+        try:
+            ops = self._ask(*self._instruction_request(instruction, layout),
+                            check=lambda content: self._check_ops(content, layout))
+        except AttemptFailed as exc:
+            fallback = get_planner()
+            log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner",
+                        exc, fallback.name)
+            return fallback.instruct(instruction, layout)
+        return Instruction(ops=ops)
+
+    def _instruction_request(self, instruction: str, layout: RuleLayout) -> tuple[list[dict], dict, int]:
+        storey_m, centre = storey_height(layout), footprint_centre(layout)
+        lines = [f"- {c.id}: {c.category}, storey {storey_zone(c, storey_m) or 'all'}, side "
+                 f"{component_side(c, centre) or '-'}, style {c.style.family if c.style else '-'}, "
+                 f"material {c.style.material if c.style else '-'}" for c in layout.components]
+        categories = list(dict.fromkeys(c.category for c in layout.components))
+        user = "\n".join([f"Instruction: {instruction}", "Components:", *lines,
+                          "Allowed choices:\n" + describe_options(categories, self.templates)])
+        messages = [{"role": "system", "content": EDIT_SYSTEM_PROMPT}, {"role": "user", "content": user}]
+        return messages, ops_schema(layout, self.templates), OP_TOKENS * min(len(layout.components), 64) + 64
+
+    def _check_ops(self, content: str, layout: RuleLayout) -> list:
+        try:
+            ops = EDIT_ANSWER.validate_json(content).ops
+        except ValidationError as exc:
+            error = exc.errors()[0]
+            raise AttemptFailed(f"answer: {'.'.join(str(p) for p in error['loc'])}: {error['msg']}") from None
+        if not ops:
+            raise AttemptFailed("answer: no operations")
+        ids = {c.id: c for c in layout.components}
+        for number, op in enumerate(ops):
+            target = getattr(op, "target", None) or getattr(op, "on", None)
+            if target not in ids:
+                raise AttemptFailed(f"answer: ops.{number}: {target!r} is not a component of this building")
+            if isinstance(op, SetVariant) and op.value not in self.templates[ids[target].category].allowed(op.key):
+                raise AttemptFailed(f"answer: ops.{number}: {op.value!r} is not a {ids[target].category} {op.key}")
+        return ops
+
+    def _style_request(self, prompt: str, layout: RuleLayout, categories: list[str]) -> tuple[list[dict], dict, int]:
         counts = Counter(c.category for c in layout.components)
         building = "\n".join(filter(None, [
             f"Building description: {prompt or '(none)'}",
@@ -178,14 +272,19 @@ class OpenAIPlanner:
             "Allowed choices:\n" + describe_options(categories, self.templates),
         ]))
         messages = [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": building}]
+        return messages, style_schema(categories, self.templates), TOKENS_PER_CATEGORY * len(categories) + 64
+
+    def _ask(self, messages: list[dict], schema: dict, max_tokens: int, check):
+        """Up to 1 + retries attempts within timeout_s in all; `check(content)` turns a reply into
+        the answer or raises AttemptFailed. Raises the last failure, redacted."""
         # Every listed server takes max_tokens and temperature; 0 makes a re-plan repeatable.
         request = {
             "model": self.model,
             "messages": messages,
             "temperature": 0,
-            "max_tokens": TOKENS_PER_CATEGORY * len(categories) + 64,
+            "max_tokens": max_tokens,
             "response_format": {"type": "json_schema", "json_schema": {
-                "name": SCHEMA_NAME, "strict": True, "schema": style_schema(categories, self.templates)}},
+                "name": SCHEMA_NAME, "strict": True, "schema": schema}},
         }
         deadline = time.monotonic() + self.timeout_s
         attempts = 1 + self.retries
@@ -193,7 +292,7 @@ class OpenAIPlanner:
             content = None
             try:
                 content = self._post(request, deadline - time.monotonic())
-                return self._check(content, categories)
+                return check(content)
             except AttemptFailed as exc:
                 reason = self._redact(str(exc), REASON_CHARS)
                 # A transport failure waits a little before the next try; a bad answer need not.

@@ -11,7 +11,10 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from bb_usd.layout import CATEGORIES, canonical_category
+import numpy as np
+
+from bb_usd.layout import CATEGORIES, Box, Component, RuleLayout, canonical_category
+from bb_usd.rules import wall_normal_axis
 
 Zone = str   # "ground" | "upper"
 Side = str   # "+x" | "-x" | "+y" | "-y"
@@ -98,3 +101,47 @@ def has_content(phrase: Phrase) -> bool:
     named = {w for w, _ in category_words(phrase.text)}
     words = [w for w in re.findall(r"[a-z]+", phrase.text.lower()) if w not in FILLER and w not in named]
     return bool(words)
+
+
+def named_value(names: tuple[str, ...], text: str) -> str | None:
+    """The allowed value the text names outright ("red brick" names brick_red, "slate" names
+    slate); the longest name wins, then library order."""
+    words = {w.removesuffix("s") for w in re.findall(r"[a-z]+", text.lower())}
+    named = [n for n in names if {part.removesuffix("s") for part in n.split("_")} <= words]
+    return max(named, key=lambda n: (len(n.split("_")), -names.index(n)), default=None)
+
+
+# --- Where a component is ----------------------------------------------------------------------
+
+def storey_zone(comp: Component, storey_m: float) -> Zone | None:
+    """'ground' for a component within the ground storey, 'upper' above it, None if it spans."""
+    bottom = comp.center_m[2] - comp.size_m[2] / 2
+    top = comp.center_m[2] + comp.size_m[2] / 2
+    if top <= storey_m * 1.1:
+        return "ground"
+    if bottom >= storey_m * 0.9:
+        return "upper"
+    return None
+
+
+def component_side(comp: Component, centre: np.ndarray) -> Side | None:
+    """The side a component looks out of: its attachment face, or for a wall the side of the
+    building it stands on."""
+    if comp.attachment is not None and comp.attachment.face in ("+x", "-x", "+y", "-y"):
+        return comp.attachment.face
+    if comp.category == "wall":
+        axis = wall_normal_axis(Box(category="wall", center=comp.center_m, size=comp.size_m))
+        return ("+" if comp.center_m[axis] >= centre[axis] else "-") + "xy"[axis]
+    return None
+
+
+def footprint_centre(layout: RuleLayout) -> np.ndarray:
+    lo = np.min([np.asarray(c.center_m) - np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
+    hi = np.max([np.asarray(c.center_m) + np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
+    return (lo + hi) / 2
+
+
+def storey_height(layout: RuleLayout) -> float:
+    walls = [c for c in layout.components if c.category == "wall"] or layout.components
+    top = max(c.center_m[2] + c.size_m[2] / 2 for c in walls)
+    return top / (layout.storeys or 1)

@@ -33,7 +33,9 @@ STYLE_SET = "style"
 MATERIAL_SET = "material"
 SEMANTIC_TAXONOMY = "category"
 EDITS_FILE = "edits.usda"
-LAYER_FILES = (EDITS_FILE, "styles.usda", "layout.usda")   # strongest first
+STYLES_FILE = "styles.usda"
+LAYOUT_FILE = "layout.usda"
+LAYER_FILES = (EDITS_FILE, STYLES_FILE, LAYOUT_FILE)   # strongest first
 ROOT_FILE = "building.usda"
 ASSET_VERSION = "1"
 
@@ -106,8 +108,12 @@ def _bind(stage: Usd.Stage, prim_path: Sdf.Path, material: str) -> None:
     binding.Bind(UsdShade.Material(stage.GetPrimAtPath(_look_path(material))))
 
 
-def _define_component(stage: Usd.Stage, comp: Component, path: Sdf.Path, layout: RuleLayout,
+def define_component(stage: Usd.Stage, comp: Component, path: Sdf.Path, layout: RuleLayout,
                       library: AssetLibrary, geometry: ComponentGeometry, paths: dict[str, Sdf.Path]) -> None:
+    """Author one component prim at `path` in the stage's edit target: its schema attributes,
+    transform relative to its parent, extents, attachment, procedural record and the `style`
+    and `material` variant sets (a payload and bindings per variant). layout.usda is written
+    with it, and so is a component that `bb-usd edit --add` puts into edits.usda."""
     prim = stage.DefinePrim(path, S.COMPONENT_TYPE)
     Usd.ModelAPI(prim).SetKind(Kind.Tokens.group)
     prim.GetAttribute(S.ATTR_CATEGORY).Set(comp.category)
@@ -169,7 +175,7 @@ def write_layout_layer(path: Path, layout: RuleLayout, library: AssetLibrary,
     _define_looks(stage, library)
     paths = prim_paths(layout)
     for comp in sorted(layout.components, key=lambda c: len(paths[c.id].pathString)):
-        _define_component(stage, comp, paths[comp.id], layout, library, geometry[comp.id], paths)
+        define_component(stage, comp, paths[comp.id], layout, library, geometry[comp.id], paths)
     S.author_fallback_prim_types(stage)
     stage.GetRootLayer().Save()
     return path
@@ -214,7 +220,7 @@ def write_root_layer(path: Path) -> Path:
 def write_stage(out_dir: Path, layout: RuleLayout, library: AssetLibrary,
                 geometry: dict[str, ComponentGeometry], name: str) -> Path:
     """Write all four layers into `out_dir` and return the root layer's path."""
-    write_layout_layer(out_dir / "layout.usda", layout, library, geometry, name)
-    write_styles_layer(out_dir / "styles.usda", layout)
+    write_layout_layer(out_dir / LAYOUT_FILE, layout, library, geometry, name)
+    write_styles_layer(out_dir / STYLES_FILE, layout)
     ensure_edits_layer(out_dir / EDITS_FILE)
     return write_root_layer(out_dir / ROOT_FILE)

@@ -1,0 +1,159 @@
+"""Natural-language edit instructions -> edit operations, offline (the embedding planner's).
+
+The instruction is split into clauses ("make the ground-floor windows arched", "remove the
+chimney"); each clause is read for what it does and what it is about:
+
+- **which components:** the categories it names (or walls, when it names only a storey or a
+  side), limited to the storey ("ground-floor", "upper floors") and side ("front", "north")
+  it names;
+- **remove** ("remove", "delete", "get rid of", ...): every such component;
+- **add** ("add", "put", "insert"): one component of that category on the widest matching
+  wall, at the first free spot along it, sized like its style's natural size;
+- **set** (anything else): the style and/or material the clause names for that category
+  ("red brick" names brick_red); if it names none, the nearest value by MiniLM similarity when
+  it is close enough (SIMILARITY_FLOOR).
+
+What cannot be mapped (no category, no value, nothing matching) is returned with the reason,
+so the caller can say so; nothing is guessed silently.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bb_usd.asset_library import load_library
+from bb_usd.edit_ops import Add, EditOp, Remove, SetVariant
+from bb_usd.layout import OPENINGS, Box, Component, RuleLayout
+from bb_usd.planners.phrases import (
+    component_side, footprint_centre, has_content, named_value, read_phrase, storey_height, storey_zone,
+)
+from bb_usd.rules import overlap_volume, wall_normal_axis
+from bb_usd.templates import Template, Value, templates
+
+CLAUSES = re.compile(r"[,;.]|\b(?:and|then|also)\b", re.IGNORECASE)
+REMOVE = re.compile(r"\b(?:remove|delete|drop|demolish|take (?:away|off|out)|get rid of)\b", re.IGNORECASE)
+ADD = re.compile(r"\b(?:add|put|place|insert|give it)\b", re.IGNORECASE)
+SIMILARITY_FLOOR = 0.5
+FREE_SPOTS = (0.5, 0.3, 0.7, 0.15, 0.85)
+
+# (query, values) -> (best value, similarity)
+Nearest = Callable[[str, tuple[Value, ...]], tuple[str, float]]
+
+
+@dataclass
+class Instruction:
+    ops: list[EditOp] = field(default_factory=list)
+    unmapped: list[str] = field(default_factory=list)    # "'clause': why"
+
+
+def _matching(layout: RuleLayout, clause: str) -> tuple[list[str], list[Component]]:
+    phrase = read_phrase(clause)
+    categories = sorted(phrase.categories) or (["wall"] if phrase.zone or phrase.side else [])
+    storey_m, centre = storey_height(layout), footprint_centre(layout)
+    chosen = [c for c in layout.components if c.category in categories
+              and (phrase.zone is None or storey_zone(c, storey_m) == phrase.zone)
+              and (phrase.side is None or component_side(c, centre) == phrase.side)]
+    return categories, chosen
+
+
+def _set_ops(clause: str, components: list[Component], template: Template, nearest: Nearest | None) -> list[EditOp]:
+    family = named_value(template.style_names, clause)
+    material = named_value(template.material_names, clause)
+    if family is None and material is None and nearest is not None and has_content(read_phrase(clause)):
+        style_guess, style_score = nearest(clause, template.styles)
+        material_guess, material_score = nearest(clause, template.materials)
+        if max(style_score, material_score) >= SIMILARITY_FLOOR:
+            if style_score >= material_score:
+                family = style_guess
+            else:
+                material = material_guess
+    ops: list[EditOp] = []
+    for comp in components:
+        if family is not None:
+            ops.append(SetVariant(target=comp.id, key="style", value=family))
+        if material is not None:
+            ops.append(SetVariant(target=comp.id, key="material", value=material))
+    return ops
+
+
+def _walls_on_side(layout: RuleLayout, clause: str) -> list[Component]:
+    side, centre = read_phrase(clause).side, footprint_centre(layout)
+    return [c for c in layout.components if c.category == "wall" and (side is None or component_side(c, centre) == side)]
+
+
+def _free_spot(wall: Component, size: tuple[float, float], category: str, layout: RuleLayout,
+               v: float) -> tuple[float, float] | None:
+    along = 1 - wall_normal_axis(Box(category="wall", center=wall.center_m, size=wall.size_m))
+    lo = wall.center_m[along] - wall.size_m[along] / 2
+    for u in FREE_SPOTS:
+        centre = list(wall.center_m)
+        centre[along] = lo + u * wall.size_m[along]
+        centre[2] = wall.center_m[2] - wall.size_m[2] / 2 + v * wall.size_m[2]
+        extent = list(wall.size_m)
+        extent[along], extent[2] = size
+        box = Box(category=category, center=tuple(centre), size=tuple(extent))
+        siblings = [c for c in layout.children(wall.id) if c.category in OPENINGS]
+        if all(overlap_volume(box, Box(category=c.category, center=c.center_m, size=c.size_m)) == 0 for c in siblings):
+            return u, v
+    return None
+
+
+def _add_op(clause: str, category: str, walls: list[Component], layout: RuleLayout) -> EditOp | str:
+    if not walls:
+        return "no wall matches it"
+    template = templates()[category]
+    same = [c.style.family for c in layout.components if c.category == category and c.style]
+    family = named_value(template.style_names, clause) or (max(sorted(set(same)), key=same.count) if same
+                                                         else template.style_names[0])
+    width, _, height = load_library().style(category, family).size_ratio
+    wall = max(walls, key=lambda w: (max(w.size_m[:2]), w.id))
+    storey_m = storey_height(layout)
+    bottom = wall.center_m[2] - wall.size_m[2] / 2
+    # Doors stand on the ground; windows sit mid-storey, on the storey the clause names (else the ground one).
+    zone = read_phrase(clause).zone
+    base = storey_m if zone == "upper" else 0.0
+    sill = base if category == "door" else base + max(0.0, (storey_m - height) / 2)
+    v = float(np.clip((sill + height / 2 - bottom) / wall.size_m[2], 0.0, 1.0))
+    spot = _free_spot(wall, (width, height), category, layout, v)
+    if spot is None:
+        return f"no free spot for a {category} on {wall.id}"
+    return Add(category=category, on=wall.id, uv=spot, size=(width, height))
+
+
+def parse_instruction(text: str, layout: RuleLayout, nearest: Nearest | None = None) -> Instruction:
+    result = Instruction()
+    for clause in (c.strip() for c in CLAUSES.split(text)):
+        if not clause:
+            continue
+        categories, components = _matching(layout, clause)
+        if not categories:
+            result.unmapped.append(f"'{clause}': names no component category, storey or side")
+            continue
+        if ADD.search(clause):
+            category = next((c for c in categories if c != "wall"), "wall")
+            if category in OPENINGS:
+                made = _add_op(clause, category, _walls_on_side(layout, clause), layout)
+            else:
+                made = f"adding a {category} in words is not supported; use --add"
+            if isinstance(made, str):
+                result.unmapped.append(f"'{clause}': {made}")
+            else:
+                result.ops.append(made)
+            continue
+        if not components:
+            result.unmapped.append(f"'{clause}': no {' or '.join(categories)} matches it in this building")
+            continue
+        if REMOVE.search(clause):
+            result.ops.extend(Remove(target=c.id) for c in components)
+            continue
+        before = len(result.ops)
+        for category in categories:
+            result.ops.extend(_set_ops(clause, [c for c in components if c.category == category],
+                                       templates()[category], nearest))
+        if len(result.ops) == before:
+            result.unmapped.append(f"'{clause}': names no {' or '.join(categories)} style or material")
+    return result
