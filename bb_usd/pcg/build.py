@@ -48,10 +48,20 @@ def openings_of(wall: Component, layout: RuleLayout) -> list[Component]:
 HASH_DECIMALS = 4   # 0.1 mm: boxes are on a 1 mm grid, and a stage stores sizes as float32
 
 
+def _rounded(values) -> tuple[float, ...]:
+    return tuple(round(v, HASH_DECIMALS) + 0.0 for v in values)   # + 0.0: no -0.0
+
+
+def on_hash_grid(layout: RuleLayout) -> RuleLayout:
+    """Boxes rounded as the hash sees them, so geometry built from a layout read back off a stage
+    (float32 sizes) is byte-identical to geometry built from the layout it was written from."""
+    return layout.model_copy(update={"components": [
+        c.model_copy(update={"center_m": _rounded(c.center_m), "size_m": _rounded(c.size_m)}) for c in layout.components]})
+
+
 def inputs_hash(comp: Component, layout: RuleLayout) -> str:
     def box(c: Component) -> dict:
-        return {"category": c.category, "center": [round(v, HASH_DECIMALS) + 0.0 for v in c.center_m],
-                "size": [round(v, HASH_DECIMALS) + 0.0 for v in c.size_m]}
+        return {"category": c.category, "center": _rounded(c.center_m), "size": _rounded(c.size_m)}
 
     inputs = {"pcg": PCG_VERSION, "self": box(comp)}
     if comp.category == "wall":
@@ -78,6 +88,7 @@ def styles_to_bake(comp: Component, default_style: str, library: AssetLibrary, b
 def build_geometry(out_dir: Path, layout: RuleLayout, library: AssetLibrary, *, bake_all: bool = True,
                    only: Iterable[str] | None = None, progress: bool = False) -> dict[str, ComponentGeometry]:
     """Write geometry/<id>/<style>.usdc for the components (all, or those in `only`)."""
+    layout = on_hash_grid(layout)
     wanted = set(only) if only is not None else None
     records: dict[str, ComponentGeometry] = {}
     for comp in tqdm(layout.components, desc="geometry", unit="component", disable=not progress, leave=False):

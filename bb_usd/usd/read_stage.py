@@ -48,6 +48,8 @@ def open_building(folder: Path) -> Building:
     stage = Usd.Stage.Open(str(root), Usd.Stage.LoadNone)
     if stage is None:
         raise InputError(f"{root}: cannot open as a USD stage")
+    # Layers stay cached per process: read what is on disk now, not an earlier open's state.
+    stage.Reload()
     edits = next((layer for layer in stage.GetLayerStack(includeSessionLayers=False)
                   if Path(layer.realPath or "").resolve() == edits_path.resolve()), None)
     if edits is None:

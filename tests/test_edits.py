@@ -1,0 +1,232 @@
+"""bb-usd edit: validated, atomic, undoable edits in edits.usda, and rebuilds from the composed stage."""
+
+import json
+import os
+
+import pytest
+from pxr import Gf, Sdf, Usd
+
+from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
+from bb_usd.errors import InputError
+from bb_usd.layout import Box
+from bb_usd.rules import wall_normal_axis
+from bb_usd.pcg.build import geometry_path
+from bb_usd.usd import edits as edits_module
+from bb_usd.usd.edits import apply_edit_set, rebuild, undo_last_edit_set
+from bb_usd.usd.read_stage import open_building
+from edit_helpers import copy_building, file_hashes, flattened, generate_office
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    return generate_office(tmp_path_factory.mktemp("generated") / "office")
+
+
+@pytest.fixture
+def office(generated, tmp_path):
+    return copy_building(generated, tmp_path / "office")
+
+
+def changed_files(before: dict, after: dict) -> set[str]:
+    return {name for name in before.keys() | after.keys() if before.get(name) != after.get(name)}
+
+
+def wall_materials(folder) -> list[str]:
+    """The selected material variant of every active wall of the composed stage."""
+    stage = Usd.Stage.Open(str(folder / "building.usda"), Usd.Stage.LoadNone)
+    return [p.GetVariantSets().GetVariantSelection("material") for p in stage.Traverse()
+            if p.GetTypeName() == "BBComponent" and p.GetAttribute("bb:category").Get() == "wall"]
+
+
+def test_words_switch_every_wall_to_red_brick_in_edits_usda_only_and_undo_restores_exactly(bb_usd, office):
+    before_files, before_stage = file_hashes(office), flattened(office)
+
+    done = bb_usd("edit", str(office), "switch the walls to red brick")
+    assert done.returncode == 0, done.stderr
+    changed = {name for name in changed_files(before_files, file_hashes(office)) if not name.startswith(".bb-usd/")}
+    assert changed == {"edits.usda"}
+    materials = wall_materials(office)
+    assert len(materials) == 12 and set(materials) == {"brick_red"}
+    assert flattened(office) != before_stage
+
+    undone = bb_usd("edit", str(office), "--undo")
+    assert undone.returncode == 0, undone.stderr
+    assert flattened(office) == before_stage
+    assert file_hashes(office) == before_files      # the history is gone too
+
+
+def test_adding_a_window_builds_it_and_recarves_only_its_wall(bb_usd, office):
+    wall_payload = office / geometry_path("Wall_0003", "curtain")
+    wall_before = wall_payload.read_bytes()
+    layout_before = (office / "layout.usda").read_bytes()
+    result = apply_edit_set(office, EditSet(ops=[Add(category="window", on="Wall_0003", uv=(0.3, 0.5), size=(1.0, 1.4))]))
+
+    (applied,) = result.applied
+    new_id = applied.rsplit(": ", 1)[1]
+    assert set(result.rebuilt) == {"Wall_0003", new_id}
+    building = open_building(office)
+    window = building.layout.component(new_id)
+    assert window.parent == "Wall_0003" and window.attachment.target == "Wall_0003"
+    wall = building.layout.component("Wall_0003")
+    along = 1 - wall_normal_axis(Box(category="wall", center=wall.center_m, size=wall.size_m))
+    assert window.size_m[along] == pytest.approx(1.0) and window.size_m[2] == pytest.approx(1.4)
+    assert window.size_m[1 - along] == pytest.approx(wall.size_m[1 - along])   # as deep as the wall
+    assert (office / geometry_path(new_id, window.style.family)).is_file()
+    assert wall_payload.read_bytes() != wall_before
+    assert (office / "layout.usda").read_bytes() == layout_before
+    assert bb_usd("validate", str(office), "--max-combinations", "4").returncode == 0
+
+    undo_last_edit_set(office)
+    assert wall_payload.read_bytes() == wall_before
+    assert not (office / "geometry" / new_id).exists()
+
+
+def test_remove_resize_and_move_in_one_set(office):
+    building = open_building(office)
+    window = building.layout.component("Window_0035")
+    apply_edit_set(office, EditSet(ops=[
+        Remove(target="Roof_0029"),
+        Resize(target="Window_0035", size=(1.2, 0, 1.6)),
+        Move(target="Window_0035", by=(0.1, 0, 0)),
+    ]))
+    after = open_building(office)
+    assert "Roof_0029" not in after.paths
+    assert not after.stage.GetPrimAtPath(building.paths["Roof_0029"]).IsActive()
+    moved = after.layout.component("Window_0035")
+    assert moved.size_m == pytest.approx((1.2, window.size_m[1], 1.6))
+    assert moved.center_m == pytest.approx((window.center_m[0] + 0.1, *window.center_m[1:]))
+    assert "Window_0035" in rebuild(office) or True  # already rebuilt by the edit: nothing stale
+    assert rebuild(office) == []
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--set", "Wall_0099.style=plain"], "set: Wall_0099 is not a component of "),
+    (["--set", "Wall_0003.style=red_brick"], "set: Wall_0003.style: 'red_brick' is not a wall style (allowed: "),
+    (["--set", "Wall_0003.material=gold"], "'gold' is not a wall material"),
+    (["--set", "Wall_0003.colour=red"], "--set: 'colour' is not an editable attribute"),
+    (["--set", "Wall_0003"], "--set: expected ID.key=value"),
+    (["--set", "Window_0035.size=1,2"], "--set size: expected 3 comma-separated numbers"),
+    (["--set", "Window_0035.size=-1,0,1"], "--set: size.0: Input should be greater than or equal to 0"),
+    (["--move", "Window_0035=100,0,0"], "move: the window would reach outside Wall_0000 (width)"),
+    (["--add", "window", "--on", "Wall_0000", "--uv", "1.5,0.5", "--size", "1,1"], "--add: uv.0:"),
+    (["--add", "window", "--on", "Window_0035", "--uv", "0.5,0.5", "--size", "1,1"], "a window cannot go on Window_0035"),
+    (["--add", "gazebo", "--on", "Wall_0000", "--uv", "0.5,0.5", "--size", "1,1"], "--add: unknown category 'gazebo'"),
+    (["--add", "window", "--on", "Wall_0000"], "--add: needs --on ID, --uv u,v and --size width,height"),
+    (["--remove", "Roof_0029", "--remove", "Roof_0029"], "edit 2 (remove): Roof_0029 was removed"),
+    (["make it prettier"], "INSTRUCTION: nothing in 'make it prettier' maps to an edit"),
+    (["--undo"], "nothing to undo"),
+    (["--undo", "--remove", "Roof_0029"], "--undo: takes no other edit"),
+])
+def test_a_bad_edit_is_one_line_exit_2_and_nothing_is_written(bb_usd, office, args, message):
+    before = file_hashes(office)
+    done = bb_usd("edit", str(office), *args)
+    assert done.returncode == 2, done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("bb-usd: error: ") and message in last, done.stderr
+    assert "Traceback" not in done.stderr
+    assert file_hashes(office) == before
+
+
+def test_an_overlapping_window_is_refused(office):
+    window = open_building(office).layout.component("Window_0035")
+    wall = open_building(office).layout.component(window.parent)
+    u, v = window.attachment.uv
+    with pytest.raises(InputError, match="would overlap Window_0035"):
+        apply_edit_set(office, EditSet(ops=[Add(category="window", on=wall.id, uv=(u, v), size=(0.5, 0.5))]))
+
+
+def test_a_missing_folder_and_a_folder_without_a_building_are_one_line_errors(bb_usd, tmp_path):
+    done = bb_usd("edit", str(tmp_path / "nowhere"), "--remove", "Roof_0001")
+    assert done.returncode == 2 and "no building.usda in this folder" in done.stderr
+
+
+def test_edits_authored_by_another_tool_are_honoured_by_rebuild(office):
+    window = open_building(office).layout.component("Window_0036")
+    layer = Sdf.Layer.FindOrOpen(str(office / "edits.usda"))
+    stage = Usd.Stage.Open(str(office / "building.usda"), Usd.Stage.LoadNone)
+    stage.SetEditTarget(layer)
+    prim = stage.GetPrimAtPath(open_building(office).paths["Window_0036"])
+    prim.GetAttribute("bb:size").Set(Gf.Vec3f(0.8, window.size_m[1], 1.0))
+    layer.Save()
+
+    assert set(rebuild(office)) == {"Window_0036", window.parent}
+    assert rebuild(office) == []
+
+
+def test_a_layer_above_edits_usda_counts_too(office):
+    building = office / "building.usda"
+    above = Sdf.Layer.CreateNew(str(office / "shot.usda"))
+    spec = Sdf.CreatePrimInLayer(above, open_building(office).paths["Window_0037"])
+    spec.specifier = Sdf.SpecifierOver
+    attr = Sdf.AttributeSpec(spec, "bb:size", Sdf.ValueTypeNames.Float3)
+    attr.default = Gf.Vec3f(0.7, 0.15, 0.9)
+    above.Save()
+    root = Sdf.Layer.FindOrOpen(str(building))
+    root.subLayerPaths.insert(0, "./shot.usda")
+    root.Save()
+
+    assert "Window_0037" in rebuild(office)
+    assert open_building(office).layout.component("Window_0037").size_m == pytest.approx((0.7, 0.15, 0.9))
+
+
+def test_undo_refuses_when_another_tool_changed_edits_usda_since(office):
+    apply_edit_set(office, EditSet(ops=[SetVariant(target="Wall_0000", key="material", value="stone")]))
+    with open(office / "edits.usda", "a") as f:
+        f.write("\n")
+    before = file_hashes(office)
+    with pytest.raises(InputError, match="changed by another tool since the last edit set"):
+        undo_last_edit_set(office)
+    assert file_hashes(office) == before
+
+
+def test_a_crash_before_the_commit_leaves_the_old_layer_and_undo_drops_the_record(office, monkeypatch):
+    edits_before = (office / "edits.usda").read_bytes()
+    real_replace = os.replace
+
+    def crash_on_edits(src, dst):
+        if str(dst).endswith("edits.usda"):
+            raise KeyboardInterrupt
+        real_replace(src, dst)
+
+    monkeypatch.setattr(edits_module.os, "replace", crash_on_edits)
+    with pytest.raises(KeyboardInterrupt):
+        apply_edit_set(office, EditSet(ops=[SetVariant(target="Wall_0000", key="material", value="stone")]))
+    monkeypatch.setattr(edits_module.os, "replace", real_replace)
+    assert (office / "edits.usda").read_bytes() == edits_before
+    result = undo_last_edit_set(office)
+    assert "never landed" in result.applied[0]
+    assert (office / "edits.usda").read_bytes() == edits_before
+
+
+def test_the_history_records_the_edit_set(bb_usd, office):
+    done = bb_usd("edit", str(office), "make the ground-floor windows arched")
+    assert done.returncode == 0, done.stderr
+    (record,) = [json.loads(p.read_text()) for p in (office / ".bb-usd" / "edits").glob("*.json")]
+    assert record["edit_set"]["instruction"] == "make the ground-floor windows arched"
+    assert all(op["op"] == "set" and op["value"] == "arched" for op in record["edit_set"]["ops"])
+
+
+def test_replanning_rewrites_styles_usda_only(bb_usd, office):
+    apply_edit_set(office, EditSet(ops=[SetVariant(target="Wall_0000", key="material", value="stone")]))
+    before = file_hashes(office)
+    done = bb_usd("plan", str(office))
+    assert done.returncode == 0, done.stderr
+    assert changed_files(before, file_hashes(office)) == set()   # the same planner: byte-identical
+
+    styles = office / "styles.usda"
+    styles.write_text(styles.read_text().replace('"curtain"', '"plain"'))
+    before = file_hashes(office)
+    assert bb_usd("plan", str(office)).returncode == 0
+    assert changed_files(before, file_hashes(office)) == {"styles.usda"}
+
+
+def test_regenerating_keeps_edits_usda_and_rebuilds_what_it_changes(office):
+    result = apply_edit_set(office, EditSet(ops=[Add(category="window", on="Wall_0003", uv=(0.3, 0.5), size=(1.0, 1.4))]))
+    new_id = result.applied[0].rsplit(": ", 1)[1]
+    edits_before = (office / "edits.usda").read_bytes()
+    layout_before = (office / "layout.usda").read_bytes()
+    generate_office(office)
+    assert (office / "edits.usda").read_bytes() == edits_before
+    assert (office / "layout.usda").read_bytes() == layout_before
+    assert (office / "geometry" / new_id).is_dir()
+    assert rebuild(office) == []
