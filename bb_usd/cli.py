@@ -190,6 +190,8 @@ def _cmd_sample(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
+    if args.planner:
+        return _eval_planners(args)
     from bb_usd.model.checkpoint import shipped_checkpoint
     from bb_usd.model.evaluate import EvalSettings, parse_checkpoints, run_eval
 
@@ -199,6 +201,19 @@ def _cmd_eval(args: argparse.Namespace) -> int:
                           inception_weights=args.inception_weights, split=args.split, speed=not args.no_speed,
                           ddpm_set=True if args.ddpm_set else None))
     print((args.out / "eval.md").read_text(), end="")
+    return 0
+
+
+def _eval_planners(args: argparse.Namespace) -> int:
+    from bb_usd.metrics.planner_score import score_planners, write_planner_report
+
+    if args.model:
+        raise InputError("--planner: scores planners; leave out --model")
+    result = score_planners(args.data, args.planner, split=args.split, limit=args.limit,
+                            progress=sys.stderr.isatty(), llm_base_url=args.llm_base_url, llm_model=args.llm_model)
+    command = "bb-usd eval " + " ".join(f"--planner {p}" for p in args.planner) + f" --split {args.split}" + \
+        (f" --limit {args.limit}" if args.limit else "") + f" --data {args.data} --out {args.out}"
+    print(write_planner_report(result, args.out, command).read_text(), end="")
     return 0
 
 
@@ -362,6 +377,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-speed", action="store_true", help="skip the layouts-per-second timings")
     p.add_argument("--ddpm-set", action="store_true",
                    help="also score a DDPM (full chain) sample of the set; a full run always does")
+    p.add_argument("--planner", action="append", metavar="NAME",
+                   help="score style planners (repeatable) against the ground-truth styles instead of models")
+    p.add_argument("--limit", type=_positive_int, help="--planner: only the first N buildings of the split")
+    p.add_argument("--llm-base-url", help="--planner openai: the server (default: $BB_LLM_BASE_URL)")
+    p.add_argument("--llm-model", help="--planner openai: the model (default: $BB_LLM_MODEL)")
     p.set_defaults(run=_cmd_eval)
 
     dataset = sub.add_parser("dataset", help="the Blocks dataset").add_subparsers(dest="action", required=True, metavar="ACTION")

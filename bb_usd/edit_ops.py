@@ -16,10 +16,10 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, field_validator
 
 from bb_usd.errors import InputError
-from bb_usd.layout import USD_NAME, FiniteFloat, PositiveFloat, canonical_category
+from bb_usd.layout import USD_NAME, Box, FiniteFloat, PositiveFloat
 
 ComponentId = Annotated[str, Field(pattern=USD_NAME.pattern, max_length=64)]
 Fraction = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
@@ -55,6 +55,8 @@ class Add(_Op):
     on: ComponentId
     uv: tuple[Fraction, Fraction]                        # the new component's centre on the face
     size: tuple[PositiveFloat, PositiveFloat]            # width along the face, height
+
+    _known_category = field_validator("category", mode="before")(Box._known_category.__func__)
 
     def describe(self) -> str:
         return f"add a {self.category} on {self.on} at uv {self.uv[0]:g},{self.uv[1]:g}, {self.size[0]:g} x {self.size[1]:g} m"
@@ -130,9 +132,5 @@ def parse_move(text: str) -> Move:
 def parse_add(category: str, on: str | None, uv: str | None, size: str | None) -> Add:
     if on is None or uv is None or size is None:
         raise InputError("--add: needs --on ID, --uv u,v and --size width,height")
-    try:
-        category = canonical_category(category)
-    except ValueError as exc:
-        raise InputError(f"--add: {exc}") from None
     return _validated(Add, "--add", category=category, on=on, uv=_numbers(uv, 2, "--uv"),
                       size=_numbers(size, 2, "--size"))

@@ -110,7 +110,7 @@ def test_remove_resize_and_move_in_one_set(office):
     (["--move", "Window_0035=100,0,0"], "move: the window would reach outside Wall_0000 (width)"),
     (["--add", "window", "--on", "Wall_0000", "--uv", "1.5,0.5", "--size", "1,1"], "--add: uv.0:"),
     (["--add", "window", "--on", "Window_0035", "--uv", "0.5,0.5", "--size", "1,1"], "a window cannot go on Window_0035"),
-    (["--add", "gazebo", "--on", "Wall_0000", "--uv", "0.5,0.5", "--size", "1,1"], "--add: unknown category 'gazebo'"),
+    (["--add", "gazebo", "--on", "Wall_0000", "--uv", "0.5,0.5", "--size", "1,1"], "--add: category: unknown category 'gazebo'"),
     (["--add", "window", "--on", "Wall_0000"], "--add: needs --on ID, --uv u,v and --size width,height"),
     (["--remove", "Roof_0029", "--remove", "Roof_0029"], "edit 2 (remove): Roof_0029 was removed"),
     (["make it prettier"], "INSTRUCTION: nothing in 'make it prettier' maps to an edit"),

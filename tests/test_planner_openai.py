@@ -367,3 +367,33 @@ def test_bad_settings_are_one_line_errors_naming_the_field(settings, field):
 def test_unknown_planner_lists_the_available_ones():
     with pytest.raises(InputError, match=r"available: embedding, openai"):
         get_planner("oracle")
+
+
+# --- Edit instructions ---------------------------------------------------------------------------
+
+def test_an_instruction_becomes_the_models_operations(server, house, caplog):
+    wall = next(c for c in house.components if c.category == "wall")
+    ops = [{"op": "set", "target": wall.id, "key": "material", "value": "stone"}]
+    server.reply = lambda request: chat(json.dumps({"ops": ops}))
+    reading = planner(server.base_url).instruct("make that wall stone", house)
+
+    assert [op.model_dump() for op in reading.ops] == ops and not reading.unmapped and not caplog.records
+    schema = server.requests[0]["body"]["response_format"]["json_schema"]["schema"]
+    shapes = schema["properties"]["ops"]["items"]["anyOf"]
+    assert [s["properties"]["op"]["enum"] for s in shapes] == [["set"], ["remove"], ["resize"], ["move"], ["add"]]
+    assert shapes[0]["properties"]["target"]["enum"] == [c.id for c in house.components]
+
+
+@pytest.mark.parametrize("ops, reason", [
+    ([{"op": "remove", "target": "Chimney_9999"}], "'Chimney_9999' is not a component of this building"),
+    ([{"op": "set", "target": "Wall_0000", "key": "material", "value": "slate"}], "'slate' is not a wall material"),
+    ([], "no operations"),
+])
+def test_a_bad_instruction_answer_falls_back_to_the_embedding_reading(server, house, caplog, ops, reason):
+    server.reply = lambda request: chat(json.dumps({"ops": ops}))
+    reading = planner(server.base_url).instruct("remove the chimney", house)
+
+    assert reading == EmbeddingPlanner().instruct("remove the chimney", house)
+    (warning,) = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    assert reason in warning and warning.endswith("falling back to the embedding planner")
+    assert len(server.requests) == 3

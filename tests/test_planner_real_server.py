@@ -104,3 +104,38 @@ def test_the_planner_styles_a_house_through_the_real_server(real_llm, house, cap
         assert spec.variantSelections[MATERIAL_SET] == comp.style.material
         assert spec.attributes[S.ATTR_STYLE_SOURCE].default == "openai"
         assert spec.attributes[S.ATTR_STYLE_RATIONALE].default == comp.style.rationale
+
+
+def test_an_edit_instruction_through_the_real_server(real_llm, caplog):
+    """The instruction protocol end to end: the server accepts the flat-operation schema and
+    answers under it. A base 270M model often loops until the array bound and picks values that
+    do not fit; then the answer is refused and the embedding reading is used, after one warning
+    line. Either way, what comes back is a valid reading of this building."""
+    from bb_usd.layout import Box, Generator
+    from bb_usd.planners.embedding import EmbeddingPlanner
+    from bb_usd.rules import build_rule_layout
+
+    layout = build_rule_layout([
+        Box(category="wall", center=(0, 0, 1.5), size=(8, 0.3, 3)),
+        Box(category="window", center=(0, 0, 1.6), size=(1.2, 0.3, 1.4)),
+        Box(category="roof", center=(0, 2, 3.5), size=(8, 4, 1)),
+        Box(category="chimney", center=(2, 2, 4.5), size=(0.7, 0.7, 1.2)),
+    ], prompt="a small house", seed=0, generator=Generator(source="user"))
+    base_url, model = real_llm
+    planner = OpenAIPlanner(base_url=base_url, model=model, timeout_s=TIMEOUT_S, retries=0)
+    answers = []
+    post = planner._post
+    planner._post = lambda body, timeout_s: answers.append(post(body, timeout_s)) or answers[-1]
+    with caplog.at_level(logging.WARNING):
+        reading = planner.instruct("remove the chimney", layout)
+
+    assert len(answers) == 1 and answers[0].lstrip().startswith("{"), answers   # the server answered
+    warnings = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    ids = {c.id for c in layout.components}
+    if warnings:
+        (warning,) = warnings
+        assert warning.startswith("bb-usd: warning: LLM planner failed (answer") and "\n" not in warning
+        assert reading == EmbeddingPlanner().instruct("remove the chimney", layout)
+    else:
+        assert reading.ops and all((getattr(op, "target", None) or op.on) in ids for op in reading.ops)
+    print(f"answer: {answers[0][:300]!r}; warnings: {warnings}")

@@ -31,9 +31,12 @@ from bb_usd.prompt import parse_prompt
 from bb_usd.planners.instructions import Instruction, parse_instruction
 from bb_usd.templates import Template, Value, templates
 
-# Similarities of MiniLM sentence embeddings sit around 0.1-0.6; these bonuses are of the size
-# of one clear cue, so they decide only when the text itself does not.
-MATERIAL_DEFAULT_BONUS = 0.08
+# A material the text does not name or clearly describe is the chosen style's own default: the
+# bonus was tuned on val (`bb-usd eval --planner embedding --split val --limit 100`; material
+# accuracy 0.472, 0.506, 0.515, 0.521, 0.525 at 0.08, 0.15, 0.25, 0.35, 0.5). The palette bonus
+# (other categories lean to the walls' material) moved val accuracy by < 0.001 either way; it
+# stays for what a user sees: brick walls get a brick chimney.
+MATERIAL_DEFAULT_BONUS = 0.5
 PALETTE_BONUS = 0.05
 # A building-wide phrase still counts, at this weight, when a more specific one chose.
 GLOBAL_WEIGHT = 0.5

@@ -25,12 +25,13 @@ import time
 import urllib.error
 import urllib.request
 from collections import Counter
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
 
 from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout, Style
-from bb_usd.edit_ops import EditOp, SetVariant
+from bb_usd.edit_ops import Add, EditOp, Move, Remove, Resize, SetVariant
 from bb_usd.planners import get_planner
 from bb_usd.planners.instructions import Instruction
 from bb_usd.planners.phrases import component_side, footprint_centre, storey_height, storey_zone
@@ -68,52 +69,84 @@ ANSWER = TypeAdapter(dict[str, CategoryChoice])
 
 
 EDIT_SYSTEM_PROMPT = (
-    "You turn an edit instruction for a building into edit operations on its components. "
-    "Operations: set (a component's style or material variant to an allowed value), remove, "
-    "resize (full size x,y,z in metres, 0 keeps an axis), move (offset x,y,z in metres) and add "
-    "(a window or door on a wall, at uv fractions of the wall face, with width and height in "
-    "metres). Use only the listed component ids and allowed values. Answer with JSON only."
+    "You turn an edit instruction for a building into edit operations on its components. Each "
+    "operation has op, target, key, value and numbers: set (key style or material, value an "
+    "allowed value of the target's category), remove, resize (numbers: full size x, y, z in "
+    "metres, 0 keeps an axis), move (numbers: offset x, y, z in metres) and add (value window or "
+    "door, target the wall, numbers: u, v of its centre on the wall face as fractions, width, "
+    "height in metres). Unused fields are \"-\" or []. Use only the listed component ids and "
+    "allowed values. Answer with compact JSON only."
 )
-OP_TOKENS = 48
+OP_TOKENS = 64      # one operation, pretty-printed, with room to close the array
+MAX_OPS = 64
+UNUSED = "-"
+
+
+class AnsweredOp(BaseModel):
+    """One operation as the model writes it: one flat shape for all five (no anyOf, which small
+    models and some servers' grammars handle badly), turned into an EditOp here."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    op: Literal["set", "remove", "resize", "move", "add"]
+    target: str
+    key: str
+    value: str
+    numbers: tuple[float, ...]
+
+    def edit_op(self) -> EditOp:
+        n = self.numbers
+        if self.op == "set":
+            return SetVariant(target=self.target, key=self.key, value=self.value)
+        if self.op == "remove":
+            return Remove(target=self.target)
+        if self.op in ("resize", "move"):
+            if len(n) != 3:
+                raise ValueError(f"{self.op} needs 3 numbers, got {len(n)}")
+            return Resize(target=self.target, size=n) if self.op == "resize" else Move(target=self.target, by=n)
+        if len(n) != 4:
+            raise ValueError(f"add needs 4 numbers (u, v, width, height), got {len(n)}")
+        return Add(category=self.value, on=self.target, uv=n[:2], size=n[2:])
 
 
 class EditAnswer(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    ops: list[EditOp]
+    ops: list[AnsweredOp]
 
 
 EDIT_ANSWER = TypeAdapter(EditAnswer)
 
 
+def max_ops(layout: RuleLayout) -> int:
+    """Two operations per component (a style and a material), capped: the array bound is what
+    ends an answer that loops (a small model repeats itself until max_tokens otherwise)."""
+    return min(2 * len(layout.components), MAX_OPS)
+
+
 def ops_schema(layout: RuleLayout, vocabulary: dict[str, Template]) -> dict:
-    """The structured-output schema of an edit answer: one object shape per operation, with this
-    building's ids and its categories' values as enums."""
-    ids = [c.id for c in layout.components]
-    walls = [c.id for c in layout.components if c.category == "wall"] or ids
+    """The structured-output schema of an edit answer, with this building's ids and its
+    categories' values as enums."""
     categories = list(dict.fromkeys(c.category for c in layout.components))
     values = sorted({v for c in categories for v in (*vocabulary[c].style_names, *vocabulary[c].material_names)})
-    number = {"type": "number"}
 
-    def shape(op: str, **properties) -> dict:
-        properties = {"op": {"type": "string", "enum": [op]}, **properties}
-        return {"type": "object", "properties": properties, "required": list(properties), "additionalProperties": False}
+    def enum(options: list[str]) -> dict:
+        return {"type": "string", "enum": options}
 
-    def vector(n: int) -> dict:
-        return {"type": "array", "items": number, "minItems": n, "maxItems": n}
-
-    target = {"type": "string", "enum": ids}
-    operations = [
-        shape("set", target=target, key={"type": "string", "enum": ["style", "material"]},
-              value={"type": "string", "enum": values}),
-        shape("remove", target=target),
-        shape("resize", target=target, size=vector(3)),
-        shape("move", target=target, by=vector(3)),
-        shape("add", category={"type": "string", "enum": ["window", "door"]}, on={"type": "string", "enum": walls},
-              uv=vector(2), size=vector(2)),
-    ]
-    return {"type": "object", "properties": {"ops": {"type": "array", "items": {"anyOf": operations}}},
-            "required": ["ops"], "additionalProperties": False}
+    operation = {
+        "type": "object",
+        "properties": {
+            "op": enum(["set", "remove", "resize", "move", "add"]),
+            "target": enum([c.id for c in layout.components]),
+            "key": enum(["style", "material", UNUSED]),
+            "value": enum(sorted({*values, "window", "door", UNUSED})),
+            "numbers": {"type": "array", "items": {"type": "number"}, "maxItems": 4},
+        },
+        "required": ["op", "target", "key", "value", "numbers"],
+        "additionalProperties": False,
+    }
+    ops = {"type": "array", "items": operation, "minItems": 1, "maxItems": max_ops(layout)}
+    return {"type": "object", "properties": {"ops": ops}, "required": ["ops"], "additionalProperties": False}
 
 
 class AttemptFailed(Exception):
@@ -244,16 +277,23 @@ class OpenAIPlanner:
         user = "\n".join([f"Instruction: {instruction}", "Components:", *lines,
                           "Allowed choices:\n" + describe_options(categories, self.templates)])
         messages = [{"role": "system", "content": EDIT_SYSTEM_PROMPT}, {"role": "user", "content": user}]
-        return messages, ops_schema(layout, self.templates), OP_TOKENS * min(len(layout.components), 64) + 64
+        return messages, ops_schema(layout, self.templates), OP_TOKENS * max_ops(layout) + 64
 
     def _check_ops(self, content: str, layout: RuleLayout) -> list:
         try:
-            ops = EDIT_ANSWER.validate_json(content).ops
+            answered = EDIT_ANSWER.validate_json(content).ops
         except ValidationError as exc:
             error = exc.errors()[0]
             raise AttemptFailed(f"answer: {'.'.join(str(p) for p in error['loc'])}: {error['msg']}") from None
-        if not ops:
+        if not answered:
             raise AttemptFailed("answer: no operations")
+        ops = []
+        for number, op in enumerate(dict.fromkeys(answered)):   # the same operation twice means it once
+            try:
+                ops.append(op.edit_op())
+            except ValueError as exc:
+                reason = exc.errors()[0]["msg"] if isinstance(exc, ValidationError) else str(exc)
+                raise AttemptFailed(f"answer: ops.{number}: {reason}") from None
         ids = {c.id: c for c in layout.components}
         for number, op in enumerate(ops):
             target = getattr(op, "target", None) or getattr(op, "on", None)
