@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 from bb_usd.errors import InputError
 from bb_usd.layout import DEFAULT_SLOTS, MAX_SLOTS
-from bb_usd.model.checkpoint import FAMILIES, build_network, save_checkpoint
+from bb_usd.model.checkpoint import build_network, save_checkpoint
 from bb_usd.model.data import LayoutBatches, prepare
 from bb_usd.model.diffusion import Condition, GaussianDiffusion
 from bb_usd.model.text import ENCODER_ID, TEXT_DIM, cached_token_embeddings

@@ -1,6 +1,8 @@
 """Helpers shared by the planner tests (tests/ is on pytest's pythonpath)."""
 
 import json
+import threading
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 from bb_usd.layout import Box, Generator, RuleLayout
@@ -21,3 +23,50 @@ def small_house() -> RuleLayout:
 def unset_llm_environment(monkeypatch) -> None:
     for name in LOCAL_ONLY_UNSET:
         monkeypatch.delenv(name, raising=False)
+
+
+# --- A fake OpenAI-compatible server, for the failure paths ------------------------------------
+
+def chat(content: str):
+    return 200, {"choices": [{"index": 0, "message": {"role": "assistant", "content": content},
+                              "finish_reason": "stop"}]}
+
+
+class FakeServer:
+    """Answers every POST with `reply(request)`, a (status, JSON body) pair, and records requests."""
+
+    def __init__(self):
+        self.requests: list[dict] = []
+        self.reply = lambda request: chat("{}")
+        self.release = threading.Event()   # ends a deliberately slow reply at teardown
+        fake = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def do_POST(self):
+                body = self.rfile.read(int(self.headers["Content-Length"]))
+                request = {"path": self.path, "headers": dict(self.headers), "body": json.loads(body)}
+                fake.requests.append(request)
+                status, reply = fake.reply(request)
+                data = json.dumps(reply).encode()
+                try:
+                    self.send_response(status)
+                    self.send_header("Content-Type", "application/json")
+                    self.send_header("Content-Length", str(len(data)))
+                    self.end_headers()
+                    self.wfile.write(data)
+                except OSError:      # the client gave up on a slow reply
+                    pass
+
+            def log_message(self, *args):
+                pass
+
+        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.base_url = f"http://127.0.0.1:{self.httpd.server_address[1]}/v1"
+        # A short poll interval: shutdown() waits up to one interval.
+        self.thread = threading.Thread(target=self.httpd.serve_forever, args=(0.01,), daemon=True)
+        self.thread.start()
+
+    def close(self):
+        self.release.set()
+        self.httpd.shutdown()
+        self.httpd.server_close()

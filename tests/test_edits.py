@@ -14,7 +14,9 @@ from bb_usd.pcg.build import geometry_path
 from bb_usd.usd import edits as edits_module
 from bb_usd.usd.edits import apply_edit_set, rebuild, undo_last_edit_set
 from bb_usd.usd.read_stage import open_building
+from bb_usd.templates import templates
 from edit_helpers import copy_building, file_hashes, flattened, generate_office
+from planner_helpers import FakeServer, chat, unset_llm_environment
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +25,8 @@ def generated(tmp_path_factory):
 
 
 @pytest.fixture
-def office(generated, tmp_path):
+def office(generated, tmp_path, monkeypatch):
+    unset_llm_environment(monkeypatch)    # the fake server is local: no proxy, no LLM settings
     return copy_building(generated, tmp_path / "office")
 
 
@@ -206,18 +209,27 @@ def test_the_history_records_the_edit_set(bb_usd, office):
     assert all(op["op"] == "set" and op["value"] == "arched" for op in record["edit_set"]["ops"])
 
 
-def test_replanning_rewrites_styles_usda_only(bb_usd, office):
+def test_replanning_with_another_planner_rewrites_styles_usda_only(bb_usd, office):
     apply_edit_set(office, EditSet(ops=[SetVariant(target="Wall_0000", key="material", value="stone")]))
     before = file_hashes(office)
     done = bb_usd("plan", str(office))
     assert done.returncode == 0, done.stderr
     assert changed_files(before, file_hashes(office)) == set()   # the same planner: byte-identical
 
-    styles = office / "styles.usda"
-    styles.write_text(styles.read_text().replace('"curtain"', '"plain"'))
-    before = file_hashes(office)
-    assert bb_usd("plan", str(office)).returncode == 0
+    categories = sorted({c.category for c in open_building(office).layout.components})
+    answer = {c: {"family": templates()[c].style_names[-1], "material": templates()[c].style_materials[
+        templates()[c].style_names[-1]][-1], "rationale": "the fake model's pick"} for c in categories}
+    server = FakeServer()
+    server.reply = lambda request: chat(json.dumps(answer))
+    try:
+        done = bb_usd("plan", str(office), "--planner", "openai", "--llm-base-url", server.base_url,
+                      "--llm-model", "fake")
+    finally:
+        server.close()
+    assert done.returncode == 0 and "warning" not in done.stderr, done.stderr
     assert changed_files(before, file_hashes(office)) == {"styles.usda"}
+    styles = (office / "styles.usda").read_text()
+    assert "the fake model's pick" in styles and '"openai"' in styles
 
 
 def test_regenerating_keeps_edits_usda_and_rebuilds_what_it_changes(office):

@@ -92,3 +92,56 @@ def test_phrases_name_their_categories_and_storey(text, expected):
 def test_a_phrase_that_only_names_a_category_has_no_content():
     assert not has_content(split_phrases("two chimneys")[0])
     assert has_content(split_phrases("bay windows")[0])
+
+
+# --- Edit instructions in words --------------------------------------------------------------------
+
+def three_storeys() -> RuleLayout:
+    """Front (-y) and back (+y) walls over three 3 m storeys, a window per storey on the front,
+    one on the back, a roof and a chimney."""
+    boxes = [
+        Box(category="wall", center=(0, -3, 4.5), size=(8, 0.3, 9)),
+        Box(category="wall", center=(0, 3, 4.5), size=(8, 0.3, 9)),
+        Box(category="window", center=(-2, -3, 1.6), size=(1.2, 0.3, 1.4)),
+        Box(category="window", center=(-2, -3, 4.6), size=(1.2, 0.3, 1.4)),
+        Box(category="window", center=(-2, -3, 7.6), size=(1.2, 0.3, 1.4)),
+        Box(category="window", center=(2, 3, 1.6), size=(1.2, 0.3, 1.4)),
+        Box(category="roof", center=(0, 0, 9.5), size=(8, 6.3, 1)),
+        Box(category="chimney", center=(2, 0, 10.5), size=(0.7, 0.7, 1.2)),
+    ]
+    return build_rule_layout(boxes, prompt="", seed=0, generator=Generator(source="user"), storeys=3)
+
+
+def test_words_become_set_and_remove_operations_for_the_storey_they_name(planner):
+    reading = planner.instruct("make the ground-floor windows arched and remove the chimney", three_storeys())
+    assert [op.model_dump() for op in reading.ops] == [
+        {"op": "set", "target": "Window_0002", "key": "style", "value": "arched"},
+        {"op": "set", "target": "Window_0005", "key": "style", "value": "arched"},
+        {"op": "remove", "target": "Chimney_0007"},
+    ]
+    assert reading.unmapped == []
+
+
+def test_a_side_limits_the_components(planner):
+    reading = planner.instruct("clad the front wall in red brick", three_storeys())
+    assert [(op.target, op.key, op.value) for op in reading.ops] == [("Wall_0000", "material", "brick_red")]
+    upper = planner.instruct("use sliding windows on the upper floors", three_storeys())
+    assert {op.target for op in upper.ops} == {"Window_0003", "Window_0004"}
+
+
+def test_adding_a_window_in_words_finds_a_free_spot_on_the_named_side(planner):
+    layout = three_storeys()
+    (op,) = planner.instruct("add a window to the back wall", layout).ops
+    assert op.op == "add" and op.category == "window" and op.on == "Wall_0001"
+    assert 0 <= op.uv[0] <= 1 and op.uv[1] < 1 / 3          # on the ground storey
+    assert op.uv[0] != pytest.approx(0.75)                     # not on top of Window_0005
+
+
+def test_what_cannot_be_mapped_is_said(planner):
+    reading = planner.instruct("make it prettier and remove the pool and make the walls", three_storeys())
+    assert reading.ops == []
+    assert reading.unmapped == [
+        "'make it prettier': names no component category, storey or side",
+        "'remove the pool': names no component category, storey or side",
+        "'make the walls': names no wall style or material",
+    ]

@@ -9,8 +9,6 @@ import socket
 import subprocess
 import sys
 import textwrap
-import threading
-from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
@@ -22,7 +20,7 @@ from bb_usd.planners import check_styles, get_planner
 from bb_usd.planners.embedding import EmbeddingPlanner
 from bb_usd.templates import templates
 from bb_usd.planners.openai_chat import OpenAIPlanner
-from planner_helpers import SMALL_HOUSE, small_house, unset_llm_environment
+from planner_helpers import SMALL_HOUSE, FakeServer, chat, small_house, unset_llm_environment
 
 DATA = SMALL_HOUSE
 KEY = "sk-test-DO-NOT-LEAK-7f3a9c1e5b"
@@ -52,53 +50,6 @@ def unusual_answer(layout: RuleLayout) -> dict:
         answer[category] = {"family": style.name, "material": style.materials[-1],
                             "rationale": f"{category} chosen by the fake model"}
     return answer
-
-
-# --- The fake server -----------------------------------------------------------------------------
-
-def chat(content: str):
-    return 200, {"choices": [{"index": 0, "message": {"role": "assistant", "content": content},
-                              "finish_reason": "stop"}]}
-
-
-class FakeServer:
-    """Answers every POST with `reply(request)`, a (status, JSON body) pair, and records requests."""
-
-    def __init__(self):
-        self.requests: list[dict] = []
-        self.reply = lambda request: chat("{}")
-        self.release = threading.Event()   # ends a deliberately slow reply at teardown
-        fake = self
-
-        class Handler(BaseHTTPRequestHandler):
-            def do_POST(self):
-                body = self.rfile.read(int(self.headers["Content-Length"]))
-                request = {"path": self.path, "headers": dict(self.headers), "body": json.loads(body)}
-                fake.requests.append(request)
-                status, reply = fake.reply(request)
-                data = json.dumps(reply).encode()
-                try:
-                    self.send_response(status)
-                    self.send_header("Content-Type", "application/json")
-                    self.send_header("Content-Length", str(len(data)))
-                    self.end_headers()
-                    self.wfile.write(data)
-                except OSError:      # the client gave up on a slow reply
-                    pass
-
-            def log_message(self, *args):
-                pass
-
-        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-        self.base_url = f"http://127.0.0.1:{self.httpd.server_address[1]}/v1"
-        # A short poll interval: shutdown() waits up to one interval.
-        self.thread = threading.Thread(target=self.httpd.serve_forever, args=(0.01,), daemon=True)
-        self.thread.start()
-
-    def close(self):
-        self.release.set()
-        self.httpd.shutdown()
-        self.httpd.server_close()
 
 
 @pytest.fixture
@@ -373,20 +324,37 @@ def test_unknown_planner_lists_the_available_ones():
 
 def test_an_instruction_becomes_the_models_operations(server, house, caplog):
     wall = next(c for c in house.components if c.category == "wall")
-    ops = [{"op": "set", "target": wall.id, "key": "material", "value": "stone"}]
-    server.reply = lambda request: chat(json.dumps({"ops": ops}))
+    answered = [
+        {"op": "set", "target": wall.id, "key": "material", "value": "stone", "numbers": []},
+        {"op": "set", "target": wall.id, "key": "material", "value": "stone", "numbers": []},   # said twice
+        {"op": "move", "target": "Window_0005", "key": "-", "value": "-", "numbers": [0.5, 0, 0]},
+        {"op": "add", "target": wall.id, "key": "-", "value": "door", "numbers": [0.5, 0.2, 1.0, 2.1]},
+    ]
+    server.reply = lambda request: chat(json.dumps({"ops": answered}))
     reading = planner(server.base_url).instruct("make that wall stone", house)
 
-    assert [op.model_dump() for op in reading.ops] == ops and not reading.unmapped and not caplog.records
+    assert [op.model_dump() for op in reading.ops] == [
+        {"op": "set", "target": wall.id, "key": "material", "value": "stone"},
+        {"op": "move", "target": "Window_0005", "by": (0.5, 0.0, 0.0)},
+        {"op": "add", "category": "door", "on": wall.id, "uv": (0.5, 0.2), "size": (1.0, 2.1)},
+    ]
+    assert not reading.unmapped and not caplog.records
     schema = server.requests[0]["body"]["response_format"]["json_schema"]["schema"]
-    shapes = schema["properties"]["ops"]["items"]["anyOf"]
-    assert [s["properties"]["op"]["enum"] for s in shapes] == [["set"], ["remove"], ["resize"], ["move"], ["add"]]
-    assert shapes[0]["properties"]["target"]["enum"] == [c.id for c in house.components]
+    operation = schema["properties"]["ops"]["items"]["properties"]
+    assert operation["op"]["enum"] == ["set", "remove", "resize", "move", "add"]
+    assert operation["target"]["enum"] == [c.id for c in house.components]
+    assert schema["properties"]["ops"]["maxItems"] == 2 * len(house.components)
+
+
+def flat(op: str, target: str, key: str = "-", value: str = "-", numbers: list | None = None) -> dict:
+    return {"op": op, "target": target, "key": key, "value": value, "numbers": numbers or []}
 
 
 @pytest.mark.parametrize("ops, reason", [
-    ([{"op": "remove", "target": "Chimney_9999"}], "'Chimney_9999' is not a component of this building"),
-    ([{"op": "set", "target": "Wall_0000", "key": "material", "value": "slate"}], "'slate' is not a wall material"),
+    ([flat("remove", "Chimney_9999")], "'Chimney_9999' is not a component of this building"),
+    ([flat("set", "Wall_0000", "material", "slate")], "'slate' is not a wall material"),
+    ([flat("add", "Wall_0000", value="arched", numbers=[0.5, 0.5, 1, 1])], "unknown category 'arched'"),
+    ([flat("move", "Wall_0000", numbers=[1, 2])], "move needs 3 numbers, got 2"),
     ([], "no operations"),
 ])
 def test_a_bad_instruction_answer_falls_back_to_the_embedding_reading(server, house, caplog, ops, reason):

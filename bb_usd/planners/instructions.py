@@ -10,8 +10,8 @@ chimney"); each clause is read for what it does and what it is about:
 - **add** ("add", "put", "insert"): one component of that category on the widest matching
   wall, at the first free spot along it, sized like its style's natural size;
 - **set** (anything else): the style and/or material the clause names for that category
-  ("red brick" names brick_red); if it names none, the nearest value by MiniLM similarity when
-  it is close enough (SIMILARITY_FLOOR).
+  ("red brick" names brick_red); if it names none, the value nearest to what it says about the
+  look ("dark metal"), by MiniLM similarity, when that is close enough (SIMILARITY_FLOOR).
 
 What cannot be mapped (no category, no value, nothing matching) is returned with the reason,
 so the caller can say so; nothing is guessed silently.
@@ -29,7 +29,8 @@ from bb_usd.asset_library import load_library
 from bb_usd.edit_ops import Add, EditOp, Remove, SetVariant
 from bb_usd.layout import OPENINGS, Box, Component, RuleLayout
 from bb_usd.planners.phrases import (
-    component_side, footprint_centre, has_content, named_value, read_phrase, storey_height, storey_zone,
+    FILLER, SIDE_WORDS, category_words, component_side, footprint_centre, named_value, read_phrase, storey_height,
+    storey_zone,
 )
 from bb_usd.rules import overlap_volume, wall_normal_axis
 from bb_usd.templates import Template, Value, templates
@@ -37,6 +38,9 @@ from bb_usd.templates import Template, Value, templates
 CLAUSES = re.compile(r"[,;.]|\b(?:and|then|also)\b", re.IGNORECASE)
 REMOVE = re.compile(r"\b(?:remove|delete|drop|demolish|take (?:away|off|out)|get rid of)\b", re.IGNORECASE)
 ADD = re.compile(r"\b(?:add|put|place|insert|give it)\b", re.IGNORECASE)
+INSTRUCTION_WORDS = frozenset(
+    "make switch change turn set use give paint clad cover replace all every them it be should please to into "
+    "in with on for as ground floor floors storey storeys story stories upper top above level levels".split())
 SIMILARITY_FLOOR = 0.5
 FREE_SPOTS = (0.5, 0.3, 0.7, 0.15, 0.85)
 
@@ -63,9 +67,10 @@ def _matching(layout: RuleLayout, clause: str) -> tuple[list[str], list[Componen
 def _set_ops(clause: str, components: list[Component], template: Template, nearest: Nearest | None) -> list[EditOp]:
     family = named_value(template.style_names, clause)
     material = named_value(template.material_names, clause)
-    if family is None and material is None and nearest is not None and has_content(read_phrase(clause)):
-        style_guess, style_score = nearest(clause, template.styles)
-        material_guess, material_score = nearest(clause, template.materials)
+    wanted = _value_words(clause)
+    if family is None and material is None and nearest is not None and wanted:
+        style_guess, style_score = nearest(wanted, template.styles)
+        material_guess, material_score = nearest(wanted, template.materials)
         if max(style_score, material_score) >= SIMILARITY_FLOOR:
             if style_score >= material_score:
                 family = style_guess
@@ -78,6 +83,15 @@ def _set_ops(clause: str, components: list[Component], template: Template, neare
         if material is not None:
             ops.append(SetVariant(target=comp.id, key="material", value=material))
     return ops
+
+
+def _value_words(clause: str) -> str:
+    """What the clause says about the look, with the verbs and the words naming which
+    components left out: "switch the upper windows to dark metal" -> "dark metal"."""
+    named = {w for w, _ in category_words(clause)}
+    words = [w for w in re.findall(r"[a-z]+", clause.lower())
+             if w not in FILLER and w not in INSTRUCTION_WORDS and w not in named and w not in SIDE_WORDS]
+    return " ".join(words)
 
 
 def _walls_on_side(layout: RuleLayout, clause: str) -> list[Component]:
