@@ -11,7 +11,7 @@ from bb_usd.rules import build_rule_layout
 SMALL_HOUSE = Path(__file__).parent / "data" / "small_house_boxes.json"
 # A local server needs no proxy in between, and no LLM settings may leak in from the environment.
 LOCAL_ONLY_UNSET = ("http_proxy", "HTTP_PROXY", "https_proxy", "HTTPS_PROXY", "all_proxy", "ALL_PROXY",
-                    "BB_LLM_BASE_URL", "BB_LLM_MODEL", "BB_LLM_API_KEY")
+                    "BB_LLM_BASE_URL", "BB_LLM_MODEL", "BB_LLM_API_KEY", "BB_LLM_TIMEOUT_S")
 
 
 def small_house() -> RuleLayout:

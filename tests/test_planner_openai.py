@@ -299,6 +299,14 @@ def test_settings_come_from_the_environment(server, house, monkeypatch):
     assert request["headers"]["Authorization"] == f"Bearer {KEY}"
 
 
+def test_the_timeout_comes_from_the_environment_when_not_given(monkeypatch):
+    monkeypatch.setenv("BB_LLM_TIMEOUT_S", "600")
+    assert OpenAIPlanner(base_url="http://127.0.0.1:1/v1", model="m").timeout_s == 600.0
+    monkeypatch.setenv("BB_LLM_TIMEOUT_S", "soon")
+    with pytest.raises(InputError, match=r"^BB_LLM_TIMEOUT_S: expected seconds, got 'soon'$"):
+        OpenAIPlanner(base_url="http://127.0.0.1:1/v1", model="m")
+
+
 @pytest.mark.parametrize("settings, field", [
     ({"model": "m"}, "BB_LLM_BASE_URL"),
     ({"base_url": "http://127.0.0.1:1/v1"}, "BB_LLM_MODEL"),

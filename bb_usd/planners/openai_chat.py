@@ -43,6 +43,7 @@ SCHEMA_NAME = "bb_usd_styles"
 # Transient server states worth another try; any other 4xx (bad key, unknown model, a schema the
 # server rejects) fails the same way every time, so it goes straight to the fallback.
 RETRYABLE_HTTP = frozenset({408, 409, 429, 500, 502, 503, 504})
+DEFAULT_TIMEOUT_S = 120.0   # for all attempts together; BB_LLM_TIMEOUT_S overrides it
 RETRY_PAUSE_S = 0.5          # after a transport failure only: a bad answer is retried at once
 RATIONALE_CHARS = 240        # a rationale lands in a USD attribute; a rambling model is clipped
 REASON_CHARS = 200
@@ -189,12 +190,11 @@ def describe_options(categories: list[str], vocabulary: dict[str, Template]) -> 
     lines = []
     for category in categories:
         template = vocabulary[category]
-        lines.append(f"{category} styles:")
+        lines.append(f"{category}:")
         for style in template.styles:
             materials = ", ".join(template.style_materials[style.name])
             lines.append(f"  - {style.name}: {style.description.rstrip('.')}. Materials: {materials} "
                          f"(default {template.style_default_material[style.name]}).")
-        lines.append(f"{category} materials: " + "; ".join(f"{m.name} ({m.description})" for m in template.materials))
     return "\n".join(lines)
 
 
@@ -202,9 +202,15 @@ class OpenAIPlanner:
     name = "openai"
 
     def __init__(self, base_url: str | None = None, model: str | None = None, api_key: str | None = None,
-                 timeout_s: float = 120.0, retries: int = 2):
+                 timeout_s: float | None = None, retries: int = 2):
         base_url = base_url or os.environ.get("BB_LLM_BASE_URL", "")
         model = model or os.environ.get("BB_LLM_MODEL", "")
+        if timeout_s is None:   # a slow local model may need more than the default
+            text = os.environ.get("BB_LLM_TIMEOUT_S", "") or str(DEFAULT_TIMEOUT_S)
+            try:
+                timeout_s = float(text)
+            except ValueError:
+                raise InputError(f"BB_LLM_TIMEOUT_S: expected seconds, got {text!r}") from None
         if not base_url:
             raise InputError("BB_LLM_BASE_URL: not set; the openai planner needs the server's base URL "
                              "(e.g. http://127.0.0.1:8080/v1)")
@@ -212,8 +218,8 @@ class OpenAIPlanner:
             raise InputError(f"BB_LLM_BASE_URL: expected an http:// or https:// URL, got {base_url!r}")
         if not model:
             raise InputError("BB_LLM_MODEL: not set; the openai planner needs a model name")
-        if not timeout_s > 0:
-            raise InputError(f"timeout_s: must be positive, got {timeout_s!r}")
+        if not 0 < timeout_s < float("inf"):
+            raise InputError(f"timeout_s: must be a positive number of seconds, got {timeout_s!r}")
         if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
             raise InputError(f"retries: must be a whole number >= 0, got {retries!r}")
         self.url = base_url.rstrip("/") + "/chat/completions"
