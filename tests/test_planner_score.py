@@ -1,5 +1,7 @@
 """bb-usd eval --planner: accuracy against the ground-truth styles, and wall-material coherence."""
 
+import socket
+
 import pytest
 
 from bb_usd.dataset.build import build_dataset, load_split
@@ -44,6 +46,22 @@ def test_scores_for_the_library_default_and_the_embedding_planner(dataset, tmp_p
     assert result["planners"]["embedding"]["accuracy"]["wall.material"] > \
         result["planners"][LIBRARY_DEFAULT]["accuracy"]["wall.material"]
 
+    assert result["planners"]["embedding"]["fallbacks"] == 0
+    assert result["planners"]["embedding"]["plans"] == result["descriptions"]
+
     report = write_planner_report(result, tmp_path, "bb-usd eval --planner embedding").read_text()
     assert "| wall.material |" in report and "walls share one material" in report
     assert (tmp_path / "planner_eval.json").is_file()
+
+
+def test_an_llm_row_that_fell_back_says_so(dataset, monkeypatch):
+    from planner_helpers import unset_llm_environment
+
+    unset_llm_environment(monkeypatch)
+    with socket.socket() as s:          # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        url = f"http://127.0.0.1:{s.getsockname()[1]}/v1"
+    result = score_planners(dataset, ["openai"], split="test", limit=1, llm_base_url=url, llm_model="m")
+    row = result["planners"]["openai"]
+    assert row["plans"] == result["descriptions"] > 0
+    assert row["fallbacks"] == row["plans"]

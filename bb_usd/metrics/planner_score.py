@@ -17,6 +17,7 @@ and that style's default material, the floor a planner has to beat.
 from __future__ import annotations
 
 import json
+import logging
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -50,12 +51,19 @@ def _layout(record: BuildingRecord, prompt: str) -> RuleLayout:
                              storeys=record.spec.storeys if record.spec else None)
 
 
-class _Tally:
+class _Tally(logging.Handler):
+    """Hits per attribute, and the planner's fallback warnings (an `openai` row that fell back
+    scores the embedding planner, so the report says how often)."""
+
     def __init__(self):
+        super().__init__(logging.WARNING)
         self.hits: dict[str, int] = defaultdict(int)
         self.counts: dict[str, int] = defaultdict(int)
-        self.named = self.coherent = self.as_named = 0
+        self.named = self.coherent = self.as_named = self.fallbacks = 0
         self.seconds: list[float] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.fallbacks += "falling back" in record.getMessage()
 
     def add(self, record: BuildingRecord, prompt: str, styled: RuleLayout) -> None:
         by_index = {c.box_index: c for c in styled.components}
@@ -83,6 +91,7 @@ class _Tally:
                 "one_wall_material": round(self.coherent / self.named, 4) if self.named else None,
                 "the_named_wall_material": round(self.as_named / self.named, 4) if self.named else None,
             },
+            "plans": len(self.seconds), "fallbacks": self.fallbacks,
             "median_plan_ms": round(1000 * sorted(self.seconds)[len(self.seconds) // 2], 1) if self.seconds else None,
         }
 
@@ -95,12 +104,16 @@ def score_planners(data: Path, planners: list[str], split: str = "test", limit: 
         planner = None if name == LIBRARY_DEFAULT else get_planner(name, **planner_settings)
         tally = _Tally()
         pairs = [(r, d.text) for r in records for d in r.descriptions]
-        for record, prompt in tqdm(pairs, desc=name, disable=not progress, leave=False):
-            layout = _layout(record, prompt)
-            started = time.perf_counter()
-            styled = _library_default(layout) if planner is None else planner.plan(prompt, layout)
-            tally.seconds.append(time.perf_counter() - started)
-            tally.add(record, prompt, styled)
+        logging.getLogger("bb_usd").addHandler(tally)
+        try:
+            for record, prompt in tqdm(pairs, desc=name, disable=not progress, leave=False):
+                layout = _layout(record, prompt)
+                started = time.perf_counter()
+                styled = _library_default(layout) if planner is None else planner.plan(prompt, layout)
+                tally.seconds.append(time.perf_counter() - started)
+                tally.add(record, prompt, styled)
+        finally:
+            logging.getLogger("bb_usd").removeHandler(tally)
         rows[name] = tally.report()
     return {"split": split, "buildings": len(records), "descriptions": sum(len(r.descriptions) for r in records),
             "data": str(data), "planners": rows}
@@ -139,6 +152,8 @@ def write_planner_report(result: dict, out: Path, command: str) -> Path:
         "| walls share one material | " + " | ".join(f"{c['one_wall_material']:.3f}" for c in coherence) + " |",
         "| walls all take the named material | " + " | ".join(f"{c['the_named_wall_material']:.3f}" for c in coherence) + " |",
         "| median plan time (ms) | " + " | ".join(str(result['planners'][n]['median_plan_ms']) for n in names) + " |",
+        "| plans that fell back to `embedding` | " + " | ".join(
+            f"{result['planners'][n]['fallbacks']} of {result['planners'][n]['plans']}" for n in names) + " |",
         "",
     ]
     path = out / "planner_eval.md"

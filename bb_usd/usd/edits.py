@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,7 +34,7 @@ from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.layout import OPENINGS, Attachment, Box, Component, RuleLayout, Style, component_id
 from bb_usd.pcg.build import PCG_VERSION, ComponentGeometry, build_geometry, geometry_path, inputs_hash
-from bb_usd.pcg.payload import payload_inputs_hash
+from bb_usd.pcg.payload import GEOM_PRIM, payload_inputs_hash
 from bb_usd.rules import ATTACH_TARGETS, GRID_M, face_uv, overlap_volume, wall_normal_axis
 from bb_usd.templates import templates
 from bb_usd.usd import schemas as S
@@ -99,16 +100,18 @@ def _author_choice(prim: Usd.Prim, key: str, value: str, rationale: str) -> None
     prim.CreateAttribute(S.ATTR_STYLE_RATIONALE, Sdf.ValueTypeNames.String).Set(rationale)
 
 
-def _author_box(building: Building, comp: Component, centre: np.ndarray, size: np.ndarray) -> None:
+def _author_box(building: Building, comp: Component, centre: np.ndarray, size: np.ndarray, where: str) -> None:
     """Author a component's new box: size, translate (relative to its parent) and extents."""
     prim = building.prim(comp.id)
+    translate = next((op for op in UsdGeom.Xformable(prim).GetOrderedXformOps()
+                      if op.GetOpType() == UsdGeom.XformOp.TypeTranslate), None)
+    if translate is None:   # another tool replaced the transform: moving it would guess
+        raise InputError(f"{where}: {comp.id} has no translate op (its transform was authored elsewhere)")
     prim.GetAttribute(S.ATTR_SIZE).Set(Gf.Vec3f(*map(float, size)))
     parent_centre = np.asarray(building.layout.component(comp.parent).center_m) if comp.parent else np.zeros(3)
-    translate = next(op for op in UsdGeom.Xformable(prim).GetOrderedXformOps()
-                     if op.GetOpType() == UsdGeom.XformOp.TypeTranslate)
     translate.Set(Gf.Vec3d(*map(float, centre - parent_centre)))
     half = [Gf.Vec3f(*map(float, -size / 2)), Gf.Vec3f(*map(float, size / 2))]
-    UsdGeom.ModelAPI(prim.GetChild("Geom")).SetExtentsHint(half)
+    UsdGeom.ModelAPI(prim.GetChild(GEOM_PRIM)).SetExtentsHint(half)
     if comp.attachment is not None:
         target = building.layout.component(comp.attachment.target)
         uv = face_uv(_box(target), comp.attachment.face, centre)
@@ -126,14 +129,14 @@ def _resize(building: Building, op: Resize, where: str) -> None:
     comp = _component(building, op.target, where)
     size = np.where(np.asarray(op.size) > 0, op.size, comp.size_m)
     _check_box(building, comp, np.asarray(comp.center_m), size, where)
-    _author_box(building, comp, np.asarray(comp.center_m), size)
+    _author_box(building, comp, np.asarray(comp.center_m), size, where)
 
 
 def _move(building: Building, op: Move, where: str) -> None:
     comp = _component(building, op.target, where)
     centre = np.asarray(comp.center_m) + np.asarray(op.by)
     _check_box(building, comp, centre, np.asarray(comp.size_m), where)
-    _author_box(building, comp, centre, np.asarray(comp.size_m))
+    _author_box(building, comp, centre, np.asarray(comp.size_m), where)
 
 
 def _remove(building: Building, op: Remove, where: str) -> None:
@@ -187,7 +190,9 @@ def _add(building: Building, op: Add, where: str) -> str:
     box = Box(category=op.category, center=tuple(map(float, np.round(centre, 3))), size=tuple(map(float, np.round(size, 3))))
     if op.category in OPENINGS:
         _check_on_wall(box, wall, where, siblings)
-    index = 1 + max(int(name.rsplit("_", 1)[1]) for name in all_component_names(building.stage))
+    # Ids continue after the highest index in use, removed components included, so a new id never collides.
+    index = 1 + max((int(m.group(1)) for name in all_component_names(building.stage)
+                     if (m := re.search(r"_(\d+)$", name))), default=-1)
     new = Component(id=component_id(op.category, index), category=op.category, center_m=box.center, size_m=box.size,
                     parent=wall.id, attachment=Attachment(target=wall.id, face=face, uv=face_uv(wall_box, face, np.asarray(box.center))),
                     style=_palette_style(building.layout, op.category, wall))
