@@ -6,6 +6,7 @@ import os
 import pytest
 from pxr import Gf, Sdf, Usd
 
+from bb_usd.cli import main as cli_main
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.layout import Box
@@ -120,13 +121,16 @@ def test_remove_resize_and_move_in_one_set(office):
     (["--undo"], "nothing to undo"),
     (["--undo", "--remove", "Roof_0029"], "--undo: takes no other edit"),
 ])
-def test_a_bad_edit_is_one_line_exit_2_and_nothing_is_written(bb_usd, office, args, message):
+def test_a_bad_edit_is_one_line_exit_2_and_nothing_is_written(office, args, message, capsys):
+    """In-process through the CLI's own entry point (a process per case costs seconds each);
+    the subprocess tests in this file cover the process boundary."""
     before = file_hashes(office)
-    done = bb_usd("edit", str(office), *args)
-    assert done.returncode == 2, done.stderr
-    last = done.stderr.strip().splitlines()[-1]
-    assert last.startswith("bb-usd: error: ") and message in last, done.stderr
-    assert "Traceback" not in done.stderr
+    code = cli_main(["edit", str(office), *args])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("bb-usd: error: ") and message in last, err
+    assert "Traceback" not in err
     assert file_hashes(office) == before
 
 
@@ -201,19 +205,17 @@ def test_a_crash_before_the_commit_leaves_the_old_layer_and_undo_drops_the_recor
     assert (office / "edits.usda").read_bytes() == edits_before
 
 
-def test_the_history_records_the_edit_set(bb_usd, office):
-    done = bb_usd("edit", str(office), "make the ground-floor windows arched")
-    assert done.returncode == 0, done.stderr
+def test_the_history_records_the_edit_set(office):
+    assert cli_main(["edit", str(office), "make the ground-floor windows arched"]) == 0
     (record,) = [json.loads(p.read_text()) for p in (office / ".bb-usd" / "edits").glob("*.json")]
     assert record["edit_set"]["instruction"] == "make the ground-floor windows arched"
     assert all(op["op"] == "set" and op["value"] == "arched" for op in record["edit_set"]["ops"])
 
 
-def test_replanning_with_another_planner_rewrites_styles_usda_only(bb_usd, office):
+def test_replanning_with_another_planner_rewrites_styles_usda_only(office, caplog):
     apply_edit_set(office, EditSet(ops=[SetVariant(target="Wall_0000", key="material", value="stone")]))
     before = file_hashes(office)
-    done = bb_usd("plan", str(office))
-    assert done.returncode == 0, done.stderr
+    assert cli_main(["plan", str(office)]) == 0
     assert changed_files(before, file_hashes(office)) == set()   # the same planner: byte-identical
 
     categories = sorted({c.category for c in open_building(office).layout.components})
@@ -222,11 +224,11 @@ def test_replanning_with_another_planner_rewrites_styles_usda_only(bb_usd, offic
     server = FakeServer()
     server.reply = lambda request: chat(json.dumps(answer))
     try:
-        done = bb_usd("plan", str(office), "--planner", "openai", "--llm-base-url", server.base_url,
-                      "--llm-model", "fake")
+        code = cli_main(["plan", str(office), "--planner", "openai", "--llm-base-url", server.base_url,
+                         "--llm-model", "fake"])
     finally:
         server.close()
-    assert done.returncode == 0 and "warning" not in done.stderr, done.stderr
+    assert code == 0 and not any("falling back" in r.getMessage() for r in caplog.records)
     assert changed_files(before, file_hashes(office)) == {"styles.usda"}
     styles = (office / "styles.usda").read_text()
     assert "the fake model's pick" in styles and '"openai"' in styles

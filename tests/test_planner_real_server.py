@@ -115,9 +115,9 @@ def test_an_edit_instruction_through_the_real_server(real_llm, caplog):
     from bb_usd.planners.embedding import EmbeddingPlanner
     from bb_usd.rules import build_rule_layout
 
+    # Three components: the answer's bound (two operations each) keeps a looping answer short.
     layout = build_rule_layout([
         Box(category="wall", center=(0, 0, 1.5), size=(8, 0.3, 3)),
-        Box(category="window", center=(0, 0, 1.6), size=(1.2, 0.3, 1.4)),
         Box(category="roof", center=(0, 2, 3.5), size=(8, 4, 1)),
         Box(category="chimney", center=(2, 2, 4.5), size=(0.7, 0.7, 1.2)),
     ], prompt="a small house", seed=0, generator=Generator(source="user"))
