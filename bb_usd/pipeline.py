@@ -93,11 +93,13 @@ def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> 
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
     try:
-        if (out_dir / EDITS_FILE).is_file():           # a user's edits survive a regeneration
+        kept_edits = (out_dir / EDITS_FILE).is_file()   # a user's edits survive a regeneration
+        if kept_edits:
             shutil.copy2(out_dir / EDITS_FILE, tmp / EDITS_FILE)
         geometry = build_geometry(tmp, styled, library, bake_all=options.bake_all, progress=options.progress)
         write_stage(tmp, styled, library, geometry, name=out_dir.name or "building")
-        rebuild_changed(open_building(tmp), bake_all=options.bake_all)   # what the kept edits change
+        if kept_edits:   # rebuild what they change; a fresh building's payloads are all current
+            rebuild_changed(open_building(tmp), bake_all=options.bake_all)
         (tmp / "layout.json").write_text(styled.to_json(), encoding="utf-8")
         if options.preview:
             boxes = [Box(category=c.category, center=c.center_m, size=c.size_m) for c in styled.components]

@@ -51,6 +51,10 @@ def test_one_palette_per_category_when_the_prompt_does_not_split_it(planner, off
     assert {c.style.material for c in styled.components if c.category == "wall"} == {"brick_red"}
 
 
+def user_layout(boxes: list[Box], storeys: int) -> RuleLayout:
+    return build_rule_layout(boxes, prompt="", seed=0, generator=Generator(source="user"), storeys=storeys)
+
+
 def storey_walls() -> RuleLayout:
     """Two storeys of 3 m, each with its own wall box and a window: the ground storey's
     facade and the upper one's can differ."""
@@ -61,7 +65,7 @@ def storey_walls() -> RuleLayout:
         Box(category="window", center=(0, 0, 4.6), size=(1.2, 0.3, 1.4)),
         Box(category="roof", center=(0, 2, 6.5), size=(8, 4, 1)),
     ]
-    return build_rule_layout(boxes, prompt="", seed=0, generator=Generator(source="user"), storeys=2)
+    return user_layout(boxes, storeys=2)
 
 
 def test_position_aware_glass_ground_floor_brick_above(planner):
@@ -109,7 +113,7 @@ def three_storeys() -> RuleLayout:
         Box(category="roof", center=(0, 0, 9.5), size=(8, 6.3, 1)),
         Box(category="chimney", center=(2, 0, 10.5), size=(0.7, 0.7, 1.2)),
     ]
-    return build_rule_layout(boxes, prompt="", seed=0, generator=Generator(source="user"), storeys=3)
+    return user_layout(boxes, storeys=3)
 
 
 def test_words_become_set_and_remove_operations_for_the_storey_they_name(planner):
