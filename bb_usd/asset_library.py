@@ -8,14 +8,20 @@ is read here (no stage is composed), which keeps loading the whole library cheap
 from __future__ import annotations
 
 import functools
+import hashlib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from pxr import Sdf, UsdShade, Usd
+import numpy as np
+from pxr import Sdf, UsdGeom, UsdShade, Usd
 
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES
+from bb_usd.pcg.stretch import Border
+from bb_usd.pcg.tiles import TileSpec
+
+STRETCH_RULES = ("scale", "fixed-border", "tile")
 
 
 @dataclass(frozen=True)
@@ -27,7 +33,10 @@ class AssetStyle:
     size_ratio: tuple[float, float, float]
     materials: tuple[str, ...]
     default_material: str
-    stretch: dict[str, str]
+    stretch: dict[str, str]                  # sub-component -> stretch rule, sorted by name (USD keeps dictionary keys sorted)
+    stretch_axes: str                        # the axes the asset stretches on (others keep natural size)
+    border: Border                           # the slice border of fixed-border parts
+    tiles: dict[str, TileSpec]               # tile sub-components' parameters
     fixed_materials: dict[str, str]
     path: Path
 
@@ -38,6 +47,10 @@ class AssetStyle:
     @property
     def subcomponents(self) -> tuple[str, ...]:
         return tuple(self.stretch)
+
+    def part_meshes(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The natural-size (vertices, triangles) of each scale and fixed-border sub-component."""
+        return _part_meshes(self.path, tuple(n for n, rule in self.stretch.items() if rule != "tile"))
 
 
 @dataclass(frozen=True)
@@ -50,6 +63,30 @@ class MaterialLook:
     description: str
 
 
+@functools.cache
+def _part_meshes(path: Path, names: tuple[str, ...]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    stage = Usd.Stage.Open(str(path), Usd.Stage.LoadNone)
+    root = stage.GetDefaultPrim() if stage else None
+    if not root:
+        raise InputError(f"{path}: cannot open asset stage")
+    meshes = {}
+    for name in names:
+        mesh = UsdGeom.Mesh(root.GetChild(name))
+        if not mesh:
+            raise InputError(f"{path}: sub-component {name!r} has no Mesh prim")
+        points = mesh.GetPointsAttr().Get()
+        counts = mesh.GetFaceVertexCountsAttr().Get()
+        indices = mesh.GetFaceVertexIndicesAttr().Get()
+        if not points or counts is None or indices is None or any(c != 3 for c in counts):
+            raise InputError(f"{path}: sub-component {name!r} is not a non-empty triangle mesh")
+        vertices = np.asarray(points, dtype=np.float64)
+        triangles = np.asarray(indices, dtype=np.int32).reshape(-1, 3)
+        if triangles.min() < 0 or triangles.max() >= len(vertices):
+            raise InputError(f"{path}: sub-component {name!r} has face indices outside its points")
+        meshes[name] = (vertices, triangles)
+    return meshes
+
+
 def _read_style(path: Path) -> AssetStyle:
     layer = Sdf.Layer.FindOrOpen(str(path))
     if layer is None:
@@ -59,13 +96,25 @@ def _read_style(path: Path) -> AssetStyle:
         raise InputError(f"{path}: asset has no bb customData on its default prim")
     meta = root.customData["bb"]
     try:
-        return AssetStyle(
+        stretch = dict(meta["stretch"])
+        style = AssetStyle(
             category=meta["category"], name=layer.defaultPrim, description=meta["description"],
             tags=tuple(meta["styleTags"]), size_ratio=tuple(float(v) for v in meta["sizeRatio"]),
             materials=tuple(meta["materials"]), default_material=meta["defaultMaterial"],
-            stretch=dict(meta["stretch"]), fixed_materials=dict(meta["fixedMaterials"]), path=path)
+            stretch=stretch, stretch_axes=str(meta["stretchAxes"]), border=Border.from_flat(meta["border"]),
+            tiles={name: TileSpec.from_custom_data(dict(spec)) for name, spec in dict(meta["tiles"]).items()},
+            fixed_materials=dict(meta["fixedMaterials"]), path=path)
     except KeyError as exc:
         raise InputError(f"{path}: asset metadata lacks {exc.args[0]!r}") from None
+    except (TypeError, ValueError, IndexError) as exc:
+        raise InputError(f"{path}: asset metadata is malformed ({exc})") from None
+    for name, rule in style.stretch.items():
+        if rule not in STRETCH_RULES:
+            raise InputError(f"{path}: sub-component {name!r} has unknown stretch rule {rule!r} "
+                             f"(rules: {', '.join(STRETCH_RULES)})")
+        if rule == "tile" and name not in style.tiles:
+            raise InputError(f"{path}: tile sub-component {name!r} has no tile parameters")
+    return style
 
 
 def _read_looks(path: Path) -> dict[str, MaterialLook]:
@@ -97,6 +146,14 @@ class AssetLibrary:
                 missing = [m for m in (*style.materials, *style.fixed_materials.values()) if m not in self.looks]
                 if missing:
                     raise InputError(f"{style.path}: materials {missing} are not in {self.materials_path}")
+
+    @functools.cache
+    def digest(self, category: str) -> str:
+        """A hash of the category's asset files: geometry built from them is stale when it changes."""
+        sha = hashlib.sha256()
+        for style in self._styles[category].values():
+            sha.update(style.path.read_bytes())
+        return sha.hexdigest()[:16]
 
     def styles(self, category: str) -> list[AssetStyle]:
         return list(self._styles[category].values())

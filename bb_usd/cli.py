@@ -124,6 +124,13 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from bb_usd.usd.export import export_building
+
+    print(export_building(args.dir, args.format, args.out))
+    return 0
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     from bb_usd.layout import MetricLayout, RuleLayout
 
@@ -329,6 +336,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path)
     p.add_argument("--size", type=_positive_int, default=768)
     p.set_defaults(run=_cmd_preview)
+
+    p = sub.add_parser("export", help="export a building folder's composed stage as glTF (.glb), OBJ or USDZ")
+    p.add_argument("dir", type=Path)
+    p.add_argument("--format", required=True, metavar="FORMAT",
+                   help="gltf (binary .glb, Y-up), obj (with its .mtl, Y-up) or usdz (Z-up, as the stage)")
+    p.add_argument("--out", type=Path, help="the file to write (default: DIR/export/building.glb, .obj or .usdz)")
+    p.set_defaults(run=_cmd_export)
 
     p = sub.add_parser("schema", help="print the JSON Schema of RuleLayout (or of the box layout)")
     p.add_argument("--kind", choices=("rule", "boxes"), default="rule")

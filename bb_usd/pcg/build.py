@@ -4,8 +4,10 @@ By default every style variant of every component is baked, so switching a varia
 needs no rerun; `bake_all=False` builds only the variants the stage can select without edits
 (the planner's choice and the layout's default).
 
-Each component's inputs hash covers everything its geometry depends on: its box, its category,
-PCG_VERSION, and for a wall the boxes of the openings it carries. Styles are not in the hash
+Each component's inputs hash covers everything its geometry is built from: its
+`ComponentInputs` (bb_usd.pcg.placement: frame, size, and a wall's cutters and ceded overlaps,
+so a wall rebuilds when its openings change), PCG_VERSION, and the digest of its category's
+asset files (so regenerating the library rebuilds what it changes). Styles are not in the hash
 because every baked variant is built from the same inputs.
 """
 
@@ -20,11 +22,12 @@ from pathlib import Path
 from tqdm import tqdm
 
 from bb_usd.asset_library import AssetLibrary
-from bb_usd.layout import OPENINGS, Component, RuleLayout
+from bb_usd.layout import Component, RuleLayout
 from bb_usd.pcg.parts import PartMesh, build_parts
 from bb_usd.pcg.payload import write_geometry_payload
+from bb_usd.pcg.placement import SNAP_DECIMALS, ComponentInputs, Site, component_inputs
 
-PCG_VERSION = 1
+PCG_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -41,41 +44,30 @@ def geometry_path(component_id: str, style: str) -> str:
     return f"geometry/{component_id}/{style}.usdc"
 
 
-def openings_of(wall: Component, layout: RuleLayout) -> list[Component]:
-    return [c for c in layout.children(wall.id) if c.category in OPENINGS]
-
-
-HASH_DECIMALS = 4   # 0.1 mm: boxes are on a 1 mm grid, and a stage stores sizes as float32
-
-
 def _rounded(values) -> tuple[float, ...]:
-    return tuple(round(v, HASH_DECIMALS) + 0.0 for v in values)   # + 0.0: no -0.0
+    return tuple(round(v, SNAP_DECIMALS) + 0.0 for v in values)   # + 0.0: no -0.0
 
 
 def on_hash_grid(layout: RuleLayout) -> RuleLayout:
-    """Boxes rounded as the hash sees them, so geometry built from a layout read back off a stage
-    (float32 sizes) is byte-identical to geometry built from the layout it was written from."""
+    """Boxes snapped to the 1 mm grid PCG works on, so geometry built from a layout read back
+    off a stage (float32 sizes) is byte-identical to geometry built from the layout it was
+    written from."""
     return layout.model_copy(update={"components": [
         c.model_copy(update={"center_m": _rounded(c.center_m), "size_m": _rounded(c.size_m)}) for c in layout.components]})
 
 
-def inputs_hash(comp: Component, layout: RuleLayout) -> str:
-    def box(c: Component) -> dict:
-        return {"category": c.category, "center": _rounded(c.center_m), "size": _rounded(c.size_m)}
-
-    inputs = {"pcg": PCG_VERSION, "self": box(comp)}
-    if comp.category == "wall":
-        inputs["openings"] = [box(o) for o in openings_of(comp, layout)]
-    if comp.category in OPENINGS and comp.parent:
-        inputs["wall"] = box(layout.component(comp.parent))
-    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()[:16]
+def inputs_hash(inputs: ComponentInputs, library: AssetLibrary) -> str:
+    record = {"pcg": PCG_VERSION, "inputs": inputs.to_json(), "assets": library.digest(inputs.category)}
+    return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def component_parts(comp: Component, style_name: str, layout: RuleLayout, library: AssetLibrary) -> list[PartMesh]:
-    style = library.style(comp.category, style_name)
-    wall = layout.component(comp.parent) if comp.parent and comp.category in OPENINGS else None
-    openings = openings_of(comp, layout) if comp.category == "wall" else []
-    return build_parts(comp, style, wall=wall, openings=openings)
+def all_inputs(layout: RuleLayout) -> dict[str, ComponentInputs]:
+    site = Site.of(layout)
+    return {c.id: component_inputs(c, layout, site) for c in layout.components}
+
+
+def component_parts(inputs: ComponentInputs, style_name: str, library: AssetLibrary) -> list[PartMesh]:
+    return build_parts(library.style(inputs.category, style_name), inputs)
 
 
 def styles_to_bake(comp: Component, default_style: str, library: AssetLibrary, bake_all: bool) -> list[str]:
@@ -90,13 +82,14 @@ def build_geometry(out_dir: Path, layout: RuleLayout, library: AssetLibrary, *, 
     """Write geometry/<id>/<style>.usdc for the components (all, or those in `only`)."""
     layout = on_hash_grid(layout)
     wanted = set(only) if only is not None else None
+    inputs = all_inputs(layout)
     records: dict[str, ComponentGeometry] = {}
     for comp in tqdm(layout.components, desc="geometry", unit="component", disable=not progress, leave=False):
         default_style = library.retrieve(comp.category, None, comp.size_m).name
-        records[comp.id] = ComponentGeometry(inputs_hash(comp, layout), PCG_VERSION, default_style)
+        records[comp.id] = ComponentGeometry(inputs_hash(inputs[comp.id], library), PCG_VERSION, default_style)
         if wanted is not None and comp.id not in wanted:
             continue
         for style_name in styles_to_bake(comp, default_style, library, bake_all):
-            parts = component_parts(comp, style_name, layout, library)
+            parts = component_parts(inputs[comp.id], style_name, library)
             write_geometry_payload(out_dir / geometry_path(comp.id, style_name), parts, records[comp.id].inputs_hash)
     return records

@@ -1,132 +1,107 @@
-"""Geometry of one component, part by part, in the component's local frame (centred on its box).
+"""Geometry of one component in one style, part by part, in the component's local frame.
 
-The asset's stretch rule decides how each sub-component fills the box:
-- `scale`: the part fills the box (inside a frame when the asset also has a fixed-border frame);
-- `fixed-border`: a frame whose bars keep FRAME_BORDER_M at any size (doors have no sill bar);
-- walls are their slab minus every opening, cut in one `batch_boolean` (see `carve_wall`).
-Deeper stretch behaviour (tiles, muntins, roof shapes) belongs to the asset library's PCG.
+    asset parts at natural size --stretch rules--> canonical box --quarter turns--> component frame
+
+`scale` and `fixed-border` parts are the asset's own meshes moved by bb_usd.pcg.stretch; `tile`
+parts are rebuilt at the new size by bb_usd.pcg.tiles. A wall's parts are then carved: one
+`batch_boolean` per part subtracts every cutter and every ceded wall box at once. The faces a
+cutter leaves behind (the reveals) keep their provenance through Manifold's original ids and
+are recorded as a `reveals` face subset of the wall body, which takes the wall's material.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-from manifold3d import Manifold, OpType
+from manifold3d import Manifold, Mesh, OpType
 
 from bb_usd.asset_library import AssetStyle
-from bb_usd.layout import Component
+from bb_usd.errors import InputError
+from bb_usd.pcg.placement import ComponentInputs
+from bb_usd.pcg.stretch import stretch_vertices, target_size
+from bb_usd.pcg.tiles import build_tiles
 
-FRAME_BORDER_M = 0.06
-PANE_THICKNESS_M = 0.02
-LEAF_THICKNESS_M = 0.05
-# Cutters overshoot both wall faces: a flush or inset cutter leaves a sealed membrane.
-CUTTER_OVERSHOOT_M = 0.05
+REVEALS = "reveals"
+# Quarter turns about +z as exact integer matrices: a float rotation would leave 1e-17 residues.
+TURNS = {0: ((1, 0), (0, 1)), 1: ((0, -1), (1, 0)), 2: ((-1, 0), (0, -1)), 3: ((0, 1), (-1, 0))}
 
 
 @dataclass(frozen=True)
 class PartMesh:
     """A triangle mesh of one sub-component. `material` is None when it follows the component's
-    material variant, else the fixed material it always takes."""
+    material variant, else the fixed material it always takes. `subsets` names face groups."""
 
     name: str
     vertices: np.ndarray     # (n, 3) float64, metres, component-local
     triangles: np.ndarray    # (m, 3) int32
     material: str | None
+    subsets: dict[str, np.ndarray] = field(default_factory=dict)
 
 
-def box(size, centre=(0.0, 0.0, 0.0)) -> Manifold:
-    return Manifold.cube(tuple(float(s) for s in size), True).translate(tuple(float(c) for c in centre))
+def box(lo, hi) -> Manifold:
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    return Manifold.cube(tuple((hi - lo).tolist()), True).translate(tuple(((lo + hi) / 2).tolist()))
 
 
-def to_arrays(solid: Manifold) -> tuple[np.ndarray, np.ndarray]:
+def to_manifold(vertices: np.ndarray, triangles: np.ndarray, where: str) -> Manifold:
+    solid = Manifold(Mesh(vert_properties=np.ascontiguousarray(vertices, dtype=np.float32),
+                          tri_verts=np.ascontiguousarray(triangles, dtype=np.uint32)))
+    if solid.status().name != "NoError":
+        raise InputError(f"{where}: not a closed manifold mesh ({solid.status().name})")
+    return solid
+
+
+def placed(solid: Manifold, inputs: ComponentInputs) -> Manifold:
+    (a, b), (c, d) = TURNS[inputs.turns]
+    ox, oy, oz = inputs.offset
+    return solid.transform(np.array([[a, b, 0, ox], [c, d, 0, oy], [0, 0, 1, oz]], dtype=np.float64))
+
+
+def stretched_parts(style: AssetStyle, size) -> dict[str, Manifold]:
+    """Every sub-component of `style` filling a canonical box of `size`, in the asset's order."""
+    natural = np.asarray(style.size_ratio, dtype=np.float64)
+    target = target_size(natural, np.asarray(size, dtype=np.float64), style.stretch_axes)
+    solids: dict[str, Manifold] = {}
+    for name, (vertices, triangles) in style.part_meshes().items():
+        moved = stretch_vertices(vertices, style.stretch[name], natural, target, style.border)
+        solids[name] = to_manifold(moved, triangles, f"{style.path}: sub-component {name!r}")
+    for name, spec in style.tiles.items():
+        solids[name] = build_tiles(spec, tuple(target), solids.get(spec.clip) if spec.clip else None)
+    return {name: solids[name] for name in style.stretch}
+
+
+def carve(solid: Manifold, inputs: ComponentInputs) -> tuple[Manifold, set[int]]:
+    """`solid` minus every cutter and ceded wall box, in one batch_boolean; also the cutters'
+    original ids, which mark the reveal faces they leave."""
+    cutters = [box(lo, hi).as_original() for lo, hi in inputs.cutters]
+    tools = cutters + [box(lo, hi) for lo, hi in inputs.ceded]
+    if not tools or solid.is_empty():
+        return solid, set()
+    return Manifold.batch_boolean([solid, *tools], OpType.Subtract), {c.original_id() for c in cutters}
+
+
+def _arrays(solid: Manifold) -> tuple[np.ndarray, np.ndarray, Manifold]:
     mesh = solid.to_mesh()
-    return np.asarray(mesh.vert_properties[:, :3], dtype=np.float64), np.asarray(mesh.tri_verts, dtype=np.int32)
+    return (np.asarray(mesh.vert_properties[:, :3], dtype=np.float64),
+            np.asarray(mesh.tri_verts, dtype=np.int32).reshape(-1, 3), mesh)
 
 
-def opening_axes(component: Component, wall: Component | None) -> tuple[int, int]:
-    """(along, normal) horizontal axes of an opening: from its wall when attached, else its box."""
-    if wall is not None:
-        normal = 0 if wall.size_m[0] <= wall.size_m[1] else 1
-    else:
-        normal = 0 if component.size_m[0] <= component.size_m[1] else 1
-    return 1 - normal, normal
+def _faces_from(mesh, original_ids: set[int]) -> np.ndarray:
+    """Faces of a boolean result that came from the solids with `original_ids`."""
+    starts = np.asarray(mesh.run_index, dtype=np.int64) // 3
+    ids = np.asarray(mesh.run_original_id, dtype=np.int64)
+    faces = [np.arange(starts[i], starts[i + 1]) for i in range(len(ids)) if int(ids[i]) in original_ids]
+    return np.concatenate(faces).astype(np.int32) if faces else np.zeros(0, np.int32)
 
 
-def _frame(size: np.ndarray, along: int, normal: int, with_sill: bool, depth: float) -> Manifold:
-    width, height = size[along], size[2]
-    border = min(FRAME_BORDER_M, 0.25 * width, 0.25 * height)
-    bars = []
-
-    def bar(extent_along: float, extent_z: float, offset_along: float, offset_z: float) -> Manifold:
-        s, c = np.zeros(3), np.zeros(3)
-        s[along], s[normal], s[2] = extent_along, depth, extent_z
-        c[along], c[2] = offset_along, offset_z
-        return box(s, c)
-
-    bars.append(bar(width, border, 0.0, height / 2 - border / 2))
-    bottom = -height / 2
-    if with_sill:
-        bars.append(bar(width, border, 0.0, bottom + border / 2))
-        bottom += border
-    side_height = height / 2 - border - bottom
-    side_centre = bottom + side_height / 2
-    bars.append(bar(border, side_height, -width / 2 + border / 2, side_centre))
-    bars.append(bar(border, side_height, width / 2 - border / 2, side_centre))
-    return Manifold.batch_boolean(bars, OpType.Add)
-
-
-def _panel(size: np.ndarray, along: int, normal: int, framed: bool, with_sill: bool, thickness: float) -> Manifold:
-    border = min(FRAME_BORDER_M, 0.25 * size[along], 0.25 * size[2]) if framed else 0.0
-    s, c = np.zeros(3), np.zeros(3)
-    s[along] = size[along] - 2 * border
-    bottom = -size[2] / 2 + (border if with_sill else 0.0)
-    top = size[2] / 2 - border
-    s[2], c[2] = top - bottom, (top + bottom) / 2
-    s[normal] = min(thickness, size[normal])
-    return box(s, c)
-
-
-def carve_wall(wall: Component, openings: list[Component]) -> Manifold:
-    """The wall slab minus every opening, in the wall's local frame, in one batch_boolean.
-
-    Each cutter is the opening's outer profile in the wall plane and spans the wall's full
-    thickness plus CUTTER_OVERSHOOT_M on both sides.
-    """
-    slab = box(wall.size_m)
-    if not openings:
-        return slab
-    normal = 0 if wall.size_m[0] <= wall.size_m[1] else 1
-    centre = np.asarray(wall.center_m)
-    cutters = []
-    for opening in openings:
-        size = np.asarray(opening.size_m, dtype=np.float64)
-        size[normal] = wall.size_m[normal] + 2 * CUTTER_OVERSHOOT_M
-        offset = np.asarray(opening.center_m) - centre
-        offset[normal] = 0.0
-        cutters.append(box(size, offset))
-    return Manifold.batch_boolean([slab, *cutters], OpType.Subtract)
-
-
-def build_parts(component: Component, style: AssetStyle, wall: Component | None = None,
-                openings: list[Component] = ()) -> list[PartMesh]:
-    """Every sub-component mesh of `component` in the style `style`."""
-    size = np.asarray(component.size_m, dtype=np.float64)
-    along, normal = opening_axes(component, wall)
-    framed = "fixed-border" in style.stretch.values()
-    with_sill = component.category != "door"
+def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
+    """Every sub-component mesh of a component in the style `style`."""
     parts = []
-    for name, rule in style.stretch.items():
-        if component.category == "wall":
-            solid = carve_wall(component, list(openings))
-        elif rule == "fixed-border":
-            solid = _frame(size, along, normal, with_sill, depth=size[normal])
-        elif framed:
-            thickness = PANE_THICKNESS_M if component.category == "window" else LEAF_THICKNESS_M
-            solid = _panel(size, along, normal, True, with_sill, thickness)
-        else:
-            solid = box(size)
-        vertices, triangles = to_arrays(solid)
+    for name, solid in stretched_parts(style, inputs.size).items():
+        solid, cutter_ids = carve(placed(solid, inputs), inputs)
+        vertices, triangles, mesh = _arrays(solid)
+        subsets = {REVEALS: _faces_from(mesh, cutter_ids)} if name == "body" and cutter_ids else {}
         parts.append(PartMesh(name=name, vertices=vertices, triangles=triangles,
-                              material=style.fixed_materials.get(name)))
+                              material=style.fixed_materials.get(name), subsets=subsets))
     return parts

@@ -3,7 +3,10 @@
 Layout of the layer: defaultPrim `/Geom` (an Xform), one Mesh per sub-component below it, in
 the component's local frame, each with per-face normals, an extent and MaterialBindingAPI
 applied. Bindings themselves are authored by layout.usda's variants: a payload cannot target
-materials outside its own root prim.
+materials outside its own root prim. A wall body's reveal faces are a GeomSubset (family
+`bb:provenance`) with no binding of its own, so they take the wall's material and a user can
+bind another to them. A tile part that its size leaves without elements (a one-pane window's
+muntins) is an empty Mesh: the prim stays, so opinions a user layered on it keep their target.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ def face_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
 
 
 INPUTS_HASH_KEY = "bb:inputsHash"
+PROVENANCE_FAMILY = "bb:provenance"
 
 
 def write_geometry_payload(path: Path, parts: list[PartMesh], inputs_hash: str) -> Path:
@@ -49,10 +53,13 @@ def write_geometry_payload(path: Path, parts: list[PartMesh], inputs_hash: str) 
         mesh.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(
             face_normals(part.vertices, part.triangles).astype(np.float32)))
         mesh.SetNormalsInterpolation(UsdGeom.Tokens.uniform)
-        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+        lo, hi = (vertices.min(axis=0), vertices.max(axis=0)) if len(vertices) else (np.zeros(3), np.zeros(3))
         mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]))
         mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
         UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
+        for name, faces in part.subsets.items():
+            UsdGeom.Subset.CreateGeomSubset(mesh, name, UsdGeom.Tokens.face, Vt.IntArray.FromNumpy(faces),
+                                            PROVENANCE_FAMILY, UsdGeom.Tokens.nonOverlapping)
     stage.GetRootLayer().Save()
     del stage
     os.replace(tmp, path)

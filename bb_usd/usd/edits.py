@@ -33,7 +33,7 @@ from bb_usd.asset_library import load_library
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.layout import OPENINGS, Attachment, Box, Component, RuleLayout, Style, component_id
-from bb_usd.pcg.build import PCG_VERSION, ComponentGeometry, build_geometry, geometry_path, inputs_hash
+from bb_usd.pcg.build import PCG_VERSION, ComponentGeometry, all_inputs, build_geometry, geometry_path, inputs_hash
 from bb_usd.pcg.payload import GEOM_PRIM, payload_inputs_hash
 from bb_usd.rules import ATTACH_TARGETS, GRID_M, face_uv, overlap_volume, wall_normal_axis
 from bb_usd.templates import templates
@@ -201,7 +201,7 @@ def _add(building: Building, op: Add, where: str) -> str:
     style = library.style(op.category, new.style.family)
     new = new.model_copy(update={"subcomponents": list(style.subcomponents)})
     paths = {**building.paths, new.id: building.paths[wall.id].AppendChild(new.id)}
-    geometry = ComponentGeometry(inputs_hash(new, layout), PCG_VERSION, library.retrieve(new.category, None, new.size_m).name)
+    geometry = ComponentGeometry(inputs_hash(all_inputs(layout)[new.id], library), PCG_VERSION, library.retrieve(new.category, None, new.size_m).name)
     define_component(building.stage, new, paths[new.id], layout, library, geometry, paths)
     prim = building.stage.GetPrimAtPath(paths[new.id])
     _author_choice(prim, "style", new.style.family, new.style.rationale)
@@ -226,8 +226,10 @@ def _apply(building: Building, op, where: str) -> str:
 def stale_components(folder: Path, layout: RuleLayout) -> list[str]:
     """Components whose payload files were built from other inputs than the stage now says."""
     stale = []
+    library = load_library()
+    inputs = all_inputs(layout)
     for comp in layout.components:
-        want = inputs_hash(comp, layout)
+        want = inputs_hash(inputs[comp.id], library)
         payload = folder / geometry_path(comp.id, comp.style.family if comp.style else "")
         if payload_inputs_hash(payload) != want:
             stale.append(comp.id)

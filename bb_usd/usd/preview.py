@@ -1,8 +1,10 @@
 """Reads the composed stage back into preview meshes, so preview.png shows exactly what a USD
-client shows: the selected variants, the bound materials, the composed transforms."""
+client shows: the selected variants, the bound materials, the composed transforms. Exports
+(bb_usd.usd.export) read the same meshes, with the bound material's surface inputs."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -11,16 +13,38 @@ from pxr import Usd, UsdGeom, UsdShade
 from bb_usd.errors import InputError
 from bb_usd.render import PreviewMesh, save_preview_png
 
-FALLBACK_RGB = (0.8, 0.8, 0.8)
+
+@dataclass(frozen=True)
+class Surface:
+    """The UsdPreviewSurface inputs a mesh's bound material gives it (linear colour, 0..1)."""
+
+    name: str                                   # the Material prim's name
+    diffuse: tuple[float, float, float]
+    roughness: float
+    metallic: float
+    opacity: float
 
 
-def _diffuse(prim: Usd.Prim) -> tuple[float, float, float]:
+# For a mesh with no bound material, and for inputs a material leaves unauthored.
+FALLBACK_SURFACE = Surface(name="default", diffuse=(0.8, 0.8, 0.8), roughness=0.5, metallic=0.0, opacity=1.0)
+
+
+def bound_surface(prim: Usd.Prim) -> Surface:
     material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
-    if not material:
-        return FALLBACK_RGB
-    shader = material.ComputeSurfaceSource()[0]
-    colour = shader.GetInput("diffuseColor").Get() if shader else None
-    return tuple(float(c) for c in colour) if colour is not None else FALLBACK_RGB
+    shader = material.ComputeSurfaceSource()[0] if material else None
+    if not shader:
+        return FALLBACK_SURFACE
+
+    def authored(name: str, default):
+        shader_input = shader.GetInput(name)
+        value = shader_input.Get() if shader_input else None
+        return default if value is None else value
+
+    return Surface(name=material.GetPrim().GetName(),
+                   diffuse=tuple(float(c) for c in authored("diffuseColor", FALLBACK_SURFACE.diffuse)),
+                   roughness=float(authored("roughness", FALLBACK_SURFACE.roughness)),
+                   metallic=float(authored("metallic", FALLBACK_SURFACE.metallic)),
+                   opacity=float(authored("opacity", FALLBACK_SURFACE.opacity)))
 
 
 def _triangulate(counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
@@ -32,7 +56,8 @@ def _triangulate(counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
     return np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
 
 
-def stage_meshes(stage: Usd.Stage) -> list[PreviewMesh]:
+def meshes_with_surfaces(stage: Usd.Stage) -> list[tuple[PreviewMesh, Surface]]:
+    """Every active, loaded Mesh prim with points: world-space triangles named by its prim path."""
     cache = UsdGeom.XformCache()
     meshes = []
     for prim in stage.Traverse():
@@ -47,8 +72,14 @@ def stage_meshes(stage: Usd.Stage) -> list[PreviewMesh]:
         world = local @ matrix[:3, :3] + matrix[3, :3]
         faces = _triangulate(np.asarray(mesh.GetFaceVertexCountsAttr().Get()),
                              np.asarray(mesh.GetFaceVertexIndicesAttr().Get()))
-        meshes.append(PreviewMesh(vertices=world, faces=faces, rgb=_diffuse(prim), name=str(prim.GetPath())))
+        surface = bound_surface(prim)
+        meshes.append((PreviewMesh(vertices=world, faces=faces, rgb=surface.diffuse, name=str(prim.GetPath())),
+                       surface))
     return meshes
+
+
+def stage_meshes(stage: Usd.Stage) -> list[PreviewMesh]:
+    return [mesh for mesh, _ in meshes_with_surfaces(stage)]
 
 
 def write_preview(root_layer: Path, png: Path, size: int = 768) -> Path:

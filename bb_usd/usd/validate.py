@@ -34,6 +34,8 @@ from pxr import Ar, Kind, Sdf, Tf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdVali
 
 from bb_usd.errors import InputError
 from bb_usd.pcg.payload import GEOM_PRIM
+from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES, check_geometry
+from bb_usd.usd.read_stage import composed_layout
 from bb_usd.usd import schemas as S
 from bb_usd.usd.stage import MATERIAL_SET, ROOT_FILE, ROOT_PRIM, SEMANTIC_TAXONOMY, STYLE_SET
 
@@ -42,6 +44,7 @@ WALL_CATEGORY = "wall"
 KEYWORD = "BBUsdValidators"
 VARIANT_SETS = (STYLE_SET, MATERIAL_SET)
 DEFAULT_COMBINATION = "as authored"
+GEOMETRY_SECTION_RULE = "bb:geom"
 
 _SEVERITY_OF_TYPE = {
     UsdValidation.ValidationErrorType.Error: "error",
@@ -616,6 +619,7 @@ class ValidationReport:
     combinations_available: int      # how many there were before the cap
     validators: list[str]            # names of every validator that ran (USD's and bb-usd's)
     seconds: float = 0.0
+    payloads_checked: int = 0        # geometry section: payload files whose geometry was checked
 
     @property
     def error_count(self) -> int:
@@ -627,13 +631,14 @@ class ValidationReport:
 
     @property
     def usd_validators(self) -> list[str]:
-        return [name for name in self.validators if name not in RULE_NAMES]
+        return [name for name in self.validators if name not in RULE_NAMES + GEOMETRY_RULE_NAMES]
 
     def summary(self) -> str:
         n = len(self.combinations)
         capped = (f" (capped: {self.combinations_available - n} more not checked; raise --max-combinations)"
                   if self.combinations_available > n else "")
-        return (f"validated {n} variant combination{'s' * (n != 1)} of {self.root}: "
+        return (f"validated {n} variant combination{'s' * (n != 1)} and the geometry of "
+                f"{_plural(self.payloads_checked, 'payload file')} of {self.root}: "
                 f"{_plural(self.error_count, 'error')}, {_plural(self.warning_count, 'warning')}{capped}")
 
 
@@ -768,9 +773,18 @@ def _validate_building(folder: Path, max_combinations: int) -> ValidationReport:
                 add(Issue("error", "", USD_ERROR_RULE, " ".join(diagnostic.commentary.split()),
                           str(diagnostic.errorCodeString)))
             trap.Clear()
+    payloads_checked = 0
+    try:
+        layout, _ = composed_layout(stage)
+    except InputError as exc:       # the main section has reported why; geometry cannot be placed
+        add(Issue("error", "", GEOMETRY_SECTION_RULE, f"geometry not checked: {exc}", "Geometry"))
+    else:
+        payloads_checked, geometry = check_geometry(folder, layout)
+        for finding in geometry:
+            add(Issue("error", finding.path, finding.rule, finding.message, "Geometry"))
     order = {"error": 0, "warning": 1, "info": 2}
     issues = sorted(found.values(), key=lambda i: (order[i.severity], i.path, i.rule, i.message))
     return ValidationReport(
         root=root, issues=issues, combinations=[c.label for c in checked], combinations_available=len(combos),
-        validators=sorted(v.GetMetadata().name for v in theirs) + list(RULE_NAMES),
-        seconds=time.perf_counter() - start)
+        validators=sorted(v.GetMetadata().name for v in theirs) + list(RULE_NAMES) + list(GEOMETRY_RULE_NAMES),
+        seconds=time.perf_counter() - start, payloads_checked=payloads_checked)

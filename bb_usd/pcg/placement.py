@@ -1,0 +1,212 @@
+"""Where each component's asset goes: the facts PCG reads off the layout, gathered in one
+`ComponentInputs` per component, which is also exactly what the inputs hash covers.
+
+- Frame: every asset is modelled in a canonical frame (x along the face, y outward, z up).
+  A component's frame turns that by quarter turns about z: its outward side is the face it is
+  attached to, else the side away from the building's centre; its `along` axis is the other
+  horizontal axis (for a free-standing part, the longer side of its box).
+- Openings are fitted into their wall (the rules' alignment, enforced in the geometry): clamped
+  inside the wall's face and centred in its thickness, so no part pokes out of the wall. The
+  same fitted box is the cutter that carves the wall, so every opening fits its part.
+- Walls: their cutters, and the overlap they cede to an overlapping wall. Where two walls
+  overlap, the overlap belongs to the larger one (then the lower index), so the walls together
+  are the union of their boxes with no doubled faces, and each stays its own payload.
+- Roofs are fitted to the walls they stand on: seated on their top, spanning their footprint
+  plus ROOF_OVERHANG_M, and at least ROOF_MIN_PITCH steep.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bb_usd.layout import OPENINGS, Component, RuleLayout
+
+SNAP_DECIMALS = 3            # 1 mm: the grid every box snaps to before any boolean
+# Cutters overshoot both wall faces (a flush or inset cutter leaves a membrane) by enough to
+# clear the cladding on a wall's outer face too.
+CUTTER_OVERSHOOT_M = 0.2
+ROOF_OVERHANG_M = 0.3
+ROOF_SEAT_M = 1.5            # walls whose top is this close to a roof's bottom carry it
+ROOF_REACH_M = 1.0           # a roof spans the walls below at most this far beyond its own box
+ROOF_MIN_RISE = 0.25         # rise over the shorter plan side, so a pitched roof reads as one
+MIN_OPENING_M = 0.05
+
+
+def snapped(values) -> np.ndarray:
+    return np.round(np.asarray(values, dtype=np.float64), SNAP_DECIMALS) + 0.0   # + 0.0: no -0.0
+
+
+def bounds(comp: Component) -> tuple[np.ndarray, np.ndarray]:
+    centre, size = snapped(comp.center_m), snapped(comp.size_m)
+    return snapped(centre - size / 2), snapped(centre + size / 2)
+
+
+def thin_axis(comp: Component) -> int:
+    return 0 if comp.size_m[0] <= comp.size_m[1] else 1
+
+
+@dataclass(frozen=True)
+class Site:
+    """What every component's placement may depend on beyond its own box."""
+
+    centre: np.ndarray
+    walls: tuple[Component, ...]
+
+    @classmethod
+    def of(cls, layout: RuleLayout) -> "Site":
+        lo = np.min([bounds(c)[0] for c in layout.components], axis=0)
+        hi = np.max([bounds(c)[1] for c in layout.components], axis=0)
+        return cls(centre=snapped((lo + hi) / 2), walls=tuple(c for c in layout.components if c.category == "wall"))
+
+
+@dataclass(frozen=True)
+class ComponentInputs:
+    """Everything a component's geometry is built from, in its local frame (centred on its box).
+
+    `size` is the canonical (w, d, h) the asset fills, `offset` where that canonical box's centre
+    sits, `turns` the quarter turns about z from the canonical frame. Walls also carry their
+    cutters and the wall boxes they cede, as (lo, hi) pairs."""
+
+    category: str
+    turns: int
+    size: tuple[float, float, float]
+    offset: tuple[float, float, float]
+    cutters: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = field(default=())
+    ceded: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = field(default=())
+
+    def to_json(self) -> dict:
+        return {"category": self.category, "turns": self.turns, "size": self.size, "offset": self.offset,
+                "cutters": self.cutters, "ceded": self.ceded}
+
+
+def quarter_turns(normal_axis: int, outward: int) -> int:
+    """Quarter turns about +z that take canonical +y to the outward direction."""
+    if normal_axis == 1:
+        return 0 if outward > 0 else 2
+    return 3 if outward > 0 else 1
+
+
+def _outward(comp: Component, site: Site, normal: int, reference: Component | None = None) -> int:
+    face = comp.attachment.face if comp.attachment else ""
+    if len(face) == 2 and face[1] == "xy"[normal]:
+        return 1 if face[0] == "+" else -1
+    centre = snapped((reference or comp).center_m)
+    return 1 if centre[normal] >= site.centre[normal] else -1
+
+
+def _frame(comp: Component, site: Site, wall: Component | None) -> tuple[int, int]:
+    """(normal axis, outward sign) of a component's canonical frame."""
+    if wall is not None:
+        normal = thin_axis(wall)
+        return normal, _outward(comp, site, normal, reference=wall)
+    face = comp.attachment.face if comp.attachment else ""
+    if len(face) == 2 and face[1] in "xy":
+        normal = "xy".index(face[1])
+    else:
+        normal = thin_axis(comp)
+    return normal, _outward(comp, site, normal)
+
+
+def _canonical(values: np.ndarray, normal: int) -> tuple[float, float, float]:
+    along = 1 - normal
+    return float(values[along]), float(values[normal]), float(values[2])
+
+
+def fitted_opening(opening: Component, wall: Component) -> tuple[np.ndarray, np.ndarray]:
+    """The opening's box clamped inside its wall's face and spanning the wall's thickness."""
+    lo, hi = bounds(opening)
+    wlo, whi = bounds(wall)
+    normal = thin_axis(wall)
+    for axis in (1 - normal, 2):
+        lo[axis], hi[axis] = np.clip(lo[axis], wlo[axis], whi[axis]), np.clip(hi[axis], wlo[axis], whi[axis])
+        if hi[axis] - lo[axis] < MIN_OPENING_M:   # an opening that only grazes its wall keeps a sliver
+            mid = np.clip((lo[axis] + hi[axis]) / 2, wlo[axis] + MIN_OPENING_M / 2, whi[axis] - MIN_OPENING_M / 2)
+            lo[axis], hi[axis] = mid - MIN_OPENING_M / 2, mid + MIN_OPENING_M / 2
+    lo[normal], hi[normal] = wlo[normal], whi[normal]
+    return snapped(lo), snapped(hi)
+
+
+def attached_openings(wall: Component, layout: RuleLayout) -> list[Component]:
+    return [c for c in layout.children(wall.id) if c.category in OPENINGS]
+
+
+def _overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
+    return float(np.prod(np.clip(np.minimum(a[1], b[1]) - np.maximum(a[0], b[0]), 0, None)))
+
+
+def ceded_walls(wall: Component, site: Site) -> list[Component]:
+    """The overlapping walls that own the overlap with `wall` (see the module docstring). A wall
+    lying wholly inside another keeps its box: ceding would leave nothing of it."""
+    box = bounds(wall)
+    volume = float(np.prod(box[1] - box[0]))
+    rank = lambda c: (-float(np.prod(snapped(c.size_m))), site.walls.index(c))   # noqa: E731
+    owners = []
+    for other in site.walls:
+        if other is wall or rank(other) > rank(wall):
+            continue
+        shared = _overlap(box, bounds(other))
+        if shared > 0 and shared < volume - 1e-9:
+            owners.append(other)
+    return owners
+
+
+def _relative(box: tuple[np.ndarray, np.ndarray], centre: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    return tuple(snapped(box[0] - centre).tolist()), tuple(snapped(box[1] - centre).tolist())
+
+
+def _wall_inputs(wall: Component, layout: RuleLayout, site: Site) -> ComponentInputs:
+    centre = snapped(wall.center_m)
+    normal, outward = _frame(wall, site, None)
+    cutters = []
+    for opening in attached_openings(wall, layout):
+        lo, hi = fitted_opening(opening, wall)
+        lo[normal] -= CUTTER_OVERSHOOT_M
+        hi[normal] += CUTTER_OVERSHOOT_M
+        cutters.append(_relative((lo, hi), centre))
+    ceded = [_relative(bounds(w), centre) for w in ceded_walls(wall, site)]
+    return ComponentInputs("wall", quarter_turns(normal, outward), _canonical(snapped(wall.size_m), normal),
+                           (0.0, 0.0, 0.0), tuple(cutters), tuple(ceded))
+
+
+def _opening_inputs(comp: Component, wall: Component, site: Site) -> ComponentInputs:
+    normal, outward = _frame(comp, site, wall)
+    lo, hi = fitted_opening(comp, wall)
+    offset = snapped((lo + hi) / 2 - snapped(comp.center_m))
+    return ComponentInputs(comp.category, quarter_turns(normal, outward), _canonical(snapped(hi - lo), normal),
+                           tuple(offset.tolist()))
+
+
+def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
+    lo, hi = bounds(roof)
+    below = []
+    for wall in site.walls:
+        wlo, whi = bounds(wall)
+        overlaps = np.all(np.minimum(hi[:2], whi[:2]) > np.maximum(lo[:2], wlo[:2]))
+        if overlaps and abs(whi[2] - lo[2]) <= ROOF_SEAT_M:
+            below.append((wlo, whi))
+    if below:
+        plan_lo = np.maximum(np.min([b[0][:2] for b in below], axis=0), lo[:2] - ROOF_REACH_M) - ROOF_OVERHANG_M
+        plan_hi = np.minimum(np.max([b[1][:2] for b in below], axis=0), hi[:2] + ROOF_REACH_M) + ROOF_OVERHANG_M
+        seat = max(b[1][2] for b in below)
+        rise = max(hi[2] - seat, ROOF_MIN_RISE * float(np.min(plan_hi - plan_lo)))
+        lo = np.array([plan_lo[0], plan_lo[1], seat])
+        hi = np.array([plan_hi[0], plan_hi[1], seat + rise])
+    size = snapped(hi - lo)
+    normal = 1 if size[0] >= size[1] else 0          # the ridge runs along the longer side
+    offset = snapped((lo + hi) / 2 - snapped(roof.center_m))
+    return ComponentInputs("roof", quarter_turns(normal, 1), _canonical(size, normal), tuple(offset.tolist()))
+
+
+def component_inputs(comp: Component, layout: RuleLayout, site: Site) -> ComponentInputs:
+    if comp.category == "wall":
+        return _wall_inputs(comp, layout, site)
+    wall = layout.component(comp.parent) if comp.parent and comp.category in OPENINGS else None
+    if wall is not None and wall.category == "wall":
+        return _opening_inputs(comp, wall, site)
+    if comp.category == "roof":
+        return _roof_inputs(comp, site)
+    normal, outward = _frame(comp, site, None)
+    return ComponentInputs(comp.category, quarter_turns(normal, outward), _canonical(snapped(comp.size_m), normal),
+                           (0.0, 0.0, 0.0))

@@ -1,0 +1,131 @@
+"""Exports a building folder's composed stage to one interchange file (`bb-usd export`).
+
+What is exported is what a USD client shows: payloads loaded, the selected `style` and
+`material` variants, the composed transforms; inactive (removed) prims are left out.
+
+- gltf: a binary glTF, `DIR/export/building.glb` by default. One mesh per USD Mesh prim, named
+  by its prim path, world transform baked into the vertices; one PBR material per bound
+  UsdPreviewSurface (baseColorFactor = diffuseColor + opacity, roughness, metallic; alphaMode
+  BLEND where opacity < 1). No normals are written, so viewers shade flat, as USD's uniform
+  normals do.
+- obj: `DIR/export/building.obj` with `building.mtl` beside it (Kd from diffuseColor, Ns from
+  roughness: trimesh's MTL has no opacity or metallic).
+- Both mesh formats are Y-up, glTF's convention and most OBJ readers': the stage is Z-up, so
+  vertices turn -90 degrees about X, (x, y, z) -> (x, z, -y), and the model stands upright.
+- usdz: the stage flattened (variant selections resolved, payloads inlined) into one .usdc,
+  packaged. It stays as the stage is: Z-up, metres, defaultPrim Building.
+
+Every file is written to a temporary sibling and then moved into place, so a failed export
+leaves no partial file.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import trimesh
+from pxr import Usd, UsdUtils
+
+from bb_usd.errors import InputError
+from bb_usd.usd.preview import Surface, meshes_with_surfaces
+from bb_usd.usd.read_stage import open_building
+
+SUFFIXES = {"gltf": ".glb", "obj": ".obj", "usdz": ".usdz"}
+EXPORT_DIR = "export"
+EXPORT_STEM = "building"
+# Row vectors times this: (x, y, z) -> (x, z, -y), the stage's +Z up becomes glTF's +Y up.
+Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def export_building(folder: Path, fmt: str, out_path: Path | None = None) -> Path:
+    """Write the building in `folder` as `fmt` (gltf, obj or usdz); returns the file written."""
+    if fmt not in SUFFIXES:
+        raise InputError(f"--format: {fmt!r} is not an export format (one of {', '.join(SUFFIXES)})")
+    if out_path is not None:
+        check_out_path(Path(out_path), fmt)
+    stage = open_building(Path(folder)).stage
+    stage.Load()        # open_building composes without payloads; an export needs the geometry
+    if out_path is None:
+        out_path = Path(folder) / EXPORT_DIR / f"{EXPORT_STEM}{SUFFIXES[fmt]}"
+    {"gltf": write_glb, "obj": write_obj, "usdz": write_usdz}[fmt](stage, Path(out_path))
+    return Path(out_path)
+
+
+def check_out_path(out_path: Path, fmt: str) -> None:
+    if out_path.is_dir():
+        raise InputError(f"--out: {out_path} is a folder; give a file name")
+    if not out_path.parent.is_dir():
+        raise InputError(f"--out: {out_path.parent} is not an existing folder")
+    if out_path.suffix.lower() != SUFFIXES[fmt]:
+        raise InputError(f"--out: a {fmt} export is a {SUFFIXES[fmt]} file, got {out_path.name!r}")
+
+
+def y_up_scene(stage: Usd.Stage) -> trimesh.Scene:
+    meshes = meshes_with_surfaces(stage)
+    if not meshes:
+        raise InputError(f"{stage.GetRootLayer().identifier}: the stage has no meshes to export")
+    materials: dict[Surface, trimesh.visual.material.PBRMaterial] = {}
+    scene = trimesh.Scene()
+    for mesh, surface in meshes:
+        if surface not in materials:
+            materials[surface] = pbr_material(surface)
+        geometry = trimesh.Trimesh(vertices=mesh.vertices @ Z_UP_TO_Y_UP, faces=mesh.faces, process=False,
+                                   visual=trimesh.visual.TextureVisuals(material=materials[surface]))
+        scene.add_geometry(geometry, node_name=mesh.name, geom_name=mesh.name)
+    return scene
+
+
+def pbr_material(surface: Surface) -> trimesh.visual.material.PBRMaterial:
+    # UsdPreviewSurface's diffuseColor and glTF's baseColorFactor are both linear: no conversion.
+    return trimesh.visual.material.PBRMaterial(
+        name=surface.name, baseColorFactor=[*surface.diffuse, surface.opacity],
+        roughnessFactor=surface.roughness, metallicFactor=surface.metallic,
+        alphaMode="BLEND" if surface.opacity < 1.0 else "OPAQUE")
+
+
+def write_glb(stage: Usd.Stage, target: Path) -> None:
+    glb = trimesh.exchange.gltf.export_glb(y_up_scene(stage), include_normals=False)
+    write_atomically(target, lambda tmp: tmp.write_bytes(glb))
+
+
+def write_obj(stage: Usd.Stage, target: Path) -> None:
+    mtl = target.with_suffix(".mtl")
+    text, files = trimesh.exchange.obj.export_obj(
+        y_up_scene(stage), include_normals=False, include_color=False, include_texture=True,
+        return_texture=True, write_texture=False, mtl_name=mtl.name)
+    # The .mtl lands first, so the .obj never names a library that is not there yet.
+    write_atomically(mtl, lambda tmp: tmp.write_bytes(files[mtl.name]))
+    write_atomically(target, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def write_usdz(stage: Usd.Stage, target: Path) -> None:
+    flattened = stage.Flatten()
+    with tempfile.TemporaryDirectory() as scratch:
+        # The package's root layer keeps this name inside the .usdz.
+        layer = Path(scratch) / f"{EXPORT_STEM}.usdc"
+        if not flattened.Export(str(layer)):
+            raise InputError(f"{target}: cannot write the flattened stage")
+
+        def package(tmp: Path) -> None:
+            if not UsdUtils.CreateNewUsdzPackage(str(layer), str(tmp)):
+                raise InputError(f"{target}: cannot write the usdz package")
+
+        write_atomically(target, package)
+
+
+def write_atomically(target: Path, write: Callable[[Path], None]) -> None:
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}{target.suffix}")
+    try:
+        # Only the default DIR/export/ can be missing (check_out_path vets --out's folder): it is
+        # created once there is something to write, so a failed export leaves no empty folder.
+        target.parent.mkdir(exist_ok=True)
+        write(tmp)
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise InputError(f"{target}: cannot write ({exc.strerror or exc})") from None
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -1,0 +1,259 @@
+"""bb-usd export: glb, obj+mtl and usdz of the composed stage, checked against the stage itself."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, UsdUtils
+
+from bb_usd.cli import main as cli_main
+from bb_usd.errors import InputError
+from bb_usd.pipeline import BuildOptions, build
+from bb_usd.usd.export import export_building
+from edit_helpers import copy_building, file_hashes
+
+DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
+MM = 1e-3
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> Path:
+    """The small house with only the selected and default styles baked: the cheapest building."""
+    out = tmp_path_factory.mktemp("house") / "house"
+    build(DATA, out, options=BuildOptions(bake_all=False, preview=False))
+    return out
+
+
+@pytest.fixture
+def house(built, tmp_path) -> Path:
+    return copy_building(built, tmp_path / "house")
+
+
+def composed(folder: Path) -> Usd.Stage:
+    return Usd.Stage.Open(str(folder / "building.usda"))
+
+
+def mesh_prims(stage: Usd.Stage) -> list[Usd.Prim]:
+    return [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
+
+
+def world_range(stage: Usd.Stage) -> tuple[np.ndarray, np.ndarray]:
+    bound = UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_]).ComputeWorldBound(
+        stage.GetPseudoRoot()).ComputeAlignedRange()
+    return np.array(bound.GetMin()), np.array(bound.GetMax())
+
+
+def y_up(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A Z-up box as the Y-up exports hold it: (x, y, z) -> (x, z, -y)."""
+    return np.array([[lo[0], lo[2], -hi[1]], [hi[0], hi[2], -lo[1]]])
+
+
+def bound_material(prim: Usd.Prim) -> UsdShade.Material:
+    return UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()[0]
+
+
+def material_name(prim: Usd.Prim) -> str:
+    return bound_material(prim).GetPrim().GetName()
+
+
+def surface_inputs(prim: Usd.Prim) -> dict:
+    shader = bound_material(prim).ComputeSurfaceSource()[0]
+    return {name: shader.GetInput(name).Get() for name in ("diffuseColor", "opacity", "roughness", "metallic")}
+
+
+def exported_materials(path: Path) -> dict[str, str]:
+    """Mesh prim path -> the name of its material, as the exported file says."""
+    if path.suffix == ".glb":
+        return {name: geometry.visual.material.name for name, geometry in trimesh.load(path).geometry.items()}
+    if path.suffix == ".obj":
+        materials, mesh = {}, None
+        for line in path.read_text().splitlines():
+            if line.startswith("o "):
+                mesh = line[2:]
+            elif line.startswith("usemtl "):
+                materials[mesh] = line[7:]
+        return materials
+    return mesh_materials(Usd.Stage.Open(str(path)))
+
+
+def mesh_materials(stage: Usd.Stage) -> dict[str, str]:
+    return {str(p.GetPath()): material_name(p) for p in mesh_prims(stage)}
+
+
+def stage_materials(folder: Path) -> dict[str, str]:
+    return mesh_materials(composed(folder))
+
+
+def test_glb_holds_every_active_mesh_upright_with_its_material(built, tmp_path):
+    out = export_building(built, "gltf", tmp_path / "house.glb")
+    assert out == tmp_path / "house.glb"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["house.glb"]    # no temporary file left
+    scene = trimesh.load(out)
+    assert isinstance(scene, trimesh.Scene)
+    stage = composed(built)
+    prims = mesh_prims(stage)
+    assert len(scene.geometry) == len(prims)
+    assert set(scene.geometry) == {str(p.GetPath()) for p in prims}
+    np.testing.assert_allclose(scene.bounds, y_up(*world_range(stage)), atol=MM)
+    assert scene.bounds[1][1] - scene.bounds[0][1] == pytest.approx(9.75, abs=MM)   # the height is +Y
+
+    for prim in prims:
+        material = scene.geometry[str(prim.GetPath())].visual.material
+        inputs = surface_inputs(prim)
+        rgba = np.array([*inputs["diffuseColor"], inputs["opacity"]])
+        np.testing.assert_allclose(material.baseColorFactor / 255.0, rgba, atol=1 / 255)   # stored as 8 bits
+        assert material.roughnessFactor == pytest.approx(inputs["roughness"])
+        assert material.metallicFactor == pytest.approx(inputs["metallic"])
+        assert material.alphaMode == ("BLEND" if inputs["opacity"] < 1 else "OPAQUE")
+        assert material.name == material_name(prim)
+    assert any(surface_inputs(p)["opacity"] < 1 for p in prims)          # the glass: BLEND is checked
+
+
+def test_obj_and_its_mtl_load_with_the_diffuse_colours(built, tmp_path):
+    out = export_building(built, "obj", tmp_path / "house.obj")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["house.mtl", "house.obj"]
+    assert "mtllib house.mtl" in out.read_text().splitlines()
+    stage = composed(built)
+    prims = mesh_prims(stage)
+    assert exported_materials(out) == stage_materials(built)
+
+    scene = trimesh.load(out)
+    np.testing.assert_allclose(scene.bounds, y_up(*world_range(stage)), atol=MM)
+    triangles = sum(n - 2 for p in prims for n in UsdGeom.Mesh(p).GetFaceVertexCountsAttr().Get())
+    assert sum(len(g.faces) for g in scene.geometry.values()) == triangles
+
+    kd = {}                                             # material name -> its Kd in the .mtl
+    for line in (tmp_path / "house.mtl").read_text().splitlines():
+        if line.startswith("newmtl "):
+            name = line.split()[1]
+        elif line.startswith("Kd "):
+            kd[name] = [float(v) for v in line.split()[1:]]
+    diffuse = {material_name(p): surface_inputs(p)["diffuseColor"] for p in prims}
+    assert kd.keys() == diffuse.keys()
+    for name, rgb in diffuse.items():
+        np.testing.assert_allclose(kd[name], rgb, atol=1 / 255, err_msg=name)      # stored as 8 bits
+
+
+def test_usdz_opens_with_the_meshes_and_the_stage_metadata(built, tmp_path):
+    out = export_building(built, "usdz", tmp_path / "house.usdz")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["house.usdz"]
+    package = Usd.Stage.Open(str(out))
+    stage = composed(built)
+    assert len(mesh_prims(package)) == len(mesh_prims(stage))
+    assert UsdGeom.GetStageMetersPerUnit(package) == 1.0
+    assert UsdGeom.GetStageUpAxis(package) == UsdGeom.Tokens.z
+    assert package.GetDefaultPrim().GetPath() == Sdf.Path("/Building")
+    assert not package.GetRootLayer().subLayerPaths                     # flattened: one layer
+    assert not [p for p in package.Traverse() if p.HasAuthoredPayloads() or p.GetVariantSets().GetNames()]
+    np.testing.assert_allclose(np.array(world_range(package)), np.array(world_range(stage)), atol=MM)
+
+
+@pytest.mark.parametrize("fmt", ["gltf", "obj", "usdz"])
+def test_a_material_switched_in_edits_usda_changes_the_export(house, fmt):
+    wall, body = Sdf.Path("/Building/Wall_0000"), "/Building/Wall_0000/Geom/body"
+    before = exported_materials(export_building(house, fmt))
+    assert before == stage_materials(house)
+    stage = composed(house)                 # held: a prim expires with its stage
+    material = stage.GetPrimAtPath(wall).GetVariantSet("material")
+    other = next(name for name in material.GetVariantNames() if name != material.GetVariantSelection())
+
+    edits = Sdf.Layer.FindOrOpen(str(house / "edits.usda"))
+    Sdf.CreatePrimInLayer(edits, wall).variantSelections["material"] = other
+    assert edits.Save()
+    after = exported_materials(export_building(house, fmt))
+    assert after == stage_materials(house)
+    assert after[body] != before[body]
+    assert {path for path in after if after[path] != before[path]} <= {body}
+
+
+def test_a_style_switched_in_edits_usda_swaps_the_payload(house, tmp_path):
+    wall, body = Sdf.Path("/Building/Wall_0000"), "/Building/Wall_0000/Geom/body"
+    stage = composed(house)                 # held: a prim expires with its stage
+    selected = stage.GetPrimAtPath(wall).GetVariantSet("style").GetVariantSelection()
+    other = next(p for p in sorted((house / "geometry" / wall.name).glob("*.usdc")) if p.stem != selected)
+    # Two styles of a wall may carve the same shape: lift the other style's mesh 1 m so the swap shows.
+    payload = Usd.Stage.Open(str(other))
+    points = UsdGeom.Mesh(payload.GetPrimAtPath("/Geom/body")).GetPointsAttr()
+    points.Set([p + Gf.Vec3f(0, 0, 1) for p in points.Get()])
+    assert payload.GetRootLayer().Save()
+
+    before = trimesh.load(export_building(house, "gltf", tmp_path / "before.glb")).geometry[body].bounds
+    edits = Sdf.Layer.FindOrOpen(str(house / "edits.usda"))
+    Sdf.CreatePrimInLayer(edits, wall).variantSelections["style"] = other.stem
+    assert edits.Save()
+    after = trimesh.load(export_building(house, "gltf", tmp_path / "after.glb")).geometry[body].bounds
+    np.testing.assert_allclose(after - before, [[0, 1, 0], [0, 1, 0]], atol=MM)      # +1 m in Z is +1 m in Y
+
+
+@pytest.mark.parametrize("fmt", ["gltf", "obj", "usdz"])
+def test_a_removed_component_is_not_exported(house, fmt):
+    chimney = Sdf.Path("/Building/Roof_0009/Chimney_0010")
+    edits = Sdf.Layer.FindOrOpen(str(house / "edits.usda"))
+    Sdf.CreatePrimInLayer(edits, chimney).active = False
+    assert edits.Save()
+    paths = set(exported_materials(export_building(house, fmt)))
+    assert paths == set(stage_materials(house))
+    assert paths and not [p for p in paths if p.startswith(f"{chimney}/")]
+
+
+@pytest.mark.parametrize("fmt", ["gltf", "obj"])
+def test_a_building_with_every_component_removed_has_nothing_to_export(house, capsys, fmt):
+    edits = Sdf.Layer.FindOrOpen(str(house / "edits.usda"))
+    stage = composed(house)
+    for prim in stage.GetPrimAtPath("/Building").GetChildren():
+        if prim.GetTypeName() == "BBComponent":
+            Sdf.CreatePrimInLayer(edits, prim.GetPath()).active = False
+    assert edits.Save()
+    before = file_hashes(house)
+    assert cli_main(["export", str(house), "--format", fmt]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"bb-usd: error: {house / 'building.usda'}: the stage has no meshes to export"
+    assert file_hashes(house) == before and not (house / "export").exists()
+
+
+def test_the_cli_writes_to_the_export_folder_by_default(house, capsys):
+    assert cli_main(["export", str(house), "--format", "gltf"]) == 0
+    assert capsys.readouterr().out.strip() == str(house / "export" / "building.glb")
+    assert sorted(p.name for p in (house / "export").iterdir()) == ["building.glb"]
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_temporary(built, tmp_path, monkeypatch):
+    target = tmp_path / "house.usdz"
+    target.write_bytes(b"the previous export")
+
+    def half_written(_layer, usdz):
+        Path(usdz).write_bytes(b"partial")
+        return False
+
+    monkeypatch.setattr(UsdUtils, "CreateNewUsdzPackage", half_written)
+    with pytest.raises(InputError, match="cannot write the usdz package"):
+        export_building(built, "usdz", target)
+    assert target.read_bytes() == b"the previous export"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["house.usdz"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--format", "fbx"], "--format: 'fbx' is not an export format (one of gltf, obj, usdz)"),
+    (["--format", "gltf", "--out", "{tmp}/missing/house.glb"], "--out: {tmp}/missing is not an existing folder"),
+    (["--format", "gltf", "--out", "{tmp}"], "--out: {tmp} is a folder; give a file name"),
+    (["--format", "usdz", "--out", "{tmp}/house.glb"], "--out: a usdz export is a .usdz file, got 'house.glb'"),
+])
+def test_a_bad_flag_is_one_line_exit_2_and_nothing_is_written(built, tmp_path, capsys, args, message):
+    before = file_hashes(built)
+    code = cli_main(["export", str(built), *[a.format(tmp=tmp_path) for a in args]])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.strip() == f"bb-usd: error: {message.format(tmp=tmp_path)}"
+    assert file_hashes(built) == before and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("folder", ["missing", "empty"])
+def test_a_folder_that_is_not_a_building_is_named(tmp_path, capsys, folder):
+    (tmp_path / "empty").mkdir()
+    code = cli_main(["export", str(tmp_path / folder), "--format", "obj"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.strip() == f"bb-usd: error: {tmp_path / folder}: no building.usda in this folder " \
+                          f"(is it a bb-usd output folder?)"
+    assert [p.name for p in tmp_path.iterdir()] == ["empty"] and not list((tmp_path / "empty").iterdir())

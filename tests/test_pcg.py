@@ -1,0 +1,247 @@
+"""PCG: stretch rules, tiles and muntin counts, carving, fitting, and watertight output."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bb_usd.asset_library import load_library
+from bb_usd.layout import CATEGORIES, Attachment, Component, Generator, RuleLayout
+from bb_usd.pcg.build import all_inputs
+from bb_usd.pcg.parts import REVEALS, box, build_parts, to_manifold
+from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ROOF_MIN_RISE, ROOF_OVERHANG_M, ComponentInputs
+from bb_usd.pcg.stretch import Border, slice_map, stretch_vertices
+from bb_usd.pcg.tiles import ASPECT_RANGE, TileSpec, build_tiles, pane_counts, step_count
+from bb_usd.usd.geometry_checks import expected_wall_volume, mesh_volume, open_edges
+
+LIBRARY = load_library()
+
+
+def free(category: str, size) -> ComponentInputs:
+    return ComponentInputs(category, 0, tuple(float(s) for s in size), (0.0, 0.0, 0.0))
+
+
+def parts_of(category: str, style: str, size) -> dict:
+    return {p.name: p for p in build_parts(LIBRARY.style(category, style), free(category, size))}
+
+
+def extent(part) -> tuple[np.ndarray, np.ndarray]:
+    return part.vertices.min(axis=0), part.vertices.max(axis=0)
+
+
+# --- stretch rules ---------------------------------------------------------------------------------
+
+@given(natural=st.floats(0.5, 5), target=st.floats(0.05, 20), low=st.floats(0, 0.2), high=st.floats(0, 0.2))
+def test_the_slice_map_is_monotone_fills_the_target_and_keeps_the_borders(natural, target, low, high):
+    xs = np.linspace(-natural / 2, natural / 2, 101)
+    ys = slice_map(xs, natural, target, low, high)
+    assert np.all(np.diff(ys) >= -1e-12)
+    assert ys[0] == pytest.approx(-target / 2) and ys[-1] == pytest.approx(target / 2)
+    if low + high <= target:      # the border slabs keep their width exactly
+        edge = slice_map(np.array([-natural / 2 + low, natural / 2 - high]), natural, target, low, high)
+        assert edge[0] == pytest.approx(-target / 2 + low) and edge[1] == pytest.approx(target / 2 - high)
+
+
+@pytest.mark.parametrize("width,height", [(0.6, 0.9), (1.0, 1.4), (2.4, 1.6), (5.0, 3.0)])
+def test_a_fixed_border_frame_keeps_its_bar_thickness_and_the_glass_fills_it(width, height):
+    parts = parts_of("window", "casement", (width, 0.12, height))
+    frame_lo, frame_hi = extent(parts["frame"])
+    glass_lo, glass_hi = extent(parts["glass"])
+    assert frame_hi[0] - frame_lo[0] == pytest.approx(width, abs=1e-6)
+    assert frame_hi[2] - frame_lo[2] == pytest.approx(height, abs=1e-6)
+    bar = LIBRARY.style("window", "casement").border.margins[0][0]
+    assert glass_lo[0] - frame_lo[0] == pytest.approx(bar, abs=1e-6)      # the bar: same at every size
+    assert frame_hi[2] - glass_hi[2] == pytest.approx(bar, abs=1e-6)
+    assert parts["frame"].material is None and parts["glass"].material == "glass"
+
+
+def test_scale_maps_bounds_linearly_and_fixed_border_moves_vertex_by_vertex():
+    natural, target = np.array([1.0, 1.0, 1.0]), np.array([3.0, 1.0, 1.0])
+    border = Border(((0.1, 0.1), (0, 0), (0, 0)))
+    points = np.array([[-0.5, 0, 0], [-0.45, 0, 0], [0.5, 0, 0]])
+    fixed = stretch_vertices(points, "fixed-border", natural, target, border)
+    assert fixed[:, 0] == pytest.approx([-1.5, -1.45, 1.5])                 # 5 cm into the border stays 5 cm
+    scaled = stretch_vertices(points, "scale", natural, target, border)
+    assert scaled[:, 0] == pytest.approx([-1.5, -1.5 + 0.05 * 3, 1.5])    # its bounds fill, linearly
+
+
+def test_an_opening_keeps_its_frame_depth_whatever_the_wall_thickness():
+    thick = parts_of("window", "casement", (1.0, 0.5, 1.4))
+    lo, hi = extent(thick["frame"])
+    assert hi[1] - lo[1] == pytest.approx(LIBRARY.style("window", "casement").size_ratio[1], abs=1e-6)
+    thin = parts_of("window", "casement", (1.0, 0.08, 1.4))
+    lo, hi = extent(thin["frame"])
+    assert hi[1] - lo[1] == pytest.approx(0.08, abs=1e-6)                   # but never more than the wall
+
+
+# --- tiles and muntins -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("size,counts", [((0.3, 0.3), (1, 1)), ((1.2, 1.5), (2, 2)), ((0.8, 1.4), (1, 2)),
+                                         ((3.0, 1.2), (3, 2)), ((2.0, 0.5), (2, 1)), ((2.5, 0.9), (3, 1))])
+def test_pane_counts_follow_the_size(size, counts):
+    assert pane_counts(*size) == counts
+
+
+@given(width=st.floats(0.4, 8), height=st.floats(0.4, 4))
+def test_panes_are_0_4_to_1_m_and_their_aspect_stays_between_0_5_and_2_where_possible(width, height):
+    nx, nz = pane_counts(width, height)
+    assert 0.4 - 1e-9 <= width / nx <= 1.0 + 1e-9 and 0.4 - 1e-9 <= height / nz <= 1.0 + 1e-9
+    feasible = any(ASPECT_RANGE[0] <= (width / a) / (height / b) <= ASPECT_RANGE[1]
+                   for a in range(1, 30) for b in range(1, 30)
+                   if 0.4 <= width / a <= 1.0 and 0.4 <= height / b <= 1.0)
+    if feasible:
+        assert ASPECT_RANGE[0] <= (width / nx) / (height / nz) <= ASPECT_RANGE[1]
+
+
+def test_a_window_has_as_many_muntins_as_its_panes_need():
+    spec = LIBRARY.style("window", "casement").tiles["muntins"]
+    bar = spec.bar[0]
+    for width, height in [(1.2, 1.5), (2.4, 1.5), (4.0, 2.0)]:
+        muntins = parts_of("window", "casement", (width, 0.12, height))["muntins"]
+        inner_w, inner_h = width - 2 * spec.margins[0], height - 2 * spec.margins[2]
+        nx, nz = pane_counts(inner_w, inner_h, spec.pitch, spec.axes)
+        # bars cross once per (vertical, horizontal) pair: volume counts each crossing once
+        want = ((nx - 1) * inner_h + (nz - 1) * inner_w - (nx - 1) * (nz - 1) * bar) * bar * spec.bar[1]
+        assert mesh_volume(muntins.vertices, muntins.triangles) == pytest.approx(want, rel=1e-4)
+    one_pane = parts_of("window", "casement", (0.5, 0.12, 0.5))["muntins"]
+    assert len(one_pane.triangles) == 0
+
+
+def test_tiles_repeat_instead_of_scaling():
+    spec = TileSpec("posts", pitch=(1.0, 1.8), bar=(0.05, 0.05))
+    for length, posts in [(1.0, 2), (3.0, 3), (9.0, 6)]:   # at most 1.8 m apart
+        solid = build_tiles(spec, (length, 0.05, 1.0))
+        assert len(solid.decompose()) == posts
+        widths = {round(p.bounding_box()[3] - p.bounding_box()[0], 6) for p in solid.decompose()}
+        assert widths == {0.05}
+
+
+@pytest.mark.parametrize("height", [0.18, 0.5, 0.9, 1.45])
+def test_stairs_count_steps_from_their_height(height):
+    steps = parts_of("stair", "straight", (2.0, 1.5, height))["steps"]
+    n = step_count(height)
+    assert n == max(1, round(height / 0.18))
+    heights = np.unique(np.round(steps.vertices[:, 2], 6))
+    assert len(heights) == n + 1                  # the ground and one tread per step
+    assert heights.max() - heights.min() == pytest.approx(height, abs=1e-6)
+
+
+def test_a_pillar_keeps_its_base_and_capital_heights_as_it_grows():
+    for height in (2.5, 4.0, 7.0):
+        parts = parts_of("pillar", "doric", (0.6, 0.6, height))
+        assert extent(parts["base"])[1][2] - extent(parts["base"])[0][2] == pytest.approx(0.25, abs=1e-6)
+        assert extent(parts["capital"])[1][2] - extent(parts["capital"])[0][2] == pytest.approx(0.3, abs=1e-6)
+
+
+# --- every asset, at every size ---------------------------------------------------------------------
+
+ALL_STYLES = [(c, s.name) for c in CATEGORIES for s in LIBRARY.styles(c)]
+
+
+@pytest.mark.parametrize("category,style", ALL_STYLES)
+def test_every_style_builds_closed_meshes_inside_its_box_at_any_size(category, style):
+    natural = np.asarray(LIBRARY.style(category, style).size_ratio)
+    for factor in ((0.5, 1.0, 0.5), (1.0, 1.0, 1.0), (2.5, 1.5, 2.0)):
+        size = natural * np.asarray(factor)
+        parts = build_parts(LIBRARY.style(category, style), free(category, size))
+        assert [p.name for p in parts] == list(LIBRARY.style(category, style).subcomponents)
+        assert sum(len(p.triangles) for p in parts) > 0
+        for part in parts:
+            assert open_edges(part.triangles) == 0, f"{category}/{style}/{part.name} at {size}"
+            if len(part.vertices):
+                slack = 0.03 + (0.11 if category == "wall" else 0)     # wall cladding stands on the face
+                assert np.all(np.abs(part.vertices) <= size / 2 + slack), f"{category}/{style}/{part.name}"
+
+
+# --- walls, openings and roofs in a layout -----------------------------------------------------------
+
+def wall_with_windows(window_depth: float = 0.3, window_y: float = 0.0) -> RuleLayout:
+    wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(6, 0.3, 3))
+    windows = [Component(id=f"Window_000{i}", category="window", center_m=(x, window_y, 1.5), size_m=(1.0, window_depth, 1.2),
+                         parent="Wall_0000", attachment=Attachment(target="Wall_0000", face="-y", uv=(0.5, 0.5)))
+               for i, x in ((1, -1.5), (2, 1.5))]
+    return RuleLayout(scale_m=6, generator=Generator(source="user"), components=[wall, *windows])
+
+
+def test_a_wall_is_its_box_less_its_openings_cut_through_with_reveals_kept():
+    layout = wall_with_windows()
+    inputs = all_inputs(layout)
+    body = {p.name: p for p in build_parts(LIBRARY.style("wall", "plain"), inputs["Wall_0000"])}["body"]
+    assert mesh_volume(body.vertices, body.triangles) == pytest.approx(6 * 0.3 * 3 - 2 * 1.0 * 1.2 * 0.3, rel=1e-6)
+    assert expected_wall_volume(inputs["Wall_0000"], (6, 0.3, 3)) == pytest.approx(4.68)
+    assert open_edges(body.triangles) == 0
+    # the reveals: 4 sides of each hole, each face from a cutter, and their total area
+    reveals = body.subsets[REVEALS]
+    a, b, c = (body.vertices[body.triangles[reveals][:, i]] for i in range(3))
+    area = np.linalg.norm(np.cross(b - a, c - a), axis=1).sum() / 2
+    assert area == pytest.approx(2 * 2 * (1.0 + 1.2) * 0.3, rel=1e-6)
+    for cutter_lo, cutter_hi in inputs["Wall_0000"].cutters:
+        assert cutter_hi[1] - cutter_lo[1] == pytest.approx(0.3 + 2 * CUTTER_OVERSHOOT_M)
+
+
+def test_every_wall_style_is_carved_cladding_and_all():
+    inputs = all_inputs(wall_with_windows())["Wall_0000"]
+    hole = box((-1.99, -1.0, -0.59), (-1.01, 1.0, 0.59))          # wall-local, just inside the first window
+    for style in LIBRARY.styles("wall"):
+        for part in build_parts(style, inputs):
+            solid = to_manifold(part.vertices, part.triangles, part.name)
+            assert solid.volume() > 0
+            assert (solid ^ hole).volume() == pytest.approx(0.0, abs=1e-9), f"{style.name}/{part.name} covers the hole"
+
+
+def test_an_opening_deeper_than_its_wall_is_fitted_inside_it():
+    layout = wall_with_windows(window_depth=0.7, window_y=0.25)
+    inputs = all_inputs(layout)
+    for style in LIBRARY.styles("window"):
+        for part in build_parts(style, inputs["Window_0001"]):
+            if not len(part.vertices):
+                continue
+            y = part.vertices[:, 1] + layout.component("Window_0001").center_m[1]
+            assert y.min() >= -0.15 - 0.01 and y.max() <= 0.15 + 0.01, f"{style.name}/{part.name}"
+
+
+def test_overlapping_walls_merge_into_their_union_without_doubled_volume():
+    a = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(6, 0.3, 3))
+    b = Component(id="Wall_0001", category="wall", center_m=(2.85, 2, 1.5), size_m=(0.3, 4.3, 3))
+    layout = RuleLayout(scale_m=6, generator=Generator(source="user"), components=[a, b])
+    inputs = all_inputs(layout)
+    volumes = {cid: mesh_volume(*(lambda p: (p.vertices, p.triangles))(build_parts(LIBRARY.style("wall", "plain"), inputs[cid])[0]))
+               for cid in inputs}
+    union = 6 * 0.3 * 3 + 0.3 * 4.3 * 3 - 0.3 * 0.3 * 3
+    assert sum(volumes.values()) == pytest.approx(union, rel=1e-6)
+    assert volumes["Wall_0000"] == pytest.approx(6 * 0.3 * 3, rel=1e-6)     # the larger wall keeps the corner
+
+
+def test_a_roof_sits_on_its_walls_and_overhangs_their_footprint():
+    walls = [Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)
+             for i, (c, s) in enumerate([((0, -3.85, 1.5), (8, 0.3, 3)), ((0, 3.85, 1.5), (8, 0.3, 3)),
+                                         ((-3.85, 0, 1.5), (0.3, 8, 3)), ((3.85, 0, 1.5), (0.3, 8, 3))])]
+    roof = Component(id="Roof_0004", category="roof", center_m=(0, 0, 3.5), size_m=(7.5, 7.0, 2.0))
+    layout = RuleLayout(scale_m=8, generator=Generator(source="user"), components=[*walls, roof])
+    parts = build_parts(LIBRARY.style("roof", "gable"), all_inputs(layout)["Roof_0004"])
+    points = np.concatenate([p.vertices for p in parts]) + np.asarray(roof.center_m)
+    assert points[:, 2].min() == pytest.approx(3.0, abs=1e-6)               # seated on the walls' top
+    assert points[:, 0].min() == pytest.approx(-4 - ROOF_OVERHANG_M, abs=1e-6)
+    assert points[:, 1].max() == pytest.approx(4 + ROOF_OVERHANG_M, abs=1e-6)
+    # at least ROOF_MIN_RISE of the shorter plan side high, so the pitch reads
+    assert points[:, 2].max() == pytest.approx(3.0 + max(4.5 - 3.0, ROOF_MIN_RISE * (8 + 2 * ROOF_OVERHANG_M)), abs=1e-5)
+
+
+def test_a_component_faces_away_from_the_wall_it_is_attached_to():
+    wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(0.3, 6, 3))
+    stair = Component(id="Stair_0001", category="stair", center_m=(0.9, 0, 0.3), size_m=(1.5, 2.0, 0.6),
+                      parent="Wall_0000", attachment=Attachment(target="Wall_0000", face="+x", uv=(0.5, 0.1)))
+    layout = RuleLayout(scale_m=6, generator=Generator(source="user"), components=[wall, stair])
+    steps = build_parts(LIBRARY.style("stair", "straight"), all_inputs(layout)["Stair_0001"])[0]
+    top = steps.vertices[np.isclose(steps.vertices[:, 2], steps.vertices[:, 2].max())]
+    low = steps.vertices[np.isclose(steps.vertices[:, 2], steps.vertices[:, 2].min())]
+    assert top[:, 0].mean() < low[:, 0].mean()       # the top step is at the wall, the flight runs out (+x)
+
+
+def test_openings_outline_is_rectangular_so_one_hole_fits_every_style():
+    inputs = all_inputs(wall_with_windows())["Window_0001"]
+    for style in LIBRARY.styles("window"):
+        lo = np.min([p.vertices.min(axis=0) for p in build_parts(style, inputs) if len(p.vertices)], axis=0)
+        hi = np.max([p.vertices.max(axis=0) for p in build_parts(style, inputs) if len(p.vertices)], axis=0)
+        assert hi[0] - lo[0] == pytest.approx(1.0, abs=1e-6) and hi[2] - lo[2] == pytest.approx(1.2, abs=1e-6)
+
