@@ -107,7 +107,7 @@ LIBRARY: dict[str, tuple[tuple[str, ...], str, tuple[StyleEntry, ...]]] = {
         StyleEntry("arched", "an arched window with a round head, classical and religious", ("classical", "church"), (1.0, 0.12, 1.8),
                    build(shapes.window, head="arch"), GLASS),
         StyleEntry("round", "a round oculus window", ("classical", "church"), (0.9, 0.12, 0.9),
-                   build(shapes.window, head="round"), GLASS),
+                   build(shapes.window, head="round", pitch=(0.3, 0.6)), GLASS),
         StyleEntry("curtain", "a floor-to-ceiling band of reflective glass in metal frames", ("modern", "office", "glass"), (6.0, 0.15, 3.0),
                    build(shapes.window, bar=0.05, pitch=(0.9, 1.8), muntin=(0.05, 0.1)), GLASS, default_material="aluminium"),
     )),

@@ -14,7 +14,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from pxr import Sdf, UsdGeom, UsdShade, Usd
+from pxr import Sdf, Tf, UsdGeom, UsdShade, Usd
 
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES
@@ -88,7 +88,10 @@ def _part_meshes(path: Path, names: tuple[str, ...]) -> dict[str, tuple[np.ndarr
 
 
 def _read_style(path: Path) -> AssetStyle:
-    layer = Sdf.Layer.FindOrOpen(str(path))
+    try:
+        layer = Sdf.Layer.FindOrOpen(str(path))
+    except Tf.ErrorException:
+        layer = None
     if layer is None:
         raise InputError(f"{path}: cannot open asset layer")
     root = layer.GetPrimAtPath(Sdf.Path.absoluteRootPath.AppendChild(layer.defaultPrim))

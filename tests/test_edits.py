@@ -244,3 +244,24 @@ def test_regenerating_keeps_edits_usda_and_rebuilds_what_it_changes(office):
     assert (office / "layout.usda").read_bytes() == layout_before
     assert (office / "geometry" / new_id).is_dir()
     assert rebuild(office) == []
+
+
+def test_a_window_resized_by_another_tool_rebuilds_exactly_its_and_its_walls_payloads(office, capsys):
+    building = open_building(office)
+    window = building.layout.component("Window_0036")
+    stage = Usd.Stage.Open(str(office / "building.usda"), Usd.Stage.LoadNone)
+    layer = Sdf.Layer.FindOrOpen(str(office / "edits.usda"))
+    stage.SetEditTarget(layer)
+    stage.GetPrimAtPath(building.paths["Window_0036"]).GetAttribute("bb:size").Set(
+        Gf.Vec3f(window.size_m[0] * 0.8, window.size_m[1], window.size_m[2] * 0.8))
+    layer.Save()
+    before = file_hashes(office)
+
+    assert cli_main(["rebuild", str(office)]) == 0
+    printed = capsys.readouterr().out.strip()
+    assert printed.startswith("rebuilt: ") and set(printed[len("rebuilt: "):].split(", ")) == {"Window_0036", window.parent}
+    changed = changed_files(before, file_hashes(office))
+    rebuilt_folders = {f"geometry/{window.parent}", "geometry/Window_0036"}
+    assert changed and {name.rsplit("/", 1)[0] for name in changed} == rebuilt_folders
+    baked = {p for p in before if p.rsplit("/", 1)[0] in rebuilt_folders}
+    assert changed == baked                      # every baked style of both, and nothing else

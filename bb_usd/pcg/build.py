@@ -25,7 +25,7 @@ from bb_usd.asset_library import AssetLibrary
 from bb_usd.layout import Component, RuleLayout
 from bb_usd.pcg.parts import PartMesh, build_parts
 from bb_usd.pcg.payload import write_geometry_payload
-from bb_usd.pcg.placement import SNAP_DECIMALS, ComponentInputs, Site, component_inputs
+from bb_usd.pcg.placement import ComponentInputs, Site, component_inputs
 
 PCG_VERSION = 2
 
@@ -42,18 +42,6 @@ class ComponentGeometry:
 def geometry_path(component_id: str, style: str) -> str:
     """The payload of one component and style variant, relative to the output folder."""
     return f"geometry/{component_id}/{style}.usdc"
-
-
-def _rounded(values) -> tuple[float, ...]:
-    return tuple(round(v, SNAP_DECIMALS) + 0.0 for v in values)   # + 0.0: no -0.0
-
-
-def on_hash_grid(layout: RuleLayout) -> RuleLayout:
-    """Boxes snapped to the 1 mm grid PCG works on, so geometry built from a layout read back
-    off a stage (float32 sizes) is byte-identical to geometry built from the layout it was
-    written from."""
-    return layout.model_copy(update={"components": [
-        c.model_copy(update={"center_m": _rounded(c.center_m), "size_m": _rounded(c.size_m)}) for c in layout.components]})
 
 
 def inputs_hash(inputs: ComponentInputs, library: AssetLibrary) -> str:
@@ -80,7 +68,6 @@ def styles_to_bake(comp: Component, default_style: str, library: AssetLibrary, b
 def build_geometry(out_dir: Path, layout: RuleLayout, library: AssetLibrary, *, bake_all: bool = True,
                    only: Iterable[str] | None = None, progress: bool = False) -> dict[str, ComponentGeometry]:
     """Write geometry/<id>/<style>.usdc for the components (all, or those in `only`)."""
-    layout = on_hash_grid(layout)
     wanted = set(only) if only is not None else None
     inputs = all_inputs(layout)
     records: dict[str, ComponentGeometry] = {}

@@ -23,7 +23,7 @@ import numpy as np
 
 from bb_usd.layout import OPENINGS, Component, RuleLayout
 
-SNAP_DECIMALS = 3            # 1 mm: the grid every box snaps to before any boolean
+SNAP_DECIMALS = 3            # 1 mm: the grid box bounds snap to before any boolean
 # Cutters overshoot both wall faces (a flush or inset cutter leaves a membrane) by enough to
 # clear the cladding on a wall's outer face too.
 CUTTER_OVERSHOOT_M = 0.2
@@ -39,12 +39,27 @@ def snapped(values) -> np.ndarray:
 
 
 def bounds(comp: Component) -> tuple[np.ndarray, np.ndarray]:
-    centre, size = snapped(comp.center_m), snapped(comp.size_m)
-    return snapped(centre - size / 2), snapped(centre + size / 2)
+    """A box's corners on the 1 mm grid. Everything PCG reads of a box derives from these, never
+    from its centre or size directly: the rules put corners on the grid (a centre may sit on a
+    half millimetre), and corners read back from a stage's float32 values snap to the same grid,
+    so a layout and its stage give the same inputs, bit for bit."""
+    centre, half = np.asarray(comp.center_m, dtype=np.float64), np.asarray(comp.size_m, dtype=np.float64) / 2
+    return snapped(centre - half), snapped(centre + half)
+
+
+def centre_of(comp: Component) -> np.ndarray:
+    lo, hi = bounds(comp)
+    return (lo + hi) / 2
+
+
+def size_of(comp: Component) -> np.ndarray:
+    lo, hi = bounds(comp)
+    return hi - lo
 
 
 def thin_axis(comp: Component) -> int:
-    return 0 if comp.size_m[0] <= comp.size_m[1] else 1
+    size = size_of(comp)
+    return 0 if size[0] <= size[1] else 1
 
 
 @dataclass(frozen=True)
@@ -58,12 +73,13 @@ class Site:
     def of(cls, layout: RuleLayout) -> "Site":
         lo = np.min([bounds(c)[0] for c in layout.components], axis=0)
         hi = np.max([bounds(c)[1] for c in layout.components], axis=0)
-        return cls(centre=snapped((lo + hi) / 2), walls=tuple(c for c in layout.components if c.category == "wall"))
+        return cls(centre=(lo + hi) / 2, walls=tuple(c for c in layout.components if c.category == "wall"))
 
 
 @dataclass(frozen=True)
 class ComponentInputs:
-    """Everything a component's geometry is built from, in its local frame (centred on its box).
+    """Everything a component's geometry is built from, in its local frame: centred on its box's
+    snapped centre (within half a millimetre of the prim's own origin).
 
     `size` is the canonical (w, d, h) the asset fills, `offset` where that canonical box's centre
     sits, `turns` the quarter turns about z from the canonical frame. Walls also carry their
@@ -92,8 +108,7 @@ def _outward(comp: Component, site: Site, normal: int, reference: Component | No
     face = comp.attachment.face if comp.attachment else ""
     if len(face) == 2 and face[1] == "xy"[normal]:
         return 1 if face[0] == "+" else -1
-    centre = snapped((reference or comp).center_m)
-    return 1 if centre[normal] >= site.centre[normal] else -1
+    return 1 if centre_of(reference or comp)[normal] >= site.centre[normal] else -1
 
 
 def _frame(comp: Component, site: Site, wall: Component | None) -> tuple[int, int]:
@@ -141,7 +156,7 @@ def ceded_walls(wall: Component, site: Site) -> list[Component]:
     lying wholly inside another keeps its box: ceding would leave nothing of it."""
     box = bounds(wall)
     volume = float(np.prod(box[1] - box[0]))
-    rank = lambda c: (-float(np.prod(snapped(c.size_m))), site.walls.index(c))   # noqa: E731
+    rank = lambda c: (-float(np.prod(size_of(c))), site.walls.index(c))   # noqa: E731
     owners = []
     for other in site.walls:
         if other is wall or rank(other) > rank(wall):
@@ -152,12 +167,16 @@ def ceded_walls(wall: Component, site: Site) -> list[Component]:
     return owners
 
 
+def _floats(values) -> tuple[float, ...]:
+    return tuple(float(v) + 0.0 for v in values)
+
+
 def _relative(box: tuple[np.ndarray, np.ndarray], centre: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    return tuple(snapped(box[0] - centre).tolist()), tuple(snapped(box[1] - centre).tolist())
+    return _floats(box[0] - centre), _floats(box[1] - centre)
 
 
 def _wall_inputs(wall: Component, layout: RuleLayout, site: Site) -> ComponentInputs:
-    centre = snapped(wall.center_m)
+    centre = centre_of(wall)
     normal, outward = _frame(wall, site, None)
     cutters = []
     for opening in attached_openings(wall, layout):
@@ -166,16 +185,15 @@ def _wall_inputs(wall: Component, layout: RuleLayout, site: Site) -> ComponentIn
         hi[normal] += CUTTER_OVERSHOOT_M
         cutters.append(_relative((lo, hi), centre))
     ceded = [_relative(bounds(w), centre) for w in ceded_walls(wall, site)]
-    return ComponentInputs("wall", quarter_turns(normal, outward), _canonical(snapped(wall.size_m), normal),
+    return ComponentInputs("wall", quarter_turns(normal, outward), _canonical(size_of(wall), normal),
                            (0.0, 0.0, 0.0), tuple(cutters), tuple(ceded))
 
 
 def _opening_inputs(comp: Component, wall: Component, site: Site) -> ComponentInputs:
     normal, outward = _frame(comp, site, wall)
     lo, hi = fitted_opening(comp, wall)
-    offset = snapped((lo + hi) / 2 - snapped(comp.center_m))
-    return ComponentInputs(comp.category, quarter_turns(normal, outward), _canonical(snapped(hi - lo), normal),
-                           tuple(offset.tolist()))
+    return ComponentInputs(comp.category, quarter_turns(normal, outward), _canonical(hi - lo, normal),
+                           _floats((lo + hi) / 2 - centre_of(comp)))
 
 
 def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
@@ -193,10 +211,9 @@ def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
         rise = max(hi[2] - seat, ROOF_MIN_RISE * float(np.min(plan_hi - plan_lo)))
         lo = np.array([plan_lo[0], plan_lo[1], seat])
         hi = np.array([plan_hi[0], plan_hi[1], seat + rise])
-    size = snapped(hi - lo)
+    size = hi - lo
     normal = 1 if size[0] >= size[1] else 0          # the ridge runs along the longer side
-    offset = snapped((lo + hi) / 2 - snapped(roof.center_m))
-    return ComponentInputs("roof", quarter_turns(normal, 1), _canonical(size, normal), tuple(offset.tolist()))
+    return ComponentInputs("roof", quarter_turns(normal, 1), _canonical(size, normal), _floats((lo + hi) / 2 - centre_of(roof)))
 
 
 def component_inputs(comp: Component, layout: RuleLayout, site: Site) -> ComponentInputs:
@@ -208,5 +225,5 @@ def component_inputs(comp: Component, layout: RuleLayout, site: Site) -> Compone
     if comp.category == "roof":
         return _roof_inputs(comp, site)
     normal, outward = _frame(comp, site, None)
-    return ComponentInputs(comp.category, quarter_turns(normal, outward), _canonical(snapped(comp.size_m), normal),
+    return ComponentInputs(comp.category, quarter_turns(normal, outward), _canonical(size_of(comp), normal),
                            (0.0, 0.0, 0.0))

@@ -20,9 +20,9 @@ from pxr import Usd, UsdGeom
 
 from bb_usd.asset_library import AssetLibrary, AssetStyle, load_library
 from bb_usd.layout import OPENINGS, Component, RuleLayout
-from bb_usd.pcg.build import all_inputs, geometry_path, inputs_hash, on_hash_grid
+from bb_usd.pcg.build import all_inputs, geometry_path, inputs_hash
 from bb_usd.pcg.payload import GEOM_PRIM, payload_inputs_hash
-from bb_usd.pcg.placement import ComponentInputs, bounds, thin_axis
+from bb_usd.pcg.placement import ComponentInputs, bounds, centre_of, size_of, thin_axis
 
 VOLUME_TOLERANCE = 0.01       # wall volume identity, relative
 PIERCE_TOLERANCE_M = 0.01     # how far an opening's part may stand out of its wall's face
@@ -125,7 +125,7 @@ class WallVolumeRule(GeometryRule):
     def check(self, payload):
         if payload.component.category != "wall" or "body" not in payload.meshes:
             return
-        size = np.asarray(payload.component.size_m)
+        size = size_of(payload.component)
         want = expected_wall_volume(payload.inputs, size)
         have = mesh_volume(*payload.meshes["body"])
         if abs(have - want) > VOLUME_TOLERANCE * max(want, 1e-9):
@@ -141,7 +141,7 @@ class OpeningInsideWallRule(GeometryRule):
         if payload.component.category not in OPENINGS or payload.wall is None:
             return
         normal = thin_axis(payload.wall)
-        centre = np.asarray(payload.component.center_m)
+        centre = centre_of(payload.component)
         wlo, whi = (b - centre for b in bounds(payload.wall))
         for name, (points, _) in payload.meshes.items():
             if len(points) == 0:
@@ -171,7 +171,6 @@ def read_payload_meshes(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 
 
 def baked_payloads(folder: Path, layout: RuleLayout, library: AssetLibrary) -> Iterator[Payload | GeometryFinding]:
-    layout = on_hash_grid(layout)
     inputs = all_inputs(layout)
     for comp in layout.components:
         want = inputs_hash(inputs[comp.id], library)

@@ -1,0 +1,119 @@
+"""The geometry section of bb-usd validate: it passes a built house and catches each defect."""
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pxr import Sdf, Usd, UsdGeom, Vt
+
+from bb_usd.pcg.payload import INPUTS_HASH_KEY
+from bb_usd.pipeline import BuildOptions, build
+from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES, STALE_RULE, union_volume
+from bb_usd.usd.read_stage import open_building
+from bb_usd.usd.validate import validate_building
+
+DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("geometry") / "house"
+    build(DATA, out, options=BuildOptions(preview=False))
+    return out
+
+
+@pytest.fixture
+def house(built, tmp_path) -> Path:
+    return Path(shutil.copytree(built, tmp_path / "house"))
+
+
+def geometry_issues(folder: Path) -> list:
+    return [i for i in validate_building(folder, max_combinations=1).issues if i.rule.startswith("bb:geom")]
+
+
+def a_window_and_its_wall(folder: Path) -> tuple[str, str]:
+    layout = open_building(folder).layout
+    window = next(c for c in layout.components if c.category == "window" and c.parent)
+    return window.id, window.parent
+
+
+def edit_mesh(path: Path, part: str, change) -> None:
+    stage = Usd.Stage.Open(str(path))
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath(f"/Geom/{part}"))
+    change(mesh)
+    stage.GetRootLayer().Save()
+
+
+def test_a_built_house_passes_every_geometry_rule_on_every_baked_payload(built):
+    report = validate_building(built, max_combinations=1)
+    assert report.payloads_checked == len(list((built / "geometry").rglob("*.usdc")))
+    assert not [i for i in report.issues if i.rule.startswith("bb:geom")]
+    assert set(GEOMETRY_RULE_NAMES) <= set(report.validators)
+
+
+def test_a_hole_in_a_wall_mesh_fails_watertight(house):
+    _, wall = a_window_and_its_wall(house)
+    path = next((house / "geometry" / wall).glob("*.usdc"))
+
+    def drop_faces(mesh):
+        indices = list(mesh.GetFaceVertexIndicesAttr().Get())
+        mesh.GetFaceVertexIndicesAttr().Set(indices[:-6])
+        mesh.GetFaceVertexCountsAttr().Set([3] * (len(indices) // 3 - 2))
+
+    edit_mesh(path, "body", drop_faces)
+    assert any(i.rule == "bb:geom:watertight" and i.path.endswith(path.name) and wall in i.path
+               for i in geometry_issues(house))
+
+
+def test_a_wall_thinner_than_its_box_fails_the_volume_identity(house):
+    _, wall = a_window_and_its_wall(house)
+    path = next((house / "geometry" / wall).glob("*.usdc"))
+
+    def thin(mesh):
+        points = np.array(mesh.GetPointsAttr().Get(), dtype=np.float64)
+        points[:, :2] *= 0.9        # still closed, 10 % less volume
+        mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
+
+    edit_mesh(path, "body", thin)
+    rules = {i.rule for i in geometry_issues(house) if i.path.endswith(path.name) and wall in i.path}
+    assert rules == {"bb:geom:wallVolume"}
+
+
+def test_a_window_part_standing_out_of_its_wall_is_found(house):
+    window, _ = a_window_and_its_wall(house)
+    path = next((house / "geometry" / window).glob("*.usdc"))
+    stage = Usd.Stage.Open(str(path))
+    normal = 0 if "x" in open_building(house).layout.component(window).attachment.face else 1
+
+    def push_out(mesh):
+        points = np.array(mesh.GetPointsAttr().Get(), dtype=np.float64)
+        points[:, normal] += 0.3
+        mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
+
+    del stage
+    edit_mesh(path, "frame", push_out)
+    found = [i for i in geometry_issues(house) if i.rule == "bb:geom:openingInsideWall"]
+    assert found and "frame stands" in found[0].message
+
+
+def test_a_missing_sub_component_and_a_stale_payload_are_found(house):
+    window, wall = a_window_and_its_wall(house)
+    path = next((house / "geometry" / window).glob("*.usdc"))
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    del layer.GetPrimAtPath("/Geom").nameChildren["muntins"]
+    layer.Save()
+    stale = next((house / "geometry" / wall).glob("*.usdc"))
+    layer = Sdf.Layer.FindOrOpen(str(stale))
+    layer.customLayerData = {INPUTS_HASH_KEY: "0" * 16}
+    layer.Save()
+    issues = geometry_issues(house)
+    assert any(i.rule == "bb:geom:subComponents" and "muntins" in i.message for i in issues)
+    assert any(i.rule == STALE_RULE and i.path.endswith(stale.name) and wall in i.path for i in issues)
+
+
+def test_union_volume_counts_overlaps_once():
+    a = (np.zeros(3), np.ones(3))
+    b = (np.array([0.5, 0, 0]), np.array([1.5, 1, 1]))
+    assert union_volume([a, b]) == pytest.approx(1.5)
+    assert union_volume([a, a]) == pytest.approx(1.0)
