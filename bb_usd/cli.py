@@ -177,6 +177,13 @@ def _cmd_bench_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench_pcg(args: argparse.Namespace) -> int:
+    from bb_usd.bench import bench_pcg
+
+    print(json.dumps(bench_pcg(components=args.components, runs=args.repeats, prompt=args.prompt), indent=2))
+    return 0
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from bb_usd.model.train import load_config, train
 
@@ -425,6 +432,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=_cmd_bench_generate)
+    p = bench.add_parser("pcg", help="PCG of one building with every variant baked (median of repeats)")
+    p.add_argument("--components", type=_positive_int, default=40, help="pick a procedural layout this size")
+    p.add_argument("--prompt", help="prompt of the procedural layout (default: the README's townhouse)")
+    p.add_argument("--repeats", type=_positive_int, default=5)
+    p.set_defaults(run=_cmd_bench_pcg)
     p = bench.add_parser("sample", help="sampling throughput per model family and sampler, in one run")
     p.add_argument("--batch", type=_positive_int, default=16)
     p.add_argument("--steps", type=_positive_int, default=50)

@@ -20,6 +20,7 @@ from bb_usd.errors import InputError
 from bb_usd.pipeline import BuildOptions, build
 from bb_usd.usd import schemas as S
 from bb_usd.usd import validate as V
+from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES
 from bb_usd.usd.validate import validate_building
 
 DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
@@ -119,11 +120,12 @@ def test_a_generated_building_has_zero_errors_in_every_combination(fresh_report)
 def test_every_registered_usd_validator_and_every_bb_rule_ran(fresh_report):
     registered = {m.name for m in UsdValidation.ValidationRegistry().GetAllValidatorMetadata()
                   if not m.isSuite and not m.name.startswith("bbtest:")}
-    assert {n for n in fresh_report.validators if not n.startswith("bbtest:")} == registered
+    ours_outside_usd = set(GEOMETRY_RULE_NAMES)      # the geometry section checks payload files directly
+    assert {n for n in fresh_report.validators if not n.startswith("bbtest:")} == registered | ours_outside_usd
     assert set(V.RULE_NAMES) <= set(fresh_report.validators)
     assert {"usdValidation:CompositionErrorTest", "usdGeomValidators:StageMetadataChecker",
             "usdUtilsValidators:MissingReferenceValidator"} <= set(fresh_report.usd_validators)
-    assert not set(V.RULE_NAMES) & set(fresh_report.usd_validators)
+    assert not (set(V.RULE_NAMES) | ours_outside_usd) & set(fresh_report.usd_validators)
 
 
 def test_validation_writes_nothing(house):
@@ -138,8 +140,9 @@ def test_validation_writes_nothing(house):
 
 def test_summary_and_line_format(house):
     report = validate_building(house, max_combinations=3)
-    assert report.summary().startswith(f"validated 3 variant combinations of {house / 'building.usda'}: "
-                                       "0 errors, 0 warnings")
+    payloads = len(list((house / "geometry").rglob("*.usdc")))
+    assert report.summary().startswith(f"validated 3 variant combinations and the geometry of {payloads} payload "
+                                       f"files of {house / 'building.usda'}: 0 errors, 0 warnings")
     issue = V.Issue("error", "/Building/Wall_0000/Window_0005", "bb:openingAttached",
                     "window is not attached to a wall")
     assert issue.line() == "error  /Building/Wall_0000/Window_0005  bb:openingAttached  window is not attached to a wall"

@@ -117,3 +117,15 @@ def test_union_volume_counts_overlaps_once():
     b = (np.array([0.5, 0, 0]), np.array([1.5, 1, 1]))
     assert union_volume([a, b]) == pytest.approx(1.5)
     assert union_volume([a, a]) == pytest.approx(1.0)
+
+
+def test_extents_hints_bound_the_baked_geometry_of_every_component(built):
+    stage = Usd.Stage.Open(str(built / "building.usda"))
+    cache = UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_])
+    for prim in stage.Traverse():
+        if prim.GetName() != "Geom":
+            continue
+        hint = UsdGeom.ModelAPI(prim).GetExtentsHint()
+        actual = cache.ComputeUntransformedBound(prim).ComputeAlignedRange()
+        assert all(hint[0][a] <= actual.GetMin()[a] + 1e-5 and actual.GetMax()[a] <= hint[1][a] + 1e-5
+                   for a in range(3)), prim.GetPath()

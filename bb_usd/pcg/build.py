@@ -19,6 +19,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from bb_usd.asset_library import AssetLibrary
@@ -32,11 +33,13 @@ PCG_VERSION = 2
 
 @dataclass(frozen=True)
 class ComponentGeometry:
-    """What PCG recorded for a component: its inputs hash and the layout's default style."""
+    """What PCG recorded for a component: its inputs hash, the layout's default style, and the
+    bounds (component-local) of every style variant it baked, None when it baked none."""
 
     inputs_hash: str
     pcg_version: int
     default_style: str
+    extent: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
 
 def geometry_path(component_id: str, style: str) -> str:
@@ -73,10 +76,18 @@ def build_geometry(out_dir: Path, layout: RuleLayout, library: AssetLibrary, *, 
     records: dict[str, ComponentGeometry] = {}
     for comp in tqdm(layout.components, desc="geometry", unit="component", disable=not progress, leave=False):
         default_style = library.retrieve(comp.category, None, comp.size_m).name
-        records[comp.id] = ComponentGeometry(inputs_hash(inputs[comp.id], library), PCG_VERSION, default_style)
+        digest = inputs_hash(inputs[comp.id], library)
         if wanted is not None and comp.id not in wanted:
+            records[comp.id] = ComponentGeometry(digest, PCG_VERSION, default_style)
             continue
+        points = []
         for style_name in styles_to_bake(comp, default_style, library, bake_all):
             parts = component_parts(inputs[comp.id], style_name, library)
-            write_geometry_payload(out_dir / geometry_path(comp.id, style_name), parts, records[comp.id].inputs_hash)
+            write_geometry_payload(out_dir / geometry_path(comp.id, style_name), parts, digest)
+            points += [p.vertices for p in parts if len(p.vertices)]
+        extent = None
+        if points:
+            stacked = np.concatenate(points)
+            extent = (tuple(stacked.min(axis=0).tolist()), tuple(stacked.max(axis=0).tolist()))
+        records[comp.id] = ComponentGeometry(digest, PCG_VERSION, default_style, extent)
     return records

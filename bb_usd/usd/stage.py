@@ -127,9 +127,12 @@ def define_component(stage: Usd.Stage, comp: Component, path: Sdf.Path, layout: 
 
     parent_centre = np.asarray(layout.component(comp.parent).center_m) if comp.parent else np.zeros(3)
     UsdGeom.Xformable(prim).AddTranslateOp().Set(Gf.Vec3d(*(np.asarray(comp.center_m) - parent_centre)))
-    lo, hi = _subtree_extent(comp, layout)
     centre = np.asarray(comp.center_m)
-    UsdGeom.ModelAPI(prim).SetExtentsHint(_vec3f_range(lo - centre, hi - centre))
+    half = np.asarray(comp.size_m) / 2
+    # The baked geometry may reach past the box (a roof's eaves, a wall's cladding).
+    geom_lo, geom_hi = (np.asarray(geometry.extent[0]), np.asarray(geometry.extent[1])) if geometry.extent else (-half, half)
+    lo, hi = _subtree_extent(comp, layout)
+    UsdGeom.ModelAPI(prim).SetExtentsHint(_vec3f_range(np.minimum(lo - centre, geom_lo), np.maximum(hi - centre, geom_hi)))
 
     if comp.attachment is not None:
         prim.ApplyAPI(S.ATTACHMENT_API)
@@ -145,7 +148,7 @@ def define_component(stage: Usd.Stage, comp: Component, path: Sdf.Path, layout: 
 
     geom = UsdGeom.Xform.Define(stage, path.AppendChild(GEOM_PRIM)).GetPrim()
     Usd.ModelAPI(geom).SetKind(Kind.Tokens.component)
-    UsdGeom.ModelAPI(geom).SetExtentsHint(_vec3f_range(-np.asarray(comp.size_m) / 2, np.asarray(comp.size_m) / 2))
+    UsdGeom.ModelAPI(geom).SetExtentsHint(_vec3f_range(geom_lo, geom_hi))
     UsdShade.MaterialBindingAPI.Apply(geom)
 
     styles = prim.GetVariantSets().AddVariantSet(STYLE_SET)

@@ -776,8 +776,12 @@ def _validate_building(folder: Path, max_combinations: int) -> ValidationReport:
     payloads_checked = 0
     try:
         layout, _ = composed_layout(stage)
-    except InputError as exc:       # the main section has reported why; geometry cannot be placed
-        add(Issue("error", "", GEOMETRY_SECTION_RULE, f"geometry not checked: {exc}", "Geometry"))
+    except (InputError, ValueError, RuntimeError) as exc:
+        # A stage that does not compose to a layout (the main section says why) gives PCG nothing
+        # to place the payloads against: pydantic and pxr report it as ValueError / RuntimeError.
+        why = _first_line(str(exc))
+        add(Issue("error", "", GEOMETRY_SECTION_RULE, f"geometry not checked: the stage does not compose to a "
+                                                      f"layout ({why})", "Geometry"))
     else:
         payloads_checked, geometry = check_geometry(folder, layout)
         for finding in geometry:
