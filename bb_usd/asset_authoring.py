@@ -226,6 +226,28 @@ def _new_stage(path: Path, default_prim: str) -> Usd.Stage:
     return stage
 
 
+def _add_material_variants(stage: Usd.Stage, root: Usd.Prim, materials: tuple[str, ...], default_material: str,
+                           fixed_materials: dict[str, str]) -> None:
+    """Bind the asset's parts to UsdPreviewSurface looks referenced from ../materials.usda, with
+    a `material` variant set over the allowed materials: a USD browser shows the asset in each."""
+    looks = stage.DefinePrim(root.GetPath().AppendChild("Looks"), "Scope")
+    looks.GetReferences().AddReference("../materials.usda", "/Looks")
+
+    def bind(prim: Usd.Prim, material: str) -> None:
+        look = UsdShade.Material(stage.GetPrimAtPath(looks.GetPath().AppendChild(material)))
+        UsdShade.MaterialBindingAPI.Apply(prim).Bind(look)
+
+    for part, material in fixed_materials.items():
+        bind(root.GetChild(part), material)
+    variants = root.GetVariantSets().AddVariantSet("material")
+    for material in materials:
+        variants.AddVariant(material)
+        variants.SetVariantSelection(material)
+        with variants.GetVariantEditContext():
+            bind(root, material)
+    variants.SetVariantSelection(default_material)
+
+
 def write_style_asset(folder: Path, category: str, materials: tuple[str, ...], default_material: str,
                       entry: StyleEntry) -> Path:
     path = folder / category / f"{entry.name}.usda"
@@ -259,6 +281,7 @@ def write_style_asset(folder: Path, category: str, materials: tuple[str, ...], d
         solid = item if rule != "tile" else build_tiles(item, entry.size_ratio, solids.get(item.clip))
         material = entry.fixed_materials.get(name, entry.default_material or default_material)
         _define_part_mesh(stage, f"/{entry.name}/{name}", solid, MATERIALS[material][0])
+    _add_material_variants(stage, root, materials, entry.default_material or default_material, entry.fixed_materials)
     stage.GetRootLayer().Save()
     return path
 

@@ -5,7 +5,7 @@ from importlib import resources
 from pathlib import Path
 
 import pytest
-from pxr import Sdf, Usd, UsdGeom
+from pxr import Sdf, Usd, UsdGeom, UsdShade
 
 from bb_usd.asset_authoring import write_library
 from bb_usd.asset_library import STRETCH_RULES, AssetLibrary, load_library
@@ -40,6 +40,16 @@ def test_every_asset_is_a_browsable_usd_file_with_its_metadata_and_sub_component
             for name in style.subcomponents:        # tiles too: built at the natural size
                 mesh = UsdGeom.Mesh(root.GetChild(name))
                 assert mesh and len(mesh.GetPointsAttr().Get()) > 0, f"{style.path}: {name}"
+            variants = root.GetVariantSets().GetVariantSet("material")
+            assert tuple(variants.GetVariantNames()) == tuple(sorted(style.materials))
+            assert variants.GetVariantSelection() == style.default_material
+            stage.SetEditTarget(stage.GetSessionLayer())    # selections below stay out of the file
+            for material in style.materials:        # each look binds and resolves to a UsdPreviewSurface
+                variants.SetVariantSelection(material)
+                for name in style.subcomponents:
+                    bound, _ = UsdShade.MaterialBindingAPI(root.GetChild(name)).ComputeBoundMaterial()
+                    want = style.fixed_materials.get(name, material)
+                    assert bound and bound.GetPrim().GetName() == want and bound.ComputeSurfaceSource()[0]
 
 
 @pytest.mark.parametrize("category,parts", [
