@@ -22,7 +22,6 @@ from functools import partial as build
 from pathlib import Path
 
 import numpy as np
-
 from manifold3d import Manifold
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdShade, Vt
 

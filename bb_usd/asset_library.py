@@ -14,7 +14,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from pxr import Sdf, Tf, UsdGeom, UsdShade, Usd
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES
@@ -144,19 +144,21 @@ class AssetLibrary:
                 raise InputError(f"{path}: unknown category {style.category!r}")
             self._styles[style.category][style.name] = style
         self.looks = _read_looks(self.materials_path)
+        self._digests: dict[str, str] = {}
         for styles in self._styles.values():
             for style in styles.values():
                 missing = [m for m in (*style.materials, *style.fixed_materials.values()) if m not in self.looks]
                 if missing:
                     raise InputError(f"{style.path}: materials {missing} are not in {self.materials_path}")
 
-    @functools.cache
     def digest(self, category: str) -> str:
         """A hash of the category's asset files: geometry built from them is stale when it changes."""
-        sha = hashlib.sha256()
-        for style in self._styles[category].values():
-            sha.update(style.path.read_bytes())
-        return sha.hexdigest()[:16]
+        if category not in self._digests:
+            sha = hashlib.sha256()
+            for style in self._styles[category].values():
+                sha.update(style.path.read_bytes())
+            self._digests[category] = sha.hexdigest()[:16]
+        return self._digests[category]
 
     def styles(self, category: str) -> list[AssetStyle]:
         return list(self._styles[category].values())

@@ -5,13 +5,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from edit_helpers import copy_building, file_hashes
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 
 from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
 from bb_usd.pipeline import BuildOptions, build
 from bb_usd.usd.export import export_building
-from edit_helpers import copy_building, file_hashes
 
 DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
 MM = 1e-3
