@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bb_usd.asset_library import load_library
@@ -245,3 +245,23 @@ def test_openings_outline_is_rectangular_so_one_hole_fits_every_style():
         hi = np.max([p.vertices.max(axis=0) for p in build_parts(style, inputs) if len(p.vertices)], axis=0)
         assert hi[0] - lo[0] == pytest.approx(1.0, abs=1e-6) and hi[2] - lo[2] == pytest.approx(1.2, abs=1e-6)
 
+
+
+@settings(max_examples=25, deadline=None)
+@given(cells=st.sets(st.tuples(st.integers(0, 9), st.integers(0, 3)), min_size=1, max_size=40),
+       thickness_mm=st.integers(50, 300), inset_mm=st.integers(50, 300))
+def test_a_wall_with_many_openings_stays_closed_and_keeps_the_volume_identity(cells, thickness_mm, inset_mm):
+    thickness, inset = 2 * thickness_mm / 1000, inset_mm / 1000      # corners on the 1 mm grid, as rules put them
+    wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 3), size_m=(10, thickness, 6))
+    openings = [Component(id=f"Window_{i + 1:04d}", category="window", size_m=(1 - 2 * inset, 0.4, 1.5 - 2 * inset),
+                          center_m=(-4.5 + cx, 0, 0.75 + 1.5 * cz), parent="Wall_0000",
+                          attachment=Attachment(target="Wall_0000", face="+y", uv=(0.5, 0.5)))
+                for i, (cx, cz) in enumerate(sorted(cells))]
+    layout = RuleLayout(scale_m=10, generator=Generator(source="user"), components=[wall, *openings])
+    inputs = all_inputs(layout)["Wall_0000"]
+    want = 10 * wall.size_m[1] * 6 - len(openings) * (1 - 2 * inset) * (1.5 - 2 * inset) * wall.size_m[1]
+    for style in ("plain", "curtain"):
+        body = build_parts(LIBRARY.style("wall", style), inputs)
+        body = next(p for p in body if p.name == "body")
+        assert open_edges(body.triangles) == 0
+        assert mesh_volume(body.vertices, body.triangles) == pytest.approx(want, rel=1e-4)
