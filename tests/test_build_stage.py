@@ -10,9 +10,14 @@ from manifold3d import Manifold, Mesh
 from pxr import Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
 
 import bb_usd  # noqa: F401
+from bb_usd.asset_library import load_library
+from bb_usd.edit_ops import EditSet, SetVariant
 from bb_usd.errors import InputError
+from bb_usd.pcg.payload import is_placeholder
 from bb_usd.pipeline import BuildOptions, build
 from bb_usd.usd import schemas as S
+from bb_usd.usd.edits import apply_edit_set
+from bb_usd.usd.validate import validate_building
 
 DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
 
@@ -187,10 +192,21 @@ def test_a_foreign_non_empty_folder_is_refused(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
 
 
-def test_no_bake_builds_only_selected_and_default_variants(tmp_path):
+def test_no_bake_builds_only_selected_and_default_variants_and_a_rebuild_bakes_a_switched_one(tmp_path):
     out = tmp_path / "lean"
     build(DATA, out, options=BuildOptions(bake_all=False, preview=False))
-    assert 1 <= len(list((out / "geometry" / "Window_0005").iterdir())) <= 2
+    files = sorted((out / "geometry" / "Window_0005").iterdir())
+    baked = [p for p in files if not is_placeholder(Sdf.Layer.FindOrOpen(str(p)))]
+    assert 1 <= len(baked) <= 2 and len(files) == len(load_library().styles("window"))
+    report = validate_building(out, max_combinations=8)       # every arc resolves; the rest is "not baked"
+    assert report.error_count == 0, [i.line() for i in report.issues]
+    assert any("is not baked (built with --no-bake)" in i.message for i in report.issues)
+
+    unbaked = next(p.stem for p in files if p not in baked)
+    edit_set = EditSet(ops=[SetVariant(target="Window_0005", key="style", value=unbaked)])
+    assert "Window_0005" in apply_edit_set(out, edit_set, bake_all=False).rebuilt
+    assert not is_placeholder(Sdf.Layer.FindOrOpen(str(out / "geometry" / "Window_0005" / f"{unbaked}.usdc")))
+    assert validate_building(out, max_combinations=8).error_count == 0
 
 
 def test_a_rule_layout_keeps_its_given_styles(house, tmp_path):

@@ -6,11 +6,13 @@ import numpy as np
 import pytest
 import trimesh
 from edit_helpers import copy_building, file_hashes
-from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, UsdUtils
+from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 
+from bb_usd.asset_library import load_library
 from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
 from bb_usd.pipeline import BuildOptions, build
+from bb_usd.usd.edits import rebuild
 from bb_usd.usd.export import export_building
 
 DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
@@ -35,7 +37,9 @@ def composed(folder: Path) -> Usd.Stage:
 
 
 def mesh_prims(stage: Usd.Stage) -> list[Usd.Prim]:
-    return [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
+    """The Mesh prims with geometry: a tile part its size leaves empty (a one-pane window's
+    muntins) has nothing to export."""
+    return [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh) and len(UsdGeom.Mesh(p).GetPointsAttr().Get() or [])]
 
 
 def world_range(stage: Usd.Stage) -> tuple[np.ndarray, np.ndarray]:
@@ -168,22 +172,22 @@ def test_a_material_switched_in_edits_usda_changes_the_export(house, fmt):
 
 
 def test_a_style_switched_in_edits_usda_swaps_the_payload(house, tmp_path):
-    wall, body = Sdf.Path("/Building/Wall_0000"), "/Building/Wall_0000/Geom/body"
+    wall = Sdf.Path("/Building/Wall_0000")
     stage = composed(house)                 # held: a prim expires with its stage
     selected = stage.GetPrimAtPath(wall).GetVariantSet("style").GetVariantSelection()
-    other = next(p for p in sorted((house / "geometry" / wall.name).glob("*.usdc")) if p.stem != selected)
-    # Two styles of a wall may carve the same shape: lift the other style's mesh 1 m so the swap shows.
-    payload = Usd.Stage.Open(str(other))
-    points = UsdGeom.Mesh(payload.GetPrimAtPath("/Geom/body")).GetPointsAttr()
-    points.Set([p + Gf.Vec3f(0, 0, 1) for p in points.Get()])
-    assert payload.GetRootLayer().Save()
+    library = load_library()
+    parts = set(library.style("wall", selected).subcomponents)
+    other = next(s.name for s in library.styles("wall") if set(s.subcomponents) != parts)
 
-    before = trimesh.load(export_building(house, "gltf", tmp_path / "before.glb")).geometry[body].bounds
+    def wall_meshes(path: Path) -> set[str]:
+        return {name.rsplit("/", 1)[1] for name in trimesh.load(path).geometry if name.startswith(f"{wall}/Geom/")}
+
+    assert wall_meshes(export_building(house, "gltf", tmp_path / "before.glb")) == parts
     edits = Sdf.Layer.FindOrOpen(str(house / "edits.usda"))
-    Sdf.CreatePrimInLayer(edits, wall).variantSelections["style"] = other.stem
+    Sdf.CreatePrimInLayer(edits, wall).variantSelections["style"] = other
     assert edits.Save()
-    after = trimesh.load(export_building(house, "gltf", tmp_path / "after.glb")).geometry[body].bounds
-    np.testing.assert_allclose(after - before, [[0, 1, 0], [0, 1, 0]], atol=MM)      # +1 m in Z is +1 m in Y
+    rebuild(house, bake_all=False)          # the fixture baked only the selected styles
+    assert wall_meshes(export_building(house, "gltf", tmp_path / "after.glb")) == set(library.style("wall", other).subcomponents)
 
 
 @pytest.mark.parametrize("fmt", ["gltf", "obj", "usdz"])

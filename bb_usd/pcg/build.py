@@ -2,7 +2,8 @@
 
 By default every style variant of every component is baked, so switching a variant in a DCC
 needs no rerun; `bake_all=False` builds only the variants the stage can select without edits
-(the planner's choice and the layout's default).
+(the planner's choice and the layout's default) and writes an empty placeholder for the others,
+so every payload arc still resolves; selecting one and running a rebuild builds it.
 
 Each component's inputs hash covers everything its geometry is built from: its
 `ComponentInputs` (bb_usd.pcg.placement: frame, size, and a wall's cutters and ceded overlaps,
@@ -25,7 +26,7 @@ from tqdm import tqdm
 from bb_usd.asset_library import AssetLibrary
 from bb_usd.layout import Component, RuleLayout
 from bb_usd.pcg.parts import PartMesh, build_parts
-from bb_usd.pcg.payload import write_geometry_payload
+from bb_usd.pcg.payload import write_geometry_payload, write_placeholder_payload
 from bb_usd.pcg.placement import ComponentInputs, Site, component_inputs
 
 PCG_VERSION = 2
@@ -81,7 +82,12 @@ def build_geometry(out_dir: Path, layout: RuleLayout, library: AssetLibrary, *, 
             records[comp.id] = ComponentGeometry(digest, PCG_VERSION, default_style)
             continue
         points = []
-        for style_name in styles_to_bake(comp, default_style, library, bake_all):
+        baked = styles_to_bake(comp, default_style, library, bake_all)
+        for style in library.styles(comp.category):
+            path = out_dir / geometry_path(comp.id, style.name)
+            if style.name not in baked and not path.exists():
+                write_placeholder_payload(path)
+        for style_name in baked:
             parts = component_parts(inputs[comp.id], style_name, library)
             write_geometry_payload(out_dir / geometry_path(comp.id, style_name), parts, digest)
             points += [p.vertices for p in parts if len(p.vertices)]

@@ -66,6 +66,29 @@ def write_geometry_payload(path: Path, parts: list[PartMesh], inputs_hash: str) 
     return path
 
 
+BAKED_KEY = "bb:baked"
+
+
+def write_placeholder_payload(path: Path) -> Path:
+    """An empty `/Geom` standing in for a style variant that --no-bake did not build, so every
+    payload arc resolves. It records no inputs hash: a rebuild treats it as stale once selected."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.usdc")
+    stage = Usd.Stage.CreateNew(str(tmp))
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, f"/{GEOM_PRIM}").GetPrim())
+    stage.GetRootLayer().customLayerData = {BAKED_KEY: False}
+    stage.GetRootLayer().Save()
+    del stage
+    os.replace(tmp, path)
+    return path
+
+
+def is_placeholder(layer: Sdf.Layer) -> bool:
+    return layer.customLayerData.get(BAKED_KEY, True) is False
+
+
 def payload_inputs_hash(path: Path) -> str | None:
     """The inputs hash a payload file was built from; None when it is missing or unreadable."""
     if not path.is_file():

@@ -16,12 +16,12 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
-from pxr import Usd, UsdGeom
+from pxr import Sdf, Usd, UsdGeom
 
 from bb_usd.asset_library import AssetLibrary, AssetStyle, load_library
 from bb_usd.layout import OPENINGS, Component, RuleLayout
 from bb_usd.pcg.build import all_inputs, geometry_path, inputs_hash
-from bb_usd.pcg.payload import GEOM_PRIM, payload_inputs_hash
+from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder, payload_inputs_hash
 from bb_usd.pcg.placement import ComponentInputs, bounds, centre_of, size_of, thin_axis
 
 VOLUME_TOLERANCE = 0.01       # wall volume identity, relative
@@ -178,8 +178,8 @@ def baked_payloads(folder: Path, layout: RuleLayout, library: AssetLibrary) -> I
         for style in library.styles(comp.category):
             relative = geometry_path(comp.id, style.name)
             path = folder / relative
-            if not path.is_file():
-                continue          # unbaked (--no-bake); a selected one missing is bb:payloadResolves' finding
+            if not path.is_file() or is_placeholder(Sdf.Layer.OpenAsAnonymous(str(path), metadataOnly=True)):
+                continue          # missing or not baked (--no-bake): bb:payloadResolves reports it
             if payload_inputs_hash(path) != want:
                 yield GeometryFinding(relative, STALE_RULE, "payload was built from other inputs than the stage "
                                                             "says; run `bb-usd rebuild`")

@@ -59,7 +59,9 @@ def prim_paths(layout: RuleLayout) -> dict[str, Sdf.Path]:
 def _new_layer_stage(path: Path) -> Usd.Stage:
     if path.exists():
         path.unlink()
-    stage = Usd.Stage.CreateNew(str(path))
+    # Payloads stay unloaded while authoring: selecting each variant in turn would otherwise
+    # open (or warn about) every variant's payload.
+    stage = Usd.Stage.CreateNew(str(path), Usd.Stage.LoadNone)
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
     stage.GetRootLayer().defaultPrim = ROOT_PRIM

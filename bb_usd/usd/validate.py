@@ -33,7 +33,7 @@ from typing import ClassVar
 from pxr import Ar, Kind, Sdf, Tf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdValidation
 
 from bb_usd.errors import InputError
-from bb_usd.pcg.payload import GEOM_PRIM
+from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder
 from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES, check_geometry
 from bb_usd.usd.read_stage import composed_layout
 from bb_usd.usd import schemas as S
@@ -178,6 +178,14 @@ def _collect_payloads(spec: Sdf.PrimSpec, path: Sdf.Path, layer: Sdf.Layer, vari
         _collect_payloads(child, path.AppendChild(child.name), layer, variant, out)
 
 
+def _baked(item: _StylePayload) -> bool:
+    """False only for the placeholder payload of a variant that --no-bake left unbuilt."""
+    if not item.payload.assetPath:
+        return True
+    layer, _ = _layer_cache().open(item.asset_path) if _active_cache is not None else _open_layer(item.asset_path)
+    return layer is None or not is_placeholder(layer)
+
+
 # --- the rules --------------------------------------------------------------------------------
 
 class Rule:
@@ -279,6 +287,12 @@ class PayloadResolvesRule(Rule):
                 yield Finding("NoPayload", f"{STYLE_SET} variant '{variant}' authors no payload", prim.GetPath())
                 selected_ok &= variant != selected
             for item in payloads:
+                if not _baked(item):
+                    advice = "run `bb-usd rebuild`" if variant == selected else "select it, then run `bb-usd rebuild`"
+                    yield Finding("NotBaked", f"{STYLE_SET} variant '{variant}' is not baked (built with --no-bake): "
+                                  f"{advice}", prim.GetPath(), severity="error" if variant == selected else "warning")
+                    selected_ok &= variant != selected
+                    continue
                 problem = self._problem(item, cache)
                 if problem:
                     yield Finding("Unresolved", f"{STYLE_SET} variant '{variant}': payload "
@@ -563,7 +577,11 @@ def variant_combinations(stage: Usd.Stage) -> list[Combination]:
                 continue
             vset = vsets.GetVariantSet(set_name)
             current.setdefault(prim.GetPath(), {})[set_name] = vset.GetVariantSelection()
-            offered.setdefault((_category(prim) or "?", set_name), {})[prim.GetPath()] = vset.GetVariantNames()
+            names = vset.GetVariantNames()
+            if set_name == STYLE_SET:       # a variant --no-bake left unbuilt has nothing to check yet
+                payloads = _style_payloads(prim)
+                names = [n for n in names if all(_baked(item) for item in payloads.get(n, []))]
+            offered.setdefault((_category(prim) or "?", set_name), {})[prim.GetPath()] = names
     per_group: list[list[Combination]] = []
     for (category, set_name), by_prim in sorted(offered.items()):
         names = sorted({n for names in by_prim.values() for n in names})
