@@ -184,6 +184,20 @@ def _cmd_bench_pcg(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_city(args: argparse.Namespace) -> int:
+    from bb_usd.city import DEFAULT_MIX, generate_city, read_prompts
+
+    if args.prompts is not None and args.mix is not None:
+        raise InputError("--prompts and --mix: give one of them")
+    prompts = read_prompts(args.prompts) if args.prompts is not None else DEFAULT_MIX
+    summary = generate_city(args.n, args.out, prompts=prompts, seed=args.seed, workers=args.workers,
+                            layout_source=args.layout_source, bake_all=not args.no_bake,
+                            progress=sys.stderr.isatty())
+    for line in summary.lines():
+        print(line)
+    return 0 if not summary.failed else 1
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from bb_usd.model.train import load_config, train
 
@@ -351,6 +365,16 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="the file to write (default: DIR/export/building.glb, .obj or .usdz)")
     p.set_defaults(run=_cmd_export)
 
+    p = sub.add_parser("city", help="many buildings on a street grid in one city.usda (resumable)")
+    p.add_argument("n", type=_positive_int, metavar="N", help="number of buildings")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--prompts", type=Path, help="a text file, one prompt per line, used in turn")
+    p.add_argument("--mix", choices=("default",), help="the built-in mix of ten building types (the default)")
+    p.add_argument("--seed", type=int, default=0, help="building i gets seed S + i")
+    p.add_argument("--workers", type=_positive_int, help="local worker processes (default: one per CPU)")
+    p.add_argument("--layout-source", default="model", choices=("model", "procedural"))
+    p.add_argument("--no-bake", action="store_true", help="bake only the selected style variants")
+    p.set_defaults(run=_cmd_city)
     p = sub.add_parser("schema", help="print the JSON Schema of RuleLayout (or of the box layout)")
     p.add_argument("--kind", choices=("rule", "boxes"), default="rule")
     p.set_defaults(run=_cmd_schema)

@@ -10,6 +10,7 @@ earlier building keeps its edits.usda: user edits are never thrown away.
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import tempfile
@@ -156,17 +157,25 @@ def procedural_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayo
         options=options, storeys=building.spec.storeys, footprint=building.spec.footprint)
 
 
+@functools.cache
+def shipped_model():
+    """The shipped layout model, loaded once per process."""
+    from bb_usd.model.checkpoint import load_checkpoint, shipped_checkpoint
+
+    return load_checkpoint(shipped_checkpoint())
+
+
 def model_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
     """A layout sampled by the diffusion model, put into metres by the metric-scale rule (a
     storey count stated in the prompt counts as --storeys)."""
-    from bb_usd.model.checkpoint import load_checkpoint, shipped_checkpoint
+    from bb_usd.model.checkpoint import load_checkpoint
     from bb_usd.model.sample import SamplerSettings, sample_layouts
     from bb_usd.prompt import parse_prompt
     from bb_usd.rules import recover_metres
 
     settings = SamplerSettings(sampler=options.sampler, steps=options.steps, guidance=options.guidance)
     settings.check()
-    model = load_checkpoint(options.checkpoint or shipped_checkpoint())
+    model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
     unit = sample_layouts(model, [prompt], seed=seed, settings=settings)[0][0]
     if not unit.boxes:
         raise BBError(f"the model sampled an empty layout for this prompt with seed {seed}; try another --seed")

@@ -107,6 +107,13 @@ def test_a_window_has_as_many_muntins_as_its_panes_need():
     assert len(one_pane.triangles) == 0
 
 
+def test_a_box_smaller_than_its_tile_margins_gets_no_tiles_and_no_error():
+    for category, style in (("window", "casement"), ("door", "panel"), ("railing", "bars"), ("pipe", "duct")):
+        parts = parts_of(category, style, (0.08, 0.05, 0.08))
+        assert all(open_edges(p.triangles) == 0 for p in parts.values())
+    assert pane_counts(-0.1, 1.0) == (1, 1)
+
+
 def test_tiles_repeat_instead_of_scaling():
     spec = TileSpec("posts", pitch=(1.0, 1.8), bar=(0.05, 0.05))
     for length, posts in [(1.0, 2), (3.0, 3), (9.0, 6)]:   # at most 1.8 m apart

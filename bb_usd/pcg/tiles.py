@@ -66,6 +66,8 @@ def pane_counts(width: float, height: float, pitch: tuple[float, float] = (0.4, 
     """Panes across and up: the fewest panes at most `pitch[1]` (and where the size allows, at
     least `pitch[0]`) metres each whose aspect (width / height) stays in ASPECT_RANGE; where no
     count keeps it there, the squarest. Among equally few, the squarest."""
+    if width <= 0 or height <= 0:
+        return 1, 1
     across = _count_range(width, pitch) if "x" in axes else range(1, 2)
     up = _count_range(height, pitch) if "z" in axes else range(1, 2)
 
@@ -158,7 +160,11 @@ def through(solid: Manifold) -> Manifold:
 
 def build_tiles(spec: TileSpec, size, clip: Manifold | None = None) -> Manifold:
     """The tile part of a box of canonical `size` (w, d, h); empty when the size needs no
-    element (a window small enough for one pane has no muntins)."""
+    element (a window small enough for one pane has no muntins) or leaves no room inside the
+    margins."""
+    x0, x1, z0, z1 = _region(spec, size)
+    if x1 - x0 <= 0 or z1 - z0 <= 0 or min(size) <= 0:
+        return Manifold()
     elements = BUILDERS[spec.mode](spec, size)
     if not elements:
         return Manifold()

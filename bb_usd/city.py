@@ -1,0 +1,232 @@
+"""`bb-usd city`: many buildings at once, laid out on a street grid in one `city.usda`.
+
+Folder layout:
+
+    city.usda                    an assembly: one prim per building, referencing its building.usda
+    buildings/B_0000/ ...        each building a complete bb-usd output folder
+
+Each building is written by the pipeline's atomic publish (a temporary sibling folder, renamed
+when complete), so a building folder that exists is whole. A rerun skips those, removes the
+temporary folders a killed run left behind, and builds the rest; `city.usda` is written last,
+by rename, over every finished building. Payloads stay per component inside each building, so
+`city.usda` opened with payloads unloaded reads only layers, no geometry.
+
+The default executor is a local process pool whose workers load the layout model and the text
+encoder once (in the initializer), not per building.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import statistics
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Kind, Sdf, Usd, UsdGeom
+from tqdm import tqdm
+
+from bb_usd.errors import BBError, InputError
+from bb_usd.layout import RuleLayout
+
+CITY_FILE = "city.usda"
+BUILDINGS_DIR = "buildings"
+CITY_PRIM = "City"
+STREET_M = 12.0                  # the gap between plots: a street with its pavements
+MAX_PROMPT_CHARS = 2000
+
+DEFAULT_MIX = (
+    "a three-storey red brick townhouse with a gable roof and two balconies",
+    "a modern glass office tower with metal window frames",
+    "a two-storey Victorian house with a porch, a chimney and a slate hip roof",
+    "a small stucco cottage with a clay tile roof",
+    "a five-storey concrete apartment block with balconies and a flat roof",
+    "a single-storey corner shop with a fabric awning and a sign",
+    "an industrial warehouse with a roller door and a shed roof",
+    "a classical stone town hall with columns, steps and a dome",
+    "a timber-framed rural house with a steep gable roof",
+    "a four-storey office building with a curtain wall and rooftop units",
+)
+
+
+@dataclass(frozen=True)
+class BuildingJob:
+    index: int
+    prompt: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"B_{self.index:04d}"
+
+
+@dataclass
+class CitySummary:
+    root: Path
+    built: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)          # finished by an earlier run
+    failed: dict[str, str] = field(default_factory=dict)      # name -> one-line reason
+    seconds: dict[str, float] = field(default_factory=dict)   # name -> wall time of its build
+
+    def lines(self) -> list[str]:
+        done = len(self.built) + len(self.skipped)
+        per = (f"{statistics.median(self.seconds.values()):.2f} s per building (median of {len(self.seconds)})"
+               if self.seconds else "no building built in this run")
+        out = [f"city: {done} buildings done ({len(self.built)} built now, {len(self.skipped)} already there), "
+               f"{len(self.failed)} failed; {per}; {self.root}"]
+        out += [f"failed {name}: {reason}" for name, reason in sorted(self.failed.items())]
+        return out
+
+
+def read_prompts(path: Path) -> list[str]:
+    """One prompt per non-empty line; a line is at most MAX_PROMPT_CHARS characters."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"--prompts: cannot read {path}: {exc.__class__.__name__}") from None
+    prompts = [line.strip() for line in text.splitlines() if line.strip()]
+    if not prompts:
+        raise InputError(f"--prompts: {path} holds no prompt")
+    for number, prompt in enumerate(prompts, 1):
+        if len(prompt) > MAX_PROMPT_CHARS:
+            raise InputError(f"--prompts: {path} prompt {number} is longer than {MAX_PROMPT_CHARS} characters")
+    return prompts
+
+
+def city_jobs(count: int, prompts: list[str] | tuple[str, ...], seed: int) -> list[BuildingJob]:
+    """Prompts are used in turn; building i gets seed `seed + i`, so the city is reproducible."""
+    if count < 1:
+        raise InputError(f"N: must be a positive number of buildings, got {count}")
+    return [BuildingJob(i, prompts[i % len(prompts)], seed + i) for i in range(count)]
+
+
+# --- the workers ---------------------------------------------------------------------------------
+
+def _load_models(layout_source: str, threads: int) -> None:
+    """Worker initializer: load what every building needs once per process, and share the CPU
+    (torch's default of one thread per core in every worker oversubscribes it)."""
+    import torch
+
+    from bb_usd.asset_library import load_library
+    from bb_usd.model.text import text_encoder
+    from bb_usd.pipeline import shipped_model
+
+    torch.set_num_threads(threads)
+    load_library()
+    text_encoder()
+    if layout_source == "model":
+        shipped_model()
+
+
+def _build_one(job: BuildingJob, buildings: Path, layout_source: str, bake_all: bool) -> tuple[str, float, str | None]:
+    from bb_usd.pipeline import BuildOptions, generate
+
+    start = time.perf_counter()
+    try:
+        generate(job.prompt, buildings / job.name, seed=job.seed, layout_source=layout_source,
+                 options=BuildOptions(bake_all=bake_all))
+    except BBError as exc:
+        return job.name, time.perf_counter() - start, str(exc)
+    except Exception as exc:  # a bug in one building must not take the city down: report it
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        return job.name, time.perf_counter() - start, f"internal error: {type(exc).__name__}: {exc} " \
+                                                      f"({Path(where.filename).name}:{where.lineno})"
+    return job.name, time.perf_counter() - start, None
+
+
+# --- the city stage --------------------------------------------------------------------------------
+
+def _footprint(folder: Path) -> tuple[np.ndarray, np.ndarray]:
+    layout = RuleLayout.model_validate_json((folder / "layout.json").read_text(encoding="utf-8"))
+    lo = np.min([np.asarray(c.center_m) - np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
+    hi = np.max([np.asarray(c.center_m) + np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
+    return lo, hi
+
+
+def write_city_stage(out_dir: Path, names: list[str]) -> Path:
+    """city.usda: the finished buildings on a square street grid, each plot as wide as the
+    widest footprint plus STREET_M, each building centred on its plot. Written by rename."""
+    footprints = {name: _footprint(out_dir / BUILDINGS_DIR / name) for name in names}
+    plot = max((float(np.max(hi[:2] - lo[:2])) for lo, hi in footprints.values()), default=0.0) + STREET_M
+    columns = max(1, math.ceil(math.sqrt(len(names))))
+    target = out_dir / CITY_FILE
+    tmp = out_dir / f".{CITY_FILE}.tmp-{os.getpid()}.usda"
+    stage = Usd.Stage.CreateNew(str(tmp), Usd.Stage.LoadNone)
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    city = UsdGeom.Xform.Define(stage, f"/{CITY_PRIM}").GetPrim()
+    stage.SetDefaultPrim(city)
+    Usd.ModelAPI(city).SetKind(Kind.Tokens.assembly)
+    for slot, name in enumerate(names):
+        lo, hi = footprints[name]
+        row, column = divmod(slot, columns)
+        centre = np.array([column * plot, row * plot, 0.0]) - np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0])
+        # Typeless here, so the prim keeps the BBBuilding type (and its fallback) it references.
+        prim = stage.DefinePrim(f"/{CITY_PRIM}/{name}")
+        prim.GetReferences().AddReference(f"./{BUILDINGS_DIR}/{name}/building.usda")
+        UsdGeom.Xformable(prim).AddTranslateOp().Set(Gf.Vec3d(*centre.tolist()))
+    stage.GetRootLayer().Save()
+    del stage
+    os.replace(tmp, target)
+    return target
+
+
+# --- the run ----------------------------------------------------------------------------------
+
+def _finished(folder: Path) -> bool:
+    return (folder / "building.usda").is_file() and (folder / "layout.json").is_file()
+
+
+def _remove_leftovers(buildings: Path) -> None:
+    """Temporary folders of a run that was killed before it could publish or clean them."""
+    for leftover in buildings.glob(".B_*"):
+        if leftover.is_dir() and (".tmp-" in leftover.name or ".old-" in leftover.name):
+            shutil.rmtree(leftover, ignore_errors=True)
+
+
+def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, ...] = DEFAULT_MIX, seed: int = 0,
+                  workers: int | None = None, layout_source: str = "model", bake_all: bool = True,
+                  progress: bool = False) -> CitySummary:
+    """Generate `count` buildings into `out_dir` (resuming an earlier run there) and write
+    city.usda over every finished one. Failures are collected, not raised."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"--out: {out_dir} is a file, expected a folder")
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers: must be a positive integer, got {workers}")
+    jobs = city_jobs(count, prompts, seed)
+    buildings = out_dir / BUILDINGS_DIR
+    buildings.mkdir(parents=True, exist_ok=True)
+    _remove_leftovers(buildings)
+    summary = CitySummary(root=out_dir / CITY_FILE)
+    todo = []
+    for job in jobs:
+        if _finished(buildings / job.name):
+            summary.skipped.append(job.name)
+        else:
+            todo.append(job)
+    if todo:
+        cpus = os.cpu_count() or 1
+        workers = min(workers or cpus, len(todo))
+        # spawn, not fork: a forked worker would inherit this process's torch and pxr state
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_load_models,
+                                 initargs=(layout_source, max(1, cpus // workers))) as pool:
+            futures = [pool.submit(_build_one, job, buildings, layout_source, bake_all) for job in todo]
+            for future in tqdm(as_completed(futures), total=len(futures), desc="city", unit="building",
+                               disable=not progress):
+                name, seconds, error = future.result()
+                summary.seconds[name] = seconds
+                if error is None:
+                    summary.built.append(name)
+                else:
+                    summary.failed[name] = " ".join(error.split())
+    finished = [job.name for job in jobs if _finished(buildings / job.name)]
+    if finished:
+        write_city_stage(out_dir, finished)
+    return summary

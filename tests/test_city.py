@@ -1,0 +1,76 @@
+"""bb-usd city: jobs, prompts, the city stage, and a run killed with SIGKILL that resumes."""
+
+import hashlib
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from pxr import Usd, UsdGeom
+
+from bb_usd.city import BUILDINGS_DIR, CITY_FILE, city_jobs, read_prompts
+from bb_usd.errors import InputError
+from conftest import BB_USD_SCRIPT
+
+PROMPTS = ["a small stucco cottage with a clay tile roof", "an industrial warehouse with a shed roof"]
+
+
+def test_jobs_use_the_prompts_in_turn_with_one_seed_each():
+    jobs = city_jobs(5, PROMPTS, seed=10)
+    assert [j.name for j in jobs] == ["B_0000", "B_0001", "B_0002", "B_0003", "B_0004"]
+    assert [j.prompt for j in jobs] == [PROMPTS[i % 2] for i in range(5)]
+    assert [j.seed for j in jobs] == [10, 11, 12, 13, 14]
+
+
+def test_bad_prompt_files_are_one_line_errors(tmp_path):
+    with pytest.raises(InputError, match=r"^--prompts: cannot read .*missing\.txt"):
+        read_prompts(tmp_path / "missing.txt")
+    (tmp_path / "empty.txt").write_text("\n  \n")
+    with pytest.raises(InputError, match=r"^--prompts: .*empty\.txt holds no prompt$"):
+        read_prompts(tmp_path / "empty.txt")
+    (tmp_path / "long.txt").write_text("ok\n" + "x" * 3000 + "\n")
+    with pytest.raises(InputError, match=r"prompt 2 is longer than 2000 characters"):
+        read_prompts(tmp_path / "long.txt")
+
+
+def hashes(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_path):
+    prompts = tmp_path / "prompts.txt"
+    prompts.write_text("\n".join(PROMPTS) + "\n")
+    out = tmp_path / "city"
+    args = [str(BB_USD_SCRIPT), "city", "3", "--out", str(out), "--prompts", str(prompts), "--workers", "1",
+            "--layout-source", "procedural", "--no-bake"]
+    run = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, cwd=tmp_path)
+    first = out / BUILDINGS_DIR / "B_0000" / "building.usda"
+    deadline = time.monotonic() + 240
+    while not first.is_file() and run.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert first.is_file(), run.stderr.read().decode() if run.poll() is not None else "timed out"
+    os.killpg(run.pid, signal.SIGKILL)          # the command and its worker, mid-run
+    run.wait()
+
+    buildings = out / BUILDINGS_DIR
+    placed = [p for p in buildings.iterdir() if p.name.startswith("B_")]
+    assert placed and all((p / "building.usda").is_file() and (p / "layout.json").is_file() for p in placed)
+    kept = {p.name: hashes(p) for p in placed}
+
+    again = subprocess.run(args, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"{len(placed)} already there" in again.stdout and "0 failed" in again.stdout
+    assert sorted(p.name for p in buildings.iterdir()) == ["B_0000", "B_0001", "B_0002"]   # no leftovers
+    for name, files in kept.items():
+        assert hashes(buildings / name) == files                                       # not redone
+
+    stage = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
+    children = stage.GetDefaultPrim().GetChildren()
+    assert [p.GetName() for p in children] == ["B_0000", "B_0001", "B_0002"]
+    assert all(p.GetTypeName() == "BBBuilding" and p.GetChild("Looks") for p in children)
+    assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0 and UsdGeom.GetStageUpAxis(stage) == "Z"
+    origins = [UsdGeom.Xformable(p).ComputeLocalToWorldTransform(0).ExtractTranslation() for p in children]
+    assert len({(round(o[0]), round(o[1])) for o in origins}) == 3                      # one plot each
