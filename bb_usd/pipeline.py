@@ -33,6 +33,7 @@ from bb_usd.usd.preview import write_preview
 from pxr import Usd
 
 from bb_usd.usd.edits import rebuild_changed
+from bb_usd.usd.lock import serialised
 from bb_usd.usd.read_stage import composed_layout, open_building
 from bb_usd.usd.stage import EDITS_FILE, LAYOUT_FILE, ROOT_FILE, STYLES_FILE, write_stage, write_styles_layer
 
@@ -113,6 +114,7 @@ def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> 
     return out_dir / ROOT_FILE
 
 
+@serialised
 def replan(out_dir: Path, options: BuildOptions = BuildOptions()) -> Path:
     """Re-plan a building's styles with `options.planner`: styles.usda is rewritten (atomically)
     from the generated layout alone; layout.usda, edits.usda and the payloads are not touched."""

@@ -2,6 +2,8 @@
 
 import json
 import os
+import subprocess
+import time
 
 import pytest
 from pxr import Gf, Sdf, Usd
@@ -14,8 +16,10 @@ from bb_usd.rules import wall_normal_axis
 from bb_usd.pcg.build import geometry_path
 from bb_usd.usd import edits as edits_module
 from bb_usd.usd.edits import apply_edit_set, rebuild, undo_last_edit_set
+from bb_usd.usd.lock import building_lock
 from bb_usd.usd.read_stage import open_building
 from bb_usd.templates import templates
+from conftest import BB_USD_SCRIPT
 from edit_helpers import copy_building, file_hashes, flattened, generate_office
 from planner_helpers import FakeServer, chat, unset_llm_environment
 
@@ -265,3 +269,40 @@ def test_a_window_resized_by_another_tool_rebuilds_exactly_its_and_its_walls_pay
     assert changed and {name.rsplit("/", 1)[0] for name in changed} == rebuilt_folders
     baked = {p for p in before if p.rsplit("/", 1)[0] in rebuilt_folders}
     assert changed == baked                      # every baked style of both, and nothing else
+
+
+def test_an_edit_waits_while_another_process_holds_the_buildings_lock(office):
+    wall = next(c.id for c in open_building(office).layout.components if c.category == "wall")
+    args = [str(BB_USD_SCRIPT), "edit", str(office), "--set", f"{wall}.material=stone"]
+    with building_lock(office):
+        waiting = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(4)
+        assert waiting.poll() is None                    # it waits for the holder
+    out, err = waiting.communicate(timeout=180)
+    assert waiting.returncode == 0, err
+    assert wall_materials(office).count("stone") >= 1
+
+
+def test_two_edits_at_once_both_land_one_after_the_other(office):
+    walls = [c.id for c in open_building(office).layout.components if c.category == "wall"][:2]
+    runs = [subprocess.Popen([str(BB_USD_SCRIPT), "edit", str(office), "--set", f"{wall}.material={material}"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for wall, material in zip(walls, ["stone", "timber"])]
+    for run in runs:
+        _, err = run.communicate(timeout=180)
+        assert run.returncode == 0, err
+    layout = open_building(office).layout
+    assert {layout.component(w).style.material for w in walls} == {"stone", "timber"}
+    assert len(list((office / ".bb-usd" / "edits").glob("*.json"))) == 2
+    undo_last_edit_set(office)
+    undo_last_edit_set(office)                           # each set undoes cleanly: neither clobbered the other
+
+
+def test_a_lock_held_too_long_is_a_one_line_error_and_nothing_is_written(office, monkeypatch, capsys):
+    monkeypatch.setenv("BB_LOCK_TIMEOUT_S", "0.3")
+    before = file_hashes(office)
+    with building_lock(office):                          # another descriptor: flock conflicts even in-process
+        assert cli_main(["rebuild", str(office)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "another bb-usd process is editing or rebuilding this building" in err
+    assert file_hashes(office) == before

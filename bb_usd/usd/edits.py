@@ -38,6 +38,7 @@ from bb_usd.pcg.payload import GEOM_PRIM, payload_inputs_hash
 from bb_usd.rules import ATTACH_TARGETS, GRID_M, face_uv, overlap_volume, wall_normal_axis
 from bb_usd.templates import templates
 from bb_usd.usd import schemas as S
+from bb_usd.usd.lock import serialised
 from bb_usd.usd.read_stage import Building, all_component_names, open_building
 from bb_usd.usd.stage import EDITS_FILE, MATERIAL_SET, ROOT_FILE, STYLE_SET, define_component
 
@@ -254,6 +255,7 @@ def _entries(folder: Path) -> list[Path]:
     return sorted(_history(folder).glob("[0-9][0-9][0-9][0-9].json"))
 
 
+@serialised
 def apply_edit_set(folder: Path, edit_set: EditSet, *, bake_all: bool = True) -> EditResult:
     """Validate and apply every operation, rebuild what changed, then write edits.usda."""
     building = open_building(folder)
@@ -287,6 +289,7 @@ def apply_edit_set(folder: Path, edit_set: EditSet, *, bake_all: bool = True) ->
     return result
 
 
+@serialised
 def undo_last_edit_set(folder: Path, *, bake_all: bool = True) -> EditResult:
     """Restore edits.usda as it was before the last edit set, then rebuild what that changes."""
     folder = Path(folder)
@@ -317,6 +320,7 @@ def undo_last_edit_set(folder: Path, *, bake_all: bool = True) -> EditResult:
     return result
 
 
+@serialised
 def rebuild(folder: Path, *, bake_all: bool = True) -> list[str]:
     """`bb-usd rebuild`: regenerate the payloads that the composed stage no longer matches,
     whoever authored the change."""
