@@ -194,3 +194,118 @@ def _triangles(path: Path) -> int:
 
     stage = Usd.Stage.Open(str(path))
     return sum(len(UsdGeom.Mesh(p).GetFaceVertexCountsAttr().Get() or []) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+
+
+def bench_rebuild(runs: int = 5, prompt: str | None = None, seed: int = 0) -> dict:
+    """`rebuild` after one window's size changes in edits.usda (as another tool would author
+    it), every variant baked, against a full PCG of the same building in the same run."""
+    from pxr import Gf, Sdf, Usd
+
+    from bb_usd.asset_library import load_library
+    from bb_usd.pcg.build import build_geometry
+    from bb_usd.usd.edits import rebuild
+    from bb_usd.usd.read_stage import open_building
+
+    prompt = prompt or DEFAULT_PROMPT
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = generate(prompt, Path(tmp) / "b", seed=seed, layout_source="procedural",
+                          options=BuildOptions(preview=False)).parent
+        building = open_building(folder)
+        window = next(c for c in building.layout.components if c.category == "window" and c.parent)
+        path = building.paths[window.id]
+        edit_seconds, full_seconds, rebuilt = [], [], []
+        for run in range(runs):
+            layer = Sdf.Layer.FindOrOpen(str(folder / "edits.usda"))
+            stage = Usd.Stage.Open(str(folder / "building.usda"), Usd.Stage.LoadNone)
+            stage.SetEditTarget(layer)
+            scale = 0.9 if run % 2 == 0 else 0.8
+            stage.GetPrimAtPath(path).GetAttribute("bb:size").Set(
+                Gf.Vec3f(window.size_m[0] * scale, window.size_m[1], window.size_m[2] * scale))
+            layer.Save()
+            start = time.perf_counter()
+            rebuilt = rebuild(folder)
+            edit_seconds.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            build_geometry(Path(tmp) / f"full{run}", open_building(folder).layout, load_library())
+            full_seconds.append(time.perf_counter() - start)
+    return {"prompt": prompt, "seed": seed, "layout_source": "procedural", "runs": runs, "rebuilt": rebuilt,
+            "rebuild_median_s": round(statistics.median(edit_seconds), 3),
+            "rebuild_all_s": [round(s, 3) for s in edit_seconds],
+            "full_pcg_median_s": round(statistics.median(full_seconds), 3),
+            "rebuild_over_full": round(statistics.median(edit_seconds) / statistics.median(full_seconds), 3)}
+
+
+_OPEN_PROBE = """
+import json, resource, sys, time
+from pxr import Sdf, Usd
+import bb_usd
+start = time.perf_counter()
+stage = Usd.Stage.Open(sys.argv[1], Usd.Stage.LoadNone)
+opened = time.perf_counter() - start
+street = [Sdf.Path(p) for p in json.loads(sys.argv[2])]
+start = time.perf_counter()
+if street:
+    stage.LoadAndUnload(set(street), set())
+    meshes = sum(1 for p in stage.Traverse() if p.GetTypeName() == "Mesh")
+else:
+    meshes = 0
+loaded = time.perf_counter() - start
+print(json.dumps({"open_s": opened, "load_s": loaded, "meshes": meshes,
+                  "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def _probe(city: Path, street: list[str]) -> dict:
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", _OPEN_PROBE, str(city), json.dumps(street)],
+                         capture_output=True, text=True, check=True, cwd=tempfile.gettempdir())
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3) -> dict:
+    """Open time and peak RSS of a `buildings`-building city.usda in a fresh process, with
+    payloads unloaded, and with one street (the first row of the grid) loaded.
+
+    The city is assembled from the building folders of a city `bb-usd city` wrote at `source`,
+    copied round-robin into distinct folders (so every building's layers are distinct files,
+    as in a real city). Only the first row's geometry is copied; the others' geometry folders
+    are symlinks, never opened while unloaded."""
+    import math
+    import os
+    import shutil
+
+    from bb_usd.city import BUILDINGS_DIR, CITY_PRIM, write_city_stage
+
+    names = sorted(p.name for p in (Path(source) / BUILDINGS_DIR).iterdir() if p.name.startswith("B_"))
+    if not names:
+        raise ValueError(f"{source}: no buildings in {BUILDINGS_DIR}/")
+    columns = max(1, math.ceil(math.sqrt(buildings)))
+    unloaded, street = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        city = Path(tmp) / "city"
+        made = []
+        for i in range(buildings):
+            original = Path(source) / BUILDINGS_DIR / names[i % len(names)]
+            copy = city / BUILDINGS_DIR / f"B_{i:04d}"
+            copy.mkdir(parents=True)
+            for item in original.iterdir():
+                if item.is_file():
+                    shutil.copy2(item, copy / item.name)
+            if i < columns:
+                shutil.copytree(original / "geometry", copy / "geometry")
+            else:
+                os.symlink(original / "geometry", copy / "geometry")
+            made.append(copy.name)
+        root = write_city_stage(city, made)
+        row = [f"/{CITY_PRIM}/{name}" for name in made[:columns]]
+        for _ in range(runs):
+            unloaded.append(_probe(root, []))
+            street.append(_probe(root, row))
+    median = lambda rows, key: round(statistics.median(r[key] for r in rows), 3)   # noqa: E731
+    return {"source": str(source), "buildings": buildings, "runs": runs, "street_buildings": columns,
+            "unloaded_open_median_s": median(unloaded, "open_s"), "unloaded_max_rss_mb": median(unloaded, "max_rss_mb"),
+            "street_open_median_s": median(street, "open_s"), "street_load_median_s": median(street, "load_s"),
+            "street_meshes": street[0]["meshes"], "street_max_rss_mb": median(street, "max_rss_mb")}

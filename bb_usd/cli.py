@@ -184,6 +184,22 @@ def _cmd_bench_pcg(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench_rebuild(args: argparse.Namespace) -> int:
+    from bb_usd.bench import bench_rebuild
+
+    print(json.dumps(bench_rebuild(runs=args.repeats, prompt=args.prompt, seed=args.seed), indent=2))
+    return 0
+
+
+def _cmd_bench_city_open(args: argparse.Namespace) -> int:
+    from bb_usd.bench import bench_city_open
+
+    if not (Path(args.source) / "city.usda").is_file():
+        raise InputError(f"--from: {args.source} holds no city.usda (write one with `bb-usd city`)")
+    print(json.dumps(bench_city_open(args.source, buildings=args.buildings, runs=args.repeats), indent=2))
+    return 0
+
+
 def _cmd_city(args: argparse.Namespace) -> int:
     from bb_usd.city import DEFAULT_MIX, generate_city, read_prompts
 
@@ -461,6 +477,16 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--prompt", help="prompt of the procedural layout (default: the README's townhouse)")
     p.add_argument("--repeats", type=_positive_int, default=5)
     p.set_defaults(run=_cmd_bench_pcg)
+    p = bench.add_parser("rebuild", help="rebuild after a one-window edit, against a full PCG (median of repeats)")
+    p.add_argument("--prompt", help="prompt of the procedural building (default: the README's townhouse)")
+    p.add_argument("--repeats", type=_positive_int, default=5)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(run=_cmd_bench_rebuild)
+    p = bench.add_parser("city-open", help="open time and peak RSS of a big city.usda, unloaded and one street loaded")
+    p.add_argument("--from", dest="source", type=Path, required=True, help="a folder `bb-usd city` wrote")
+    p.add_argument("--buildings", type=_positive_int, default=1000)
+    p.add_argument("--repeats", type=_positive_int, default=3)
+    p.set_defaults(run=_cmd_bench_city_open)
     p = bench.add_parser("sample", help="sampling throughput per model family and sampler, in one run")
     p.add_argument("--batch", type=_positive_int, default=16)
     p.add_argument("--steps", type=_positive_int, default=50)
