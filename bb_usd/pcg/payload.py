@@ -33,37 +33,68 @@ INPUTS_HASH_KEY = "bb:inputsHash"
 PROVENANCE_FAMILY = "bb:provenance"
 
 
+def _attribute(prim: Sdf.PrimSpec, name: str, type_name, value, uniform: bool = False) -> Sdf.AttributeSpec:
+    attr = Sdf.AttributeSpec(prim, name, type_name, Sdf.VariabilityUniform if uniform else Sdf.VariabilityVarying)
+    attr.default = value
+    return attr
+
+
+def _define_mesh(geom: Sdf.PrimSpec, part: PartMesh) -> None:
+    """One sub-component as a UsdGeom Mesh, authored as specs (what UsdGeom.Mesh would write,
+    at about half the cost of going through a stage for each of a building's ~200 files)."""
+    mesh = Sdf.PrimSpec(geom, part.name, Sdf.SpecifierDef, "Mesh")
+    mesh.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"]))
+    vertices = part.vertices.astype(np.float32)
+    lo, hi = (vertices.min(axis=0), vertices.max(axis=0)) if len(vertices) else (np.zeros(3), np.zeros(3))
+    _attribute(mesh, "extent", Sdf.ValueTypeNames.Float3Array,
+               Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]))
+    _attribute(mesh, "faceVertexCounts", Sdf.ValueTypeNames.IntArray,
+               Vt.IntArray.FromNumpy(np.full(len(part.triangles), 3, np.int32)))
+    _attribute(mesh, "faceVertexIndices", Sdf.ValueTypeNames.IntArray,
+               Vt.IntArray.FromNumpy(part.triangles.reshape(-1).astype(np.int32)))
+    normals = _attribute(mesh, "normals", Sdf.ValueTypeNames.Normal3fArray,
+                         Vt.Vec3fArray.FromNumpy(face_normals(part.vertices, part.triangles).astype(np.float32)))
+    normals.SetInfo("interpolation", UsdGeom.Tokens.uniform)
+    _attribute(mesh, "points", Sdf.ValueTypeNames.Point3fArray, Vt.Vec3fArray.FromNumpy(vertices))
+    _attribute(mesh, "subdivisionScheme", Sdf.ValueTypeNames.Token, UsdGeom.Tokens.none, uniform=True)
+    for name, faces in part.subsets.items():
+        _attribute(mesh, f"subsetFamily:{PROVENANCE_FAMILY}:familyType", Sdf.ValueTypeNames.Token,
+                   UsdGeom.Tokens.nonOverlapping, uniform=True)
+        subset = Sdf.PrimSpec(mesh, name, Sdf.SpecifierDef, "GeomSubset")
+        _attribute(subset, "elementType", Sdf.ValueTypeNames.Token, UsdGeom.Tokens.face, uniform=True)
+        _attribute(subset, "familyName", Sdf.ValueTypeNames.Token, PROVENANCE_FAMILY, uniform=True)
+        _attribute(subset, "indices", Sdf.ValueTypeNames.IntArray, Vt.IntArray.FromNumpy(faces))
+
+
+def _new_payload_layer(tmp: Path, custom: dict) -> tuple[Sdf.Layer, Sdf.PrimSpec]:
+    layer = Sdf.Layer.CreateNew(str(tmp))
+    layer.pseudoRoot.SetInfo("metersPerUnit", 1.0)
+    layer.pseudoRoot.SetInfo("upAxis", UsdGeom.Tokens.z)
+    layer.defaultPrim = GEOM_PRIM
+    layer.customLayerData = custom
+    return layer, Sdf.PrimSpec(layer, GEOM_PRIM, Sdf.SpecifierDef, "Xform")
+
+
+def _save_atomically(layer: Sdf.Layer, tmp: Path, path: Path) -> Path:
+    layer.Save()
+    del layer
+    os.replace(tmp, path)
+    return path
+
+
+def _temporary(path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path.with_name(f".{path.stem}.tmp{os.getpid()}.usdc")
+
+
 def write_geometry_payload(path: Path, parts: list[PartMesh], inputs_hash: str) -> Path:
     """Write `parts` to `path` (.usdc), replacing it atomically. The layer records the inputs
     hash it was built from, so a rebuild can tell a stale payload from the file alone."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.usdc")
-    stage = Usd.Stage.CreateNew(str(tmp))
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
-    root = UsdGeom.Xform.Define(stage, f"/{GEOM_PRIM}")
-    stage.SetDefaultPrim(root.GetPrim())
-    stage.GetRootLayer().customLayerData = {INPUTS_HASH_KEY: inputs_hash}
+    tmp = _temporary(path)
+    layer, geom = _new_payload_layer(tmp, {INPUTS_HASH_KEY: inputs_hash})
     for part in parts:
-        mesh = UsdGeom.Mesh.Define(stage, f"/{GEOM_PRIM}/{part.name}")
-        vertices = part.vertices.astype(np.float32)
-        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(vertices))
-        mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(part.triangles), 3, np.int32)))
-        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(part.triangles.reshape(-1).astype(np.int32)))
-        mesh.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(
-            face_normals(part.vertices, part.triangles).astype(np.float32)))
-        mesh.SetNormalsInterpolation(UsdGeom.Tokens.uniform)
-        lo, hi = (vertices.min(axis=0), vertices.max(axis=0)) if len(vertices) else (np.zeros(3), np.zeros(3))
-        mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]))
-        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-        UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
-        for name, faces in part.subsets.items():
-            UsdGeom.Subset.CreateGeomSubset(mesh, name, UsdGeom.Tokens.face, Vt.IntArray.FromNumpy(faces),
-                                            PROVENANCE_FAMILY, UsdGeom.Tokens.nonOverlapping)
-    stage.GetRootLayer().Save()
-    del stage
-    os.replace(tmp, path)
-    return path
+        _define_mesh(geom, part)
+    return _save_atomically(layer, tmp, path)
 
 
 BAKED_KEY = "bb:baked"
@@ -72,17 +103,9 @@ BAKED_KEY = "bb:baked"
 def write_placeholder_payload(path: Path) -> Path:
     """An empty `/Geom` standing in for a style variant that --no-bake did not build, so every
     payload arc resolves. It records no inputs hash: a rebuild treats it as stale once selected."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.usdc")
-    stage = Usd.Stage.CreateNew(str(tmp))
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
-    stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, f"/{GEOM_PRIM}").GetPrim())
-    stage.GetRootLayer().customLayerData = {BAKED_KEY: False}
-    stage.GetRootLayer().Save()
-    del stage
-    os.replace(tmp, path)
-    return path
+    tmp = _temporary(path)
+    layer, _ = _new_payload_layer(tmp, {BAKED_KEY: False})
+    return _save_atomically(layer, tmp, path)
 
 
 def is_placeholder(layer: Sdf.Layer) -> bool:
