@@ -44,6 +44,11 @@ ROOF_LEVEL = frozenset({"roof", "chimney"})
 FACADE = frozenset({"wall", "window", "door"})
 
 
+# Sentence vectors by text, for the whole process: the encoder is one per process and
+# deterministic, and re-encoding the library's descriptions for every building cost a second.
+_VECTORS: dict[str, np.ndarray] = {}
+
+
 @dataclass(frozen=True)
 class _Query:
     phrase: Phrase | None      # None: the building-wide text
@@ -58,13 +63,12 @@ class EmbeddingPlanner:
 
         self.encoder = text_encoder()
         self.templates = vocabulary or templates()
-        self._vectors: dict[str, np.ndarray] = {}
 
     def _embed(self, texts: list[str]) -> np.ndarray:
-        missing = [t for t in dict.fromkeys(texts) if t not in self._vectors]
+        missing = [t for t in dict.fromkeys(texts) if t not in _VECTORS]
         if missing:
-            self._vectors.update(zip(missing, self.encoder.sentence_embeddings(missing)))
-        return np.stack([self._vectors[t] for t in texts])
+            _VECTORS.update(zip(missing, self.encoder.sentence_embeddings(missing)))
+        return np.stack([_VECTORS[t] for t in texts])
 
     def _similarities(self, query: str, candidates: list[str]) -> np.ndarray:
         vectors = self._embed([query, *candidates])
