@@ -1,5 +1,7 @@
 """PCG: stretch rules, tiles and muntin counts, carving, fitting, and watertight output."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -162,8 +164,8 @@ def test_every_style_builds_closed_meshes_inside_its_box_at_any_size(category, s
 
 # --- walls, openings and roofs in a layout -----------------------------------------------------------
 
-def wall_with_windows(window_depth: float = 0.3, window_y: float = 0.0) -> RuleLayout:
-    wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(6, 0.3, 3))
+def wall_with_windows(window_depth: float = 0.3, window_y: float = 0.0, thickness: float = 0.3) -> RuleLayout:
+    wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(6, thickness, 3))
     windows = [Component(id=f"Window_000{i}", category="window", center_m=(x, window_y, 1.5), size_m=(1.0, window_depth, 1.2),
                          parent="Wall_0000", attachment=Attachment(target="Wall_0000", face="-y", uv=(0.5, 0.5)))
                for i, x in ((1, -1.5), (2, 1.5))]
@@ -196,15 +198,17 @@ def test_every_wall_style_is_carved_cladding_and_all():
             assert (solid ^ hole).volume() == pytest.approx(0.0, abs=1e-9), f"{style.name}/{part.name} covers the hole"
 
 
-def test_an_opening_deeper_than_its_wall_is_fitted_inside_it():
-    layout = wall_with_windows(window_depth=0.7, window_y=0.25)
+@pytest.mark.parametrize("thickness", [0.3, 0.06, 0.02])     # the last two thinner than muntins or a door
+def test_an_opening_deeper_than_its_wall_is_fitted_inside_it(thickness):
+    layout = wall_with_windows(window_depth=0.7, window_y=0.25, thickness=thickness)
     inputs = all_inputs(layout)
-    for style in LIBRARY.styles("window"):
-        for part in build_parts(style, inputs["Window_0001"]):
-            if not len(part.vertices):
-                continue
-            y = part.vertices[:, 1] + layout.component("Window_0001").center_m[1]
-            assert y.min() >= -0.15 - 0.01 and y.max() <= 0.15 + 0.01, f"{style.name}/{part.name}"
+    for category in ("window", "door"):
+        for style in LIBRARY.styles(category):
+            for part in build_parts(style, replace(inputs["Window_0001"], category=category)):
+                if not len(part.vertices):
+                    continue
+                y = part.vertices[:, 1] + layout.component("Window_0001").center_m[1]
+                assert y.min() >= -thickness / 2 - 1e-6 and y.max() <= thickness / 2 + 1e-6, f"{style.name}/{part.name}"
 
 
 def test_overlapping_walls_merge_into_their_union_without_doubled_volume():

@@ -93,16 +93,21 @@ def _region(spec: TileSpec, size) -> tuple[float, float, float, float]:
     return -w / 2 + xlo, w / 2 - xhi, -h / 2 + zlo, h / 2 - zhi
 
 
-def _depth_centre(spec: TileSpec, size) -> float:
-    return size[1] / 2 + spec.bar[1] / 2 - EMBED_M if spec.outer else spec.y
+def _depth(spec: TileSpec, size) -> tuple[float, float]:
+    """(depth, y centre) of the elements. Cladding stands on the box's +y face; every other tile
+    stays inside the box's depth, so muntins in a thin wall are no deeper than the wall."""
+    if spec.outer:
+        return spec.bar[1], size[1] / 2 + spec.bar[1] / 2 - EMBED_M
+    depth = min(spec.bar[1], size[1])
+    return depth, float(min(max(spec.y, -size[1] / 2 + depth / 2), size[1] / 2 - depth / 2))
 
 
 def _grid(spec: TileSpec, size) -> list[Manifold]:
     x0, x1, z0, z1 = _region(spec, size)
     width, height = x1 - x0, z1 - z0
     nx, nz = pane_counts(width, height, spec.pitch, spec.axes)
-    bar_w, bar_d = spec.bar
-    y = _depth_centre(spec, size)
+    bar_w = spec.bar[0]
+    bar_d, y = _depth(spec, size)
     bars = [_box((bar_w, bar_d, height), (x0 + i * width / nx, y, (z0 + z1) / 2)) for i in range(1, nx)]
     bars += [_box((width, bar_d, bar_w), ((x0 + x1) / 2, y, z0 + j * height / nz)) for j in range(1, nz)]
     return bars
@@ -110,10 +115,10 @@ def _grid(spec: TileSpec, size) -> list[Manifold]:
 
 def _posts(spec: TileSpec, size) -> list[Manifold]:
     x0, x1, z0, z1 = _region(spec, size)
-    bar_w, bar_d = spec.bar
+    bar_w = spec.bar[0]
+    bar_d, y = _depth(spec, size)
     span = max(x1 - x0 - bar_w, 0.0)
     count = max(2, math.ceil(span / spec.pitch[1] - 1e-9) + 1)
-    y = _depth_centre(spec, size)
     return [_box((bar_w, bar_d, z1 - z0), (x0 + bar_w / 2 + i * span / (count - 1), y, (z0 + z1) / 2))
             for i in range(count)]
 
@@ -123,8 +128,8 @@ def _panels(spec: TileSpec, size) -> list[Manifold]:
     nx, nz = pane_counts(x1 - x0, z1 - z0, spec.pitch, spec.axes)
     cell_w, cell_h = (x1 - x0) / nx, (z1 - z0) / nz
     gap = min(PANEL_GAP_M, cell_w / 4, cell_h / 4)
-    y = _depth_centre(spec, size)
-    return [_box((cell_w - 2 * gap, spec.bar[1], cell_h - 2 * gap),
+    depth, y = _depth(spec, size)
+    return [_box((cell_w - 2 * gap, depth, cell_h - 2 * gap),
                  (x0 + (i + 0.5) * cell_w, y, z0 + (j + 0.5) * cell_h))
             for i in range(nx) for j in range(nz)]
 
