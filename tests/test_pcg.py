@@ -188,6 +188,18 @@ def test_a_wall_is_its_box_less_its_openings_cut_through_with_reveals_kept():
         assert cutter_hi[1] - cutter_lo[1] == pytest.approx(0.3 + 2 * CUTTER_OVERSHOOT_M)
 
 
+def test_an_opening_in_a_corner_the_wall_ceded_leaves_no_empty_reveal_subset():
+    big = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(6, 0.3, 3))
+    small = Component(id="Wall_0001", category="wall", center_m=(2.85, 1, 1.5), size_m=(0.3, 2.3, 3))
+    window = Component(id="Window_0002", category="window", center_m=(2.85, 0.0, 1.5), size_m=(0.3, 0.2, 1.0),
+                       parent="Wall_0001", attachment=Attachment(target="Wall_0001", face="+x", uv=(0.0, 0.5)))
+    layout = RuleLayout(scale_m=6, generator=Generator(source="user"), components=[big, small, window])
+    inputs = all_inputs(layout)["Wall_0001"]
+    assert inputs.cutters and inputs.ceded
+    body = build_parts(LIBRARY.style("wall", "plain"), inputs)[0]
+    assert REVEALS not in body.subsets or len(body.subsets[REVEALS]) > 0
+
+
 def test_every_wall_style_is_carved_cladding_and_all():
     inputs = all_inputs(wall_with_windows())["Wall_0000"]
     hole = box((-1.99, -1.0, -0.59), (-1.01, 1.0, 0.59))          # wall-local, just inside the first window

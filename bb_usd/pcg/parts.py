@@ -101,7 +101,10 @@ def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
     for name, solid in stretched_parts(style, inputs.size).items():
         solid, cutter_ids = carve(placed(solid, inputs), inputs)
         vertices, triangles, mesh = _arrays(solid)
-        subsets = {REVEALS: _faces_from(mesh, cutter_ids)} if name == "body" and cutter_ids else {}
+        reveals = _faces_from(mesh, cutter_ids) if name == "body" else np.zeros(0, np.int32)
+        # A cutter that ends up cutting nothing (it lies in a corner the wall ceded) leaves no
+        # reveal, and an empty subset family is invalid USD: author the subset only with faces.
+        subsets = {REVEALS: reveals} if len(reveals) else {}
         parts.append(PartMesh(name=name, vertices=vertices, triangles=triangles,
                               material=style.fixed_materials.get(name), subsets=subsets))
     return parts
