@@ -92,24 +92,25 @@ def test_an_asset_that_is_not_usd_names_the_file(library_copy):
         AssetLibrary(library_copy)
 
 
-def test_an_asset_without_its_metadata_names_the_file_and_the_key(library_copy):
-    path = library_copy / "door" / "panel.usda"
+def edit_metadata(path: Path, change) -> None:
+    """Rewrite an asset file's `bb` customData through `change(dict)`."""
     layer = Sdf.Layer.FindOrOpen(str(path))
-    data = dict(layer.GetPrimAtPath("/panel").customData["bb"])
-    del data["stretch"]
-    layer.GetPrimAtPath("/panel").SetInfo("customData", {"bb": data})
+    prim = layer.GetPrimAtPath(f"/{layer.defaultPrim}")
+    data = dict(prim.customData["bb"])
+    change(data)
+    prim.SetInfo("customData", {"bb": data})
     layer.Save()
+
+
+def test_an_asset_without_its_metadata_names_the_file_and_the_key(library_copy):
+    edit_metadata(library_copy / "door" / "panel.usda", lambda data: data.pop("stretch"))
     with pytest.raises(InputError, match=r"door/panel\.usda: asset metadata lacks 'stretch'"):
         AssetLibrary(library_copy)
 
 
 def test_an_unknown_stretch_rule_names_the_file_and_the_part(library_copy):
-    path = library_copy / "roof" / "gable.usda"
-    layer = Sdf.Layer.FindOrOpen(str(path))
-    data = dict(layer.GetPrimAtPath("/gable").customData["bb"])
-    data["stretch"] = {**dict(data["stretch"]), "ridge": "melt"}
-    layer.GetPrimAtPath("/gable").SetInfo("customData", {"bb": data})
-    layer.Save()
+    edit_metadata(library_copy / "roof" / "gable.usda",
+                  lambda data: data.update(stretch={**dict(data["stretch"]), "ridge": "melt"}))
     with pytest.raises(InputError, match=r"roof/gable\.usda: sub-component 'ridge' has unknown stretch rule 'melt'"):
         AssetLibrary(library_copy)
 

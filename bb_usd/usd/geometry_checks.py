@@ -10,6 +10,7 @@ class with its own name and description. Bound materials are checked on the comp
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,12 +90,13 @@ def expected_wall_volume(inputs: ComponentInputs, size) -> float:
     return float(np.prod(2 * half)) - union_volume(clipped)
 
 
-class GeometryRule:
+class GeometryRule(ABC):
     name: ClassVar[str]
     description: ClassVar[str]
 
+    @abstractmethod
     def check(self, payload: Payload) -> Iterator[str]:
-        raise NotImplementedError
+        """One message per problem this rule finds in the payload."""
 
 
 class SubComponentsRule(GeometryRule):
