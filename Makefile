@@ -12,6 +12,7 @@ demo: $(VENV)/.installed
 	$(VENV)/bin/bb-usd validate out
 
 test: $(VENV)/.installed
+	$(VENV)/bin/python tests/interop_env.py
 	$(VENV)/bin/pytest
 
 install: $(VENV)/.installed
