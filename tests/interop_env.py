@@ -51,8 +51,11 @@ def cached_env(name: str) -> Path:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(Path(__file__).parent))
+    # Run as a script this file is `__main__`, and the reader modules register their builders with
+    # `interop_env`, a second copy of it: the builds must go through that copy's registry.
     import interop_blender  # noqa: F401  (each module registers its builder)
+    import interop_env
     import interop_threejs  # noqa: F401
 
-    for env_name in BUILDERS:
-        print(f"interop env {env_name}: {cached_env(env_name)}", flush=True)
+    for env_name in interop_env.BUILDERS:
+        print(f"interop env {env_name}: {interop_env.cached_env(env_name)}", flush=True)
