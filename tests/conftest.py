@@ -32,3 +32,28 @@ def real_llm():
     import llm_server
 
     yield from llm_server.session_server()
+
+
+SMALL_HOUSE = Path(__file__).parent / "data" / "small_house_boxes.json"
+
+
+def _build_small_house(tmp_path_factory, name: str, bake_all: bool) -> Path:
+    from bb_usd.pipeline import BuildOptions, build
+
+    out = tmp_path_factory.mktemp(name) / "house"
+    build(SMALL_HOUSE, out, options=BuildOptions(bake_all=bake_all, preview=False))
+    return out
+
+
+@pytest.fixture(scope="session")
+def small_house(tmp_path_factory) -> Path:
+    """tests/data/small_house_boxes.json built once per session, every style baked, no preview.
+    Shared by several modules: copy it before changing anything in it."""
+    return _build_small_house(tmp_path_factory, "small_house", bake_all=True)
+
+
+@pytest.fixture(scope="session")
+def small_house_lean(tmp_path_factory) -> Path:
+    """The same house with only the selected and default styles baked (--no-bake): the cheapest
+    building. Shared: copy it before changing anything in it."""
+    return _build_small_house(tmp_path_factory, "small_house_lean", bake_all=False)

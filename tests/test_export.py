@@ -11,20 +11,15 @@ from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 from bb_usd.asset_library import load_library
 from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
-from bb_usd.pipeline import BuildOptions, build
 from bb_usd.usd.edits import rebuild
 from bb_usd.usd.export import export_building
 
-DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
 MM = 1e-3
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory) -> Path:
-    """The small house with only the selected and default styles baked: the cheapest building."""
-    out = tmp_path_factory.mktemp("house") / "house"
-    build(DATA, out, options=BuildOptions(bake_all=False, preview=False))
-    return out
+def built(small_house_lean) -> Path:
+    return small_house_lean
 
 
 @pytest.fixture

@@ -2,7 +2,6 @@
 line, never another exception; names from input never become paths outside the folder."""
 
 import json
-from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings

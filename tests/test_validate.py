@@ -17,20 +17,16 @@ from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdValidation
 
 import bb_usd  # noqa: F401  (registers the schema plugin first)
 from bb_usd.errors import InputError
-from bb_usd.pipeline import BuildOptions, build
 from bb_usd.usd import schemas as S
 from bb_usd.usd import validate as V
 from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES
 from bb_usd.usd.validate import validate_building
 
-DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
 
 
 @pytest.fixture(scope="module")
-def house(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("validate") / "house"
-    build(DATA, out, options=BuildOptions(preview=False))
-    return out
+def house(small_house) -> Path:
+    return small_house
 
 
 @dataclass(frozen=True)

@@ -8,19 +8,15 @@ import pytest
 from pxr import Sdf, Usd, UsdGeom, Vt
 
 from bb_usd.pcg.payload import INPUTS_HASH_KEY
-from bb_usd.pipeline import BuildOptions, build
 from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES, STALE_RULE, union_volume
 from bb_usd.usd.read_stage import open_building
 from bb_usd.usd.validate import validate_building
 
-DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("geometry") / "house"
-    build(DATA, out, options=BuildOptions(preview=False))
-    return out
+def built(small_house) -> Path:
+    return small_house
 
 
 @pytest.fixture

@@ -54,6 +54,8 @@ def inputs_hash(inputs: ComponentInputs, library: AssetLibrary) -> str:
 
 
 def all_inputs(layout: RuleLayout) -> dict[str, ComponentInputs]:
+    if not layout.components:      # every component removed: a site has no extent to measure
+        return {}
     site = Site.of(layout)
     return {c.id: component_inputs(c, layout, site) for c in layout.components}
 

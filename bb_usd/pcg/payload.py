@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 
 import numpy as np
-from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
+from pxr import Gf, Sdf, UsdGeom, Vt
 
 from bb_usd.pcg.parts import PartMesh
 

@@ -28,7 +28,7 @@ from typing import Callable
 
 import numpy as np
 import trimesh
-from pxr import Usd, UsdUtils
+from pxr import Tf, Usd, UsdUtils
 
 from bb_usd.errors import InputError
 from bb_usd.usd.preview import Surface, meshes_with_surfaces
@@ -48,7 +48,16 @@ def export_building(folder: Path, fmt: str, out_path: Path | None = None) -> Pat
     if out_path is not None:
         check_out_path(Path(out_path), fmt)
     stage = open_building(Path(folder)).stage
-    stage.Load()        # open_building composes without payloads; an export needs the geometry
+    # open_building composes without payloads; an export needs the geometry, all of it: USD
+    # would skip a payload file that is missing (with a warning) and export the rest.
+    with Tf.DiagnosticTrap() as trap:
+        stage.Load()
+        trap.Clear()
+    errors = stage.GetCompositionErrors()
+    if errors:
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise InputError(f"{folder}: {' '.join(str(errors[0]).split())}{more}; `bb-usd rebuild {folder}` "
+                         "rebuilds missing payload files")
     if out_path is None:
         out_path = Path(folder) / EXPORT_DIR / f"{EXPORT_STEM}{SUFFIXES[fmt]}"
     {"gltf": write_glb, "obj": write_obj, "usdz": write_usdz}[fmt](stage, Path(out_path))

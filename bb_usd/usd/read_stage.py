@@ -11,10 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from pxr import Sdf, Usd, UsdGeom
+from pxr import Sdf, Tf, Usd, UsdGeom
+from pydantic import ValidationError
 
 from bb_usd.errors import InputError
-from bb_usd.layout import Attachment, Component, Generator, RuleLayout, Style
+from bb_usd.layout import Attachment, Component, Generator, RuleLayout, Style, describe_validation_error
 from bb_usd.usd import schemas as S
 from bb_usd.usd.stage import EDITS_FILE, MATERIAL_SET, ROOT_FILE, ROOT_PRIM, STYLE_SET
 
@@ -45,11 +46,10 @@ def open_building(folder: Path) -> Building:
     edits_path = folder / EDITS_FILE
     if not edits_path.is_file():
         raise InputError(f"{edits_path}: missing; bb-usd writes edits only there")
+    check_layer_stack(root)
     stage = Usd.Stage.Open(str(root), Usd.Stage.LoadNone)
     if stage is None:
         raise InputError(f"{root}: cannot open as a USD stage")
-    # Layers stay cached per process: read what is on disk now, not an earlier open's state.
-    stage.Reload()
     edits = next((layer for layer in stage.GetLayerStack(includeSessionLayers=False)
                   if Path(layer.realPath or "").resolve() == edits_path.resolve()), None)
     if edits is None:
@@ -58,10 +58,72 @@ def open_building(folder: Path) -> Building:
     return Building(folder=folder, stage=stage, edits=edits, layout=layout, paths=paths)
 
 
+def tf_message(text: str) -> str:
+    """The commentary of the first Tf error in an ErrorException's text, on one line."""
+    for line in text.splitlines():
+        if " : '" in line:
+            return " ".join(line.split(" : '", 1)[1].rstrip().rstrip("'").split())
+    lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
+    return lines[-1] if lines else text
+
+
+def check_layer_stack(root: Path) -> None:
+    """Every layer in root's sublayer tree exists, parses and appears once on its branch.
+
+    USD itself skips a sublayer it cannot load (with a warning) and composes the rest, so an edit
+    would land on a stage missing a whole layer's opinions; here another tool's broken layer is a
+    one-line error naming it instead. Each layer is reloaded from disk on the way (layers stay
+    cached per process), so the stage that opens next composes what is on disk now."""
+    def visit(path: str, branch: tuple[str, ...]) -> None:
+        if path in branch:
+            cycle = " -> ".join(Path(p).name for p in (*branch[branch.index(path):], path))
+            raise InputError(f"{branch[-1]}: its sublayers form a cycle ({cycle})")
+        try:
+            layer = Sdf.Layer.FindOrOpen(path)
+            if layer is not None and not layer.dirty:
+                layer.Reload()    # a no-op unless the file changed since it was read
+        except Tf.ErrorException as exc:
+            raise InputError(f"{path}: cannot be read as a USD layer: {tf_message(str(exc))}") from None
+        if layer is None:
+            raise InputError(f"{path}: missing" + (f" (a sublayer of {branch[-1]})" if branch else ""))
+        for sublayer in layer.subLayerPaths:
+            visit(layer.ComputeAbsolutePath(sublayer), (*branch, path))
+
+    visit(str(Path(root).resolve()), ())
+
+
+def _schema_value(prim: Usd.Prim, name: str):
+    """The composed value of schema attribute `name`, refused (naming the layer) when some layer
+    authored it with another type than the schema gives it: USD composes such a value anyway."""
+    attribute = prim.GetAttribute(name)
+    if not attribute:
+        return None
+    definition = prim.GetPrimDefinition().GetAttributeDefinition(name)
+    if definition:
+        expected = definition.GetTypeName()
+        for spec in attribute.GetPropertyStack(Usd.TimeCode.Default()):
+            if spec.typeName.type != expected.type:
+                raise InputError(f"{spec.layer.identifier}: {prim.GetPath()}.{name} is authored as "
+                                 f"{spec.typeName}; the schema makes it {expected}")
+    return attribute.Get()
+
+
+def _variant_selection(prim: Usd.Prim, set_name: str) -> str:
+    """The selection in `set_name`, refused (naming the layer) when it names no variant of the set."""
+    variant_set = prim.GetVariantSets().GetVariantSet(set_name)
+    selection = variant_set.GetVariantSelection()
+    if selection and selection not in variant_set.GetVariantNames():
+        layer = next((spec.layer.identifier for spec in prim.GetPrimStack()
+                      if spec.variantSelections.get(set_name) == selection), "a layer")
+        raise InputError(f"{layer}: {prim.GetPath()} selects {set_name} variant '{selection}', which it does "
+                         f"not have (it has {', '.join(variant_set.GetVariantNames())})")
+    return selection
+
+
 def _component(prim: Usd.Prim, xforms: UsdGeom.XformCache, stage: Usd.Stage) -> Component:
     name = prim.GetName()
-    size = prim.GetAttribute(S.ATTR_SIZE).Get()
-    category = prim.GetAttribute(S.ATTR_CATEGORY).Get()
+    size = _schema_value(prim, S.ATTR_SIZE)
+    category = _schema_value(prim, S.ATTR_CATEGORY)
     if size is None or category is None:
         raise InputError(f"{prim.GetPath()}: a {S.COMPONENT_TYPE} needs {S.ATTR_CATEGORY} and {S.ATTR_SIZE}")
     centre = xforms.GetLocalToWorldTransform(prim).ExtractTranslation()
@@ -69,23 +131,26 @@ def _component(prim: Usd.Prim, xforms: UsdGeom.XformCache, stage: Usd.Stage) -> 
     attachment = None
     targets = prim.GetRelationship(S.REL_ATTACHMENT_TARGET).GetTargets() if prim.HasAPI(S.ATTACHMENT_API) else []
     if targets and stage.GetPrimAtPath(targets[0]).IsActive():
-        uv = prim.GetAttribute(S.ATTR_ATTACHMENT_UV).Get()
-        attachment = Attachment(target=targets[0].name, face=str(prim.GetAttribute(S.ATTR_ATTACHMENT_FACE).Get()),
+        uv = _schema_value(prim, S.ATTR_ATTACHMENT_UV)
+        attachment = Attachment(target=targets[0].name, face=str(_schema_value(prim, S.ATTR_ATTACHMENT_FACE)),
                                 uv=(float(uv[0]), float(uv[1])))
-    variants = prim.GetVariantSets()
-    family = variants.GetVariantSet(STYLE_SET).GetVariantSelection()
-    material = variants.GetVariantSet(MATERIAL_SET).GetVariantSelection()
+    family = _variant_selection(prim, STYLE_SET)
+    material = _variant_selection(prim, MATERIAL_SET)
     source = prim.GetAttribute(S.ATTR_STYLE_SOURCE)
     rationale = prim.GetAttribute(S.ATTR_STYLE_RATIONALE)
     style = Style(family=family, material=material,
                   source=(source.Get() if source and source.HasAuthoredValue() else "layout"),
                   rationale=(rationale.Get() if rationale and rationale.HasAuthoredValue() else "")) if family and material else None
-    box_index = prim.GetAttribute(S.ATTR_BOX_INDEX).Get()
-    return Component(
+    box_index = _schema_value(prim, S.ATTR_BOX_INDEX)
+    fields = dict(
         id=name, category=category, center_m=tuple(float(v) for v in centre), size_m=tuple(float(v) for v in size),
         parent=parent.GetName() if parent.GetTypeName() == S.COMPONENT_TYPE else None, attachment=attachment,
-        style=style, floating=bool(prim.GetAttribute(S.ATTR_FLOATING).Get()),
+        style=style, floating=bool(_schema_value(prim, S.ATTR_FLOATING)),
         box_index=box_index if box_index is not None and box_index >= 0 else None)
+    try:
+        return Component(**fields)
+    except ValidationError as exc:
+        raise InputError(describe_validation_error(exc, fields, str(prim.GetPath()))) from None
 
 
 def composed_layout(stage: Usd.Stage) -> tuple[RuleLayout, dict[str, Sdf.Path]]:
@@ -100,12 +165,12 @@ def composed_layout(stage: Usd.Stage) -> tuple[RuleLayout, dict[str, Sdf.Path]]:
             paths[prim.GetName()] = prim.GetPath()
     # The generated order (box order), then added components by id: the order the layout had.
     components.sort(key=lambda c: (c.box_index is None, c.box_index or 0, c.id))
-    seed = building.GetAttribute(S.ATTR_SEED).Get()
-    storeys = building.GetAttribute(S.ATTR_STOREYS).Get()
+    seed = _schema_value(building, S.ATTR_SEED)
+    storeys = _schema_value(building, S.ATTR_STOREYS)
     try:
         layout = RuleLayout(
-            prompt=building.GetAttribute(S.ATTR_PROMPT).Get() or "", seed=seed,
-            scale_m=float(building.GetAttribute(S.ATTR_SCALE).Get() or 1.0),
+            prompt=_schema_value(building, S.ATTR_PROMPT) or "", seed=seed,
+            scale_m=float(_schema_value(building, S.ATTR_SCALE) or 1.0),
             generator=Generator(source="user"), storeys=storeys, components=components)
     except ValueError as exc:
         raise InputError(f"{stage.GetRootLayer().identifier}: the composed stage is not a valid building: "

@@ -30,12 +30,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
 
-from pxr import Ar, Kind, Sdf, Tf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdValidation
+from pxr import Ar, Gf, Kind, Sdf, Tf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdValidation
 
 from bb_usd.errors import InputError
 from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder
 from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES, check_geometry
-from bb_usd.usd.read_stage import composed_layout
+from bb_usd.usd.read_stage import composed_layout, tf_message
 from bb_usd.usd import schemas as S
 from bb_usd.usd.stage import MATERIAL_SET, ROOT_FILE, ROOT_PRIM, SEMANTIC_TAXONOMY, STYLE_SET
 
@@ -115,7 +115,7 @@ def _open_layer(path: str, reload_stale: bool = False) -> tuple[Sdf.Layer | None
                 existing.Reload()  # a no-op unless the file changed on disk since it was loaded
         layer = Sdf.Layer.FindOrOpen(resolved)  # a strong reference; Find() gives a weak handle
     except Tf.ErrorException as exc:
-        return None, f"cannot be opened: {_tf_message(str(exc))}"
+        return None, f"cannot be opened: {tf_message(str(exc))}"
     if layer is None:
         return None, "cannot be opened"
     return layer, None
@@ -263,9 +263,28 @@ class PositiveSizeRule(Rule):
         size = prim.GetAttribute(S.ATTR_SIZE).Get()
         if size is None:
             yield Finding("NoSize", f"{S.ATTR_SIZE} has no value", prim.GetPath())
+        elif not isinstance(size, Gf.Vec3f):   # another type authored over ours: USD composes it anyway
+            yield Finding("SizeNotFloat3", f"{S.ATTR_SIZE} holds a {type(size).__name__}, not a float3", prim.GetPath())
         elif not all(math.isfinite(v) and v > 0 for v in size):
             yield Finding("NonPositiveSize", f"{S.ATTR_SIZE} is {tuple(round(v, 6) for v in size)}; every "
                           "component must be finite and > 0", prim.GetPath())
+
+
+class VariantSelectionExistsRule(Rule):
+    name = "bb:variantSelectionExists"
+    description = ("Every variant selection on a component names a variant its set has: USD composes "
+                   "an unknown selection as no variant at all, so the component silently loses its "
+                   "geometry or material.")
+    schema_types = (S.COMPONENT_TFTYPE,)
+
+    def check_prim(self, prim):
+        variant_sets = prim.GetVariantSets()
+        for set_name in variant_sets.GetNames():
+            variant_set = variant_sets.GetVariantSet(set_name)
+            selection = variant_set.GetVariantSelection()
+            if selection and selection not in variant_set.GetVariantNames():
+                yield Finding("UnknownVariant", f"selects {set_name} variant '{selection}', which it does not "
+                              f"have (it has {', '.join(variant_set.GetVariantNames())})", prim.GetPath())
 
 
 class PayloadResolvesRule(Rule):
@@ -494,7 +513,8 @@ class MaterialBoundRule(Rule):
 
 
 RULES: tuple[Rule, ...] = (
-    OpeningAttachedRule(), AttachmentTargetRule(), PositiveSizeRule(), PayloadResolvesRule(),
+    OpeningAttachedRule(), AttachmentTargetRule(), PositiveSizeRule(), VariantSelectionExistsRule(),
+    PayloadResolvesRule(),
     ModelHierarchyRule(), SemanticsLabelRule(), ExtentsHintRule(), StageMetadataRule(),
     MaterialBoundRule(),
 )
@@ -711,16 +731,8 @@ def _validate_once(context: UsdValidation.ValidationContext, validators: list[Us
         try:
             errors += UsdValidation.ValidationContext([validator]).Validate(stage)
         except Tf.ErrorException as exc:
-            failures.append((str(validator.GetMetadata().name), _tf_message(str(exc))))
+            failures.append((str(validator.GetMetadata().name), tf_message(str(exc))))
     return errors, failures
-
-
-def _tf_message(text: str) -> str:
-    """The commentary of the first Tf error in an ErrorException's text, on one line."""
-    for line in text.splitlines():
-        if " : '" in line:
-            return " ".join(line.split(" : '", 1)[1].rstrip().rstrip("'").split())
-    return _first_line(text)
 
 
 def validate_building(dir: Path | str, max_combinations: int = 32) -> ValidationReport:
