@@ -57,3 +57,16 @@ def small_house_lean(tmp_path_factory) -> Path:
     """The same house with only the selected and default styles baked (--no-bake): the cheapest
     building. Shared: copy it before changing anything in it."""
     return _build_small_house(tmp_path_factory, "small_house_lean", bake_all=False)
+
+
+HOUSE_PROMPT = "a small two-storey house with a gable roof"
+
+
+@pytest.fixture(scope="session")
+def generated_house(bb_usd, tmp_path_factory) -> Path:
+    """HOUSE_PROMPT through the installed CLI (`generate --seed 0 --layout-source procedural`),
+    once per session, for the interop tests. Shared: copy it before changing anything in it."""
+    out = tmp_path_factory.mktemp("generated_house") / "house"
+    done = bb_usd("generate", HOUSE_PROMPT, "--out", out, "--seed", "0", "--layout-source", "procedural")
+    assert done.returncode == 0, done.stderr
+    return out

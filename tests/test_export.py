@@ -148,6 +148,20 @@ def test_usdz_opens_with_the_meshes_and_the_stage_metadata(built, tmp_path):
     np.testing.assert_allclose(np.array(world_range(package)), np.array(world_range(stage)), atol=MM)
 
 
+def test_usdz_leaves_out_only_the_provenance_subsets(built, tmp_path):
+    """Viewers take every GeomSubset for a material subset (tests/test_interop_threejs.py)."""
+    package = Usd.Stage.Open(str(export_building(built, "usdz", tmp_path / "house.usdz")))
+
+    def subsets(stage: Usd.Stage) -> dict[str, set[str]]:
+        return {str(p.GetPath()): {s.GetFamilyNameAttr().Get() for s in UsdGeom.Subset.GetAllGeomSubsets(UsdGeom.Imageable(p))}
+                for p in mesh_prims(stage)}
+
+    composed_subsets = subsets(composed(built))
+    assert any("bb:provenance" in families for families in composed_subsets.values())
+    assert subsets(package) == {path: families - {"bb:provenance"} for path, families in composed_subsets.items()}
+    assert not [p for p in package.Traverse() if p.HasAttribute("subsetFamily:bb:provenance:familyType")]
+
+
 @pytest.mark.parametrize("fmt", ["gltf", "obj", "usdz"])
 def test_a_material_switched_in_edits_usda_changes_the_export(house, fmt):
     wall, body = Sdf.Path("/Building/Wall_0000"), "/Building/Wall_0000/Geom/body"

@@ -16,7 +16,6 @@ from bb_usd.usd.schemas import plugin_folder
 
 pytestmark = pytest.mark.interop
 
-PROMPT = "a small two-storey house with a gable roof"
 MM = 1e-3
 
 
@@ -64,11 +63,8 @@ def blender_meshes(scene) -> dict[str, dict]:
 
 
 @pytest.fixture(scope="module")
-def building(bb_usd, tmp_path_factory):
-    out = tmp_path_factory.mktemp("blender") / "house"
-    done = bb_usd("generate", PROMPT, "--out", out, "--seed", "0", "--layout-source", "procedural")
-    assert done.returncode == 0, done.stderr
-    return out
+def building(generated_house):
+    return generated_house
 
 
 @pytest.fixture(scope="module")

@@ -8,21 +8,16 @@ from pxr import Usd, UsdGeom, UsdShade
 
 pytestmark = pytest.mark.interop
 
-PROMPT = "a small one-storey brick cottage with a gable roof"
 MM = 1e-3
 
 
 @pytest.fixture(scope="module")
-def building(bb_usd, tmp_path_factory):
-    """(building folder, its .usdz): a procedural layout with only the selected styles baked, the
-    cheapest the CLI generates."""
-    folder = tmp_path_factory.mktemp("threejs") / "cottage"
-    usdz = folder.parent / "cottage.usdz"
-    for args in (("generate", PROMPT, "--out", folder, "--seed", 0, "--layout-source", "procedural", "--no-bake"),
-                 ("export", folder, "--format", "usdz", "--out", usdz)):
-        run = bb_usd(*args)
-        assert run.returncode == 0, run.stderr
-    return folder, usdz
+def building(bb_usd, generated_house, tmp_path_factory):
+    """(building folder, its .usdz, exported by the installed CLI)."""
+    usdz = tmp_path_factory.mktemp("threejs") / "house.usdz"
+    run = bb_usd("export", generated_house, "--format", "usdz", "--out", usdz)
+    assert run.returncode == 0, run.stderr
+    return generated_house, usdz
 
 
 @pytest.fixture(scope="module")
@@ -97,10 +92,6 @@ def test_materials_carry_the_preview_surface_values(meshes, three_meshes):
     assert any(surface(m)["opacity"] < 1 for m in meshes.values())       # the glass: transparency is checked
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "three r187's USDComposer._getGeomSubsets takes every GeomSubset for a material subset, whatever "
-    "its familyName, and _buildGeometryWithSubsets emits draw groups only for faces inside a subset: "
-    "a wall's `reveals` (family bb:provenance) leaves the rest of the wall undrawn"))
 def test_three_draws_every_face(meshes, three_meshes):
     undrawn = {p: m["triangles"] - m["drawn_triangles"] for p, m in three_meshes.items()
                if m["drawn_triangles"] != m["triangles"]}

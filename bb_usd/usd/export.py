@@ -13,7 +13,10 @@ What is exported is what a USD client shows: payloads loaded, the selected `styl
 - Both mesh formats are Y-up, glTF's convention and most OBJ readers': the stage is Z-up, so
   vertices turn -90 degrees about X, (x, y, z) -> (x, z, -y), and the model stands upright.
 - usdz: the stage flattened (variant selections resolved, payloads inlined) into one .usdc,
-  packaged. It stays as the stage is: Z-up, metres, defaultPrim Building.
+  packaged. It stays as the stage is: Z-up, metres, defaultPrim Building, with one difference:
+  the walls' `reveals` subsets (family bb:provenance, no material of their own) are left out.
+  A usdz goes to viewers, and viewers read every GeomSubset as a material subset: three.js
+  (r187) then draws only a wall's reveal faces and none of the rest.
 
 Every file is written to a temporary sibling and then moved into place, so a failed export
 leaves no partial file.
@@ -28,9 +31,10 @@ from typing import Callable
 
 import numpy as np
 import trimesh
-from pxr import Tf, Usd, UsdUtils
+from pxr import Sdf, Tf, Usd, UsdUtils
 
 from bb_usd.errors import InputError
+from bb_usd.pcg.payload import PROVENANCE_FAMILY
 from bb_usd.usd.preview import Surface, meshes_with_surfaces
 from bb_usd.usd.read_stage import open_building
 
@@ -111,8 +115,28 @@ def write_obj(stage: Usd.Stage, target: Path) -> None:
     write_atomically(target, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
+def remove_provenance_subsets(layer: Sdf.Layer) -> None:
+    """Remove every GeomSubset of family bb:provenance, and its family's type, from `layer`."""
+    subsets: list[Sdf.PrimSpec] = []
+
+    def visit(path: Sdf.Path) -> None:
+        spec = layer.GetPrimAtPath(path) if path.IsPrimPath() else None
+        family = spec.attributes.get("familyName") if spec and spec.typeName == "GeomSubset" else None
+        if family is not None and family.default == PROVENANCE_FAMILY:
+            subsets.append(spec)
+
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    for subset in subsets:
+        mesh = subset.nameParent
+        del mesh.nameChildren[subset.name]
+        family_type = mesh.attributes.get(f"subsetFamily:{PROVENANCE_FAMILY}:familyType")
+        if family_type is not None:
+            mesh.RemoveProperty(family_type)
+
+
 def write_usdz(stage: Usd.Stage, target: Path) -> None:
     flattened = stage.Flatten()
+    remove_provenance_subsets(flattened)
     with tempfile.TemporaryDirectory() as scratch:
         # The package's root layer keeps this name inside the .usdz.
         layer = Path(scratch) / f"{EXPORT_STEM}.usdc"
