@@ -205,10 +205,13 @@ def _cmd_city(args: argparse.Namespace) -> int:
 
     if args.prompts is not None and args.mix is not None:
         raise InputError("--prompts and --mix: give one of them")
+    if args.ray_address is not None and args.executor != "ray":
+        raise InputError("--ray-address goes with --executor ray")
     prompts = read_prompts(args.prompts) if args.prompts is not None else DEFAULT_MIX
+    ray_address = args.ray_address or os.environ.get("RAY_ADDRESS") or None
     summary = generate_city(args.n, args.out, prompts=prompts, seed=args.seed, workers=args.workers,
                             layout_source=args.layout_source, bake_all=not args.no_bake,
-                            progress=sys.stderr.isatty())
+                            executor=args.executor, ray_address=ray_address, progress=sys.stderr.isatty())
     for line in summary.lines():
         print(line)
     return 0 if not summary.failed else 1
@@ -286,7 +289,10 @@ def _cmd_bench_sample(args: argparse.Namespace) -> int:
 
 
 def _positive_int(text: str) -> int:
-    value = int(text)
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
     if value <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {text}")
     return value
@@ -317,8 +323,16 @@ def _add_sampler_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--guidance", type=float, default=defaults.GUIDANCE, help="classifier-free guidance scale")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with a usage error on one line, like every other bb-usd error (the usage block
+    is what --help is for). Subparsers inherit the class."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="bb-usd", description="Text to structured, editable OpenUSD buildings.")
+    parser = OneLineParser(prog="bb-usd", description="Text to structured, editable OpenUSD buildings.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("generate", help="prompt -> layered USD building")
@@ -387,9 +401,17 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--prompts", type=Path, help="a text file, one prompt per line, used in turn")
     p.add_argument("--mix", choices=("default",), help="the built-in mix of ten building types (the default)")
     p.add_argument("--seed", type=int, default=0, help="building i gets seed S + i")
-    p.add_argument("--workers", type=_positive_int, help="local worker processes (default: one per CPU)")
+    p.add_argument("--workers", type=_positive_int,
+                   help="worker processes, or Ray actors (default: one per CPU, of the cluster with ray)")
     p.add_argument("--layout-source", default="model", choices=("model", "procedural"))
     p.add_argument("--no-bake", action="store_true", help="bake only the selected style variants")
+    p.add_argument("--executor", choices=("local", "ray"), default="local",
+                   help="local: a process pool here (default); ray: Ray actors on the cluster at --ray-address, "
+                        "else on a throwaway one started on 127.0.0.1 whose files go in a new folder under "
+                        "$RAY_TMPDIR (else $TMPDIR, else /tmp), removed after (pip install 'bb-usd[ray]')")
+    p.add_argument("--ray-address", metavar="ADDR",
+                   help="host:port of a running Ray cluster (default: $RAY_ADDRESS); its workers must import "
+                        "this bb-usd (same machine, same Python)")
     p.set_defaults(run=_cmd_city)
     p = sub.add_parser("schema", help="print the JSON Schema of RuleLayout (or of the box layout)")
     p.add_argument("--kind", choices=("rule", "boxes"), default="rule")

@@ -120,3 +120,19 @@ def test_eval_with_a_missing_inception_file_fails_before_any_work(tmp_path, run)
     assert result.returncode == 2
     assert result.stderr.strip() == f"bb-usd: error: {weights}: --inception-weights file not found"
     assert not (tmp_path / "report").exists()
+
+
+@pytest.mark.parametrize("argv, names", [
+    (["city", "0", "--out", "x"], "argument N: must be a positive integer, got 0"),
+    (["city", "many", "--out", "x"], "argument N: must be a positive integer, got 'many'"),
+    (["generate"], "the following arguments are required: prompt, --out"),
+    (["no-such-command"], "invalid choice: 'no-such-command'"),
+    (["edit", "x", "--set"], "argument --set: expected one argument"),
+])
+def test_a_usage_error_is_one_line_naming_the_argument(capsys, argv, names):
+    from bb_usd.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and err.count("\n") == 1 and names in err and "usage:" not in err, err
