@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import BB_USD_SCRIPT
+from offline import run_offline
 
 import bb_usd  # noqa: F401
 from bb_usd.layout import Box, BoxLayout
@@ -57,10 +59,13 @@ def test_a_sampled_layout_builds_with_bring_your_own_layout(bb_usd, tmp_path):
     assert result.returncode == 0, result.stderr
 
 
-def test_generate_uses_the_shipped_model_and_validates(bb_usd, tmp_path, shipped):
+def test_generate_uses_the_shipped_model_and_validates_with_the_network_blocked(bb_usd, tmp_path, shipped):
+    """Offline, no LLM endpoint configured: not one network call (tests/offline.py)."""
     out = tmp_path / "office"
-    result = bb_usd("generate", "a five-storey office building with a flat roof", "--out", out, "--seed", "0")
+    result, attempts = run_offline([BB_USD_SCRIPT, "generate", "a five-storey office building with a flat roof",
+                                    "--out", out, "--seed", "0"], tmp_path)
     assert result.returncode == 0, result.stderr
+    assert attempts == []
     layout = json.loads((out / "layout.json").read_text())
     assert layout["generator"]["source"] == "model"
     assert layout["generator"]["checkpoint"] == shipped.sha256[:12]
