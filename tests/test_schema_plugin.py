@@ -81,7 +81,7 @@ def test_constants_name_what_is_registered():
 
 def test_generated_files_are_what_schemagen_writes(tmp_path):
     written = schemagen.write(SCHEMA_DIR, tmp_path)
-    assert {p.name for p in written} == {schemagen.GENERATED_NAME, schemagen.PLUGINFO_NAME}
+    assert {p.name for p in written} == {schemagen.GENERATED_NAME, schemagen.PLUGINFO_NAME, schemagen.REFERENCE_NAME}
     for path in written:
         checked_in = (SCHEMA_DIR / path.name).read_text()
         assert path.read_text() == checked_in, (
@@ -96,13 +96,13 @@ def test_schemagen_is_deterministic():
 
 def test_the_agreement_check_catches_an_edit(tmp_path):
     # The check can fail: change one fallback in a copy of the source.
-    for name in ("schema.usda", schemagen.GENERATED_NAME, schemagen.PLUGINFO_NAME):
+    for name in ("schema.usda", schemagen.GENERATED_NAME, schemagen.PLUGINFO_NAME, schemagen.REFERENCE_NAME):
         shutil.copy(SCHEMA_DIR / name, tmp_path / name)
     source = (tmp_path / "schema.usda").read_text()
     assert "int bb:boxIndex = -1" in source
     edited = source.replace("int bb:boxIndex = -1", "int bb:boxIndex = -2")
     (tmp_path / "schema.usda").write_text(edited)
-    assert schemagen.stale(tmp_path) == [schemagen.GENERATED_NAME]
+    assert schemagen.stale(tmp_path) == [schemagen.GENERATED_NAME, schemagen.REFERENCE_NAME]
     assert schemagen.main(["--check", "--schema-dir", str(tmp_path)]) == 1
 
 
