@@ -11,25 +11,35 @@ temporary folders a killed run left behind, and builds the rest; `city.usda` is 
 by rename, over every finished building. Payloads stay per component inside each building, so
 `city.usda` opened with payloads unloaded reads only layers, no geometry.
 
-The default executor is a local process pool whose workers load the layout model and the text
-encoder once (in the initializer), not per building.
+Workers load the layout model and the text encoder once, not per building: the default executor
+is a local process pool (loading in its initializer), `ray` runs the same jobs on Ray actors
+(loading in their constructor). Each executor takes the jobs still to do and yields a result per
+building as it finishes; resume, the summary and city.usda don't depend on which one ran.
 """
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
+import logging
 import math
 import os
+import secrets
 import shutil
+import socket
 import statistics
+import tempfile
 import time
 import traceback
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
-from pxr import Gf, Kind, Sdf, Usd, UsdGeom
+from pxr import Gf, Kind, Usd, UsdGeom
 from tqdm import tqdm
 
 from bb_usd.errors import BBError, InputError
@@ -40,6 +50,11 @@ BUILDINGS_DIR = "buildings"
 CITY_PRIM = "City"
 STREET_M = 12.0                  # the gap between plots: a street with its pavements
 MAX_PROMPT_CHARS = 2000
+EXECUTORS = ("local", "ray")
+RAY_INSTALL = "pip install 'bb-usd[ray]'"
+RAY_CONNECT_TIMEOUT_S = 5.0
+
+Result = tuple[str, float, str | None]          # building name, seconds, one-line error or None
 
 DEFAULT_MIX = (
     "a three-storey red brick townhouse with a gable roof and two balconies",
@@ -124,7 +139,7 @@ def _load_models(layout_source: str, threads: int) -> None:
         shipped_model()
 
 
-def _build_one(job: BuildingJob, buildings: Path, layout_source: str, bake_all: bool) -> tuple[str, float, str | None]:
+def _build_one(job: BuildingJob, buildings: Path, layout_source: str, bake_all: bool) -> Result:
     from bb_usd.pipeline import BuildOptions, generate
 
     start = time.perf_counter()
@@ -190,16 +205,150 @@ def _remove_leftovers(buildings: Path) -> None:
             shutil.rmtree(leftover, ignore_errors=True)
 
 
+@dataclass(frozen=True)
+class _BuildSettings:
+    """What every building of one run shares; `buildings` is absolute, since a Ray worker's
+    working directory is not ours."""
+    buildings: Path
+    layout_source: str
+    bake_all: bool
+
+
+def _run_local(todo: list[BuildingJob], workers: int | None, settings: _BuildSettings) -> Iterator[Result]:
+    cpus = os.cpu_count() or 1
+    workers = min(workers or cpus, len(todo))
+    # spawn, not fork: a forked worker would inherit this process's torch and pxr state
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_load_models,
+                             initargs=(settings.layout_source, max(1, cpus // workers))) as pool:
+        futures = [pool.submit(_build_one, job, settings.buildings, settings.layout_source, settings.bake_all)
+                   for job in todo]
+        for future in as_completed(futures):
+            yield future.result()
+
+
+class _RayBuilder:
+    """A Ray actor's body: the models loaded once, then one building per `build` call."""
+
+    def __init__(self, layout_source: str, threads: int):
+        _load_models(layout_source, threads)
+
+    def ready(self) -> None:
+        """Returns once the models are loaded (or raises what stopped them loading)."""
+
+    def build(self, job: BuildingJob, settings: _BuildSettings) -> Result:
+        return _build_one(job, settings.buildings, settings.layout_source, settings.bake_all)
+
+
+def _require_ray() -> None:
+    if importlib.util.find_spec("ray") is None:
+        raise InputError(f"--executor ray: ray is not installed; {RAY_INSTALL}")
+
+
+def _host_port(address: str) -> tuple[str, str]:
+    host, _, port = address.rpartition("://")[2].rpartition(":")
+    return host.strip("[]"), port
+
+
+def _probe_cluster(address: str) -> None:
+    """Fail fast on a cluster that isn't there: Ray itself retries an unreachable address for minutes."""
+    host, port = _host_port(address)
+    if not port.isdigit():
+        return                      # not host:port (e.g. "auto"): Ray resolves it and reports its own error
+    try:
+        socket.create_connection((host, int(port)), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        raise BBError(f"--ray-address: cannot reach a Ray cluster at {address}: {exc}") from None
+
+
+@contextlib.contextmanager
+def _ray_session(address: str | None) -> Iterator[ModuleType]:
+    """Connect to the cluster at `address`, or start a throwaway one on 127.0.0.1 whose files all
+    go in one new folder under $RAY_TMPDIR (else $TMPDIR, else /tmp), removed afterwards."""
+    if address is not None:
+        _probe_cluster(address)
+    if address is None or _host_port(address)[0] in ("127.0.0.1", "localhost", "::1"):
+        # On Linux Ray binds every server to all interfaces and swaps 127.0.0.1 for the machine's
+        # address; its single-machine mode (the default on macOS and Windows) keeps to loopback.
+        # Ray reads this when it is imported.
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    import ray
+
+    import bb_usd
+
+    scratch = None
+    options: dict[str, object] = {"address": address}
+    if address is None:
+        scratch = tempfile.mkdtemp(prefix="bb-usd-ray-", dir=os.environ.get("RAY_TMPDIR"))
+        options = {"address": "local", "include_dashboard": False, "_temp_dir": scratch}
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+        # Given a token, Ray writes none to ~/.ray/auth_token; one per process, as Ray caches it.
+        os.environ.setdefault("RAY_AUTH_TOKEN", secrets.token_hex(32))
+    try:
+        try:
+            # Ray puts the driver's working directory first on every worker's sys.path; run from the
+            # source tree, that would import its bb_usd (no model inside) instead of the installed one.
+            with contextlib.chdir(Path(bb_usd.__file__).parent.parent):
+                ray.init(logging_level=logging.WARNING, **options)
+        except (ConnectionError, ValueError) as exc:
+            what = "start a local cluster" if address is None else f"connect to {address}"
+            raise BBError(f"ray: cannot {what}: {_first_line(exc)}") from None
+        yield ray
+    finally:
+        ray.shutdown()
+        if scratch:
+            shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _first_line(exc: BaseException) -> str:
+    return next((line for line in str(exc).splitlines() if line.strip()), type(exc).__name__)
+
+
+def _last_line(exc: BaseException) -> str:
+    return next((line for line in reversed(str(exc).splitlines()) if line.strip()), type(exc).__name__)
+
+
+def _run_ray(todo: list[BuildingJob], workers: int | None, settings: _BuildSettings,
+             address: str | None) -> Iterator[Result]:
+    with _ray_session(address) as ray:
+        cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        count = min(workers or cpus, len(todo))
+        builder = ray.remote(num_cpus=1)(_RayBuilder)
+        actors = [builder.remote(settings.layout_source, max(1, cpus // count)) for _ in range(count)]
+        # An actor gets a building only once its models are loaded, so one the cluster has no CPU
+        # for (more --workers than CPUs) holds no building back: the others do them all.
+        calls = {actor.ready.remote(): actor for actor in actors}
+        waiting = iter(todo)
+        left = len(todo)
+        while left:
+            [done], _ = ray.wait(list(calls))
+            actor = calls.pop(done)
+            try:
+                result = ray.get(done)
+            except ray.exceptions.RayError as exc:      # models that failed to load, a worker killed
+                raise BBError(f"ray: a worker failed: {_last_line(exc)}") from None
+            if result is not None:                      # None: the actor's `ready`
+                left -= 1
+                yield result
+            job = next(waiting, None)
+            if job is not None:
+                calls[actor.build.remote(job, settings)] = actor
+
+
 def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, ...] = DEFAULT_MIX, seed: int = 0,
                   workers: int | None = None, layout_source: str = "model", bake_all: bool = True,
-                  progress: bool = False) -> CitySummary:
+                  executor: str = "local", ray_address: str | None = None, progress: bool = False) -> CitySummary:
     """Generate `count` buildings into `out_dir` (resuming an earlier run there) and write
-    city.usda over every finished one. Failures are collected, not raised."""
+    city.usda over every finished one. Failures are collected, not raised. `executor="ray"`
+    runs them on the Ray cluster at `ray_address`, or on a local one started for this call."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"--out: {out_dir} is a file, expected a folder")
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be a positive integer, got {workers}")
+    if executor not in EXECUTORS:
+        raise InputError(f"--executor: one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if executor == "ray":
+        _require_ray()
     jobs = city_jobs(count, prompts, seed)
     buildings = out_dir / BUILDINGS_DIR
     buildings.mkdir(parents=True, exist_ok=True)
@@ -212,20 +361,16 @@ def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, 
         else:
             todo.append(job)
     if todo:
-        cpus = os.cpu_count() or 1
-        workers = min(workers or cpus, len(todo))
-        # spawn, not fork: a forked worker would inherit this process's torch and pxr state
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_load_models,
-                                 initargs=(layout_source, max(1, cpus // workers))) as pool:
-            futures = [pool.submit(_build_one, job, buildings, layout_source, bake_all) for job in todo]
-            for future in tqdm(as_completed(futures), total=len(futures), desc="city", unit="building",
-                               disable=not progress):
-                name, seconds, error = future.result()
-                summary.seconds[name] = seconds
-                if error is None:
-                    summary.built.append(name)
-                else:
-                    summary.failed[name] = " ".join(error.split())
+        settings = _BuildSettings(buildings.absolute(), layout_source, bake_all)
+        results = (_run_local(todo, workers, settings) if executor == "local"
+                   else _run_ray(todo, workers, settings, ray_address))
+        for name, seconds, error in tqdm(results, total=len(todo), desc="city", unit="building",
+                                         disable=not progress):
+            summary.seconds[name] = seconds
+            if error is None:
+                summary.built.append(name)
+            else:
+                summary.failed[name] = " ".join(error.split())
     finished = [job.name for job in jobs if _finished(buildings / job.name)]
     if finished:
         write_city_stage(out_dir, finished)
