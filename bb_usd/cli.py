@@ -114,12 +114,13 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_preview(args: argparse.Namespace) -> int:
+    from bb_usd.city import CITY_FILE
     from bb_usd.usd.preview import write_preview
     from bb_usd.usd.stage import ROOT_FILE
 
-    root = Path(args.dir) / ROOT_FILE
-    if not root.is_file():
-        raise InputError(f"{args.dir}: no {ROOT_FILE} in this folder")
+    root = next((Path(args.dir) / name for name in (ROOT_FILE, CITY_FILE) if (Path(args.dir) / name).is_file()), None)
+    if root is None:
+        raise InputError(f"{args.dir}: no {ROOT_FILE} or {CITY_FILE} in this folder")
     print(write_preview(root, args.out or Path(args.dir) / "preview.png", size=args.size))
     return 0
 
@@ -382,7 +383,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="cap on the variant combinations checked (default 32)")
     p.set_defaults(run=_cmd_validate)
 
-    p = sub.add_parser("preview", help="render preview.png from a building folder's composed stage")
+    p = sub.add_parser("preview", help="render preview.png from a building (or city) folder's composed stage")
     p.add_argument("dir", type=Path)
     p.add_argument("--out", type=Path)
     p.add_argument("--size", type=_positive_int, default=768)

@@ -8,9 +8,11 @@ import time
 from pathlib import Path
 
 import pytest
+from PIL import Image
 from pxr import Usd, UsdGeom
 
 from bb_usd.city import BUILDINGS_DIR, CITY_FILE, city_jobs, read_prompts
+from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
 from conftest import BB_USD_SCRIPT
 
@@ -74,3 +76,7 @@ def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_p
     assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0 and UsdGeom.GetStageUpAxis(stage) == "Z"
     origins = [UsdGeom.Xformable(p).ComputeLocalToWorldTransform(0).ExtractTranslation() for p in children]
     assert len({(round(o[0]), round(o[1])) for o in origins}) == 3                      # one plot each
+
+    assert cli_main(["preview", str(out), "--size", "96"]) == 0                          # a city folder previews
+    with Image.open(out / "preview.png") as picture:
+        assert picture.size == (96, 96) and len(set(picture.getdata())) > 2
