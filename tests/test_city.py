@@ -79,4 +79,4 @@ def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_p
 
     assert cli_main(["preview", str(out), "--size", "96"]) == 0                          # a city folder previews
     with Image.open(out / "preview.png") as picture:
-        assert picture.size == (96, 96) and len(set(picture.getdata())) > 2
+        assert picture.size == (96, 96) and len(picture.getcolors(maxcolors=96 * 96)) > 2
