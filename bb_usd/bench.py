@@ -267,7 +267,8 @@ def _probe(city: Path, street: list[str]) -> dict:
 
 def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3) -> dict:
     """Open time and peak RSS of a `buildings`-building city.usda in a fresh process, with
-    payloads unloaded, and with one street (the first row of the grid) loaded.
+    payloads unloaded, and with one street (the first row of the grid) loaded; for the city
+    written with references to its buildings (the default) and with payloads, in one run.
 
     The city is assembled from the building folders of a city `bb-usd city` wrote at `source`,
     copied round-robin into distinct folders (so every building's layers are distinct files,
@@ -277,13 +278,14 @@ def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3) -> dict:
     import os
     import shutil
 
-    from bb_usd.city import BUILDINGS_DIR, CITY_PRIM, write_city_stage
+    from bb_usd.city import ARCS, BUILDINGS_DIR, CITY_PRIM, write_city_stage
 
     names = sorted(p.name for p in (Path(source) / BUILDINGS_DIR).iterdir() if p.name.startswith("B_"))
     if not names:
         raise ValueError(f"{source}: no buildings in {BUILDINGS_DIR}/")
     columns = max(1, math.ceil(math.sqrt(buildings)))
-    unloaded, street = [], []
+    unloaded: dict[str, list] = {arc: [] for arc in ARCS}
+    street: dict[str, list] = {arc: [] for arc in ARCS}
     with tempfile.TemporaryDirectory() as tmp:
         city = Path(tmp) / "city"
         made = []
@@ -299,13 +301,20 @@ def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3) -> dict:
             else:
                 os.symlink(original / "geometry", copy / "geometry")
             made.append(copy.name)
-        root = write_city_stage(city, made)
         row = [f"/{CITY_PRIM}/{name}" for name in made[:columns]]
         for _ in range(runs):
-            unloaded.append(_probe(root, []))
-            street.append(_probe(root, row))
+            for arc in ARCS:        # interleaved, so both see the same machine
+                root = write_city_stage(city, made, arc)
+                unloaded[arc].append(_probe(root, []))
+                street[arc].append(_probe(root, row))
     median = lambda rows, key: round(statistics.median(r[key] for r in rows), 3)   # noqa: E731
-    return {"source": str(source), "buildings": buildings, "runs": runs, "street_buildings": columns,
-            "unloaded_open_median_s": median(unloaded, "open_s"), "unloaded_max_rss_mb": median(unloaded, "max_rss_mb"),
-            "street_open_median_s": median(street, "open_s"), "street_load_median_s": median(street, "load_s"),
-            "street_meshes": street[0]["meshes"], "street_max_rss_mb": median(street, "max_rss_mb")}
+    report = {"source": str(source), "buildings": buildings, "runs": runs, "street_buildings": columns}
+    for arc in ARCS:
+        report[arc] = {
+            "unloaded_open_median_s": median(unloaded[arc], "open_s"),
+            "unloaded_max_rss_mb": median(unloaded[arc], "max_rss_mb"),
+            "street_open_median_s": median(street[arc], "open_s"), "street_load_median_s": median(street[arc], "load_s"),
+            "street_meshes": street[arc][0]["meshes"], "street_max_rss_mb": median(street[arc], "max_rss_mb")}
+    report["payload_over_reference_open"] = round(
+        report["payload"]["unloaded_open_median_s"] / report["reference"]["unloaded_open_median_s"], 4)
+    return report

@@ -39,7 +39,7 @@ from pathlib import Path
 from types import ModuleType
 
 import numpy as np
-from pxr import Gf, Kind, Usd, UsdGeom
+from pxr import Gf, Kind, Usd, UsdGeom, Vt
 from tqdm import tqdm
 
 from bb_usd.errors import BBError, InputError
@@ -48,6 +48,7 @@ from bb_usd.layout import RuleLayout
 CITY_FILE = "city.usda"
 BUILDINGS_DIR = "buildings"
 CITY_PRIM = "City"
+ARCS = ("reference", "payload")   # how city.usda brings in each building (write_city_stage)
 STREET_M = 12.0                  # the gap between plots: a street with its pavements
 MAX_PROMPT_CHARS = 2000
 EXECUTORS = ("local", "ray")
@@ -164,9 +165,17 @@ def _footprint(folder: Path) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def write_city_stage(out_dir: Path, names: list[str]) -> Path:
+def write_city_stage(out_dir: Path, names: list[str], arc: str = "reference") -> Path:
     """city.usda: the finished buildings on a square street grid, each plot as wide as the
-    widest footprint plus STREET_M, each building centred on its plot. Written by rename."""
+    widest footprint plus STREET_M, each building centred on its plot. Written by rename.
+
+    `arc` is how each building comes in. A reference (the default) composes every building's
+    layer stack when the city opens: its prims, variants and bounds are all there, but opening
+    costs about 13 ms a building here, 85 % of it parsing the text layers. A payload defers all
+    of that until the building is loaded, so the city opens in milliseconds; each prim then
+    carries the building's kind and extentsHint, so tools see bounds while it is unloaded."""
+    if arc not in ARCS:
+        raise InputError(f"--arcs: {arc!r} is not one of {', '.join(ARCS)}")
     footprints = {name: _footprint(out_dir / BUILDINGS_DIR / name) for name in names}
     plot = max((float(np.max(hi[:2] - lo[:2])) for lo, hi in footprints.values()), default=0.0) + STREET_M
     columns = max(1, math.ceil(math.sqrt(len(names))))
@@ -184,7 +193,13 @@ def write_city_stage(out_dir: Path, names: list[str]) -> Path:
         centre = np.array([column * plot, row * plot, 0.0]) - np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0])
         # Typeless here, so the prim keeps the BBBuilding type (and its fallback) it references.
         prim = stage.DefinePrim(f"/{CITY_PRIM}/{name}")
-        prim.GetReferences().AddReference(f"./{BUILDINGS_DIR}/{name}/building.usda")
+        asset = f"./{BUILDINGS_DIR}/{name}/building.usda"
+        if arc == "payload":
+            prim.GetPayloads().AddPayload(asset)
+            Usd.ModelAPI(prim).SetKind(Kind.Tokens.assembly)
+            UsdGeom.ModelAPI.Apply(prim).SetExtentsHint(Vt.Vec3fArray([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())]))
+        else:
+            prim.GetReferences().AddReference(asset)
         UsdGeom.Xformable(prim).AddTranslateOp().Set(Gf.Vec3d(*centre.tolist()))
     stage.GetRootLayer().Save()
     del stage
@@ -336,7 +351,8 @@ def _run_ray(todo: list[BuildingJob], workers: int | None, settings: _BuildSetti
 
 def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, ...] = DEFAULT_MIX, seed: int = 0,
                   workers: int | None = None, layout_source: str = "model", bake_all: bool = True,
-                  executor: str = "local", ray_address: str | None = None, progress: bool = False) -> CitySummary:
+                  executor: str = "local", ray_address: str | None = None, arc: str = "reference",
+                  progress: bool = False) -> CitySummary:
     """Generate `count` buildings into `out_dir` (resuming an earlier run there) and write
     city.usda over every finished one. Failures are collected, not raised. `executor="ray"`
     runs them on the Ray cluster at `ray_address`, or on a local one started for this call."""
@@ -345,6 +361,8 @@ def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, 
         raise InputError(f"--out: {out_dir} is a file, expected a folder")
     if workers is not None and workers < 1:
         raise InputError(f"--workers: must be a positive integer, got {workers}")
+    if arc not in ARCS:
+        raise InputError(f"--arcs: {arc!r} is not one of {', '.join(ARCS)}")
     if executor not in EXECUTORS:
         raise InputError(f"--executor: one of {', '.join(EXECUTORS)}, got {executor!r}")
     if executor == "ray":
@@ -373,5 +391,5 @@ def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, 
                 summary.failed[name] = " ".join(error.split())
     finished = [job.name for job in jobs if _finished(buildings / job.name)]
     if finished:
-        write_city_stage(out_dir, finished)
+        write_city_stage(out_dir, finished, arc)
     return summary

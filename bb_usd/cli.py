@@ -212,7 +212,8 @@ def _cmd_city(args: argparse.Namespace) -> int:
     ray_address = args.ray_address or os.environ.get("RAY_ADDRESS") or None
     summary = generate_city(args.n, args.out, prompts=prompts, seed=args.seed, workers=args.workers,
                             layout_source=args.layout_source, bake_all=not args.no_bake,
-                            executor=args.executor, ray_address=ray_address, progress=sys.stderr.isatty())
+                            executor=args.executor, ray_address=ray_address, arc=args.arcs,
+                            progress=sys.stderr.isatty())
     for line in summary.lines():
         print(line)
     return 0 if not summary.failed else 1
@@ -410,6 +411,10 @@ def make_parser() -> argparse.ArgumentParser:
                    help="local: a process pool here (default); ray: Ray actors on the cluster at --ray-address, "
                         "else on a throwaway one started on 127.0.0.1 whose files go in a new folder under "
                         "$RAY_TMPDIR (else $TMPDIR, else /tmp), removed after (pip install 'bb-usd[ray]')")
+    p.add_argument("--arcs", choices=("reference", "payload"), default="reference",
+                   help="how city.usda brings in each building: reference (default: the whole city composes "
+                        "on open), or payload (opens in milliseconds with payloads unloaded; load buildings "
+                        "as needed)")
     p.add_argument("--ray-address", metavar="ADDR",
                    help="host:port of a running Ray cluster (default: $RAY_ADDRESS); its workers must import "
                         "this bb-usd (same machine, same Python)")

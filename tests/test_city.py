@@ -11,7 +11,7 @@ import pytest
 from PIL import Image
 from pxr import Usd, UsdGeom
 
-from bb_usd.city import BUILDINGS_DIR, CITY_FILE, city_jobs, read_prompts
+from bb_usd.city import BUILDINGS_DIR, CITY_FILE, city_jobs, read_prompts, write_city_stage
 from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
 from conftest import BB_USD_SCRIPT
@@ -80,3 +80,20 @@ def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_p
     assert cli_main(["preview", str(out), "--size", "96"]) == 0                          # a city folder previews
     with Image.open(out / "preview.png") as picture:
         assert picture.size == (96, 96) and len(picture.getcolors(maxcolors=96 * 96)) > 2
+
+    # The same buildings as payloads: nothing of them composes until loaded, but bounds are there.
+    placed_at = UsdGeom.Xformable(children[1]).ComputeLocalToWorldTransform(0)
+    del stage, children                      # let go of the referencing city.usda layer
+    write_city_stage(out, ["B_0000", "B_0001", "B_0002"], arc="payload")
+    lazy = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
+    assert lazy.GetPrimAtPath("/City/B_0001").HasAuthoredPayloads()
+    unloaded = lazy.GetPrimAtPath("/City/B_0001")
+    assert not unloaded.IsLoaded() and not unloaded.GetChildren() and unloaded.GetTypeName() == ""
+    assert Usd.ModelAPI(unloaded).GetKind() == "assembly"
+    bounds = UsdGeom.BBoxCache(0, ["default"], useExtentsHint=True).ComputeWorldBound(unloaded).ComputeAlignedRange()
+    lazy.Load("/City/B_0001")
+    loaded = lazy.GetPrimAtPath("/City/B_0001")
+    assert loaded.GetTypeName() == "BBBuilding" and loaded.GetChild("Looks")
+    assert [p.GetName() for p in lazy.GetPrimAtPath("/City").GetChildren() if p.IsLoaded()] == ["B_0001"]
+    assert UsdGeom.Xformable(loaded).ComputeLocalToWorldTransform(0) == placed_at
+    assert not bounds.IsEmpty() and bounds.GetSize()[2] > 2
