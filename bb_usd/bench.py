@@ -236,7 +236,7 @@ def bench_rebuild(runs: int = 5, prompt: str | None = None, seed: int = 0) -> di
 
 
 _OPEN_PROBE = """
-import json, resource, sys, time
+import json, sys, time
 from pxr import Sdf, Usd
 import bb_usd
 start = time.perf_counter()
@@ -250,8 +250,10 @@ if street:
 else:
     meshes = 0
 loaded = time.perf_counter() - start
-print(json.dumps({"open_s": opened, "load_s": loaded, "meshes": meshes,
-                  "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+# VmHWM, not getrusage's ru_maxrss: Linux carries ru_maxrss across exec, so a child started by
+# a big parent reports the parent's peak.
+hwm_kb = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+print(json.dumps({"open_s": opened, "load_s": loaded, "meshes": meshes, "max_rss_mb": hwm_kb / 1024}))
 """
 
 
