@@ -33,7 +33,7 @@ def bench_generate(prompt: str | None = None, runs: int = 5, seed: int = 0, layo
             "all_s": [round(s, 3) for s in seconds]}
 
 
-def bench_sample(batch: int = 16, steps: int = 50, repeats: int = 3, seed: int = 0, ddpm: bool = True) -> dict:
+def bench_sample(batch: int = 4, steps: int = 50, repeats: int = 2, seed: int = 0, ddpm: bool = True) -> dict:
     """Sampling throughput of each model family at equal steps, in one run, as ratios to ours.
 
     Throughput does not depend on the weights, so each family is built from its shipped config

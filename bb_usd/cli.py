@@ -516,9 +516,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=_positive_int, default=3)
     p.set_defaults(run=_cmd_bench_city_open)
     p = bench.add_parser("sample", help="sampling throughput per model family and sampler, in one run")
-    p.add_argument("--batch", type=_positive_int, default=16)
+    # The defaults finish in about 5 min on 2 cores (each DDPM-1000 run is 72 s at batch 4);
+    # batch 16 with 3 repeats took about 25 min.
+    p.add_argument("--batch", type=_positive_int, default=4)
     p.add_argument("--steps", type=_positive_int, default=50)
-    p.add_argument("--repeats", type=_positive_int, default=3)
+    p.add_argument("--repeats", type=_positive_int, default=2)
     p.add_argument("--no-ddpm", action="store_true", help="skip DDPM-1000 (slow)")
     p.set_defaults(run=_cmd_bench_sample)
     return parser
