@@ -70,3 +70,11 @@ def generated_house(bb_usd, tmp_path_factory) -> Path:
     done = bb_usd("generate", HOUSE_PROMPT, "--out", out, "--seed", "0", "--layout-source", "procedural")
     assert done.returncode == 0, done.stderr
     return out
+
+
+@pytest.fixture
+def lean_house(small_house_lean, tmp_path) -> Path:
+    """A fresh copy of small_house_lean, for a test that changes its building."""
+    from edit_helpers import copy_building
+
+    return copy_building(small_house_lean, tmp_path / "house")

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from edit_helpers import copy_building, file_hashes
+from edit_helpers import file_hashes
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 
 from bb_usd.asset_library import load_library
@@ -15,16 +15,6 @@ from bb_usd.usd.edits import rebuild
 from bb_usd.usd.export import export_building
 
 MM = 1e-3
-
-
-@pytest.fixture(scope="module")
-def built(small_house_lean) -> Path:
-    return small_house_lean
-
-
-@pytest.fixture
-def house(built, tmp_path) -> Path:
-    return copy_building(built, tmp_path / "house")
 
 
 def composed(folder: Path) -> Usd.Stage:
@@ -84,13 +74,13 @@ def stage_materials(folder: Path) -> dict[str, str]:
     return mesh_materials(composed(folder))
 
 
-def test_glb_holds_every_active_mesh_upright_with_its_material(built, tmp_path):
-    out = export_building(built, "gltf", tmp_path / "house.glb")
+def test_glb_holds_every_active_mesh_upright_with_its_material(small_house_lean, tmp_path):
+    out = export_building(small_house_lean, "gltf", tmp_path / "house.glb")
     assert out == tmp_path / "house.glb"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["house.glb"]    # no temporary file left
     scene = trimesh.load(out)
     assert isinstance(scene, trimesh.Scene)
-    stage = composed(built)
+    stage = composed(small_house_lean)
     prims = mesh_prims(stage)
     assert len(scene.geometry) == len(prims)
     assert set(scene.geometry) == {str(p.GetPath()) for p in prims}
@@ -109,13 +99,13 @@ def test_glb_holds_every_active_mesh_upright_with_its_material(built, tmp_path):
     assert any(surface_inputs(p)["opacity"] < 1 for p in prims)          # the glass: BLEND is checked
 
 
-def test_obj_and_its_mtl_load_with_the_diffuse_colours(built, tmp_path):
-    out = export_building(built, "obj", tmp_path / "house.obj")
+def test_obj_and_its_mtl_load_with_the_diffuse_colours(small_house_lean, tmp_path):
+    out = export_building(small_house_lean, "obj", tmp_path / "house.obj")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["house.mtl", "house.obj"]
     assert "mtllib house.mtl" in out.read_text().splitlines()
-    stage = composed(built)
+    stage = composed(small_house_lean)
     prims = mesh_prims(stage)
-    assert exported_materials(out) == stage_materials(built)
+    assert exported_materials(out) == stage_materials(small_house_lean)
 
     scene = trimesh.load(out)
     np.testing.assert_allclose(scene.bounds, y_up(*world_range(stage)), atol=MM)
@@ -134,11 +124,11 @@ def test_obj_and_its_mtl_load_with_the_diffuse_colours(built, tmp_path):
         np.testing.assert_allclose(kd[name], rgb, atol=1 / 255, err_msg=name)      # stored as 8 bits
 
 
-def test_usdz_opens_with_the_meshes_and_the_stage_metadata(built, tmp_path):
-    out = export_building(built, "usdz", tmp_path / "house.usdz")
+def test_usdz_opens_with_the_meshes_and_the_stage_metadata(small_house_lean, tmp_path):
+    out = export_building(small_house_lean, "usdz", tmp_path / "house.usdz")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["house.usdz"]
     package = Usd.Stage.Open(str(out))
-    stage = composed(built)
+    stage = composed(small_house_lean)
     assert len(mesh_prims(package)) == len(mesh_prims(stage))
     assert UsdGeom.GetStageMetersPerUnit(package) == 1.0
     assert UsdGeom.GetStageUpAxis(package) == UsdGeom.Tokens.z
@@ -148,41 +138,41 @@ def test_usdz_opens_with_the_meshes_and_the_stage_metadata(built, tmp_path):
     np.testing.assert_allclose(np.array(world_range(package)), np.array(world_range(stage)), atol=MM)
 
 
-def test_usdz_leaves_out_only_the_provenance_subsets(built, tmp_path):
+def test_usdz_leaves_out_only_the_provenance_subsets(small_house_lean, tmp_path):
     """Viewers take every GeomSubset for a material subset (tests/test_interop_threejs.py)."""
-    package = Usd.Stage.Open(str(export_building(built, "usdz", tmp_path / "house.usdz")))
+    package = Usd.Stage.Open(str(export_building(small_house_lean, "usdz", tmp_path / "house.usdz")))
 
     def subsets(stage: Usd.Stage) -> dict[str, set[str]]:
         return {str(p.GetPath()): {s.GetFamilyNameAttr().Get() for s in UsdGeom.Subset.GetAllGeomSubsets(UsdGeom.Imageable(p))}
                 for p in mesh_prims(stage)}
 
-    composed_subsets = subsets(composed(built))
+    composed_subsets = subsets(composed(small_house_lean))
     assert any("bb:provenance" in families for families in composed_subsets.values())
     assert subsets(package) == {path: families - {"bb:provenance"} for path, families in composed_subsets.items()}
     assert not [p for p in package.Traverse() if p.HasAttribute("subsetFamily:bb:provenance:familyType")]
 
 
 @pytest.mark.parametrize("fmt", ["gltf", "obj", "usdz"])
-def test_a_material_switched_in_edits_usda_changes_the_export(house, fmt):
+def test_a_material_switched_in_edits_usda_changes_the_export(lean_house, fmt):
     wall, body = Sdf.Path("/Building/Wall_0000"), "/Building/Wall_0000/Geom/body"
-    before = exported_materials(export_building(house, fmt))
-    assert before == stage_materials(house)
-    stage = composed(house)                 # held: a prim expires with its stage
+    before = exported_materials(export_building(lean_house, fmt))
+    assert before == stage_materials(lean_house)
+    stage = composed(lean_house)                 # held: a prim expires with its stage
     material = stage.GetPrimAtPath(wall).GetVariantSet("material")
     other = next(name for name in material.GetVariantNames() if name != material.GetVariantSelection())
 
-    edits = Sdf.Layer.FindOrOpen(str(house / "edits.usda"))
+    edits = Sdf.Layer.FindOrOpen(str(lean_house / "edits.usda"))
     Sdf.CreatePrimInLayer(edits, wall).variantSelections["material"] = other
     assert edits.Save()
-    after = exported_materials(export_building(house, fmt))
-    assert after == stage_materials(house)
+    after = exported_materials(export_building(lean_house, fmt))
+    assert after == stage_materials(lean_house)
     assert after[body] != before[body]
     assert {path for path in after if after[path] != before[path]} <= {body}
 
 
-def test_a_style_switched_in_edits_usda_swaps_the_payload(house, tmp_path):
+def test_a_style_switched_in_edits_usda_swaps_the_payload(lean_house, tmp_path):
     wall = Sdf.Path("/Building/Wall_0000")
-    stage = composed(house)                 # held: a prim expires with its stage
+    stage = composed(lean_house)                 # held: a prim expires with its stage
     selected = stage.GetPrimAtPath(wall).GetVariantSet("style").GetVariantSelection()
     library = load_library()
     parts = set(library.style("wall", selected).subcomponents)
@@ -191,47 +181,47 @@ def test_a_style_switched_in_edits_usda_swaps_the_payload(house, tmp_path):
     def wall_meshes(path: Path) -> set[str]:
         return {name.rsplit("/", 1)[1] for name in trimesh.load(path).geometry if name.startswith(f"{wall}/Geom/")}
 
-    assert wall_meshes(export_building(house, "gltf", tmp_path / "before.glb")) == parts
-    edits = Sdf.Layer.FindOrOpen(str(house / "edits.usda"))
+    assert wall_meshes(export_building(lean_house, "gltf", tmp_path / "before.glb")) == parts
+    edits = Sdf.Layer.FindOrOpen(str(lean_house / "edits.usda"))
     Sdf.CreatePrimInLayer(edits, wall).variantSelections["style"] = other
     assert edits.Save()
-    rebuild(house, bake_all=False)          # the fixture baked only the selected styles
-    assert wall_meshes(export_building(house, "gltf", tmp_path / "after.glb")) == set(library.style("wall", other).subcomponents)
+    rebuild(lean_house, bake_all=False)          # the fixture baked only the selected styles
+    assert wall_meshes(export_building(lean_house, "gltf", tmp_path / "after.glb")) == set(library.style("wall", other).subcomponents)
 
 
 @pytest.mark.parametrize("fmt", ["gltf", "obj", "usdz"])
-def test_a_removed_component_is_not_exported(house, fmt):
+def test_a_removed_component_is_not_exported(lean_house, fmt):
     chimney = Sdf.Path("/Building/Roof_0009/Chimney_0010")
-    edits = Sdf.Layer.FindOrOpen(str(house / "edits.usda"))
+    edits = Sdf.Layer.FindOrOpen(str(lean_house / "edits.usda"))
     Sdf.CreatePrimInLayer(edits, chimney).active = False
     assert edits.Save()
-    paths = set(exported_materials(export_building(house, fmt)))
-    assert paths == set(stage_materials(house))
+    paths = set(exported_materials(export_building(lean_house, fmt)))
+    assert paths == set(stage_materials(lean_house))
     assert paths and not [p for p in paths if p.startswith(f"{chimney}/")]
 
 
 @pytest.mark.parametrize("fmt", ["gltf", "obj"])
-def test_a_building_with_every_component_removed_has_nothing_to_export(house, capsys, fmt):
-    edits = Sdf.Layer.FindOrOpen(str(house / "edits.usda"))
-    stage = composed(house)
+def test_a_building_with_every_component_removed_has_nothing_to_export(lean_house, capsys, fmt):
+    edits = Sdf.Layer.FindOrOpen(str(lean_house / "edits.usda"))
+    stage = composed(lean_house)
     for prim in stage.GetPrimAtPath("/Building").GetChildren():
         if prim.GetTypeName() == "BBComponent":
             Sdf.CreatePrimInLayer(edits, prim.GetPath()).active = False
     assert edits.Save()
-    before = file_hashes(house)
-    assert cli_main(["export", str(house), "--format", fmt]) == 2
+    before = file_hashes(lean_house)
+    assert cli_main(["export", str(lean_house), "--format", fmt]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == f"bb-usd: error: {house / 'building.usda'}: the stage has no meshes to export"
-    assert file_hashes(house) == before and not (house / "export").exists()
+    assert err == f"bb-usd: error: {lean_house / 'building.usda'}: the stage has no meshes to export"
+    assert file_hashes(lean_house) == before and not (lean_house / "export").exists()
 
 
-def test_the_cli_writes_to_the_export_folder_by_default(house, capsys):
-    assert cli_main(["export", str(house), "--format", "gltf"]) == 0
-    assert capsys.readouterr().out.strip() == str(house / "export" / "building.glb")
-    assert sorted(p.name for p in (house / "export").iterdir()) == ["building.glb"]
+def test_the_cli_writes_to_the_export_folder_by_default(lean_house, capsys):
+    assert cli_main(["export", str(lean_house), "--format", "gltf"]) == 0
+    assert capsys.readouterr().out.strip() == str(lean_house / "export" / "building.glb")
+    assert sorted(p.name for p in (lean_house / "export").iterdir()) == ["building.glb"]
 
 
-def test_a_failed_write_leaves_the_old_file_and_no_temporary(built, tmp_path, monkeypatch):
+def test_a_failed_write_leaves_the_old_file_and_no_temporary(small_house_lean, tmp_path, monkeypatch):
     target = tmp_path / "house.usdz"
     target.write_bytes(b"the previous export")
 
@@ -241,7 +231,7 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(built, tmp_path, mo
 
     monkeypatch.setattr(UsdUtils, "CreateNewUsdzPackage", half_written)
     with pytest.raises(InputError, match="cannot write the usdz package"):
-        export_building(built, "usdz", target)
+        export_building(small_house_lean, "usdz", target)
     assert target.read_bytes() == b"the previous export"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["house.usdz"]
 
@@ -252,13 +242,13 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(built, tmp_path, mo
     (["--format", "gltf", "--out", "{tmp}"], "--out: {tmp} is a folder; give a file name"),
     (["--format", "usdz", "--out", "{tmp}/house.glb"], "--out: a usdz export is a .usdz file, got 'house.glb'"),
 ])
-def test_a_bad_flag_is_one_line_exit_2_and_nothing_is_written(built, tmp_path, capsys, args, message):
-    before = file_hashes(built)
-    code = cli_main(["export", str(built), *[a.format(tmp=tmp_path) for a in args]])
+def test_a_bad_flag_is_one_line_exit_2_and_nothing_is_written(small_house_lean, tmp_path, capsys, args, message):
+    before = file_hashes(small_house_lean)
+    code = cli_main(["export", str(small_house_lean), *[a.format(tmp=tmp_path) for a in args]])
     err = capsys.readouterr().err
     assert code == 2, err
     assert err.strip() == f"bb-usd: error: {message.format(tmp=tmp_path)}"
-    assert file_hashes(built) == before and not list(tmp_path.iterdir())
+    assert file_hashes(small_house_lean) == before and not list(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize("folder", ["missing", "empty"])

@@ -25,16 +25,6 @@ COMMANDS = (("edit", "{dir}", "--set", f"{WALL}.material=stone"), ("rebuild", "{
             ("export", "{dir}", "--format", "obj"))
 
 
-@pytest.fixture(scope="module")
-def built(small_house_lean) -> Path:
-    return small_house_lean
-
-
-@pytest.fixture
-def house(built, tmp_path) -> Path:
-    return copy_building(built, tmp_path / "house")
-
-
 def append_to_edits(folder: Path, text: str) -> None:
     with open(folder / "edits.usda", "a", encoding="utf-8") as edits:
         edits.write(text)
@@ -83,34 +73,34 @@ BREAKAGES = {
 
 
 @pytest.mark.parametrize("case", list(BREAKAGES))
-def test_a_broken_layer_is_one_line_naming_it_and_nothing_is_written(capfd, house, case):
+def test_a_broken_layer_is_one_line_naming_it_and_nothing_is_written(capfd, lean_house, case):
     breakage, culprit, says = BREAKAGES[case]
-    breakage(house)
-    before = file_hashes(house)
+    breakage(lean_house)
+    before = file_hashes(lean_house)
     for command in COMMANDS:
-        code, _, err = run(capfd, *(arg.format(dir=house) for arg in command))
+        code, _, err = run(capfd, *(arg.format(dir=lean_house) for arg in command))
         assert code == 2, (command, err)
         assert err.count("\n") == 1 and err.startswith("bb-usd: error: "), err
         assert culprit in err and says in err, err
-        assert file_hashes(house) == before, command
+        assert file_hashes(lean_house) == before, command
 
 
 @pytest.mark.parametrize("case", list(BREAKAGES))
-def test_validate_reports_a_broken_layer_rather_than_failing(capfd, house, case):
-    BREAKAGES[case][0](house)
-    code, out, err = run(capfd, "validate", house)
+def test_validate_reports_a_broken_layer_rather_than_failing(capfd, lean_house, case):
+    BREAKAGES[case][0](lean_house)
+    code, out, err = run(capfd, "validate", lean_house)
     assert code == 1, out + err
     assert "error " in out and "internal error" not in err
 
 
-def test_another_tools_prims_and_attributes_survive_an_edit(capfd, house):
-    append_to_edits(house, '\ndef "Building"\n{\n    def HoudiniCrowd "Crowd"\n    {\n        custom int crowd:agents = 12\n'
+def test_another_tools_prims_and_attributes_survive_an_edit(capfd, lean_house):
+    append_to_edits(lean_house, '\ndef "Building"\n{\n    def HoudiniCrowd "Crowd"\n    {\n        custom int crowd:agents = 12\n'
                            f'    }}\n    over "{WALL}"\n    {{\n        def SomeUnknownType "Extra"\n        {{\n        }}\n'
                            '        custom string studio:note = "keep me"\n    }\n}\n')
-    assert run(capfd, "validate", house)[0] == 0
-    code, _, err = run(capfd, "edit", house, "--set", f"{WALL}.material=stone")
+    assert run(capfd, "validate", lean_house)[0] == 0
+    code, _, err = run(capfd, "edit", lean_house, "--set", f"{WALL}.material=stone")
     assert code == 0, err
-    building = open_building(house)
+    building = open_building(lean_house)
     assert building.layout.component(WALL).style.material == "stone"
     crowd = building.stage.GetPrimAtPath("/Building/Crowd")
     assert crowd.GetTypeName() == "HoudiniCrowd" and crowd.GetAttribute("crowd:agents").Get() == 12
@@ -119,23 +109,23 @@ def test_another_tools_prims_and_attributes_survive_an_edit(capfd, house):
     assert wall.GetAttribute("studio:note").Get() == "keep me"
 
 
-def test_a_missing_payload_file_fails_the_export_and_a_rebuild_restores_it(capfd, house):
-    payload = house / geometry_path(WALL, selected_style(house, WALL))
+def test_a_missing_payload_file_fails_the_export_and_a_rebuild_restores_it(capfd, lean_house):
+    payload = lean_house / geometry_path(WALL, selected_style(lean_house, WALL))
     payload.unlink()
-    code, _, err = run(capfd, "export", house, "--format", "obj")
+    code, _, err = run(capfd, "export", lean_house, "--format", "obj")
     assert code == 2 and err.count("\n") == 1, err
     assert payload.name in err and "bb-usd rebuild" in err
-    assert not (house / "export").exists()
-    assert WALL in rebuild(house, bake_all=False)
+    assert not (lean_house / "export").exists()
+    assert WALL in rebuild(lean_house, bake_all=False)
     assert payload.is_file()
-    assert run(capfd, "export", house, "--format", "obj")[0] == 0
+    assert run(capfd, "export", lean_house, "--format", "obj")[0] == 0
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cut=st.floats(0, 1), junk=st.text(max_size=40))
-def test_an_edits_layer_cut_short_or_spliced_opens_or_is_refused_in_one_line(built, tmp_path_factory, cut, junk):
+def test_an_edits_layer_cut_short_or_spliced_opens_or_is_refused_in_one_line(small_house_lean, tmp_path_factory, cut, junk):
     """Another tool that crashed mid-write leaves a truncated or spliced edits.usda."""
-    folder = copy_building(built, tmp_path_factory.mktemp("cut") / "house")
+    folder = copy_building(small_house_lean, tmp_path_factory.mktemp("cut") / "house")
     edits = folder / "edits.usda"
     text = edits.read_text(encoding="utf-8") + over_wall('custom string studio:note = "x"')
     at = int(cut * len(text))

@@ -67,21 +67,29 @@ def tf_message(text: str) -> str:
     return lines[-1] if lines else text
 
 
+def open_layer_as_on_disk(path: str) -> Sdf.Layer | None:
+    """The layer at `path` as the file is now, or None where there is no file. Layers stay cached
+    per process, so a cached one (with no unsaved edits) is reloaded: a no-op unless the file
+    changed since it was read. Raises Tf.ErrorException for a file that does not parse."""
+    cached = Sdf.Layer.Find(path)
+    if cached is not None and not cached.dirty:
+        cached.Reload()
+    return Sdf.Layer.FindOrOpen(path)    # a strong reference; Find() gives a weak handle
+
+
 def check_layer_stack(root: Path) -> None:
     """Every layer in root's sublayer tree exists, parses and appears once on its branch.
 
     USD itself skips a sublayer it cannot load (with a warning) and composes the rest, so an edit
     would land on a stage missing a whole layer's opinions; here another tool's broken layer is a
-    one-line error naming it instead. Each layer is reloaded from disk on the way (layers stay
-    cached per process), so the stage that opens next composes what is on disk now."""
+    one-line error naming it instead. Each layer is read as it is on disk now, so the stage that
+    opens next composes that."""
     def visit(path: str, branch: tuple[str, ...]) -> None:
         if path in branch:
             cycle = " -> ".join(Path(p).name for p in (*branch[branch.index(path):], path))
             raise InputError(f"{branch[-1]}: its sublayers form a cycle ({cycle})")
         try:
-            layer = Sdf.Layer.FindOrOpen(path)
-            if layer is not None and not layer.dirty:
-                layer.Reload()    # a no-op unless the file changed since it was read
+            layer = open_layer_as_on_disk(path)
         except Tf.ErrorException as exc:
             raise InputError(f"{path}: cannot be read as a USD layer: {tf_message(str(exc))}") from None
         if layer is None:

@@ -35,7 +35,7 @@ from pxr import Ar, Gf, Kind, Sdf, Tf, Usd, UsdGeom, UsdSemantics, UsdShade, Usd
 from bb_usd.errors import InputError
 from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder
 from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES, check_geometry
-from bb_usd.usd.read_stage import composed_layout, tf_message
+from bb_usd.usd.read_stage import composed_layout, open_layer_as_on_disk, tf_message
 from bb_usd.usd import schemas as S
 from bb_usd.usd.stage import MATERIAL_SET, ROOT_FILE, ROOT_PRIM, SEMANTIC_TAXONOMY, STYLE_SET
 
@@ -109,11 +109,7 @@ def _open_layer(path: str, reload_stale: bool = False) -> tuple[Sdf.Layer | None
     if not resolved:
         return None, "does not resolve (no such file)"
     try:
-        if reload_stale:
-            existing = Sdf.Layer.Find(resolved)
-            if existing is not None and not existing.dirty:
-                existing.Reload()  # a no-op unless the file changed on disk since it was loaded
-        layer = Sdf.Layer.FindOrOpen(resolved)  # a strong reference; Find() gives a weak handle
+        layer = open_layer_as_on_disk(resolved) if reload_stale else Sdf.Layer.FindOrOpen(resolved)
     except Tf.ErrorException as exc:
         return None, f"cannot be opened: {tf_message(str(exc))}"
     if layer is None:
