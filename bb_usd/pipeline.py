@@ -193,6 +193,9 @@ def generate(prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = 
     _check_options(options)
     if not prompt.strip():
         raise InputError("PROMPT: must not be empty")
+    if not any(character.isalnum() for character in prompt):
+        # control characters or punctuation alone: nothing to generate from, so say so
+        raise InputError("PROMPT: holds no words (only punctuation, symbols or control characters)")
     if layout_source not in LAYOUT_SOURCES:
         raise InputError(f"--layout-source: unknown source {layout_source!r} (available: {', '.join(LAYOUT_SOURCES)})")
     _check_out_dir(Path(out_dir))

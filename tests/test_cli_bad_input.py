@@ -105,6 +105,16 @@ def test_empty_prompt_is_refused(tmp_path, run):
     assert result.stderr.strip() == "bb-usd: error: PROMPT: must not be empty"
 
 
+@pytest.mark.parametrize("prompt", ["\x07\u202e", "?!", "\u200b--\u200b"])
+def test_a_prompt_without_words_is_refused(tmp_path, prompt):
+    from bb_usd.errors import InputError
+    from bb_usd.pipeline import generate
+
+    with pytest.raises(InputError, match="PROMPT: holds no words"):
+        generate(prompt, tmp_path / "out", layout_source="procedural")
+    assert not (tmp_path / "out").exists()
+
+
 def test_schema_prints_valid_json(run):
     result = run("schema")
     assert result.returncode == 0
