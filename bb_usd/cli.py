@@ -245,10 +245,10 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from bb_usd.model.evaluate import EvalSettings, parse_checkpoints, run_eval
 
     checkpoints = parse_checkpoints(args.model) if args.model else {"ours": shipped_checkpoint()}
-    run_eval(EvalSettings(data=args.data, checkpoints=checkpoints, out=args.out, seed=args.seed,
+    run_eval(EvalSettings(data=args.data, checkpoints=checkpoints, out=args.out, seeds=tuple(args.seeds),
                           quick=args.quick, steps=args.steps, guidance=args.guidance,
                           inception_weights=args.inception_weights, split=args.split, speed=not args.no_speed,
-                          ddpm_set=True if args.ddpm_set else None))
+                          ddpm_set=True if args.ddpm_set else None, paraphrased=not args.no_paraphrased))
     print((args.out / "eval.md").read_text(), end="")
     return 0
 
@@ -288,6 +288,16 @@ def _cmd_bench_sample(args: argparse.Namespace) -> int:
     print(json.dumps(bench_sample(batch=args.batch, steps=args.steps, repeats=args.repeats,
                                   ddpm=not args.no_ddpm), indent=2))
     return 0
+
+
+def _seed_list(text: str) -> list[int]:
+    try:
+        seeds = [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be comma-separated integers, got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"must be one or more distinct integers, got {text!r}")
+    return seeds
 
 
 def _positive_int(text: str) -> int:
@@ -456,7 +466,9 @@ def make_parser() -> argparse.ArgumentParser:
                    help="a model to score (repeatable); default: ours = the shipped model")
     p.add_argument("--out", type=Path, default=Path("model"), help="folder for eval.json and eval.md")
     p.add_argument("--quick", action="store_true", help="100 test prompts, no full DDPM-1000 set")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seeds", type=_seed_list, default=[0, 1, 2],
+                   help="sampling seeds, comma-separated (default 0,1,2): one row each, and their mean and spread")
+    p.add_argument("--no-paraphrased", action="store_true", help="skip the hand-written paraphrased prompts")
     p.add_argument("--steps", type=_positive_int, default=defaults.STEPS)
     p.add_argument("--guidance", type=float, default=defaults.GUIDANCE)
     p.add_argument("--inception-weights", type=Path, default=None,

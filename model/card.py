@@ -32,12 +32,16 @@ def model_card(model: LoadedModel, *, command: str, machine: str, eval_markdown:
         f"classifier-free guidance with condition dropout {config.get('cond_drop')}",
         f"- **Slots:** {meta.get('n_slots')}, padding `{meta.get('padding')}` "
         "(PadReal: padding slots copy real boxes' l and s, class empty)",
-        f"- **Text encoder:** {meta.get('text_encoder')}, token embeddings through cross-attention",
+        f"- **Text encoder:** {meta.get('text_encoder')}, token embeddings through cross-attention"
+        f"{'; plus one token per prompt attribute the parser reads (storeys, roof, function, footprint, balconies, chimneys, porch, stair), dropped for guidance' if config.get('network', {}).get('attributes') else ''}",
         f"- **Data:** the procedural Blocks dataset, train split only (`{config.get('data')}`), "
         "8-fold D4 augmentation",
         f"- **Training:** {meta.get('steps')} steps at batch {config.get('batch')}, lr {config.get('lr')} "
         f"(warm-up {config.get('warmup')}, cosine to 1/10), EMA {config.get('ema')}, "
-        f"bf16 autocast {config.get('bf16')}, IoU-loss weight {config.get('iou_weight')}, seed {config.get('seed')}",
+        f"precision {meta.get('precision', 'bf16 autocast' if config.get('bf16') else 'fp32')}"
+        f"{' (' + meta['precision_reason'] + ')' if meta.get('precision_reason') else ''}, "
+        f"IoU-loss weight {config.get('iou_weight')}, attachment-term weight {config.get('attach_weight', 0)}, "
+        f"seed {config.get('seed')}",
         f"- **Wall time:** {meta.get('wall_time_s', 0) / 60:.1f} min on {machine} "
         f"({meta.get('world_size', 1)} process, device {meta.get('device')})",
         f"- **Command:** `{command}`",

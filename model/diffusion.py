@@ -3,13 +3,19 @@
 - DDPM with T = 1000 linear betas 1e-4..0.02; the network predicts ε or v.
 - Loss: per-group MSE on the network's target (box dims 0:6 and class dims 6:20 weighted
   separately) plus the BuildingBlock IoU loss on the predicted x̂0, weighted 0.1·ᾱ_t, over pairs
-  of distinct non-empty slots, excluding wall-vs-other pairs (openings live inside walls).
+  of distinct non-empty slots, excluding wall-vs-other pairs (openings live inside walls) and
+  every pair that overlaps in the ground truth (wall corners, roof with chimney, balcony with
+  railing: the data has them, so penalising them fights the data). An optional attachment term
+  pulls each opening's x̂0 centre, along its host wall's normal, to where the ground truth has
+  it relative to the wall (the host is the wall it overlaps most in the ground truth).
 - Samplers: ancestral DDPM, DDIM with any number of steps, both with classifier-free guidance
   and RePaint-style inpainting (known slots are re-noised to the current step and written
   over the sample at every step, and written exactly at the end).
 
 Every denoiser called here has the signature
-    model(x_t, t, text, text_mask, drop_text) -> prediction, all shaped like x_t.
+    model(x_t, t, text, text_mask, drop_text) -> prediction, all shaped like x_t,
+and a denoiser with `takes_attributes = True` also takes `attributes=` (B, A) prompt-attribute
+indices (`bb_usd.model.attributes`); `denoise` passes them only to such a denoiser.
 """
 
 from __future__ import annotations
@@ -22,15 +28,28 @@ import torch
 from bb_usd.layout import CATEGORIES, EMPTY_INDEX
 
 WALL_INDEX = CATEGORIES.index("wall")
+OPENING_INDICES = (CATEGORIES.index("door"), CATEGORIES.index("window"))
+# The attachment term's scale in network units (2 = the building's largest extent): about 0.1 m
+# on a 21 m building, so an opening a wall's thickness off costs about 3 before weighting.
+ATTACH_SCALE = 0.01
 Prediction = Literal["eps", "v"]
 
 
 @dataclass(frozen=True)
 class Condition:
-    """Text condition of a batch: token embeddings (B, L, D) and their mask (B, L)."""
+    """The condition of a batch: text token embeddings (B, L, D), their mask (B, L), and the
+    prompt's attribute indices (B, A), or None for a model conditioned on text alone."""
 
     tokens: torch.Tensor
     mask: torch.Tensor
+    attributes: torch.Tensor | None = None
+
+
+def denoise(model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, drop: torch.Tensor | None) -> torch.Tensor:
+    """One network call; attributes go only to a denoiser that takes them."""
+    if getattr(model, "takes_attributes", False):
+        return model(x_t, t, cond.tokens, cond.mask, drop, attributes=cond.attributes)
+    return model(x_t, t, cond.tokens, cond.mask, drop)
 
 
 @dataclass(frozen=True)
@@ -51,15 +70,50 @@ def box_iou(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return inter / (vol_a + vol_b - inter).clamp(min=1e-8)
 
 
-def iou_pair_mask(classes: torch.Tensor) -> torch.Tensor:
-    """Pairs the IoU loss penalises: distinct, both non-empty, and not a wall with a non-wall.
+def iou_pair_mask(classes: torch.Tensor, boxes: torch.Tensor | None = None) -> torch.Tensor:
+    """Pairs the IoU loss penalises: distinct, both non-empty, not a wall with a non-wall and,
+    given the ground-truth boxes (B, N, 6) as [centre, size], not overlapping in them.
     classes (B, N) category indices -> (B, N, N) bool."""
     real = classes != EMPTY_INDEX
     wall = classes == WALL_INDEX
     pairs = real[:, :, None] & real[:, None, :]
     wall_vs_other = wall[:, :, None] ^ wall[:, None, :]
     diagonal = torch.eye(classes.shape[1], dtype=torch.bool, device=classes.device)[None]
-    return pairs & ~wall_vs_other & ~diagonal
+    mask = pairs & ~wall_vs_other & ~diagonal
+    if boxes is not None:
+        mask = mask & ~(box_iou(boxes, boxes) > 0)
+    return mask
+
+
+def host_walls(classes: torch.Tensor, boxes: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """For each opening slot, the wall slot it overlaps most in `boxes` (B, N, 6).
+    Returns (host index (B, N), has_host (B, N) bool: an opening that overlaps some wall)."""
+    lo, hi = boxes[..., :3] - boxes[..., 3:] / 2, boxes[..., :3] + boxes[..., 3:] / 2
+    inter = (torch.minimum(hi[:, :, None], hi[:, None]) - torch.maximum(lo[:, :, None], lo[:, None])).clamp(min=0).prod(-1)
+    opening = (classes[..., None] == torch.tensor(OPENING_INDICES, device=classes.device)).any(-1)
+    inter = inter * (classes == WALL_INDEX)[:, None, :]
+    best, host = inter.max(-1)
+    return host, opening & (best > 0)
+
+
+def normal_axis(sizes: torch.Tensor) -> torch.Tensor:
+    """A wall's normal: its thinner horizontal axis (0 = x, 1 = y), from sizes (..., 3)."""
+    return (sizes[..., 1] < sizes[..., 0]).long()
+
+
+def attachment_error(x0_hat: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per opening slot, the error of its centre along its host wall's normal, relative to the
+    wall, in x̂0 against the ground truth x0 (both network space). Returns (error (B, N),
+    mask (B, N) of openings that have a host)."""
+    classes = x0[..., 6:].argmax(-1)
+    host, has_host = host_walls(classes, (x0[..., :6] + 1) / 2)     # sizes are sizes in [0, 1] only
+    axis = normal_axis(x0[..., 3:6].gather(1, host[..., None].expand(-1, -1, 3)))
+
+    def offset(x: torch.Tensor) -> torch.Tensor:
+        wall_centre = x[..., :3].gather(1, host[..., None].expand(-1, -1, 3))
+        return (x[..., :3] - wall_centre).gather(-1, axis[..., None])[..., 0]
+
+    return offset(x0_hat) - offset(x0), has_host
 
 
 class GaussianDiffusion:
@@ -105,29 +159,46 @@ class GaussianDiffusion:
     # --- training ---------------------------------------------------------------------------
 
     def loss(self, model, x0: torch.Tensor, cond: Condition, *, box_weight: float = 1.0,
-             class_weight: float = 1.0, iou_weight: float = 0.1, cond_drop: float = 0.1,
-             generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
+             class_weight: float = 1.0, iou_weight: float = 0.1, attach_weight: float = 0.0,
+             cond_drop: float = 0.1, generator: torch.Generator | None = None,
+             t: torch.Tensor | None = None, noise: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """The training losses of one batch. `t` and `noise` may be given to score a fixed val
+        batch the same way every time; otherwise they are drawn."""
         batch = x0.shape[0]
-        t = torch.randint(0, self.steps, (batch,), device=x0.device, generator=generator)
-        noise = torch.randn(x0.shape, device=x0.device, generator=generator)
+        if t is None:
+            t = torch.randint(0, self.steps, (batch,), device=x0.device, generator=generator)
+        if noise is None:
+            noise = torch.randn(x0.shape, device=x0.device, generator=generator)
         x_t = self.q_sample(x0, t, noise)
-        drop = torch.rand(batch, device=x0.device, generator=generator) < cond_drop
-        out = model(x_t, t, cond.tokens, cond.mask, drop)
+        drop = (torch.rand(batch, device=x0.device, generator=generator) < cond_drop if cond_drop > 0
+                else torch.zeros(batch, dtype=torch.bool, device=x0.device))
+        out = denoise(model, x_t, t, cond, drop)
         err = (out.float() - self.target(x0, noise, t)) ** 2
         box = err[..., :6].mean()
         cls = err[..., 6:].mean()
         losses = {"box": box, "class": cls}
         total = box_weight * box + class_weight * cls
+        # Both x̂0 terms are weighted by ᾱ_t: x̂0 is only meaningful at low noise.
+        abar = self.alphas_cumprod.to(x0.device)[t]
+        x0_hat = self.x0_and_eps(x_t, t, out.float())[0] if iou_weight > 0 or attach_weight > 0 else None
         if iou_weight > 0:
-            x0_hat, _ = self.x0_and_eps(x_t, t, out.float())
             boxes = (x0_hat[..., :6].clamp(-1, 1) + 1) / 2
-            mask = iou_pair_mask(x0[..., 6:].argmax(-1))
+            mask = iou_pair_mask(x0[..., 6:].argmax(-1), (x0[..., :6] + 1) / 2)
             iou = box_iou(boxes, boxes)
             per_sample = (iou * mask).sum((1, 2)) / mask.sum((1, 2)).clamp(min=1)
-            # Weighted by ᾱ_t: x̂0 is only meaningful at low noise. iou_weight = 0.1 is the paper's.
-            iou_loss = (iou_weight * self.alphas_cumprod.to(x0.device)[t] * per_sample).mean()
+            iou_loss = (iou_weight * abar * per_sample).mean()       # iou_weight = 0.1 is the paper's
             losses["iou"] = iou_loss
             total = total + iou_loss
+        if attach_weight > 0:
+            error, has_host = attachment_error(x0_hat, x0)
+            # Smooth L1 in units of ATTACH_SCALE: quadratic within 0.1 m, linear beyond, so a
+            # wildly wrong x̂0 at moderate noise cannot dominate the batch.
+            per_opening = torch.nn.functional.smooth_l1_loss(error / ATTACH_SCALE, torch.zeros_like(error),
+                                                             reduction="none")
+            weighted = abar[:, None] * per_opening * has_host
+            attach_loss = attach_weight * weighted.sum() / has_host.sum().clamp(min=1)
+            losses["attach"] = attach_loss
+            total = total + attach_loss
         losses["total"] = total
         return losses
 
@@ -138,11 +209,13 @@ class GaussianDiffusion:
         batch = x_t.shape[0]
         t_batch = torch.full((batch,), int(t), device=x_t.device, dtype=torch.long)
         if guidance == 1.0:
-            return model(x_t, t_batch, cond.tokens, cond.mask, None).float()
-        both = model(torch.cat([x_t, x_t]), torch.cat([t_batch, t_batch]),
-                     torch.cat([cond.tokens, cond.tokens]), torch.cat([cond.mask, cond.mask]),
-                     torch.cat([torch.zeros(batch, dtype=torch.bool, device=x_t.device),
-                                torch.ones(batch, dtype=torch.bool, device=x_t.device)])).float()
+            return denoise(model, x_t, t_batch, cond, None).float()
+        attributes = None if cond.attributes is None else torch.cat([cond.attributes, cond.attributes])
+        doubled = Condition(tokens=torch.cat([cond.tokens, cond.tokens]), mask=torch.cat([cond.mask, cond.mask]),
+                            attributes=attributes)
+        drop = torch.cat([torch.zeros(batch, dtype=torch.bool, device=x_t.device),
+                          torch.ones(batch, dtype=torch.bool, device=x_t.device)])
+        both = denoise(model, torch.cat([x_t, x_t]), torch.cat([t_batch, t_batch]), doubled, drop).float()
         conditional, unconditional = both[:batch], both[batch:]
         return unconditional + guidance * (conditional - unconditional)
 

@@ -3,8 +3,12 @@
 The protocol, pinned and written into every report:
 - reference set: the Blocks test split's boxes (never tuned on);
 - prompts: for test building i, description number i mod (its description count), in id order;
-- one sample per prompt, seed `seed`, DDIM `steps` with guidance `guidance` for diffusion models;
+- one sample per prompt for each of the sampling `seeds` (default 0, 1, 2), DDIM `steps` with
+  guidance `guidance` for diffusion models; every seed is a row of its own, and a summary gives
+  each model's mean and spread over the seeds, FD also as its excess over the floor;
 - floor: the val split's real buildings, the same count (the test split scores 0 against itself);
+- paraphrased prompts: the hand-written set `bb_usd/metrics/paraphrased_prompts.jsonl` (people's
+  phrasing, hand-labelled attributes, never trained or tuned on), scored for faithfulness only;
 - image metrics: EfficientNet-Lite0 features of the 224 px top-view renders;
 - layout metrics: the shipped layout encoder (model/layout_encoder.pt), trained on train only;
 - speed: layouts per second for each model and sampler at equal steps, measured in this run.
@@ -24,6 +28,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from bb_usd.errors import InputError
@@ -40,13 +45,14 @@ class EvalSettings:
     data: Path
     checkpoints: dict[str, Path]
     out: Path
-    seed: int = 0
     quick: bool = False
     steps: int = defaults.STEPS
     guidance: float = defaults.GUIDANCE
     inception_weights: Path | None = None
     split: str = "test"
     speed: bool = True
+    seeds: tuple[int, ...] = (0, 1, 2)
+    paraphrased: bool = True
     ddpm_set: bool | None = None        # sample the set with DDPM too; default: only in a full run
 
 
@@ -61,6 +67,19 @@ def test_prompts(records) -> list[tuple[str, object]]:
         description = record.descriptions[i % len(record.descriptions)]
         pairs.append((description.text, description.stated))
     return pairs
+
+
+def paraphrased_prompts() -> list[tuple[str, object]]:
+    """(prompt, hand-labelled stated attributes) of the hand-written paraphrase set."""
+    from bb_usd.prompt import PromptAttributes
+
+    path = Path(str(resources.files("bb_usd.metrics"))) / "paraphrased_prompts.jsonl"
+    rows = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+    return [(row["prompt"], PromptAttributes.model_validate(row["stated"])) for row in rows]
+
+
+def set_name(model: str, seed: int, seeds: tuple[int, ...]) -> str:
+    return model if len(seeds) == 1 else f"{model} · seed {seed}"
 
 
 def _metric(layouts) -> list:
@@ -83,7 +102,8 @@ def layouts_per_second(model: LoadedModel, prompt: str, settings: SamplerSetting
 def run_eval(settings: EvalSettings) -> dict:
     from bb_usd.dataset.build import load_split
     from bb_usd.metrics.layout_encoder import load_layout_encoder
-    from bb_usd.metrics.report import evaluate, markdown_table
+    from bb_usd.metrics.report import (evaluate, markdown_paraphrase_table, markdown_seed_table, markdown_table,
+                                       seed_summary)
 
     if settings.inception_weights is not None and not settings.inception_weights.is_file():
         raise InputError(f"{settings.inception_weights}: --inception-weights file not found")
@@ -103,25 +123,39 @@ def run_eval(settings: EvalSettings) -> dict:
     ddpm = SamplerSettings(sampler="ddpm", guidance=settings.guidance)
     ddpm_set = not settings.quick if settings.ddpm_set is None else settings.ddpm_set
 
-    named: dict[str, list] = {f"{floor_split} split (floor)": [(None, [b.to_box() for b in r.boxes]) for r in floor]}
+    floor_name = f"{floor_split} split (floor)"
+    named: dict[str, list] = {floor_name: [(None, [b.to_box() for b in r.boxes]) for r in floor]}
     speed: dict[str, dict] = {}
+    seeds = tuple(settings.seeds)
+    if not seeds:
+        raise InputError("--seeds: give at least one sampling seed")
+    groups: dict[str, list[str]] = {}
+    paraphrase = paraphrased_prompts() if settings.paraphrased else []
+    paraphrased: dict[str, list] = {}
     models = {name: load_checkpoint(path) for name, path in settings.checkpoints.items()}
     for name, model in models.items():
-        boxes, seconds = sample_set(model, prompts, settings.seed, ddim)
-        named[name] = list(zip(stated, boxes))
+        groups[name] = []
+        for seed in seeds:
+            boxes, seconds = sample_set(model, prompts, seed, ddim)
+            named[set_name(name, seed, seeds)] = list(zip(stated, boxes))
+            groups[name].append(set_name(name, seed, seeds))
+            if paraphrase:
+                layouts, _ = sample_set(model, [p for p, _ in paraphrase], seed, ddim)
+                paraphrased.setdefault(name, []).append(list(zip([s for _, s in paraphrase], layouts)))
         speed[name] = {"eval_set_seconds": round(seconds, 1)}
         if settings.speed:
-            speed[name]["ddim_%d_layouts_per_s" % settings.steps] = round(layouts_per_second(model, prompts[0], ddim, settings.seed), 3)
+            speed[name]["ddim_%d_layouts_per_s" % settings.steps] = round(layouts_per_second(model, prompts[0], ddim, seeds[0]), 3)
             if model.diffusion is not None:
-                speed[name][f"ddpm_{model.diffusion.steps}_layouts_per_s"] = round(layouts_per_second(model, prompts[0], ddpm, settings.seed), 3)
+                speed[name][f"ddpm_{model.diffusion.steps}_layouts_per_s"] = round(layouts_per_second(model, prompts[0], ddpm, seeds[0]), 3)
         if model.diffusion is not None and ddpm_set:
-            ddpm_boxes, _ = sample_set(model, prompts, settings.seed, ddpm)
+            ddpm_boxes, _ = sample_set(model, prompts, seeds[0], ddpm)
             named[f"{name} (ddpm-{model.diffusion.steps})"] = list(zip(stated, ddpm_boxes))
     encoder = load_layout_encoder(shipped_layout_encoder())
     protocol = {
         "reference": f"Blocks {settings.split} split of {settings.data} ({count} buildings{', first 100' if settings.quick else ''})",
         "prompts": f"{settings.split} building i -> its description i mod n, in id order",
-        "samples_per_prompt": 1, "seed": settings.seed,
+        "samples_per_prompt": 1, "seeds": list(seeds),
+        "paraphrased_prompts": len(paraphrase),
         "sampler": f"ddim-{settings.steps}, guidance {settings.guidance}",
         "floor": f"{floor_split} split, same count", "image_size": 224, "image_features": "EfficientNet-Lite0 (ImageNet)",
         "checkpoints": {name: {"path": str(m.path), "sha256": m.sha256, "steps": m.step} for name, m in models.items()},
@@ -130,10 +164,37 @@ def run_eval(settings: EvalSettings) -> dict:
     report = evaluate(named, [[b.to_box() for b in r.boxes] for r in reference], encoder, protocol,
                       inception_weights=str(settings.inception_weights) if settings.inception_weights else None)
     report["speed"] = speed
+    report["seed_summary"] = seed_summary(report, groups, floor_name)
+    report["paraphrased"] = score_paraphrased(paraphrased, encoder, len(paraphrase)) if paraphrase else None
+    sections = [markdown_table(report), markdown_seed_table(report["seed_summary"]),
+                markdown_paraphrase_table(report["paraphrased"]), speed_table(speed) if settings.speed else ""]
     settings.out.mkdir(parents=True, exist_ok=True)
-    (settings.out / "eval.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
-    (settings.out / "eval.md").write_text(markdown_table(report) + "\n\n" + speed_table(speed) + "\n")
+    write_atomically(settings.out / "eval.json", json.dumps(report, indent=2, sort_keys=True) + "\n")
+    write_atomically(settings.out / "eval.md", "\n\n".join(s.strip() for s in sections if s) + "\n")
     return report
+
+
+def write_atomically(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+
+
+def score_paraphrased(per_model: dict[str, list], encoder, prompts: int) -> dict:
+    """Each model's faithfulness on the paraphrased prompts: per check, mean and std over seeds."""
+    from bb_usd.metrics.faithfulness import faithfulness
+
+    models: dict[str, dict] = {}
+    for name, seed_sets in per_model.items():
+        results = [faithfulness(pairs, encoder)["checks"] for pairs in seed_sets]
+        checks = sorted({c for r in results for c in r})
+        models[name] = {}
+        for check in checks:
+            shares = [r[check]["share"] for r in results if check in r]
+            models[name][check] = {"mean": float(np.mean(shares)),
+                                   "std": float(np.std(shares, ddof=1)) if len(shares) > 1 else 0.0,
+                                   "prompts": next(r[check]["prompts"] for r in results if check in r)}
+    return {"prompts": prompts, "models": models}
 
 
 def speed_table(speed: dict[str, dict]) -> str:

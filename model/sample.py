@@ -15,6 +15,7 @@ import torch
 from bb_usd.errors import InputError
 from bb_usd.layout import BoxLayout
 from bb_usd.model import defaults
+from bb_usd.model.attributes import prompt_attribute_indices
 from bb_usd.model.checkpoint import LoadedModel
 from bb_usd.model.diffusion import Condition, Inpaint
 from bb_usd.model.text import text_encoder
@@ -38,8 +39,13 @@ class SamplerSettings:
             raise InputError(f"--guidance: must be between 0 and 20, got {self.guidance}")
 
 
-def _condition(prompts: list[str]) -> Condition:
-    return text_encoder().encode(prompts)
+def prompt_condition(model: LoadedModel, prompts: list[str]) -> Condition:
+    """The prompts' text tokens and, for a model that takes them, the attributes the prompt
+    parser reads from the same text: a user types text, nothing else."""
+    text = text_encoder().encode(prompts)
+    if not getattr(model.network, "takes_attributes", False):
+        return text
+    return Condition(tokens=text.tokens, mask=text.mask, attributes=prompt_attribute_indices(prompts))
 
 
 def run_sampler(model: LoadedModel, cond: Condition, settings: SamplerSettings, generator: torch.Generator,
@@ -69,7 +75,7 @@ def sample_layouts(model: LoadedModel, prompts: list[str], *, n_per_prompt: int 
     layouts: list[BoxLayout] = []
     for start in range(0, len(flat), batch_size):
         chunk = flat[start:start + batch_size]
-        layouts.extend(decode(run_sampler(model, _condition(chunk), settings, generator)))
+        layouts.extend(decode(run_sampler(model, prompt_condition(model, chunk), settings, generator)))
     return [layouts[i * n_per_prompt:(i + 1) * n_per_prompt] for i in range(len(prompts))]
 
 
@@ -87,6 +93,7 @@ def regenerate(model: LoadedModel, layout: BoxLayout, keep: list[int], prompt: s
         known[0, index] = True
     x0 = torch.from_numpy(layout.to_array(model.n_slots, padding="zero"))[None]
     generator = torch.Generator().manual_seed(seed)
-    slots = run_sampler(model, _condition([prompt]), settings, generator, Inpaint(x0=x0, known=known))
+    slots = run_sampler(model, prompt_condition(model, [prompt]), settings, generator,
+                        Inpaint(x0=x0, known=known))
     decoded = decode(slots)[0]
     return BoxLayout(boxes=decoded.boxes, scale_m=layout.scale_m, origin_m=layout.origin_m)

@@ -1,9 +1,21 @@
 """Training: one loop for the Transformer, the DiffuScene-style and the ATISS-style models.
 
 `bb-usd train --config CONFIG.toml` runs `train(load_config(path))`. The run folder holds
-train.jsonl (one line per log interval), last.pt (everything needed to resume: weights, EMA,
-optimizer, data and torch RNG states, elapsed wall time) and, at the end, model.pt (the EMA
-weights as a shippable checkpoint). Re-running the same command resumes from last.pt.
+train.jsonl, last.pt (everything needed to resume: weights, EMA, optimizer, data and torch RNG
+states, elapsed wall time) and, at the end, model.pt (the EMA weights as a shippable
+checkpoint). Re-running the same command resumes from last.pt.
+
+train.jsonl has one line per `log_every` steps with every loss group averaged over the
+interval; every `val_every` steps that line also holds the EMA model's losses on one fixed val
+batch (fixed buildings, steps and noise, so the curve is comparable step to step), and every
+`structure_every` steps (and once at the start of every sitting) a line holds the structure
+of layouts the EMA model samples for the first STRUCTURE_PROMPTS val prompts: floating
+openings, openings inside a wall's slab, wall ends that meet, roof cover, storeys within ±1.
+
+Precision is chosen by measurement (`precision = "auto"`, the default): one forward and
+backward of this run's network at a small batch, timed in float32 and under bf16 autocast;
+bf16 is used only where it is measurably faster (a CPU without native bf16 emulates it, about
+18x slower). The choice and its reason are printed and logged; a config may force either.
 
 Scale-out: under `torchrun --nproc-per-node K`, each process trains on its own batches and
 DistributedDataParallel averages gradients (gloo on CPU, NCCL on CUDA); rank 0 alone writes.
@@ -20,6 +32,7 @@ import tomllib
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 import torch
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from torch import distributed as dist
@@ -28,12 +41,19 @@ from tqdm import tqdm
 
 from bb_usd.errors import InputError
 from bb_usd.layout import DEFAULT_SLOTS, MAX_SLOTS
-from bb_usd.model.checkpoint import build_network, save_checkpoint
+from bb_usd.model.attributes import attribute_indices
+from bb_usd.model.checkpoint import LoadedModel, build_network, save_checkpoint
 from bb_usd.model.data import LayoutBatches, prepare
 from bb_usd.model.diffusion import Condition, GaussianDiffusion
-from bb_usd.model.text import ENCODER_ID, TEXT_DIM, cached_token_embeddings
+from bb_usd.model.sample import SamplerSettings, decode, run_sampler
+from bb_usd.model.text import ENCODER_ID, TEXT_DIM, cached_token_embeddings, pad_tokens
+from bb_usd.prompt import parse_prompt
 
 STATE_FORMAT = "bb-usd-train-state/1"
+VAL_BATCH = 64
+STRUCTURE_PROMPTS = 24
+STRUCTURE_SAMPLER = SamplerSettings(sampler="ddim", steps=25, guidance=1.0)
+BF16_MIN_SPEEDUP = 1.2       # bf16 must beat fp32 by this much to be worth its rounding
 
 
 class TrainConfig(BaseModel):
@@ -51,13 +71,18 @@ class TrainConfig(BaseModel):
     lr: float = Field(3e-4, gt=0)
     warmup: int = Field(200, ge=0)
     ema: float = Field(0.999, ge=0, lt=1)
-    bf16: bool = True
+    precision: Literal["auto", "fp32", "bf16"] = "auto"
     cond_drop: float = Field(0.1, ge=0, le=1)
+    attribute_drop: float = Field(0.15, ge=0, le=1)     # each attribute on its own
+    attributes_drop: float = Field(0.1, ge=0, le=1)     # all attributes together (text kept)
     box_weight: float = 1.0
     class_weight: float = 1.0
     iou_weight: float = 0.1
+    attach_weight: float = Field(0.0, ge=0)
     seed: int = 0
     log_every: int = Field(25, ge=1)
+    val_every: int = Field(250, ge=0)                    # 0: no val loss
+    structure_every: int = Field(2000, ge=0)             # 0: no sampled val structure
     checkpoint_every: int = Field(250, ge=1)
     threads: int | None = None
 
@@ -91,13 +116,50 @@ class Objective(nn.Module):
         self.network = network
         self.diffusion = diffusion
 
-    def forward(self, x0: torch.Tensor, tokens: torch.Tensor, mask: torch.Tensor) -> dict[str, torch.Tensor]:
-        cond = Condition(tokens=tokens, mask=mask)
+    def forward(self, x0: torch.Tensor, tokens: torch.Tensor, mask: torch.Tensor,
+                attributes: torch.Tensor | None = None, t: torch.Tensor | None = None,
+                noise: torch.Tensor | None = None, cond_drop: float | None = None) -> dict[str, torch.Tensor]:
+        cond = Condition(tokens=tokens, mask=mask, attributes=attributes)
         if self.diffusion is None:
             return self.network.loss(x0, cond)
         c = self.config
         return self.diffusion.loss(self.network, x0, cond, box_weight=c.box_weight, class_weight=c.class_weight,
-                                   iou_weight=c.iou_weight, cond_drop=c.cond_drop)
+                                   iou_weight=c.iou_weight, attach_weight=c.attach_weight,
+                                   cond_drop=c.cond_drop if cond_drop is None else cond_drop, t=t, noise=noise)
+
+
+def choose_precision(config: TrainConfig, network: nn.Module, objective: nn.Module, batches: LayoutBatches,
+                     device: str) -> tuple[bool, str]:
+    """(use bf16 autocast, why). "auto" times one forward and backward of a small batch each
+    way, best of 3 after a warm-up, on this run's own network."""
+    if config.precision != "auto":
+        return config.precision == "bf16", f"forced by the config (precision = {config.precision!r})"
+    state = copy.deepcopy(network.state_dict())
+    rng = copy.deepcopy(batches.rng.bit_generator.state)
+    x0, cond = batches.next(8)
+    batches.rng.bit_generator.state = rng                 # probing must not change the run's data
+
+    def seconds(bf16: bool) -> float:
+        best = math.inf
+        for attempt in range(4):
+            started = time.perf_counter()
+            with torch.autocast(device_type=device, dtype=torch.bfloat16, enabled=bf16):
+                losses = objective(x0.to(device), cond.tokens.to(device), cond.mask.to(device),
+                                   None if cond.attributes is None else cond.attributes.to(device))
+            losses["total"].float().backward()
+            if attempt:
+                best = min(best, time.perf_counter() - started)
+        network.zero_grad(set_to_none=True)
+        return best
+
+    with torch.random.fork_rng(devices=[]):
+        fp32, bf16 = seconds(False), seconds(True)
+    network.load_state_dict(state)
+    ratio = fp32 / bf16
+    if ratio >= BF16_MIN_SPEEDUP:
+        return True, f"bf16 autocast measured {ratio:.2f}x faster than fp32 here ({bf16:.3f} s against {fp32:.3f} s a probe step)"
+    return False, (f"bf16 autocast measured {1 / ratio:.2f}x the time of fp32 here ({bf16:.3f} s against "
+                   f"{fp32:.3f} s a probe step; bf16 needs >= {BF16_MIN_SPEEDUP}x to be used)")
 
 
 def learning_rate(config: TrainConfig, step: int) -> float:
@@ -133,6 +195,57 @@ def _resumable(config: dict | None) -> dict | None:
     return None if config is None else {k: v for k, v in config.items() if k not in ("steps", "threads", "out")}
 
 
+class ValProbe:
+    """What a run measures on the val split while it trains: the EMA model's losses on one fixed
+    batch, and the structure of layouts it samples for the first val prompts."""
+
+    def __init__(self, config: TrainConfig, records, tokens: dict[str, torch.Tensor]):
+        from bb_usd.model.evaluate import test_prompts
+
+        self.config = config
+        buildings = prepare(records, config.n_slots)
+        fixed = LayoutBatches(buildings, tokens, n_slots=config.n_slots, padding=config.padding, seed=12345)
+        self.x0, self.cond = fixed.next(VAL_BATCH)
+        g = torch.Generator().manual_seed(54321)
+        self.t = torch.linspace(0, 999, VAL_BATCH).round().long()
+        self.noise = torch.randn(self.x0.shape, generator=g)
+        pairs = test_prompts(records[:STRUCTURE_PROMPTS])
+        self.prompts = [text for text, _ in pairs]
+        self.stated = [stated for _, stated in pairs]
+        text = pad_tokens([tokens[p] for p in self.prompts])
+        attributes = torch.from_numpy(np.stack([attribute_indices(parse_prompt(p)) for p in self.prompts]))
+        self.prompt_cond = Condition(tokens=text.tokens, mask=text.mask, attributes=attributes)
+
+    @torch.no_grad()
+    def losses(self, objective: "Objective", device: str) -> dict[str, float]:
+        cond = self.cond
+        with torch.random.fork_rng(devices=[]):       # probing must not move the run's RNG
+            values = objective(self.x0.to(device), cond.tokens.to(device), cond.mask.to(device),
+                               cond.attributes.to(device), t=self.t.to(device), noise=self.noise.to(device),
+                               cond_drop=0.0)
+        return {f"val_{k}": round(float(v), 5) for k, v in values.items()}
+
+    @torch.no_grad()
+    def structure(self, model: LoadedModel) -> dict[str, float | None]:
+        from bb_usd.metrics.faithfulness import faithfulness
+        from bb_usd.metrics.structure import set_structure
+        from bb_usd.rules import recover_metres
+
+        cond = self.prompt_cond
+        if not getattr(model.network, "takes_attributes", False):
+            cond = Condition(tokens=cond.tokens, mask=cond.mask)
+        with torch.random.fork_rng(devices=[]):
+            slots = run_sampler(model, cond, STRUCTURE_SAMPLER, torch.Generator().manual_seed(0))
+        layouts = [recover_metres(unit) if unit.boxes else [] for unit in decode(slots.cpu())]
+        structure = set_structure(layouts)
+        faith = faithfulness(list(zip(self.stated, layouts)), None)
+        keys = ("floating_openings", "openings_inside_slab", "opening_gap_median_m", "wall_ends_meeting",
+                "roof_cover", "mean_boxes")
+        out = {k: None if structure[k] is None else round(structure[k], 4) for k in keys}
+        out["storeys_pm1"] = (faith.get("checks") or {}).get("storeys", {}).get("share")
+        return out
+
+
 def train(config: TrainConfig, progress: bool = True) -> Path:
     from bb_usd.dataset.build import load_split
 
@@ -146,21 +259,31 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
 
     records = load_split(config.data, "train")
     buildings = prepare(records, config.n_slots)
-    cache = out / "text_tokens.pt"
+    val_records = load_split(config.data, "val") if config.val_every or config.structure_every else []
+    texts = [t for b in buildings for t in b.texts]
+    val_texts = [t for r in val_records for t in r.texts]
     if rank == 0:
-        tokens = cached_token_embeddings([t for b in buildings for t in b.texts], cache)
+        tokens = cached_token_embeddings(texts, out / "text_tokens.pt")
+        val_tokens = cached_token_embeddings(val_texts, out / "val_text_tokens.pt") if val_texts else {}
     if world > 1:
         dist.barrier()
         if rank != 0:
-            tokens = cached_token_embeddings([t for b in buildings for t in b.texts], cache)
+            tokens = cached_token_embeddings(texts, out / "text_tokens.pt")
+            val_tokens = {}
     batches = LayoutBatches(buildings, tokens, n_slots=config.n_slots, padding=config.padding,
-                            seed=config.seed * 1000 + rank)
+                            seed=config.seed * 1000 + rank, attribute_drop=config.attribute_drop,
+                            attributes_drop=config.attributes_drop)
+    probe = ValProbe(config, val_records, val_tokens) if rank == 0 and val_records else None
 
     kwargs = model_kwargs(config)
     network = build_network(config.family, kwargs).to(device)
     ema = copy.deepcopy(network).eval().requires_grad_(False)
     d_kwargs = diffusion_kwargs(config)
-    objective = Objective(config, network, GaussianDiffusion(**d_kwargs) if d_kwargs else None)
+    diffusion = GaussianDiffusion(**d_kwargs) if d_kwargs else None
+    objective = Objective(config, network, diffusion)
+    ema_objective = Objective(config, ema, diffusion)
+    ema_model = LoadedModel(family=config.family, network=ema, diffusion=diffusion, step=0,
+                            meta={"n_slots": config.n_slots}, path=out, sha256="")
     trained = (nn.parallel.DistributedDataParallel(objective, find_unused_parameters=True)
                if world > 1 else objective)
     optimizer = torch.optim.AdamW(network.parameters(), lr=config.lr, weight_decay=0.0)
@@ -192,10 +315,22 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
                         "torch_rng": torch.get_rng_state(), "step": step, "elapsed_s": elapsed}, tmp)
             os.replace(tmp, state_path)
 
+    bf16, why = choose_precision(config, network, objective, batches, device)
     log = (out / "train.jsonl").open("a") if rank == 0 else None
+
+    def write(entry: dict) -> None:
+        if log is not None:
+            log.write(json.dumps(entry) + "\n")
+            log.flush()
+
+    if rank == 0:
+        print(f"train: precision {'bf16 autocast' if bf16 else 'fp32'}: {why}", flush=True)
+    write({"step": step, "precision": "bf16" if bf16 else "fp32", "precision_reason": why})
+    if probe is not None and config.structure_every:
+        write({"step": step, "val_structure": probe.structure(ema_model)})
     bar = tqdm(total=config.steps, initial=step, desc=f"train {config.family}", unit="step",
                disable=not progress or rank != 0)
-    autocast = torch.autocast(device_type=device, dtype=torch.bfloat16, enabled=config.bf16)
+    autocast = torch.autocast(device_type=device, dtype=torch.bfloat16, enabled=bf16)
     window: dict[str, float] = {}
     while step < config.steps:
         started = time.perf_counter()
@@ -203,7 +338,7 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
             group["lr"] = learning_rate(config, step)
         x0, cond = batches.next(config.batch)
         with autocast:
-            losses = trained(x0.to(device), cond.tokens.to(device), cond.mask.to(device))
+            losses = trained(x0.to(device), cond.tokens.to(device), cond.mask.to(device), cond.attributes.to(device))
         optimizer.zero_grad(set_to_none=True)
         losses["total"].float().backward()
         nn.utils.clip_grad_norm_(network.parameters(), 1.0)
@@ -219,13 +354,17 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
         for name, value in losses.items():
             window[name] = window.get(name, 0.0) + float(value.detach())
         bar.update(1)
-        if step % config.log_every == 0 and log is not None:
+        if step % config.log_every == 0 and rank == 0:
             entry = {"step": step, "lr": learning_rate(config, step - 1), "elapsed_s": round(elapsed, 1),
                      **{k: round(v / config.log_every, 5) for k, v in window.items()}}
-            log.write(json.dumps(entry) + "\n")
-            log.flush()
+            if probe is not None and config.val_every and step % config.val_every == 0:
+                with autocast:
+                    entry.update(probe.losses(ema_objective, device))
+            write(entry)
             bar.set_postfix(loss=f"{entry['total']:.4f}")
             window = {}
+        if probe is not None and config.structure_every and step % config.structure_every == 0:
+            write({"step": step, "val_structure": probe.structure(ema_model)})
         if step % config.checkpoint_every == 0 or step == config.steps:
             save_state()
     bar.close()
@@ -233,7 +372,8 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
     if rank == 0:
         meta = {"n_slots": config.n_slots, "padding": config.padding, "text_encoder": ENCODER_ID,
                 "steps": step, "wall_time_s": round(elapsed, 1), "world_size": world,
-                "device": device, "config": config.model_dump(mode="json")}
+                "device": device, "precision": "bf16" if bf16 else "fp32", "precision_reason": why,
+                "config": config.model_dump(mode="json")}
         save_checkpoint(final, family=config.family, network=ema, model_kwargs=kwargs,
                         diffusion_kwargs=d_kwargs, step=step, meta=meta)
         log.close()

@@ -11,6 +11,10 @@ Design choices, stated where they are made:
   and each residual branch is gated, all regressed from the time embedding by a linear layer
   initialised to zero, so every block starts as the identity.
 - Text enters through cross-attention after self-attention in every block.
+- With `attributes=True`, what the prompt parser read (`bb_usd.model.attributes`) enters as one
+  extra cross-attention token per attribute beside the text tokens: a learned embedding per
+  attribute value, index 0 ("not stated") included, initialised N(0, 0.02) like the time MLP.
+  A row whose text is dropped for classifier-free guidance has its attributes dropped too.
 - Spatial encoding (BuildingBlock): a one-hidden-layer MLP of the noised box corners l ± s/2,
   computed in [0, 1] space and clamped there, added to the slot tokens.
 - The output projection is zero-initialised, so the untrained model predicts zero.
@@ -24,6 +28,7 @@ import torch
 from torch import nn
 
 from bb_usd.layout import SLOT_DIM
+from bb_usd.model.attributes import NOT_STATED, VOCAB
 
 
 def timestep_embedding(t: torch.Tensor, dim: int, max_period: float = 10_000.0) -> torch.Tensor:
@@ -76,9 +81,12 @@ class LayoutDenoiser(nn.Module):
     """Permutation-equivariant Transformer denoiser for box layouts."""
 
     def __init__(self, width: int = 256, depth: int = 8, heads: int = 8, text_dim: int = 384,
-                 spatial_encoding: bool = True, slot_dim: int = SLOT_DIM):
+                 spatial_encoding: bool = True, slot_dim: int = SLOT_DIM, attributes: bool = False):
         super().__init__()
         self.slot_dim = slot_dim
+        self.takes_attributes = attributes
+        self.attribute_embeds = (nn.ModuleList([nn.Embedding(size, width) for size in VOCAB.values()])
+                                 if attributes else None)
         self.input_proj = nn.Linear(slot_dim, width)
         self.spatial = (nn.Sequential(nn.Linear(6, width), nn.GELU(approximate="tanh"), nn.Linear(width, width))
                         if spatial_encoding else None)
@@ -105,14 +113,18 @@ class LayoutDenoiser(nn.Module):
             nn.init.zeros_(block.modulation[1].bias)
         nn.init.normal_(self.time_embed[0].weight, std=0.02)
         nn.init.normal_(self.time_embed[2].weight, std=0.02)
+        for embedding in self.attribute_embeds or ():
+            nn.init.normal_(embedding.weight, std=0.02)
         for layer in (self.final_modulation[1], self.output_proj):
             nn.init.zeros_(layer.weight)
             nn.init.zeros_(layer.bias)
 
     def forward(self, x_t: torch.Tensor, t: torch.Tensor, text: torch.Tensor,
-                text_mask: torch.Tensor, drop_text: torch.Tensor | None = None) -> torch.Tensor:
+                text_mask: torch.Tensor, drop_text: torch.Tensor | None = None,
+                attributes: torch.Tensor | None = None) -> torch.Tensor:
         """x_t (B, N, 20); t (B,); text (B, L, text_dim); text_mask (B, L) True for real tokens;
-        drop_text (B,) bool: use the null condition for these rows (CFG training and sampling)."""
+        drop_text (B,) bool: use the null condition for these rows (CFG training and sampling);
+        attributes (B, A) indices, None meaning none stated (only with `attributes=True`)."""
         h = self.input_proj(x_t)
         if self.spatial is not None:
             h = h + self.spatial(box_corners(x_t))
@@ -127,8 +139,22 @@ class LayoutDenoiser(nn.Module):
             first[:, 0] = True
             text_mask = torch.where(drop_text[:, None], first, text_mask)
         tokens = self.text_proj(text)
+        if self.attribute_embeds is not None:
+            tokens, text_mask = self._with_attribute_tokens(tokens, text_mask, attributes, drop_text)
         text_pad = ~text_mask
         for block in self.blocks:
             h = block(h, c, tokens, text_pad)
         shift, scale = self.final_modulation(c).chunk(2, dim=-1)
         return self.output_proj(modulate(self.final_norm(h), shift, scale))
+
+    def _with_attribute_tokens(self, tokens: torch.Tensor, mask: torch.Tensor, attributes: torch.Tensor | None,
+                               drop_text: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+        batch = tokens.shape[0]
+        if attributes is None:
+            attributes = torch.full((batch, len(self.attribute_embeds)), NOT_STATED, dtype=torch.long,
+                                    device=tokens.device)
+        if drop_text is not None:
+            attributes = torch.where(drop_text[:, None], torch.full_like(attributes, NOT_STATED), attributes)
+        extra = torch.stack([embed(attributes[:, i]) for i, embed in enumerate(self.attribute_embeds)], dim=1)
+        return (torch.cat([tokens, extra.to(tokens.dtype)], dim=1),
+                torch.cat([mask, torch.ones(batch, extra.shape[1], dtype=torch.bool, device=mask.device)], dim=1))

@@ -5,7 +5,8 @@ import pytest
 from bb_usd.layout import Box
 from bb_usd.metrics.structure import (category_histogram, count_histogram, floating_counts,
                                       histogram_distances, jensen_shannon, layout_structure,
-                                      overlap_stats, set_structure, supported_mask, total_variation)
+                                      opening_precision, overlap_stats, set_structure, supported_mask,
+                                      total_variation, wall_roof_readings)
 
 
 def box(category, center, size):
@@ -107,3 +108,48 @@ def test_empty_layout_is_handled():
     stats = set_structure([[], house()])
     assert stats["empty_layouts"] == 1
     assert stats["support"] == 1.0
+
+
+# --- precision ------------------------------------------------------------------------------------
+
+def test_opening_precision_reads_slab_and_gap():
+    in_front_of_slab = box("window", (2, -4.3, 3.5), (1.2, 0.3, 1.4))   # touching the face, centre outside
+    reading = opening_precision(house([IN_WALL, OUT_OF_WALL, in_front_of_slab]))
+    assert reading["openings"] == 3 and reading["inside_slab"] == 1
+    assert reading["gaps_m"] == pytest.approx([0.0, 2.7, 0.0], abs=1e-9)     # the proud one still touches
+    stats = set_structure([house([IN_WALL, OUT_OF_WALL, in_front_of_slab])])
+    assert stats["openings_inside_slab"] == pytest.approx(1 / 3)
+    assert stats["opening_gap_median_m"] == 0.0
+    assert stats["opening_gap_p90_m"] == pytest.approx(0.8 * 2.7)
+
+
+def test_an_opening_beside_a_wall_but_past_its_end_is_not_in_its_slab():
+    past_the_end = box("window", (7, -4, 3.5), (1.2, 0.3, 1.4))        # on the wall's line, beyond x = 5.15
+    reading = opening_precision(house([past_the_end]))
+    assert reading["inside_slab"] == 0
+    assert reading["gaps_m"][0] == pytest.approx(7 - 0.6 - 5.15)
+
+
+def test_wall_ends_meet_at_closed_corners_and_not_at_a_gap():
+    closed = wall_roof_readings(house())
+    assert closed["wall_ends"] == 8 and closed["wall_ends_met"] == 8
+    opened = house()
+    opened[3] = box("wall", (5.5, 0, 3), (0.3, 8, 6))                   # the east wall pulled 0.5 m out
+    reading = wall_roof_readings(opened)
+    assert reading["wall_ends_met"] == 4          # both ends of the east wall and the two walls' ends at it
+
+
+def test_roof_cover_and_seating():
+    full = wall_roof_readings(house())
+    assert full["roof_cover"] == pytest.approx(1.0) and full["roofs_on_walls"] == 1
+    half = house()
+    half[5] = box("roof", (-2.575, 0, 7.2), (5.15, 8.3, 0.4))           # half the plan, a metre above the walls
+    reading = wall_roof_readings(half)
+    assert reading["roof_cover"] == pytest.approx(0.5, abs=1 / 64)
+    assert reading["roofs_on_walls"] == 0
+    assert wall_roof_readings(house()[:5])["roof_cover"] == 0.0          # no roof at all
+
+
+def test_same_category_duplicates_are_counted_once_per_extra_box():
+    reading = wall_roof_readings(house([IN_WALL, IN_WALL, IN_WALL]))
+    assert reading["duplicates"] == 2

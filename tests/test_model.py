@@ -14,7 +14,8 @@ from bb_usd.model.diffusion import GaussianDiffusion, Inpaint, box_iou, iou_pair
 from bb_usd.model.transformer import LayoutDenoiser
 from model_helpers import randomised, text_condition
 
-WALL, WINDOW, ROOF = (CATEGORIES.index(c) for c in ("wall", "window", "roof"))
+WALL, WINDOW, ROOF, CHIMNEY, BALCONY, RAILING = (
+    CATEGORIES.index(c) for c in ("wall", "window", "roof", "chimney", "balcony", "railing"))
 
 
 def _slots(batch: int = 2, n: int = 16, seed: int = 0) -> torch.Tensor:
@@ -64,29 +65,53 @@ def test_box_iou():
     assert iou[0] == pytest.approx(0.5 / 1.5) and iou[1] == 0
 
 
-def test_iou_loss_penalises_overlap_only_where_masked():
+def _iou_loss(first: int, second: int, *, apart_in_truth: bool) -> float:
+    """The IoU loss when the network's x̂0 puts two boxes of these classes on top of each other,
+    while the ground truth has them apart or, likewise, on top of each other."""
     diffusion = GaussianDiffusion(prediction="eps")
 
-    class Oracle(torch.nn.Module):        # predicts the true noise: x̂0 equals x0
-        def forward(self, x_t, t, text, mask, drop=None):
-            return self.noise
-
-    def slots(first: int, second: int) -> torch.Tensor:
+    def slots(shift: float) -> torch.Tensor:
         x = -torch.ones(1, 2, 20)
-        x[0, :, 0:6] = 0.0                       # two identical boxes
+        x[0, :, 0:3] = 0.0
+        x[0, :, 3:6] = -0.5                      # a quarter of the unit cube a side
+        x[0, 1, 0] = shift
         x[0, 0, 6 + first] = 1
         x[0, 1, 6 + second] = 1
         return x
 
-    oracle = Oracle()
-    cases = ((WALL, WINDOW, False), (WALL, ROOF, False), (WALL, WALL, True), (WINDOW, ROOF, True))
-    for first, second, expect_penalty in cases:
-        x0 = slots(first, second)
-        g = torch.Generator().manual_seed(0)
-        torch.randint(0, 1000, (1,), generator=g)           # the loss draws t, then the noise
-        oracle.noise = torch.randn(x0.shape, generator=g)
-        losses = diffusion.loss(oracle, x0, text_condition(1), generator=torch.Generator().manual_seed(0), cond_drop=0)
-        assert (losses["iou"] > 0) == expect_penalty, (first, second)
+    truth, predicted = slots(0.8 if apart_in_truth else 0.0), slots(0.0)
+    t = torch.tensor([10])
+    noise = torch.randn(truth.shape, generator=torch.Generator().manual_seed(0))
+    x_t = diffusion.q_sample(truth, t, noise)
+    a = diffusion.alphas_cumprod[10]
+
+    class Oracle(torch.nn.Module):        # the ε whose x̂0 is `predicted`
+        def forward(self, x_t, t, text, mask, drop=None):
+            return (x_t - a.sqrt() * predicted) / (1 - a).sqrt()
+
+    return float(diffusion.loss(Oracle(), truth, text_condition(1), t=t, noise=noise, cond_drop=0)["iou"])
+
+
+@pytest.mark.parametrize("first, second, penalised", [
+    (WALL, WINDOW, False), (WALL, ROOF, False), (WALL, WALL, True), (WINDOW, ROOF, True)])
+def test_iou_loss_penalises_predicted_overlap_only_where_masked(first, second, penalised):
+    assert (_iou_loss(first, second, apart_in_truth=True) > 0) == penalised
+
+
+@pytest.mark.parametrize("first, second", [(WALL, WALL), (ROOF, CHIMNEY), (BALCONY, RAILING)])
+def test_iou_loss_leaves_out_pairs_that_overlap_in_the_ground_truth(first, second):
+    assert _iou_loss(first, second, apart_in_truth=True) > 0
+    assert _iou_loss(first, second, apart_in_truth=False) == 0
+
+
+def test_iou_pair_mask_leaves_out_ground_truth_overlaps():
+    classes = torch.tensor([[WALL, WALL, WALL]])
+    boxes = torch.tensor([[[0.2, 0.5, 0.5, 0.1, 1.0, 1.0],     # two walls meeting at a corner
+                           [0.5, 0.2, 0.5, 1.0, 0.1, 1.0],
+                           [0.5, 0.5, 2.0, 1.0, 1.0, 0.2]]])   # a third clear of both
+    mask = iou_pair_mask(classes, boxes)[0]
+    assert not mask[0, 1] and not mask[1, 0]
+    assert mask[0, 2] and mask[2, 1]
 
 
 def test_ddim_with_one_step_runs():

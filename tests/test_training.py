@@ -1,7 +1,8 @@
 """Training runs, kept tiny: resume after a crash, the config file, and the 2-process DDP path.
 
-The text-token cache is written up front with random embeddings for exactly the dataset's
-texts, so these tests never load MiniLM (that path is covered where a real prompt is encoded).
+The text-token caches (train and val) are written up front with random embeddings for exactly
+the dataset's texts, so these tests never load MiniLM (that path is covered where a real prompt
+is encoded).
 """
 
 import json
@@ -32,18 +33,20 @@ def blocks(tmp_path_factory) -> Path:
 
 
 def _write_token_cache(blocks: Path, out: Path) -> None:
-    texts = sorted({t for r in load_split(blocks, "train") for t in r.texts})
-    g = torch.Generator().manual_seed(0)
-    tokens = [torch.randn(6, TEXT_DIM, generator=g).half() for _ in texts]
     out.mkdir(parents=True, exist_ok=True)
-    torch.save({"key": token_cache_key(texts), "tokens": tokens}, out / "text_tokens.pt")
+    g = torch.Generator().manual_seed(0)
+    for split, name in (("train", "text_tokens.pt"), ("val", "val_text_tokens.pt")):
+        texts = sorted({t for r in load_split(blocks, split) for t in r.texts})
+        tokens = [torch.randn(6, TEXT_DIM, generator=g).half() for _ in texts]
+        torch.save({"key": token_cache_key(texts), "tokens": tokens}, out / name)
 
 
 def _config(tmp_path: Path, blocks: Path, family: str = "transformer", **extra) -> Path:
-    network = {"transformer": "{ width = 32, depth = 1, heads = 4 }"}[family]
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    network = {"transformer": "{ width = 32, depth = 1, heads = 4, attributes = true }"}[family]
     values = {"data": json.dumps(str(blocks)), "out": json.dumps(str(tmp_path / "run")),
               "family": json.dumps(family), "network": network, "steps": 12, "batch": 4, "n_slots": 64,
-              "log_every": 2, "checkpoint_every": 4, "bf16": "false", "threads": 1}
+              "log_every": 2, "checkpoint_every": 4, "precision": "\"fp32\"", "threads": 1}
     values.update({k: json.dumps(v) for k, v in extra.items()})
     lines = [f"{k} = {v}" for k, v in values.items()]
     path = tmp_path / "config.toml"
@@ -74,6 +77,58 @@ def test_training_resumes_after_a_crash(tmp_path, blocks, monkeypatch):
     assert model.step == 12 and model.meta["steps"] == 12
     logged = [json.loads(line)["step"] for line in (config.out / "train.jsonl").read_text().splitlines()]
     assert logged[-1] == 12 and 6 in logged
+
+
+def _losses(folder: Path) -> list[dict]:
+    lines = [json.loads(line) for line in (folder / "train.jsonl").read_text().splitlines()]
+    return [e for e in lines if "total" in e]
+
+
+def test_a_resumed_run_continues_its_loss_curve(tmp_path, blocks, monkeypatch):
+    """Killed after its step-4 checkpoint and resumed, a run logs the same losses, val losses
+    and sampled val structure as the same run left alone."""
+    extra = {"val_every": 4, "structure_every": 8, "log_every": 2, "attach_weight": 0.01, "prediction": "v"}
+    straight = load_config(_config(tmp_path / "a", blocks, **extra))
+    train(straight, progress=False)
+    resumed = load_config(_config(tmp_path / "b", blocks, **extra))
+    real_next, calls = data_module.LayoutBatches.next, {"n": 0}
+
+    def killed_at_step_6(self, batch_size):
+        calls["n"] += 1
+        if calls["n"] == 7:
+            raise KeyboardInterrupt
+        return real_next(self, batch_size)
+
+    monkeypatch.setattr(data_module.LayoutBatches, "next", killed_at_step_6)
+    with pytest.raises(KeyboardInterrupt):
+        train(resumed, progress=False)
+    monkeypatch.setattr(data_module.LayoutBatches, "next", real_next)
+    train(resumed, progress=False)
+    a, b = _losses(straight.out), _losses(resumed.out)
+    assert [e["step"] for e in a] == list(range(2, 13, 2))
+    # Step 6 was logged before the kill and again after the resume: the later line is the curve.
+    b = sorted({e["step"]: e for e in b}.values(), key=lambda e: e["step"])
+    assert [e["step"] for e in b] == list(range(2, 13, 2))
+    for x, y in zip(a, b):
+        for key in ("box", "class", "iou", "attach", "total"):
+            assert x[key] == pytest.approx(y[key], rel=1e-4, abs=1e-6), (x["step"], key)
+    assert "val_total" in a[1] and a[1]["val_total"] == pytest.approx(b[1]["val_total"], rel=1e-4)
+    structure = lambda folder: [json.loads(line) for line in (folder / "train.jsonl").read_text().splitlines()  # noqa: E731
+                                if "val_structure" in line]
+    assert [e["step"] for e in structure(straight.out)] == [0, 8]
+    assert [e["step"] for e in structure(resumed.out)] == [0, 4, 8]      # and once at each sitting's start
+    assert structure(straight.out)[1] == structure(resumed.out)[2]
+
+
+def test_precision_is_measured_unless_the_config_forces_it(tmp_path, blocks, capsys):
+    config = load_config(_config(tmp_path, blocks, steps=2, precision="auto"))
+    final = train(config, progress=False)
+    meta = load_checkpoint(final).meta
+    assert meta["precision"] in ("fp32", "bf16")
+    assert "measured" in meta["precision_reason"]
+    assert f"train: precision {'fp32' if meta['precision'] == 'fp32' else 'bf16 autocast'}" in capsys.readouterr().out
+    forced = load_config(_config(tmp_path / "forced", blocks, steps=2, precision="bf16"))
+    assert load_checkpoint(train(forced, progress=False)).meta["precision"] == "bf16"
 
 
 def test_a_run_folder_with_another_config_is_refused(tmp_path, blocks):

@@ -238,3 +238,111 @@ def markdown_table(report: dict) -> str:
             cells = [f"{_pct(got[c]['share'])} (n={got[c]['prompts']})" if c in got else "—" for c in checks]
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+# --- Across sampling seeds -------------------------------------------------------------------------
+
+# (label, path into a set's entry, scale for display, digits); paths end at a number.
+SEED_METRICS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("layout FD", ("layout_fd",)),
+    ("image FD", ("image_fd", EFFICIENTNET_NAME)),
+    ("floating openings", ("structure", "floating_openings")),
+    ("openings inside a slab", ("structure", "openings_inside_slab")),
+    ("opening gap median (m)", ("structure", "opening_gap_median_m")),
+    ("opening gap p90 (m)", ("structure", "opening_gap_p90_m")),
+    ("wall ends meeting", ("structure", "wall_ends_meeting")),
+    ("roof cover", ("structure", "roof_cover")),
+    ("roofs on walls", ("structure", "roofs_on_walls")),
+    ("duplicates", ("structure", "duplicates")),
+    ("storeys ±1", ("faithfulness", "checks", "storeys", "share")),
+    ("storeys exact", ("faithfulness", "checks", "storeys_exact", "share")),
+    ("roof kind (encoder)", ("faithfulness", "checks", "roof_kind_by_encoder", "share")),
+    ("balconies (presence)", ("faithfulness", "checks", "balcony_presence", "share")),
+    ("chimneys (count)", ("faithfulness", "checks", "chimney_count", "share")),
+)
+_PERCENT = {"floating openings", "openings inside a slab", "wall ends meeting", "roof cover", "roofs on walls",
+            "duplicates", "storeys ±1", "storeys exact", "roof kind (encoder)", "balconies (presence)",
+            "chimneys (count)"}
+
+
+def _dig(entry: dict, path: tuple[str, ...]) -> float | None:
+    for key in path:
+        if not isinstance(entry, dict) or entry.get(key) is None:
+            return None
+        entry = entry[key]
+    return float(entry)
+
+
+def _mean_std(values: list[float]) -> dict:
+    values = [v for v in values if v is not None]
+    if not values:
+        return {"mean": None, "std": None, "n": 0}
+    return {"mean": float(np.mean(values)), "std": float(np.std(values, ddof=1)) if len(values) > 1 else 0.0,
+            "n": len(values)}
+
+
+def seed_summary(report: dict, groups: dict[str, list[str]], floor: str) -> dict:
+    """Mean and sample std over each model's seed sets (`groups`: model -> its set names) of
+    SEED_METRICS, with FD also as the excess over the floor set's FD (model FD - floor FD)."""
+    sets = report["sets"]
+    floor_entry = sets[floor]
+    out: dict[str, dict] = {}
+    for model, names in groups.items():
+        row: dict[str, dict] = {}
+        for label, path in SEED_METRICS:
+            row[label] = _mean_std([_dig(sets[n], path) for n in names])
+            if label.endswith("FD"):
+                base = _dig(floor_entry, path)
+                row[f"{label} excess"] = _mean_std([None if base is None or _dig(sets[n], path) is None
+                                                    else _dig(sets[n], path) - base for n in names])
+        out[model] = row
+    reference = report.get("reference", {}).get("structure", {})
+    return {"floor": floor, "models": out,
+            "reference_roof_cover": reference.get("roof_cover")}
+
+
+def _cell(stat: dict, label: str) -> str:
+    if stat.get("mean") is None:
+        return "—"
+    if label.split(" excess")[0] in _PERCENT:
+        return f"{100 * stat['mean']:.1f} ± {100 * stat['std']:.1f} %"
+    digits = 3 if "(m)" in label else 2
+    return f"{stat['mean']:.{digits}f} ± {stat['std']:.{digits}f}"
+
+
+def markdown_seed_table(summary: dict) -> str:
+    """One row per model: every seed metric as mean ± sample std over the seeds."""
+    models = summary["models"]
+    if not models:
+        return ""
+    labels = list(next(iter(models.values())))
+    seeds = max(stat["n"] for row in models.values() for stat in row.values())
+    lines = [f"**Across sampling seeds** (mean ± sample std over {seeds} seeds; FD excess = model FD − "
+             f"floor FD, floor: {summary['floor']}; the grammar's own roof cover is "
+             f"{_pct(summary.get('reference_roof_cover'))})", "",
+             "| model | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
+    for model, row in models.items():
+        lines.append(f"| {model} | " + " | ".join(_cell(row[label], label) for label in labels) + " |")
+    return "\n".join(lines)
+
+
+PARAPHRASE_CHECKS = ("storeys", "storeys_exact", "roof_present", "roof_kind_by_encoder", "balcony_presence",
+                     "chimney_count", "function_by_encoder")
+
+
+def markdown_paraphrase_table(paraphrased: dict) -> str:
+    """One row per model: each check's share on the hand-written prompts, mean ± std over seeds."""
+    if not paraphrased:
+        return ""
+    lines = [f"**Paraphrased prompts** ({paraphrased['prompts']} hand-written prompts with hand-labelled "
+             "attributes, never trained or tuned on; share of the prompts stating the attribute that the "
+             "layout satisfies, mean ± std over seeds; n = prompts stating it)", "",
+             "| model | " + " | ".join(PARAPHRASE_CHECKS) + " |", "|---|" + "---|" * len(PARAPHRASE_CHECKS)]
+    for model, checks in paraphrased["models"].items():
+        cells = []
+        for check in PARAPHRASE_CHECKS:
+            stat = checks.get(check)
+            cells.append("—" if not stat or stat["mean"] is None else
+                         f"{100 * stat['mean']:.1f} ± {100 * stat['std']:.1f} % (n={stat['prompts']})")
+        lines.append(f"| {model} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -20,6 +20,20 @@ Per layout (`layout_structure`) and pooled over a set (`set_structure`):
   its bottom height (other.bottom - tol <= bottom <= other.top + tol): it stands on it, or
   hangs on its side (a window in a wall, an awning on a facade). A box touched only from above
   is not supported. Set value: pooled over boxes.
+* **Opening precision** (`opening_precision`), per opening (door or window), pooled over a set:
+  - `openings_inside_slab`: the share whose centre lies inside some wall's slab along that
+    wall's normal (its thinner horizontal axis) while the opening overlaps the wall's face
+    (its length and height extents);
+  - `opening_gap_median_m`, `opening_gap_p90_m`: the 3-D gap from each opening to its nearest
+    wall, in metres (0 for an opening that touches or overlaps a wall).
+* **Walls, roofs, duplicates** (`wall_roof_readings`), per layout, pooled over a set:
+  - `wall_ends_meeting`: the share of wall ends (the two end faces along a wall's length) that
+    come within CORNER_TOLERANCE_M of another wall, the corners the grammar always closes;
+  - `roof_cover`: the share of the walls' plan (the union of the wall boxes' plan rectangles'
+    bounding rectangle, rasterised at COVER_CELLS cells a side) that roof boxes cover, mean
+    over layouts with walls; `roofs_on_walls`: the share of roof boxes whose bottom lies within
+    ROOF_SEAT_TOLERANCE_M of the top of a wall they overlap in plan;
+  - `duplicates`: the share of boxes with an earlier box of the same category at IoU > OVERLAP_IOU.
 * **Histogram distances** (`histogram_distances`) of a set from the reference set, for the
   per-layout box count (bins of width COUNT_BIN over 0..MAX_SLOTS) and for the pooled category
   frequencies (13 bins): total variation, TV = 1/2 sum |p - q| in [0, 1] (the primary number),
@@ -38,6 +52,9 @@ from bb_usd.metrics.common import LayoutLike, as_metric_boxes, box_arrays
 from bb_usd.rules import ATTACH_TARGETS, build_rule_layout
 
 SUPPORT_TOLERANCE_M = 0.05
+CORNER_TOLERANCE_M = 0.05
+ROOF_SEAT_TOLERANCE_M = 0.3
+COVER_CELLS = 64
 OVERLAP_IOU = 0.5
 COUNT_BIN = 4
 ATTACHABLE = frozenset(OPENINGS) | frozenset(ATTACH_TARGETS)
@@ -95,16 +112,102 @@ def supported_mask(boxes: Sequence[Box], tolerance: float = SUPPORT_TOLERANCE_M)
     return grounded | contact.any(axis=1)
 
 
+def box_gaps(lo_a: np.ndarray, hi_a: np.ndarray, lo_b: np.ndarray, hi_b: np.ndarray) -> np.ndarray:
+    """(n, m) Euclidean gaps between boxes a and b (0 where they touch or overlap)."""
+    apart = np.maximum(0.0, np.maximum(lo_a[:, None] - hi_b[None], lo_b[None] - hi_a[:, None]))
+    return np.linalg.norm(apart, axis=-1)
+
+
+def _normal_axes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Each wall's normal: its thinner horizontal axis (ties go to x, as in the rules)."""
+    size = hi - lo
+    return np.where(size[:, 1] < size[:, 0], 1, 0)
+
+
+def opening_precision(boxes: Sequence[Box]) -> dict:
+    """Per opening: inside a wall's slab (bool) and the gap to the nearest wall in metres."""
+    lo, hi, cats = box_arrays(boxes)
+    opening = np.array([c in OPENINGS for c in cats], dtype=bool)
+    wall = np.array([c == "wall" for c in cats], dtype=bool)
+    n = int(opening.sum())
+    if n == 0:
+        return {"openings": 0, "inside_slab": 0, "gaps_m": []}
+    if not wall.any():
+        return {"openings": n, "inside_slab": 0, "gaps_m": []}     # no wall to measure a gap to
+    o_lo, o_hi, w_lo, w_hi = lo[opening], hi[opening], lo[wall], hi[wall]
+    centre = (o_lo + o_hi) / 2
+    normal = _normal_axes(w_lo, w_hi)                                   # (m,)
+    along = 1 - normal                                                   # the wall's length axis
+    cols = np.arange(len(w_lo))
+    c_n = centre[:, normal]                                              # (n, m)
+    in_thickness = (w_lo[cols, normal][None] <= c_n) & (c_n <= w_hi[cols, normal][None])
+    overlaps_face = ((np.minimum(o_hi[:, along], w_hi[cols, along][None]) >
+                      np.maximum(o_lo[:, along], w_lo[cols, along][None])) &
+                     (np.minimum(o_hi[:, 2:3], w_hi[None, :, 2]) > np.maximum(o_lo[:, 2:3], w_lo[None, :, 2])))
+    inside = (in_thickness & overlaps_face).any(axis=1)
+    gaps = box_gaps(o_lo, o_hi, w_lo, w_hi).min(axis=1)
+    return {"openings": n, "inside_slab": int(inside.sum()), "gaps_m": [float(g) for g in gaps]}
+
+
+def _plan_cover(target_lo: np.ndarray, target_hi: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """The share of the plan rectangle target_lo..target_hi (2,) covered by rectangles lo..hi (k, 2)."""
+    axes = [np.linspace(target_lo[i], target_hi[i], COVER_CELLS, endpoint=False) + (target_hi[i] - target_lo[i]) / (2 * COVER_CELLS)
+            for i in range(2)]
+    x, y = np.meshgrid(*axes, indexing="ij")
+    covered = np.zeros(x.shape, dtype=bool)
+    for a, b in zip(lo, hi):
+        covered |= (a[0] <= x) & (x <= b[0]) & (a[1] <= y) & (y <= b[1])
+    return float(covered.mean())
+
+
+def wall_roof_readings(boxes: Sequence[Box]) -> dict:
+    """Wall ends that meet another wall, roof cover and seating, and same-category duplicates."""
+    lo, hi, cats = box_arrays(boxes)
+    cats_arr = np.array(cats)
+    wall_idx = np.flatnonzero(cats_arr == "wall") if len(cats) else np.zeros(0, dtype=int)
+    roof_idx = np.flatnonzero(cats_arr == "roof") if len(cats) else np.zeros(0, dtype=int)
+    out = {"wall_ends": 0, "wall_ends_met": 0, "roof_cover": None, "roofs": len(roof_idx), "roofs_on_walls": 0,
+           "duplicates": 0}
+    if len(wall_idx):
+        w_lo, w_hi = lo[wall_idx], hi[wall_idx]
+        along = 1 - _normal_axes(w_lo, w_hi)
+        for end in (0, 1):
+            e_lo, e_hi = w_lo.copy(), w_hi.copy()
+            rows = np.arange(len(wall_idx))
+            face = np.where(end == 0, w_lo[rows, along], w_hi[rows, along])
+            e_lo[rows, along], e_hi[rows, along] = face, face
+            gap = box_gaps(e_lo, e_hi, w_lo, w_hi)
+            np.fill_diagonal(gap, np.inf)
+            out["wall_ends"] += len(wall_idx)
+            out["wall_ends_met"] += int((gap.min(axis=1) <= CORNER_TOLERANCE_M).sum()) if len(wall_idx) > 1 else 0
+        plan_lo, plan_hi = w_lo[:, :2].min(axis=0), w_hi[:, :2].max(axis=0)
+        if np.all(plan_hi > plan_lo):
+            out["roof_cover"] = _plan_cover(plan_lo, plan_hi, lo[roof_idx, :2], hi[roof_idx, :2]) if len(roof_idx) else 0.0
+        for r in roof_idx:
+            in_plan = ((np.minimum(hi[r, :2], w_hi[:, :2]) > np.maximum(lo[r, :2], w_lo[:, :2])).all(axis=1))
+            seated = np.abs(lo[r, 2] - w_hi[:, 2]) <= ROOF_SEAT_TOLERANCE_M
+            out["roofs_on_walls"] += int((in_plan & seated).any())
+    if len(cats) > 1:
+        iou = pairwise_iou(lo, hi)
+        same = cats_arr[:, None] == cats_arr[None]
+        earlier = np.tril(np.ones((len(cats), len(cats)), dtype=bool), -1)
+        out["duplicates"] = int(((iou > OVERLAP_IOU) & same & earlier).any(axis=1).sum())
+    return out
+
+
 def layout_structure(layout: LayoutLike) -> dict:
     """The structural readings of one layout in metres (counts, so sets can pool them)."""
     boxes = as_metric_boxes(layout)
     mean_iou, pairs, over = overlap_stats(boxes)
     support = supported_mask(boxes)
+    precision = opening_precision(boxes)
     return {
         "boxes": len(boxes),
         **floating_counts(boxes),
         "overlap_iou": mean_iou, "overlap_pairs": pairs, "overlap_pairs_over": over,
         "supported": int(support.sum()),
+        "openings_inside_slab": precision["inside_slab"], "opening_gaps_m": precision["gaps_m"],
+        **wall_roof_readings(boxes),
     }
 
 
@@ -117,6 +220,8 @@ def set_structure(layouts: Sequence[LayoutLike]) -> dict:
     per = [layout_structure(layout) for layout in layouts]
     total = lambda key: sum(p[key] for p in per)  # noqa: E731
     ious = [p["overlap_iou"] for p in per if p["overlap_iou"] is not None]
+    gaps = np.array([g for p in per for g in p["opening_gaps_m"]], dtype=np.float64)
+    covers = [p["roof_cover"] for p in per if p["roof_cover"] is not None]
     return {
         "layouts": len(per),
         "empty_layouts": sum(1 for p in per if p["boxes"] == 0),
@@ -126,6 +231,13 @@ def set_structure(layouts: Sequence[LayoutLike]) -> dict:
         "overlap_iou": float(np.mean(ious)) if ious else None,
         "overlap_pairs": _rate(total("overlap_pairs_over"), total("overlap_pairs")),
         "support": _rate(total("supported"), total("boxes")),
+        "openings_inside_slab": _rate(total("openings_inside_slab"), total("openings")),
+        "opening_gap_median_m": float(np.median(gaps)) if gaps.size else None,
+        "opening_gap_p90_m": float(np.percentile(gaps, 90)) if gaps.size else None,
+        "wall_ends_meeting": _rate(total("wall_ends_met"), total("wall_ends")),
+        "roof_cover": float(np.mean(covers)) if covers else None,
+        "roofs_on_walls": _rate(total("roofs_on_walls"), total("roofs")),
+        "duplicates": _rate(total("duplicates"), total("boxes")),
     }
 
 
