@@ -278,7 +278,7 @@ def _cmd_card(args: argparse.Namespace) -> int:
             raise InputError(f"{args.notes}: cannot read the notes file ({exc.strerror})") from None
     out = args.out or args.checkpoint.parent / "MODEL_CARD.md"
     print(write_card(load_checkpoint(args.checkpoint), out, command=args.train_command,
-                     machine=args.machine, notes=notes))
+                     machine=args.machine, notes=notes, report=args.report, curves=args.curves))
     return 0
 
 
@@ -458,13 +458,17 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--machine", required=True, help="the machine it was trained on, in words")
     p.add_argument("--notes", type=Path, help="Markdown for the card's Notes section")
     p.add_argument("--out", type=Path, help="default: MODEL_CARD.md beside the checkpoint")
+    p.add_argument("--report", type=Path, help="the eval folder (eval.json, eval.md); default: beside the checkpoint")
+    p.add_argument("--curves", type=Path, metavar="TRAIN_JSONL",
+                   help="the run's train.jsonl: draws training_curves.png beside the card and shows it")
     p.set_defaults(run=_cmd_card)
 
     p = sub.add_parser("eval", help="score layout models on the test prompts (eval.json, eval.md)")
     p.add_argument("--data", type=Path, default=Path("data/blocks"), help="a built Blocks dataset")
     p.add_argument("--model", action="append", metavar="NAME=CHECKPOINT",
                    help="a model to score (repeatable); default: ours = the shipped model")
-    p.add_argument("--out", type=Path, default=Path("model"), help="folder for eval.json and eval.md")
+    p.add_argument("--out", type=Path, default=Path("docs/eval/test"),
+                   help="folder for eval.json and eval.md (default docs/eval/test: reports live outside the package)")
     p.add_argument("--quick", action="store_true", help="100 test prompts, no full DDPM-1000 set")
     p.add_argument("--seeds", type=_seed_list, default=[0, 1, 2],
                    help="sampling seeds, comma-separated (default 0,1,2): one row each, and their mean and spread")

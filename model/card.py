@@ -2,13 +2,16 @@
 
 Everything the card states about training (data, config, steps, wall time, machine, command)
 comes from the checkpoint, so the card cannot drift from the weights it describes. Metrics come
-from the eval.md/eval.json pair beside it, and only when that report scored this very file (its
-sha256 is in the report's protocol); otherwise the card says there is no report for it yet.
+from an eval.md/eval.json pair (beside the checkpoint, or the folder given as `report`), and
+only when that report scored this very file (its sha256 is in the report's protocol); otherwise
+the card says there is no report for it yet. Given the run's train.jsonl, the card also shows
+its training curves (`training_curves.png`, written beside the card).
 """
 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from bb_usd.model.checkpoint import LoadedModel
@@ -19,7 +22,7 @@ def _count_parameters(model: LoadedModel) -> int:
 
 
 def model_card(model: LoadedModel, *, command: str, machine: str, eval_markdown: str | None,
-               notes: str = "") -> str:
+               notes: str = "", report_name: str = "eval.md", curves: str | None = None) -> str:
     meta = model.meta
     config = meta.get("config", {})
     lines = [
@@ -50,16 +53,17 @@ def model_card(model: LoadedModel, *, command: str, machine: str, eval_markdown:
     if eval_markdown is None:
         lines += ["## Metrics", "", "No eval report beside this checkpoint has scored it yet.", ""]
     else:
-        lines += ["## Metrics", "", "The `bb-usd eval` report beside this checkpoint (`eval.md`; raw values, "
-                  "KID standard deviations and the full protocol in `eval.json`).", "",
+        lines += ["## Metrics", "", f"The `bb-usd eval` report that scored this checkpoint (`{report_name}`; raw "
+                  "values, KID standard deviations and the full protocol in the `eval.json` beside it).", "",
                   eval_markdown.replace("## Evaluation", "### Evaluation").strip(), ""]
+    if curves:
+        lines += ["## Training curves", "", f"![training and val losses, and the structure of sampled val layouts]({curves})", ""]
     if notes:
         lines += ["## Notes", "", notes.strip(), ""]
     return "\n".join(lines)
 
 
-def _matching_report(model: LoadedModel) -> str | None:
-    folder = model.path.parent
+def _matching_report(model: LoadedModel, folder: Path) -> str | None:
     if not (folder / "eval.json").is_file() or not (folder / "eval.md").is_file():
         return None
     scored = json.loads((folder / "eval.json").read_text())["protocol"]["checkpoints"]
@@ -68,9 +72,19 @@ def _matching_report(model: LoadedModel) -> str | None:
     return (folder / "eval.md").read_text(encoding="utf-8")
 
 
-def write_card(model: LoadedModel, path: Path, **kwargs) -> Path:
+def write_card(model: LoadedModel, path: Path, *, report: Path | None = None, curves: Path | None = None,
+               **kwargs) -> Path:
     """Write the card atomically: a failed write never leaves half a card."""
-    text = model_card(model, eval_markdown=_matching_report(model), **kwargs)
+    folder = Path(report) if report is not None else model.path.parent
+    picture = None
+    if curves is not None:
+        from bb_usd.model.curves import plot_training_curves
+
+        picture = plot_training_curves(curves, path.parent / "training_curves.png",
+                                       title=f"{model.family}, {model.step} steps").name
+    report_name = os.path.relpath(folder / "eval.md", path.parent)
+    text = model_card(model, eval_markdown=_matching_report(model, folder), report_name=report_name,
+                      curves=picture, **kwargs)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)

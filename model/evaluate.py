@@ -78,6 +78,17 @@ def paraphrased_prompts() -> list[tuple[str, object]]:
     return [(row["prompt"], PromptAttributes.model_validate(row["stated"])) for row in rows]
 
 
+def portable(path: Path | str) -> str:
+    """A path as a report may record it: relative to the working folder, or to the installed
+    package, never a machine's absolute path."""
+    resolved = Path(path).resolve()
+    package = Path(str(resources.files("bb_usd"))).resolve()
+    for root, prefix in ((Path.cwd().resolve(), ""), (package, "bb_usd/")):
+        if resolved.is_relative_to(root):
+            return prefix + str(resolved.relative_to(root))
+    return resolved.name
+
+
 def set_name(model: str, seed: int, seeds: tuple[int, ...]) -> str:
     return model if len(seeds) == 1 else f"{model} · seed {seed}"
 
@@ -152,17 +163,19 @@ def run_eval(settings: EvalSettings) -> dict:
             named[f"{name} (ddpm-{model.diffusion.steps})"] = list(zip(stated, ddpm_boxes))
     encoder = load_layout_encoder(shipped_layout_encoder())
     protocol = {
-        "reference": f"Blocks {settings.split} split of {settings.data} ({count} buildings{', first 100' if settings.quick else ''})",
+        "reference": f"Blocks {settings.split} split of {portable(settings.data)} ({count} buildings{', first 100' if settings.quick else ''})",
         "prompts": f"{settings.split} building i -> its description i mod n, in id order",
         "samples_per_prompt": 1, "seeds": list(seeds),
         "paraphrased_prompts": len(paraphrase),
         "sampler": f"ddim-{settings.steps}, guidance {settings.guidance}",
         "floor": f"{floor_split} split, same count", "image_size": 224, "image_features": "EfficientNet-Lite0 (ImageNet)",
-        "checkpoints": {name: {"path": str(m.path), "sha256": m.sha256, "steps": m.step} for name, m in models.items()},
+        "checkpoints": {name: {"path": portable(m.path), "sha256": m.sha256, "steps": m.step} for name, m in models.items()},
         "quick": settings.quick, "torch_threads": torch.get_num_threads(),
     }
     report = evaluate(named, [[b.to_box() for b in r.boxes] for r in reference], encoder, protocol,
                       inception_weights=str(settings.inception_weights) if settings.inception_weights else None)
+    if report["method"].get("layout_features"):
+        report["method"]["layout_features"]["path"] = portable(report["method"]["layout_features"]["path"])
     report["speed"] = speed
     report["seed_summary"] = seed_summary(report, groups, floor_name)
     report["paraphrased"] = score_paraphrased(paraphrased, encoder, len(paraphrase)) if paraphrase else None

@@ -3,6 +3,8 @@ a report that scored that very file."""
 
 import json
 
+from PIL import Image
+
 import bb_usd  # noqa: F401
 from bb_usd.model.checkpoint import file_sha256, save_checkpoint
 from bb_usd.model.transformer import LayoutDenoiser
@@ -51,3 +53,23 @@ def test_a_missing_notes_file_is_a_one_line_error(bb_usd, tmp_path):
     assert result.returncode != 0
     assert "nope.md: cannot read the notes file" in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "MODEL_CARD.md").exists()
+
+
+def test_the_card_shows_the_runs_training_curves(bb_usd, tmp_path):
+    checkpoint = _checkpoint(tmp_path)
+    log = tmp_path / "train.jsonl"
+    entries = [{"step": 0, "val_structure": {"floating_openings": 0.6, "wall_ends_meeting": 0.2}}]
+    entries += [{"step": s, "total": 1 / s, "box": 0.5 / s, "class": 0.5 / s} for s in range(25, 201, 25)]
+    entries += [{"step": 200, "total": 0.005, "box": 0.002, "class": 0.003, "val_total": 0.006}]
+    log.write_text("\n".join(json.dumps(e) for e in entries) + "\n")
+    out = tmp_path / "card" / "MODEL_CARD.md"
+    out.parent.mkdir()
+    result = bb_usd("card", checkpoint, "--train-command", "x", "--machine", "y", "--out", out, "--curves", log)
+    assert result.returncode == 0, result.stderr
+    assert "![training and val losses" in out.read_text() and "(training_curves.png)" in out.read_text()
+    with Image.open(out.parent / "training_curves.png") as picture:
+        assert picture.size == (1600, 450)
+        assert len(picture.getcolors(1 << 16) or []) > 10          # lines drawn, not a blank canvas
+    log.write_text("not json\n")
+    result = bb_usd("card", checkpoint, "--train-command", "x", "--machine", "y", "--out", out, "--curves", log)
+    assert result.returncode == 2 and "train.jsonl: not a train.jsonl log" in result.stderr

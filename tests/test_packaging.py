@@ -43,7 +43,7 @@ def test_the_wheel_has_one_import_root_and_its_resources(wheel):
     for needed in ("bb_usd/schemas_usd/plugInfo.json", "bb_usd/schemas_usd/generatedSchema.usda",
                    "bb_usd/asset_prims/materials.usda", "bb_usd/asset_prims/window/casement.usda",
                    "bb_usd/model/__init__.py", "bb_usd/model/layout_model.pt", "bb_usd/model/MODEL_CARD.md",
-                   "bb_usd/model/eval.json", "bb_usd/model/baselines/diffuscene.pt", "bb_usd/model/baselines/atiss.pt"):
+                   "bb_usd/metrics/paraphrased_prompts.jsonl", "bb_usd/model/baselines/diffuscene.pt", "bb_usd/model/baselines/atiss.pt"):
         assert needed in names, needed
 
 

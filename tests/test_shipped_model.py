@@ -15,6 +15,7 @@ from bb_usd.model.checkpoint import load_checkpoint, shipped_checkpoint
 from bb_usd.model.sample import SamplerSettings, regenerate
 
 MODEL_DIR = Path(str(resources.files("bb_usd.model")))
+REPORTS = Path(__file__).resolve().parent.parent / "docs" / "eval" / "2000-steps"   # the shipped model's reports
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +29,7 @@ def test_the_checkpoint_ships_small_with_its_card_and_eval(shipped):
     assert shipped.meta["config"]["network"]["spatial_encoding"] is True
     card = (MODEL_DIR / "MODEL_CARD.md").read_text()
     assert shipped.sha256[:16] in card and "bb-usd train --config" in card
-    report = json.loads((MODEL_DIR / "eval.json").read_text())
+    report = json.loads((REPORTS / "eval.json").read_text())
     assert report["protocol"]["checkpoints"]["ours"]["sha256"] == shipped.sha256
 
 
@@ -94,29 +95,26 @@ def test_the_baselines_ship_trained_on_the_same_data_and_budget(shipped, family)
     assert baseline.step == shipped.step
     for key in ("data", "batch", "steps", "seed"):
         assert baseline.meta["config"][key] == shipped.meta["config"][key], key
-    report = json.loads((MODEL_DIR / "eval.json").read_text())
+    report = json.loads((REPORTS / "eval.json").read_text())
     assert report["protocol"]["checkpoints"][family]["sha256"] == baseline.sha256
-
-
-REPO_MODEL_DIR = Path(__file__).resolve().parent.parent / "model"
 
 
 def test_the_default_guidance_is_the_one_tuned_on_val(shipped):
     from bb_usd.model import defaults
 
     reports = {float(p.parent.name.removeprefix("guidance_")): json.loads(p.read_text())
-               for p in (REPO_MODEL_DIR / "tuning").glob("guidance_*/eval.json")}
+               for p in (REPORTS / "tuning").glob("guidance_*/eval.json")}
     assert len(reports) >= 3
     assert all(r["protocol"]["reference"].startswith("Blocks val split") for r in reports.values())
     assert {r["protocol"]["checkpoints"]["ours"]["sha256"] for r in reports.values()} == {shipped.sha256}
     best = min(reports, key=lambda g: reports[g]["sets"]["ours"]["layout_fd"])
     assert defaults.GUIDANCE == best
-    report = json.loads((MODEL_DIR / "eval.json").read_text())
+    report = json.loads((REPORTS / "eval.json").read_text())
     assert report["protocol"]["sampler"] == f"ddim-{defaults.STEPS}, guidance {defaults.GUIDANCE}"
 
 
 def test_the_ablation_rows_share_one_budget_and_protocol():
-    report = json.loads((REPO_MODEL_DIR / "ablation" / "eval.json").read_text())
+    report = json.loads((REPORTS / "ablation" / "eval.json").read_text())
     rows = report["protocol"]["checkpoints"]
     assert set(rows) == {"padreal_se", "padzero_se", "padreal_nose", "padzero_nose"}
     assert {row["steps"] for row in rows.values()} == {2000}
