@@ -135,7 +135,11 @@ def run_eval(settings: EvalSettings) -> dict:
     ddpm_set = not settings.quick if settings.ddpm_set is None else settings.ddpm_set
 
     floor_name = f"{floor_split} split (floor)"
-    named: dict[str, list] = {floor_name: [(None, [b.to_box() for b in r.boxes]) for r in floor]}
+    # The floor carries its own descriptions' stated attributes (by the same rule as the prompts),
+    # so its faithfulness row is the ceiling a check can reach on real data: for the
+    # encoder-judged checks, the encoder's own accuracy.
+    named: dict[str, list] = {floor_name: [(stated_attrs, [b.to_box() for b in r.boxes])
+                                           for (_, stated_attrs), r in zip(test_prompts(floor), floor)]}
     speed: dict[str, dict] = {}
     seeds = tuple(settings.seeds)
     if not seeds:
