@@ -183,5 +183,10 @@ def test_every_shipped_config_loads_and_builds_its_network(path):
     config = load_config(path)
     network = build_network(config.family, model_kwargs(config))
     assert sum(p.numel() for p in network.parameters()) > 1e6
-    shipped = load_config(path.with_name("transformer.toml"))
-    assert (config.steps, config.batch) == (shipped.steps, shipped.batch)  # one budget for every compared model
+    # One budget for every compared model; the four PadReal x spatial-encoding rows share a
+    # smaller one of their own.
+    if path.stem.startswith("ablation_"):
+        assert (config.steps, config.batch) == (2000, 64)
+    else:
+        shipped = load_config(path.with_name("transformer.toml"))
+        assert (config.steps, config.batch, config.data) == (shipped.steps, shipped.batch, shipped.data)
