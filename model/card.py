@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 
 from bb_usd.model.checkpoint import LoadedModel
+from bb_usd.model.evaluate import portable
 
 
 def _count_parameters(model: LoadedModel) -> int:
@@ -37,7 +38,7 @@ def model_card(model: LoadedModel, *, command: str, machine: str, eval_markdown:
         "(PadReal: padding slots copy real boxes' l and s, class empty)",
         f"- **Text encoder:** {meta.get('text_encoder')}, token embeddings through cross-attention"
         f"{'; plus one token per prompt attribute the parser reads (storeys, roof, function, footprint, balconies, chimneys, porch, stair), dropped for guidance' if config.get('network', {}).get('attributes') else ''}",
-        f"- **Data:** the procedural Blocks dataset, train split only (`{config.get('data')}`), "
+        f"- **Data:** the procedural Blocks dataset, train split only (`{portable(config.get('data', ''))}`), "
         "8-fold D4 augmentation",
         f"- **Training:** {meta.get('steps')} steps at batch {config.get('batch')}, lr {config.get('lr')} "
         f"(warm-up {config.get('warmup')}, cosine to 1/10), EMA {config.get('ema')}, "

@@ -1,10 +1,11 @@
 """The sampler settings the shipped model is used with, in one torch-free place so the CLI, the
 pipeline and the sampler agree.
 
-GUIDANCE was chosen on the val split (never test) by the lowest layout-space FD over 1, 2, 3
-and 4: `bb-usd eval --quick --split val --no-speed --guidance G` for each G, reports in
-model/tuning/. Val layout FD was 18.97, 22.05, 33.71 at 1, 2, 3: guidance trades distribution
-fidelity for prompt adherence, and at 1 the unconditional pass is skipped (half the cost).
+GUIDANCE was chosen on the val split (never test) by the lowest layout-space FD over 1, 2 and 3:
+`bb-usd eval --quick --split val --no-speed --seeds 0 --no-paraphrased --guidance G` for each G,
+reports in docs/eval/tuning/. For the shipped model val layout FD was 13.46, 16.72, 24.16 at 1,
+2, 3 (floating openings 28.3, 30.2, 30.6 %; storeys within one 70.6, 66.2, 64.7 %), so
+guidance buys nothing here, and at 1 the unconditional pass is skipped (half the cost).
 """
 
 SAMPLER = "ddim"
