@@ -222,7 +222,7 @@ def _cmd_city(args: argparse.Namespace) -> int:
 def _cmd_train(args: argparse.Namespace) -> int:
     from bb_usd.model.train import load_config, train
 
-    config = load_config(args.config, data=args.data, out=args.out, steps=args.steps)
+    config = load_config(args.config, data=args.data, out=args.out, steps=args.steps, threads=args.threads)
     print(train(config, progress=sys.stderr.isatty()))
     return 0
 
@@ -438,6 +438,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", type=Path, help="override the config's dataset folder")
     p.add_argument("--out", type=Path, help="override the config's run folder")
     p.add_argument("--steps", type=_positive_int, help="override the config's step count")
+    p.add_argument("--threads", type=_positive_int,
+                   help="override the config's torch thread count (a machine detail: it does not change the run)")
     p.set_defaults(run=_cmd_train)
 
     p = sub.add_parser("sample", help="sample box layouts (metres) from a trained model into JSONL")

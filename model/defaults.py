@@ -11,3 +11,10 @@ guidance buys nothing here, and at 1 the unconditional pass is skipped (half the
 SAMPLER = "ddim"
 STEPS = 50
 GUIDANCE = 1.0
+
+# Energy guidance (`bb_usd.model.energies`): on by default in generate and sample; the weights
+# and span were chosen on the val split (README, "Buildings that hold together").
+ENERGY_GUIDANCE = True
+ENERGY_WEIGHTS = (("attachment", 0.5), ("support", 0.3), ("overlap", 0.3))
+ENERGY_SPAN = 0.3
+ENERGY_ITERATIONS = 2

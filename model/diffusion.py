@@ -8,9 +8,11 @@
   railing: the data has them, so penalising them fights the data). An optional attachment term
   pulls each opening's x̂0 centre, along its host wall's normal, to where the ground truth has
   it relative to the wall (the host is the wall it overlaps most in the ground truth).
-- Samplers: ancestral DDPM, DDIM with any number of steps, both with classifier-free guidance
-  and RePaint-style inpainting (known slots are re-noised to the current step and written
-  over the sample at every step, and written exactly at the end).
+- Samplers: ancestral DDPM, DDIM with any number of steps, both with classifier-free guidance,
+  RePaint-style inpainting (known slots are re-noised to the current step and written
+  over the sample at every step, and written exactly at the end) and energy guidance
+  (`bb_usd.model.energies`: x̂0 moved down attachment, support and overlap energies over the
+  last part of the schedule, known slots held).
 
 Every denoiser called here has the signature
     model(x_t, t, text, text_mask, drop_text) -> prediction, all shaped like x_t,
@@ -26,6 +28,7 @@ from typing import Literal
 import torch
 
 from bb_usd.layout import CATEGORIES, EMPTY_INDEX
+from bb_usd.model.energies import EnergyGuidance
 
 WALL_INDEX = CATEGORIES.index("wall")
 OPENING_INDICES = (CATEGORIES.index("door"), CATEGORIES.index("window"))
@@ -231,16 +234,22 @@ class GaussianDiffusion:
             known = self.q_sample(inpaint.x0, torch.full((x.shape[0],), t, device=x.device, dtype=torch.long), noise)
         return torch.where(inpaint.known[..., None], known, x)
 
+    def _guide(self, x0: torch.Tensor, step: int, energy: EnergyGuidance | None, inpaint: Inpaint | None) -> torch.Tensor:
+        """x̂0 moved down the layout energies, over the guidance's span of the schedule."""
+        if energy is None or not energy.active(step, self.steps):
+            return x0
+        return energy.correct(x0, None if inpaint is None else inpaint.known)
+
     @torch.no_grad()
     def sample_ddpm(self, model, shape: tuple[int, int, int], cond: Condition, *, guidance: float = 1.0,
-                    inpaint: Inpaint | None = None, generator: torch.Generator | None = None,
-                    device: torch.device | str = "cpu") -> torch.Tensor:
+                    energy: EnergyGuidance | None = None, inpaint: Inpaint | None = None,
+                    generator: torch.Generator | None = None, device: torch.device | str = "cpu") -> torch.Tensor:
         x = torch.randn(shape, device=device, generator=generator)
         for step in range(self.steps - 1, -1, -1):
             x = self._impose(x, inpaint, step, generator)
             t = torch.full((shape[0],), step, device=device, dtype=torch.long)
             x0, _ = self.x0_and_eps(x, t, self._predict(model, x, step, cond, guidance))
-            x0 = x0.clamp(-1, 1)
+            x0 = self._guide(x0.clamp(-1, 1), step, energy, inpaint)
             mean = self._at(self.posterior_mean_x0, t) * x0 + self._at(self.posterior_mean_xt, t) * x
             if step > 0:
                 noise = torch.randn(shape, device=device, generator=generator)
@@ -257,8 +266,9 @@ class GaussianDiffusion:
 
     @torch.no_grad()
     def sample_ddim(self, model, shape: tuple[int, int, int], cond: Condition, *, steps: int = 50,
-                    guidance: float = 1.0, eta: float = 0.0, inpaint: Inpaint | None = None,
-                    generator: torch.Generator | None = None, device: torch.device | str = "cpu") -> torch.Tensor:
+                    guidance: float = 1.0, energy: EnergyGuidance | None = None, eta: float = 0.0,
+                    inpaint: Inpaint | None = None, generator: torch.Generator | None = None,
+                    device: torch.device | str = "cpu") -> torch.Tensor:
         schedule = self.ddim_timesteps(steps)
         x = torch.randn(shape, device=device, generator=generator)
         abar = self.alphas_cumprod.to(device)
@@ -269,8 +279,10 @@ class GaussianDiffusion:
             x0 = x0.clamp(-1, 1)
             a = abar[step]
             a_prev = abar[schedule[i + 1]] if i + 1 < len(schedule) else torch.tensor(1.0, device=device)
-            # Re-derive ε from the clamped x0 so the update stays consistent with it.
+            # Re-derive ε from the clamped x0 so the update stays consistent with it; the energy
+            # correction comes after, so it moves the sample rather than being undone by ε.
             eps = (x - a.sqrt() * x0) / (1 - a).sqrt()
+            x0 = self._guide(x0, step, energy, inpaint)
             sigma = eta * ((1 - a_prev) / (1 - a) * (1 - a / a_prev)).clamp(min=0).sqrt()
             direction = (1 - a_prev - sigma ** 2).clamp(min=0).sqrt() * eps
             x = a_prev.sqrt() * x0 + direction

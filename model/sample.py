@@ -18,6 +18,7 @@ from bb_usd.model import defaults
 from bb_usd.model.attributes import prompt_attribute_indices
 from bb_usd.model.checkpoint import LoadedModel
 from bb_usd.model.diffusion import Condition, Inpaint
+from bb_usd.model.energies import EnergyGuidance
 from bb_usd.model.text import text_encoder
 
 Sampler = Literal["ddpm", "ddim"]
@@ -28,7 +29,14 @@ class SamplerSettings:
     sampler: Sampler = defaults.SAMPLER
     steps: int = defaults.STEPS
     guidance: float = defaults.GUIDANCE
+    energy_guidance: bool = defaults.ENERGY_GUIDANCE
     temperature: float = 1.0       # ATISS only
+
+    def energy(self) -> EnergyGuidance | None:
+        if not self.energy_guidance:
+            return None
+        return EnergyGuidance(weights=dict(defaults.ENERGY_WEIGHTS), span=defaults.ENERGY_SPAN,
+                              iterations=defaults.ENERGY_ITERATIONS)
 
     def check(self) -> None:
         if self.sampler not in ("ddpm", "ddim"):
@@ -57,9 +65,9 @@ def run_sampler(model: LoadedModel, cond: Condition, settings: SamplerSettings, 
         return model.network.sample(cond, model.n_slots, generator=generator, temperature=settings.temperature)
     if settings.sampler == "ddpm":
         return model.diffusion.sample_ddpm(model.network, shape, cond, guidance=settings.guidance,
-                                           inpaint=inpaint, generator=generator)
+                                           energy=settings.energy(), inpaint=inpaint, generator=generator)
     return model.diffusion.sample_ddim(model.network, shape, cond, steps=settings.steps, guidance=settings.guidance,
-                                       inpaint=inpaint, generator=generator)
+                                       energy=settings.energy(), inpaint=inpaint, generator=generator)
 
 
 def decode(slots: torch.Tensor) -> list[BoxLayout]:

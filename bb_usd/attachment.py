@@ -1,0 +1,302 @@
+"""The paper's attachment and alignment step, made strong: a sampled layout in metres becomes one
+whose parts hold together, and every box that cannot be placed is dropped and reported.
+
+`settle(boxes)` applies, in order:
+
+1. **Duplicate walls merge.** Two walls with the same normal whose slabs overlap, and which
+   overlap over at least DUPLICATE_SHARE of the shorter one's length and of the lower one's
+   height, become one: the union of their extents, at their mean position along the normal, as
+   thick as the thicker. (Terraced units' walls abut end to end and stay two.)
+2. **Corners close.** A wall end that no other wall meets (within CORNER_MET_M) is moved onto the
+   nearest wall within CORNER_TOLERANCE_M of it: to the far face of a perpendicular wall, as the
+   grammar builds corners (lengthening that wall too if the corner lies beyond its end), or onto
+   the end of a collinear one.
+3. **Roofs seat.** A roof whose bottom lies within ROOF_TOLERANCE_M of the highest top of the
+   walls (and porch pillars) under it is moved onto that top, down when it hovers, up when the
+   walls pierce it: the grammar seats every roof exactly there.
+4. **Openings attach and snap.** A door or window attaches to the nearest wall within
+   OPENING_TOLERANCE_M (of those it touches, the one whose slab centre is nearest its own). It
+   is moved onto that wall's slab, takes the wall's thickness as its depth, and is clamped into
+   the face (shrunk where it is larger). An opening with no wall that near is dropped.
+5. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
+   DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate).
+
+Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
+and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
+(`bb-usd eval --split val --chain`); the README gives the measurement.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from bb_usd.layout import OPENINGS, Box, component_id
+
+CORNER_MET_M = 0.05
+CORNER_TOLERANCE_M = 3.0
+ROOF_TOLERANCE_M = 3.0
+OPENING_TOLERANCE_M = 2.0
+DUPLICATE_SHARE = 0.5
+DUPLICATE_GAP_M = 1.0
+CORNER_PASSES = 4
+DUPLICATE_IOU = 0.5
+SETTLE_PASSES = 8
+
+
+class DroppedBox(BaseModel):
+    """A sampled box the attachment step could not place, and why."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    id: str
+    category: str
+    reason: str
+
+
+class Settled(BaseModel):
+    """The settled boxes, the index each had in the sampled layout, and what was dropped."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    boxes: list[Box]
+    source_index: list[int]
+    dropped: list[DroppedBox]
+    walls_merged: int = 0
+    corners_closed: int = 0
+    roofs_seated: int = 0
+    openings_snapped: int = 0
+
+
+def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
+    return Box(category=category, center=tuple(float(v) for v in (lo + hi) / 2),
+               size=tuple(float(v) for v in hi - lo))
+
+
+def _normal(lo: np.ndarray, hi: np.ndarray) -> int:
+    """A wall's normal: its thinner horizontal axis (0 = x, 1 = y)."""
+    size = hi - lo
+    return 0 if size[0] <= size[1] else 1
+
+
+def _gap(lo_a, hi_a, lo_b, hi_b) -> float:
+    return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo_a - hi_b, lo_b - hi_a))))
+
+
+def _iou(a: Box, b: Box) -> float:
+    inter = float(np.prod(np.clip(np.minimum(a.max, b.max) - np.maximum(a.min, b.min), 0.0, None)))
+    union = float(np.prod(a.size) + np.prod(b.size)) - inter
+    return inter / union if union > 0 else 0.0
+
+
+def _overlap(lo_a, hi_a, lo_b, hi_b, axis: int) -> float:
+    return float(min(hi_a[axis], hi_b[axis]) - max(lo_a[axis], lo_b[axis]))
+
+
+class _Walls:
+    """The wall boxes as mutable bounds, with their indices in the layout."""
+
+    def __init__(self, boxes: list[Box]):
+        self.index = [i for i, b in enumerate(boxes) if b.category == "wall"]
+        self.lo = [boxes[i].min.astype(float) for i in self.index]
+        self.hi = [boxes[i].max.astype(float) for i in self.index]
+
+    def end_meets(self, k: int, axis: int, end: int, tolerance: float, among: list[int] | None = None,
+                  corners_only: bool = False) -> int | None:
+        """The nearest other wall (of `among`) within `tolerance` of wall k's end face (0 low,
+        1 high). With `corners_only`, only walls that can make a corner with it: perpendicular
+        ones, or parallel ones whose slab it continues."""
+        lo, hi = self.lo[k].copy(), self.hi[k].copy()
+        face = (lo if end == 0 else hi)[axis]
+        lo[axis] = hi[axis] = face
+        best = None
+        for j in range(len(self.index)) if among is None else among:
+            if j == k or _overlap(lo, hi, self.lo[j], self.hi[j], 2) <= 0:
+                continue
+            if (corners_only and _normal(self.lo[j], self.hi[j]) != axis
+                    and _overlap(lo, hi, self.lo[j], self.hi[j], 1 - axis) <= 0):
+                continue
+            gap = _gap(lo, hi, self.lo[j], self.hi[j])
+            if gap <= tolerance and (best is None or gap < best[0]):
+                best = (gap, j)
+        return None if best is None else best[1]
+
+
+def merge_duplicate_walls(walls: _Walls) -> dict[int, int]:
+    """Merge duplicate walls in place; returns {wall slot merged away: the slot it merged into}."""
+    gone: dict[int, int] = {}
+    for k in range(len(walls.index)):
+        if k in gone:
+            continue
+        for j in range(k + 1, len(walls.index)):
+            if j in gone:
+                continue
+            a_lo, a_hi, b_lo, b_hi = walls.lo[k], walls.hi[k], walls.lo[j], walls.hi[j]
+            axis = _normal(a_lo, a_hi)
+            if axis != _normal(b_lo, b_hi):
+                continue
+            along = 1 - axis
+            lower = min(a_hi[2] - a_lo[2], b_hi[2] - b_lo[2])
+            shorter = min(a_hi[along] - a_lo[along], b_hi[along] - b_lo[along])
+            if (_overlap(a_lo, a_hi, b_lo, b_hi, axis) < -DUPLICATE_GAP_M
+                    or _overlap(a_lo, a_hi, b_lo, b_hi, along) < DUPLICATE_SHARE * shorter
+                    or _overlap(a_lo, a_hi, b_lo, b_hi, 2) < DUPLICATE_SHARE * lower):
+                continue
+            thickness = max(a_hi[axis] - a_lo[axis], b_hi[axis] - b_lo[axis])
+            middle = ((a_lo[axis] + a_hi[axis]) + (b_lo[axis] + b_hi[axis])) / 4
+            lo, hi = np.minimum(a_lo, b_lo), np.maximum(a_hi, b_hi)
+            lo[axis], hi[axis] = middle - thickness / 2, middle + thickness / 2
+            walls.lo[k], walls.hi[k] = lo, hi
+            gone[j] = k
+    return gone
+
+
+def close_corners(walls: _Walls, live: list[int]) -> int:
+    """Move open wall ends onto the nearest wall, until every end that can close has; returns
+    the number of moves."""
+    moved = 0
+    for _ in range(CORNER_PASSES):
+        moved_this_pass = 0
+        for k in live:
+            axis = 1 - _normal(walls.lo[k], walls.hi[k])       # along the wall's length
+            for end in (0, 1):
+                if walls.end_meets(k, axis, end, CORNER_MET_M, live) is not None:
+                    continue
+                j = walls.end_meets(k, axis, end, CORNER_TOLERANCE_M, live, corners_only=True)
+                if j is not None:
+                    _close(walls, k, axis, end, j)
+                    moved_this_pass += 1
+        moved += moved_this_pass
+        if not moved_this_pass:
+            break
+    return moved
+
+
+def _close(walls: _Walls, k: int, axis: int, end: int, j: int) -> None:
+    """Move wall k's end (0 low, 1 high, along `axis`) onto wall j."""
+    lo, hi = walls.lo[j], walls.hi[j]
+    if _normal(lo, hi) == axis:                                 # perpendicular: to its far face
+        target = lo[axis] if end == 0 else hi[axis]
+        normal = 1 - axis
+        # The corner must lie on the other wall: lengthen it over this wall's slab.
+        lo[normal] = min(lo[normal], walls.lo[k][normal])
+        hi[normal] = max(hi[normal], walls.hi[k][normal])
+    else:                                                       # collinear: onto its near end
+        target = hi[axis] if end == 0 else lo[axis]
+    if end == 0:
+        walls.lo[k][axis] = min(target, walls.hi[k][axis] - CORNER_MET_M)
+    else:
+        walls.hi[k][axis] = max(target, walls.lo[k][axis] + CORNER_MET_M)
+
+
+def seat_roofs(boxes: list[Box], walls: _Walls, live: list[int]) -> int:
+    """Seat roofs on the highest wall (or porch pillar) under them, in place: a hovering roof comes
+    down, one that walls pierce goes up. Returns how many moved. Boxes that only touch a roof's
+    edge in plan are not under it."""
+    carriers = [(walls.lo[k], walls.hi[k]) for k in live]
+    carriers += [(b.min, b.max) for b in boxes if b.category == "pillar"]
+    seated = 0
+    for i, roof in enumerate(boxes):
+        if roof.category != "roof":
+            continue
+        lo, hi = roof.min, roof.max
+        under = [c_hi[2] for c_lo, c_hi in carriers
+                 if _overlap(lo, hi, c_lo, c_hi, 0) > CORNER_MET_M and _overlap(lo, hi, c_lo, c_hi, 1) > CORNER_MET_M]
+        if not under:
+            continue
+        drop = lo[2] - max(under)
+        if CORNER_MET_M < abs(drop) <= ROOF_TOLERANCE_M:
+            shift = np.array([0.0, 0.0, -drop])
+            boxes[i] = _box("roof", lo + shift, hi + shift)
+            seated += 1
+    return seated
+
+
+def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
+    """An opening moved onto a wall's slab, as deep as the wall, clamped into its face."""
+    lo, hi = opening.min.astype(float), opening.max.astype(float)
+    axis = _normal(wall_lo, wall_hi)
+    lo[axis], hi[axis] = wall_lo[axis], wall_hi[axis]
+    for face_axis in (1 - axis, 2):
+        size = min(hi[face_axis] - lo[face_axis], wall_hi[face_axis] - wall_lo[face_axis])
+        start = float(np.clip(lo[face_axis], wall_lo[face_axis], wall_hi[face_axis] - size))
+        lo[face_axis], hi[face_axis] = start, start + size
+    return _box(opening.category, lo, hi)
+
+
+def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, float]:
+    """The wall slot an opening attaches to (the nearest within OPENING_TOLERANCE_M, nearest
+    slab first among those it touches), and its distance to the nearest wall."""
+    lo, hi = opening.min, opening.max
+    ranked = []
+    for k in live:
+        w_lo, w_hi = walls.lo[k], walls.hi[k]
+        axis = _normal(w_lo, w_hi)
+        off_slab = abs((lo[axis] + hi[axis]) / 2 - (w_lo[axis] + w_hi[axis]) / 2)
+        ranked.append((_gap(lo, hi, w_lo, w_hi), off_slab, k))
+    if not ranked:
+        return None, np.inf
+    gap, _, k = min(ranked)
+    return (k if gap <= OPENING_TOLERANCE_M else None), gap
+
+
+def settle(boxes: list[Box]) -> Settled:
+    """The attachment and alignment step on boxes in metres (see the module docstring), repeated
+    until a pass changes nothing (a lengthened wall may make a new duplicate), so that settling a
+    settled layout gives it back."""
+    current, source = list(boxes), list(range(len(boxes)))
+    dropped: list[DroppedBox] = []
+    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0}
+    for _ in range(SETTLE_PASSES):
+        once = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)])
+        dropped += once.dropped
+        moved = {name: getattr(once, name) for name in counts}
+        counts = {name: counts[name] + moved[name] for name in counts}
+        current, source = once.boxes, [source[i] for i in once.source_index]
+        if not once.dropped and not any(moved.values()):
+            break
+    return Settled(boxes=current, source_index=source, dropped=dropped, **counts)
+
+
+def _settle_once(boxes: list[Box], names: list[str]) -> Settled:
+    """One pass of the five steps; `names` are the boxes' ids, for the reasons."""
+    walls = _Walls(boxes)
+    gone = merge_duplicate_walls(walls)
+    live = [k for k in range(len(walls.index)) if k not in gone]
+    corners = close_corners(walls, live)
+    out = list(boxes)
+    for k in live:
+        i = walls.index[k]
+        if not (np.allclose(walls.lo[k], boxes[i].min) and np.allclose(walls.hi[k], boxes[i].max)):
+            out[i] = _box("wall", walls.lo[k], walls.hi[k])
+    roofs = seat_roofs(out, walls, live)
+    dropped: list[DroppedBox] = []
+    removed = {walls.index[k] for k in gone}
+    for k, into in gone.items():
+        dropped.append(DroppedBox(id=names[walls.index[k]], category="wall",
+                                  reason=f"a duplicate of {names[walls.index[into]]}, merged into it"))
+    snapped = 0
+    for i, box in enumerate(out):
+        if box.category not in OPENINGS:
+            continue
+        host, nearest = _host(box, walls, live)
+        if host is None:
+            where = "no wall in the layout" if not np.isfinite(nearest) else f"{nearest:.1f} m from the nearest wall"
+            dropped.append(DroppedBox(id=names[i], category=box.category, reason=where))
+            removed.add(i)
+            continue
+        snapped_box = snap_opening(box, walls.lo[host], walls.hi[host])
+        if not (np.allclose(snapped_box.min, box.min, atol=5e-4) and np.allclose(snapped_box.max, box.max, atol=5e-4)):
+            out[i] = snapped_box
+            snapped += 1
+    for i, box in enumerate(out):
+        if i in removed:
+            continue
+        twin = next((j for j in range(i) if j not in removed and out[j].category == box.category
+                     and _iou(out[j], box) > DUPLICATE_IOU), None)
+        if twin is not None:
+            dropped.append(DroppedBox(id=names[i], category=box.category, reason=f"a duplicate of {names[twin]}"))
+            removed.add(i)
+    keep = [i for i in range(len(out)) if i not in removed]
+    return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
+                   corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped)

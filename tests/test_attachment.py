@@ -1,0 +1,84 @@
+"""The attachment and alignment step: it fixes what a sampler gets slightly wrong, reports what
+it drops, leaves the grammar's buildings alone and is idempotent."""
+
+import numpy as np
+import pytest
+
+from bb_usd.attachment import settle
+from bb_usd.dataset.grammar import generate_building, sample_spec
+from bb_usd.layout import Box
+from bb_usd.metrics.structure import wall_roof_readings
+
+
+def box(category, center, size):
+    return Box(category=category, center=center, size=size)
+
+
+def walls(front_y=-4.0, right_x=5.0):
+    """A 10 x 8 m ring of 0.3 m walls, 6 m tall, corners built as the grammar builds them."""
+    return [box("wall", (0, front_y, 3), (10.3, 0.3, 6)), box("wall", (0, 4, 3), (10.3, 0.3, 6)),
+            box("wall", (-5, 0, 3), (0.3, 8.3, 6)), box("wall", (right_x, 0, 3), (0.3, 8.3, 6))]
+
+
+def same(a: list[Box], b: list[Box], atol=1e-3) -> bool:
+    return len(a) == len(b) and all(np.allclose(x.min, y.min, atol=atol) and np.allclose(x.max, y.max, atol=atol)
+                                    and x.category == y.category for x, y in zip(a, b))
+
+
+@pytest.mark.parametrize("i", range(30))
+def test_grammar_buildings_are_left_unchanged(i):
+    rng = np.random.default_rng([23, i])
+    boxes = [box(b.category, b.center, b.size) for b in generate_building(sample_spec(rng, None), rng).boxes]
+    settled = settle(boxes)
+    assert settled.dropped == []
+    assert same(settled.boxes, boxes)
+
+
+def test_a_window_in_front_of_its_wall_is_moved_into_the_slab_at_the_walls_depth():
+    window = box("window", (2, -4.8, 3.5), (1.2, 0.1, 1.4))
+    settled = settle([*walls(), window])
+    moved = settled.boxes[-1]
+    assert moved.center == pytest.approx((2, -4, 3.5))
+    assert moved.size == pytest.approx((1.2, 0.3, 1.4))
+    assert settled.openings_snapped == 1
+
+
+def test_a_window_past_the_walls_top_is_clamped_into_the_face():
+    settled = settle([*walls(), box("window", (2, -4, 6.2), (1.2, 0.3, 1.4))])
+    assert settled.boxes[-1].max[2] == pytest.approx(6.0)
+    assert settled.boxes[-1].size[2] == pytest.approx(1.4)
+
+
+def test_an_opening_far_from_every_wall_is_dropped_and_said_so():
+    settled = settle([*walls(), box("window", (2, -9, 3.5), (1.2, 0.3, 1.4))])
+    assert len(settled.boxes) == 4
+    assert [(d.id, d.reason) for d in settled.dropped] == [("Window_0004", "4.7 m from the nearest wall")]
+
+
+def test_an_open_corner_closes_and_a_hovering_roof_sits_down():
+    gappy = walls(right_x=6.2)                         # the right wall stands 1.2 m off the corners
+    roof = box("roof", (0, 0, 7.0), (11, 9, 1.0))      # 0.5 m above the walls' top
+    settled = settle([*gappy, roof])
+    readings = wall_roof_readings(settled.boxes)
+    assert readings["wall_ends_met"] == readings["wall_ends"] == 8
+    assert readings["roofs_on_walls"] == 1
+    assert settled.boxes[-1].min[2] == pytest.approx(6.0)
+
+
+def test_a_duplicate_wall_is_merged_and_reported():
+    twin = box("wall", (0.1, -4.05, 3), (9.8, 0.3, 5.9))
+    settled = settle([*walls(), twin])
+    assert len(settled.boxes) == 4
+    assert settled.dropped[0].id == "Wall_0004"
+    assert "Wall_0000" in settled.dropped[0].reason
+
+
+def test_settling_twice_changes_nothing():
+    rng = np.random.default_rng(4)
+    messy = [*walls(right_x=6.0), box("wall", (0.2, -3.9, 3), (9.0, 0.3, 6)), box("roof", (0, 0, 7.5), (11, 9, 1))]
+    messy += [box("window", (rng.uniform(-6, 6), rng.uniform(-6, 6), rng.uniform(1, 5)), (1.2, 0.3, 1.4))
+              for _ in range(12)]
+    once = settle(messy)
+    twice = settle(once.boxes)
+    assert twice.dropped == []
+    assert same(twice.boxes, once.boxes, atol=1e-9)
