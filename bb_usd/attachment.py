@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from bb_usd.layout import OPENINGS, Box, component_id
+from bb_usd.layout import OPENINGS, Box, DroppedBox, component_id
 
 CORNER_MET_M = 0.05
 CORNER_TOLERANCE_M = 3.0
@@ -42,16 +42,6 @@ DUPLICATE_GAP_M = 1.0
 CORNER_PASSES = 4
 DUPLICATE_IOU = 0.5
 SETTLE_PASSES = 8
-
-
-class DroppedBox(BaseModel):
-    """A sampled box the attachment step could not place, and why."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    id: str
-    category: str
-    reason: str
 
 
 class Settled(BaseModel):
@@ -273,7 +263,7 @@ def _settle_once(boxes: list[Box], names: list[str]) -> Settled:
     dropped: list[DroppedBox] = []
     removed = {walls.index[k] for k in gone}
     for k, into in gone.items():
-        dropped.append(DroppedBox(id=names[walls.index[k]], category="wall",
+        dropped.append(DroppedBox(id=names[walls.index[k]], category="wall", kind="duplicate",
                                   reason=f"a duplicate of {names[walls.index[into]]}, merged into it"))
     snapped = 0
     for i, box in enumerate(out):
@@ -282,7 +272,7 @@ def _settle_once(boxes: list[Box], names: list[str]) -> Settled:
         host, nearest = _host(box, walls, live)
         if host is None:
             where = "no wall in the layout" if not np.isfinite(nearest) else f"{nearest:.1f} m from the nearest wall"
-            dropped.append(DroppedBox(id=names[i], category=box.category, reason=where))
+            dropped.append(DroppedBox(id=names[i], category=box.category, kind="unattached", reason=where))
             removed.add(i)
             continue
         snapped_box = snap_opening(box, walls.lo[host], walls.hi[host])
@@ -295,7 +285,8 @@ def _settle_once(boxes: list[Box], names: list[str]) -> Settled:
         twin = next((j for j in range(i) if j not in removed and out[j].category == box.category
                      and _iou(out[j], box) > DUPLICATE_IOU), None)
         if twin is not None:
-            dropped.append(DroppedBox(id=names[i], category=box.category, reason=f"a duplicate of {names[twin]}"))
+            dropped.append(DroppedBox(id=names[i], category=box.category, kind="duplicate",
+                                      reason=f"a duplicate of {names[twin]}"))
             removed.add(i)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),

@@ -20,8 +20,18 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     from bb_usd.pipeline import generate
 
     root = generate(args.prompt, args.out, seed=args.seed, layout_source=args.layout_source, options=_options(args))
+    _print_dropped(root)
     print(root)
     return 0
+
+
+def _print_dropped(root: Path) -> None:
+    """One line per box the attachment step left out, from the layout.json just written."""
+    from bb_usd.layout import RuleLayout
+
+    layout = RuleLayout.model_validate_json((root.parent / "layout.json").read_text(encoding="utf-8"))
+    for dropped in layout.dropped:
+        print(f"dropped {dropped.id}: {dropped.reason}", file=sys.stderr)
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -35,7 +45,10 @@ def _cmd_build(args: argparse.Namespace) -> int:
 def _options(args: argparse.Namespace):
     from bb_usd.pipeline import BuildOptions
 
-    sampling = {k: getattr(args, k) for k in ("sampler", "steps", "guidance", "checkpoint") if hasattr(args, k)}
+    sampling = {k: getattr(args, k) for k in ("sampler", "steps", "guidance", "checkpoint", "candidates")
+                if hasattr(args, k)}
+    if hasattr(args, "no_energy_guidance"):
+        sampling["energy_guidance"] = not args.no_energy_guidance
     return BuildOptions(planner=args.planner, llm_base_url=args.llm_base_url, llm_model=args.llm_model,
                         bake_all=not args.no_bake, storeys=args.storeys,
                         height_m=args.height, slots=args.slots, progress=sys.stderr.isatty(), **sampling)
@@ -233,7 +246,8 @@ def _cmd_sample(args: argparse.Namespace) -> int:
     prompts = [args.prompt] if args.prompt else None
     count = write_samples(args.out, prompts=prompts, prompts_file=args.prompts, n=args.n, seed=args.seed,
                           checkpoint=args.checkpoint, sampler=args.sampler, steps=args.steps,
-                          guidance=args.guidance, storeys=args.storeys, height_m=args.height)
+                          guidance=args.guidance, storeys=args.storeys, height_m=args.height,
+                          energy_guidance=not args.no_energy_guidance, candidates=args.candidates)
     print(f"wrote {count} layouts to {args.out}")
     return 0
 
@@ -248,7 +262,9 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     run_eval(EvalSettings(data=args.data, checkpoints=checkpoints, out=args.out, seeds=tuple(args.seeds),
                           quick=args.quick, steps=args.steps, guidance=args.guidance,
                           inception_weights=args.inception_weights, split=args.split, speed=not args.no_speed,
-                          ddpm_set=True if args.ddpm_set else None, paraphrased=not args.no_paraphrased))
+                          ddpm_set=True if args.ddpm_set else None, paraphrased=not args.no_paraphrased,
+                          energy_guidance=not args.no_energy_guidance, chain=args.chain,
+                          candidates=args.candidates))
     print((args.out / "eval.md").read_text(), end="")
     return 0
 
@@ -333,6 +349,8 @@ def _add_sampler_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sampler", choices=("ddim", "ddpm"), default=defaults.SAMPLER)
     p.add_argument("--steps", type=int, default=defaults.STEPS, help="DDIM steps (DDPM always takes 1000)")
     p.add_argument("--guidance", type=float, default=defaults.GUIDANCE, help="classifier-free guidance scale")
+    p.add_argument("--no-energy-guidance", action="store_true",
+                   help="sample without the attachment, support and overlap energies")
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -354,6 +372,8 @@ def make_parser() -> argparse.ArgumentParser:
                    help="the shipped diffusion model (default) or the procedural grammar")
     p.add_argument("--checkpoint", type=Path, help="a layout model other than the shipped one")
     _add_sampler_flags(p)
+    p.add_argument("--candidates", type=int, default=defaults.CANDIDATES,
+                   help=f"layouts sampled in one batch; the verifier keeps the best (default {defaults.CANDIDATES})")
     _add_build_flags(p)
     p.set_defaults(run=_cmd_generate)
 
@@ -450,6 +470,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--checkpoint", type=Path, help="default: the shipped model")
     _add_sampler_flags(p)
+    p.add_argument("--candidates", type=int,
+                   help="write the verifier's best of K settled candidates per layout (default: raw samples)")
     p.add_argument("--storeys", type=int)
     p.add_argument("--height", type=float)
     p.set_defaults(run=_cmd_sample)
@@ -482,6 +504,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--split", choices=("test", "val"), default="test",
                    help="reference split; tune settings on val (its floor is then the train split)")
     p.add_argument("--no-speed", action="store_true", help="skip the layouts-per-second timings")
+    p.add_argument("--no-energy-guidance", action="store_true", help="sample without the layout energies")
+    p.add_argument("--chain", action="store_true",
+                   help="one row per sampling stage: raw, + energy, + attachment, + best of K")
+    p.add_argument("--candidates", type=_positive_int, default=defaults.CANDIDATES,
+                   help=f"K of the chain's best-of-K row (default {defaults.CANDIDATES})")
     p.add_argument("--ddpm-set", action="store_true",
                    help="also score a DDPM (full chain) sample of the set; a full run always does")
     p.add_argument("--planner", action="append", metavar="NAME",

@@ -275,6 +275,27 @@ class Generator(_Strict):
         return ":".join(parts)
 
 
+class DroppedBox(_Strict):
+    """A sampled box the attachment step (`bb_usd.attachment`) left out, and why: `unattached`
+    (nothing to attach to near enough) or `duplicate` (merged into, or a copy of, another box)."""
+
+    id: str
+    category: str
+    kind: Literal["unattached", "duplicate"]
+    reason: str
+
+
+class Verdict(_Strict):
+    """Why this layout won among the candidates sampled for it (`bb_usd.verifier`): its penalty
+    (lower is better), each part's contribution, and every candidate's penalty."""
+
+    candidates: Annotated[int, Field(ge=1)]
+    chosen: Annotated[int, Field(ge=0)]
+    penalty: float
+    parts: dict[str, float]
+    penalties: list[float]
+
+
 class RuleLayout(_Strict):
     """The component tree in metres: what people, planners and PCG read."""
 
@@ -285,6 +306,8 @@ class RuleLayout(_Strict):
     footprint: str | None = None
     storeys: Annotated[int, Field(ge=1, le=200)] | None = None
     components: list[Component]
+    dropped: list[DroppedBox] = Field(default_factory=list)
+    verdict: Verdict | None = None
 
     @model_validator(mode="after")
     def _consistent_references(self) -> "RuleLayout":

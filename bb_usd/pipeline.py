@@ -38,6 +38,7 @@ from bb_usd.usd.read_stage import composed_layout, open_building
 from bb_usd.usd.stage import EDITS_FILE, LAYOUT_FILE, ROOT_FILE, STYLES_FILE, write_stage, write_styles_layer
 
 LAYOUT_SOURCES = ("model", "procedural")
+MAX_CANDIDATES = 64
 
 
 @dataclass(frozen=True)
@@ -51,10 +52,13 @@ class BuildOptions:
     slots: int = DEFAULT_SLOTS
     progress: bool = False
     preview: bool = True
-    # Model layout source only: sampler, steps, guidance, and a checkpoint other than the shipped one.
+    # Model layout source only: sampler, steps, guidance, energy guidance, candidates for the
+    # verifier, and a checkpoint other than the shipped one.
     sampler: str = defaults.SAMPLER
     steps: int = defaults.STEPS
     guidance: float = defaults.GUIDANCE
+    energy_guidance: bool = defaults.ENERGY_GUIDANCE
+    candidates: int = defaults.CANDIDATES
     checkpoint: Path | None = None
 
 
@@ -65,6 +69,8 @@ def _check_options(options: BuildOptions) -> None:
         raise InputError(f"--height: must be a positive number of metres, got {options.height_m}")
     if not 1 <= options.slots <= MAX_SLOTS:
         raise InputError(f"--slots: must be between 1 and {MAX_SLOTS}, got {options.slots}")
+    if not 1 <= options.candidates <= MAX_CANDIDATES:
+        raise InputError(f"--candidates: must be between 1 and {MAX_CANDIDATES}, got {options.candidates}")
 
 
 def _check_out_dir(out_dir: Path) -> None:
@@ -168,23 +174,23 @@ def shipped_model():
 
 
 def model_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
-    """A layout sampled by the diffusion model, put into metres by the metric-scale rule (a
-    storey count stated in the prompt counts as --storeys)."""
+    """The verifier's best of `options.candidates` layouts sampled by the diffusion model, put
+    into metres by the metric-scale rule (a storey count stated in the prompt counts as
+    --storeys) and settled by the attachment step; what it dropped is recorded."""
+    from bb_usd.candidates import best_layouts
     from bb_usd.model.checkpoint import load_checkpoint
-    from bb_usd.model.sample import SamplerSettings, sample_layouts
-    from bb_usd.prompt import parse_prompt
-    from bb_usd.rules import recover_metres
+    from bb_usd.model.sample import SamplerSettings
 
-    settings = SamplerSettings(sampler=options.sampler, steps=options.steps, guidance=options.guidance)
+    settings = SamplerSettings(sampler=options.sampler, steps=options.steps, guidance=options.guidance,
+                               energy_guidance=options.energy_guidance)
     settings.check()
     model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
-    unit = sample_layouts(model, [prompt], seed=seed, settings=settings)[0][0]
-    if not unit.boxes:
-        raise BBError(f"the model sampled an empty layout for this prompt with seed {seed}; try another --seed")
-    storeys = options.storeys or parse_prompt(prompt).storeys
-    boxes = recover_metres(unit, options.height_m, storeys)
+    chosen = best_layouts(model, [prompt], candidates=options.candidates, seed=seed, settings=settings,
+                          height_m=options.height_m, storeys=options.storeys)[0]
     generator = Generator(source="model", model=f"bb-usd-layout/{model.family}", checkpoint=model.sha256[:12])
-    return build_rule_layout(boxes, prompt=prompt, seed=seed, generator=generator, storeys=options.storeys)
+    return build_rule_layout(chosen.settled.boxes, prompt=prompt, seed=seed, generator=generator,
+                             storeys=options.storeys, box_indices=chosen.settled.source_index,
+                             dropped=chosen.settled.dropped, verdict=chosen.verdict)
 
 
 def generate(prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = "model",

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from bb_usd.layout import (
-    OPENINGS, Attachment, Box, BoxLayout, Component, Generator, RuleLayout, component_id,
+    OPENINGS, Attachment, Box, BoxLayout, Component, DroppedBox, Generator, RuleLayout, Verdict, component_id,
 )
 
 STOREY_M = 3.0
@@ -244,13 +244,21 @@ def align_siblings(wall: Box, openings: list[Box]) -> list[Box]:
 # --- The rule layout -----------------------------------------------------------------------------
 
 def build_rule_layout(boxes: list[Box], *, prompt: str, seed: int | None, generator: Generator,
-                      storeys: int | None = None, footprint: str | None = None) -> RuleLayout:
-    """Apply the grid, attachment, hierarchy and alignment rules to boxes in metres."""
+                      storeys: int | None = None, footprint: str | None = None,
+                      box_indices: list[int] | None = None, dropped: list[DroppedBox] | None = None,
+                      verdict: Verdict | None = None) -> RuleLayout:
+    """Apply the grid, attachment, hierarchy and alignment rules to boxes in metres.
+
+    `box_indices` are the boxes' indices in the sampled layout, when the attachment step
+    (`bb_usd.attachment.settle`) left some out: ids and `box_index` keep them, so that the
+    `dropped` report names the same boxes. `verdict` is the verifier's, when candidates were
+    compared."""
     boxes = [snap_to_grid(b) for b in boxes]
+    box_indices = list(range(len(boxes))) if box_indices is None else box_indices
     lo = np.min([b.min for b in boxes], axis=0)
     hi = np.max([b.max for b in boxes], axis=0)
     building_centre = (lo + hi) / 2
-    ids = [component_id(b.category, i) for i, b in enumerate(boxes)]
+    ids = [component_id(b.category, box_indices[i]) for i, b in enumerate(boxes)]
     attachments = [_attach(b, i, boxes, building_centre) for i, b in enumerate(boxes)]
 
     for wall_index, wall in enumerate(boxes):
@@ -272,8 +280,8 @@ def build_rule_layout(boxes: list[Box], *, prompt: str, seed: int | None, genera
         components.append(Component(
             id=ids[i], category=box.category, center_m=box.center, size_m=box.size,
             parent=resolved.target if resolved else None, attachment=resolved,
-            floating=floating, box_index=i))
+            floating=floating, box_index=box_indices[i]))
     return RuleLayout(
         prompt=prompt, seed=seed, scale_m=float(np.max(hi - lo)), generator=generator,
         footprint=footprint, storeys=storeys if storeys is not None else infer_storeys(boxes),
-        components=components)
+        components=components, dropped=dropped or [], verdict=verdict)

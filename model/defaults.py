@@ -18,3 +18,7 @@ ENERGY_GUIDANCE = True
 ENERGY_WEIGHTS = (("attachment", 0.5), ("support", 0.3), ("overlap", 0.3))
 ENERGY_SPAN = 0.3
 ENERGY_ITERATIONS = 2
+
+# Best of K (`bb_usd.candidates`): candidates sampled in one batch for generate; the verifier keeps
+# the best. Chosen so that warm generate stays under 5 s here (`bb-usd bench generate`).
+CANDIDATES = 4

@@ -13,7 +13,9 @@ The protocol, pinned and written into every report:
 - layout metrics: the shipped layout encoder (model/layout_encoder.pt), trained on train only;
 - speed: layouts per second for each model and sampler at equal steps, measured in this run.
 `--quick` uses the first 100 test buildings and skips DDPM-1000 sampling of the set unless
-`--ddpm-set` asks for it.
+`--ddpm-set` asks for it. `--chain` replaces each diffusion model's row by one row per stage of
+the sampling chain: the raw model, + energy guidance, + the attachment step, + best of K (the
+chain rows are scaled by the prompt's stated storeys, as `generate` scales its layouts).
 
 Tuning (guidance, sampler steps) happens on `--split val` instead: the val split is then the
 reference and the prompts, and the first buildings of the train split are the floor, so the
@@ -24,7 +26,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -54,6 +56,14 @@ class EvalSettings:
     seeds: tuple[int, ...] = (0, 1, 2)
     paraphrased: bool = True
     ddpm_set: bool | None = None        # sample the set with DDPM too; default: only in a full run
+    energy_guidance: bool = defaults.ENERGY_GUIDANCE
+    chain: bool = False                 # one row per stage of the sampling chain (CHAIN_STAGES)
+    candidates: int = defaults.CANDIDATES
+
+
+# The sampling chain, stage by stage: (row suffix, energy guidance, settled, best of K).
+CHAIN_STAGES = (("raw", False, False, False), ("+ energy", True, False, False),
+                ("+ energy + attachment", True, True, False), ("+ energy + attachment + best of {K}", True, True, True))
 
 
 def shipped_layout_encoder() -> Path:
@@ -103,6 +113,34 @@ def sample_set(model: LoadedModel, prompts: list[str], seed: int, settings: Samp
     return _metric(layouts), time.perf_counter() - started
 
 
+def chain_set(model: LoadedModel, prompts: list[str], seed: int, settings: SamplerSettings, *,
+              settled: bool, candidates: int) -> list:
+    """One chain stage's layouts in metres, scaled as `generate` scales them (a storey count the
+    prompt states sets the scale): raw samples, or the verifier's best of `candidates` settled."""
+    from bb_usd.candidates import best_layouts
+    from bb_usd.prompt import parse_prompt
+
+    if settled:
+        return [c.settled.boxes for c in best_layouts(model, prompts, candidates=candidates, seed=seed, settings=settings)]
+    layouts = [group[0] for group in sample_layouts(model, prompts, seed=seed, settings=settings)]
+    return [recover_metres(unit, None, parse_prompt(p).storeys) if unit.boxes else [] for unit, p in zip(layouts, prompts)]
+
+
+def stage_sets(model: LoadedModel, name: str, settings: EvalSettings, ddim: SamplerSettings):
+    """(row name, sampler function (prompts, seed) -> metric layouts) for a model's rows: the
+    model as sampled, or with `chain` one row per stage of CHAIN_STAGES."""
+    if not settings.chain or model.diffusion is None:
+        return [(name, lambda prompts, seed: sample_set(model, prompts, seed, ddim)[0])]
+    rows = []
+    for suffix, energy, settled, best in CHAIN_STAGES:
+        stage = replace(ddim, energy_guidance=energy)
+        k = settings.candidates if best else 1
+        rows.append((f"{name} {suffix.format(K=settings.candidates)}",
+                     lambda prompts, seed, stage=stage, settled=settled, k=k:
+                         chain_set(model, prompts, seed, stage, settled=settled, candidates=k)))
+    return rows
+
+
 def layouts_per_second(model: LoadedModel, prompt: str, settings: SamplerSettings, seed: int) -> float:
     sample_layouts(model, [prompt] * 2, seed=seed, settings=settings)               # warm-up
     started = time.perf_counter()
@@ -130,8 +168,9 @@ def run_eval(settings: EvalSettings) -> dict:
     pairs = test_prompts(reference)
     prompts = [p for p, _ in pairs]
     stated = [s for _, s in pairs]
-    ddim = SamplerSettings(sampler="ddim", steps=settings.steps, guidance=settings.guidance)
-    ddpm = SamplerSettings(sampler="ddpm", guidance=settings.guidance)
+    ddim = SamplerSettings(sampler="ddim", steps=settings.steps, guidance=settings.guidance,
+                           energy_guidance=settings.energy_guidance)
+    ddpm = SamplerSettings(sampler="ddpm", guidance=settings.guidance, energy_guidance=settings.energy_guidance)
     ddpm_set = not settings.quick if settings.ddpm_set is None else settings.ddpm_set
 
     floor_name = f"{floor_split} split (floor)"
@@ -149,17 +188,20 @@ def run_eval(settings: EvalSettings) -> dict:
     paraphrased: dict[str, list] = {}
     models = {name: load_checkpoint(path) for name, path in settings.checkpoints.items()}
     for name, model in models.items():
-        groups[name] = []
-        for seed in seeds:
-            boxes, seconds = sample_set(model, prompts, seed, ddim)
-            named[set_name(name, seed, seeds)] = list(zip(stated, boxes))
-            groups[name].append(set_name(name, seed, seeds))
-            if paraphrase:
-                layouts, _ = sample_set(model, [p for p, _ in paraphrase], seed, ddim)
-                paraphrased.setdefault(name, []).append(list(zip([s for _, s in paraphrase], layouts)))
-        speed[name] = {"eval_set_seconds": round(seconds, 1)}
+        for row, sampler in stage_sets(model, name, settings, ddim):
+            groups[row] = []
+            for seed in seeds:
+                started = time.perf_counter()
+                boxes = sampler(prompts, seed)
+                seconds = time.perf_counter() - started
+                named[set_name(row, seed, seeds)] = list(zip(stated, boxes))
+                groups[row].append(set_name(row, seed, seeds))
+                if paraphrase:
+                    layouts = sampler([p for p, _ in paraphrase], seed)
+                    paraphrased.setdefault(row, []).append(list(zip([s for _, s in paraphrase], layouts)))
+            speed[row] = {"eval_set_seconds": round(seconds, 1)}
         if settings.speed:
-            speed[name]["ddim_%d_layouts_per_s" % settings.steps] = round(layouts_per_second(model, prompts[0], ddim, seeds[0]), 3)
+            speed.setdefault(name, {})["ddim_%d_layouts_per_s" % settings.steps] = round(layouts_per_second(model, prompts[0], ddim, seeds[0]), 3)
             if model.diffusion is not None:
                 speed[name][f"ddpm_{model.diffusion.steps}_layouts_per_s"] = round(layouts_per_second(model, prompts[0], ddpm, seeds[0]), 3)
         if model.diffusion is not None and ddpm_set:
@@ -172,6 +214,9 @@ def run_eval(settings: EvalSettings) -> dict:
         "samples_per_prompt": 1, "seeds": list(seeds),
         "paraphrased_prompts": len(paraphrase),
         "sampler": f"ddim-{settings.steps}, guidance {settings.guidance}",
+        "energy_guidance": settings.energy_guidance,
+        "chain": (f"rows {', '.join(s.format(K=settings.candidates) for s, *_ in CHAIN_STAGES)}, scaled by the "
+                  "prompt's stated storeys as generate scales") if settings.chain else None,
         "floor": f"{floor_split} split, same count", "image_size": 224, "image_features": "EfficientNet-Lite0 (ImageNet)",
         "checkpoints": {name: {"path": portable(m.path), "sha256": m.sha256, "steps": m.step} for name, m in models.items()},
         "quick": settings.quick, "torch_threads": torch.get_num_threads(),

@@ -3,6 +3,9 @@
 Line format (what `bb-usd build` reads): {"boxes": [{"category", "center", "size"}...],
 "scale_m", "prompt", "seed"}. A sample that decodes to no box is written with an empty box list
 (build refuses it with a clear error) so that line k always belongs to sample k.
+
+With `candidates` K, each line is instead the verifier's best of K samples, settled by the
+attachment step (`bb_usd.candidates`), as `generate` builds it.
 """
 
 from __future__ import annotations
@@ -32,27 +35,45 @@ def read_prompts(path: Path) -> list[str]:
 
 def write_samples(out: Path, *, prompts: list[str] | None, prompts_file: Path | None, n: int, seed: int,
                   checkpoint: Path | None, sampler: str, steps: int, guidance: float,
-                  storeys: int | None = None, height_m: float | None = None) -> int:
+                  storeys: int | None = None, height_m: float | None = None, energy_guidance: bool = True,
+                  candidates: int | None = None) -> int:
     if (prompts is None) == (prompts_file is None):
         raise InputError("give either a PROMPT or --prompts FILE")
     prompts = prompts if prompts is not None else read_prompts(prompts_file)
-    settings = SamplerSettings(sampler=sampler, steps=steps, guidance=guidance)
+    settings = SamplerSettings(sampler=sampler, steps=steps, guidance=guidance, energy_guidance=energy_guidance)
     settings.check()
+    if candidates is not None and candidates < 1:
+        raise InputError(f"--candidates: must be at least 1, got {candidates}")
     model = load_checkpoint(checkpoint or shipped_checkpoint())
-    layouts = sample_layouts(model, prompts, n_per_prompt=n, seed=seed, settings=settings)
+    if candidates is None:
+        rows = [[_row(unit, height_m, storeys) for unit in group]
+                for group in sample_layouts(model, prompts, n_per_prompt=n, seed=seed, settings=settings)]
+    else:
+        from bb_usd.candidates import best_layouts
+
+        chosen = best_layouts(model, [p for p in prompts for _ in range(n)], candidates=candidates, seed=seed,
+                              settings=settings, height_m=height_m, storeys=storeys)
+        rows = [[(_boxes(c.settled.boxes), None) for c in chosen[i * n:(i + 1) * n]] for i in range(len(prompts))]
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
     count = 0
     with tmp.open("w", encoding="utf-8") as f:
-        for prompt, group in zip(prompts, layouts):
-            for unit in group:
-                boxes, scale = [], None
-                if unit.boxes:
-                    scale = metric_scale(unit, height_m, storeys)
-                    boxes = [{"category": b.category, "center": [round(v, 4) for v in b.center],
-                              "size": [round(v, 4) for v in b.size]} for b in recover_metres(unit, height_m, storeys)]
+        for prompt, group in zip(prompts, rows):
+            for boxes, scale in group:
                 f.write(json.dumps({"boxes": boxes, "scale_m": scale, "prompt": prompt, "seed": seed}) + "\n")
                 count += 1
     os.replace(tmp, out)
     return count
+
+
+def _boxes(boxes) -> list[dict]:
+    return [{"category": b.category, "center": [round(v, 4) for v in b.center],
+             "size": [round(v, 4) for v in b.size]} for b in boxes]
+
+
+def _row(unit, height_m: float | None, storeys: int | None) -> tuple[list[dict], float | None]:
+    """A raw sample's boxes in metres and its metric scale; ([], None) for an empty sample."""
+    if not unit.boxes:
+        return [], None
+    return _boxes(recover_metres(unit, height_m, storeys)), metric_scale(unit, height_m, storeys)

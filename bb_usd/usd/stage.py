@@ -19,7 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
+from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade, Vt
 
 from bb_usd.asset_library import AssetLibrary
 from bb_usd.layout import Component, RuleLayout
@@ -93,6 +93,20 @@ def _define_building(stage: Usd.Stage, layout: RuleLayout, name: str) -> Usd.Pri
     if layout.storeys is not None:
         building.GetAttribute(S.ATTR_STOREYS).Set(int(layout.storeys))
     return building
+
+
+def _record_sampling(stage: Usd.Stage, layout: RuleLayout) -> None:
+    """The verifier's verdict and the attachment step's dropped boxes, in the layer's
+    customLayerData (`bb:verdict`, `bb:dropped`), so a user sees why this layout was kept."""
+    data = {}
+    if layout.verdict is not None:
+        v = layout.verdict
+        data["bb:verdict"] = {"candidates": v.candidates, "chosen": v.chosen, "penalty": v.penalty,
+                              "parts": dict(v.parts), "penalties": Vt.DoubleArray(v.penalties)}
+    if layout.dropped:
+        data["bb:dropped"] = Vt.StringArray([f"{d.id}: {d.reason}" for d in layout.dropped])
+    if data:
+        stage.GetRootLayer().customLayerData = data
 
 
 def _define_looks(stage: Usd.Stage, library: AssetLibrary) -> None:
@@ -177,6 +191,7 @@ def write_layout_layer(path: Path, layout: RuleLayout, library: AssetLibrary,
     """Author layout.usda: everything except the planner's choices and the user's edits."""
     stage = _new_layer_stage(path)
     _define_building(stage, layout, name)
+    _record_sampling(stage, layout)
     _define_looks(stage, library)
     paths = prim_paths(layout)
     for comp in sorted(layout.components, key=lambda c: len(paths[c.id].pathString)):

@@ -1,0 +1,52 @@
+"""Best of K: sample K candidate layouts per prompt in one batch, settle each (the attachment and
+alignment step) and keep the one the verifier penalises least. `generate`, `bb-usd sample` and
+the eval's chain rows all go through `best_layouts`, so they agree.
+
+The metric scale of each candidate follows the rules (`bb_usd.rules.recover_metres`): a storey
+count given (or stated in the prompt) or a height, else the layout's own doors and windows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from bb_usd.attachment import Settled, settle
+from bb_usd.errors import BBError, InputError
+from bb_usd.layout import OPENINGS, Box, Verdict
+from bb_usd.prompt import parse_prompt
+from bb_usd.rules import recover_metres
+from bb_usd.verifier import choose
+
+
+@dataclass(frozen=True)
+class Chosen:
+    """One prompt's winner: its boxes as sampled (metres), settled, and the verdict."""
+
+    sampled: list[Box]
+    settled: Settled
+    verdict: Verdict
+
+
+def best_layouts(model, prompts: list[str], *, candidates: int, seed: int, settings,
+                 height_m: float | None = None, storeys: int | None = None) -> list[Chosen]:
+    """The verifier's best of `candidates` samples for each prompt (`settings` are the model's
+    SamplerSettings). Raises BBError when every candidate of a prompt is empty."""
+    from bb_usd.model.sample import sample_layouts
+
+    if candidates < 1:
+        raise InputError(f"--candidates: must be at least 1, got {candidates}")
+    groups = sample_layouts(model, prompts, n_per_prompt=candidates, seed=seed, settings=settings)
+    out = []
+    for prompt, group in zip(prompts, groups):
+        stated = parse_prompt(prompt)
+        pool: list[tuple[list[Box], Settled, int]] = []
+        for unit in group:
+            if not unit.boxes:
+                continue
+            sampled = recover_metres(unit, height_m, storeys or stated.storeys)
+            pool.append((sampled, settle(sampled), sum(b.category in OPENINGS for b in sampled)))
+        if not pool:
+            raise BBError(f"the model sampled only empty layouts for {prompt!r} with seed {seed}; try another --seed")
+        index, verdict = choose([(settled, openings) for _, settled, openings in pool], stated)
+        out.append(Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict))
+    return out

@@ -1,0 +1,71 @@
+"""The verifier: how far a settled candidate layout falls short, as a penalty (lower is better)
+made of named parts, so a user can read why one candidate beat another.
+
+Structure (each a share in [0, 1], weight 1):
+- `unattached_openings`: sampled openings the attachment step dropped as unattachable;
+- `open_wall_ends`: wall ends that meet no other wall (1 when there are no walls);
+- `unsupported`: boxes resting on nothing (`bb_usd.metrics.structure.supported_mask`);
+- `roof_gap`: the share of the walls' plan no roof covers.
+
+Faithfulness to what the prompt states (`bb_usd.prompt.parse_prompt`; absent when not stated):
+- `storeys`: storeys read from the boxes against the stated count, one per storey off;
+- `roof`: 1 when a roof is stated and there is none;
+- `balconies`, `chimneys`: 0.5 per box off the stated count;
+- `porch`, `stair`: 1 when presence differs from what is stated.
+
+The roof's kind (gable, hip, ...) is not scored: boxes do not show it, the planner's roof style
+does (from the same prompt), and the only box-level reading, the layout encoder, is what the
+eval judges with, so choosing by it would grade the verifier by itself.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from bb_usd.attachment import Settled
+from bb_usd.layout import OPENINGS, Verdict
+from bb_usd.metrics.faithfulness import measured_storeys
+from bb_usd.metrics.structure import supported_mask, wall_roof_readings
+from bb_usd.prompt import PromptAttributes
+
+COUNT_WEIGHT = 0.5
+
+
+def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttributes) -> dict[str, float]:
+    """The verifier's parts for one settled candidate (see the module docstring)."""
+    boxes = settled.boxes
+    unattached = sum(d.kind == "unattached" and d.category in OPENINGS for d in settled.dropped)
+    readings = wall_roof_readings(boxes)
+    parts = {
+        "unattached_openings": unattached / sampled_openings if sampled_openings else 0.0,
+        "open_wall_ends": 1 - readings["wall_ends_met"] / readings["wall_ends"] if readings["wall_ends"] else 1.0,
+        "unsupported": float(1 - np.mean(supported_mask(boxes))) if boxes else 1.0,
+        "roof_gap": 1 - readings["roof_cover"] if readings["roof_cover"] is not None else 1.0,
+    }
+    counts = Counter(b.category for b in boxes)
+    if stated.storeys is not None:
+        parts["storeys"] = float(abs(measured_storeys(boxes) - stated.storeys))
+    if stated.roof is not None:
+        parts["roof"] = float(counts["roof"] == 0)
+    if stated.balconies is not None:
+        parts["balconies"] = COUNT_WEIGHT * abs(counts["balcony"] - stated.balconies)
+    if stated.chimneys is not None:
+        parts["chimneys"] = COUNT_WEIGHT * abs(counts["chimney"] - stated.chimneys)
+    if stated.has_porch is not None:
+        parts["porch"] = float((counts["pillar"] > 0) != stated.has_porch)
+    if stated.has_stair is not None:
+        parts["stair"] = float((counts["stair"] > 0) != stated.has_stair)
+    return {name: round(value, 6) for name, value in parts.items()}
+
+
+def choose(candidates: list[tuple[Settled, int]], stated: PromptAttributes) -> tuple[int, Verdict]:
+    """The best of (settled candidate, its sampled opening count); ties go to the first."""
+    if not candidates:
+        raise ValueError("choose: no candidates")
+    parts = [penalty_parts(settled, openings, stated) for settled, openings in candidates]
+    penalties = [round(sum(p.values()), 6) for p in parts]
+    best = int(np.argmin(penalties))
+    return best, Verdict(candidates=len(candidates), chosen=best, penalty=penalties[best], parts=parts[best],
+                         penalties=penalties)

@@ -1,0 +1,57 @@
+"""The verifier's penalty: each part reads what it names, and the best candidate wins."""
+
+import pytest
+
+from bb_usd.attachment import settle
+from bb_usd.layout import Box
+from bb_usd.prompt import PromptAttributes
+from bb_usd.verifier import choose, penalty_parts
+
+
+def box(category, center, size):
+    return Box(category=category, center=center, size=size)
+
+
+def storey_windows(storeys: int) -> list[Box]:
+    return [box("window", (2, -4, 1.5 + 3 * s), (1.2, 0.3, 1.4)) for s in range(storeys)]
+
+
+def house(storeys=2, roof=True, right_x=5.0):
+    height = 3.0 * storeys
+    boxes = [box("wall", (0, -4, height / 2), (10.3, 0.3, height)), box("wall", (0, 4, height / 2), (10.3, 0.3, height)),
+             box("wall", (-5, 0, height / 2), (0.3, 8.3, height)), box("wall", (right_x, 0, height / 2), (0.3, 8.3, height))]
+    if roof:
+        boxes.append(box("roof", (0, 0, height + 1), (10.6, 8.6, 2)))
+    return boxes + storey_windows(storeys)
+
+
+def parts_of(boxes, stated=PromptAttributes()):
+    openings = sum(b.category in ("door", "window") for b in boxes)
+    return penalty_parts(settle(boxes), openings, stated)
+
+
+def test_a_sound_house_that_says_what_was_asked_costs_nothing():
+    parts = parts_of(house(storeys=3), PromptAttributes(storeys=3, roof="gable", chimneys=0))
+    assert parts == {"unattached_openings": 0.0, "open_wall_ends": 0.0, "unsupported": 0.0, "roof_gap": 0.0,
+                     "storeys": 0.0, "roof": 0.0, "chimneys": 0.0}
+
+
+def test_each_shortfall_shows_in_its_own_part():
+    floating = box("window", (2, -12, 3), (1.2, 0.3, 1.4))
+    parts = parts_of([*house(storeys=2, roof=False, right_x=12), floating],
+                     PromptAttributes(storeys=4, roof="hip", balconies=2))
+    assert parts["unattached_openings"] == pytest.approx(1 / 3)
+    assert parts["open_wall_ends"] == pytest.approx(0.5)      # the far right wall meets nothing
+    assert parts["roof_gap"] == 1.0 and parts["roof"] == 1.0
+    assert parts["storeys"] == 2.0
+    assert parts["balconies"] == 1.0
+
+
+def test_choose_keeps_the_lowest_penalty_and_records_every_candidate():
+    stated = PromptAttributes(storeys=3)
+    candidates = [house(storeys=2, roof=False), house(storeys=3), house(storeys=3, right_x=11)]
+    index, verdict = choose([(settle(c), 3) for c in candidates], stated)
+    assert index == 1
+    assert verdict.chosen == 1 and verdict.candidates == 3
+    assert verdict.penalty == min(verdict.penalties) == 0.0
+    assert len(verdict.penalties) == 3 and verdict.penalties[0] > 0 and verdict.penalties[2] > 0
