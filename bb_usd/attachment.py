@@ -86,8 +86,9 @@ def _overlap(lo_a, hi_a, lo_b, hi_b, axis: int) -> float:
 class _Walls:
     """The wall boxes as mutable bounds, with their indices in the layout."""
 
-    def __init__(self, boxes: list[Box]):
+    def __init__(self, boxes: list[Box], fixed: frozenset[int] = frozenset()):
         self.index = [i for i, b in enumerate(boxes) if b.category == "wall"]
+        self.fixed = [i in fixed for i in self.index]
         self.lo = [boxes[i].min.astype(float) for i in self.index]
         self.hi = [boxes[i].max.astype(float) for i in self.index]
 
@@ -132,11 +133,18 @@ def merge_duplicate_walls(walls: _Walls) -> dict[int, int]:
                     or _overlap(a_lo, a_hi, b_lo, b_hi, along) < DUPLICATE_SHARE * shorter
                     or _overlap(a_lo, a_hi, b_lo, b_hi, 2) < DUPLICATE_SHARE * lower):
                 continue
-            thickness = max(a_hi[axis] - a_lo[axis], b_hi[axis] - b_lo[axis])
-            middle = ((a_lo[axis] + a_hi[axis]) + (b_lo[axis] + b_hi[axis])) / 4
-            lo, hi = np.minimum(a_lo, b_lo), np.maximum(a_hi, b_hi)
-            lo[axis], hi[axis] = middle - thickness / 2, middle + thickness / 2
-            walls.lo[k], walls.hi[k] = lo, hi
+            if walls.fixed[k] and walls.fixed[j]:
+                continue
+            if walls.fixed[j]:                              # a fixed wall stays as it is
+                gone.update({m: j for m, into in gone.items() if into == k})
+                gone[k] = j
+                break
+            if not walls.fixed[k]:
+                thickness = max(a_hi[axis] - a_lo[axis], b_hi[axis] - b_lo[axis])
+                middle = ((a_lo[axis] + a_hi[axis]) + (b_lo[axis] + b_hi[axis])) / 4
+                lo, hi = np.minimum(a_lo, b_lo), np.maximum(a_hi, b_hi)
+                lo[axis], hi[axis] = middle - thickness / 2, middle + thickness / 2
+                walls.lo[k], walls.hi[k] = lo, hi
             gone[j] = k
     return gone
 
@@ -148,6 +156,8 @@ def close_corners(walls: _Walls, live: list[int]) -> int:
     for _ in range(CORNER_PASSES):
         moved_this_pass = 0
         for k in live:
+            if walls.fixed[k]:
+                continue
             axis = 1 - _normal(walls.lo[k], walls.hi[k])       # along the wall's length
             for end in (0, 1):
                 if walls.end_meets(k, axis, end, CORNER_MET_M, live) is not None:
@@ -168,9 +178,10 @@ def _close(walls: _Walls, k: int, axis: int, end: int, j: int) -> None:
     if _normal(lo, hi) == axis:                                 # perpendicular: to its far face
         target = lo[axis] if end == 0 else hi[axis]
         normal = 1 - axis
-        # The corner must lie on the other wall: lengthen it over this wall's slab.
-        lo[normal] = min(lo[normal], walls.lo[k][normal])
-        hi[normal] = max(hi[normal], walls.hi[k][normal])
+        # The corner must lie on the other wall: lengthen it over this wall's slab (unless fixed).
+        if not walls.fixed[j]:
+            lo[normal] = min(lo[normal], walls.lo[k][normal])
+            hi[normal] = max(hi[normal], walls.hi[k][normal])
     else:                                                       # collinear: onto its near end
         target = hi[axis] if end == 0 else lo[axis]
     if end == 0:
@@ -179,7 +190,7 @@ def _close(walls: _Walls, k: int, axis: int, end: int, j: int) -> None:
         walls.hi[k][axis] = max(target, walls.lo[k][axis] + CORNER_MET_M)
 
 
-def seat_roofs(boxes: list[Box], walls: _Walls, live: list[int]) -> int:
+def seat_roofs(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int] = frozenset()) -> int:
     """Seat roofs on the highest wall (or porch pillar) under them, in place: a hovering roof comes
     down, one that walls pierce goes up. Returns how many moved. Boxes that only touch a roof's
     edge in plan are not under it."""
@@ -187,7 +198,7 @@ def seat_roofs(boxes: list[Box], walls: _Walls, live: list[int]) -> int:
     carriers += [(b.min, b.max) for b in boxes if b.category == "pillar"]
     seated = 0
     for i, roof in enumerate(boxes):
-        if roof.category != "roof":
+        if roof.category != "roof" or i in fixed:
             continue
         lo, hi = roof.min, roof.max
         under = [c_hi[2] for c_lo, c_hi in carriers
@@ -230,15 +241,17 @@ def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, flo
     return (k if gap <= OPENING_TOLERANCE_M else None), gap
 
 
-def settle(boxes: list[Box]) -> Settled:
+def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> Settled:
     """The attachment and alignment step on boxes in metres (see the module docstring), repeated
     until a pass changes nothing (a lengthened wall may make a new duplicate), so that settling a
-    settled layout gives it back."""
+    settled layout gives it back. Boxes at the indices in `fixed` (a user's, in a completion)
+    are never moved, resized or dropped: the others settle around them."""
     current, source = list(boxes), list(range(len(boxes)))
     dropped: list[DroppedBox] = []
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0}
     for _ in range(SETTLE_PASSES):
-        once = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)])
+        held = frozenset(i for i, src in enumerate(source) if src in fixed)
+        once = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
         dropped += once.dropped
         moved = {name: getattr(once, name) for name in counts}
         counts = {name: counts[name] + moved[name] for name in counts}
@@ -248,9 +261,9 @@ def settle(boxes: list[Box]) -> Settled:
     return Settled(boxes=current, source_index=source, dropped=dropped, **counts)
 
 
-def _settle_once(boxes: list[Box], names: list[str]) -> Settled:
+def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> Settled:
     """One pass of the five steps; `names` are the boxes' ids, for the reasons."""
-    walls = _Walls(boxes)
+    walls = _Walls(boxes, fixed)
     gone = merge_duplicate_walls(walls)
     live = [k for k in range(len(walls.index)) if k not in gone]
     corners = close_corners(walls, live)
@@ -259,7 +272,7 @@ def _settle_once(boxes: list[Box], names: list[str]) -> Settled:
         i = walls.index[k]
         if not (np.allclose(walls.lo[k], boxes[i].min) and np.allclose(walls.hi[k], boxes[i].max)):
             out[i] = _box("wall", walls.lo[k], walls.hi[k])
-    roofs = seat_roofs(out, walls, live)
+    roofs = seat_roofs(out, walls, live, fixed)
     dropped: list[DroppedBox] = []
     removed = {walls.index[k] for k in gone}
     for k, into in gone.items():
@@ -267,7 +280,7 @@ def _settle_once(boxes: list[Box], names: list[str]) -> Settled:
                                   reason=f"a duplicate of {names[walls.index[into]]}, merged into it"))
     snapped = 0
     for i, box in enumerate(out):
-        if box.category not in OPENINGS:
+        if box.category not in OPENINGS or i in fixed:
             continue
         host, nearest = _host(box, walls, live)
         if host is None:
@@ -283,11 +296,12 @@ def _settle_once(boxes: list[Box], names: list[str]) -> Settled:
         if i in removed:
             continue
         twin = next((j for j in range(i) if j not in removed and out[j].category == box.category
-                     and _iou(out[j], box) > DUPLICATE_IOU), None)
+                     and _iou(out[j], box) > DUPLICATE_IOU and not (i in fixed and j in fixed)), None)
         if twin is not None:
-            dropped.append(DroppedBox(id=names[i], category=box.category, kind="duplicate",
-                                      reason=f"a duplicate of {names[twin]}"))
-            removed.add(i)
+            copy, kept = (twin, i) if i in fixed else (i, twin)     # a fixed box is the one kept
+            dropped.append(DroppedBox(id=names[copy], category=box.category, kind="duplicate",
+                                      reason=f"a duplicate of {names[kept]}"))
+            removed.add(copy)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
                    corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped)

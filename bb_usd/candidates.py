@@ -1,6 +1,8 @@
 """Best of K: sample K candidate layouts per prompt in one batch, settle each (the attachment and
 alignment step) and keep the one the verifier penalises least. `generate`, `bb-usd sample` and
-the eval's chain rows all go through `best_layouts`, so they agree.
+the eval's chain rows all go through `best_layouts`, so they agree; completion (`build
+--complete`) and `edit --regenerate` go through `best_completion`, which holds a user's boxes
+fixed while the model fills in the rest.
 
 The metric scale of each candidate follows the rules (`bb_usd.rules.recover_metres`): a storey
 count given (or stated in the prompt) or a height, else the layout's own doors and windows.
@@ -12,7 +14,7 @@ from dataclasses import dataclass
 
 from bb_usd.attachment import Settled, settle
 from bb_usd.errors import BBError, InputError
-from bb_usd.layout import OPENINGS, Box, Verdict
+from bb_usd.layout import OPENINGS, Box, BoxLayout, Verdict
 from bb_usd.prompt import parse_prompt
 from bb_usd.rules import recover_metres
 from bb_usd.verifier import choose
@@ -50,3 +52,26 @@ def best_layouts(model, prompts: list[str], *, candidates: int, seed: int, setti
         index, verdict = choose([(settled, openings) for _, settled, openings in pool], stated)
         out.append(Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict))
     return out
+
+
+def best_completion(model, held: list[Box], prompt: str, *, candidates: int, seed: int, settings) -> Chosen:
+    """The verifier's best of `candidates` completions of the boxes `held` (metres): the model
+    samples everything else around them (inpainting, in the frame of the held boxes), and the
+    attachment step settles the new boxes without moving a held one. The held boxes come first
+    in the result, exactly as given."""
+    from bb_usd.model.sample import regenerate
+
+    if candidates < 1:
+        raise InputError(f"--candidates: must be at least 1, got {candidates}")
+    if not held:
+        raise InputError("completion: give at least one box to complete around")
+    unit = BoxLayout.from_metric(held)
+    completions = regenerate(model, unit, keep=list(range(len(held))), prompt=prompt, seed=seed,
+                             settings=settings, n=candidates)
+    fixed = frozenset(range(len(held)))
+    pool = []
+    for completion in completions:
+        sampled = [*held, *completion.to_metric()[len(held):]]
+        pool.append((sampled, settle(sampled, fixed), sum(b.category in OPENINGS for b in sampled[len(held):])))
+    index, verdict = choose([(settled, openings) for _, settled, openings in pool], parse_prompt(prompt))
+    return Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict)

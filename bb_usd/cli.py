@@ -37,7 +37,9 @@ def _print_dropped(root: Path) -> None:
 def _cmd_build(args: argparse.Namespace) -> int:
     from bb_usd.pipeline import build
 
-    root = build(args.layout, args.out, options=_options(args))
+    root = build(args.layout, args.out, options=_options(args), complete=args.complete)
+    if args.complete:
+        _print_dropped(root)
     print(root)
     return 0
 
@@ -72,6 +74,14 @@ def _cmd_edit(args: argparse.Namespace) -> int:
     from bb_usd.usd.edits import apply_edit_set, undo_last_edit_set
 
     ops = _edit_ops(args)
+    if args.regenerate:
+        from bb_usd.pipeline import BuildOptions, regeneration_ops
+
+        if args.undo:
+            raise InputError("--undo: takes no other edit")
+        ops += regeneration_ops(args.dir, args.regenerate, seed=args.seed, options=BuildOptions(
+            candidates=args.candidates, sampler=args.sampler, steps=args.steps, guidance=args.guidance,
+            energy_guidance=not args.no_energy_guidance))
     if args.undo:
         if ops or args.instruction:
             raise InputError("--undo: takes no other edit")
@@ -379,11 +389,23 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("build", help="box layout or RuleLayout JSON -> layered USD building")
     p.add_argument("layout", type=Path)
+    p.add_argument("--complete", action="store_true",
+                   help="hold the layout's boxes fixed and let the model fill in the rest (its prompt conditions it)")
+    p.add_argument("--checkpoint", type=Path, help="--complete: a layout model other than the shipped one")
+    _add_sampler_flags(p)
+    p.add_argument("--candidates", type=int, default=defaults.CANDIDATES,
+                   help=f"--complete: completions sampled; the verifier keeps the best (default {defaults.CANDIDATES})")
     _add_build_flags(p)
     p.set_defaults(run=_cmd_build)
 
     p = sub.add_parser("edit", help="edit a building non-destructively: operations land in edits.usda")
     p.add_argument("dir", type=Path, help="a bb-usd output folder")
+    p.add_argument("--regenerate", metavar="CATEGORY[,CATEGORY...]",
+                   help="resample these categories (door, window, balcony, awning, pipe) with the rest held fixed")
+    p.add_argument("--seed", type=int, default=0, help="--regenerate: the sampling seed")
+    p.add_argument("--candidates", type=int, default=defaults.CANDIDATES,
+                   help=f"--regenerate: completions sampled; the verifier keeps the best (default {defaults.CANDIDATES})")
+    _add_sampler_flags(p)
     p.add_argument("instruction", nargs="?", help='in words, e.g. "switch the walls to red brick"')
     p.add_argument("--set", action="append", default=[], metavar="ID.KEY=VALUE",
                    help="a variant (style, material) or size: Wall_0003.material=stone, Window_0012.size=1.2,0,1.6")

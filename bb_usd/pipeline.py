@@ -210,12 +210,60 @@ def generate(prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = 
     return write_building(layout, Path(out_dir), options)
 
 
-def build(layout_path: Path, out_dir: Path, *, options: BuildOptions = BuildOptions()) -> Path:
-    """A user's box layout (metres) or RuleLayout JSON -> a layered USD building in `out_dir`."""
+def completed_layout(source: MetricLayout, options: BuildOptions) -> RuleLayout:
+    """A user's boxes held fixed and completed by the model (the verifier's best of
+    `options.candidates`), settled around them."""
+    from bb_usd.candidates import best_completion
+    from bb_usd.model.checkpoint import load_checkpoint
+    from bb_usd.model.sample import SamplerSettings
+
+    settings = SamplerSettings(sampler=options.sampler, steps=options.steps, guidance=options.guidance,
+                               energy_guidance=options.energy_guidance)
+    settings.check()
+    model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
+    held = rescale_metric(list(source.boxes), options.height_m, options.storeys)
+    chosen = best_completion(model, held, source.prompt, candidates=options.candidates, seed=source.seed or 0,
+                             settings=settings)
+    generator = Generator(source="model", model=f"bb-usd-layout/{model.family}+completion", checkpoint=model.sha256[:12])
+    return build_rule_layout(chosen.settled.boxes, prompt=source.prompt, seed=source.seed, generator=generator,
+                             storeys=options.storeys, box_indices=chosen.settled.source_index,
+                             dropped=chosen.settled.dropped, verdict=chosen.verdict)
+
+
+def regeneration_ops(folder: Path, categories: str, *, seed: int, options: BuildOptions) -> list:
+    """The edit operations that regenerate `categories` ("window,door") of the building in
+    `folder` with the rest of its composed stage held; what was left out is said on stderr."""
+    import sys
+
+    from bb_usd.model.checkpoint import load_checkpoint
+    from bb_usd.model.sample import SamplerSettings
+    from bb_usd.regeneration import parse_categories, regenerate_ops
+
+    chosen = parse_categories(categories)
+    _check_options(options)
+    settings = SamplerSettings(sampler=options.sampler, steps=options.steps, guidance=options.guidance,
+                               energy_guidance=options.energy_guidance)
+    settings.check()
+    layout = open_building(Path(folder)).layout
+    model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
+    ops, left_out = regenerate_ops(layout, chosen, model, seed=seed, settings=settings, candidates=options.candidates)
+    for dropped in left_out:
+        print(f"left out {dropped.id}: {dropped.reason}", file=sys.stderr)
+    return ops
+
+
+def build(layout_path: Path, out_dir: Path, *, options: BuildOptions = BuildOptions(), complete: bool = False) -> Path:
+    """A user's box layout (metres) or RuleLayout JSON -> a layered USD building in `out_dir`.
+    With `complete`, the user's boxes are held fixed and the model fills in the rest."""
     _check_options(options)
     _check_out_dir(Path(out_dir))
     source = read_layout(Path(layout_path))
-    if isinstance(source, MetricLayout):
+    if complete:
+        if not isinstance(source, MetricLayout):
+            raise InputError(f"{layout_path}: --complete needs a box layout ({{\"boxes\": [...]}}), not a RuleLayout")
+        source.check_slots(options.slots, str(layout_path))
+        layout = completed_layout(source, options)
+    elif isinstance(source, MetricLayout):
         source.check_slots(options.slots, str(layout_path))
         layout = _rule_layout_from_boxes(
             list(source.boxes), prompt=source.prompt, seed=source.seed,

@@ -88,20 +88,20 @@ def sample_layouts(model: LoadedModel, prompts: list[str], *, n_per_prompt: int 
 
 
 def regenerate(model: LoadedModel, layout: BoxLayout, keep: list[int], prompt: str, *, seed: int = 0,
-               settings: SamplerSettings = SamplerSettings()) -> BoxLayout:
-    """Inpainting: hold the boxes at indices `keep` fixed and regenerate everything else, in the
-    layout's own normalised frame (the edit "regenerate the roof")."""
+               settings: SamplerSettings = SamplerSettings(), n: int = 1) -> list[BoxLayout]:
+    """Inpainting: hold the boxes at indices `keep` fixed and sample everything else, `n` times
+    in one batch, in the layout's own normalised frame (completion, "regenerate the windows").
+    The held boxes come first in each result, in the order of `keep`."""
     settings.check()
     if len(layout.boxes) > model.n_slots:
         raise InputError(f"layout: {len(layout.boxes)} boxes do not fit in {model.n_slots} slots")
-    known = torch.zeros(1, model.n_slots, dtype=torch.bool)
     for index in keep:
         if not 0 <= index < len(layout.boxes):
             raise InputError(f"keep: box index {index} is out of range 0..{len(layout.boxes) - 1}")
-        known[0, index] = True
-    x0 = torch.from_numpy(layout.to_array(model.n_slots, padding="zero"))[None]
+    held = BoxLayout(boxes=[layout.boxes[i] for i in keep], scale_m=layout.scale_m, origin_m=layout.origin_m)
+    known = torch.zeros(n, model.n_slots, dtype=torch.bool)
+    known[:, :len(keep)] = True
+    x0 = torch.from_numpy(held.to_array(model.n_slots, padding="zero"))[None].expand(n, -1, -1).contiguous()
     generator = torch.Generator().manual_seed(seed)
-    slots = run_sampler(model, prompt_condition(model, [prompt]), settings, generator,
-                        Inpaint(x0=x0, known=known))
-    decoded = decode(slots)[0]
-    return BoxLayout(boxes=decoded.boxes, scale_m=layout.scale_m, origin_m=layout.origin_m)
+    slots = run_sampler(model, prompt_condition(model, [prompt] * n), settings, generator, Inpaint(x0=x0, known=known))
+    return [BoxLayout(boxes=decoded.boxes, scale_m=layout.scale_m, origin_m=layout.origin_m) for decoded in decode(slots)]

@@ -98,7 +98,7 @@ def test_inpainting_with_the_shipped_model_keeps_the_held_boxes(shipped):
              Box(category="roof", center=(0, 0, 7), size=(10.6, 8.6, 2))]
     unit = BoxLayout.from_metric(boxes)
     result = regenerate(shipped, unit, keep=[0, 1], prompt="a two-storey house with a gable roof",
-                        settings=SamplerSettings(steps=10))
+                        settings=SamplerSettings(steps=10))[0]
     kept = {(b.category, tuple(np.round(b.center, 5)), tuple(np.round(b.size, 5))) for b in unit.boxes[:2]}
     got = {(b.category, tuple(np.round(b.center, 5)), tuple(np.round(b.size, 5))) for b in result.boxes}
     assert kept <= got
