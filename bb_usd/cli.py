@@ -56,6 +56,13 @@ def _options(args: argparse.Namespace):
                         height_m=args.height, slots=args.slots, progress=sys.stderr.isatty(), **sampling)
 
 
+def _regeneration_options(args: argparse.Namespace):
+    from bb_usd.pipeline import BuildOptions
+
+    return BuildOptions(candidates=args.candidates, sampler=args.sampler, steps=args.steps, guidance=args.guidance,
+                        energy_guidance=not args.no_energy_guidance)
+
+
 def _edit_ops(args: argparse.Namespace) -> list:
     from bb_usd.edit_ops import Remove, parse_add, parse_move, parse_set
 
@@ -75,13 +82,11 @@ def _cmd_edit(args: argparse.Namespace) -> int:
 
     ops = _edit_ops(args)
     if args.regenerate:
-        from bb_usd.pipeline import BuildOptions, regeneration_ops
+        from bb_usd.pipeline import regeneration_ops
 
         if args.undo:
             raise InputError("--undo: takes no other edit")
-        ops += regeneration_ops(args.dir, args.regenerate, seed=args.seed, options=BuildOptions(
-            candidates=args.candidates, sampler=args.sampler, steps=args.steps, guidance=args.guidance,
-            energy_guidance=not args.no_energy_guidance))
+        ops += regeneration_ops(args.dir, args.regenerate, seed=args.seed, options=_regeneration_options(args))
     if args.undo:
         if ops or args.instruction:
             raise InputError("--undo: takes no other edit")
@@ -97,7 +102,12 @@ def _cmd_edit(args: argparse.Namespace) -> int:
             reading = planner.instruct(args.instruction, open_building(args.dir).layout)
             for line in reading.unmapped:
                 print(f"bb-usd: could not map {line}", file=sys.stderr)
-            if not reading.ops:
+            if reading.regenerate:
+                from bb_usd.pipeline import regeneration_ops
+
+                ops += regeneration_ops(args.dir, ",".join(reading.regenerate), seed=args.seed,
+                                        options=_regeneration_options(args))
+            if not reading.ops and not reading.regenerate:
                 raise InputError(f"INSTRUCTION: nothing in {args.instruction!r} maps to an edit; nothing was written")
             ops += reading.ops
         if not ops:

@@ -21,6 +21,9 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError,
 from bb_usd.errors import InputError
 from bb_usd.layout import USD_NAME, Box, FiniteFloat, PositiveFloat
 
+# The categories `edit --regenerate` can resample: those an `add` can put on a wall.
+REGENERABLE = ("door", "window", "balcony", "awning", "pipe")
+
 ComponentId = Annotated[str, Field(pattern=USD_NAME.pattern, max_length=64)]
 Fraction = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]

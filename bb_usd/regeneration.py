@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from bb_usd.edit_ops import Add, Remove
+from bb_usd.edit_ops import REGENERABLE, Add, Remove
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORY_ALIASES, OPENINGS, Box, Component, DroppedBox, RuleLayout
 from bb_usd.rules import gap_distance, overlap_volume, wall_normal_axis
 
-REGENERABLE = ("door", "window", "balcony", "awning", "pipe")
 CLASH_MARGIN_M = 0.002
 
 

@@ -9,6 +9,9 @@ chimney"); each clause is read for what it does and what it is about:
 - **remove** ("remove", "delete", "get rid of", ...): every such component;
 - **add** ("add", "put", "insert"): one component of that category on the widest matching
   wall, at the first free spot along it, sized like its style's natural size;
+- **regenerate** ("regenerate", "resample", "redo", or "new" without an adding verb: "give it
+  new windows"): the categories it names are resampled by the layout model with the rest held
+  (`Instruction.regenerate`; the caller runs it, as `edit --regenerate` does);
 - **set** (anything else): the style and/or material the clause names for that category
   ("red brick" names brick_red); if it names none, the value nearest to what it says about the
   look ("dark metal"), by MiniLM similarity, when that is close enough (SIMILARITY_FLOOR).
@@ -26,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bb_usd.asset_library import load_library
-from bb_usd.edit_ops import Add, EditOp, Remove, SetVariant
+from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Remove, SetVariant
 from bb_usd.layout import OPENINGS, Box, Component, RuleLayout
 from bb_usd.planners.phrases import (
     FILLER, SIDE_WORDS, category_words, component_side, footprint_centre, named_value, read_phrase, storey_height,
@@ -38,6 +41,8 @@ from bb_usd.templates import Template, Value, templates
 CLAUSES = re.compile(r"[,;.]|\b(?:and|then|also)\b", re.IGNORECASE)
 REMOVE = re.compile(r"\b(?:remove|delete|drop|demolish|take (?:away|off|out)|get rid of)\b", re.IGNORECASE)
 ADD = re.compile(r"\b(?:add|put|place|insert|give it)\b", re.IGNORECASE)
+REGENERATE = re.compile(r"\b(?:regenerate|resample|re-sample|redo|re-do|reroll|re-roll|new|fresh)\b", re.IGNORECASE)
+ADD_VERB = re.compile(r"\b(?:add|put|place|insert)\b", re.IGNORECASE)
 INSTRUCTION_WORDS = frozenset(
     "make switch change turn set use give paint clad cover replace all every them it be should please to into "
     "in with on for as ground floor floors storey storeys story stories upper top above level levels".split())
@@ -52,6 +57,7 @@ Nearest = Callable[[str, tuple[Value, ...]], tuple[str, float]]
 class Instruction:
     ops: list[EditOp] = field(default_factory=list)
     unmapped: list[str] = field(default_factory=list)    # "'clause': why"
+    regenerate: list[str] = field(default_factory=list)  # categories to resample with the layout model
 
 
 def _matching(layout: RuleLayout, clause: str) -> tuple[list[str], list[Component]]:
@@ -140,12 +146,28 @@ def _add_op(clause: str, category: str, walls: list[Component], layout: RuleLayo
 
 def parse_instruction(text: str, layout: RuleLayout, nearest: Nearest | None = None) -> Instruction:
     result = Instruction()
+    # "regenerate the doors and windows", "remove the chimney and the pipes": a bare clause (no
+    # verb, no look) carries the previous clause's regenerate or remove on.
+    carried: str | None = None
     for clause in (c.strip() for c in CLAUSES.split(text)):
         if not clause:
             continue
         categories, components = _matching(layout, clause)
         if not categories:
             result.unmapped.append(f"'{clause}': names no component category, storey or side")
+            continue
+        bare = not (REMOVE.search(clause) or ADD.search(clause) or REGENERATE.search(clause) or _value_words(clause))
+        if REGENERATE.search(clause) and not ADD_VERB.search(clause):
+            carried = "regenerate"
+        elif REMOVE.search(clause):
+            carried = "remove"
+        elif not bare:
+            carried = None
+        if carried == "regenerate":
+            named = [c for c in categories if c in REGENERABLE]
+            if not named:
+                result.unmapped.append(f"'{clause}': only {', '.join(REGENERABLE)} can be regenerated")
+            result.regenerate.extend(c for c in named if c not in result.regenerate)
             continue
         if ADD.search(clause):
             category = next((c for c in categories if c != "wall"), "wall")
@@ -161,7 +183,7 @@ def parse_instruction(text: str, layout: RuleLayout, nearest: Nearest | None = N
         if not components:
             result.unmapped.append(f"'{clause}': no {' or '.join(categories)} matches it in this building")
             continue
-        if REMOVE.search(clause):
+        if carried == "remove":
             result.ops.extend(Remove(target=c.id) for c in components)
             continue
         before = len(result.ops)
