@@ -78,3 +78,30 @@ def test_the_correction_step_lowers_every_energy_and_keeps_known_slots():
         assert after[name].item() < before[name].item() or before[name].item() == 0, name
     assert torch.equal(corrected[0, :4], noisy[0, :4])
     assert torch.equal(corrected[..., 6:], noisy[..., 6:])
+
+
+@pytest.mark.parametrize("sampler", ["ddim", "ddpm"])
+def test_guided_sampling_lowers_the_energies_and_keeps_inpainted_slots(sampler):
+    from model_helpers import randomised, text_condition
+
+    from bb_usd.model.diffusion import GaussianDiffusion, Inpaint
+    from bb_usd.model.transformer import LayoutDenoiser
+
+    net = randomised(LayoutDenoiser(width=32, depth=1, heads=4))
+    diffusion = GaussianDiffusion(steps=50) if sampler == "ddpm" else GaussianDiffusion()
+    slots, _ = _slots(_grammar(5))
+    x0 = slots[:, :16].expand(4, -1, -1).contiguous()
+    known = torch.zeros(4, 16, dtype=torch.bool)
+    known[:, :3] = True
+    energy = EnergyGuidance(span=0.5, iterations=3)
+
+    def run(guide):
+        kwargs = {"inpaint": Inpaint(x0=x0, known=known), "energy": guide, "generator": torch.Generator().manual_seed(3)}
+        if sampler == "ddpm":
+            return diffusion.sample_ddpm(net, (4, 16, 20), text_condition(4), **kwargs)
+        return diffusion.sample_ddim(net, (4, 16, 20), text_condition(4), steps=20, **kwargs)
+
+    plain, guided = run(None), run(energy)
+    assert torch.equal(guided[known], x0[known])
+    total = lambda out: sum(v.sum() for v in slot_energies(out).values()).item()  # noqa: E731
+    assert total(guided) < total(plain)
