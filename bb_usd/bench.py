@@ -15,22 +15,38 @@ DEFAULT_PROMPT = "a three-storey red brick townhouse with a gable roof and two b
 
 
 def bench_generate(prompt: str | None = None, runs: int = 5, seed: int = 0, layout_source: str = "model") -> dict:
-    """Wall time of `generate` (in-process, library already loaded after the first run)."""
+    """Wall time of `generate` (in-process, library already loaded after the first run). For the
+    model source, the default (energy guidance, best of `defaults.CANDIDATES`) and the plain
+    single unguided sample are timed in the same run, interleaved, and compared as a ratio."""
+    from bb_usd.model import defaults
+
     prompt = prompt or DEFAULT_PROMPT
-    seconds = []
+    variants = {"default": BuildOptions()}
+    if layout_source == "model":
+        variants["single unguided sample"] = BuildOptions(candidates=1, energy_guidance=False)
+    seconds: dict[str, list[float]] = {name: [] for name in variants}
     boxes = 0
     with tempfile.TemporaryDirectory() as tmp:
         for run in range(runs + 1):
-            out = Path(tmp) / f"run{run}"
-            start = time.perf_counter()
-            root = generate(prompt, out, seed=seed, layout_source=layout_source, options=BuildOptions())
-            elapsed = time.perf_counter() - start
-            if run:                                  # run 0 warms caches (asset library, pxr plugins)
-                seconds.append(elapsed)
-            boxes = len(list((root.parent / "geometry").iterdir()))
-    return {"prompt": prompt, "seed": seed, "layout_source": layout_source, "runs": runs, "boxes": boxes,
-            "median_s": round(statistics.median(seconds), 3),
-            "all_s": [round(s, 3) for s in seconds]}
+            for name, options in variants.items():
+                out = Path(tmp) / f"run{run}-{len(seconds[name])}-{name.split()[0]}"
+                start = time.perf_counter()
+                root = generate(prompt, out, seed=seed, layout_source=layout_source, options=options)
+                elapsed = time.perf_counter() - start
+                if run:                              # run 0 warms caches (asset library, pxr plugins)
+                    seconds[name].append(elapsed)
+                if name == "default":
+                    boxes = len(list((root.parent / "geometry").iterdir()))
+    result = {"prompt": prompt, "seed": seed, "layout_source": layout_source, "runs": runs, "boxes": boxes,
+              "candidates": defaults.CANDIDATES if layout_source == "model" else None,
+              "median_s": round(statistics.median(seconds["default"]), 3),
+              "all_s": [round(s, 3) for s in seconds["default"]]}
+    if layout_source == "model":
+        plain = seconds["single unguided sample"]
+        result["single_unguided_median_s"] = round(statistics.median(plain), 3)
+        result["single_unguided_all_s"] = [round(s, 3) for s in plain]
+        result["ratio_to_single_unguided"] = round(statistics.median(seconds["default"]) / statistics.median(plain), 3)
+    return result
 
 
 def bench_sample(batch: int = 4, steps: int = 50, repeats: int = 2, seed: int = 0, ddpm: bool = True) -> dict:
@@ -57,11 +73,15 @@ def bench_sample(batch: int = 4, steps: int = 50, repeats: int = 2, seed: int = 
         model = LoadedModel(family=family, network=network,
                             diffusion=GaussianDiffusion(**d_kwargs) if d_kwargs else None,
                             step=0, meta={"n_slots": config.n_slots}, path=configs, sha256="")
-        samplers = [SamplerSettings(sampler="ddim", steps=steps)]
+        samplers = [SamplerSettings(sampler="ddim", steps=steps, energy_guidance=False)]
+        if family == "transformer":     # the cost of energy guidance, at the same steps
+            samplers.append(SamplerSettings(sampler="ddim", steps=steps, energy_guidance=True))
         if ddpm and model.diffusion is not None:
-            samplers.append(SamplerSettings(sampler="ddpm"))
+            samplers.append(SamplerSettings(sampler="ddpm", energy_guidance=False))
         for settings in samplers:
             label = f"{family} {settings.sampler}-{settings.steps if settings.sampler == 'ddim' else model.diffusion.steps}"
+            if settings.energy_guidance:
+                label += " + energy"
             if model.diffusion is None:
                 label = f"{family} autoregressive"
             times = []

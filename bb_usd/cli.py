@@ -275,6 +275,14 @@ def _cmd_sample(args: argparse.Namespace) -> int:
 def _cmd_eval(args: argparse.Namespace) -> int:
     if args.planner:
         return _eval_planners(args)
+    if args.built is not None:
+        from bb_usd.built_eval import run_built_eval
+
+        if args.model:
+            raise InputError("--built: builds with the shipped model; leave out --model")
+        run_built_eval(args.data, args.built, args.out, progress=sys.stderr.isatty())
+        print((args.out / "eval.md").read_text(), end="")
+        return 0
     from bb_usd.model.checkpoint import shipped_checkpoint
     from bb_usd.model.evaluate import EvalSettings, parse_checkpoints, run_eval
 
@@ -526,6 +534,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("docs/eval/test"),
                    help="folder for eval.json and eval.md (default docs/eval/test: reports live outside the package)")
     p.add_argument("--quick", action="store_true", help="100 test prompts, no full DDPM-1000 set")
+    p.add_argument("--built", type=_positive_int, metavar="N",
+                   help="instead: the first N test prompts through generate and validate (bb_usd/built_eval.py)")
     p.add_argument("--seeds", type=_seed_list, default=[0, 1, 2],
                    help="sampling seeds, comma-separated (default 0,1,2): one row each, and their mean and spread")
     p.add_argument("--no-paraphrased", action="store_true", help="skip the hand-written paraphrased prompts")
