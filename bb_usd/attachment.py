@@ -34,7 +34,7 @@ from pydantic import BaseModel, ConfigDict
 from bb_usd.layout import OPENINGS, Box, DroppedBox, component_id
 
 CORNER_MET_M = 0.05
-CORNER_TOLERANCE_M = 3.0
+CORNER_TOLERANCE_M = 4.0
 ROOF_TOLERANCE_M = 3.0
 OPENING_TOLERANCE_M = 2.0
 DUPLICATE_SHARE = 0.5

@@ -10,7 +10,7 @@ Structure (each a share in [0, 1], weight 1):
 Faithfulness to what the prompt states (`bb_usd.prompt.parse_prompt`; absent when not stated):
 - `storeys`: storeys read from the boxes against the stated count, one per storey off;
 - `roof`: 1 when a roof is stated and there is none;
-- `balconies`, `chimneys`: 0.5 per box off the stated count;
+- `balconies`, `chimneys`: one per box off the stated count;
 - `porch`, `stair`: 1 when presence differs from what is stated.
 
 The roof's kind (gable, hip, ...) is not scored: boxes do not show it, the planner's roof style
@@ -30,7 +30,7 @@ from bb_usd.metrics.faithfulness import measured_storeys
 from bb_usd.metrics.structure import supported_mask, wall_roof_readings
 from bb_usd.prompt import PromptAttributes
 
-COUNT_WEIGHT = 0.5
+COUNT_WEIGHT = 1.0
 
 
 def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttributes) -> dict[str, float]:

@@ -21,4 +21,4 @@ ENERGY_ITERATIONS = 2
 
 # Best of K (`bb_usd.candidates`): candidates sampled in one batch for generate; the verifier keeps
 # the best. Chosen so that warm generate stays under 5 s here (`bb-usd bench generate`).
-CANDIDATES = 4
+CANDIDATES = 8

@@ -44,7 +44,7 @@ def test_each_shortfall_shows_in_its_own_part():
     assert parts["open_wall_ends"] == pytest.approx(0.5)      # the far right wall meets nothing
     assert parts["roof_gap"] == 1.0 and parts["roof"] == 1.0
     assert parts["storeys"] == 2.0
-    assert parts["balconies"] == 1.0
+    assert parts["balconies"] == 2.0
 
 
 def test_choose_keeps_the_lowest_penalty_and_records_every_candidate():
