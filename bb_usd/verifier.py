@@ -1,9 +1,10 @@
 """The verifier: how far a settled candidate layout falls short, as a penalty (lower is better)
 made of named parts, so a user can read why one candidate beat another.
 
-Structure (each a share in [0, 1], weight 1):
+Structure (each a share in [0, 1], weight 1 unless stated):
 - `unattached_openings`: sampled openings the attachment step dropped as unattachable;
-- `open_wall_ends`: wall ends that meet no other wall (1 when there are no walls);
+- `open_wall_ends`: wall ends that meet no other wall (1 when there are no walls), weight
+  OPEN_ENDS_WEIGHT: a building standing open on one side is the worst a user can see;
 - `unsupported`: boxes resting on nothing (`bb_usd.metrics.structure.supported_mask`);
 - `roof_gap`: the share of the walls' plan no roof covers.
 
@@ -13,7 +14,8 @@ Faithfulness to what the prompt states (`bb_usd.prompt.parse_prompt`; absent whe
 - `balconies`, `chimneys`: one per box off the stated count;
 - `porch`, `stair`: 1 when presence differs from what is stated.
 
-The roof's kind (gable, hip, ...) is not scored: boxes do not show it, the planner's roof style
+The weights were chosen on the val split (100 prompts, 8 cached candidates each); the README
+gives the measurement. The roof's kind (gable, hip, ...) is not scored: boxes do not show it, the planner's roof style
 does (from the same prompt), and the only box-level reading, the layout encoder, is what the
 eval judges with, so choosing by it would grade the verifier by itself.
 """
@@ -31,6 +33,7 @@ from bb_usd.metrics.structure import supported_mask, wall_roof_readings
 from bb_usd.prompt import PromptAttributes
 
 COUNT_WEIGHT = 1.0
+OPEN_ENDS_WEIGHT = 2.0
 
 
 def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttributes) -> dict[str, float]:
@@ -40,7 +43,8 @@ def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttribu
     readings = wall_roof_readings(boxes)
     parts = {
         "unattached_openings": unattached / sampled_openings if sampled_openings else 0.0,
-        "open_wall_ends": 1 - readings["wall_ends_met"] / readings["wall_ends"] if readings["wall_ends"] else 1.0,
+        "open_wall_ends": OPEN_ENDS_WEIGHT * (1 - readings["wall_ends_met"] / readings["wall_ends"]
+                                              if readings["wall_ends"] else 1.0),
         "unsupported": float(1 - np.mean(supported_mask(boxes))) if boxes else 1.0,
         "roof_gap": 1 - readings["roof_cover"] if readings["roof_cover"] is not None else 1.0,
     }
