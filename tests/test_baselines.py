@@ -236,6 +236,7 @@ def test_bench_sample_times_every_family_against_ours():
     from bb_usd.bench import bench_sample
 
     report = bench_sample(batch=2, steps=2, repeats=1, ddpm=False)
-    assert set(report["results"]) == {"transformer ddim-2", "diffuscene ddim-2", "atiss autoregressive"}
+    assert set(report["results"]) == {"transformer ddim-2", "transformer ddim-2 + energy", "diffuscene ddim-2",
+                                      "atiss autoregressive"}
     assert report["results"]["transformer ddim-2"]["ratio_to_ours_ddim"] == 1.0
     assert all(entry["layouts_per_s"] > 0 for entry in report["results"].values())
