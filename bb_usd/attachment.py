@@ -18,7 +18,10 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    OPENING_TOLERANCE_M (of those it touches, the one whose slab centre is nearest its own). It
    is moved onto that wall's slab, takes the wall's thickness as its depth, and is clamped into
    the face (shrunk where it is larger). An opening with no wall that near is dropped.
-5. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
+5. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
+   plan (the bounding rectangle of their outer faces) is clipped to it; one left narrower than
+   MIN_FLOOR_M is dropped. The grammar's upper slabs always lie inside that rectangle.
+6. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate).
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
@@ -41,6 +44,8 @@ DUPLICATE_SHARE = 0.5
 DUPLICATE_GAP_M = 1.0
 CORNER_PASSES = 4
 DUPLICATE_IOU = 0.5
+GROUND_TOLERANCE_M = 0.05
+MIN_FLOOR_M = 0.5
 SETTLE_PASSES = 8
 
 
@@ -56,6 +61,7 @@ class Settled(BaseModel):
     corners_closed: int = 0
     roofs_seated: int = 0
     openings_snapped: int = 0
+    floors_clipped: int = 0
 
 
 def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
@@ -213,6 +219,30 @@ def seat_roofs(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozense
     return seated
 
 
+def clip_floors(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int]) -> tuple[int, list[int]]:
+    """Clip upper floor slabs to the walls' plan, in place; returns (how many were clipped, the
+    indices of those left too narrow to keep)."""
+    if not live:
+        return 0, []
+    plan_lo = np.min([walls.lo[k][:2] for k in live], axis=0)
+    plan_hi = np.max([walls.hi[k][:2] for k in live], axis=0)
+    ground = min(float(b.min[2]) for b in boxes)
+    clipped, outside = 0, []
+    for i, box in enumerate(boxes):
+        if box.category != "floor" or i in fixed or box.min[2] - ground <= GROUND_TOLERANCE_M:
+            continue
+        lo, hi = box.min.astype(float), box.max.astype(float)
+        if np.all(lo[:2] >= plan_lo - 1e-9) and np.all(hi[:2] <= plan_hi + 1e-9):
+            continue
+        lo[:2], hi[:2] = np.maximum(lo[:2], plan_lo), np.minimum(hi[:2], plan_hi)
+        if np.any(hi[:2] - lo[:2] < MIN_FLOOR_M):
+            outside.append(i)
+            continue
+        boxes[i] = _box("floor", lo, hi)
+        clipped += 1
+    return clipped, outside
+
+
 def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
     """An opening moved onto a wall's slab, as deep as the wall, clamped into its face."""
     lo, hi = opening.min.astype(float), opening.max.astype(float)
@@ -248,7 +278,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     are never moved, resized or dropped: the others settle around them."""
     current, source = list(boxes), list(range(len(boxes)))
     dropped: list[DroppedBox] = []
-    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0}
+    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0, "floors_clipped": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -273,11 +303,15 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> S
         if not (np.allclose(walls.lo[k], boxes[i].min) and np.allclose(walls.hi[k], boxes[i].max)):
             out[i] = _box("wall", walls.lo[k], walls.hi[k])
     roofs = seat_roofs(out, walls, live, fixed)
+    floors, outside = clip_floors(out, walls, live, fixed)
     dropped: list[DroppedBox] = []
     removed = {walls.index[k] for k in gone}
     for k, into in gone.items():
         dropped.append(DroppedBox(id=names[walls.index[k]], category="wall", kind="duplicate",
                                   reason=f"a duplicate of {names[walls.index[into]]}, merged into it"))
+    for i in outside:
+        dropped.append(DroppedBox(id=names[i], category="floor", kind="unattached", reason="outside the walls' plan"))
+        removed.add(i)
     snapped = 0
     for i, box in enumerate(out):
         if box.category not in OPENINGS or i in fixed:
@@ -304,4 +338,4 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> S
             removed.add(copy)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
-                   corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped)
+                   corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped, floors_clipped=floors)

@@ -82,3 +82,14 @@ def test_settling_twice_changes_nothing():
     twice = settle(once.boxes)
     assert twice.dropped == []
     assert same(twice.boxes, once.boxes, atol=1e-9)
+
+
+def test_an_upper_slab_reaching_out_of_the_walls_is_clipped_and_the_plinth_left():
+    plinth = box("floor", (0, 0, 0.1), (13, 11, 0.2))                # at the ground: left as it is
+    shelf = box("floor", (1.5, 0, 3.1), (12, 8.3, 0.2))              # 2.5 m out past the right wall
+    stray = box("floor", (12, 0, 3.1), (3, 3, 0.2))                  # wholly outside the walls
+    settled = settle([*walls(), plinth, shelf, stray])
+    assert settled.boxes[4].size == pytest.approx((13, 11, 0.2))
+    assert settled.boxes[5].min[0] == pytest.approx(-4.5) and settled.boxes[5].max[0] == pytest.approx(5.15)
+    assert settled.floors_clipped == 1
+    assert [(d.id, d.reason) for d in settled.dropped] == [("Floor_0006", "outside the walls' plan")]
