@@ -7,7 +7,7 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    overlap over at least DUPLICATE_SHARE of the shorter one's length and of the lower one's
    height, become one: the union of their extents, at their mean position along the normal, as
    thick as the thicker. (Terraced units' walls abut end to end and stay two.)
-2. **Corners close.** A wall end that no other wall meets (within CORNER_MET_M) is moved onto the
+2. **Corners close, and open sides too.** A wall end that no other wall meets (within CORNER_MET_M) is moved onto the
    nearest wall within CORNER_TOLERANCE_M of it: to the far face of a perpendicular wall, as the
    grammar builds corners (lengthening that wall too if the corner lies beyond its end), or onto
    the end of a collinear one.
@@ -19,8 +19,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    is moved onto that wall's slab, takes the wall's thickness as its depth, and is clamped into
    the face (shrunk where it is larger). An opening with no wall that near is dropped.
 5. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
-   plan (the bounding rectangle of their outer faces) is clipped to it; one left narrower than
-   MIN_FLOOR_M is dropped. The grammar's upper slabs always lie inside that rectangle.
+   plan (the bounding rectangle of their outer faces, less the thinnest wall's thickness) is
+   clipped to it; one left narrower than MIN_FLOOR_M is dropped. The grammar's upper slabs
+   always lie inside that rectangle.
 6. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate).
 
@@ -43,6 +44,8 @@ OPENING_TOLERANCE_M = 2.0
 DUPLICATE_SHARE = 0.5
 DUPLICATE_GAP_M = 1.0
 CORNER_PASSES = 4
+SIDE_MIN_M = 2.0
+SIDE_MAX_M = 30.0
 DUPLICATE_IOU = 0.5
 GROUND_TOLERANCE_M = 0.05
 MIN_FLOOR_M = 0.5
@@ -62,6 +65,7 @@ class Settled(BaseModel):
     roofs_seated: int = 0
     openings_snapped: int = 0
     floors_clipped: int = 0
+    sides_added: int = 0
 
 
 def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
@@ -196,6 +200,44 @@ def _close(walls: _Walls, k: int, axis: int, end: int, j: int) -> None:
         walls.hi[k][axis] = max(target, walls.lo[k][axis] + CORNER_MET_M)
 
 
+def close_open_sides(walls: _Walls, live: list[int]) -> list[int]:
+    """Where two parallel walls face each other and both stand open at the same end (no wall
+    meets either end there), add the missing wall across that end and bring both ends onto it.
+    Returns the new walls' slots (appended to `walls`, with index None until placed)."""
+    added = []
+    for a in list(live):
+        for b in list(live):
+            if b <= a or walls.fixed[a] and walls.fixed[b]:
+                continue
+            a_lo, a_hi, b_lo, b_hi = walls.lo[a], walls.hi[a], walls.lo[b], walls.hi[b]
+            normal = _normal(a_lo, a_hi)
+            along = 1 - normal
+            shorter = min(a_hi[along] - a_lo[along], b_hi[along] - b_lo[along])
+            apart = -_overlap(a_lo, a_hi, b_lo, b_hi, normal)
+            if (normal != _normal(b_lo, b_hi) or _overlap(a_lo, a_hi, b_lo, b_hi, along) < DUPLICATE_SHARE * shorter
+                    or not SIDE_MIN_M <= apart <= SIDE_MAX_M):
+                continue
+            for end in (0, 1):
+                ends = [(walls.lo[k] if end == 0 else walls.hi[k])[along] for k in (a, b)]
+                if (abs(ends[0] - ends[1]) > CORNER_TOLERANCE_M
+                        or any(walls.end_meets(k, along, end, CORNER_MET_M) is not None for k in (a, b))):
+                    continue
+                thickness = float(np.mean([walls.hi[k][normal] - walls.lo[k][normal] for k in (a, b)]))
+                face = min(ends) if end == 0 else max(ends)
+                lo, hi = np.minimum(a_lo, b_lo).copy(), np.maximum(a_hi, b_hi).copy()
+                lo[along], hi[along] = (face, face + thickness) if end == 0 else (face - thickness, face)
+                hi[2] = min(a_hi[2], b_hi[2])
+                for k in (a, b):
+                    if not walls.fixed[k]:
+                        (walls.lo[k] if end == 0 else walls.hi[k])[along] = face
+                walls.index.append(None)
+                walls.lo.append(lo)
+                walls.hi.append(hi)
+                walls.fixed.append(False)
+                added.append(len(walls.index) - 1)
+    return added
+
+
 def seat_roofs(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int] = frozenset()) -> int:
     """Seat roofs on the highest wall (or porch pillar) under them, in place: a hovering roof comes
     down, one that walls pierce goes up. Returns how many moved. Boxes that only touch a roof's
@@ -224,8 +266,10 @@ def clip_floors(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozens
     indices of those left too narrow to keep)."""
     if not live:
         return 0, []
-    plan_lo = np.min([walls.lo[k][:2] for k in live], axis=0)
-    plan_hi = np.max([walls.hi[k][:2] for k in live], axis=0)
+    # Inside the walls' plan, less the thinnest wall, so a slab's edge stays off the facade.
+    inset = min(float(np.min((walls.hi[k] - walls.lo[k])[:2])) for k in live)
+    plan_lo = np.min([walls.lo[k][:2] for k in live], axis=0) + inset
+    plan_hi = np.max([walls.hi[k][:2] for k in live], axis=0) - inset
     ground = min(float(b.min[2]) for b in boxes)
     clipped, outside = 0, []
     for i, box in enumerate(boxes):
@@ -277,15 +321,17 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     settled layout gives it back. Boxes at the indices in `fixed` (a user's, in a completion)
     are never moved, resized or dropped: the others settle around them."""
     current, source = list(boxes), list(range(len(boxes)))
+    new_index = iter(range(len(boxes), 10 ** 6))     # an added box's index follows every sampled one
     dropped: list[DroppedBox] = []
-    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0, "floors_clipped": 0}
+    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0, "floors_clipped": 0,
+              "sides_added": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
         dropped += once.dropped
         moved = {name: getattr(once, name) for name in counts}
         counts = {name: counts[name] + moved[name] for name in counts}
-        current, source = once.boxes, [source[i] for i in once.source_index]
+        current, source = once.boxes, [source[i] if i < len(source) else next(new_index) for i in once.source_index]
         if not once.dropped and not any(moved.values()):
             break
     return Settled(boxes=current, source_index=source, dropped=dropped, **counts)
@@ -298,8 +344,14 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> S
     live = [k for k in range(len(walls.index)) if k not in gone]
     corners = close_corners(walls, live)
     out = list(boxes)
+    for k in close_open_sides(walls, live):
+        walls.index[k] = len(out)
+        out.append(_box("wall", walls.lo[k], walls.hi[k]))
+        live.append(k)
     for k in live:
         i = walls.index[k]
+        if i >= len(boxes):
+            continue
         if not (np.allclose(walls.lo[k], boxes[i].min) and np.allclose(walls.hi[k], boxes[i].max)):
             out[i] = _box("wall", walls.lo[k], walls.hi[k])
     roofs = seat_roofs(out, walls, live, fixed)
@@ -338,4 +390,5 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> S
             removed.add(copy)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
-                   corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped, floors_clipped=floors)
+                   corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped, floors_clipped=floors,
+                   sides_added=len(out) - len(boxes))

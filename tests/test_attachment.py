@@ -86,10 +86,20 @@ def test_settling_twice_changes_nothing():
 
 def test_an_upper_slab_reaching_out_of_the_walls_is_clipped_and_the_plinth_left():
     plinth = box("floor", (0, 0, 0.1), (13, 11, 0.2))                # at the ground: left as it is
-    shelf = box("floor", (1.5, 0, 3.1), (12, 8.3, 0.2))              # 2.5 m out past the right wall
+    shelf = box("floor", (1.5, 0, 3.1), (12, 7.7, 0.2))              # 2.5 m out past the right wall
     stray = box("floor", (12, 0, 3.1), (3, 3, 0.2))                  # wholly outside the walls
     settled = settle([*walls(), plinth, shelf, stray])
     assert settled.boxes[4].size == pytest.approx((13, 11, 0.2))
-    assert settled.boxes[5].min[0] == pytest.approx(-4.5) and settled.boxes[5].max[0] == pytest.approx(5.15)
+    assert settled.boxes[5].min[0] == pytest.approx(-4.5) and settled.boxes[5].max[0] == pytest.approx(5.15 - 0.3)
     assert settled.floors_clipped == 1
     assert [(d.id, d.reason) for d in settled.dropped] == [("Floor_0006", "outside the walls' plan")]
+
+
+def test_a_house_drawn_with_only_its_front_and_back_gets_its_sides():
+    front, back = box("wall", (0, -4, 3), (10.3, 0.3, 6)), box("wall", (0, 4, 3), (10.3, 0.3, 6))
+    settled = settle([front, back])
+    assert settled.sides_added == 2 and len(settled.boxes) == 4
+    assert settled.source_index == [0, 1, 2, 3]
+    readings = wall_roof_readings(settled.boxes)
+    assert readings["wall_ends_met"] == readings["wall_ends"] == 8
+    assert settle(settled.boxes).sides_added == 0
