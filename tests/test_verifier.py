@@ -41,7 +41,9 @@ def test_each_shortfall_shows_in_its_own_part():
     parts = parts_of([*house(storeys=2, roof=False, right_x=12), floating],
                      PromptAttributes(storeys=4, roof="hip", balconies=2))
     assert parts["unattached_openings"] == pytest.approx(1 / 3)
-    assert parts["open_wall_ends"] == pytest.approx(2 * 0.5)  # the far right wall meets nothing (weight 2)
+    # The attachment step adds the missing right side between front and back; the far right wall's
+    # two ends (of ten) still meet nothing: 0.2, weight 2.
+    assert parts["open_wall_ends"] == pytest.approx(2 * 0.2)
     assert parts["roof_gap"] == 1.0 and parts["roof"] == 1.0
     assert parts["storeys"] == 2.0
     assert parts["balconies"] == 2.0
