@@ -36,6 +36,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from bb_usd.layout import OPENINGS, Box, DroppedBox, component_id
+from bb_usd.rules import overlap_volume
 
 CORNER_MET_M = 0.05
 CORNER_TOLERANCE_M = 4.0
@@ -84,7 +85,7 @@ def _gap(lo_a, hi_a, lo_b, hi_b) -> float:
 
 
 def _iou(a: Box, b: Box) -> float:
-    inter = float(np.prod(np.clip(np.minimum(a.max, b.max) - np.maximum(a.min, b.min), 0.0, None)))
+    inter = overlap_volume(a, b)
     union = float(np.prod(a.size) + np.prod(b.size)) - inter
     return inter / union if union > 0 else 0.0
 
