@@ -349,8 +349,8 @@ def test_an_instruction_becomes_the_models_operations(server, house, caplog):
     assert not reading.unmapped and not caplog.records
     schema = server.requests[0]["body"]["response_format"]["json_schema"]["schema"]
     operation = schema["properties"]["ops"]["items"]["properties"]
-    assert operation["op"]["enum"] == ["set", "remove", "resize", "move", "add"]
-    assert operation["target"]["enum"] == [c.id for c in house.components]
+    assert operation["op"]["enum"] == ["set", "remove", "resize", "move", "add", "regenerate"]
+    assert operation["target"]["enum"] == [*(c.id for c in house.components), "-"]
     assert schema["properties"]["ops"]["maxItems"] == 2 * len(house.components)
 
 
@@ -358,7 +358,20 @@ def flat(op: str, target: str, key: str = "-", value: str = "-", numbers: list |
     return {"op": op, "target": target, "key": key, "value": value, "numbers": numbers or []}
 
 
+def test_a_regenerate_answer_names_the_categories_to_resample(server, house, caplog):
+    answered = [flat("regenerate", "-", value="window"), flat("regenerate", "-", value="window"),
+                flat("regenerate", "-", value="door"), flat("remove", "Window_0005")]
+    server.reply = lambda request: chat(json.dumps({"ops": answered}))
+    reading = planner(server.base_url).instruct("give it new windows and doors, and lose that one", house)
+
+    assert reading.regenerate == ["window", "door"]
+    assert [op.model_dump() for op in reading.ops] == [{"op": "remove", "target": "Window_0005"}]
+    assert not caplog.records
+
+
 @pytest.mark.parametrize("ops, reason", [
+    ([flat("regenerate", "-", value="wall")], "only door, window, balcony, awning, pipe can be regenerated, not 'wall'"),
+    ([flat("remove", "-")], "'-' is not a component of this building"),
     ([flat("remove", "Chimney_9999")], "'Chimney_9999' is not a component of this building"),
     ([flat("set", "Wall_0000", "material", "slate")], "'slate' is not a wall material"),
     ([flat("add", "Wall_0000", value="arched", numbers=[0.5, 0.5, 1, 1])], "unknown category 'arched'"),

@@ -137,5 +137,6 @@ def test_an_edit_instruction_through_the_real_server(real_llm, caplog):
         assert warning.startswith("bb-usd: warning: LLM planner failed (answer") and "\n" not in warning
         assert reading == EmbeddingPlanner().instruct("remove the chimney", layout)
     else:
-        assert reading.ops and all((getattr(op, "target", None) or op.on) in ids for op in reading.ops)
+        assert reading.ops or reading.regenerate
+        assert all((getattr(op, "target", None) or op.on) in ids for op in reading.ops)
     print(f"answer: {answers[0][:300]!r}; warnings: {warnings}")

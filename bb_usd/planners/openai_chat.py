@@ -31,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
 
 from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout, Style
-from bb_usd.edit_ops import Add, EditOp, Move, Remove, Resize, SetVariant
+from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Move, Remove, Resize, SetVariant
 from bb_usd.planners import get_planner
 from bb_usd.planners.instructions import Instruction
 from bb_usd.planners.phrases import component_side, footprint_centre, storey_height, storey_zone
@@ -75,7 +75,8 @@ EDIT_SYSTEM_PROMPT = (
     "allowed value of the target's category), remove, resize (numbers: full size x, y, z in "
     "metres, 0 keeps an axis), move (numbers: offset x, y, z in metres) and add (value window or "
     "door, target the wall, numbers: u, v of its centre on the wall face as fractions, width, "
-    "height in metres). Unused fields are \"-\" or []. Use only the listed component ids and "
+    "height in metres) and regenerate (value the category whose boxes the layout model samples "
+    "anew, target \"-\"). Unused fields are \"-\" or []. Use only the listed component ids and "
     "allowed values. Answer with compact JSON only."
 )
 OP_TOKENS = 64      # one operation, pretty-printed, with room to close the array
@@ -84,12 +85,13 @@ UNUSED = "-"
 
 
 class AnsweredOp(BaseModel):
-    """One operation as the model writes it: one flat shape for all five (no anyOf, which small
-    models and some servers' grammars handle badly), turned into an EditOp here."""
+    """One operation as the model writes it: one flat shape for all six (no anyOf, which small
+    models and some servers' grammars handle badly), turned into an EditOp here, except
+    `regenerate`, which names a category for the caller to resample (`Instruction.regenerate`)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    op: Literal["set", "remove", "resize", "move", "add"]
+    op: Literal["set", "remove", "resize", "move", "add", "regenerate"]
     target: str
     key: str
     value: str
@@ -137,10 +139,10 @@ def ops_schema(layout: RuleLayout, vocabulary: dict[str, Template]) -> dict:
     operation = {
         "type": "object",
         "properties": {
-            "op": enum(["set", "remove", "resize", "move", "add"]),
-            "target": enum([c.id for c in layout.components]),
+            "op": enum(["set", "remove", "resize", "move", "add", "regenerate"]),
+            "target": enum([*(c.id for c in layout.components), UNUSED]),
             "key": enum(["style", "material", UNUSED]),
-            "value": enum(sorted({*values, "window", "door", UNUSED})),
+            "value": enum(sorted({*values, *REGENERABLE, UNUSED})),
             "numbers": {"type": "array", "items": {"type": "number"}, "maxItems": 4},
         },
         "required": ["op", "target", "key", "value", "numbers"],
@@ -265,14 +267,13 @@ class OpenAIPlanner:
         are this building's component ids and its templates' values; on failure, the embedding
         planner's reading of it, after one warning line."""
         try:
-            ops = self._ask(*self._instruction_request(instruction, layout),
-                            check=lambda content: self._check_ops(content, layout))
+            return self._ask(*self._instruction_request(instruction, layout),
+                             check=lambda content: self._check_ops(content, layout))
         except AttemptFailed as exc:
             fallback = get_planner()
             log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner",
                         exc, fallback.name)
             return fallback.instruct(instruction, layout)
-        return Instruction(ops=ops)
 
     def _instruction_request(self, instruction: str, layout: RuleLayout) -> tuple[list[dict], dict, int]:
         storey_m, centre = storey_height(layout), footprint_centre(layout)
@@ -285,7 +286,7 @@ class OpenAIPlanner:
         messages = [{"role": "system", "content": EDIT_SYSTEM_PROMPT}, {"role": "user", "content": user}]
         return messages, ops_schema(layout, self.templates), OP_TOKENS * max_ops(layout) + 64
 
-    def _check_ops(self, content: str, layout: RuleLayout) -> list:
+    def _check_ops(self, content: str, layout: RuleLayout) -> Instruction:
         try:
             answered = EDIT_ANSWER.validate_json(content).ops
         except ValidationError as exc:
@@ -293,21 +294,28 @@ class OpenAIPlanner:
             raise AttemptFailed(f"answer: {'.'.join(str(p) for p in error['loc'])}: {error['msg']}") from None
         if not answered:
             raise AttemptFailed("answer: no operations")
-        ops = []
-        for number, op in enumerate(dict.fromkeys(answered)):   # the same operation twice means it once
+        reading = Instruction()
+        ids = {c.id: c for c in layout.components}
+        for number, answer in enumerate(dict.fromkeys(answered)):   # the same operation twice means it once
+            if answer.op == "regenerate":
+                if answer.value not in REGENERABLE:
+                    raise AttemptFailed(f"answer: ops.{number}: only {', '.join(REGENERABLE)} can be "
+                                        f"regenerated, not {answer.value!r}")
+                if answer.value not in reading.regenerate:
+                    reading.regenerate.append(answer.value)
+                continue
+            if answer.target not in ids:
+                raise AttemptFailed(f"answer: ops.{number}: {answer.target!r} is not a component of this building")
             try:
-                ops.append(op.edit_op())
+                op = answer.edit_op()
             except ValueError as exc:
                 reason = exc.errors()[0]["msg"] if isinstance(exc, ValidationError) else str(exc)
                 raise AttemptFailed(f"answer: ops.{number}: {reason}") from None
-        ids = {c.id: c for c in layout.components}
-        for number, op in enumerate(ops):
-            target = getattr(op, "target", None) or getattr(op, "on", None)
-            if target not in ids:
-                raise AttemptFailed(f"answer: ops.{number}: {target!r} is not a component of this building")
-            if isinstance(op, SetVariant) and op.value not in self.templates[ids[target].category].allowed(op.key):
-                raise AttemptFailed(f"answer: ops.{number}: {op.value!r} is not a {ids[target].category} {op.key}")
-        return ops
+            category = ids[answer.target].category
+            if isinstance(op, SetVariant) and op.value not in self.templates[category].allowed(op.key):
+                raise AttemptFailed(f"answer: ops.{number}: {op.value!r} is not a {category} {op.key}")
+            reading.ops.append(op)
+        return reading
 
     def _style_request(self, prompt: str, layout: RuleLayout, categories: list[str]) -> tuple[list[dict], dict, int]:
         counts = Counter(c.category for c in layout.components)
