@@ -18,11 +18,17 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    OPENING_TOLERANCE_M (of those it touches, the one whose slab centre is nearest its own). It
    is moved onto that wall's slab, takes the wall's thickness as its depth, and is clamped into
    the face (shrunk where it is larger). An opening with no wall that near is dropped.
-5. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
+5. **Openings align.** Openings of one category on one wall whose sills (or heads) lie within
+   ALIGN_TOLERANCE_M of each other take one sill (head); those whose centres along the face lie
+   within COLUMN_TOLERANCE_M take one column. The shared value is a fixed box's if the group
+   has one, else the most common one (ties: the first box's), so a second pass moves nothing.
+   The grammar's sills on one wall are equal or a storey apart, its heads at least 0.98 m
+   apart and its columns at least 0.145 m apart (300 buildings), so it is left alone.
+6. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
    plan (the bounding rectangle of their outer faces, less the thinnest wall's thickness) is
    clipped to it; one left narrower than MIN_FLOOR_M is dropped. The grammar's upper slabs
    always lie inside that rectangle.
-6. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
+7. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate).
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
@@ -42,6 +48,9 @@ CORNER_MET_M = 0.05
 CORNER_TOLERANCE_M = 4.0
 ROOF_TOLERANCE_M = 3.0
 OPENING_TOLERANCE_M = 2.0
+ALIGN_TOLERANCE_M = 0.25
+COLUMN_TOLERANCE_M = 0.1
+MOVED_M = 5e-4
 DUPLICATE_SHARE = 0.5
 DUPLICATE_GAP_M = 1.0
 CORNER_PASSES = 4
@@ -65,6 +74,7 @@ class Settled(BaseModel):
     corners_closed: int = 0
     roofs_seated: int = 0
     openings_snapped: int = 0
+    openings_aligned: int = 0
     floors_clipped: int = 0
     sides_added: int = 0
 
@@ -300,6 +310,58 @@ def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
     return _box(opening.category, lo, hi)
 
 
+def _shared_values(values: list[float], held: list[bool], tolerance: float) -> list[float]:
+    """Each value replaced by its group's shared value: groups start at the lowest value not yet
+    taken and hold every value within `tolerance` of it; a held value is the group's, else the
+    most common (to MOVED_M), ties going to the earliest listed."""
+    shared = list(values)
+    order = sorted(range(len(values)), key=lambda k: values[k])
+    start = 0
+    while start < len(order):
+        end = start
+        while end < len(order) and values[order[end]] - values[order[start]] <= tolerance:
+            end += 1
+        group = order[start:end]
+        anchors = [k for k in group if held[k]] or sorted(
+            group, key=lambda k: (-sum(abs(values[j] - values[k]) <= MOVED_M for j in group), k))
+        for k in group:
+            shared[k] = values[anchors[0]]
+        start = end
+    return shared
+
+
+def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int]) -> int:
+    """Step 5 in place: align sills, heads and columns of same-category openings per wall;
+    returns how many openings moved. An opening the alignment would push out of its wall's face
+    keeps its place."""
+    groups: dict[tuple[int, str], list[int]] = {}
+    for i, k in hosts.items():
+        groups.setdefault((k, boxes[i].category), []).append(i)
+    moved = 0
+    for (k, _), members in groups.items():
+        if len(members) < 2:
+            continue
+        w_lo, w_hi = walls.lo[k], walls.hi[k]
+        along = 1 - _normal(w_lo, w_hi)
+        lo = [boxes[i].min.astype(float) for i in members]
+        hi = [boxes[i].max.astype(float) for i in members]
+        held = [i in fixed for i in members]
+        sills = _shared_values([b[2] for b in lo], held, ALIGN_TOLERANCE_M)
+        heads = _shared_values([b[2] for b in hi], held, ALIGN_TOLERANCE_M)
+        columns = _shared_values([(a[along] + b[along]) / 2 for a, b in zip(lo, hi)], held, COLUMN_TOLERANCE_M)
+        for m, i in enumerate(members):
+            new_lo, new_hi = lo[m].copy(), hi[m].copy()
+            new_lo[2], new_hi[2] = sills[m], heads[m]
+            half = (hi[m][along] - lo[m][along]) / 2
+            new_lo[along], new_hi[along] = columns[m] - half, columns[m] + half
+            inside = (new_lo[2] < new_hi[2] and np.all(new_lo >= w_lo - MOVED_M) and np.all(new_hi <= w_hi + MOVED_M))
+            if held[m] or not inside or (np.allclose(new_lo, lo[m], atol=MOVED_M) and np.allclose(new_hi, hi[m], atol=MOVED_M)):
+                continue
+            boxes[i] = _box(boxes[i].category, new_lo, new_hi)
+            moved += 1
+    return moved
+
+
 def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, float]:
     """The wall slot an opening attaches to (the nearest within OPENING_TOLERANCE_M, nearest
     slab first among those it touches), and its distance to the nearest wall."""
@@ -324,8 +386,8 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     current, source = list(boxes), list(range(len(boxes)))
     new_index = iter(range(len(boxes), 10 ** 6))     # an added box's index follows every sampled one
     dropped: list[DroppedBox] = []
-    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0, "floors_clipped": 0,
-              "sides_added": 0}
+    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0, "openings_aligned": 0,
+              "floors_clipped": 0, "sides_added": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -339,7 +401,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
 
 
 def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> Settled:
-    """One pass of the five steps; `names` are the boxes' ids, for the reasons."""
+    """One pass of the steps; `names` are the boxes' ids, for the reasons."""
     walls = _Walls(boxes, fixed)
     gone = merge_duplicate_walls(walls)
     live = [k for k in range(len(walls.index)) if k not in gone]
@@ -366,19 +428,26 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> S
         dropped.append(DroppedBox(id=names[i], category="floor", kind="unattached", reason="outside the walls' plan"))
         removed.add(i)
     snapped = 0
+    hosts: dict[int, int] = {}
     for i, box in enumerate(out):
-        if box.category not in OPENINGS or i in fixed:
+        if box.category not in OPENINGS:
             continue
         host, nearest = _host(box, walls, live)
+        if i in fixed:
+            if host is not None:
+                hosts[i] = host
+            continue
         if host is None:
             where = "no wall in the layout" if not np.isfinite(nearest) else f"{nearest:.1f} m from the nearest wall"
             dropped.append(DroppedBox(id=names[i], category=box.category, kind="unattached", reason=where))
             removed.add(i)
             continue
+        hosts[i] = host
         snapped_box = snap_opening(box, walls.lo[host], walls.hi[host])
-        if not (np.allclose(snapped_box.min, box.min, atol=5e-4) and np.allclose(snapped_box.max, box.max, atol=5e-4)):
+        if not (np.allclose(snapped_box.min, box.min, atol=MOVED_M) and np.allclose(snapped_box.max, box.max, atol=MOVED_M)):
             out[i] = snapped_box
             snapped += 1
+    aligned = align_openings(out, hosts, walls, fixed)
     for i, box in enumerate(out):
         if i in removed:
             continue
@@ -391,5 +460,6 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> S
             removed.add(copy)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
-                   corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped, floors_clipped=floors,
+                   corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped, openings_aligned=aligned,
+                   floors_clipped=floors,
                    sides_added=len(out) - len(boxes))

@@ -10,7 +10,11 @@ Per run (pooled over buildings):
   payloads the validator checked;
 - validation errors and warnings, and the buildings with no error;
 - wall ends meeting another wall and roof cover, read from the built layout's boxes, with the
-  grammar's own roof cover over the same prompts' reference buildings beside it.
+  grammar's own roof cover over the same prompts' reference buildings beside it;
+- faithfulness of the built layout to what its prompt states: the box checks of
+  `bb_usd.metrics.faithfulness` (storeys, balconies, chimneys, ...), and the roof kind as the
+  built stage shows it, the style family of its roofs (`roof_kind_built`: every roof component
+  takes the stated kind). The layout's boxes cannot show a roof's kind; the planner's choice does.
 
 The prompts are the eval's (`model.evaluate.test_prompts`); tuning never looks at this run.
 """
@@ -25,7 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from bb_usd.layout import OPENINGS, Box, RuleLayout
+from bb_usd.metrics.faithfulness import faithfulness
 from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.prompt import PromptAttributes, parse_prompt
 
 
 def _boxes(layout: RuleLayout) -> list[Box]:
@@ -35,6 +41,18 @@ def _boxes(layout: RuleLayout) -> list[Box]:
 def _roof_cover(layouts: list[list[Box]]) -> float:
     covers = [r["roof_cover"] for r in map(wall_roof_readings, layouts) if r["roof_cover"] is not None]
     return float(np.mean(covers)) if covers else 0.0
+
+
+def built_faithfulness(pairs: list[tuple[PromptAttributes, RuleLayout]]) -> dict:
+    """The box checks' shares over (stated, built layout) pairs, with `roof_kind_built` added:
+    over the prompts stating a roof kind, the share whose roofs all carry that style family."""
+    checks = faithfulness([(stated, _boxes(layout)) for stated, layout in pairs])["checks"]
+    roofs = [(stated.roof, [c.style.family if c.style else None for c in layout.components if c.category == "roof"])
+             for stated, layout in pairs if stated.roof is not None]
+    if roofs:
+        checks["roof_kind_built"] = {"share": sum(bool(fams) and all(f == kind for f in fams) for kind, fams in roofs)
+                                     / len(roofs), "prompts": len(roofs)}
+    return checks
 
 
 def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_combinations: int = 8,
@@ -51,6 +69,7 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
               "leaky_wall_payloads": 0, "errors": 0, "warnings": 0, "buildings_without_error": 0,
               "wall_ends": 0, "wall_ends_met": 0}
     built: list[list[Box]] = []
+    stated_and_built: list[tuple[PromptAttributes, RuleLayout]] = []
     seconds = []
     with tempfile.TemporaryDirectory() as tmp:
         for i, prompt in enumerate(prompts):
@@ -62,6 +81,7 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
             report = validate_building(folder, max_combinations)
             boxes = _boxes(layout)
             built.append(boxes)
+            stated_and_built.append((parse_prompt(prompt), layout))
             readings = wall_roof_readings(boxes)
             openings = sum(c.category in OPENINGS for c in layout.components)
             dropped_openings = sum(d.category in OPENINGS for d in layout.dropped)
@@ -98,6 +118,7 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
         "wall_ends_meeting": totals["wall_ends_met"] / max(totals["wall_ends"], 1),
         "roof_cover": _roof_cover(built), "grammar_roof_cover": grammar_cover,
         "generate_median_s": float(np.median(seconds)) if seconds else None,
+        "faithfulness": built_faithfulness(stated_and_built),
     }
     summary["roof_cover_of_grammar"] = summary["roof_cover"] / grammar_cover if grammar_cover else None
     out.mkdir(parents=True, exist_ok=True)
@@ -127,4 +148,7 @@ def built_markdown(summary: dict) -> str:
              f"generate with its {summary['protocol']['generate']}, validate with --max-combinations "
              f"{summary['protocol']['validate_max_combinations']}.", "", "| reading | value |", "|---|---|"]
     lines += [f"| {name} | {value} |" for name, value in rows]
+    lines += ["", "**Faithfulness of the built stages** (share of the prompts stating the attribute that the "
+              "built building satisfies; n = prompts stating it)", "", "| check | share |", "|---|---|"]
+    lines += [f"| {name} | {c['share']:.1%} (n={c['prompts']}) |" for name, c in summary["faithfulness"].items()]
     return "\n".join(lines) + "\n"

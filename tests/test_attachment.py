@@ -103,3 +103,27 @@ def test_a_house_drawn_with_only_its_front_and_back_gets_its_sides():
     readings = wall_roof_readings(settled.boxes)
     assert readings["wall_ends_met"] == readings["wall_ends"] == 8
     assert settle(settled.boxes).sides_added == 0
+
+
+def test_openings_that_nearly_share_a_sill_head_or_column_are_aligned():
+    # Three windows on the front wall (slab y in -4.15..-3.85), sills and heads a few cm apart;
+    # the upper one is nearly above the first; the fourth, a door, is another category.
+    front = [box("window", (-3.0, -4.0, 1.6), (1.2, 0.3, 1.4)), box("window", (0.0, -4.0, 1.7), (1.2, 0.3, 1.4)),
+             box("window", (3.0, -4.0, 1.55), (1.2, 0.3, 1.3)), box("window", (-2.95, -4.0, 4.6), (1.2, 0.3, 1.4)),
+             box("door", (1.5, -4.0, 1.05), (1.0, 0.3, 2.1))]
+    settled = settle([*walls(), *front])
+    windows = [b for b in settled.boxes if b.category == "window"]
+    assert {round(float(b.min[2]), 6) for b in windows[:3]} == {0.9}      # the most common sill: two of three
+    assert len({round(float(b.max[2]), 6) for b in windows[:3]}) == 1
+    assert windows[3].center[0] == pytest.approx(windows[0].center[0]) == pytest.approx(-3.0)
+    assert windows[3].min[2] == pytest.approx(3.9)                       # a storey up: its own sill
+    door = next(b for b in settled.boxes if b.category == "door")
+    assert door.min[2] == pytest.approx(0.0) and door.max[2] == pytest.approx(2.1)
+    assert settled.openings_aligned == 3
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+
+
+def test_alignment_takes_a_fixed_openings_values():
+    layout = [*walls(), box("window", (-3.0, -4.0, 1.6), (1.2, 0.3, 1.4)), box("window", (0.0, -4.0, 1.75), (1.2, 0.3, 1.4))]
+    settled = settle(layout, fixed={5})
+    assert settled.boxes[5].min[2] == pytest.approx(1.05) and settled.boxes[4].min[2] == pytest.approx(1.05)
