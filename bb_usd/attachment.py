@@ -20,8 +20,8 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    the face (shrunk where it is larger). An opening with no wall that near is dropped.
 5. **Openings align.** Openings of one category on one wall whose sills (or heads) lie within
    ALIGN_TOLERANCE_M of each other take one sill (head); those whose centres along the face lie
-   within COLUMN_TOLERANCE_M take one column. The shared value is a fixed box's if the group
-   has one, else the most common one (ties: the first box's), so a second pass moves nothing.
+   within COLUMN_TOLERANCE_M take one column (the rules' `snap_values`: the group's median, or
+   the line of a box that must stay, a fixed one or one the median would push off its wall).
    The grammar's sills on one wall are equal or a storey apart, its heads at least 0.98 m
    apart and its columns at least 0.145 m apart (300 buildings), so it is left alone.
 6. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
@@ -42,7 +42,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from bb_usd.layout import OPENINGS, Box, DroppedBox, component_id
-from bb_usd.rules import overlap_volume
+from bb_usd.rules import overlap_volume, snap_values
 
 CORNER_MET_M = 0.05
 CORNER_TOLERANCE_M = 4.0
@@ -310,30 +310,10 @@ def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
     return _box(opening.category, lo, hi)
 
 
-def _shared_values(values: list[float], held: list[bool], tolerance: float) -> list[float]:
-    """Each value replaced by its group's shared value: groups start at the lowest value not yet
-    taken and hold every value within `tolerance` of it; a held value is the group's, else the
-    most common (to MOVED_M), ties going to the earliest listed."""
-    shared = list(values)
-    order = sorted(range(len(values)), key=lambda k: values[k])
-    start = 0
-    while start < len(order):
-        end = start
-        while end < len(order) and values[order[end]] - values[order[start]] <= tolerance:
-            end += 1
-        group = order[start:end]
-        anchors = [k for k in group if held[k]] or sorted(
-            group, key=lambda k: (-sum(abs(values[j] - values[k]) <= MOVED_M for j in group), k))
-        for k in group:
-            shared[k] = values[anchors[0]]
-        start = end
-    return shared
-
-
 def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int]) -> int:
     """Step 5 in place: align sills, heads and columns of same-category openings per wall;
-    returns how many openings moved. An opening the alignment would push out of its wall's face
-    keeps its place."""
+    returns how many openings moved. A fixed opening, or one the shared line would push out of
+    its wall's face, keeps its place and holds its group's line instead."""
     groups: dict[tuple[int, str], list[int]] = {}
     for i, k in hosts.items():
         groups.setdefault((k, boxes[i].category), []).append(i)
@@ -341,21 +321,32 @@ def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed
     for (k, _), members in groups.items():
         if len(members) < 2:
             continue
-        w_lo, w_hi = walls.lo[k], walls.hi[k]
-        along = 1 - _normal(w_lo, w_hi)
-        lo = [boxes[i].min.astype(float) for i in members]
-        hi = [boxes[i].max.astype(float) for i in members]
-        held = [i in fixed for i in members]
-        sills = _shared_values([b[2] for b in lo], held, ALIGN_TOLERANCE_M)
-        heads = _shared_values([b[2] for b in hi], held, ALIGN_TOLERANCE_M)
-        columns = _shared_values([(a[along] + b[along]) / 2 for a, b in zip(lo, hi)], held, COLUMN_TOLERANCE_M)
-        for m, i in enumerate(members):
-            new_lo, new_hi = lo[m].copy(), hi[m].copy()
-            new_lo[2], new_hi[2] = sills[m], heads[m]
-            half = (hi[m][along] - lo[m][along]) / 2
-            new_lo[along], new_hi[along] = columns[m] - half, columns[m] + half
-            inside = (new_lo[2] < new_hi[2] and np.all(new_lo >= w_lo - MOVED_M) and np.all(new_hi <= w_hi + MOVED_M))
-            if held[m] or not inside or (np.allclose(new_lo, lo[m], atol=MOVED_M) and np.allclose(new_hi, hi[m], atol=MOVED_M)):
+        w_lo, w_hi = walls.lo[k] - MOVED_M, walls.hi[k] + MOVED_M
+        along = 1 - _normal(walls.lo[k], walls.hi[k])
+        lo = {i: boxes[i].min.astype(float) for i in members}
+        hi = {i: boxes[i].max.astype(float) for i in members}
+        centre = {i: (lo[i][along] + hi[i][along]) / 2 for i in members}
+        held = {i for i in members if i in fixed}
+        while True:
+            lines = [snap_values([feature[i] for i in members], tolerance, frozenset(feature[i] for i in held))
+                     for feature, tolerance in (({i: lo[i][2] for i in members}, ALIGN_TOLERANCE_M),
+                                                ({i: hi[i][2] for i in members}, ALIGN_TOLERANCE_M),
+                                                (centre, COLUMN_TOLERANCE_M))]
+            placed = {}
+            for i in members:
+                new_lo, new_hi = lo[i].copy(), hi[i].copy()
+                new_lo[2], new_hi[2] = lines[0][lo[i][2]], lines[1][hi[i][2]]
+                shift = lines[2][centre[i]] - centre[i]
+                new_lo[along] += shift
+                new_hi[along] += shift
+                placed[i] = (new_lo, new_hi)
+            stuck = {i for i, (a, b) in placed.items() if i not in held
+                     and not (a[2] < b[2] and np.all(a >= w_lo) and np.all(b <= w_hi))}
+            if not stuck:
+                break
+            held |= stuck
+        for i, (new_lo, new_hi) in placed.items():
+            if i in held or (np.allclose(new_lo, lo[i], atol=MOVED_M) and np.allclose(new_hi, hi[i], atol=MOVED_M)):
                 continue
             boxes[i] = _box(boxes[i].category, new_lo, new_hi)
             moved += 1

@@ -2,7 +2,8 @@
 alignment step) and keep the one the verifier penalises least. `generate`, `bb-usd sample` and
 the eval's chain rows all go through `best_layouts`, so they agree; completion (`build
 --complete`) and `edit --regenerate` go through `best_completion`, which holds a user's boxes
-fixed while the model fills in the rest.
+fixed while the model fills in the rest. `second_pass` is the two-pass sampler: it holds a
+winner's settled structure and resamples everything attached to it.
 
 The metric scale of each candidate follows the rules (`bb_usd.rules.recover_metres`): a storey
 count given (or stated in the prompt) or a height, else the layout's own doors and windows.
@@ -54,11 +55,12 @@ def best_layouts(model, prompts: list[str], *, candidates: int, seed: int, setti
     return out
 
 
-def best_completion(model, held: list[Box], prompt: str, *, candidates: int, seed: int, settings) -> Chosen:
+def best_completion(model, held: list[Box], prompt: str, *, candidates: int, seed: int, settings,
+                    exclude_new: frozenset[str] = frozenset()) -> Chosen:
     """The verifier's best of `candidates` completions of the boxes `held` (metres): the model
-    samples everything else around them (inpainting, in the frame of the held boxes), and the
-    attachment step settles the new boxes without moving a held one. The held boxes come first
-    in the result, exactly as given."""
+    samples everything else around them (inpainting, in the frame of the held boxes), new boxes
+    of the categories in `exclude_new` are discarded, and the attachment step settles the rest
+    without moving a held one. The held boxes come first in the result, exactly as given."""
     from bb_usd.model.sample import regenerate
 
     if candidates < 1:
@@ -71,7 +73,25 @@ def best_completion(model, held: list[Box], prompt: str, *, candidates: int, see
     fixed = frozenset(range(len(held)))
     pool = []
     for completion in completions:
-        sampled = [*held, *completion.to_metric()[len(held):]]
+        sampled = [*held, *(b for b in completion.to_metric()[len(held):] if b.category not in exclude_new)]
         pool.append((sampled, settle(sampled, fixed), sum(b.category in OPENINGS for b in sampled[len(held):])))
     index, verdict = choose([(settled, openings) for _, settled, openings in pool], parse_prompt(prompt))
     return Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict)
+
+
+# What the second pass holds: the structure the attachment step has closed and seated.
+STRUCTURE = frozenset({"wall", "floor", "roof"})
+
+
+def second_pass(model, first: Chosen, prompt: str, *, candidates: int, seed: int, settings) -> Chosen:
+    """The two-pass sampler's second pass: hold `first`'s settled walls, floors and roofs, and
+    resample every other box (openings and what attaches to them; new structure is discarded)
+    around them, best of
+    `candidates` completions with `settings`' energy guidance. The verifier then keeps whichever
+    of the two it penalises less, so the second pass never makes a building worse by its score."""
+    held = [b for b in first.settled.boxes if b.category in STRUCTURE]
+    if not held:
+        return first
+    again = best_completion(model, held, prompt, candidates=candidates, seed=seed, settings=settings,
+                            exclude_new=STRUCTURE)
+    return again if again.verdict.penalty < first.verdict.penalty else first

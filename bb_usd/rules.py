@@ -211,10 +211,13 @@ def _clusters(values: list[float], tolerance: float) -> list[list[float]]:
     return groups
 
 
-def _snap_values(values: list[float], tolerance: float) -> dict[float, float]:
+def snap_values(values: list[float], tolerance: float, held: frozenset[float] = frozenset()) -> dict[float, float]:
+    """value -> its group's shared line (groups: `_clusters`): a held value when the group has
+    one (a box that must not move), else the group's median, to the millimetre."""
     snapped = {}
     for group in _clusters(values, tolerance):
-        line = round(float(np.median(group)), 3)
+        anchors = [v for v in group if v in held]
+        line = anchors[0] if anchors else round(float(np.median(group)), 3)
         snapped.update({v: line for v in group})
     return snapped
 
@@ -224,9 +227,9 @@ def align_siblings(wall: Box, openings: list[Box]) -> list[Box]:
     if len(openings) < 2:
         return openings
     along = 1 - wall_normal_axis(wall)
-    sills = _snap_values([float(b.min[2]) for b in openings], ALIGN_TOLERANCE_M)
-    heads = _snap_values([float(b.max[2]) for b in openings], ALIGN_TOLERANCE_M)
-    centres = _snap_values([float(b.center[along]) for b in openings], ALIGN_TOLERANCE_M)
+    sills = snap_values([float(b.min[2]) for b in openings], ALIGN_TOLERANCE_M)
+    heads = snap_values([float(b.max[2]) for b in openings], ALIGN_TOLERANCE_M)
+    centres = snap_values([float(b.center[along]) for b in openings], ALIGN_TOLERANCE_M)
     out = []
     for b in openings:
         lo, hi = b.min.copy(), b.max.copy()

@@ -113,13 +113,13 @@ def test_openings_that_nearly_share_a_sill_head_or_column_are_aligned():
              box("door", (1.5, -4.0, 1.05), (1.0, 0.3, 2.1))]
     settled = settle([*walls(), *front])
     windows = [b for b in settled.boxes if b.category == "window"]
-    assert {round(float(b.min[2]), 6) for b in windows[:3]} == {0.9}      # the most common sill: two of three
+    assert {round(float(b.min[2]), 6) for b in windows[:3]} == {0.9}      # the median sill
     assert len({round(float(b.max[2]), 6) for b in windows[:3]}) == 1
-    assert windows[3].center[0] == pytest.approx(windows[0].center[0]) == pytest.approx(-3.0)
+    assert windows[3].center[0] == pytest.approx(windows[0].center[0]) == pytest.approx(-2.975)   # their median
     assert windows[3].min[2] == pytest.approx(3.9)                       # a storey up: its own sill
     door = next(b for b in settled.boxes if b.category == "door")
     assert door.min[2] == pytest.approx(0.0) and door.max[2] == pytest.approx(2.1)
-    assert settled.openings_aligned == 3
+    assert settled.openings_aligned == 4
     assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
 
 
