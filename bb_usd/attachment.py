@@ -41,7 +41,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from bb_usd.layout import OPENINGS, Box, DroppedBox, component_id
+from bb_usd.layout import OPENINGS, AddedBox, Box, DroppedBox, component_id
 from bb_usd.rules import overlap_volume, snap_values
 
 CORNER_MET_M = 0.05
@@ -70,6 +70,7 @@ class Settled(BaseModel):
     boxes: list[Box]
     source_index: list[int]
     dropped: list[DroppedBox]
+    added: list[AddedBox] = []
     walls_merged: int = 0
     corners_closed: int = 0
     roofs_seated: int = 0
@@ -211,10 +212,11 @@ def _close(walls: _Walls, k: int, axis: int, end: int, j: int) -> None:
         walls.hi[k][axis] = max(target, walls.lo[k][axis] + CORNER_MET_M)
 
 
-def close_open_sides(walls: _Walls, live: list[int]) -> list[int]:
+def close_open_sides(walls: _Walls, live: list[int]) -> list[tuple[int, int, int]]:
     """Where two parallel walls face each other and both stand open at the same end (no wall
     meets either end there), add the missing wall across that end and bring both ends onto it.
-    Returns the new walls' slots (appended to `walls`, with index None until placed)."""
+    Returns (new wall's slot, the two walls' slots) per wall added; the new slots are appended
+    to `walls`, with index None until placed."""
     added = []
     for a in list(live):
         for b in list(live):
@@ -245,7 +247,7 @@ def close_open_sides(walls: _Walls, live: list[int]) -> list[int]:
                 walls.lo.append(lo)
                 walls.hi.append(hi)
                 walls.fixed.append(False)
-                added.append(len(walls.index) - 1)
+                added.append((len(walls.index) - 1, a, b))
     return added
 
 
@@ -377,29 +379,43 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     current, source = list(boxes), list(range(len(boxes)))
     new_index = iter(range(len(boxes), 10 ** 6))     # an added box's index follows every sampled one
     dropped: list[DroppedBox] = []
+    added: list[AddedBox] = []
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0, "openings_aligned": 0,
               "floors_clipped": 0, "sides_added": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
-        once = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
+        once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
         dropped += once.dropped
         moved = {name: getattr(once, name) for name in counts}
         counts = {name: counts[name] + moved[name] for name in counts}
-        current, source = once.boxes, [source[i] if i < len(source) else next(new_index) for i in once.source_index]
+        new_source = []
+        for position, i in enumerate(once.source_index):
+            new_source.append(source[i] if i < len(source) else next(new_index))
+            if i in reasons:
+                box = once.boxes[position]
+                added.append(AddedBox(id=component_id(box.category, new_source[-1]), category=box.category,
+                                      reason=reasons[i]))
+        current, source = once.boxes, new_source
         if not once.dropped and not any(moved.values()):
             break
-    return Settled(boxes=current, source_index=source, dropped=dropped, **counts)
+    gone = {d.id for d in dropped}
+    return Settled(boxes=current, source_index=source, dropped=dropped, added=[a for a in added if a.id not in gone],
+                   **counts)
 
 
-def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> Settled:
-    """One pass of the steps; `names` are the boxes' ids, for the reasons."""
+def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> tuple[Settled, dict[int, str]]:
+    """One pass of the steps; `names` are the boxes' ids, for the reasons. Also returns why
+    each added box (by its index in this pass's output) was added."""
     walls = _Walls(boxes, fixed)
     gone = merge_duplicate_walls(walls)
     live = [k for k in range(len(walls.index)) if k not in gone]
     corners = close_corners(walls, live)
     out = list(boxes)
-    for k in close_open_sides(walls, live):
+    reasons: dict[int, str] = {}
+    for k, a, b in close_open_sides(walls, live):
         walls.index[k] = len(out)
+        reasons[len(out)] = (f"the side wall closing the open end between {names[walls.index[a]]} and "
+                             f"{names[walls.index[b]]}")
         out.append(_box("wall", walls.lo[k], walls.hi[k]))
         live.append(k)
     for k in live:
@@ -453,4 +469,4 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> S
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
                    corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped, openings_aligned=aligned,
                    floors_clipped=floors,
-                   sides_added=len(out) - len(boxes))
+                   sides_added=len(out) - len(boxes)), reasons

@@ -20,18 +20,20 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     from bb_usd.pipeline import generate
 
     root = generate(args.prompt, args.out, seed=args.seed, layout_source=args.layout_source, options=_options(args))
-    _print_dropped(root)
+    _print_attachment_report(root)
     print(root)
     return 0
 
 
-def _print_dropped(root: Path) -> None:
-    """One line per box the attachment step left out, from the layout.json just written."""
+def _print_attachment_report(root: Path) -> None:
+    """One line per box the attachment step left out or added, from the layout.json just written."""
     from bb_usd.layout import RuleLayout
 
     layout = RuleLayout.model_validate_json((root.parent / "layout.json").read_text(encoding="utf-8"))
     for dropped in layout.dropped:
         print(f"dropped {dropped.id}: {dropped.reason}", file=sys.stderr)
+    for added in layout.added:
+        print(f"added {added.id}: {added.reason}", file=sys.stderr)
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -39,7 +41,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
     root = build(args.layout, args.out, options=_options(args), complete=args.complete)
     if args.complete:
-        _print_dropped(root)
+        _print_attachment_report(root)
     print(root)
     return 0
 

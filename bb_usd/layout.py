@@ -285,6 +285,15 @@ class DroppedBox(_Strict):
     reason: str
 
 
+class AddedBox(_Strict):
+    """A box the attachment step (`bb_usd.attachment`) added that the sampler did not give, and
+    why: today only the side wall between two parallel walls that both stand open at one end."""
+
+    id: str
+    category: str
+    reason: str
+
+
 class Verdict(_Strict):
     """Why this layout won among the candidates sampled for it (`bb_usd.verifier`): its penalty
     (lower is better), each part's contribution, and every candidate's penalty."""
@@ -307,6 +316,7 @@ class RuleLayout(_Strict):
     storeys: Annotated[int, Field(ge=1, le=200)] | None = None
     components: list[Component]
     dropped: list[DroppedBox] = Field(default_factory=list)
+    added: list[AddedBox] = Field(default_factory=list)
     verdict: Verdict | None = None
 
     @model_validator(mode="after")

@@ -173,6 +173,15 @@ def shipped_model():
     return load_checkpoint(shipped_checkpoint())
 
 
+def _chosen_layout(chosen, *, prompt: str, seed: int | None, generator: Generator, storeys: int | None) -> RuleLayout:
+    """The rule layout of a verifier's winner (`bb_usd.candidates.Chosen`): its settled boxes,
+    with the ids they had as sampled, what the attachment step dropped and added, and the verdict."""
+    settled = chosen.settled
+    return build_rule_layout(settled.boxes, prompt=prompt, seed=seed, generator=generator, storeys=storeys,
+                             box_indices=settled.source_index, dropped=settled.dropped, added=settled.added,
+                             verdict=chosen.verdict)
+
+
 def model_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
     """The verifier's best of `options.candidates` layouts sampled by the diffusion model, put
     into metres by the metric-scale rule (a storey count stated in the prompt counts as
@@ -188,9 +197,7 @@ def model_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
     chosen = best_layouts(model, [prompt], candidates=options.candidates, seed=seed, settings=settings,
                           height_m=options.height_m, storeys=options.storeys)[0]
     generator = Generator(source="model", model=f"bb-usd-layout/{model.family}", checkpoint=model.sha256[:12])
-    return build_rule_layout(chosen.settled.boxes, prompt=prompt, seed=seed, generator=generator,
-                             storeys=options.storeys, box_indices=chosen.settled.source_index,
-                             dropped=chosen.settled.dropped, verdict=chosen.verdict)
+    return _chosen_layout(chosen, prompt=prompt, seed=seed, generator=generator, storeys=options.storeys)
 
 
 def generate(prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = "model",
@@ -225,9 +232,7 @@ def completed_layout(source: MetricLayout, options: BuildOptions) -> RuleLayout:
     chosen = best_completion(model, held, source.prompt, candidates=options.candidates, seed=source.seed or 0,
                              settings=settings)
     generator = Generator(source="model", model=f"bb-usd-layout/{model.family}+completion", checkpoint=model.sha256[:12])
-    return build_rule_layout(chosen.settled.boxes, prompt=source.prompt, seed=source.seed, generator=generator,
-                             storeys=options.storeys, box_indices=chosen.settled.source_index,
-                             dropped=chosen.settled.dropped, verdict=chosen.verdict)
+    return _chosen_layout(chosen, prompt=source.prompt, seed=source.seed, generator=generator, storeys=options.storeys)
 
 
 def regeneration_ops(folder: Path, categories: str, *, seed: int, options: BuildOptions) -> list:

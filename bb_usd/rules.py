@@ -26,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from bb_usd.layout import (
-    OPENINGS, Attachment, Box, BoxLayout, Component, DroppedBox, Generator, RuleLayout, Verdict, component_id,
+    OPENINGS, AddedBox, Attachment, Box, BoxLayout, Component, DroppedBox, Generator, RuleLayout, Verdict,
+    component_id,
 )
 
 STOREY_M = 3.0
@@ -249,12 +250,12 @@ def align_siblings(wall: Box, openings: list[Box]) -> list[Box]:
 def build_rule_layout(boxes: list[Box], *, prompt: str, seed: int | None, generator: Generator,
                       storeys: int | None = None, footprint: str | None = None,
                       box_indices: list[int] | None = None, dropped: list[DroppedBox] | None = None,
-                      verdict: Verdict | None = None) -> RuleLayout:
+                      added: list[AddedBox] | None = None, verdict: Verdict | None = None) -> RuleLayout:
     """Apply the grid, attachment, hierarchy and alignment rules to boxes in metres.
 
     `box_indices` are the boxes' indices in the sampled layout, when the attachment step
     (`bb_usd.attachment.settle`) left some out: ids and `box_index` keep them, so that the
-    `dropped` report names the same boxes. `verdict` is the verifier's, when candidates were
+    `dropped` and `added` reports name the same boxes. `verdict` is the verifier's, when candidates were
     compared."""
     boxes = [snap_to_grid(b) for b in boxes]
     box_indices = list(range(len(boxes))) if box_indices is None else box_indices
@@ -287,4 +288,4 @@ def build_rule_layout(boxes: list[Box], *, prompt: str, seed: int | None, genera
     return RuleLayout(
         prompt=prompt, seed=seed, scale_m=float(np.max(hi - lo)), generator=generator,
         footprint=footprint, storeys=storeys if storeys is not None else infer_storeys(boxes),
-        components=components, dropped=dropped or [], verdict=verdict)
+        components=components, dropped=dropped or [], added=added or [], verdict=verdict)

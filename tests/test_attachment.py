@@ -6,8 +6,9 @@ import pytest
 
 from bb_usd.attachment import settle
 from bb_usd.dataset.grammar import generate_building, sample_spec
-from bb_usd.layout import Box
+from bb_usd.layout import Box, Generator
 from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.rules import build_rule_layout
 
 
 def box(category, center, size):
@@ -100,6 +101,12 @@ def test_a_house_drawn_with_only_its_front_and_back_gets_its_sides():
     settled = settle([front, back])
     assert settled.sides_added == 2 and len(settled.boxes) == 4
     assert settled.source_index == [0, 1, 2, 3]
+    assert [(a.id, a.category) for a in settled.added] == [("Wall_0002", "wall"), ("Wall_0003", "wall")]
+    assert all(a.reason == "the side wall closing the open end between Wall_0000 and Wall_0001" for a in settled.added)
+    layout = build_rule_layout(settled.boxes, prompt="", seed=0, generator=Generator(source="user"),
+                               box_indices=settled.source_index, added=settled.added)
+    assert [a.id for a in layout.added] == ["Wall_0002", "Wall_0003"]
+    assert {c.id for c in layout.components} >= {"Wall_0002", "Wall_0003"}
     readings = wall_roof_readings(settled.boxes)
     assert readings["wall_ends_met"] == readings["wall_ends"] == 8
     assert settle(settled.boxes).sides_added == 0

@@ -228,6 +228,21 @@ def test_a_rule_layout_keeps_its_given_styles(house, tmp_path):
     assert roof["style"]["source"] == "embedding"
 
 
+def test_what_the_attachment_step_changed_is_recorded_in_the_stage(house, tmp_path):
+    layout = json.loads((house / "layout.json").read_text())
+    wall = next(c["id"] for c in layout["components"] if c["category"] == "wall")
+    layout["added"] = [{"id": wall, "category": "wall", "reason": "the side wall closing an open end"}]
+    layout["dropped"] = [{"id": "Window_0099", "category": "window", "kind": "unattached",
+                          "reason": "4.6 m from the nearest wall"}]
+    path = tmp_path / "settled.json"
+    path.write_text(json.dumps(layout))
+    out = tmp_path / "out"
+    build(path, out, options=BuildOptions(preview=False, bake_all=False))
+    data = Sdf.Layer.FindOrOpen(str(out / "layout.usda")).customLayerData
+    assert list(data["bb:added"]) == [f"{wall}: the side wall closing an open end"]
+    assert list(data["bb:dropped"]) == ["Window_0099: 4.6 m from the nearest wall"]
+
+
 @pytest.mark.parametrize("field, value, message", [
     ("family", "gothic", "component Wall_0000: style.family: 'gothic' is not a wall style"),
     ("material", "cheese", "component Wall_0000: style.material: 'cheese' is not a wall material"),

@@ -96,8 +96,9 @@ def _define_building(stage: Usd.Stage, layout: RuleLayout, name: str) -> Usd.Pri
 
 
 def _record_sampling(stage: Usd.Stage, layout: RuleLayout) -> None:
-    """The verifier's verdict and the attachment step's dropped boxes, in the layer's
-    customLayerData (`bb:verdict`, `bb:dropped`), so a user sees why this layout was kept."""
+    """The verifier's verdict and the attachment step's dropped and added boxes, in the layer's
+    customLayerData (`bb:verdict`, `bb:dropped`, `bb:added`), so a user sees why this layout
+    was kept and what the rules changed."""
     data = {}
     if layout.verdict is not None:
         v = layout.verdict
@@ -105,6 +106,8 @@ def _record_sampling(stage: Usd.Stage, layout: RuleLayout) -> None:
                               "parts": dict(v.parts), "penalties": Vt.DoubleArray(v.penalties)}
     if layout.dropped:
         data["bb:dropped"] = Vt.StringArray([f"{d.id}: {d.reason}" for d in layout.dropped])
+    if layout.added:
+        data["bb:added"] = Vt.StringArray([f"{a.id}: {a.reason}" for a in layout.added])
     if data:
         stage.GetRootLayer().customLayerData = data
 
