@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from bb_usd.attachment import Settled, settle
 from bb_usd.errors import BBError, InputError
 from bb_usd.layout import OPENINGS, Box, BoxLayout, Verdict
+from bb_usd.model import defaults
 from bb_usd.prompt import parse_prompt
 from bb_usd.rules import recover_metres
 from bb_usd.verifier import choose
@@ -31,13 +32,17 @@ class Chosen:
 
 
 def best_layouts(model, prompts: list[str], *, candidates: int, seed: int, settings,
-                 height_m: float | None = None, storeys: int | None = None) -> list[Chosen]:
+                 height_m: float | None = None, storeys: int | None = None,
+                 passes: int = defaults.PASSES) -> list[Chosen]:
     """The verifier's best of `candidates` samples for each prompt (`settings` are the model's
-    SamplerSettings). Raises BBError when every candidate of a prompt is empty."""
+    SamplerSettings), and with `passes` 2 the two-pass sampler's second pass on each winner
+    (seed + 1). Raises BBError when every candidate of a prompt is empty."""
     from bb_usd.model.sample import sample_layouts
 
     if candidates < 1:
         raise InputError(f"--candidates: must be at least 1, got {candidates}")
+    if passes not in (1, 2):
+        raise InputError(f"--passes: must be 1 or 2, got {passes}")
     groups = sample_layouts(model, prompts, n_per_prompt=candidates, seed=seed, settings=settings)
     out = []
     for prompt, group in zip(prompts, groups):
@@ -51,7 +56,10 @@ def best_layouts(model, prompts: list[str], *, candidates: int, seed: int, setti
         if not pool:
             raise BBError(f"the model sampled only empty layouts for {prompt!r} with seed {seed}; try another --seed")
         index, verdict = choose([(settled, openings) for _, settled, openings in pool], stated)
-        out.append(Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict))
+        chosen = Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict)
+        if passes == 2:
+            chosen = second_pass(model, chosen, prompt, candidates=candidates, seed=seed + 1, settings=settings)
+        out.append(chosen)
     return out
 
 
@@ -88,10 +96,15 @@ def second_pass(model, first: Chosen, prompt: str, *, candidates: int, seed: int
     resample every other box (openings and what attaches to them; new structure is discarded)
     around them, best of
     `candidates` completions with `settings`' energy guidance. The verifier then keeps whichever
-    of the two it penalises less, so the second pass never makes a building worse by its score."""
+    of the two it penalises less, so the second pass never makes a building worse by its score.
+    When the second pass wins, its record (ids, dropped, added, verdict) is the one kept: the
+    boxes it held are renumbered first."""
     held = [b for b in first.settled.boxes if b.category in STRUCTURE]
     if not held:
         return first
     again = best_completion(model, held, prompt, candidates=candidates, seed=seed, settings=settings,
                             exclude_new=STRUCTURE)
-    return again if again.verdict.penalty < first.verdict.penalty else first
+    if again.verdict.penalty >= first.verdict.penalty:
+        return first
+    return Chosen(sampled=again.sampled, settled=again.settled,
+                  verdict=again.verdict.model_copy(update={"second_pass": True}))

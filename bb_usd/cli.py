@@ -49,7 +49,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
 def _options(args: argparse.Namespace):
     from bb_usd.pipeline import BuildOptions
 
-    sampling = {k: getattr(args, k) for k in ("sampler", "steps", "guidance", "checkpoint", "candidates")
+    sampling = {k: getattr(args, k) for k in ("sampler", "steps", "guidance", "checkpoint", "candidates", "passes")
                 if hasattr(args, k)}
     if hasattr(args, "no_energy_guidance"):
         sampling["energy_guidance"] = not args.no_energy_guidance
@@ -404,6 +404,9 @@ def make_parser() -> argparse.ArgumentParser:
     _add_sampler_flags(p)
     p.add_argument("--candidates", type=int, default=defaults.CANDIDATES,
                    help=f"layouts sampled in one batch; the verifier keeps the best (default {defaults.CANDIDATES})")
+    p.add_argument("--passes", type=int, default=defaults.PASSES,
+                   help="2: hold the winner's settled walls, floors and roofs and resample the rest, best of K "
+                        f"again; 1: one pass (default {defaults.PASSES})")
     _add_build_flags(p)
     p.set_defaults(run=_cmd_generate)
 
@@ -550,7 +553,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-speed", action="store_true", help="skip the layouts-per-second timings")
     p.add_argument("--no-energy-guidance", action="store_true", help="sample without the layout energies")
     p.add_argument("--chain", action="store_true",
-                   help="one row per sampling stage: raw, + energy, + attachment, + best of K")
+                   help="one row per sampling stage: raw, + energy, + attachment, + best of K, + second pass")
     p.add_argument("--candidates", type=_positive_int, default=defaults.CANDIDATES,
                    help=f"K of the chain's best-of-K row (default {defaults.CANDIDATES})")
     p.add_argument("--ddpm-set", action="store_true",

@@ -303,6 +303,7 @@ class Verdict(_Strict):
     penalty: float
     parts: dict[str, float]
     penalties: list[float]
+    second_pass: bool = False    # the two-pass sampler's second pass won (its candidates are these)
 
 
 class RuleLayout(_Strict):

@@ -53,12 +53,13 @@ class BuildOptions:
     progress: bool = False
     preview: bool = True
     # Model layout source only: sampler, steps, guidance, energy guidance, candidates for the
-    # verifier, and a checkpoint other than the shipped one.
+    # verifier, the two-pass sampler's passes, and a checkpoint other than the shipped one.
     sampler: str = defaults.SAMPLER
     steps: int = defaults.STEPS
     guidance: float = defaults.GUIDANCE
     energy_guidance: bool = defaults.ENERGY_GUIDANCE
     candidates: int = defaults.CANDIDATES
+    passes: int = defaults.PASSES
     checkpoint: Path | None = None
 
 
@@ -71,6 +72,8 @@ def _check_options(options: BuildOptions) -> None:
         raise InputError(f"--slots: must be between 1 and {MAX_SLOTS}, got {options.slots}")
     if not 1 <= options.candidates <= MAX_CANDIDATES:
         raise InputError(f"--candidates: must be between 1 and {MAX_CANDIDATES}, got {options.candidates}")
+    if options.passes not in (1, 2):
+        raise InputError(f"--passes: must be 1 or 2, got {options.passes}")
 
 
 def _check_out_dir(out_dir: Path) -> None:
@@ -195,7 +198,7 @@ def model_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
     settings.check()
     model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
     chosen = best_layouts(model, [prompt], candidates=options.candidates, seed=seed, settings=settings,
-                          height_m=options.height_m, storeys=options.storeys)[0]
+                          height_m=options.height_m, storeys=options.storeys, passes=options.passes)[0]
     generator = Generator(source="model", model=f"bb-usd-layout/{model.family}", checkpoint=model.sha256[:12])
     return _chosen_layout(chosen, prompt=prompt, seed=seed, generator=generator, storeys=options.storeys)
 

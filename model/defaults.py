@@ -22,3 +22,8 @@ ENERGY_ITERATIONS = 2
 # Best of K (`bb_usd.candidates`): candidates sampled in one batch for generate; the verifier keeps
 # the best. Chosen so that warm generate stays under 5 s here (`bb-usd bench generate`).
 CANDIDATES = 8
+# The two-pass sampler (`bb_usd.candidates.second_pass`): 2 holds the first pass's settled
+# structure and resamples the rest. On val (100 prompts, K = 8) it raised exact storeys from 70.6
+# to 88.2 %, chimneys from 77.3 to 86.4 % and stairs from 75 to 87.5 %, cost one balcony prompt of
+# 33 and left the structure equal, for 1.75x the sampling time.
+PASSES = 2

@@ -14,7 +14,8 @@ The protocol, pinned and written into every report:
 - speed: layouts per second for each model and sampler at equal steps, measured in this run.
 `--quick` uses the first 100 test buildings and skips DDPM-1000 sampling of the set unless
 `--ddpm-set` asks for it. `--chain` replaces each diffusion model's row by one row per stage of
-the sampling chain: the raw model, + energy guidance, + the attachment step, + best of K (the
+the sampling chain: the raw model, + energy guidance, + the attachment step, + best of K, + the
+two-pass sampler's second pass (the
 chain rows are scaled by the prompt's stated storeys, as `generate` scales its layouts).
 
 Tuning (guidance, sampler steps) happens on `--split val` instead: the val split is then the
@@ -61,9 +62,11 @@ class EvalSettings:
     candidates: int = defaults.CANDIDATES
 
 
-# The sampling chain, stage by stage: (row suffix, energy guidance, settled, best of K).
-CHAIN_STAGES = (("raw", False, False, False), ("+ energy", True, False, False),
-                ("+ energy + attachment", True, True, False), ("+ energy + attachment + best of {K}", True, True, True))
+# The sampling chain, stage by stage: (row suffix, energy guidance, settled, best of K, passes).
+CHAIN_STAGES = (("raw", False, False, False, 1), ("+ energy", True, False, False, 1),
+                ("+ energy + attachment", True, True, False, 1),
+                ("+ energy + attachment + best of {K}", True, True, True, 1),
+                ("+ energy + attachment + best of {K} + second pass", True, True, True, 2))
 
 
 def shipped_layout_encoder() -> Path:
@@ -114,14 +117,16 @@ def sample_set(model: LoadedModel, prompts: list[str], seed: int, settings: Samp
 
 
 def chain_set(model: LoadedModel, prompts: list[str], seed: int, settings: SamplerSettings, *,
-              settled: bool, candidates: int) -> list:
+              settled: bool, candidates: int, passes: int = 1) -> list:
     """One chain stage's layouts in metres, scaled as `generate` scales them (a storey count the
-    prompt states sets the scale): raw samples, or the verifier's best of `candidates` settled."""
+    prompt states sets the scale): raw samples, or the verifier's best of `candidates` settled,
+    after `passes` passes of the two-pass sampler."""
     from bb_usd.candidates import best_layouts
     from bb_usd.prompt import parse_prompt
 
     if settled:
-        return [c.settled.boxes for c in best_layouts(model, prompts, candidates=candidates, seed=seed, settings=settings)]
+        return [c.settled.boxes for c in best_layouts(model, prompts, candidates=candidates, seed=seed,
+                                                       settings=settings, passes=passes)]
     layouts = [group[0] for group in sample_layouts(model, prompts, seed=seed, settings=settings)]
     return [recover_metres(unit, None, parse_prompt(p).storeys) if unit.boxes else [] for unit, p in zip(layouts, prompts)]
 
@@ -132,12 +137,12 @@ def stage_sets(model: LoadedModel, name: str, settings: EvalSettings, ddim: Samp
     if not settings.chain or model.diffusion is None:
         return [(name, lambda prompts, seed: sample_set(model, prompts, seed, ddim)[0])]
     rows = []
-    for suffix, energy, settled, best in CHAIN_STAGES:
+    for suffix, energy, settled, best, passes in CHAIN_STAGES:
         stage = replace(ddim, energy_guidance=energy)
         k = settings.candidates if best else 1
         rows.append((f"{name} {suffix.format(K=settings.candidates)}",
-                     lambda prompts, seed, stage=stage, settled=settled, k=k:
-                         chain_set(model, prompts, seed, stage, settled=settled, candidates=k)))
+                     lambda prompts, seed, stage=stage, settled=settled, k=k, passes=passes:
+                         chain_set(model, prompts, seed, stage, settled=settled, candidates=k, passes=passes)))
     return rows
 
 

@@ -39,6 +39,10 @@ def test_every_dropped_box_is_named_on_stderr(canal_house):
     assert lines == [f"dropped {d['id']}: {d['reason']}" for d in dropped]
     kept = {c["id"] for c in json.loads((out / "layout.json").read_text())["components"]}
     assert not kept & {d["id"] for d in dropped}
+    added = json.loads((out / "layout.json").read_text())["added"]
+    assert [line for line in result.stderr.splitlines() if line.startswith("added ")] == [
+        f"added {a['id']}: {a['reason']}" for a in added]
+    assert {a["id"] for a in added} <= kept
 
 
 def test_the_built_stage_has_no_floating_opening(canal_house, bb_usd):
@@ -71,4 +75,12 @@ def test_fewer_than_one_candidate_is_refused(command, bb_usd, tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [result.stderr.strip()]
     assert "--candidates: must be" in result.stderr
+    assert not out.exists()
+
+
+def test_a_pass_count_other_than_one_or_two_is_refused(bb_usd, tmp_path):
+    out = tmp_path / "out"
+    result = bb_usd("generate", "a house", "--out", out, "--passes", "3")
+    assert result.returncode == 2
+    assert result.stderr.strip() == "bb-usd: error: --passes: must be 1 or 2, got 3"
     assert not out.exists()
