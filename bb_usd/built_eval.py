@@ -30,6 +30,7 @@ import numpy as np
 
 from bb_usd.layout import OPENINGS, Box, RuleLayout
 from bb_usd.metrics.faithfulness import faithfulness
+from bb_usd.model import defaults
 from bb_usd.metrics.structure import wall_roof_readings
 from bb_usd.prompt import PromptAttributes, parse_prompt
 
@@ -107,7 +108,8 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
     grammar_cover = _roof_cover([[b.to_box() for b in r.boxes] for r in reference])
     summary = {
         "protocol": {"prompts": f"the first {len(prompts)} test prompts of {portable(data)} (the eval's rule)",
-                     "seed": seed, "generate": "defaults (energy guidance, best of K, attachment step)",
+                     "seed": seed, "generate": f"defaults (energy guidance, best of {defaults.CANDIDATES}, {defaults.PASSES} passes, "
+                                 "attachment step)",
                      "validate_max_combinations": max_combinations},
         "totals": totals,
         "floating_openings": totals["floating_openings"],
