@@ -30,6 +30,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    always lie inside that rectangle.
 7. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate).
+8. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
+   wall's face overlap, the smaller is dropped (a fixed one is always kept). The grammar's never
+   overlap, and the edit layer refuses an opening that would.
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
 and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
@@ -355,6 +358,30 @@ def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed
     return moved
 
 
+def drop_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
+                              removed: set[int]) -> list[tuple[int, int]]:
+    """Step 8: (opening to drop, the kept opening it overlaps) for each opening whose face
+    rectangle overlaps a larger one's on the same wall; fixed openings are kept first."""
+    by_wall: dict[int, list[int]] = {}
+    for i, k in hosts.items():
+        if i not in removed:
+            by_wall.setdefault(k, []).append(i)
+    out = []
+    for k, members in by_wall.items():
+        along = 1 - _normal(walls.lo[k], walls.hi[k])
+        area = {i: float(boxes[i].size[along] * boxes[i].size[2]) for i in members}
+        kept: list[int] = []
+        for i in sorted(members, key=lambda i: (i not in fixed, -area[i], i)):
+            lo, hi = boxes[i].min, boxes[i].max
+            other = next((j for j in kept if all(_overlap(lo, hi, boxes[j].min, boxes[j].max, a) > MOVED_M
+                                                 for a in (along, 2))), None)
+            if other is None or i in fixed:
+                kept.append(i)
+            else:
+                out.append((i, other))
+    return out
+
+
 def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, float]:
     """The wall slot an opening attaches to (the nearest within OPENING_TOLERANCE_M, nearest
     slab first among those it touches), and its distance to the nearest wall."""
@@ -465,6 +492,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
             dropped.append(DroppedBox(id=names[copy], category=box.category, kind="duplicate",
                                       reason=f"a duplicate of {names[kept]}"))
             removed.add(copy)
+    for i, other in drop_overlapping_openings(out, hosts, walls, fixed, removed):
+        dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="overlapping",
+                                  reason=f"overlaps {names[other]} on {names[walls.index[hosts[i]]]}"))
+        removed.add(i)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
                    corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped, openings_aligned=aligned,

@@ -4,8 +4,9 @@ runs them, and what the built stages show.
 Per run (pooled over buildings):
 - floating openings: doors and windows the rules mark floating in layout.json, and the
   validator's `bb:openingAttached` findings;
-- dropped boxes per building, split into unattached (nothing to attach to near enough) and
-  duplicates, and the dropped openings as a share of the openings sampled;
+- dropped boxes per building, split into unattached (nothing to attach to near enough),
+  overlapping openings and duplicates, and the openings dropped as unattached or overlapping
+  as a share of the openings sampled;
 - watertight carved walls: wall payloads with no `bb:geom:watertight` finding, over the wall
   payloads the validator checked;
 - validation errors and warnings, and the buildings with no error;
@@ -66,7 +67,8 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
     reference = load_split(data, "test")[:count]
     prompts = [p for p, _ in test_prompts(reference)]
     totals = {"buildings": 0, "openings_sampled": 0, "floating_openings": 0, "opening_warnings": 0,
-              "dropped_unattached": 0, "dropped_duplicate": 0, "dropped_openings": 0, "wall_payloads": 0,
+              "dropped_unattached": 0, "dropped_overlapping": 0, "dropped_duplicate": 0, "dropped_openings": 0,
+              "wall_payloads": 0,
               "leaky_wall_payloads": 0, "errors": 0, "warnings": 0, "buildings_without_error": 0,
               "wall_ends": 0, "wall_ends_met": 0}
     built: list[list[Box]] = []
@@ -94,8 +96,9 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
             totals["floating_openings"] += sum(c.floating and c.category in OPENINGS for c in layout.components)
             totals["opening_warnings"] += sum(i.rule == "bb:openingAttached" for i in report.issues)
             totals["dropped_unattached"] += sum(d.kind == "unattached" for d in layout.dropped)
+            totals["dropped_overlapping"] += sum(d.kind == "overlapping" for d in layout.dropped)
             totals["dropped_duplicate"] += sum(d.kind == "duplicate" for d in layout.dropped)
-            totals["dropped_openings"] += sum(d.category in OPENINGS and d.kind == "unattached" for d in layout.dropped)
+            totals["dropped_openings"] += sum(d.category in OPENINGS and d.kind != "duplicate" for d in layout.dropped)
             totals["wall_payloads"] += sum(1 for p in (folder / "geometry").glob("Wall_*/*.usdc"))
             totals["leaky_wall_payloads"] += len(leaky)
             totals["errors"] += report.error_count
@@ -114,6 +117,7 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
         "totals": totals,
         "floating_openings": totals["floating_openings"],
         "dropped_per_building": totals["dropped_unattached"] / max(totals["buildings"], 1),
+        "overlapping_dropped_per_building": totals["dropped_overlapping"] / max(totals["buildings"], 1),
         "duplicates_merged_per_building": totals["dropped_duplicate"] / max(totals["buildings"], 1),
         "dropped_openings_share": totals["dropped_openings"] / max(totals["openings_sampled"], 1),
         "watertight_wall_payloads": 1 - totals["leaky_wall_payloads"] / max(totals["wall_payloads"], 1),
@@ -138,8 +142,9 @@ def built_markdown(summary: dict) -> str:
         ("floating openings in layout.json", f"{summary['floating_openings']}"),
         ("bb:openingAttached findings", f"{t['opening_warnings']}"),
         ("unattachable boxes dropped per building", f"{summary['dropped_per_building']:.2f}"),
+        ("overlapping openings dropped per building", f"{summary['overlapping_dropped_per_building']:.2f}"),
         ("duplicates merged or dropped per building", f"{summary['duplicates_merged_per_building']:.2f}"),
-        ("dropped openings / sampled openings", f"{summary['dropped_openings_share']:.1%}"),
+        ("openings dropped (unattached or overlapping) / sampled openings", f"{summary['dropped_openings_share']:.1%}"),
         ("watertight wall payloads", f"{summary['watertight_wall_payloads']:.1%} of {t['wall_payloads']}"),
         ("wall ends meeting another wall", f"{summary['wall_ends_meeting']:.1%}"),
         ("roof cover (grammar's on the same prompts)",

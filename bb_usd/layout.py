@@ -277,11 +277,12 @@ class Generator(_Strict):
 
 class DroppedBox(_Strict):
     """A sampled box the attachment step (`bb_usd.attachment`) left out, and why: `unattached`
-    (nothing to attach to near enough) or `duplicate` (merged into, or a copy of, another box)."""
+    (nothing to attach to near enough), `duplicate` (merged into, or a copy of, another box) or
+    `overlapping` (an opening overlapping a larger one on its wall)."""
 
     id: str
     category: str
-    kind: Literal["unattached", "duplicate"]
+    kind: Literal["unattached", "duplicate", "overlapping"]
     reason: str
 
 

@@ -134,3 +134,13 @@ def test_alignment_takes_a_fixed_openings_values():
     layout = [*walls(), box("window", (-3.0, -4.0, 1.6), (1.2, 0.3, 1.4)), box("window", (0.0, -4.0, 1.75), (1.2, 0.3, 1.4))]
     settled = settle(layout, fixed={5})
     assert settled.boxes[5].min[2] == pytest.approx(1.05) and settled.boxes[4].min[2] == pytest.approx(1.05)
+
+
+def test_of_two_overlapping_openings_on_a_wall_the_smaller_is_dropped():
+    big, small = box("window", (-2.0, -4.0, 1.6), (1.6, 0.3, 1.4)), box("window", (-1.0, -4.0, 1.3), (0.8, 0.3, 1.2))
+    door = box("door", (2.0, -4.0, 1.05), (1.0, 0.3, 2.1))      # on the same wall, clear of both
+    settled = settle([*walls(), big, small, door])
+    assert [(d.id, d.kind, d.reason) for d in settled.dropped] == [
+        ("Window_0005", "overlapping", "overlaps Window_0004 on Wall_0000")]
+    assert [b.category for b in settled.boxes[4:]] == ["window", "door"]
+    assert settle([*walls(), big, small, door], fixed={5}).dropped[0].id == "Window_0004"   # the fixed one stays
