@@ -29,7 +29,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    clipped to it; one left narrower than MIN_FLOOR_M is dropped. The grammar's upper slabs
    always lie inside that rectangle.
 7. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
-   DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate).
+   DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate); so is a
+   roof that stands on the same base (within ROOF_BASE_M) as a larger roof with more than
+   ROOF_INSIDE_SHARE of its plan inside it (the grammar's: at most 0.26, over 400 buildings).
 8. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
    wall's face overlap, the smaller is dropped (a fixed one is always kept). The grammar's never
    overlap, and the edit layer refuses an opening that would.
@@ -60,6 +62,8 @@ CORNER_PASSES = 4
 SIDE_MIN_M = 2.0
 SIDE_MAX_M = 30.0
 DUPLICATE_IOU = 0.5
+ROOF_BASE_M = 0.5
+ROOF_INSIDE_SHARE = 0.5
 GROUND_TOLERANCE_M = 0.05
 MIN_FLOOR_M = 0.5
 SETTLE_PASSES = 8
@@ -358,6 +362,27 @@ def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed
     return moved
 
 
+def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[tuple[int, int]]:
+    """(roof to drop, the larger roof it stands within) for each roof, not fixed, whose base is
+    within ROOF_BASE_M of a larger roof's and more than ROOF_INSIDE_SHARE of whose plan lies
+    inside that roof's; larger roofs are judged first, so a dropped roof hides nothing."""
+    roofs = sorted((i for i, b in enumerate(boxes) if b.category == "roof" and i not in removed),
+                   key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
+    kept: list[int] = []
+    out = []
+    for i in roofs:
+        lo, hi = boxes[i].min, boxes[i].max
+        plan = float(boxes[i].size[0] * boxes[i].size[1])
+        larger = next((j for j in kept if abs(lo[2] - boxes[j].min[2]) <= ROOF_BASE_M and plan > 0
+                       and max(0.0, _overlap(lo, hi, boxes[j].min, boxes[j].max, 0))
+                       * max(0.0, _overlap(lo, hi, boxes[j].min, boxes[j].max, 1)) > ROOF_INSIDE_SHARE * plan), None)
+        if larger is None or i in fixed:
+            kept.append(i)
+        else:
+            out.append((i, larger))
+    return out
+
+
 def drop_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
                               removed: set[int]) -> list[tuple[int, int]]:
     """Step 8: (opening to drop, the kept opening it overlaps) for each opening whose face
@@ -492,6 +517,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
             dropped.append(DroppedBox(id=names[copy], category=box.category, kind="duplicate",
                                       reason=f"a duplicate of {names[kept]}"))
             removed.add(copy)
+    for i, larger in stacked_roofs(out, fixed, removed):
+        dropped.append(DroppedBox(id=names[i], category="roof", kind="duplicate",
+                                  reason=f"stands within {names[larger]} on the same base"))
+        removed.add(i)
     for i, other in drop_overlapping_openings(out, hosts, walls, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="overlapping",
                                   reason=f"overlaps {names[other]} on {names[walls.index[hosts[i]]]}"))

@@ -144,3 +144,12 @@ def test_of_two_overlapping_openings_on_a_wall_the_smaller_is_dropped():
         ("Window_0005", "overlapping", "overlaps Window_0004 on Wall_0000")]
     assert [b.category for b in settled.boxes[4:]] == ["window", "door"]
     assert settle([*walls(), big, small, door], fixed={5}).dropped[0].id == "Window_0004"   # the fixed one stays
+
+
+def test_a_small_roof_standing_within_a_larger_one_on_the_same_base_is_dropped():
+    main_roof, small = box("roof", (0, 0, 7.0), (10.6, 8.6, 2.0)), box("roof", (1, 1, 7.4), (4.0, 3.0, 2.8))
+    porch = box("roof", (0, -5.5, 3.1), (3.0, 2.0, 0.2))          # its own base, lower down: kept
+    settled = settle([*walls(), main_roof, small, porch])
+    assert [(d.id, d.kind, d.reason) for d in settled.dropped] == [
+        ("Roof_0005", "duplicate", "stands within Roof_0004 on the same base")]
+    assert len([b for b in settled.boxes if b.category == "roof"]) == 2
