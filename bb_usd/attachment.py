@@ -3,6 +3,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
 
 `settle(boxes)` applies, in order:
 
+0. **Nothing sinks into the ground.** A box whose bottom lies more than GROUND_TOLERANCE_M below
+   the ground (z = 0, or the lowest fixed box's bottom in a completion) is lifted onto it.
+   Sampled layouts put their lowest box at z = 0, so this only acts on what a completion adds.
 1. **Duplicate walls merge.** Two walls with the same normal whose slabs overlap, and which
    overlap over at least DUPLICATE_SHARE of the shorter one's length and of the lower one's
    height, become one: the union of their extents, at their mean position along the normal, as
@@ -81,6 +84,7 @@ class Settled(BaseModel):
     walls_merged: int = 0
     corners_closed: int = 0
     roofs_seated: int = 0
+    boxes_lifted: int = 0
     openings_snapped: int = 0
     openings_aligned: int = 0
     floors_clipped: int = 0
@@ -432,8 +436,8 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     new_index = iter(range(len(boxes), 10 ** 6))     # an added box's index follows every sampled one
     dropped: list[DroppedBox] = []
     added: list[AddedBox] = []
-    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "openings_snapped": 0, "openings_aligned": 0,
-              "floors_clipped": 0, "sides_added": 0}
+    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "openings_snapped": 0,
+              "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -455,9 +459,23 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
                    **counts)
 
 
+def lift_sunken(boxes: list[Box], fixed: frozenset[int]) -> tuple[list[Box], int]:
+    """Step 0: the boxes with every one sunk below the ground lifted onto it, and how many."""
+    ground = min((float(boxes[i].min[2]) for i in fixed), default=0.0)
+    out, lifted = list(boxes), 0
+    for i, box in enumerate(boxes):
+        sunk = ground - float(box.min[2])
+        if i not in fixed and sunk > GROUND_TOLERANCE_M:
+            out[i] = Box(category=box.category, center=(box.center[0], box.center[1], box.center[2] + sunk),
+                         size=box.size)
+            lifted += 1
+    return out, lifted
+
+
 def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> tuple[Settled, dict[int, str]]:
     """One pass of the steps; `names` are the boxes' ids, for the reasons. Also returns why
     each added box (by its index in this pass's output) was added."""
+    boxes, lifted = lift_sunken(boxes, fixed)
     walls = _Walls(boxes, fixed)
     gone = merge_duplicate_walls(walls)
     live = [k for k in range(len(walls.index)) if k not in gone]
@@ -527,6 +545,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         removed.add(i)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
-                   corners_closed=corners, roofs_seated=roofs, openings_snapped=snapped, openings_aligned=aligned,
+                   corners_closed=corners, roofs_seated=roofs, boxes_lifted=lifted, openings_snapped=snapped,
+                   openings_aligned=aligned,
                    floors_clipped=floors,
                    sides_added=len(out) - len(boxes)), reasons

@@ -153,3 +153,11 @@ def test_a_small_roof_standing_within_a_larger_one_on_the_same_base_is_dropped()
     assert [(d.id, d.kind, d.reason) for d in settled.dropped] == [
         ("Roof_0005", "duplicate", "stands within Roof_0004 on the same base")]
     assert len([b for b in settled.boxes if b.category == "roof"]) == 2
+
+
+def test_a_box_sunk_below_the_ground_is_lifted_onto_it():
+    slab = box("floor", (0, 0, -0.6), (9.8, 7.8, 0.4))           # 0.8 m into the ground
+    settled = settle([*walls(), slab], fixed={0, 1, 2, 3})
+    assert settled.boxes_lifted == 1
+    assert settled.boxes[4].min[2] == pytest.approx(0.0) and settled.boxes[4].size[2] == pytest.approx(0.4)
+    assert settle(settled.boxes, fixed={0, 1, 2, 3}).boxes_lifted == 0
