@@ -6,36 +6,40 @@ whose parts hold together, and every box that cannot be placed is dropped and re
 0. **Nothing sinks into the ground.** A box whose bottom lies more than GROUND_TOLERANCE_M below
    the ground (z = 0, or the lowest fixed box's bottom in a completion) is lifted onto it.
    Sampled layouts put their lowest box at z = 0, so this only acts on what a completion adds.
-1. **Duplicate walls merge.** Two walls with the same normal whose slabs overlap, and which
+1. **Walls keep a wall's thickness.** A wall thicker than MAX_WALL_M (the grammar's are at most
+   0.45 m, over 400 buildings) is thinned to the median thickness of the walls within it
+   (WALL_M when there are none), keeping its face farther from the walls' centre: the facade
+   stays where it was sampled.
+2. **Duplicate walls merge.** Two walls with the same normal whose slabs overlap, and which
    overlap over at least DUPLICATE_SHARE of the shorter one's length and of the lower one's
    height, become one: the union of their extents, at their mean position along the normal, as
    thick as the thicker. (Terraced units' walls abut end to end and stay two.)
-2. **Corners close, and open sides too.** A wall end that no other wall meets (within CORNER_MET_M) is moved onto the
+3. **Corners close, and open sides too.** A wall end that no other wall meets (within CORNER_MET_M) is moved onto the
    nearest wall within CORNER_TOLERANCE_M of it: to the far face of a perpendicular wall, as the
    grammar builds corners (lengthening that wall too if the corner lies beyond its end), or onto
    the end of a collinear one.
-3. **Roofs seat.** A roof whose bottom lies within ROOF_TOLERANCE_M of the highest top of the
+4. **Roofs seat.** A roof whose bottom lies within ROOF_TOLERANCE_M of the highest top of the
    walls (and porch pillars) under it is moved onto that top, down when it hovers, up when the
    walls pierce it: the grammar seats every roof exactly there.
-4. **Openings attach and snap.** A door or window attaches to the nearest wall within
+5. **Openings attach and snap.** A door or window attaches to the nearest wall within
    OPENING_TOLERANCE_M (of those it touches, the one whose slab centre is nearest its own). It
    is moved onto that wall's slab, takes the wall's thickness as its depth, and is clamped into
    the face (shrunk where it is larger). An opening with no wall that near is dropped.
-5. **Openings align.** Openings of one category on one wall whose sills (or heads) lie within
+6. **Openings align.** Openings of one category on one wall whose sills (or heads) lie within
    ALIGN_TOLERANCE_M of each other take one sill (head); those whose centres along the face lie
    within COLUMN_TOLERANCE_M take one column (the rules' `snap_values`: the group's median, or
    the line of a box that must stay, a fixed one or one the median would push off its wall).
    The grammar's sills on one wall are equal or a storey apart, its heads at least 0.98 m
    apart and its columns at least 0.145 m apart (300 buildings), so it is left alone.
-6. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
+7. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
    plan (the bounding rectangle of their outer faces, less the thinnest wall's thickness) is
    clipped to it; one left narrower than MIN_FLOOR_M is dropped. The grammar's upper slabs
    always lie inside that rectangle.
-7. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
+8. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate); so is a
    roof that stands on the same base (within ROOF_BASE_M) as a larger roof with more than
    ROOF_INSIDE_SHARE of its plan inside it (the grammar's: at most 0.26, over 400 buildings).
-8. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
+9. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
    wall's face overlap, the smaller is dropped (a fixed one is always kept). The grammar's never
    overlap, and the edit layer refuses an opening that would.
 
@@ -68,6 +72,8 @@ DUPLICATE_IOU = 0.5
 ROOF_BASE_M = 0.5
 ROOF_INSIDE_SHARE = 0.5
 GROUND_TOLERANCE_M = 0.05
+MAX_WALL_M = 0.6
+WALL_M = 0.3
 MIN_FLOOR_M = 0.5
 SETTLE_PASSES = 8
 
@@ -85,6 +91,7 @@ class Settled(BaseModel):
     corners_closed: int = 0
     roofs_seated: int = 0
     boxes_lifted: int = 0
+    walls_thinned: int = 0
     openings_snapped: int = 0
     openings_aligned: int = 0
     floors_clipped: int = 0
@@ -144,6 +151,25 @@ class _Walls:
             if gap <= tolerance and (best is None or gap < best[0]):
                 best = (gap, j)
         return None if best is None else best[1]
+
+
+def thin_walls(walls: _Walls) -> int:
+    """Step 1, in place: thin every wall thicker than MAX_WALL_M; returns how many."""
+    thickness = [float((hi - lo)[_normal(lo, hi)]) for lo, hi in zip(walls.lo, walls.hi)]
+    usual = [t for t in thickness if t <= MAX_WALL_M]
+    target = float(np.median(usual)) if usual else WALL_M
+    centre = (np.min(walls.lo, axis=0) + np.max(walls.hi, axis=0)) / 2 if walls.lo else None
+    thinned = 0
+    for k, t in enumerate(thickness):
+        if t <= MAX_WALL_M or walls.fixed[k]:
+            continue
+        axis = _normal(walls.lo[k], walls.hi[k])
+        if walls.hi[k][axis] - centre[axis] >= centre[axis] - walls.lo[k][axis]:   # outer face: the high one
+            walls.lo[k][axis] = walls.hi[k][axis] - target
+        else:
+            walls.hi[k][axis] = walls.lo[k][axis] + target
+        thinned += 1
+    return thinned
 
 
 def merge_duplicate_walls(walls: _Walls) -> dict[int, int]:
@@ -324,7 +350,7 @@ def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
 
 
 def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int]) -> int:
-    """Step 5 in place: align sills, heads and columns of same-category openings per wall;
+    """Step 6 in place: align sills, heads and columns of same-category openings per wall;
     returns how many openings moved. A fixed opening, or one the shared line would push out of
     its wall's face, keeps its place and holds its group's line instead."""
     groups: dict[tuple[int, str], list[int]] = {}
@@ -389,7 +415,7 @@ def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) ->
 
 def drop_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
                               removed: set[int]) -> list[tuple[int, int]]:
-    """Step 8: (opening to drop, the kept opening it overlaps) for each opening whose face
+    """Step 9: (opening to drop, the kept opening it overlaps) for each opening whose face
     rectangle overlaps a larger one's on the same wall; fixed openings are kept first."""
     by_wall: dict[int, list[int]] = {}
     for i, k in hosts.items():
@@ -436,7 +462,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     new_index = iter(range(len(boxes), 10 ** 6))     # an added box's index follows every sampled one
     dropped: list[DroppedBox] = []
     added: list[AddedBox] = []
-    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "openings_snapped": 0,
+    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
               "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
@@ -477,6 +503,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     each added box (by its index in this pass's output) was added."""
     boxes, lifted = lift_sunken(boxes, fixed)
     walls = _Walls(boxes, fixed)
+    thinned = thin_walls(walls)
     gone = merge_duplicate_walls(walls)
     live = [k for k in range(len(walls.index)) if k not in gone]
     corners = close_corners(walls, live)
@@ -545,7 +572,8 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         removed.add(i)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
-                   corners_closed=corners, roofs_seated=roofs, boxes_lifted=lifted, openings_snapped=snapped,
+                   corners_closed=corners, roofs_seated=roofs, boxes_lifted=lifted, walls_thinned=thinned,
+                   openings_snapped=snapped,
                    openings_aligned=aligned,
                    floors_clipped=floors,
                    sides_added=len(out) - len(boxes)), reasons

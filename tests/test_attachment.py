@@ -161,3 +161,14 @@ def test_a_box_sunk_below_the_ground_is_lifted_onto_it():
     assert settled.boxes_lifted == 1
     assert settled.boxes[4].min[2] == pytest.approx(0.0) and settled.boxes[4].size[2] == pytest.approx(0.4)
     assert settle(settled.boxes, fixed={0, 1, 2, 3}).boxes_lifted == 0
+
+
+def test_a_wall_thicker_than_any_wall_is_thinned_keeping_its_outer_face():
+    ring = walls()
+    ring[0] = box("wall", (0, -3.6, 3), (10.3, 1.1, 6))            # front wall 1.1 m thick, outer face y = -4.15
+    window = box("window", (0, -3.6, 1.5), (1.2, 1.1, 1.4))
+    settled = settle([*ring, window])
+    front = settled.boxes[0]
+    assert settled.walls_thinned == 1
+    assert front.min[1] == pytest.approx(-4.15) and front.size[1] == pytest.approx(0.3)
+    assert settled.boxes[4].size[1] == pytest.approx(0.3) and settled.boxes[4].min[1] == pytest.approx(-4.15)
