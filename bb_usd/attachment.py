@@ -502,6 +502,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     """One pass of the steps; `names` are the boxes' ids, for the reasons. Also returns why
     each added box (by its index in this pass's output) was added."""
     boxes, lifted = lift_sunken(boxes, fixed)
+
+    def wall_name(i: int) -> str:
+        return names[i] if i < len(names) else "the side wall added there"
+
     walls = _Walls(boxes, fixed)
     thinned = thin_walls(walls)
     gone = merge_duplicate_walls(walls)
@@ -552,7 +556,9 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
             out[i] = snapped_box
             snapped += 1
     aligned = align_openings(out, hosts, walls, fixed)
-    for i, box in enumerate(out):
+    # A side wall added in this pass has no id yet; it stands where no wall met both ends, so it
+    # is no duplicate, and a reason naming it says what it is.
+    for i, box in enumerate(out[:len(boxes)]):
         if i in removed:
             continue
         twin = next((j for j in range(i) if j not in removed and out[j].category == box.category
@@ -568,7 +574,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         removed.add(i)
     for i, other in drop_overlapping_openings(out, hosts, walls, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="overlapping",
-                                  reason=f"overlaps {names[other]} on {names[walls.index[hosts[i]]]}"))
+                                  reason=f"overlaps {names[other]} on {wall_name(walls.index[hosts[i]])}"))
         removed.add(i)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),

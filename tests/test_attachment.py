@@ -172,3 +172,13 @@ def test_a_wall_thicker_than_any_wall_is_thinned_keeping_its_outer_face():
     assert settled.walls_thinned == 1
     assert front.min[1] == pytest.approx(-4.15) and front.size[1] == pytest.approx(0.3)
     assert settled.boxes[4].size[1] == pytest.approx(0.3) and settled.boxes[4].min[1] == pytest.approx(-4.15)
+
+
+def test_overlapping_openings_on_an_added_side_wall_are_reported():
+    front, back = box("wall", (0, -4, 3), (10.3, 0.3, 6)), box("wall", (0, 4, 3), (10.3, 0.3, 6))
+    # Two overlapping windows where the missing right-hand wall (x = 5) will be added.
+    big, small = box("window", (5.0, 0.0, 1.6), (0.3, 1.6, 1.4)), box("window", (5.0, 0.8, 1.4), (0.3, 0.8, 1.0))
+    settled = settle([front, back, big, small])
+    assert settled.sides_added == 2
+    overlapping = [d for d in settled.dropped if d.kind == "overlapping"]
+    assert [(d.id, d.reason) for d in overlapping] == [("Window_0003", "overlaps Window_0002 on the side wall added there")]
