@@ -3,6 +3,8 @@ it drops, leaves the grammar's buildings alone and is idempotent."""
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bb_usd.attachment import settle
 from bb_usd.dataset.grammar import generate_building, sample_spec
@@ -182,3 +184,38 @@ def test_overlapping_openings_on_an_added_side_wall_are_reported():
     assert settled.sides_added == 2
     overlapping = [d for d in settled.dropped if d.kind == "overlapping"]
     assert [(d.id, d.reason) for d in overlapping] == [("Window_0003", "overlaps Window_0002 on the side wall added there")]
+
+
+CATEGORIES = ("wall", "wall", "wall", "window", "window", "door", "roof", "floor", "balcony", "chimney")
+
+
+@st.composite
+def layouts(draw):
+    """Arbitrary boxes in metres, walls thin along one axis, a fifth of them held fixed."""
+    boxes = []
+    for _ in range(draw(st.integers(1, 24))):
+        category = draw(st.sampled_from(CATEGORIES))
+        centre = tuple(draw(st.floats(-8, 8)) for _ in range(2)) + (draw(st.floats(-1, 9)),)
+        if category == "wall":
+            along, thick, tall = draw(st.floats(1, 14)), draw(st.floats(0.1, 1.5)), draw(st.floats(2, 9))
+            size = (along, thick, tall) if draw(st.booleans()) else (thick, along, tall)
+        else:
+            size = tuple(draw(st.floats(0.2, 10)) for _ in range(3))
+        boxes.append(box(category, centre, size))
+    fixed = draw(st.sets(st.integers(0, len(boxes) - 1), max_size=len(boxes) // 5))
+    return boxes, frozenset(fixed)
+
+
+@settings(max_examples=100, deadline=None)
+@given(layouts())
+def test_settle_takes_any_layout_and_never_moves_a_fixed_box(layout):
+    # Arbitrary box soups (six-metre doors, walls inside roofs) are not always a fixed point of
+    # one settle call; the sampled and grammar layouts are (the tests above), so this checks
+    # only that any layout settles, fixed boxes untouched, into finite boxes.
+    boxes, fixed = layout
+    once = settle(boxes, fixed)
+    assert {s for s in once.source_index if s < len(boxes)} >= fixed
+    for i, source in enumerate(once.source_index):
+        if source in fixed:
+            assert same([once.boxes[i]], [boxes[source]], atol=0)
+    assert all(np.all(np.isfinite(b.min)) and np.all(np.asarray(b.size) > 0) for b in once.boxes)
