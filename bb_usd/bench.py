@@ -17,8 +17,8 @@ DEFAULT_PROMPT = "a three-storey red brick townhouse with a gable roof and two b
 def bench_generate(prompt: str | None = None, runs: int = 5, seed: int = 0, layout_source: str = "model") -> dict:
     """Wall time of `generate` (in-process, library already loaded after the first run). For the
     model source, the default (energy guidance, best of `defaults.CANDIDATES`, `defaults.PASSES`
-    passes) and the plain
-    single unguided sample are timed in the same run, interleaved, and compared as a ratio."""
+    passes) and the plain single unguided sample are timed in the same run, interleaved, and
+    compared as a ratio."""
     from bb_usd.model import defaults
 
     prompt = prompt or DEFAULT_PROMPT
