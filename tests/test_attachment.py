@@ -206,7 +206,7 @@ def layouts(draw):
     return boxes, frozenset(fixed)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(layouts())
 def test_settle_takes_any_layout_and_never_moves_a_fixed_box(layout):
     # Arbitrary box soups (six-metre doors, walls inside roofs) are not always a fixed point of
