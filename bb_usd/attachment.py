@@ -40,8 +40,11 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    roof that stands on the same base (within ROOF_BASE_M) as a larger roof with more than
    ROOF_INSIDE_SHARE of its plan inside it (the grammar's: at most 0.26, over 400 buildings).
 9. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
-   wall's face overlap, the smaller is dropped (a fixed one is always kept). The grammar's never
-   overlap, and the edit layer refuses an opening that would.
+   wall's face overlap, the smaller moves along the wall to the nearest place, at its own sill
+   and head, that leaves PIER_M to every opening it shares a row with and PIER_M plus the wall's
+   thickness to the wall's ends (the grammar's piers and end margins are at least 0.3 m, over
+   300 buildings). Where the wall has no such place it is dropped. A fixed opening never moves,
+   and the edit layer refuses an opening that would overlap.
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
 and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
@@ -75,6 +78,7 @@ GROUND_TOLERANCE_M = 0.05
 MAX_WALL_M = 0.6
 WALL_M = 0.3
 MIN_FLOOR_M = 0.5
+PIER_M = 0.3
 SETTLE_PASSES = 8
 
 
@@ -96,6 +100,7 @@ class Settled(BaseModel):
     openings_aligned: int = 0
     floors_clipped: int = 0
     sides_added: int = 0
+    openings_moved: int = 0
 
 
 def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
@@ -413,28 +418,51 @@ def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) ->
     return out
 
 
-def drop_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
-                              removed: set[int]) -> list[tuple[int, int]]:
-    """Step 9: (opening to drop, the kept opening it overlaps) for each opening whose face
-    rectangle overlaps a larger one's on the same wall; fixed openings are kept first."""
+def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
+                               removed: set[int]) -> tuple[int, list[tuple[int, int]]]:
+    """Step 9 in place: move each opening that overlaps a larger one on its wall to the nearest
+    free place along it (fixed openings and larger ones are placed first, and a moved one lands
+    clear of every other in its row); returns how many moved, and (opening to drop, the kept
+    opening it overlaps) for those with no free place."""
     by_wall: dict[int, list[int]] = {}
     for i, k in hosts.items():
         if i not in removed:
             by_wall.setdefault(k, []).append(i)
-    out = []
+    moved, out = 0, []
     for k, members in by_wall.items():
-        along = 1 - _normal(walls.lo[k], walls.hi[k])
+        w_lo, w_hi = walls.lo[k], walls.hi[k]
+        normal = _normal(w_lo, w_hi)
+        along = 1 - normal
+        end_margin = PIER_M + float(w_hi[normal] - w_lo[normal])
         area = {i: float(boxes[i].size[along] * boxes[i].size[2]) for i in members}
         kept: list[int] = []
+        dropped: set[int] = set()
         for i in sorted(members, key=lambda i: (i not in fixed, -area[i], i)):
-            lo, hi = boxes[i].min, boxes[i].max
+            lo, hi = boxes[i].min.astype(float), boxes[i].max.astype(float)
             other = next((j for j in kept if all(_overlap(lo, hi, boxes[j].min, boxes[j].max, a) > MOVED_M
                                                  for a in (along, 2))), None)
             if other is None or i in fixed:
                 kept.append(i)
-            else:
+                continue
+            # Clear of every other opening in its row, placed or not: it lands on none of them.
+            same_row = [j for j in members if j != i and j not in dropped
+                        and _overlap(lo, hi, boxes[j].min, boxes[j].max, 2) > MOVED_M]
+            width = hi[along] - lo[along]
+            starts = [s for j in same_row for s in (boxes[j].min[along] - PIER_M - width, boxes[j].max[along] + PIER_M)]
+            free = [s for s in starts
+                    if w_lo[along] + end_margin - MOVED_M <= s and s + width <= w_hi[along] - end_margin + MOVED_M
+                    and all(s + width <= boxes[j].min[along] - PIER_M + MOVED_M
+                            or s >= boxes[j].max[along] + PIER_M - MOVED_M for j in same_row)]
+            if not free:
                 out.append((i, other))
-    return out
+                dropped.add(i)
+                continue
+            start = min(free, key=lambda s: (abs(s - lo[along]), s))
+            hi[along], lo[along] = start + width, start
+            boxes[i] = _box(boxes[i].category, lo, hi)
+            kept.append(i)
+            moved += 1
+    return moved, out
 
 
 def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, float]:
@@ -463,7 +491,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     dropped: list[DroppedBox] = []
     added: list[AddedBox] = []
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
-              "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0}
+              "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0, "openings_moved": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -572,9 +600,11 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         dropped.append(DroppedBox(id=names[i], category="roof", kind="duplicate",
                                   reason=f"stands within {names[larger]} on the same base"))
         removed.add(i)
-    for i, other in drop_overlapping_openings(out, hosts, walls, fixed, removed):
+    cleared, blocked = clear_overlapping_openings(out, hosts, walls, fixed, removed)
+    for i, other in blocked:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="overlapping",
-                                  reason=f"overlaps {names[other]} on {wall_name(walls.index[hosts[i]])}"))
+                                  reason=f"overlaps {names[other]} on {wall_name(walls.index[hosts[i]])}, "
+                                         "with no free place on that wall"))
         removed.add(i)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
@@ -582,4 +612,5 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                    openings_snapped=snapped,
                    openings_aligned=aligned,
                    floors_clipped=floors,
-                   sides_added=len(out) - len(boxes)), reasons
+                   sides_added=len(out) - len(boxes),
+                   openings_moved=cleared), reasons

@@ -278,7 +278,7 @@ class Generator(_Strict):
 class DroppedBox(_Strict):
     """A sampled box the attachment step (`bb_usd.attachment`) left out, and why: `unattached`
     (nothing to attach to near enough), `duplicate` (merged into, or a copy of, another box) or
-    `overlapping` (an opening overlapping a larger one on its wall)."""
+    `overlapping` (an opening overlapping a larger one on its wall, with no free place on it)."""
 
     id: str
     category: str

@@ -138,14 +138,27 @@ def test_alignment_takes_a_fixed_openings_values():
     assert settled.boxes[5].min[2] == pytest.approx(1.05) and settled.boxes[4].min[2] == pytest.approx(1.05)
 
 
-def test_of_two_overlapping_openings_on_a_wall_the_smaller_is_dropped():
+def test_of_two_overlapping_openings_on_a_wall_the_smaller_moves_to_the_nearest_free_place():
     big, small = box("window", (-2.0, -4.0, 1.6), (1.6, 0.3, 1.4)), box("window", (-1.0, -4.0, 1.3), (0.8, 0.3, 1.2))
     door = box("door", (2.0, -4.0, 1.05), (1.0, 0.3, 2.1))      # on the same wall, clear of both
     settled = settle([*walls(), big, small, door])
+    assert settled.dropped == [] and settled.openings_moved == 1
+    moved = settled.boxes[5]
+    assert moved.min[0] == pytest.approx(-1.2 + 0.3)             # a pier's width right of the big one
+    assert moved.min[2] == pytest.approx(settled.boxes[4].min[2]) == pytest.approx(0.8)   # the sills aligned, then
+    assert moved.max[2] == pytest.approx(small.max[2])                                      # moved at its own height
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+    held = settle([*walls(), big, small, door], fixed={5})      # a fixed one stays; the other moves
+    assert same([held.boxes[5]], [small], atol=1e-9) and held.boxes[4].max[0] <= small.min[0] - 0.3 + 1e-6
+
+
+def test_an_overlapping_opening_with_no_free_place_on_its_wall_is_dropped():
+    short = [box("wall", (0, -4, 3), (3.3, 0.3, 6)), box("wall", (0, 4, 3), (3.3, 0.3, 6)),
+             box("wall", (-1.5, 0, 3), (0.3, 8.3, 6)), box("wall", (1.5, 0, 3), (0.3, 8.3, 6))]
+    big, small = box("window", (0.0, -4.0, 1.6), (1.6, 0.3, 1.4)), box("window", (0.5, -4.0, 1.3), (0.8, 0.3, 1.2))
+    settled = settle([*short, big, small])
     assert [(d.id, d.kind, d.reason) for d in settled.dropped] == [
-        ("Window_0005", "overlapping", "overlaps Window_0004 on Wall_0000")]
-    assert [b.category for b in settled.boxes[4:]] == ["window", "door"]
-    assert settle([*walls(), big, small, door], fixed={5}).dropped[0].id == "Window_0004"   # the fixed one stays
+        ("Window_0005", "overlapping", "overlaps Window_0004 on Wall_0000, with no free place on that wall")]
 
 
 def test_a_small_roof_standing_within_a_larger_one_on_the_same_base_is_dropped():
@@ -179,11 +192,12 @@ def test_a_wall_thicker_than_any_wall_is_thinned_keeping_its_outer_face():
 def test_overlapping_openings_on_an_added_side_wall_are_reported():
     front, back = box("wall", (0, -4, 3), (10.3, 0.3, 6)), box("wall", (0, 4, 3), (10.3, 0.3, 6))
     # Two overlapping windows where the missing right-hand wall (x = 5) will be added.
-    big, small = box("window", (5.0, 0.0, 1.6), (0.3, 1.6, 1.4)), box("window", (5.0, 0.8, 1.4), (0.3, 0.8, 1.0))
+    big, small = box("window", (5.0, 0.0, 1.6), (0.3, 6.0, 1.4)), box("window", (5.0, 3.0, 1.4), (0.3, 0.8, 1.0))
     settled = settle([front, back, big, small])
     assert settled.sides_added == 2
     overlapping = [d for d in settled.dropped if d.kind == "overlapping"]
-    assert [(d.id, d.reason) for d in overlapping] == [("Window_0003", "overlaps Window_0002 on the side wall added there")]
+    assert [(d.id, d.reason) for d in overlapping] == [("Window_0003", "overlaps Window_0002 on the side wall added there, "
+                                                                           "with no free place on that wall")]
 
 
 CATEGORIES = ("wall", "wall", "wall", "window", "window", "door", "roof", "floor", "balcony", "chimney")

@@ -15,7 +15,7 @@ PROMPT = "a narrow four-storey canal house with a steep gable roof"
 @pytest.fixture(scope="module")
 def canal_house(bb_usd, tmp_path_factory):
     out = tmp_path_factory.mktemp("best_of_k") / "canal"
-    result = bb_usd("generate", PROMPT, "--out", out, "--seed", "1", "--candidates", "3", "--no-bake")
+    result = bb_usd("generate", PROMPT, "--out", out, "--seed", "1", "--candidates", "3", "--passes", "1", "--no-bake")
     assert result.returncode == 0, result.stderr
     return out, result
 

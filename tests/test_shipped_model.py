@@ -81,7 +81,7 @@ def test_generate_uses_the_shipped_model_and_validates_with_the_network_blocked(
     """Offline, no LLM endpoint configured: not one network call (tests/offline.py)."""
     out = tmp_path / "office"
     result, attempts = run_offline([BB_USD_SCRIPT, "generate", "a five-storey office building with a flat roof",
-                                    "--out", out, "--seed", "0"], tmp_path)
+                                    "--out", out, "--seed", "0", "--passes", "1"], tmp_path)
     assert result.returncode == 0, result.stderr
     assert attempts == []
     layout = json.loads((out / "layout.json").read_text())
