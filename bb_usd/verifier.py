@@ -2,7 +2,8 @@
 made of named parts, so a user can read why one candidate beat another.
 
 Structure (each a share in [0, 1], weight 1 unless stated):
-- `unattached_openings`: sampled openings the attachment step dropped as unattachable;
+- `dropped_openings`: sampled openings the attachment step dropped, as unattachable or as
+  overlapping another with no free place on its wall, weight DROPPED_OPENINGS_WEIGHT;
 - `open_wall_ends`: wall ends that meet no other wall (1 when there are no walls), weight
   OPEN_ENDS_WEIGHT: a building standing open on one side is the worst a user can see;
 - `unsupported`: boxes resting on nothing (`bb_usd.metrics.structure.supported_mask`);
@@ -34,15 +35,17 @@ from bb_usd.prompt import PromptAttributes
 
 COUNT_WEIGHT = 1.0
 OPEN_ENDS_WEIGHT = 2.0
+DROPPED_OPENINGS_WEIGHT = 1.0
+DROPPED_KINDS = frozenset({"unattached", "overlapping"})
 
 
 def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttributes) -> dict[str, float]:
     """The verifier's parts for one settled candidate (see the module docstring)."""
     boxes = settled.boxes
-    unattached = sum(d.kind == "unattached" and d.category in OPENINGS for d in settled.dropped)
+    dropped = sum(d.kind in DROPPED_KINDS and d.category in OPENINGS for d in settled.dropped)
     readings = wall_roof_readings(boxes)
     parts = {
-        "unattached_openings": unattached / sampled_openings if sampled_openings else 0.0,
+        "dropped_openings": DROPPED_OPENINGS_WEIGHT * dropped / sampled_openings if sampled_openings else 0.0,
         "open_wall_ends": OPEN_ENDS_WEIGHT * (1 - readings["wall_ends_met"] / readings["wall_ends"]
                                               if readings["wall_ends"] else 1.0),
         "unsupported": float(1 - np.mean(supported_mask(boxes))) if boxes else 1.0,

@@ -26,7 +26,7 @@ def test_the_verdict_is_recorded_in_the_layout_and_the_stage(canal_house):
     assert verdict["candidates"] == 3
     assert verdict["penalty"] == min(verdict["penalties"]) == verdict["penalties"][verdict["chosen"]]
     assert verdict["penalty"] == pytest.approx(sum(verdict["parts"].values()), abs=1e-5)
-    assert {"unattached_openings", "open_wall_ends", "unsupported", "roof_gap", "storeys", "roof"} <= set(verdict["parts"])
+    assert {"dropped_openings", "open_wall_ends", "unsupported", "roof_gap", "storeys", "roof"} <= set(verdict["parts"])
     recorded = Sdf.Layer.FindOrOpen(str(out / "layout.usda")).customLayerData["bb:verdict"]
     assert recorded["chosen"] == verdict["chosen"]
     assert dict(recorded["parts"]) == pytest.approx(verdict["parts"])

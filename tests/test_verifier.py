@@ -32,15 +32,21 @@ def parts_of(boxes, stated=PromptAttributes()):
 
 def test_a_sound_house_that_says_what_was_asked_costs_nothing():
     parts = parts_of(house(storeys=3), PromptAttributes(storeys=3, roof="gable", chimneys=0))
-    assert parts == {"unattached_openings": 0.0, "open_wall_ends": 0.0, "unsupported": 0.0, "roof_gap": 0.0,
+    assert parts == {"dropped_openings": 0.0, "open_wall_ends": 0.0, "unsupported": 0.0, "roof_gap": 0.0,
                      "storeys": 0.0, "roof": 0.0, "chimneys": 0.0}
+
+
+def test_an_opening_dropped_for_overlapping_counts_as_dropped():
+    ribbon = box("window", (0, -4, 1.5), (8.5, 0.3, 1.4))          # a strip across the front: no room beside it
+    parts = parts_of([*house(storeys=1), ribbon])
+    assert parts["dropped_openings"] == pytest.approx(1 / 2)       # the storey's window, under the strip
 
 
 def test_each_shortfall_shows_in_its_own_part():
     floating = box("window", (2, -12, 3), (1.2, 0.3, 1.4))
     parts = parts_of([*house(storeys=2, roof=False, right_x=12), floating],
                      PromptAttributes(storeys=4, roof="hip", balconies=2))
-    assert parts["unattached_openings"] == pytest.approx(1 / 3)
+    assert parts["dropped_openings"] == pytest.approx(1 / 3)
     # The attachment step adds the missing right side between front and back; the far right wall's
     # two ends (of ten) still meet nothing: 0.2, weight 2.
     assert parts["open_wall_ends"] == pytest.approx(2 * 0.2)

@@ -27,7 +27,7 @@ def score(layouts):
 out = {}
 t = time.time(); first = []
 for i in range(0, n, 10):
-    first += best_layouts(model, prompts[i:i+10], candidates=8, seed=0, settings=settings)
+    first += best_layouts(model, prompts[i:i+10], candidates=8, seed=0, settings=settings, passes=1)
 out["one_pass_s"] = time.time() - t
 out["one_pass"] = score([c.settled.boxes for c in first])
 print(json.dumps(out), flush=True)
