@@ -27,7 +27,7 @@ for name, (kinds, weight) in rows.items():
     verifier.DROPPED_KINDS, verifier.DROPPED_OPENINGS_WEIGHT = kinds, weight
     chosen = [c for i in range(0, n, 5) for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0,
                                                               settings=SamplerSettings())]
-    sampled = sum(sum(b.category in OPENINGS for b in c.sampled if True) for c in chosen)
+    sampled = sum(b.category in OPENINGS for c in chosen for b in c.sampled)
     dropped = sum(d.kind in ("unattached", "overlapping") and d.category in OPENINGS for c in chosen for d in c.settled.dropped)
     readings = [wall_roof_readings(c.settled.boxes) for c in chosen]
     checks = faithfulness([(stated, c.settled.boxes) for (_, stated), c in zip(pairs, chosen)])["checks"]
