@@ -17,14 +17,15 @@ DEFAULT_PROMPT = "a three-storey red brick townhouse with a gable roof and two b
 def bench_generate(prompt: str | None = None, runs: int = 5, seed: int = 0, layout_source: str = "model") -> dict:
     """Wall time of `generate` (in-process, library already loaded after the first run). For the
     model source, the default (energy guidance, best of `defaults.CANDIDATES`, `defaults.PASSES`
-    passes) and the plain single unguided sample are timed in the same run, interleaved, and
-    compared as a ratio."""
+    passes), the same with one pass, and the plain single unguided sample are timed in the same
+    run, interleaved, and compared as ratios."""
     from bb_usd.model import defaults
 
     prompt = prompt or DEFAULT_PROMPT
     variants = {"default": BuildOptions()}
     if layout_source == "model":
-        variants["single unguided sample"] = BuildOptions(candidates=1, energy_guidance=False)
+        variants["one pass"] = BuildOptions(passes=1)
+        variants["single unguided sample"] = BuildOptions(candidates=1, energy_guidance=False, passes=1)
     seconds: dict[str, list[float]] = {name: [] for name in variants}
     boxes = 0
     with tempfile.TemporaryDirectory() as tmp:
@@ -43,10 +44,10 @@ def bench_generate(prompt: str | None = None, runs: int = 5, seed: int = 0, layo
               "median_s": round(statistics.median(seconds["default"]), 3),
               "all_s": [round(s, 3) for s in seconds["default"]]}
     if layout_source == "model":
-        plain = seconds["single unguided sample"]
-        result["single_unguided_median_s"] = round(statistics.median(plain), 3)
-        result["single_unguided_all_s"] = [round(s, 3) for s in plain]
-        result["ratio_to_single_unguided"] = round(statistics.median(seconds["default"]) / statistics.median(plain), 3)
+        for name, key in (("one pass", "one_pass"), ("single unguided sample", "single_unguided")):
+            result[f"{key}_median_s"] = round(statistics.median(seconds[name]), 3)
+            result[f"{key}_all_s"] = [round(s, 3) for s in seconds[name]]
+            result[f"ratio_to_{key}"] = round(statistics.median(seconds["default"]) / statistics.median(seconds[name]), 3)
     return result
 
 
