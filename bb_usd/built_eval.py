@@ -34,6 +34,7 @@ from bb_usd.metrics.faithfulness import faithfulness
 from bb_usd.model import defaults
 from bb_usd.metrics.structure import wall_roof_readings
 from bb_usd.prompt import PromptAttributes, parse_prompt
+from bb_usd.verifier import DROPPED_KINDS
 
 
 def _boxes(layout: RuleLayout) -> list[Box]:
@@ -98,7 +99,7 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
             totals["dropped_unattached"] += sum(d.kind == "unattached" for d in layout.dropped)
             totals["dropped_overlapping"] += sum(d.kind == "overlapping" for d in layout.dropped)
             totals["dropped_duplicate"] += sum(d.kind == "duplicate" for d in layout.dropped)
-            totals["dropped_openings"] += sum(d.category in OPENINGS and d.kind != "duplicate" for d in layout.dropped)
+            totals["dropped_openings"] += sum(d.category in OPENINGS and d.kind in DROPPED_KINDS for d in layout.dropped)
             totals["wall_payloads"] += sum(1 for p in (folder / "geometry").glob("Wall_*/*.usdc"))
             totals["leaky_wall_payloads"] += len(leaky)
             totals["errors"] += report.error_count
