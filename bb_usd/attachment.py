@@ -18,9 +18,23 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    nearest wall within CORNER_TOLERANCE_M of it: to the far face of a perpendicular wall, as the
    grammar builds corners (lengthening that wall too if the corner lies beyond its end), or onto
    the end of a collinear one.
+   **Facades under a roof close.** On each side of the walls' plan (the bounding rectangle of
+   their outer faces), the walls along it (outer face within FACADE_TOLERANCE_M of the side)
+   and the ends of the walls that reach it stop the facade. A stretch between two stops that
+   lies under a roof (its plan grown by FACADE_TOLERANCE_M) is closed: the wall along the side
+   beside it is lengthened across it, or a wall is added there when both stops are ends of
+   walls that reach the side. Over 400 grammar buildings no side has such a stretch; a U's
+   notch is not under a roof, and a T's wing joins the main bar away from the sides.
 4. **Roofs seat.** A roof whose bottom lies within ROOF_TOLERANCE_M of the highest top of the
    walls (and porch pillars) under it is moved onto that top, down when it hovers, up when the
    walls pierce it: the grammar seats every roof exactly there.
+   **Walls reach their roof and stand on something.** A wall under a roof (at least half its
+   length, and its centre line, inside the roof's plan grown by FACADE_TOLERANCE_M) whose top is
+   below the lowest such roof's base is raised to it. A wall whose bottom is above the ground
+   and on nothing (no floor or wall under at least half its length whose top it stands on, or
+   whose height it starts within, to GROUND_TOLERANCE_M) is lowered onto the highest such top
+   below it, or the ground. Over 400 grammar buildings no wall is below its roof, and every
+   wall stands on the ground, a floor or a wall.
 5. **Openings attach and snap.** A door or window attaches to the nearest wall within
    OPENING_TOLERANCE_M (of those it touches, the one whose slab centre is nearest its own). It
    is moved onto that wall's slab, takes the wall's thickness as its depth, and is clamped into
@@ -37,8 +51,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    always lie inside that rectangle.
 8. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate); so is a
-   roof that stands on the same base (within ROOF_BASE_M) as a larger roof with more than
-   ROOF_INSIDE_SHARE of its plan inside it (the grammar's: at most 0.26, over 400 buildings).
+   roof with more than ROOF_INSIDE_SHARE of its plan inside another roof's, at any height (the
+   grammar's: at most 0.35, over 400 buildings). Of the two, the one resting on the walls is
+   kept, else the larger.
 9. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
    wall's face overlap, the smaller moves along the wall to the nearest place, at its own sill
    and head, that leaves PIER_M to every opening it shares a row with and PIER_M plus the wall's
@@ -72,7 +87,6 @@ CORNER_PASSES = 4
 SIDE_MIN_M = 2.0
 SIDE_MAX_M = 30.0
 DUPLICATE_IOU = 0.5
-ROOF_BASE_M = 0.5
 ROOF_INSIDE_SHARE = 0.5
 GROUND_TOLERANCE_M = 0.05
 MAX_WALL_M = 0.6
@@ -80,6 +94,7 @@ WALL_M = 0.3
 MIN_FLOOR_M = 0.5
 PIER_M = 0.3
 SETTLE_PASSES = 8
+FACADE_TOLERANCE_M = 0.5
 
 
 class Settled(BaseModel):
@@ -100,6 +115,9 @@ class Settled(BaseModel):
     openings_aligned: int = 0
     floors_clipped: int = 0
     sides_added: int = 0
+    facades_closed: int = 0
+    walls_raised: int = 0
+    walls_lowered: int = 0
     openings_moved: int = 0
 
 
@@ -285,33 +303,153 @@ def close_open_sides(walls: _Walls, live: list[int]) -> list[tuple[int, int, int
                 for k in (a, b):
                     if not walls.fixed[k]:
                         (walls.lo[k] if end == 0 else walls.hi[k])[along] = face
-                walls.index.append(None)
-                walls.lo.append(lo)
-                walls.hi.append(hi)
-                walls.fixed.append(False)
-                added.append((len(walls.index) - 1, a, b))
+                added.append((_append_wall(walls, lo, hi), a, b))
     return added
+
+
+def _append_wall(walls: _Walls, lo: np.ndarray, hi: np.ndarray) -> int:
+    """A wall slot for a wall the step adds (index None until placed in the layout)."""
+    walls.index.append(None)
+    walls.lo.append(lo)
+    walls.hi.append(hi)
+    walls.fixed.append(False)
+    return len(walls.index) - 1
+
+
+def _under(lo: np.ndarray, hi: np.ndarray, normal: int, roofs: list[tuple[np.ndarray, np.ndarray]]) -> list[int]:
+    """The roofs (indices into `roofs`) over the wall slab lo..hi (facing along `normal`): at
+    least half of its length, and its centre line, inside the roof's plan grown by
+    FACADE_TOLERANCE_M."""
+    along = 1 - normal
+    centre = (lo + hi) / 2
+    over = []
+    for r, (r_lo, r_hi) in enumerate(roofs):
+        grown_lo, grown_hi = r_lo - FACADE_TOLERANCE_M, r_hi + FACADE_TOLERANCE_M
+        if not grown_lo[normal] <= centre[normal] <= grown_hi[normal]:
+            continue
+        inside = min(hi[along], grown_hi[along]) - max(lo[along], grown_lo[along])
+        if inside >= (hi[along] - lo[along]) / 2 and grown_lo[along] <= centre[along] <= grown_hi[along]:
+            over.append(r)
+    return over
+
+
+def close_open_facades(walls: _Walls, live: list[int], roofs: list[tuple[np.ndarray, np.ndarray]]
+                       ) -> tuple[int, list[tuple[int, int, int]]]:
+    """Close every stretch of a plan side that stands open under a roof, in place. Returns how
+    many closed and, per wall added, (its slot, the two stops' slots); added slots are appended
+    to `walls`, with index None until placed."""
+    if not live:
+        return 0, []
+    plan_lo = np.min([walls.lo[k] for k in live], axis=0)
+    plan_hi = np.max([walls.hi[k] for k in live], axis=0)
+    closed, added = 0, []
+    for normal in (0, 1):
+        along = 1 - normal
+        for side, face in ((0, plan_lo[normal]), (1, plan_hi[normal])):
+            def on_side(k: int) -> bool:
+                outer = (walls.lo[k] if side == 0 else walls.hi[k])[normal]
+                return _normal(walls.lo[k], walls.hi[k]) == normal and abs(outer - face) <= FACADE_TOLERANCE_M
+
+            def reaches(k: int) -> bool:
+                if _normal(walls.lo[k], walls.hi[k]) != along:
+                    return False
+                return (walls.lo[k][normal] <= face + FACADE_TOLERANCE_M if side == 0
+                        else walls.hi[k][normal] >= face - FACADE_TOLERANCE_M)
+
+            line = [k for k in live if on_side(k)]
+            stops = sorted((walls.lo[k][along], walls.hi[k][along], k) for k in live if k in line or reaches(k))
+            thickness = float(np.median([(walls.hi[k] - walls.lo[k])[normal] for k in line])) if line else WALL_M
+            gaps, reach = [], None
+            for start, end, _ in stops:
+                if reach is not None and start - reach > CORNER_MET_M:
+                    gaps.append((reach, start))
+                reach = end if reach is None else max(reach, end)
+            for gap_lo, gap_hi in gaps:
+                left = [k for _, end, k in stops if abs(end - gap_lo) <= CORNER_MET_M]
+                right = [k for start, _, k in stops if abs(start - gap_hi) <= CORNER_MET_M]
+                if all(walls.fixed[k] for k in left + right):
+                    continue
+                lo, hi = np.zeros(3), np.zeros(3)     # the stretch, as the wall that would close it
+                lo[along], hi[along] = gap_lo, gap_hi
+                lo[normal], hi[normal] = (face, face + thickness) if side == 0 else (face - thickness, face)
+                lo[2] = min(walls.lo[k][2] for k in left + right)
+                hi[2] = max(walls.hi[k][2] for k in left + right)
+                if not _under(lo, hi, normal, roofs):
+                    continue
+                if extend := [k for k in left if k in line and not walls.fixed[k]]:
+                    walls.hi[extend[0]][along] = gap_hi
+                elif extend := [k for k in right if k in line and not walls.fixed[k]]:
+                    walls.lo[extend[0]][along] = gap_lo
+                else:
+                    added.append((_append_wall(walls, lo, hi), left[0], right[0]))
+                closed += 1
+    return closed, added
+
+
+def raise_walls_to_roofs(walls: _Walls, live: list[int], roofs: list[tuple[np.ndarray, np.ndarray]]) -> int:
+    """Raise every wall under a roof whose top is below the lowest such roof's base, in place;
+    returns how many."""
+    raised = 0
+    for k in live:
+        over = _under(walls.lo[k], walls.hi[k], _normal(walls.lo[k], walls.hi[k]), roofs)
+        if walls.fixed[k] or not over:
+            continue
+        base = min(float(roofs[r][0][2]) for r in over)
+        if walls.hi[k][2] < base - CORNER_MET_M:
+            walls.hi[k][2] = base
+            raised += 1
+    return raised
+
+
+def lower_walls_onto_supports(boxes: list[Box], walls: _Walls, live: list[int], ground: float) -> int:
+    """Lower every wall that stands on nothing onto the highest floor or wall top below it (or
+    the ground), in place; returns how many."""
+    floors = [(b.min, b.max) for b in boxes if b.category == "floor"]
+    lowered = 0
+    for k in live:
+        lo, hi = walls.lo[k], walls.hi[k]
+        if walls.fixed[k] or lo[2] - ground <= GROUND_TOLERANCE_M:
+            continue
+        along = 1 - _normal(lo, hi)
+        under = [(t_lo, t_hi) for t_lo, t_hi in floors + [(walls.lo[j], walls.hi[j]) for j in live if j != k]
+                 if _overlap(lo, hi, t_lo, t_hi, along) >= DUPLICATE_SHARE * (hi[along] - lo[along])
+                 and _overlap(lo, hi, t_lo, t_hi, 1 - along) > 0]
+        if any(t_lo[2] - GROUND_TOLERANCE_M <= lo[2] <= t_hi[2] + GROUND_TOLERANCE_M for t_lo, t_hi in under):
+            continue                                    # it stands on that, or in it
+        lo[2] = max([ground, *(float(t_hi[2]) for _, t_hi in under if t_hi[2] < lo[2])])
+        lowered += 1
+    return lowered
+
+
+def _carriers(boxes: list[Box], walls: _Walls, live: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """What a roof rests on: the walls and porch pillars."""
+    return [(walls.lo[k], walls.hi[k]) for k in live] + [(b.min, b.max) for b in boxes if b.category == "pillar"]
+
+
+def _highest_under(roof: Box, carriers: list[tuple[np.ndarray, np.ndarray]]) -> float | None:
+    """The highest top of the carriers under a roof; boxes that only touch its edge in plan are
+    not under it."""
+    lo, hi = roof.min, roof.max
+    under = [float(c_hi[2]) for c_lo, c_hi in carriers
+             if _overlap(lo, hi, c_lo, c_hi, 0) > CORNER_MET_M and _overlap(lo, hi, c_lo, c_hi, 1) > CORNER_MET_M]
+    return max(under) if under else None
 
 
 def seat_roofs(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int] = frozenset()) -> int:
     """Seat roofs on the highest wall (or porch pillar) under them, in place: a hovering roof comes
-    down, one that walls pierce goes up. Returns how many moved. Boxes that only touch a roof's
-    edge in plan are not under it."""
-    carriers = [(walls.lo[k], walls.hi[k]) for k in live]
-    carriers += [(b.min, b.max) for b in boxes if b.category == "pillar"]
+    down, one that walls pierce goes up. Returns how many moved."""
+    carriers = _carriers(boxes, walls, live)
     seated = 0
     for i, roof in enumerate(boxes):
         if roof.category != "roof" or i in fixed:
             continue
-        lo, hi = roof.min, roof.max
-        under = [c_hi[2] for c_lo, c_hi in carriers
-                 if _overlap(lo, hi, c_lo, c_hi, 0) > CORNER_MET_M and _overlap(lo, hi, c_lo, c_hi, 1) > CORNER_MET_M]
-        if not under:
+        top = _highest_under(roof, carriers)
+        if top is None:
             continue
-        drop = lo[2] - max(under)
+        drop = float(roof.min[2]) - top
         if CORNER_MET_M < abs(drop) <= ROOF_TOLERANCE_M:
             shift = np.array([0.0, 0.0, -drop])
-            boxes[i] = _box("roof", lo + shift, hi + shift)
+            boxes[i] = _box("roof", roof.min + shift, roof.max + shift)
             seated += 1
     return seated
 
@@ -397,24 +535,29 @@ def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed
     return moved
 
 
-def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[tuple[int, int]]:
-    """(roof to drop, the larger roof it stands within) for each roof, not fixed, whose base is
-    within ROOF_BASE_M of a larger roof's and more than ROOF_INSIDE_SHARE of whose plan lies
-    inside that roof's; larger roofs are judged first, so a dropped roof hides nothing."""
+def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int],
+                  carriers: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[int, int]]:
+    """(roof to drop, the roof it stands within) for each roof, not fixed, more than
+    ROOF_INSIDE_SHARE of whose plan lies inside a roof judged before it: roofs resting on the
+    walls first, then larger ones, so a dropped roof hides nothing."""
+    def resting(i: int) -> bool:
+        top = _highest_under(boxes[i], carriers)
+        return top is not None and abs(float(boxes[i].min[2]) - top) <= CORNER_MET_M
+
     roofs = sorted((i for i, b in enumerate(boxes) if b.category == "roof" and i not in removed),
-                   key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
+                   key=lambda i: (not resting(i), -float(boxes[i].size[0] * boxes[i].size[1]), i))
     kept: list[int] = []
     out = []
     for i in roofs:
         lo, hi = boxes[i].min, boxes[i].max
         plan = float(boxes[i].size[0] * boxes[i].size[1])
-        larger = next((j for j in kept if abs(lo[2] - boxes[j].min[2]) <= ROOF_BASE_M and plan > 0
+        within = next((j for j in kept if plan > 0
                        and max(0.0, _overlap(lo, hi, boxes[j].min, boxes[j].max, 0))
                        * max(0.0, _overlap(lo, hi, boxes[j].min, boxes[j].max, 1)) > ROOF_INSIDE_SHARE * plan), None)
-        if larger is None or i in fixed:
+        if within is None or i in fixed:
             kept.append(i)
         else:
-            out.append((i, larger))
+            out.append((i, within))
     return out
 
 
@@ -491,7 +634,8 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     dropped: list[DroppedBox] = []
     added: list[AddedBox] = []
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
-              "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0, "openings_moved": 0}
+              "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0,
+              "facades_closed": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -513,9 +657,14 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
                    **counts)
 
 
+def _ground(boxes: list[Box], fixed: frozenset[int]) -> float:
+    """The ground: z = 0, or the lowest fixed box's bottom in a completion."""
+    return min((float(boxes[i].min[2]) for i in fixed), default=0.0)
+
+
 def lift_sunken(boxes: list[Box], fixed: frozenset[int]) -> tuple[list[Box], int]:
     """Step 0: the boxes with every one sunk below the ground lifted onto it, and how many."""
-    ground = min((float(boxes[i].min[2]) for i in fixed), default=0.0)
+    ground = _ground(boxes, fixed)
     out, lifted = list(boxes), 0
     for i, box in enumerate(boxes):
         sunk = ground - float(box.min[2])
@@ -541,19 +690,31 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     corners = close_corners(walls, live)
     out = list(boxes)
     reasons: dict[int, str] = {}
-    for k, a, b in close_open_sides(walls, live):
+    sides = close_open_sides(walls, live)
+    for k, a, b in sides:
         walls.index[k] = len(out)
         reasons[len(out)] = (f"the side wall closing the open end between {names[walls.index[a]]} and "
                              f"{names[walls.index[b]]}")
-        out.append(_box("wall", walls.lo[k], walls.hi[k]))
+        out.append(None)
+        live.append(k)
+    roof_plans = [(b.min, b.max) for b in out[:len(boxes)] if b.category == "roof"]
+    facades, facade_walls = close_open_facades(walls, live, roof_plans)
+    for k, a, b in facade_walls:
+        walls.index[k] = len(out)
+        reasons[len(out)] = (f"the wall closing the open facade under the roof between "
+                             f"{wall_name(walls.index[a])} and {wall_name(walls.index[b])}")
+        out.append(None)
         live.append(k)
     for k in live:
-        i = walls.index[k]
-        if i >= len(boxes):
-            continue
-        if not (np.allclose(walls.lo[k], boxes[i].min) and np.allclose(walls.hi[k], boxes[i].max)):
-            out[i] = _box("wall", walls.lo[k], walls.hi[k])
+        if walls.index[k] >= len(boxes):
+            out[walls.index[k]] = _box("wall", walls.lo[k], walls.hi[k])
     roofs = seat_roofs(out, walls, live, fixed)
+    raised = raise_walls_to_roofs(walls, live, [(b.min, b.max) for b in out if b.category == "roof"])
+    lowered = lower_walls_onto_supports(out, walls, live, _ground(boxes, fixed))
+    for k in live:
+        i = walls.index[k]
+        if not (np.allclose(walls.lo[k], out[i].min) and np.allclose(walls.hi[k], out[i].max)):
+            out[i] = _box("wall", walls.lo[k], walls.hi[k])
     floors, outside = clip_floors(out, walls, live, fixed)
     dropped: list[DroppedBox] = []
     removed = {walls.index[k] for k in gone}
@@ -596,9 +757,9 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
             dropped.append(DroppedBox(id=names[copy], category=box.category, kind="duplicate",
                                       reason=f"a duplicate of {names[kept]}"))
             removed.add(copy)
-    for i, larger in stacked_roofs(out, fixed, removed):
+    for i, within in stacked_roofs(out, fixed, removed, _carriers(out, walls, live)):
         dropped.append(DroppedBox(id=names[i], category="roof", kind="duplicate",
-                                  reason=f"stands within {names[larger]} on the same base"))
+                                  reason=f"stands within {names[within]} in plan"))
         removed.add(i)
     cleared, blocked = clear_overlapping_openings(out, hosts, walls, fixed, removed)
     for i, other in blocked:
@@ -612,5 +773,8 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                    openings_snapped=snapped,
                    openings_aligned=aligned,
                    floors_clipped=floors,
-                   sides_added=len(out) - len(boxes),
+                   sides_added=len(sides),
+                   facades_closed=facades,
+                   walls_raised=raised,
+                   walls_lowered=lowered,
                    openings_moved=cleared), reasons

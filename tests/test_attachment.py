@@ -166,8 +166,15 @@ def test_a_small_roof_standing_within_a_larger_one_on_the_same_base_is_dropped()
     porch = box("roof", (0, -5.5, 3.1), (3.0, 2.0, 0.2))          # its own base, lower down: kept
     settled = settle([*walls(), main_roof, small, porch])
     assert [(d.id, d.kind, d.reason) for d in settled.dropped] == [
-        ("Roof_0005", "duplicate", "stands within Roof_0004 on the same base")]
+        ("Roof_0005", "duplicate", "stands within Roof_0004 in plan")]
     assert len([b for b in settled.boxes if b.category == "roof"]) == 2
+
+
+def test_of_two_roofs_one_over_the_other_the_one_resting_on_the_walls_is_kept():
+    resting, hovering = box("roof", (0, 0, 7.0), (10.6, 8.6, 2.0)), box("roof", (0, 0, 10.5), (11.0, 9.0, 2.0))
+    settled = settle([*walls(), hovering, resting])          # 3.5 m up: too far to seat, and larger
+    assert [(d.id, d.reason) for d in settled.dropped] == [("Roof_0004", "stands within Roof_0005 in plan")]
+    assert [b.min[2] for b in settled.boxes if b.category == "roof"] == [pytest.approx(6.0)]
 
 
 def test_a_box_sunk_below_the_ground_is_lifted_onto_it():
@@ -198,6 +205,75 @@ def test_overlapping_openings_on_an_added_side_wall_are_reported():
     overlapping = [d for d in settled.dropped if d.kind == "overlapping"]
     assert [(d.id, d.reason) for d in overlapping] == [("Window_0003", "overlaps Window_0002 on the side wall added there, "
                                                                            "with no free place on that wall")]
+
+
+def bay_house():
+    """A 10 x 8 m house whose left side stands open between two cross walls (y = -1 and y = 2):
+    the left wall is in two pieces, 3 m apart."""
+    return [box("wall", (0, -4, 3), (10.3, 0.3, 6)), box("wall", (0, 4, 3), (10.3, 0.3, 6)),
+            box("wall", (5, 0, 3), (0.3, 8.3, 6)),
+            box("wall", (-5, -2.5, 3), (0.3, 3.3, 6)), box("wall", (-5, 3.0, 3), (0.3, 2.3, 6)),
+            box("wall", (0, -1, 3), (10.3, 0.3, 6)), box("wall", (0, 2, 3), (10.3, 0.3, 6))]
+
+
+def test_a_facade_open_between_two_cross_walls_under_the_roof_is_closed():
+    roof = box("roof", (0, 0, 7.0), (10.8, 8.8, 2.0))
+    settled = settle([*bay_house(), roof])
+    assert settled.facades_closed == 1 and settled.added == [] and settled.dropped == []
+    left = settled.boxes[3]
+    assert left.min[1] == pytest.approx(-4.15) and left.max[1] == pytest.approx(1.85)   # across to the cross wall
+    assert left.min[0] == pytest.approx(-5.15) and left.size[0] == pytest.approx(0.3)
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+
+
+def test_a_notch_that_no_roof_covers_stays_open():
+    front_roof, back_roof = box("roof", (0, -2.5, 7.0), (10.8, 3.4, 2.0)), box("roof", (0, 3.0, 7.0), (10.8, 2.4, 2.0))
+    layout = [*bay_house(), front_roof, back_roof]
+    settled = settle(layout)
+    assert settled.facades_closed == 0
+    assert same(settled.boxes, layout)
+
+
+def test_a_stretch_stopped_only_by_cross_walls_gets_a_wall_of_its_own():
+    # The right side: its wall pieces end at the cross walls' faces (y = -1.15 and y = 2.15), so
+    # the 2.7 m between the cross walls touches no piece of it.
+    ring = [box("wall", (0, -4, 3), (10.3, 0.3, 6)), box("wall", (0, 4, 3), (10.3, 0.3, 6)),
+            box("wall", (-5, 0, 3), (0.3, 8.3, 6)), box("wall", (5, -2.65, 3), (0.3, 3.0, 6)),
+            box("wall", (5, 3.15, 3), (0.3, 2.0, 6)), box("wall", (0, -1, 3), (10.3, 0.3, 6)),
+            box("wall", (0, 2, 3), (10.3, 0.3, 6))]
+    settled = settle([*ring, box("roof", (0, 0, 7.0), (10.8, 8.8, 2.0))])
+    assert settled.facades_closed == 1
+    assert [(a.id, a.reason) for a in settled.added] == [
+        ("Wall_0008", "the wall closing the open facade under the roof between Wall_0005 and Wall_0006")]
+    new = settled.boxes[-1]
+    assert new.min[1] == pytest.approx(-0.85) and new.max[1] == pytest.approx(1.85)
+    assert new.max[0] == pytest.approx(5.15) and new.size[0] == pytest.approx(0.3)
+    assert new.min[2] == pytest.approx(0.0) and new.max[2] == pytest.approx(6.0)
+
+
+def test_a_wall_below_its_roof_is_raised_to_it_and_one_on_nothing_lowered():
+    ring = walls()
+    ring[0] = box("wall", (0, -4, 2), (10.3, 0.3, 4))                  # the front stops 2 m short of the roof
+    ring[3] = box("wall", (5, 0, 3.6), (0.3, 8.3, 4.8))                # the right one hovers 1.2 m up
+    plinth = box("floor", (0, 0, 0.15), (10.3, 8.3, 0.3))
+    settled = settle([*ring, plinth, box("roof", (0, 0, 7.0), (10.8, 8.8, 2.0))])
+    assert settled.walls_raised == 1 and settled.walls_lowered == 1
+    assert settled.boxes[0].max[2] == pytest.approx(6.0) and settled.boxes[0].min[2] == pytest.approx(0.0)
+    assert settled.boxes[3].min[2] == pytest.approx(0.3) and settled.boxes[3].max[2] == pytest.approx(6.0)
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+
+
+def test_an_upper_tier_on_its_terrace_and_a_held_wall_stay_as_they_are():
+    podium = walls()
+    terrace = box("floor", (0, 0, 5.85), (9.7, 7.7, 0.3))                # its top at 6 m, as the grammar lays it
+    tier = [box("wall", (0, -2, 8.75), (6.3, 0.3, 5.5)), box("wall", (0, 2, 8.75), (6.3, 0.3, 5.5)),
+            box("wall", (-3, 0, 8.75), (0.3, 4.3, 5.5)), box("wall", (3, 0, 8.75), (0.3, 4.3, 5.5))]
+    layout = [*podium, terrace, *tier, box("roof", (0, 0, 11.65), (6.3, 4.3, 0.3))]
+    assert same(settle(layout).boxes, layout)
+    low = walls()
+    low[0] = box("wall", (0, -4, 2), (10.3, 0.3, 4))
+    held = [*low, box("roof", (0, 0, 7.0), (10.8, 8.8, 2.0))]
+    assert same(settle(held, fixed={0}).boxes, held)
 
 
 CATEGORIES = ("wall", "wall", "wall", "window", "window", "door", "roof", "floor", "balcony", "chimney")

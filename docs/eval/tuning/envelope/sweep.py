@@ -1,0 +1,58 @@
+"""Val (run from the repository root): the attachment step with and without its envelope rules
+(facades under a roof closed, walls raised to their roof, walls on nothing lowered), best of 8
+with two passes as `generate` samples, on the first N val prompts, seed 0. Each row also counts
+the chosen layouts that the envelope rules would still change: how often the defects they fix
+reach the built layout."""
+import json, sys
+from pathlib import Path
+import numpy as np
+import torch
+import bb_usd.attachment as attachment
+from bb_usd.candidates import best_layouts
+from bb_usd.dataset.build import load_split
+from bb_usd.layout import OPENINGS
+from bb_usd.metrics.faithfulness import faithfulness
+from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.model.evaluate import test_prompts
+from bb_usd.model.sample import SamplerSettings
+from bb_usd.pipeline import shipped_model
+
+RULES = ("close_open_facades", "raise_walls_to_roofs", "lower_walls_onto_supports")
+ORIGINAL = {name: getattr(attachment, name) for name in RULES}
+OFF = {"close_open_facades": lambda walls, live, roofs: (0, []), "raise_walls_to_roofs": lambda walls, live, roofs: 0,
+       "lower_walls_onto_supports": lambda boxes, walls, live, ground: 0}
+
+
+def defects(boxes):
+    """What each envelope rule would change in a settled layout, run on a copy."""
+    walls = attachment._Walls(boxes)
+    live = list(range(len(walls.index)))
+    roofs = [(b.min, b.max) for b in boxes if b.category == "roof"]
+    closed, added = ORIGINAL["close_open_facades"](walls, live, roofs)
+    return {"open_facade": closed, "short_of_roof": ORIGINAL["raise_walls_to_roofs"](walls, live, roofs),
+            "on_nothing": ORIGINAL["lower_walls_onto_supports"](boxes, walls, live, 0.0)}
+
+
+torch.set_num_threads(1)
+n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
+pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
+prompts = [p for p, _ in pairs]
+model = shipped_model()
+out = {}
+for name, rules in {"without envelope rules": OFF, "with envelope rules (shipped)": ORIGINAL}.items():
+    for rule, fn in rules.items():
+        setattr(attachment, rule, fn)
+    chosen = [c for i in range(0, n, 5) for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0,
+                                                              settings=SamplerSettings())]
+    sampled = sum(b.category in OPENINGS for c in chosen for b in c.sampled)
+    dropped = sum(d.kind in ("unattached", "overlapping") and d.category in OPENINGS for c in chosen for d in c.settled.dropped)
+    readings = [wall_roof_readings(c.settled.boxes) for c in chosen]
+    found = [defects(c.settled.boxes) for c in chosen]
+    checks = faithfulness([(stated, c.settled.boxes) for (_, stated), c in zip(pairs, chosen)])["checks"]
+    out[name] = {**{f"layouts_with_{k}": sum(f[k] > 0 for f in found) / len(found) for k in found[0]},
+                 "dropped_openings_share": dropped / sampled, "sampled_openings": sampled,
+                 "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
+                 "roof_cover": float(np.mean([r["roof_cover"] for r in readings if r["roof_cover"] is not None])),
+                 **{k: v["share"] for k, v in checks.items()}}
+    print(name, json.dumps(out[name]), flush=True)
+Path("docs/eval/tuning/envelope/val.json").write_text(json.dumps(out, indent=1) + "\n")
