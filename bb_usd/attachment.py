@@ -53,7 +53,8 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate); so is a
    roof with more than ROOF_INSIDE_SHARE of its plan inside another roof's, at any height (the
    grammar's: at most 0.35, over 400 buildings). Of the two, the one resting on the walls is
-   kept, else the larger.
+   kept, else the larger. A pillar whose centre lies under no roof (its plan grown by
+   FACADE_TOLERANCE_M) is dropped: the grammar's 568 pillars, over 400 buildings, all carry one.
 9. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
    wall's face overlap, the smaller moves along the wall to the nearest place, at its own sill
    and head, that leaves PIER_M to every opening it shares a row with and PIER_M plus the wall's
@@ -561,6 +562,16 @@ def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int],
     return out
 
 
+def stray_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[int]:
+    """The pillars, not fixed, whose plan centre lies under no roof (its plan grown by
+    FACADE_TOLERANCE_M)."""
+    roofs = [b for i, b in enumerate(boxes) if b.category == "roof" and i not in removed]
+    return [i for i, b in enumerate(boxes)
+            if b.category == "pillar" and i not in fixed and i not in removed
+            and not any(np.all(r.min[:2] - FACADE_TOLERANCE_M <= b.center[:2])
+                        and np.all(b.center[:2] <= r.max[:2] + FACADE_TOLERANCE_M) for r in roofs)]
+
+
 def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
                                removed: set[int]) -> tuple[int, list[tuple[int, int]]]:
     """Step 9 in place: move each opening that overlaps a larger one on its wall to the nearest
@@ -760,6 +771,9 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i, within in stacked_roofs(out, fixed, removed, _carriers(out, walls, live)):
         dropped.append(DroppedBox(id=names[i], category="roof", kind="duplicate",
                                   reason=f"stands within {names[within]} in plan"))
+        removed.add(i)
+    for i in stray_pillars(out, fixed, removed):
+        dropped.append(DroppedBox(id=names[i], category="pillar", kind="unattached", reason="under no roof"))
         removed.add(i)
     cleared, blocked = clear_overlapping_openings(out, hosts, walls, fixed, removed)
     for i, other in blocked:

@@ -177,6 +177,14 @@ def test_of_two_roofs_one_over_the_other_the_one_resting_on_the_walls_is_kept():
     assert [b.min[2] for b in settled.boxes if b.category == "roof"] == [pytest.approx(6.0)]
 
 
+def test_a_pillar_under_no_roof_is_dropped_and_a_porch_pillar_kept():
+    roof, porch_roof = box("roof", (0, 0, 7.0), (10.6, 8.6, 2.0)), box("roof", (0, -5.5, 3.1), (3.0, 2.0, 0.2))
+    porch, stray = box("pillar", (1.2, -6.2, 1.5), (0.3, 0.3, 3.0)), box("pillar", (0, 7.5, 1.5), (0.3, 0.3, 3.0))
+    settled = settle([*walls(), roof, porch_roof, porch, stray])
+    assert [(d.id, d.kind, d.reason) for d in settled.dropped] == [("Pillar_0007", "unattached", "under no roof")]
+    assert settle([*walls(), roof, porch_roof, stray], fixed={6}).dropped == []
+
+
 def test_a_box_sunk_below_the_ground_is_lifted_onto_it():
     slab = box("floor", (0, 0, -0.6), (9.8, 7.8, 0.4))           # 0.8 m into the ground
     settled = settle([*walls(), slab], fixed={0, 1, 2, 3})
