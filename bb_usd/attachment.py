@@ -21,7 +21,7 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    **Facades under a roof close.** On each side of the walls' plan (the bounding rectangle of
    their outer faces), the walls along it (outer face within FACADE_TOLERANCE_M of the side)
    and the ends of the walls that reach it stop the facade. A stretch between two stops that
-   lies under a roof (its plan grown by FACADE_TOLERANCE_M) is closed: the wall along the side
+   lies under a roof (its plan grown by UNDER_ROOF_M) is closed: the wall along the side
    beside it is lengthened across it, or a wall is added there when both stops are ends of
    walls that reach the side. Over 400 grammar buildings no side has such a stretch; a U's
    notch is not under a roof, and a T's wing joins the main bar away from the sides.
@@ -29,7 +29,7 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    walls (and porch pillars) under it is moved onto that top, down when it hovers, up when the
    walls pierce it: the grammar seats every roof exactly there.
    **Walls reach their roof and stand on something.** A wall under a roof (at least half its
-   length, and its centre line, inside the roof's plan grown by FACADE_TOLERANCE_M) whose top is
+   length, and its centre line, inside the roof's plan grown by UNDER_ROOF_M) whose top is
    below the lowest such roof's base is raised to it. A wall whose bottom is above the ground
    and on nothing (no floor or wall under at least half its length whose top it stands on, or
    whose height it starts within, to GROUND_TOLERANCE_M) is lowered onto the highest such top
@@ -54,7 +54,7 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    roof with more than ROOF_INSIDE_SHARE of its plan inside another roof's, at any height (the
    grammar's: at most 0.35, over 400 buildings). Of the two, the one resting on the walls is
    kept, else the larger. A pillar whose centre lies under no roof (its plan grown by
-   FACADE_TOLERANCE_M) is dropped: the grammar's 568 pillars, over 400 buildings, all carry one.
+   UNDER_ROOF_M) is dropped: the grammar's 568 pillars, over 400 buildings, all carry one.
 9. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
    wall's face overlap, the smaller moves along the wall to the nearest place, at its own sill
    and head, that leaves PIER_M to every opening it shares a row with and PIER_M plus the wall's
@@ -96,6 +96,10 @@ MIN_FLOOR_M = 0.5
 PIER_M = 0.3
 SETTLE_PASSES = 8
 FACADE_TOLERANCE_M = 0.5
+# Grown by this, a roof's plan covers the walls a flat roof sits inside (the grammar insets it by
+# a wall's thickness) and a few decimetres of sampling noise; grown by 1.0 m it would take in a
+# setback's podium walls, which no roof covers (400 grammar buildings: none at 0.9 m, two at 1.0 m).
+UNDER_ROOF_M = 0.75
 
 
 class Settled(BaseModel):
@@ -320,12 +324,12 @@ def _append_wall(walls: _Walls, lo: np.ndarray, hi: np.ndarray) -> int:
 def _under(lo: np.ndarray, hi: np.ndarray, normal: int, roofs: list[tuple[np.ndarray, np.ndarray]]) -> list[int]:
     """The roofs (indices into `roofs`) over the wall slab lo..hi (facing along `normal`): at
     least half of its length, and its centre line, inside the roof's plan grown by
-    FACADE_TOLERANCE_M."""
+    UNDER_ROOF_M."""
     along = 1 - normal
     centre = (lo + hi) / 2
     over = []
     for r, (r_lo, r_hi) in enumerate(roofs):
-        grown_lo, grown_hi = r_lo - FACADE_TOLERANCE_M, r_hi + FACADE_TOLERANCE_M
+        grown_lo, grown_hi = r_lo - UNDER_ROOF_M, r_hi + UNDER_ROOF_M
         if not grown_lo[normal] <= centre[normal] <= grown_hi[normal]:
             continue
         inside = min(hi[along], grown_hi[along]) - max(lo[along], grown_lo[along])
@@ -564,12 +568,12 @@ def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int],
 
 def stray_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[int]:
     """The pillars, not fixed, whose plan centre lies under no roof (its plan grown by
-    FACADE_TOLERANCE_M)."""
+    UNDER_ROOF_M)."""
     roofs = [b for i, b in enumerate(boxes) if b.category == "roof" and i not in removed]
     return [i for i, b in enumerate(boxes)
             if b.category == "pillar" and i not in fixed and i not in removed
-            and not any(np.all(r.min[:2] - FACADE_TOLERANCE_M <= b.center[:2])
-                        and np.all(b.center[:2] <= r.max[:2] + FACADE_TOLERANCE_M) for r in roofs)]
+            and not any(np.all(r.min[:2] - UNDER_ROOF_M <= b.center[:2])
+                        and np.all(b.center[:2] <= r.max[:2] + UNDER_ROOF_M) for r in roofs)]
 
 
 def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],

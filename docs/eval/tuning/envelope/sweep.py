@@ -2,7 +2,8 @@
 (facades under a roof closed, walls raised to their roof, walls on nothing lowered), best of 8
 with two passes as `generate` samples, on the first N val prompts, seed 0. Each row also counts
 the chosen layouts that the envelope rules would still change: how often the defects they fix
-reach the built layout."""
+reach the built layout. The rows with the rules differ in UNDER_ROOF_M, how far a roof's plan
+reaches over the walls it covers."""
 import json, sys
 from pathlib import Path
 import numpy as np
@@ -39,9 +40,13 @@ pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
 prompts = [p for p, _ in pairs]
 model = shipped_model()
 out = {}
-for name, rules in {"without envelope rules": OFF, "with envelope rules (shipped)": ORIGINAL}.items():
+SHIPPED = attachment.UNDER_ROOF_M
+rows = {"without envelope rules": (OFF, SHIPPED), "with envelope rules, UNDER_ROOF_M 0.5": (ORIGINAL, 0.5),
+        f"with envelope rules, UNDER_ROOF_M {SHIPPED} (shipped)": (ORIGINAL, SHIPPED)}
+for name, (rules, under_roof) in rows.items():
     for rule, fn in rules.items():
         setattr(attachment, rule, fn)
+    attachment.UNDER_ROOF_M = under_roof
     chosen = [c for i in range(0, n, 5) for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0,
                                                               settings=SamplerSettings())]
     sampled = sum(b.category in OPENINGS for c in chosen for b in c.sampled)
