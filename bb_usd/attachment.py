@@ -54,7 +54,7 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    roof with more than ROOF_INSIDE_SHARE of its plan inside another roof's, at any height (the
    grammar's: at most 0.35, over 400 buildings). Of the two, the one resting on the walls is
    kept, else the larger. A pillar whose centre lies under no roof (its plan grown by
-   UNDER_ROOF_M) is dropped: the grammar's 568 pillars, over 400 buildings, all carry one.
+   UNDER_ROOF_M) is dropped: the grammar's 568 pillars, over 400 buildings, all stand under one.
 9. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
    wall's face overlap, the smaller moves along the wall to the nearest place, at its own sill
    and head, that leaves PIER_M to every opening it shares a row with and PIER_M plus the wall's
