@@ -28,6 +28,11 @@ whose parts hold together, and every box that cannot be placed is dropped and re
 4. **Roofs seat.** A roof whose bottom lies within ROOF_TOLERANCE_M of the highest top of the
    walls (and porch pillars) under it is moved onto that top, down when it hovers, up when the
    walls pierce it: the grammar seats every roof exactly there.
+   **Roofs reach over their walls.** A wall under no roof that stands beyond a roof's edge (its
+   inner face more than CORNER_MET_M and at most ROOF_TOLERANCE_M out, at least half its length
+   along the roof) widens the roof to its outer face, unless it is a terrace's parapet (a slab
+   topping out within PARAPET_M below its top, with another wall standing on it). Over 400
+   grammar buildings the only such walls are setback podiums' parapets (80), all capped so.
    **Walls reach their roof and stand on something.** A wall under a roof (at least half its
    length, and its centre line, inside the roof's plan grown by UNDER_ROOF_M) whose top is
    below the lowest such roof's base is raised to it. A wall whose bottom is above the ground
@@ -100,6 +105,7 @@ FACADE_TOLERANCE_M = 0.5
 # a wall's thickness) and a few decimetres of sampling noise; grown by 1.0 m it would take in a
 # setback's podium walls, which no roof covers (400 grammar buildings: none at 0.9 m, two at 1.0 m).
 UNDER_ROOF_M = 0.75
+PARAPET_M = 1.5
 
 
 class Settled(BaseModel):
@@ -121,6 +127,7 @@ class Settled(BaseModel):
     floors_clipped: int = 0
     sides_added: int = 0
     facades_closed: int = 0
+    roofs_widened: int = 0
     walls_raised: int = 0
     walls_lowered: int = 0
     openings_moved: int = 0
@@ -391,6 +398,52 @@ def close_open_facades(walls: _Walls, live: list[int], roofs: list[tuple[np.ndar
     return closed, added
 
 
+def _capped_by_terrace(k: int, boxes: list[Box], walls: _Walls, live: list[int]) -> bool:
+    """Whether wall k is a terrace's parapet: a floor slab along at least half its length tops
+    out within PARAPET_M below its top, and another wall stands on that slab."""
+    lo, hi = walls.lo[k], walls.hi[k]
+    along = 1 - _normal(lo, hi)
+    for slab in (b for b in boxes if b.category == "floor"):
+        if not (hi[2] - PARAPET_M <= slab.max[2] <= hi[2]
+                and _overlap(lo, hi, slab.min, slab.max, along) >= DUPLICATE_SHARE * (hi[along] - lo[along])):
+            continue
+        if any(j != k and abs(walls.lo[j][2] - slab.max[2]) <= GROUND_TOLERANCE_M
+               and _overlap(walls.lo[j], walls.hi[j], slab.min, slab.max, 0) > 0
+               and _overlap(walls.lo[j], walls.hi[j], slab.min, slab.max, 1) > 0 for j in live):
+            return True
+    return False
+
+
+def reach_roofs_over_walls(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int]) -> int:
+    """Widen every roof, in place, over the walls that stand just beyond its edge under no roof
+    and are no terrace's parapet; returns how many roofs widened."""
+    roofs = [i for i, b in enumerate(boxes) if b.category == "roof"]
+    plans = [(boxes[i].min, boxes[i].max) for i in roofs]
+    widened = 0
+    for i in roofs:
+        if i in fixed:
+            continue
+        lo, hi = boxes[i].min.astype(float), boxes[i].max.astype(float)
+        for k in live:
+            normal = _normal(walls.lo[k], walls.hi[k])
+            along = 1 - normal
+            w_lo, w_hi = walls.lo[k], walls.hi[k]
+            if (_overlap(w_lo, w_hi, lo, hi, along) < DUPLICATE_SHARE * (w_hi[along] - w_lo[along])
+                    or _under(w_lo, w_hi, normal, plans)):
+                continue
+            beyond = max(w_lo[normal] - hi[normal], lo[normal] - w_hi[normal])     # from its inner face
+            if not CORNER_MET_M < beyond <= ROOF_TOLERANCE_M or _capped_by_terrace(k, boxes, walls, live):
+                continue
+            if w_lo[normal] > hi[normal]:
+                hi[normal] = w_hi[normal]
+            else:
+                lo[normal] = w_lo[normal]
+        if not (np.allclose(lo, boxes[i].min) and np.allclose(hi, boxes[i].max)):
+            boxes[i] = _box("roof", lo, hi)
+            widened += 1
+    return widened
+
+
 def raise_walls_to_roofs(walls: _Walls, live: list[int], roofs: list[tuple[np.ndarray, np.ndarray]]) -> int:
     """Raise every wall under a roof whose top is below the lowest such roof's base, in place;
     returns how many."""
@@ -650,7 +703,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     added: list[AddedBox] = []
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
               "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0,
-              "facades_closed": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0}
+              "facades_closed": 0, "roofs_widened": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -724,6 +777,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         if walls.index[k] >= len(boxes):
             out[walls.index[k]] = _box("wall", walls.lo[k], walls.hi[k])
     roofs = seat_roofs(out, walls, live, fixed)
+    widened = reach_roofs_over_walls(out, walls, live, fixed)
     raised = raise_walls_to_roofs(walls, live, [(b.min, b.max) for b in out if b.category == "roof"])
     lowered = lower_walls_onto_supports(out, walls, live, _ground(boxes, fixed))
     for k in live:
@@ -793,6 +847,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                    floors_clipped=floors,
                    sides_added=len(sides),
                    facades_closed=facades,
+                   roofs_widened=widened,
                    walls_raised=raised,
                    walls_lowered=lowered,
                    openings_moved=cleared), reasons

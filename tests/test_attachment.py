@@ -271,6 +271,18 @@ def test_a_wall_below_its_roof_is_raised_to_it_and_one_on_nothing_lowered():
     assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
 
 
+def test_a_roof_short_of_its_back_wall_widens_over_it_and_the_wall_rises_to_it():
+    ring = walls()
+    ring[1] = box("wall", (0, 4, 2), (10.3, 0.3, 4))                   # the back wall, 2 m short of the roof
+    roof = box("roof", (0, -1, 6.15), (10.6, 6.6, 0.3))                # stops 1.7 m before the back wall
+    settled = settle([*ring, roof])
+    assert settled.roofs_widened == 1 and settled.walls_raised == 1
+    widened = settled.boxes[-1]
+    assert widened.max[1] == pytest.approx(4.15) and widened.min[1] == pytest.approx(-4.3)
+    assert settled.boxes[1].max[2] == pytest.approx(6.0)
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+
+
 def test_an_upper_tier_on_its_terrace_and_a_held_wall_stay_as_they_are():
     podium = walls()
     terrace = box("floor", (0, 0, 5.85), (9.7, 7.7, 0.3))                # its top at 6 m, as the grammar lays it

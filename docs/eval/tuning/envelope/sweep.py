@@ -1,5 +1,6 @@
 """Val (run from the repository root): the attachment step with and without its envelope rules
-(facades under a roof closed, walls raised to their roof, walls on nothing lowered), best of 8
+(facades under a roof closed, roofs widened over walls just beyond them, walls raised to their
+roof, walls on nothing lowered), best of 8
 with two passes as `generate` samples, on the first N val prompts, seed 0. Each row also counts
 the chosen layouts that the envelope rules would still change: how often the defects they fix
 reach the built layout. The rows with the rules differ in UNDER_ROOF_M, how far a roof's plan
@@ -18,10 +19,12 @@ from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
 
-RULES = ("close_open_facades", "raise_walls_to_roofs", "lower_walls_onto_supports")
+RULES = ("close_open_facades", "raise_walls_to_roofs", "lower_walls_onto_supports", "reach_roofs_over_walls")
 ORIGINAL = {name: getattr(attachment, name) for name in RULES}
 OFF = {"close_open_facades": lambda walls, live, roofs: (0, []), "raise_walls_to_roofs": lambda walls, live, roofs: 0,
-       "lower_walls_onto_supports": lambda boxes, walls, live, ground: 0}
+       "lower_walls_onto_supports": lambda boxes, walls, live, ground: 0,
+       "reach_roofs_over_walls": lambda boxes, walls, live, fixed: 0}
+NO_WIDENING = {**ORIGINAL, "reach_roofs_over_walls": OFF["reach_roofs_over_walls"]}
 
 
 def defects(boxes):
@@ -30,20 +33,25 @@ def defects(boxes):
     live = list(range(len(walls.index)))
     roofs = [(b.min, b.max) for b in boxes if b.category == "roof"]
     closed, added = ORIGINAL["close_open_facades"](walls, live, roofs)
-    return {"open_facade": closed, "short_of_roof": ORIGINAL["raise_walls_to_roofs"](walls, live, roofs),
+    return {"open_facade": closed, "roof_short_of_walls": ORIGINAL["reach_roofs_over_walls"](list(boxes), walls, live, frozenset()), "short_of_roof": ORIGINAL["raise_walls_to_roofs"](walls, live, roofs),
             "on_nothing": ORIGINAL["lower_walls_onto_supports"](boxes, walls, live, 0.0)}
 
 
 torch.set_num_threads(1)
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
+only = [int(r) for r in sys.argv[2:]]      # row numbers to run, merged into val.json; default all
 pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
 prompts = [p for p, _ in pairs]
 model = shipped_model()
-out = {}
+report = Path("docs/eval/tuning/envelope/val.json")
+out = json.loads(report.read_text()) if only and report.exists() else {}
 SHIPPED = attachment.UNDER_ROOF_M
-rows = {"without envelope rules": (OFF, SHIPPED), "with envelope rules, UNDER_ROOF_M 0.5": (ORIGINAL, 0.5),
-        f"with envelope rules, UNDER_ROOF_M {SHIPPED} (shipped)": (ORIGINAL, SHIPPED)}
-for name, (rules, under_roof) in rows.items():
+rows = {"without envelope rules": (OFF, SHIPPED), "with envelope rules, UNDER_ROOF_M 0.5, no roof widening": (NO_WIDENING, 0.5),
+        f"with envelope rules, UNDER_ROOF_M {SHIPPED}, no roof widening": (NO_WIDENING, SHIPPED),
+        f"with envelope rules, UNDER_ROOF_M {SHIPPED} and roofs widened (shipped)": (ORIGINAL, SHIPPED)}
+for number, (name, (rules, under_roof)) in enumerate(rows.items()):
+    if only and number not in only:
+        continue
     for rule, fn in rules.items():
         setattr(attachment, rule, fn)
     attachment.UNDER_ROOF_M = under_roof
@@ -60,4 +68,4 @@ for name, (rules, under_roof) in rows.items():
                  "roof_cover": float(np.mean([r["roof_cover"] for r in readings if r["roof_cover"] is not None])),
                  **{k: v["share"] for k, v in checks.items()}}
     print(name, json.dumps(out[name]), flush=True)
-Path("docs/eval/tuning/envelope/val.json").write_text(json.dumps(out, indent=1) + "\n")
+report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")
