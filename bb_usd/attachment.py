@@ -33,6 +33,10 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    along the roof) widens the roof to its outer face, unless it is a terrace's parapet (a slab
    topping out within PARAPET_M below its top, with another wall standing on it). Over 400
    grammar buildings the only such walls are setback podiums' parapets (80), all capped so.
+   **Roofs stop at their eaves.** A roof whose plan reaches more than EAVES_M beyond the
+   bounding rectangle of its carriers (the walls and pillars that touch its plan and start
+   below its base) is trimmed to that rectangle grown by EAVES_M: a dome 4 m wider than its
+   walls on each side is a hat, not a roof. The grammar's eaves reach at most 0.69 m.
    **Walls reach their roof and stand on something.** A wall under a roof (at least half its
    length, and its centre line, inside the roof's plan grown by UNDER_ROOF_M) whose top is
    below the lowest such roof's base is raised to it. A wall whose bottom is above the ground
@@ -106,6 +110,10 @@ FACADE_TOLERANCE_M = 0.5
 # setback's podium walls, which no roof covers (400 grammar buildings: none at 0.9 m, two at 1.0 m).
 UNDER_ROOF_M = 0.75
 PARAPET_M = 1.5
+# How far a roof's plan may reach beyond the walls and pillars that carry it: the grammar's eaves
+# reach at most 0.69 m (400 buildings; a porch roof is carried by its pillars and the wall it
+# abuts, so it reaches nothing).
+EAVES_M = 0.75
 
 
 class Settled(BaseModel):
@@ -128,6 +136,7 @@ class Settled(BaseModel):
     sides_added: int = 0
     facades_closed: int = 0
     roofs_widened: int = 0
+    roofs_trimmed: int = 0
     walls_raised: int = 0
     walls_lowered: int = 0
     openings_moved: int = 0
@@ -444,6 +453,30 @@ def reach_roofs_over_walls(boxes: list[Box], walls: _Walls, live: list[int], fix
     return widened
 
 
+def trim_roofs_to_eaves(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int]) -> int:
+    """Trim every roof, in place, to EAVES_M beyond the plan of the walls and pillars that carry
+    it (those whose plan touches its own, to CORNER_MET_M, and whose bottom is below its base);
+    returns how many were trimmed. A roof that nothing carries is left as it is."""
+    trimmed = 0
+    carriers = _carriers(boxes, walls, live)
+    for i, roof in enumerate(boxes):
+        if roof.category != "roof" or i in fixed:
+            continue
+        lo, hi = roof.min.astype(float), roof.max.astype(float)
+        under = [(c_lo, c_hi) for c_lo, c_hi in carriers if c_lo[2] <= lo[2] + CORNER_MET_M
+                 and _overlap(lo, hi, c_lo, c_hi, 0) >= -CORNER_MET_M and _overlap(lo, hi, c_lo, c_hi, 1) >= -CORNER_MET_M]
+        if not under:
+            continue
+        eaves_lo = np.min([c_lo[:2] for c_lo, _ in under], axis=0) - EAVES_M
+        eaves_hi = np.max([c_hi[:2] for _, c_hi in under], axis=0) + EAVES_M
+        if np.all(lo[:2] >= eaves_lo) and np.all(hi[:2] <= eaves_hi):
+            continue
+        lo[:2], hi[:2] = np.maximum(lo[:2], eaves_lo), np.minimum(hi[:2], eaves_hi)
+        boxes[i] = _box("roof", lo, hi)
+        trimmed += 1
+    return trimmed
+
+
 def raise_walls_to_roofs(walls: _Walls, live: list[int], roofs: list[tuple[np.ndarray, np.ndarray]]) -> int:
     """Raise every wall under a roof whose top is below the lowest such roof's base, in place;
     returns how many."""
@@ -703,7 +736,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     added: list[AddedBox] = []
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
               "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0,
-              "facades_closed": 0, "roofs_widened": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0}
+              "facades_closed": 0, "roofs_widened": 0, "roofs_trimmed": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -778,6 +811,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
             out[walls.index[k]] = _box("wall", walls.lo[k], walls.hi[k])
     roofs = seat_roofs(out, walls, live, fixed)
     widened = reach_roofs_over_walls(out, walls, live, fixed)
+    trimmed = trim_roofs_to_eaves(out, walls, live, fixed)
     raised = raise_walls_to_roofs(walls, live, [(b.min, b.max) for b in out if b.category == "roof"])
     lowered = lower_walls_onto_supports(out, walls, live, _ground(boxes, fixed))
     for k in live:
@@ -848,6 +882,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                    sides_added=len(sides),
                    facades_closed=facades,
                    roofs_widened=widened,
+                   roofs_trimmed=trimmed,
                    walls_raised=raised,
                    walls_lowered=lowered,
                    openings_moved=cleared), reasons

@@ -6,10 +6,16 @@ GUIDANCE was chosen on the val split (never test) by the lowest layout-space FD 
 reports in docs/eval/tuning/. For the shipped model val layout FD was 13.46, 16.72, 24.16 at 1,
 2, 3 (floating openings 28.3, 30.2, 30.6 %; storeys within one 70.6, 66.2, 64.7 %), so
 guidance buys nothing here, and at 1 the unconditional pass is skipped (half the cost).
+
+STEPS was chosen on val for the time of warm `generate` (best of 8, two passes): over 60 val
+prompts and seeds 0 and 1 (`docs/eval/tuning/steps/`), 30 DDIM steps took 0.65x the sampling
+time of 50 and gave the same buildings within noise (dropped openings 4.4 -> 3.3 %, wall ends
+meeting 98.1 -> 97.0 %, storeys within one 98.8 -> 96.5 %, exact 80.2 -> 82.6 %, chimneys 82.1 ->
+78.6 %, balconies 95.0 -> 97.5 %); 20 steps dropped 5.5 % of the openings.
 """
 
 SAMPLER = "ddim"
-STEPS = 50
+STEPS = 30
 GUIDANCE = 1.0
 
 # Energy guidance (`bb_usd.model.energies`): on by default in generate and sample; the weights

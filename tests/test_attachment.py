@@ -283,6 +283,20 @@ def test_a_roof_short_of_its_back_wall_widens_over_it_and_the_wall_rises_to_it()
     assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
 
 
+def test_a_roof_far_wider_than_its_walls_is_trimmed_to_its_eaves_and_a_porch_roof_is_not():
+    ring = walls()                                                     # outer faces x -5.15..5.15, y -4.15..4.15
+    dome = box("roof", (0, 0, 8), (18.3, 8.6, 4))                      # 4 m past the side walls, 0.15 m past the others
+    porch_roof = box("roof", (0, -5.6, 3.15), (4, 2.9, 0.3))           # from the front wall out to its pillars
+    pillars = [box("pillar", (x, -6.85, 1.5), (0.4, 0.4, 3)) for x in (-1.8, 1.8)]
+    settled = settle([*ring, dome, porch_roof, *pillars])
+    assert settled.roofs_trimmed == 1
+    trimmed, porch = settled.boxes[4], settled.boxes[5]
+    assert trimmed.min[0] == pytest.approx(-5.9) and trimmed.max[0] == pytest.approx(5.9)
+    assert trimmed.min[1] == pytest.approx(-4.3) and trimmed.max[1] == pytest.approx(4.3)    # within its eaves: kept
+    assert same([porch], [porch_roof])
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+
+
 def test_an_upper_tier_on_its_terrace_and_a_held_wall_stay_as_they_are():
     podium = walls()
     terrace = box("floor", (0, 0, 5.85), (9.7, 7.7, 0.3))                # its top at 6 m, as the grammar lays it

@@ -1,10 +1,11 @@
 """Val (run from the repository root): the attachment step with and without its envelope rules
-(facades under a roof closed, roofs widened over walls just beyond them, walls raised to their
-roof, walls on nothing lowered), best of 8
+(facades under a roof closed, roofs widened over walls just beyond them, roofs trimmed to their
+eaves, walls raised to their roof, walls on nothing lowered), best of 8
 with two passes as `generate` samples, on the first N val prompts, seed 0. Each row also counts
 the chosen layouts that the envelope rules would still change: how often the defects they fix
 reach the built layout. The rows with the rules differ in UNDER_ROOF_M, how far a roof's plan
-reaches over the walls it covers."""
+reaches over the walls it covers. The first three rows ran with DDIM 50 steps, the last two
+(without and with the roofs trimmed to their eaves) with 30, the default since."""
 import json, sys
 from pathlib import Path
 import numpy as np
@@ -19,12 +20,15 @@ from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
 
-RULES = ("close_open_facades", "raise_walls_to_roofs", "lower_walls_onto_supports", "reach_roofs_over_walls")
+RULES = ("close_open_facades", "raise_walls_to_roofs", "lower_walls_onto_supports", "reach_roofs_over_walls",
+         "trim_roofs_to_eaves")
 ORIGINAL = {name: getattr(attachment, name) for name in RULES}
 OFF = {"close_open_facades": lambda walls, live, roofs: (0, []), "raise_walls_to_roofs": lambda walls, live, roofs: 0,
        "lower_walls_onto_supports": lambda boxes, walls, live, ground: 0,
-       "reach_roofs_over_walls": lambda boxes, walls, live, fixed: 0}
-NO_WIDENING = {**ORIGINAL, "reach_roofs_over_walls": OFF["reach_roofs_over_walls"]}
+       "reach_roofs_over_walls": lambda boxes, walls, live, fixed: 0,
+       "trim_roofs_to_eaves": lambda boxes, walls, live, fixed: 0}
+NO_TRIM = {**ORIGINAL, "trim_roofs_to_eaves": OFF["trim_roofs_to_eaves"]}
+NO_WIDENING = {**NO_TRIM, "reach_roofs_over_walls": OFF["reach_roofs_over_walls"]}
 
 
 def defects(boxes):
@@ -33,7 +37,8 @@ def defects(boxes):
     live = list(range(len(walls.index)))
     roofs = [(b.min, b.max) for b in boxes if b.category == "roof"]
     closed, added = ORIGINAL["close_open_facades"](walls, live, roofs)
-    return {"open_facade": closed, "roof_short_of_walls": ORIGINAL["reach_roofs_over_walls"](list(boxes), walls, live, frozenset()), "short_of_roof": ORIGINAL["raise_walls_to_roofs"](walls, live, roofs),
+    return {"open_facade": closed, "roof_short_of_walls": ORIGINAL["reach_roofs_over_walls"](list(boxes), walls, live, frozenset()),
+            "roof_past_eaves": ORIGINAL["trim_roofs_to_eaves"](list(boxes), walls, live, frozenset()), "short_of_roof": ORIGINAL["raise_walls_to_roofs"](walls, live, roofs),
             "on_nothing": ORIGINAL["lower_walls_onto_supports"](boxes, walls, live, 0.0)}
 
 
@@ -48,7 +53,8 @@ out = json.loads(report.read_text()) if only and report.exists() else {}
 SHIPPED = attachment.UNDER_ROOF_M
 rows = {"without envelope rules": (OFF, SHIPPED), "with envelope rules, UNDER_ROOF_M 0.5, no roof widening": (NO_WIDENING, 0.5),
         f"with envelope rules, UNDER_ROOF_M {SHIPPED}, no roof widening": (NO_WIDENING, SHIPPED),
-        f"with envelope rules, UNDER_ROOF_M {SHIPPED} and roofs widened (shipped)": (ORIGINAL, SHIPPED)}
+        f"with envelope rules, UNDER_ROOF_M {SHIPPED} and roofs widened": (NO_TRIM, SHIPPED),
+        f"with envelope rules, UNDER_ROOF_M {SHIPPED}, roofs widened and trimmed to their eaves (shipped)": (ORIGINAL, SHIPPED)}
 for number, (name, (rules, under_roof)) in enumerate(rows.items()):
     if only and number not in only:
         continue
