@@ -469,8 +469,8 @@ def trim_roofs_to_eaves(boxes: list[Box], walls: _Walls, live: list[int], fixed:
             continue
         eaves_lo = np.min([c_lo[:2] for c_lo, _ in under], axis=0) - EAVES_M
         eaves_hi = np.max([c_hi[:2] for _, c_hi in under], axis=0) + EAVES_M
-        if np.all(lo[:2] >= eaves_lo) and np.all(hi[:2] <= eaves_hi):
-            continue
+        if np.all(lo[:2] >= eaves_lo - MOVED_M) and np.all(hi[:2] <= eaves_hi + MOVED_M):
+            continue                                    # within its eaves, to float32 rounding
         lo[:2], hi[:2] = np.maximum(lo[:2], eaves_lo), np.minimum(hi[:2], eaves_hi)
         boxes[i] = _box("roof", lo, hi)
         trimmed += 1

@@ -297,6 +297,14 @@ def test_a_roof_far_wider_than_its_walls_is_trimmed_to_its_eaves_and_a_porch_roo
     assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
 
 
+def test_a_roof_trimmed_to_its_eaves_is_not_trimmed_again_for_float32_rounding():
+    shift = np.array([2.77, 0, 0])                                     # an offset at which float32 rounds past the eaves
+    ring = [box("wall", np.array(w.center) + shift, w.size) for w in walls()]
+    settled = settle([*ring, box("roof", shift + (0, 0, 8), (18.3, 8.6, 4))])
+    assert settled.roofs_trimmed == 1
+    assert settle(settled.boxes).roofs_trimmed == 0
+
+
 def test_an_upper_tier_on_its_terrace_and_a_held_wall_stay_as_they_are():
     podium = walls()
     terrace = box("floor", (0, 0, 5.85), (9.7, 7.7, 0.3))                # its top at 6 m, as the grammar lays it
