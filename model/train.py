@@ -1,9 +1,13 @@
 """Training: one loop for the Transformer, the DiffuScene-style and the ATISS-style models.
 
 `bb-usd train --config CONFIG.toml` runs `train(load_config(path))`. The run folder holds
-train.jsonl, last.pt (everything needed to resume: weights, EMA, optimizer, data and torch RNG
-states, elapsed wall time) and, at the end, model.pt (the EMA weights as a shippable
-checkpoint). Re-running the same command resumes from last.pt.
+train.jsonl, the resume state (everything needed to resume: weights, EMA, optimizer, data and
+torch RNG states, elapsed wall time) and, at the end, model.pt (the EMA weights as a shippable
+checkpoint). Re-running the same command resumes from the resume state. That state is written
+as parts of at most STATE_PART_BYTES (last-STEP.part0, .part1, ...) and a small last.json that
+names them and their sha256, written last: so every file stays under the repository's 25 MB
+limit for tracked files, a run can be committed between sittings, and a crash while writing
+leaves the previous state whole.
 
 train.jsonl has one line per `log_every` steps with every loss group averaged over the
 interval; every `val_every` steps that line also holds the EMA model's losses on one fixed val
@@ -24,6 +28,8 @@ DistributedDataParallel averages gradients (gloo on CPU, NCCL on CUDA); rank 0 a
 from __future__ import annotations
 
 import copy
+import hashlib
+import io
 import json
 import math
 import os
@@ -49,7 +55,8 @@ from bb_usd.model.sample import SamplerSettings, decode, run_sampler
 from bb_usd.model.text import ENCODER_ID, TEXT_DIM, cached_token_embeddings, pad_tokens
 from bb_usd.prompt import parse_prompt
 
-STATE_FORMAT = "bb-usd-train-state/1"
+STATE_FORMAT = "bb-usd-train-state/2"
+STATE_PART_BYTES = 20 * 1024 * 1024
 VAL_BATCH = 64
 STRUCTURE_PROMPTS = 24
 STRUCTURE_SAMPLER = SamplerSettings(sampler="ddim", steps=25, guidance=1.0)
@@ -246,6 +253,52 @@ class ValProbe:
         return out
 
 
+
+def save_resume_state(out: Path, state: dict) -> None:
+    """Writes `state` into `out` as last-STEP.part0, .part1, ... of at most STATE_PART_BYTES, then
+    last.json (format, step, parts, sha256) by an atomic replace: the commit point. Parts of
+    earlier states are removed only after it."""
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    data = buffer.getvalue()
+    parts = []
+    for index, start in enumerate(range(0, len(data), STATE_PART_BYTES)):
+        name = f"last-{state['step']:06d}.part{index}"
+        (out / name).write_bytes(data[start:start + STATE_PART_BYTES])
+        parts.append(name)
+    manifest = {"format": STATE_FORMAT, "step": state["step"], "parts": parts,
+                "sha256": hashlib.sha256(data).hexdigest()}
+    tmp = out / ".last.json.tmp"
+    tmp.write_text(json.dumps(manifest, indent=1) + "\n")
+    os.replace(tmp, out / "last.json")
+    for stale in out.glob("last-*.part*"):
+        if stale.name not in parts:
+            stale.unlink()
+
+
+def load_resume_state(out: Path, device: str) -> dict | None:
+    """The state `save_resume_state` wrote into `out`, or None for a new run. A part that is
+    missing or does not match the manifest's sha256 is an InputError naming the file."""
+    manifest_path = out / "last.json"
+    if not manifest_path.is_file():
+        return None
+    try:
+        manifest = json.loads(manifest_path.read_text())
+        parts = [out / name for name in manifest["parts"]]
+        expected = manifest["sha256"]
+    except (ValueError, KeyError, TypeError):
+        raise InputError(f"{manifest_path}: not a bb-usd resume state") from None
+    if manifest.get("format") != STATE_FORMAT:
+        raise InputError(f"{manifest_path}: resume state format {manifest.get('format')!r}, "
+                         f"this version reads {STATE_FORMAT!r}; use another `out`")
+    missing = [p for p in parts if not p.is_file()]
+    if missing:
+        raise InputError(f"{missing[0]}: part of the resume state is missing")
+    data = b"".join(p.read_bytes() for p in parts)
+    if hashlib.sha256(data).hexdigest() != expected:
+        raise InputError(f"{manifest_path}: its parts do not match its sha256 (truncated, or a Git LFS pointer?)")
+    return torch.load(io.BytesIO(data), map_location=device, weights_only=False)
+
 def train(config: TrainConfig, progress: bool = True) -> Path:
     from bb_usd.dataset.build import load_split
 
@@ -288,12 +341,11 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
                if world > 1 else objective)
     optimizer = torch.optim.AdamW(network.parameters(), lr=config.lr, weight_decay=0.0)
 
-    state_path = out / "last.pt"
     step, elapsed = 0, 0.0
-    if state_path.is_file():
-        state = torch.load(state_path, map_location=device, weights_only=False)
-        if state.get("format") != STATE_FORMAT or _resumable(state.get("config")) != _resumable(config.model_dump(mode="json")):
-            raise InputError(f"{state_path}: a run with another config is in this folder; use another `out`")
+    state = load_resume_state(out, device)
+    if state is not None:
+        if _resumable(state.get("config")) != _resumable(config.model_dump(mode="json")):
+            raise InputError(f"{out / 'last.json'}: a run with another config is in this folder; use another `out`")
         network.load_state_dict(state["network"])
         ema.load_state_dict(state["ema"])
         optimizer.load_state_dict(state["optimizer"])
@@ -308,12 +360,10 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
         else:
             gathered = [batches.state()]
         if rank == 0:
-            tmp = state_path.with_name(".last.pt.tmp")
-            torch.save({"format": STATE_FORMAT, "config": config.model_dump(mode="json"),
-                        "network": network.state_dict(), "ema": ema.state_dict(),
-                        "optimizer": optimizer.state_dict(), "batches": gathered,
-                        "torch_rng": torch.get_rng_state(), "step": step, "elapsed_s": elapsed}, tmp)
-            os.replace(tmp, state_path)
+            save_resume_state(out, {"config": config.model_dump(mode="json"),
+                                    "network": network.state_dict(), "ema": ema.state_dict(),
+                                    "optimizer": optimizer.state_dict(), "batches": gathered,
+                                    "torch_rng": torch.get_rng_state(), "step": step, "elapsed_s": elapsed})
 
     bf16, why = choose_precision(config, network, objective, batches, device)
     log = (out / "train.jsonl").open("a") if rank == 0 else None

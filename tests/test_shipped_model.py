@@ -127,7 +127,26 @@ def test_the_default_guidance_is_the_one_tuned_on_val(shipped):
     layout_fd = {g: next(e["layout_fd"] for name, e in r["sets"].items() if "floor" not in name)
                  for g, r in guidance.items()}
     assert defaults.GUIDANCE == min(layout_fd, key=layout_fd.get)
-    assert report_on_test_split(shipped.sha256)["protocol"]["sampler"] == f"ddim-{defaults.STEPS}, guidance {defaults.GUIDANCE}"
+    assert report_on_test_split(shipped.sha256)["protocol"]["sampler"].endswith(f"guidance {defaults.GUIDANCE}")
+
+
+def test_the_default_steps_are_the_fewest_that_kept_dropped_openings_under_5_percent_on_val():
+    from bb_usd.model import defaults
+
+    rows = json.loads((REPORTS / "tuning" / "steps" / "val.json").read_text())
+    dropped: dict[int, list[float]] = {}
+    for name, row in rows.items():
+        dropped.setdefault(int(name.split(" steps")[0]), []).append(row["dropped_openings_share"])
+    assert len(dropped) >= 3 and all(len(shares) >= 2 for shares in dropped.values())
+    assert defaults.STEPS == min(s for s, shares in dropped.items() if np.mean(shares) <= 0.05)
+
+
+def test_the_chain_report_on_test_samples_as_generate_does(shipped):
+    from bb_usd.model import defaults
+
+    chains = [r for r in reports_scoring(shipped.sha256, "test") if "chain" in r["protocol"]]
+    assert chains, "no committed chain report on the test split"
+    assert chains[-1]["protocol"]["sampler"] == f"ddim-{defaults.STEPS}, guidance {defaults.GUIDANCE}"
 
 
 def test_the_ablation_rows_share_one_budget_and_protocol():

@@ -20,7 +20,8 @@ from bb_usd.errors import InputError
 from bb_usd.model import data as data_module
 from bb_usd.model.checkpoint import load_checkpoint
 from bb_usd.model.text import TEXT_DIM, token_cache_key
-from bb_usd.model.train import load_config, train
+from bb_usd.model import train as train_module
+from bb_usd.model.train import load_config, load_resume_state, train
 
 BB_USD = Path(sys.executable).parent / "bb-usd"
 
@@ -69,7 +70,7 @@ def test_training_resumes_after_a_crash(tmp_path, blocks, monkeypatch):
     monkeypatch.setattr(data_module.LayoutBatches, "next", crashing_next)
     with pytest.raises(RuntimeError, match="simulated crash"):
         train(config, progress=False)
-    state = torch.load(config.out / "last.pt", weights_only=False)
+    state = load_resume_state(config.out, "cpu")
     assert state["step"] == 4                       # the last checkpoint before the crash
     monkeypatch.setattr(data_module.LayoutBatches, "next", real_next)
     final = train(config, progress=False)
@@ -78,6 +79,31 @@ def test_training_resumes_after_a_crash(tmp_path, blocks, monkeypatch):
     logged = [json.loads(line)["step"] for line in (config.out / "train.jsonl").read_text().splitlines()]
     assert logged[-1] == 12 and 6 in logged
 
+
+
+def test_the_resume_state_is_written_in_parts_that_each_fit_under_the_tracked_file_limit(tmp_path, blocks, monkeypatch):
+    monkeypatch.setattr(train_module, "STATE_PART_BYTES", 64 * 1024)
+    config = load_config(_config(tmp_path, blocks, steps=8))
+    train(config, progress=False)
+    manifest = json.loads((config.out / "last.json").read_text())
+    parts = sorted(config.out.glob("last-*.part*"))
+    assert manifest["step"] == 8 and len(manifest["parts"]) > 1
+    assert [p.name for p in parts] == sorted(manifest["parts"])     # the step-4 state's parts are gone
+    assert all(p.stat().st_size <= 64 * 1024 for p in parts)
+    assert load_resume_state(config.out, "cpu")["step"] == 8
+
+
+def test_a_damaged_resume_state_is_one_error_naming_its_file(tmp_path, blocks):
+    config = load_config(_config(tmp_path, blocks, steps=4))
+    train(config, progress=False)
+    manifest = json.loads((config.out / "last.json").read_text())
+    part = config.out / manifest["parts"][0]
+    part.write_bytes(part.read_bytes()[:-10])
+    with pytest.raises(InputError, match="last.json: its parts do not match its sha256"):
+        load_resume_state(config.out, "cpu")
+    part.unlink()
+    with pytest.raises(InputError, match=f"{part.name}: part of the resume state is missing"):
+        train(config, progress=False)
 
 def _losses(folder: Path) -> list[dict]:
     lines = [json.loads(line) for line in (folder / "train.jsonl").read_text().splitlines()]
