@@ -4,7 +4,8 @@ The rules, in order:
 
 1. **Metric scale** (`recover_metres`, for normalised layouts). The first that applies wins:
    `height_m` (the building's total height), then `storeys` (STOREY_M per storey over the wall
-   height), then the median door height (DOOR_HEIGHT_M), then rows of windows (one storey each),
+   height), then the median door height (DOOR_HEIGHT_M), then rows of windows (one storey each, read
+   as `bb_usd.dataset.measure` reads them),
    then DEFAULT_EXTENT_M for the largest extent. Layouts already in metres keep their scale
    unless `height_m` or `storeys` is given, in which case they are rescaled the same way.
    The ground is put at z = 0.
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bb_usd.dataset.measure import measured_storeys, storeys_from_windows
 from bb_usd.layout import (
     OPENINGS, AddedBox, Attachment, Box, BoxLayout, Component, DroppedBox, Generator, RuleLayout, Verdict,
     component_id,
@@ -36,7 +38,6 @@ DEFAULT_EXTENT_M = 12.0
 GRID_M = 0.001
 ATTACH_TOLERANCE_M = 0.5
 ALIGN_TOLERANCE_M = 0.05
-ROW_TOLERANCE_M = 0.5
 
 # category -> the categories it may attach to, in order of preference for equal distance.
 ATTACH_TARGETS: dict[str, tuple[str, ...]] = {
@@ -85,11 +86,6 @@ def snap_to_grid(box: Box) -> Box:
 
 # --- Metric scale --------------------------------------------------------------------------------
 
-def _window_rows(boxes: list[Box]) -> int:
-    sills = sorted(float(b.min[2]) for b in boxes if b.category == "window")
-    return len(_clusters(sills, ROW_TOLERANCE_M)) if sills else 0
-
-
 def _wall_height(boxes: list[Box]) -> float:
     walls = [b for b in boxes if b.category == "wall"] or boxes
     return float(max(b.max[2] for b in walls) - min(b.min[2] for b in walls))
@@ -105,7 +101,7 @@ def metric_scale(unit: BoxLayout, height_m: float | None = None, storeys: int | 
     doors = [b.size[2] for b in boxes if b.category == "door"]
     if doors:
         return DOOR_HEIGHT_M / float(np.median(doors))
-    rows = _window_rows(boxes)
+    rows = storeys_from_windows(boxes)
     if rows:
         return rows * STOREY_M / _wall_height(boxes)
     return DEFAULT_EXTENT_M
@@ -131,12 +127,9 @@ def rescale_metric(boxes: list[Box], height_m: float | None = None, storeys: int
 
 
 def infer_storeys(boxes: list[Box]) -> int | None:
-    """Storeys legible from the boxes: rows of windows, else floor slabs."""
-    rows = _window_rows(boxes)
-    if rows:
-        return rows
-    slabs = sorted(float(b.min[2]) for b in boxes if b.category == "floor")
-    return len(_clusters(slabs, ROW_TOLERANCE_M)) or None
+    """Storeys legible from the boxes, read as the faithfulness metric and the verifier read
+    them (`bb_usd.dataset.measure.measured_storeys`); None when nothing shows a storey."""
+    return measured_storeys(boxes) or None
 
 
 # --- Attachment --------------------------------------------------------------------------------

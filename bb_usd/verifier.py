@@ -28,8 +28,8 @@ from collections import Counter
 import numpy as np
 
 from bb_usd.attachment import Settled
+from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import OPENINGS, Verdict
-from bb_usd.metrics.faithfulness import measured_storeys
 from bb_usd.metrics.structure import supported_mask, wall_roof_readings
 from bb_usd.prompt import PromptAttributes
 

@@ -3,7 +3,8 @@
 import pytest
 
 from bb_usd.layout import Box
-from bb_usd.metrics.faithfulness import check_layout, faithfulness, measured_storeys
+from bb_usd.dataset.measure import measured_storeys
+from bb_usd.metrics.faithfulness import check_layout, faithfulness
 from bb_usd.prompt import PromptAttributes
 
 

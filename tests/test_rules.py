@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import bb_usd  # noqa: F401
+from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import Box, BoxLayout, Generator
 from bb_usd.rules import (
     DOOR_HEIGHT_M, STOREY_M, build_rule_layout, infer_storeys, metric_scale, recover_metres, snap_to_grid,
@@ -133,3 +134,12 @@ def test_recovered_metres_put_the_door_at_its_height_and_the_ground_at_zero():
 
 def test_storeys_from_window_rows():
     assert infer_storeys(_unit_house().to_metric()) == 2
+
+
+def test_windows_whose_sills_spread_within_a_storey_count_one_storey_as_the_verifier_counts():
+    # Sampled windows of one storey start up to about a metre apart; layout.json's storeys must
+    # agree with the verifier's and the eval's reading (4 here), not count a row per sill.
+    boxes = [Box(category="wall", center=(5.0, 0.0, 6.0), size=(10.0, 0.3, 12.0))]
+    boxes += [Box(category="window", center=(1.0 + 3 * i, 0.0, 3.0 * storey + sill + 0.6), size=(1.0, 0.2, 1.2))
+              for storey in range(4) for i, sill in enumerate((0.9, 1.5, 1.8))]
+    assert infer_storeys(boxes) == measured_storeys(boxes) == 4

@@ -37,6 +37,11 @@ def storeys_from_floors(boxes: Sequence[LabelledBox]) -> int:
     return _clusters((b.center[2] + b.size[2] / 2 for b in boxes if b.category == "floor"), FLOOR_GAP)
 
 
+def measured_storeys(boxes: Sequence[LabelledBox]) -> int:
+    """Storeys from the window rows; from floor-slab levels when there are no windows; else 0."""
+    return storeys_from_windows(boxes) or storeys_from_floors(boxes)
+
+
 def _majority(values: list[str | None]) -> str | None:
     values = [v for v in values if v]
     return Counter(values).most_common(1)[0][0] if values else None

@@ -35,8 +35,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Sequence
 
-from bb_usd.dataset.measure import storeys_from_floors, storeys_from_windows
-from bb_usd.layout import Box
+from bb_usd.dataset.measure import measured_storeys
 from bb_usd.metrics.common import LayoutLike, as_metric_boxes
 from bb_usd.prompt import PromptAttributes
 
@@ -46,11 +45,6 @@ BOX_CHECKS = ("storeys", "storeys_exact", "roof_present", "balcony_presence", "b
 ENCODER_CHECKS = ("function_by_encoder", "roof_kind_by_encoder", "footprint_by_encoder")
 PRIMARY_CHECKS = ("storeys", "roof_present", "balcony_presence", "chimney_count", "has_porch",
                   "has_stair")
-
-
-def measured_storeys(boxes: Sequence[Box]) -> int:
-    """Storeys from the window rows; from floor-slab levels when there are no windows; else 0."""
-    return storeys_from_windows(boxes) or storeys_from_floors(boxes)
 
 
 def check_layout(stated: PromptAttributes, layout: LayoutLike,
