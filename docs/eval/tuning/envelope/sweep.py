@@ -8,14 +8,11 @@ reaches over the walls it covers. The first three rows ran with DDIM 50 steps, t
 (without and with the roofs trimmed to their eaves) with 30, the default since."""
 import json, sys
 from pathlib import Path
-import numpy as np
 import torch
 import bb_usd.attachment as attachment
 from bb_usd.candidates import best_layouts
 from bb_usd.dataset.build import load_split
-from bb_usd.layout import OPENINGS
-from bb_usd.metrics.faithfulness import faithfulness
-from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.metrics.chosen import chosen_readings
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
@@ -63,15 +60,10 @@ for number, (name, (rules, under_roof)) in enumerate(rows.items()):
     attachment.UNDER_ROOF_M = under_roof
     chosen = [c for i in range(0, n, 5) for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0,
                                                               settings=SamplerSettings())]
-    sampled = sum(b.category in OPENINGS for c in chosen for b in c.sampled)
-    dropped = sum(d.kind in ("unattached", "overlapping") and d.category in OPENINGS for c in chosen for d in c.settled.dropped)
-    readings = [wall_roof_readings(c.settled.boxes) for c in chosen]
     found = [defects(c.settled.boxes) for c in chosen]
-    checks = faithfulness([(stated, c.settled.boxes) for (_, stated), c in zip(pairs, chosen)])["checks"]
+    readings = chosen_readings([stated for _, stated in pairs], chosen)
     out[name] = {**{f"layouts_with_{k}": sum(f[k] > 0 for f in found) / len(found) for k in found[0]},
-                 "dropped_openings_share": dropped / sampled, "sampled_openings": sampled,
-                 "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
-                 "roof_cover": float(np.mean([r["roof_cover"] for r in readings if r["roof_cover"] is not None])),
-                 **{k: v["share"] for k, v in checks.items()}}
+                 **{k: v for k, v in readings.items() if k != "checks"},
+                 **{k: v["share"] for k, v in readings["checks"].items()}}
     print(name, json.dumps(out[name]), flush=True)
 report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")

@@ -3,11 +3,9 @@ prompt, then the second pass on each winner at K = 8 and K = 4, on the first N v
 seed 0 (second pass seed 1, as `generate`)."""
 import json, sys, time
 from pathlib import Path
-import numpy as np
 from bb_usd.candidates import best_layouts, second_pass
 from bb_usd.dataset.build import load_split
-from bb_usd.metrics.faithfulness import faithfulness
-from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.metrics.chosen import chosen_readings
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
@@ -23,10 +21,9 @@ for k in (8, 4):
     start = time.perf_counter()
     chosen = [second_pass(model, c, p, candidates=k, seed=1, settings=settings) for c, p in zip(first, prompts)]
     seconds = time.perf_counter() - start
-    readings = [wall_roof_readings(c.settled.boxes) for c in chosen]
-    checks = faithfulness([(stated, c.settled.boxes) for (_, stated), c in zip(pairs, chosen)])["checks"]
+    readings = chosen_readings([stated for _, stated in pairs], chosen)
     out[f"K = {k}"] = {"second_pass_s_per_prompt": seconds / n, "won": sum(c.verdict.second_pass for c in chosen),
-                       "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
-                       **{name: v["share"] for name, v in checks.items()}}
+                       "wall_ends_met": readings["wall_ends_met"],
+                       **{name: v["share"] for name, v in readings["checks"].items()}}
     print(k, json.dumps(out[f"K = {k}"]), flush=True)
 Path("docs/eval/tuning/second-pass-k/val.json").write_text(json.dumps(out, indent=1) + "\n")

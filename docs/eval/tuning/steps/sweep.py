@@ -7,13 +7,10 @@ trimmed roofs to their eaves, the seed-1 rows with it; each seed's rows share on
 `python docs/eval/tuning/steps/sweep.py 60 50 30 20` (SEED=1 for the second seed)."""
 import json, os, sys, time
 from pathlib import Path
-import numpy as np
 import torch
 from bb_usd.candidates import best_layouts
 from bb_usd.dataset.build import load_split
-from bb_usd.layout import OPENINGS
-from bb_usd.metrics.faithfulness import faithfulness
-from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.metrics.chosen import chosen_readings
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
@@ -32,16 +29,10 @@ for steps in step_counts:
     chosen = [c for i in range(0, n, 5) for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=seed,
                                                               settings=SamplerSettings(steps=steps))]
     seconds = time.perf_counter() - start
-    sampled = sum(b.category in OPENINGS for c in chosen for b in c.sampled)
-    dropped = sum(d.kind in ("unattached", "overlapping") and d.category in OPENINGS for c in chosen for d in c.settled.dropped)
-    readings = [wall_roof_readings(c.settled.boxes) for c in chosen]
-    checks = faithfulness([(stated, c.settled.boxes) for (_, stated), c in zip(pairs, chosen)])["checks"]
+    readings = chosen_readings([stated for _, stated in pairs], chosen)
     row = f"{steps} steps, seed {seed}"
     out[row] = {
         "prompts": n, "seconds_per_prompt": round(seconds / n, 3),
-        "dropped_openings_share": dropped / sampled, "sampled_openings": sampled,
-        "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
-        "roof_cover": float(np.mean([r["roof_cover"] for r in readings if r["roof_cover"] is not None])),
-        **{k: {"share": v["share"], "prompts": v["prompts"]} for k, v in checks.items()}}
+        **{k: v for k, v in readings.items() if k != "checks"}, **readings["checks"]}
     print(row, json.dumps(out[row]), flush=True)
     report.write_text(json.dumps(out, indent=1) + "\n")

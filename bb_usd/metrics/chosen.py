@@ -1,0 +1,34 @@
+"""What best of K chose, read as the val sweeps under docs/eval/tuning/ report it: the share of
+sampled openings the attachment step dropped (as unattachable or overlapping), wall ends that
+meet another wall, roof cover, and the faithfulness checks of what each prompt states."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from bb_usd.layout import OPENINGS
+from bb_usd.metrics.faithfulness import faithfulness
+from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.prompt import PromptAttributes
+
+if TYPE_CHECKING:
+    from bb_usd.candidates import Chosen
+
+DROPPED_OPENING_KINDS = ("unattached", "overlapping")
+
+
+def chosen_readings(stated: Sequence[PromptAttributes], chosen: Sequence[Chosen]) -> dict:
+    """Readings of the settled layouts `chosen[i]` for prompts stating `stated[i]`; `checks` maps
+    each faithfulness check to its share and prompt count."""
+    sampled = sum(b.category in OPENINGS for c in chosen for b in c.sampled)
+    dropped = sum(d.kind in DROPPED_OPENING_KINDS and d.category in OPENINGS for c in chosen for d in c.settled.dropped)
+    readings = [wall_roof_readings(c.settled.boxes) for c in chosen]
+    covers = [r["roof_cover"] for r in readings if r["roof_cover"] is not None]
+    checks = faithfulness([(s, c.settled.boxes) for s, c in zip(stated, chosen)])["checks"]
+    return {"dropped_openings_share": dropped / sampled if sampled else 0.0, "sampled_openings": sampled,
+            "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
+            "roof_cover": float(np.mean(covers)) if covers else None,
+            "checks": {k: {"share": v["share"], "prompts": v["prompts"]} for k, v in checks.items()}}
