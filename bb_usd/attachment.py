@@ -70,6 +70,12 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    thickness to the wall's ends (the grammar's piers and end margins are at least 0.3 m, over
    300 buildings). Where the wall has no such place it is dropped. A fixed opening never moves,
    and the edit layer refuses an opening that would overlap.
+10. **Attachables touch what carries them.** A balcony, awning, pipe, railing, chimney or
+   accessory that touches none of the boxes it attaches to (the rules' ATTACH_TARGETS, to
+   CORNER_MET_M) is moved against the nearest of them within ATTACHABLE_TOLERANCE_M, by the
+   shortest move along each axis; a chimney moves on into its roof's plan, and a balcony takes
+   the railings standing on it along. One with none that near is dropped. The grammar's
+   attachables all touch their boxes (400 buildings), so it is left alone.
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
 and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
@@ -82,7 +88,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from bb_usd.layout import OPENINGS, AddedBox, Box, DroppedBox, component_id
-from bb_usd.rules import overlap_volume, snap_values
+from bb_usd.rules import ATTACH_TARGETS, overlap_volume, snap_values
 
 CORNER_MET_M = 0.05
 CORNER_TOLERANCE_M = 4.0
@@ -114,6 +120,9 @@ PARAPET_M = 1.5
 # reach at most 0.69 m (400 buildings; a porch roof is carried by its pillars and the wall it
 # abuts, so it reaches nothing).
 EAVES_M = 0.75
+# The attachables best of 8 left apart from their boxes lay 0.5 to 2.3 m from the nearest, mostly
+# along one axis (20 val prompts); a pipe 3.5 m out stands alone in the yard.
+ATTACHABLE_TOLERANCE_M = 2.5
 
 
 class Settled(BaseModel):
@@ -140,6 +149,7 @@ class Settled(BaseModel):
     walls_raised: int = 0
     walls_lowered: int = 0
     openings_moved: int = 0
+    attachables_moved: int = 0
 
 
 def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
@@ -662,6 +672,57 @@ def stray_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int]) ->
                         and np.all(b.center[:2] <= r.max[:2] + UNDER_ROOF_M) for r in roofs)]
 
 
+def _touching_move(box: Box, target: Box) -> np.ndarray:
+    """The shortest move, axis by axis, that brings `box` against `target` (zero where they
+    already overlap along an axis)."""
+    below, above = target.min - box.max, target.max - box.min
+    return np.where(below > 0, below, np.where(above < 0, above, 0.0))
+
+
+def _into_plan(box: Box, target: Box) -> np.ndarray:
+    """The horizontal move that puts `box`'s plan inside `target`'s, where it fits."""
+    move = np.zeros(3)
+    for axis in (0, 1):
+        if box.size[axis] <= target.size[axis]:
+            move[axis] = max(0.0, target.min[axis] - box.min[axis]) + min(0.0, target.max[axis] - box.max[axis])
+    return move
+
+
+def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> tuple[int, list[tuple[int, str]]]:
+    """Every attachable box (ATTACH_TARGETS), not fixed, that touches none of its targets (to
+    CORNER_MET_M) is moved, in place, against the nearest target within ATTACHABLE_TOLERANCE_M
+    of the first category, in its order of preference, that has one; a chimney moves on into
+    its roof's plan, and a balcony takes its railings along. Returns how many moved, and
+    (index, why) for each with no target that near."""
+    moved, unattached = 0, []
+    for category, names in ATTACH_TARGETS.items():     # balconies before the railings they carry
+        for i, box in enumerate(boxes):
+            if box.category != category or i in fixed or i in removed:
+                continue
+            targets = [j for j, t in enumerate(boxes) if t.category in names and j not in removed and j != i]
+            gaps = [_gap(box.min, box.max, boxes[j].min, boxes[j].max) for j in targets]
+            if gaps and min(gaps) <= CORNER_MET_M:
+                continue
+            if not gaps or min(gaps) > ATTACHABLE_TOLERANCE_M:
+                where = " or ".join(names)
+                unattached.append((i, f"no {where} in the layout" if not gaps else f"{min(gaps):.1f} m from the nearest {where}"))
+                continue
+            # The first category in order of preference with one that near: a downpipe goes to
+            # its wall, not to the eaves above it.
+            within = {j: gap for j, gap in zip(targets, gaps) if gap <= ATTACHABLE_TOLERANCE_M}
+            preferred = next(name for name in names if any(boxes[j].category == name for j in within))
+            target = boxes[min((j for j in within if boxes[j].category == preferred), key=within.get)]
+            move = _touching_move(box, target)
+            if category == "chimney":
+                move += _into_plan(_box(category, box.min + move, box.max + move), target)
+            carried = [j for j, r in enumerate(boxes) if category == "balcony" and r.category == "railing"
+                       and j not in fixed and j not in removed and _gap(r.min, r.max, box.min, box.max) <= CORNER_MET_M]
+            for j in [i, *carried]:
+                boxes[j] = _box(boxes[j].category, boxes[j].min + move, boxes[j].max + move)
+            moved += 1
+    return moved, unattached
+
+
 def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
                                removed: set[int]) -> tuple[int, list[tuple[int, int]]]:
     """Step 9 in place: move each opening that overlaps a larger one on its wall to the nearest
@@ -736,7 +797,8 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     added: list[AddedBox] = []
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
               "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0,
-              "facades_closed": 0, "roofs_widened": 0, "roofs_trimmed": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0}
+              "facades_closed": 0, "roofs_widened": 0, "roofs_trimmed": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0,
+              "attachables_moved": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -867,6 +929,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i in stray_pillars(out, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category="pillar", kind="unattached", reason="under no roof"))
         removed.add(i)
+    attached, unattachable = attach_attachables(out, fixed, removed)
+    for i, why in unattachable:
+        dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="unattached", reason=why))
+        removed.add(i)
     cleared, blocked = clear_overlapping_openings(out, hosts, walls, fixed, removed)
     for i, other in blocked:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="overlapping",
@@ -885,4 +951,5 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                    roofs_trimmed=trimmed,
                    walls_raised=raised,
                    walls_lowered=lowered,
-                   openings_moved=cleared), reasons
+                   openings_moved=cleared,
+                   attachables_moved=attached), reasons

@@ -12,8 +12,8 @@ The rules, in order:
 2. **Grid.** Every box corner is snapped to a 1 mm grid, so booleans later see exact
    coordinates.
 3. **Attachment.** A door or window attaches to the wall whose slab it overlaps most, on the
-   wall's outer face. Balconies, awnings and pipes attach to the nearest wall face; railings to
-   the nearest balcony, stair or roof; chimneys to a roof; accessories to a roof or a wall.
+   wall's outer face. Balconies, awnings and pipes attach to the nearest wall face (a pipe that
+   is a roof vent to its roof); railings to the nearest balcony, stair or roof; chimneys to a roof; accessories to a roof or a wall.
    "Nearest" means within ATTACH_TOLERANCE_M. A component that must attach but cannot is
    marked floating and stays free-standing.
 4. **Hierarchy.** An attached component's parent is its attachment target, so openings nest
@@ -43,7 +43,7 @@ ALIGN_TOLERANCE_M = 0.05
 ATTACH_TARGETS: dict[str, tuple[str, ...]] = {
     "balcony": ("wall",),
     "awning": ("wall",),
-    "pipe": ("wall",),
+    "pipe": ("wall", "roof"),        # downpipes on walls; the grammar's roof vents on roofs
     "railing": ("balcony", "stair", "roof"),
     "chimney": ("roof",),
     "accessory": ("roof", "wall"),

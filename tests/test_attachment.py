@@ -351,3 +351,30 @@ def test_settle_takes_any_layout_and_never_moves_a_fixed_box(layout):
         if source in fixed:
             assert same([once.boxes[i]], [boxes[source]], atol=0)
     assert all(np.all(np.isfinite(b.min)) and np.all(np.asarray(b.size) > 0) for b in once.boxes)
+
+
+def roofed():
+    return [*walls(), box("roof", (0, 0, 7), (10.6, 8.6, 2))]
+
+
+def test_a_pipe_standing_off_its_wall_moves_against_it_and_a_balcony_takes_its_railing_along():
+    pipe = box("pipe", (3, -5.2, 3), (0.2, 0.2, 6))                  # 1.05 m in front of the front wall
+    balcony = box("balcony", (-2, -6.0, 3.2), (2.5, 1.2, 0.2))        # 1.25 m out, with its railing on it
+    railing = box("railing", (-2, -6.55, 3.8), (2.5, 0.1, 1.0))
+    settled = settle([*roofed(), pipe, balcony, railing])
+    moved = {b.category: b for b in settled.boxes[5:]}
+    front = -4.15                                                     # the front wall's outer face
+    assert moved["pipe"].max[1] == pytest.approx(front) and moved["pipe"].center[0] == pytest.approx(3)
+    assert moved["balcony"].max[1] == pytest.approx(front)
+    assert moved["railing"].center[1] - moved["balcony"].center[1] == pytest.approx(-0.55)
+    assert settled.attachables_moved == 2 and settled.dropped == []
+    assert same(settle(settled.boxes).boxes, settled.boxes)
+
+
+def test_a_chimney_beside_its_roof_moves_into_its_plan_and_one_far_from_everything_is_dropped():
+    chimney = box("chimney", (6.0, 0, 8.5), (0.6, 0.6, 2))            # 0.4 m past the roof's edge
+    stray = box("pipe", (12, 0, 3), (0.2, 0.2, 6))
+    settled = settle([*roofed(), chimney, stray])
+    kept = settled.boxes[5]
+    assert kept.category == "chimney" and kept.max[0] == pytest.approx(5.3) and kept.center[2] == pytest.approx(8.5)
+    assert [(d.id, d.reason) for d in settled.dropped] == [("Pipe_0006", "6.6 m from the nearest wall or roof")]
