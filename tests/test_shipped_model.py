@@ -144,7 +144,7 @@ def test_the_default_steps_are_the_fewest_that_kept_dropped_openings_under_5_per
 def test_the_chain_report_on_test_samples_as_generate_does(shipped):
     from bb_usd.model import defaults
 
-    chains = [r for r in reports_scoring(shipped.sha256, "test") if "chain" in r["protocol"]]
+    chains = [r for r in reports_scoring(shipped.sha256, "test") if r["protocol"].get("chain")]
     assert chains, "no committed chain report on the test split"
     assert chains[-1]["protocol"]["sampler"] == f"ddim-{defaults.STEPS}, guidance {defaults.GUIDANCE}"
 
