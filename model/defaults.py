@@ -11,7 +11,9 @@ STEPS was chosen on val for the time of warm `generate` (best of 8, two passes):
 prompts and seeds 0 and 1 (`docs/eval/tuning/steps/`), 30 DDIM steps took 0.65x the sampling
 time of 50 and gave the same buildings within noise (dropped openings 4.4 -> 3.3 %, wall ends
 meeting 98.1 -> 97.0 %, storeys within one 98.8 -> 96.5 %, exact 80.2 -> 82.6 %, chimneys 82.1 ->
-78.6 %, balconies 95.0 -> 97.5 %); 20 steps dropped 5.5 % of the openings.
+78.6 %, balconies 95.0 -> 97.5 %); 20 steps dropped 5.5 % of the openings. The cost is image
+realism: on 100 val prompts the chain's last row has image FD 18.83 at 50 steps and 22.80 at 30
+(`docs/eval/tuning/steps/chain-50`, `chain-30`), the price of warm `generate` under 5 s.
 """
 
 SAMPLER = "ddim"
