@@ -121,7 +121,7 @@ def test_the_baselines_ship_trained_on_the_same_data_and_budget(shipped, family)
 def test_the_default_guidance_is_the_one_tuned_on_val(shipped):
     from bb_usd.model import defaults
 
-    tuning = reports_scoring(shipped.sha256, "val")
+    tuning = [r for r in reports_scoring(shipped.sha256, "val") if not r["protocol"].get("chain")]
     guidance = {float(r["protocol"]["sampler"].split("guidance ")[1]): r for r in tuning}
     assert len(guidance) >= 3
     layout_fd = {g: next(e["layout_fd"] for name, e in r["sets"].items() if "floor" not in name)
