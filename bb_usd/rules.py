@@ -4,16 +4,17 @@ The rules, in order:
 
 1. **Metric scale** (`recover_metres`, for normalised layouts). The first that applies wins:
    `height_m` (the building's total height), then `storeys` (STOREY_M per storey over the wall
-   height), then the median door height (DOOR_HEIGHT_M), then rows of windows (one storey each, read
-   as `bb_usd.dataset.measure` reads them),
-   then DEFAULT_EXTENT_M for the largest extent. Layouts already in metres keep their scale
-   unless `height_m` or `storeys` is given, in which case they are rescaled the same way.
+   height), then the median door height (DOOR_HEIGHT_M), then rows of windows (one storey each,
+   read as `bb_usd.dataset.measure` reads them), then DEFAULT_EXTENT_M for the largest extent.
+   Layouts already in metres keep their scale unless `height_m` or `storeys` is given, in which
+   case they are rescaled the same way.
    The ground is put at z = 0.
 2. **Grid.** Every box corner is snapped to a 1 mm grid, so booleans later see exact
    coordinates.
 3. **Attachment.** A door or window attaches to the wall whose slab it overlaps most, on the
    wall's outer face. Balconies, awnings and pipes attach to the nearest wall face (a pipe that
-   is a roof vent to its roof); railings to the nearest balcony, stair or roof; chimneys to a roof; accessories to a roof or a wall.
+   is a roof vent to its roof); railings to the nearest balcony, stair or roof; chimneys to a
+   roof; accessories to a roof or a wall.
    "Nearest" means within ATTACH_TOLERANCE_M. A component that must attach but cannot is
    marked floating and stays free-standing.
 4. **Hierarchy.** An attached component's parent is its attachment target, so openings nest
