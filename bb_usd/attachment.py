@@ -715,8 +715,8 @@ def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int
             move = _touching_move(box, target)
             if category == "chimney":
                 move += _into_plan(_box(category, box.min + move, box.max + move), target)
-            carried = [j for j, r in enumerate(boxes) if category == "balcony" and r.category == "railing"
-                       and j not in fixed and j not in removed and _gap(r.min, r.max, box.min, box.max) <= CORNER_MET_M]
+            carried = [j for j, r in enumerate(boxes) if r.category == "railing" and j not in fixed and j not in removed
+                       and _gap(r.min, r.max, box.min, box.max) <= CORNER_MET_M] if category == "balcony" else []
             for j in [i, *carried]:
                 boxes[j] = _box(boxes[j].category, boxes[j].min + move, boxes[j].max + move)
             moved += 1

@@ -17,6 +17,7 @@ from bb_usd.prompt import PromptAttributes
 if TYPE_CHECKING:
     from bb_usd.candidates import Chosen
 
+# Both kinds are counted whatever the verifier weighs (a sweep may change `verifier.DROPPED_KINDS`).
 DROPPED_OPENING_KINDS = ("unattached", "overlapping")
 
 
