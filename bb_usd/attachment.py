@@ -17,7 +17,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
 3. **Corners close, and open sides too.** A wall end that no other wall meets (within CORNER_MET_M) is moved onto the
    nearest wall within CORNER_TOLERANCE_M of it: to the far face of a perpendicular wall, as the
    grammar builds corners (lengthening that wall too if the corner lies beyond its end), or onto
-   the end of a collinear one.
+   the end of a collinear one, unless that leaves the wall shorter than MIN_WALL_LENGTH_M (the
+   grammar's walls are at least 3.1 m long): a wall crossing another is not cut onto it at
+   both ends.
    **Facades under a roof close.** On each side of the walls' plan (the bounding rectangle of
    their outer faces), the walls along it (outer face within FACADE_TOLERANCE_M of the side)
    and the ends of the walls that reach it stop the facade. A stretch between two stops that
@@ -27,7 +29,10 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    notch is not under a roof, and a T's wing joins the main bar away from the sides.
 4. **Roofs seat.** A roof whose bottom lies within ROOF_TOLERANCE_M of the highest top of the
    walls (and porch pillars) under it is moved onto that top, down when it hovers, up when the
-   walls pierce it: the grammar seats every roof exactly there.
+   walls pierce it: the grammar seats every roof exactly there. A roof that walls under it (at
+   least half their length, and their centre line, inside its plan) pierce by more than
+   ROOF_TOLERANCE_M is raised onto their top: the walls, with their windows, say how tall the
+   building is. (A porch roof against a taller facade is not over that facade's centre line.)
    **Roofs reach over their walls.** A wall under no roof that stands beyond a roof's edge (its
    inner face more than CORNER_MET_M and at most ROOF_TOLERANCE_M out, at least half its length
    along the roof) widens the roof to its outer face, unless it is a terrace's parapet (a slab
@@ -57,12 +62,17 @@ whose parts hold together, and every box that cannot be placed is dropped and re
 7. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
    plan (the bounding rectangle of their outer faces, less the thinnest wall's thickness) is
    clipped to it; one left narrower than MIN_FLOOR_M is dropped. The grammar's upper slabs
-   always lie inside that rectangle.
+   always lie inside that rectangle. A slab, at any height, that touches no wall (to
+   CORNER_MET_M) is dropped: a deck or plinth standing apart from the building. The grammar's
+   2,171 slabs over 400 buildings all touch a wall.
 8. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate); so is a
    roof with more than ROOF_INSIDE_SHARE of its plan inside another roof's, at any height (the
    grammar's: at most 0.35, over 400 buildings). Of the two, the one resting on the walls is
-   kept, else the larger. A pillar whose centre lies under no roof (its plan grown by
+   kept, else the larger. A floor slab with more than STACKED_SLAB_SHARE of its plan inside a
+   larger slab's, its top within SLAB_GAP_M of that slab's, is a second slab of one floor and is
+   dropped (the grammar's slabs that overlap in plan lie level or at least 2.7 m apart, 400
+   buildings). A pillar whose centre lies under no roof (its plan grown by
    UNDER_ROOF_M) is dropped: the grammar's 568 pillars, over 400 buildings, all stand under one.
 9. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
    wall's face overlap, the smaller moves along the wall to the nearest place, at its own sill
@@ -92,6 +102,7 @@ from bb_usd.rules import ATTACH_TARGETS, overlap_volume, snap_values
 
 CORNER_MET_M = 0.05
 CORNER_TOLERANCE_M = 4.0
+MIN_WALL_LENGTH_M = 1.0
 ROOF_TOLERANCE_M = 3.0
 OPENING_TOLERANCE_M = 2.0
 ALIGN_TOLERANCE_M = 0.25
@@ -104,6 +115,8 @@ SIDE_MIN_M = 2.0
 SIDE_MAX_M = 30.0
 DUPLICATE_IOU = 0.5
 ROOF_INSIDE_SHARE = 0.5
+STACKED_SLAB_SHARE = 0.5
+SLAB_GAP_M = 1.0
 GROUND_TOLERANCE_M = 0.05
 MAX_WALL_M = 0.6
 WALL_M = 0.3
@@ -189,8 +202,8 @@ class _Walls:
     def end_meets(self, k: int, axis: int, end: int, tolerance: float, among: list[int] | None = None,
                   corners_only: bool = False) -> int | None:
         """The nearest other wall (of `among`) within `tolerance` of wall k's end face (0 low,
-        1 high). With `corners_only`, only walls that can make a corner with it: perpendicular
-        ones, or parallel ones whose slab it continues."""
+        1 high). With `corners_only`, only walls that can make a corner with it (perpendicular
+        ones, or parallel ones whose slab it continues) and that it `may_close` onto."""
         lo, hi = self.lo[k].copy(), self.hi[k].copy()
         face = (lo if end == 0 else hi)[axis]
         lo[axis] = hi[axis] = face
@@ -198,13 +211,29 @@ class _Walls:
         for j in range(len(self.index)) if among is None else among:
             if j == k or _overlap(lo, hi, self.lo[j], self.hi[j], 2) <= 0:
                 continue
-            if (corners_only and _normal(self.lo[j], self.hi[j]) != axis
-                    and _overlap(lo, hi, self.lo[j], self.hi[j], 1 - axis) <= 0):
+            if corners_only and (_normal(self.lo[j], self.hi[j]) != axis
+                                 and _overlap(lo, hi, self.lo[j], self.hi[j], 1 - axis) <= 0
+                                 or not self.may_close(k, axis, end, j)):
                 continue
             gap = _gap(lo, hi, self.lo[j], self.hi[j])
             if gap <= tolerance and (best is None or gap < best[0]):
                 best = (gap, j)
         return None if best is None else best[1]
+
+    def close_target(self, axis: int, end: int, j: int) -> float:
+        """Where a wall's end (0 low, 1 high, along `axis`) goes to meet wall j: a perpendicular
+        wall's far face, as the grammar builds corners, or a collinear one's near end."""
+        lo, hi = self.lo[j], self.hi[j]
+        if _normal(lo, hi) == axis:
+            return float(lo[axis] if end == 0 else hi[axis])
+        return float(hi[axis] if end == 0 else lo[axis])
+
+    def may_close(self, k: int, axis: int, end: int, j: int) -> bool:
+        """Whether wall k's end may close onto wall j: not when that leaves wall k shorter than
+        MIN_WALL_LENGTH_M, as closing both ends of a wall onto one wall it crosses would."""
+        target = self.close_target(axis, end, j)
+        other_end = (self.hi[k] if end == 0 else self.lo[k])[axis]
+        return (other_end - target if end == 0 else target - other_end) >= MIN_WALL_LENGTH_M
 
 
 def thin_walls(walls: _Walls) -> int:
@@ -288,15 +317,12 @@ def close_corners(walls: _Walls, live: list[int]) -> int:
 def _close(walls: _Walls, k: int, axis: int, end: int, j: int) -> None:
     """Move wall k's end (0 low, 1 high, along `axis`) onto wall j."""
     lo, hi = walls.lo[j], walls.hi[j]
-    if _normal(lo, hi) == axis:                                 # perpendicular: to its far face
-        target = lo[axis] if end == 0 else hi[axis]
+    target = walls.close_target(axis, end, j)
+    if _normal(lo, hi) == axis and not walls.fixed[j]:
+        # The corner must lie on the other wall: lengthen it over this wall's slab.
         normal = 1 - axis
-        # The corner must lie on the other wall: lengthen it over this wall's slab (unless fixed).
-        if not walls.fixed[j]:
-            lo[normal] = min(lo[normal], walls.lo[k][normal])
-            hi[normal] = max(hi[normal], walls.hi[k][normal])
-    else:                                                       # collinear: onto its near end
-        target = hi[axis] if end == 0 else lo[axis]
+        lo[normal] = min(lo[normal], walls.lo[k][normal])
+        hi[normal] = max(hi[normal], walls.hi[k][normal])
     if end == 0:
         walls.lo[k][axis] = min(target, walls.hi[k][axis] - CORNER_MET_M)
     else:
@@ -347,15 +373,15 @@ def _append_wall(walls: _Walls, lo: np.ndarray, hi: np.ndarray) -> int:
     return len(walls.index) - 1
 
 
-def _under(lo: np.ndarray, hi: np.ndarray, normal: int, roofs: list[tuple[np.ndarray, np.ndarray]]) -> list[int]:
+def _under(lo: np.ndarray, hi: np.ndarray, normal: int, roofs: list[tuple[np.ndarray, np.ndarray]],
+           grow: float = UNDER_ROOF_M) -> list[int]:
     """The roofs (indices into `roofs`) over the wall slab lo..hi (facing along `normal`): at
-    least half of its length, and its centre line, inside the roof's plan grown by
-    UNDER_ROOF_M."""
+    least half of its length, and its centre line, inside the roof's plan grown by `grow`."""
     along = 1 - normal
     centre = (lo + hi) / 2
     over = []
     for r, (r_lo, r_hi) in enumerate(roofs):
-        grown_lo, grown_hi = r_lo - UNDER_ROOF_M, r_hi + UNDER_ROOF_M
+        grown_lo, grown_hi = r_lo - grow, r_hi + grow
         if not grown_lo[normal] <= centre[normal] <= grown_hi[normal]:
             continue
         inside = min(hi[along], grown_hi[along]) - max(lo[along], grown_lo[along])
@@ -555,6 +581,25 @@ def seat_roofs(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozense
     return seated
 
 
+def lift_pierced_roofs(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int]) -> int:
+    """Raise each roof, not fixed, that walls under its plan (`_under`, not grown) pierce by more
+    than seating reaches: walls that start below its base and stand more than ROOF_TOLERANCE_M above it. It
+    goes onto their highest top. Returns how many moved."""
+    lifted = 0
+    for i, roof in enumerate(boxes):
+        if roof.category != "roof" or i in fixed:
+            continue
+        plan = [(roof.min, roof.max)]
+        tops = [float(walls.hi[k][2]) for k in live
+                if walls.lo[k][2] < roof.min[2] and walls.hi[k][2] > roof.max[2]
+                and _under(walls.lo[k], walls.hi[k], _normal(walls.lo[k], walls.hi[k]), plan, grow=0.0)]
+        if tops and max(tops) - float(roof.min[2]) > ROOF_TOLERANCE_M:
+            shift = np.array([0.0, 0.0, max(tops) - float(roof.min[2])])
+            boxes[i] = _box("roof", roof.min + shift, roof.max + shift)
+            lifted += 1
+    return lifted
+
+
 def clip_floors(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int]) -> tuple[int, list[int]]:
     """Clip upper floor slabs to the walls' plan, in place; returns (how many were clipped, the
     indices of those left too narrow to keep)."""
@@ -579,6 +624,24 @@ def clip_floors(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozens
         boxes[i] = _box("floor", lo, hi)
         clipped += 1
     return clipped, outside
+
+
+def detached_floors(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int],
+                    removed: set[int]) -> list[tuple[int, float]]:
+    """(index, gap to the nearest wall in metres) of each floor slab, not fixed, that no wall
+    touches (to CORNER_MET_M)."""
+    out = []
+    for i, box in enumerate(boxes):
+        if box.category != "floor" or i in fixed or i in removed:
+            continue
+        nearest = min((_gap(box.min, box.max, walls.lo[k], walls.hi[k]) for k in live), default=np.inf)
+        if nearest > CORNER_MET_M:
+            out.append((i, nearest))
+    return out
+
+
+def _nearest_wall(gap: float) -> str:
+    return "no wall in the layout" if not np.isfinite(gap) else f"{gap:.1f} m from the nearest wall"
 
 
 def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
@@ -647,14 +710,35 @@ def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int],
 
     roofs = sorted((i for i, b in enumerate(boxes) if b.category == "roof" and i not in removed),
                    key=lambda i: (not resting(i), -float(boxes[i].size[0] * boxes[i].size[1]), i))
+    return _within_earlier(boxes, roofs, fixed, lambda i, j: _plan_share(boxes[i], boxes[j]) > ROOF_INSIDE_SHARE)
+
+
+def stacked_slabs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[tuple[int, int]]:
+    """(floor to drop, the floor it doubles) for each floor slab, not fixed, more than
+    STACKED_SLAB_SHARE of whose plan lies inside a larger slab's whose top is within SLAB_GAP_M
+    of its own: one floor sampled as a stack of thin slabs."""
+    floors = sorted((i for i, b in enumerate(boxes) if b.category == "floor" and i not in removed),
+                    key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
+    return _within_earlier(boxes, floors, fixed,
+                           lambda i, j: abs(float(boxes[i].max[2] - boxes[j].max[2])) < SLAB_GAP_M
+                           and _plan_share(boxes[i], boxes[j]) > STACKED_SLAB_SHARE)
+
+
+def _plan_share(box: Box, other: Box) -> float:
+    """The share of `box`'s plan that lies inside `other`'s."""
+    plan = float(box.size[0] * box.size[1])
+    inside = (max(0.0, _overlap(box.min, box.max, other.min, other.max, 0))
+              * max(0.0, _overlap(box.min, box.max, other.min, other.max, 1)))
+    return inside / plan if plan > 0 else 0.0
+
+
+def _within_earlier(boxes: list[Box], order: list[int], fixed: frozenset[int], doubles) -> list[tuple[int, int]]:
+    """(box to drop, the kept box it doubles) for each box of `order`, not fixed, that
+    `doubles(i, j)` a box kept before it."""
     kept: list[int] = []
     out = []
-    for i in roofs:
-        lo, hi = boxes[i].min, boxes[i].max
-        plan = float(boxes[i].size[0] * boxes[i].size[1])
-        within = next((j for j in kept if plan > 0
-                       and max(0.0, _overlap(lo, hi, boxes[j].min, boxes[j].max, 0))
-                       * max(0.0, _overlap(lo, hi, boxes[j].min, boxes[j].max, 1)) > ROOF_INSIDE_SHARE * plan), None)
+    for i in order:
+        within = next((j for j in kept if doubles(i, j)), None)
         if within is None or i in fixed:
             kept.append(i)
         else:
@@ -871,7 +955,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for k in live:
         if walls.index[k] >= len(boxes):
             out[walls.index[k]] = _box("wall", walls.lo[k], walls.hi[k])
-    roofs = seat_roofs(out, walls, live, fixed)
+    roofs = seat_roofs(out, walls, live, fixed) + lift_pierced_roofs(out, walls, live, fixed)
     widened = reach_roofs_over_walls(out, walls, live, fixed)
     trimmed = trim_roofs_to_eaves(out, walls, live, fixed)
     raised = raise_walls_to_roofs(walls, live, [(b.min, b.max) for b in out if b.category == "roof"])
@@ -889,6 +973,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i in outside:
         dropped.append(DroppedBox(id=names[i], category="floor", kind="unattached", reason="outside the walls' plan"))
         removed.add(i)
+    for i, nearest in detached_floors(out, walls, live, fixed, removed):
+        dropped.append(DroppedBox(id=names[i], category="floor", kind="unattached",
+                                  reason=f"touches no wall: {_nearest_wall(nearest)}"))
+        removed.add(i)
     snapped = 0
     hosts: dict[int, int] = {}
     for i, box in enumerate(out):
@@ -900,8 +988,8 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                 hosts[i] = host
             continue
         if host is None:
-            where = "no wall in the layout" if not np.isfinite(nearest) else f"{nearest:.1f} m from the nearest wall"
-            dropped.append(DroppedBox(id=names[i], category=box.category, kind="unattached", reason=where))
+            dropped.append(DroppedBox(id=names[i], category=box.category, kind="unattached",
+                                      reason=_nearest_wall(nearest)))
             removed.add(i)
             continue
         hosts[i] = host
@@ -925,6 +1013,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i, within in stacked_roofs(out, fixed, removed, _carriers(out, walls, live)):
         dropped.append(DroppedBox(id=names[i], category="roof", kind="duplicate",
                                   reason=f"stands within {names[within]} in plan"))
+        removed.add(i)
+    for i, within in stacked_slabs(out, fixed, removed):
+        dropped.append(DroppedBox(id=names[i], category="floor", kind="duplicate",
+                                  reason=f"a second slab of {names[within]}'s floor"))
         removed.add(i)
     for i in stray_pillars(out, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category="pillar", kind="unattached", reason="under no roof"))

@@ -4,8 +4,8 @@ The parser is deliberately simple (regular expressions over a lower-cased prompt
 back every description the Blocks grammar writes (a test checks that round trip over many
 buildings), and it reads the usual ways people say the same thing: digits or words ("3 storey",
 "three-storey", "five stories", "two-floor"), synonyms ("pitched roof" -> gable, "flat-roofed",
-"domed", "skyscraper" -> office, "block of flats" -> apartment) and negations ("no balconies",
-"without a chimney").
+"domed", "skyscraper" -> office, "block of flats" -> apartment), negations ("no balconies",
+"without a chimney") and counts per storey ("a balcony on each floor": one per upper storey).
 
 An attribute the prompt does not state stays None; the grammar then samples it.
 
@@ -105,6 +105,10 @@ def _count_value(match: re.Match[str]) -> int:
 _STOREYS = re.compile(rf"\b(?P<n>{_NUMBER}|single)[\s-]*{_STOREY_UNIT}\b")
 _BALCONIES = _count_pattern(r"balcony|balconies")
 _CHIMNEYS = _count_pattern(r"chimneys|chimney")
+# "a balcony on each floor", "balconies on every level": one per upper storey, as the grammar
+# places balconies (none on the ground storey), so a count only when the storeys are stated.
+_BALCONY_PER_STOREY = re.compile(
+    rf"\bbalcon(?:y|ies)\s+(?:on|at|to|for)\s+(?:each|every|all(?:\s+the)?)\s+(?:upper\s+)?{_STOREY_UNIT}\b")
 
 
 def _parse_storeys(text: str) -> int | None:
@@ -119,6 +123,12 @@ def _parse_storeys(text: str) -> int | None:
 def _parse_count(pattern: re.Pattern[str], text: str) -> int | None:
     match = pattern.search(text)
     return _count_value(match) if match else None
+
+
+def _parse_balconies(text: str, storeys: int | None) -> int | None:
+    if _BALCONY_PER_STOREY.search(text):
+        return storeys - 1 if storeys is not None and storeys > 1 else None
+    return _parse_count(_BALCONIES, text)
 
 
 # --- keyword tables: (pattern, value), the earliest match in the text wins ------------------------
@@ -243,14 +253,15 @@ def _parse_flag(yes: re.Pattern[str], no: re.Pattern[str], text: str) -> bool | 
 def parse_prompt(text: str) -> PromptAttributes:
     """Read the attributes a prompt states. Never raises on odd text: it states less."""
     lowered = " ".join(str(text).lower().replace("\u2011", "-").replace("\u2013", "-").split())
+    storeys = _parse_storeys(lowered)
     return PromptAttributes(
         function=_earliest(_FUNCTION_TABLE, lowered),
         region=_earliest(_REGION_TABLE, lowered),
         footprint=_earliest(_FOOTPRINT_TABLE, lowered),
-        storeys=_parse_storeys(lowered),
+        storeys=storeys,
         roof=_parse_roof(lowered),
         wall_material=_parse_wall_material(lowered),
-        balconies=_parse_count(_BALCONIES, lowered),
+        balconies=_parse_balconies(lowered, storeys),
         chimneys=_parse_count(_CHIMNEYS, lowered),
         has_porch=_parse_flag(_PORCH, _NO_PORCH, lowered),
         has_stair=_parse_flag(_STAIR, _NO_STAIR, lowered),

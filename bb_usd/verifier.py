@@ -6,6 +6,9 @@ Structure (each a share in [0, 1], weight 1 unless stated):
   overlapping another with no free place on its wall, weight DROPPED_OPENINGS_WEIGHT;
 - `open_wall_ends`: wall ends that meet no other wall (1 when there are no walls), weight
   OPEN_ENDS_WEIGHT: a building standing open on one side is the worst a user can see;
+- `stub_walls`: walls shorter than STUB_WALL_M (the grammar's are at least 3.1 m long, over 400
+  train buildings), weight STUB_WALLS_WEIGHT: what is left of a wall the attachment step cut
+  onto a wall it crossed, or one sampled as a post;
 - `unsupported`: boxes resting on nothing (`bb_usd.metrics.structure.supported_mask`);
 - `roof_gap`: the share of the walls' plan no roof covers.
 
@@ -36,6 +39,8 @@ from bb_usd.prompt import PromptAttributes
 COUNT_WEIGHT = 1.0
 OPEN_ENDS_WEIGHT = 2.0
 DROPPED_OPENINGS_WEIGHT = 1.0
+STUB_WALLS_WEIGHT = 1.0
+STUB_WALL_M = 1.0
 DROPPED_KINDS = frozenset({"unattached", "overlapping"})
 
 
@@ -44,10 +49,12 @@ def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttribu
     boxes = settled.boxes
     dropped = sum(d.kind in DROPPED_KINDS and d.category in OPENINGS for d in settled.dropped)
     readings = wall_roof_readings(boxes)
+    walls = [b for b in boxes if b.category == "wall"]
     parts = {
         "dropped_openings": DROPPED_OPENINGS_WEIGHT * dropped / sampled_openings if sampled_openings else 0.0,
         "open_wall_ends": OPEN_ENDS_WEIGHT * (1 - readings["wall_ends_met"] / readings["wall_ends"]
                                               if readings["wall_ends"] else 1.0),
+        "stub_walls": STUB_WALLS_WEIGHT * float(np.mean([max(b.size[:2]) < STUB_WALL_M for b in walls])) if walls else 0.0,
         "unsupported": float(1 - np.mean(supported_mask(boxes))) if boxes else 1.0,
         "roof_gap": 1 - readings["roof_cover"] if readings["roof_cover"] is not None else 1.0,
     }

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bb_usd.attachment import settle
+from bb_usd.attachment import MIN_WALL_LENGTH_M, settle
 from bb_usd.dataset.grammar import generate_building, sample_spec
 from bb_usd.layout import Box, Generator
 from bb_usd.metrics.structure import wall_roof_readings
@@ -68,6 +68,17 @@ def test_an_open_corner_closes_and_a_hovering_roof_sits_down():
     assert settled.boxes[-1].min[2] == pytest.approx(6.0)
 
 
+def test_a_roof_the_walls_pierce_far_goes_up_onto_them_and_a_porch_roof_stays():
+    tall = [box("wall", (0, -4, 8), (10.3, 0.3, 16)), box("wall", (0, 4, 8), (10.3, 0.3, 16)),
+            box("wall", (-5, 0, 8), (0.3, 8.3, 16)), box("wall", (5, 0, 8), (0.3, 8.3, 16))]
+    roof = box("roof", (0, 0, 10.25), (10.6, 8.6, 0.5))                # 5.5 m below the walls' top
+    porch_roof = box("roof", (0, -5.2, 3.1), (3, 2.4, 0.2))            # over the front door, on pillars
+    pillars = [box("pillar", (x, -6.2, 1.5), (0.2, 0.2, 3.0)) for x in (-1.3, 1.3)]
+    settled = settle([*tall, roof, porch_roof, *pillars])
+    assert settled.boxes[4].min[2] == pytest.approx(16.0)
+    assert settled.boxes[5].min[2] == pytest.approx(3.0)
+
+
 def test_a_duplicate_wall_is_merged_and_reported():
     twin = box("wall", (0.1, -4.05, 3), (9.8, 0.3, 5.9))
     settled = settle([*walls(), twin])
@@ -96,6 +107,47 @@ def test_an_upper_slab_reaching_out_of_the_walls_is_clipped_and_the_plinth_left(
     assert settled.boxes[5].min[0] == pytest.approx(-4.5) and settled.boxes[5].max[0] == pytest.approx(5.15 - 0.3)
     assert settled.floors_clipped == 1
     assert [(d.id, d.reason) for d in settled.dropped] == [("Floor_0006", "outside the walls' plan")]
+
+
+def test_side_walls_crossing_a_middle_wall_are_not_cut_to_stubs():
+    """The sampled tenement that became a sheet: its front and back walls drawn down the middle of
+    the plan, and both ends of each side wall cut onto that one wall, leaving 0.05 m posts."""
+    middle = box("wall", (0, -0.2, 8), (4.8, 0.22, 16))
+    left, right = box("wall", (-2.4, -0.3, 8), (0.3, 5.7, 16)), box("wall", (2.4, -0.2, 8), (0.3, 5.6, 16))
+    settled = settle([middle, left, right])
+    lengths = [max(b.size[:2]) for b in settled.boxes]
+    assert min(lengths) >= MIN_WALL_LENGTH_M
+    assert settled.sides_added == 1                              # the back, across the two side walls
+    lo, hi = np.min([b.min for b in settled.boxes], axis=0), np.max([b.max for b in settled.boxes], axis=0)
+    assert hi[1] - lo[1] == pytest.approx(2.91)
+    readings = wall_roof_readings(settled.boxes)
+    assert readings["wall_ends_met"] == readings["wall_ends"]
+
+
+def test_a_wall_overshooting_its_corner_a_little_is_cut_back_onto_it():
+    overshooting = walls()
+    overshooting[2] = box("wall", (-5, -0.2, 3), (0.3, 8.7, 6))       # 0.4 m past the front wall
+    settled = settle(overshooting)
+    assert settled.boxes[2].min[1] == pytest.approx(-4.15)
+    assert settled.corners_closed == 1
+
+
+def test_a_floor_sampled_as_a_stack_of_thin_slabs_keeps_one_slab():
+    slabs = [box("floor", (0, 0, top - 0.1), (9.7, 7.7, 0.2)) for top in (3.2, 3.5, 3.9)]
+    slabs[1] = box("floor", (0.25, 0, 3.4), (9.2, 7.7, 0.2))
+    upper = box("floor", (0, 0, 5.8), (9.7, 7.7, 0.2))                       # a storey up: kept
+    settled = settle([*walls(), *slabs, upper])
+    assert [b.max[2] for b in settled.boxes if b.category == "floor"] == pytest.approx([3.2, 5.9])
+    assert sorted((d.id, d.kind) for d in settled.dropped) == [("Floor_0005", "duplicate"), ("Floor_0006", "duplicate")]
+    assert all("Floor_0004" in d.reason for d in settled.dropped)
+
+
+def test_a_slab_standing_apart_from_the_walls_is_dropped_and_a_deck_against_them_kept():
+    deck = box("floor", (0, -5.65, 0.1), (4, 3, 0.2))                  # against the front wall
+    apart = box("floor", (0, -9.25, 0.1), (4, 2, 0.2))                # 4.1 m in front of it
+    settled = settle([*walls(), deck, apart])
+    assert [b.category for b in settled.boxes] == ["wall"] * 4 + ["floor"]
+    assert [(d.id, d.reason) for d in settled.dropped] == [("Floor_0005", "touches no wall: 4.1 m from the nearest wall")]
 
 
 def test_a_house_drawn_with_only_its_front_and_back_gets_its_sides():

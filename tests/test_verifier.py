@@ -32,8 +32,8 @@ def parts_of(boxes, stated=PromptAttributes()):
 
 def test_a_sound_house_that_says_what_was_asked_costs_nothing():
     parts = parts_of(house(storeys=3), PromptAttributes(storeys=3, roof="gable", chimneys=0))
-    assert parts == {"dropped_openings": 0.0, "open_wall_ends": 0.0, "unsupported": 0.0, "roof_gap": 0.0,
-                     "storeys": 0.0, "roof": 0.0, "chimneys": 0.0}
+    assert parts == {"dropped_openings": 0.0, "open_wall_ends": 0.0, "stub_walls": 0.0, "unsupported": 0.0,
+                     "roof_gap": 0.0, "storeys": 0.0, "roof": 0.0, "chimneys": 0.0}
 
 
 def test_an_opening_dropped_for_overlapping_counts_as_dropped():
@@ -53,6 +53,12 @@ def test_each_shortfall_shows_in_its_own_part():
     assert parts["roof_gap"] == 1.0 and parts["roof"] == 1.0
     assert parts["storeys"] == 2.0
     assert parts["balconies"] == 2.0
+
+
+def test_a_wall_sampled_as_a_post_counts_as_a_stub():
+    post = box("wall", (11, 0, 3), (0.3, 0.6, 6))                  # beside the house, too far to join it
+    parts = parts_of([*house(storeys=2), post])
+    assert parts["stub_walls"] == pytest.approx(1 / 5)
 
 
 def test_choose_keeps_the_lowest_penalty_and_records_every_candidate():
