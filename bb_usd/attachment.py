@@ -51,8 +51,10 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    wall stands on the ground, a floor or a wall.
 5. **Openings attach and snap.** A door or window attaches to the nearest wall within
    OPENING_TOLERANCE_M (of those it touches, the one whose slab centre is nearest its own). It
-   is moved onto that wall's slab, takes the wall's thickness as its depth, and is clamped into
-   the face (shrunk where it is larger). An opening with no wall that near is dropped.
+   is moved onto that wall's slab, takes the wall's thickness as its depth, is grown to the
+   grammar's smallest opening where it is smaller (MIN_OPENING_M: wider about its centre, taller
+   from its sill; a 0.2 m slit is no window), and is clamped into the face (shrunk where it is
+   larger). An opening with no wall that near is dropped.
 6. **Openings align.** Openings of one category on one wall whose sills (or heads) lie within
    ALIGN_TOLERANCE_M of each other take one sill (head); those whose centres along the face lie
    within COLUMN_TOLERANCE_M take one column (the rules' `snap_values`: the group's median, or
@@ -136,6 +138,8 @@ EAVES_M = 0.75
 # The attachables best of 8 left apart from their boxes lay 0.5 to 2.3 m from the nearest, mostly
 # along one axis (20 val prompts); a pipe 3.5 m out stands alone in the yard.
 ATTACHABLE_TOLERANCE_M = 2.5
+# (width along the face, height): the grammar's smallest window and door, over 400 train buildings.
+MIN_OPENING_M = {"window": (0.8, 1.0), "door": (0.9, 2.1)}
 
 
 class Settled(BaseModel):
@@ -645,13 +649,17 @@ def _nearest_wall(gap: float) -> str:
 
 
 def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
-    """An opening moved onto a wall's slab, as deep as the wall, clamped into its face."""
+    """An opening moved onto a wall's slab, as deep as the wall, grown to at least
+    MIN_OPENING_M (wider about its centre, taller from its sill), clamped into its face."""
     lo, hi = opening.min.astype(float), opening.max.astype(float)
     axis = _normal(wall_lo, wall_hi)
     lo[axis], hi[axis] = wall_lo[axis], wall_hi[axis]
-    for face_axis in (1 - axis, 2):
-        size = min(hi[face_axis] - lo[face_axis], wall_hi[face_axis] - wall_lo[face_axis])
-        start = float(np.clip(lo[face_axis], wall_lo[face_axis], wall_hi[face_axis] - size))
+    least_width, least_height = MIN_OPENING_M[opening.category]
+    for face_axis, least in ((1 - axis, least_width), (2, least_height)):
+        sampled = hi[face_axis] - lo[face_axis]
+        size = min(max(sampled, least), wall_hi[face_axis] - wall_lo[face_axis])
+        grown_from = lo[face_axis] - (max(0.0, size - sampled) / 2 if face_axis != 2 else 0.0)
+        start = float(np.clip(grown_from, wall_lo[face_axis], wall_hi[face_axis] - size))
         lo[face_axis], hi[face_axis] = start, start + size
     return _box(opening.category, lo, hi)
 

@@ -46,6 +46,16 @@ def test_a_window_in_front_of_its_wall_is_moved_into_the_slab_at_the_walls_depth
     assert settled.openings_snapped == 1
 
 
+def test_a_slit_window_and_a_low_door_grow_to_the_grammars_smallest_keeping_sill_and_centre():
+    slit = box("window", (2, -4, 3.5), (0.2, 0.3, 0.6))
+    low_door = box("door", (-2, -4, 0.9), (0.7, 0.3, 1.8))
+    settled = settle([*walls(), slit, low_door])
+    window, door = settled.boxes[4], settled.boxes[5]
+    assert window.size == pytest.approx((0.8, 0.3, 1.0)) and window.center[0] == pytest.approx(2)
+    assert window.min[2] == pytest.approx(3.2)                          # the sill stays
+    assert door.size == pytest.approx((0.9, 0.3, 2.1)) and door.min[2] == pytest.approx(0.0)
+
+
 def test_a_window_past_the_walls_top_is_clamped_into_the_face():
     settled = settle([*walls(), box("window", (2, -4, 6.2), (1.2, 0.3, 1.4))])
     assert settled.boxes[-1].max[2] == pytest.approx(6.0)

@@ -1,0 +1,51 @@
+"""Val (run from the repository root): the attachment step with and without growing a door or
+window to the grammar's smallest (`attachment.MIN_OPENING_M`: windows 0.8 x 1.0 m, doors 0.9 x
+2.1 m over 400 train buildings), as a tenement's 0.2 m slit windows asked. Best of 8 with two
+passes as `generate` samples, on the first N val prompts, seed 0, every other rule as shipped.
+Each row also counts the chosen layouts with an opening smaller than that, and the share of
+such openings among all. Arguments: N, then the rows to run (0 without, 1 with, shipped),
+merged into val.json."""
+import json, sys
+from pathlib import Path
+import numpy as np
+import torch
+import bb_usd.attachment as attachment
+from bb_usd.candidates import best_layouts
+from bb_usd.dataset.build import load_split
+from bb_usd.metrics.chosen import chosen_readings
+from bb_usd.model.evaluate import test_prompts
+from bb_usd.model.sample import SamplerSettings
+from bb_usd.pipeline import shipped_model
+
+SHIPPED = dict(attachment.MIN_OPENING_M)
+
+
+def small(box):
+    width, height = SHIPPED[box.category]
+    return max(box.size[:2]) < width - 1e-3 or box.size[2] < height - 1e-3
+
+
+torch.set_num_threads(1)
+n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
+only = [int(r) for r in sys.argv[2:]]
+pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
+prompts = [p for p, _ in pairs]
+model = shipped_model()
+report = Path("docs/eval/tuning/opening-size/val.json")
+out = json.loads(report.read_text()) if report.exists() else {}
+rows = {"openings as sampled": {k: (0.0, 0.0) for k in SHIPPED}, "openings grown to the grammar's smallest (shipped)": SHIPPED}
+for number, (name, least) in enumerate(rows.items()):
+    if only and number not in only:
+        continue
+    attachment.MIN_OPENING_M = least
+    chosen = [c for i in range(0, n, 5) for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0,
+                                                              settings=SamplerSettings())]
+    openings = [[b for b in c.settled.boxes if b.category in SHIPPED] for c in chosen]
+    readings = chosen_readings([stated for _, stated in pairs], chosen)
+    out[name] = {"layouts_with_small_opening": float(np.mean([any(map(small, o)) for o in openings])),
+                 "small_openings": sum(map(small, sum(openings, []))) / max(1, len(sum(openings, []))),
+                 "openings_per_layout": float(np.mean([len(o) for o in openings])),
+                 **{k: v for k, v in readings.items() if k != "checks"},
+                 **{k: v["share"] for k, v in readings["checks"].items()}}
+    print(name, json.dumps(out[name]), flush=True)
+    report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")
