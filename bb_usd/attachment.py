@@ -64,9 +64,10 @@ whose parts hold together, and every box that cannot be placed is dropped and re
 7. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
    plan (the bounding rectangle of their outer faces, less the thinnest wall's thickness) is
    clipped to it; one left narrower than MIN_FLOOR_M is dropped. The grammar's upper slabs
-   always lie inside that rectangle. A slab, at any height, that touches no wall (to
-   CORNER_MET_M) is dropped: a deck or plinth standing apart from the building. The grammar's
-   2,171 slabs over 400 buildings all touch a wall.
+   always lie inside that rectangle. A slab, at any height, farther than DETACHED_SLAB_M from
+   every wall is dropped: a deck or plinth standing apart from the building. The grammar's
+   2,171 slabs over 400 buildings all touch a wall; a completion's slabs sampled 0.1 m inside
+   the drawn walls are nearer than that, and stay.
 8. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate); so is a
    roof with more than ROOF_INSIDE_SHARE of its plan inside another roof's, at any height (the
@@ -119,6 +120,7 @@ DUPLICATE_IOU = 0.5
 ROOF_INSIDE_SHARE = 0.5
 STACKED_SLAB_SHARE = 0.5
 SLAB_GAP_M = 1.0
+DETACHED_SLAB_M = 0.5
 GROUND_TOLERANCE_M = 0.05
 MAX_WALL_M = 0.6
 WALL_M = 0.3
@@ -632,14 +634,14 @@ def clip_floors(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozens
 
 def detached_floors(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int],
                     removed: set[int]) -> list[tuple[int, float]]:
-    """(index, gap to the nearest wall in metres) of each floor slab, not fixed, that no wall
-    touches (to CORNER_MET_M)."""
+    """(index, gap to the nearest wall in metres) of each floor slab, not fixed, farther than
+    DETACHED_SLAB_M from every wall."""
     out = []
     for i, box in enumerate(boxes):
         if box.category != "floor" or i in fixed or i in removed:
             continue
         nearest = min((_gap(box.min, box.max, walls.lo[k], walls.hi[k]) for k in live), default=np.inf)
-        if nearest > CORNER_MET_M:
+        if nearest > DETACHED_SLAB_M:
             out.append((i, nearest))
     return out
 

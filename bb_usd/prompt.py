@@ -5,7 +5,7 @@ back every description the Blocks grammar writes (a test checks that round trip 
 buildings), and it reads the usual ways people say the same thing: digits or words ("3 storey",
 "three-storey", "five stories", "two-floor"), synonyms ("pitched roof" -> gable, "flat-roofed",
 "domed", "skyscraper" -> office, "block of flats" -> apartment), negations ("no balconies",
-"without a chimney") and counts per storey ("a balcony on each floor": one per upper storey).
+"without a chimney"); "a balcony on each floor" states no count.
 
 An attribute the prompt does not state stays None; the grammar then samples it.
 
@@ -105,8 +105,10 @@ def _count_value(match: re.Match[str]) -> int:
 _STOREYS = re.compile(rf"\b(?P<n>{_NUMBER}|single)[\s-]*{_STOREY_UNIT}\b")
 _BALCONIES = _count_pattern(r"balcony|balconies")
 _CHIMNEYS = _count_pattern(r"chimneys|chimney")
-# "a balcony on each floor", "balconies on every level": one per upper storey, as the grammar
-# places balconies (none on the ground storey), so a count only when the storeys are stated.
+# "a balcony on each floor", "balconies on every level" state balconies but no count the
+# verifier could hold a layout to: read as "a balcony" they would ask for exactly one, and read
+# as one per upper storey (the grammar puts none on the ground) they chose a five-storey block
+# with four balconies and an open front over sound ones with fewer. So no count is stated.
 _BALCONY_PER_STOREY = re.compile(
     rf"\bbalcon(?:y|ies)\s+(?:on|at|to|for)\s+(?:each|every|all(?:\s+the)?)\s+(?:upper\s+)?{_STOREY_UNIT}\b")
 
@@ -125,10 +127,8 @@ def _parse_count(pattern: re.Pattern[str], text: str) -> int | None:
     return _count_value(match) if match else None
 
 
-def _parse_balconies(text: str, storeys: int | None) -> int | None:
-    if _BALCONY_PER_STOREY.search(text):
-        return storeys - 1 if storeys is not None and storeys > 1 else None
-    return _parse_count(_BALCONIES, text)
+def _parse_balconies(text: str) -> int | None:
+    return None if _BALCONY_PER_STOREY.search(text) else _parse_count(_BALCONIES, text)
 
 
 # --- keyword tables: (pattern, value), the earliest match in the text wins ------------------------
@@ -253,15 +253,14 @@ def _parse_flag(yes: re.Pattern[str], no: re.Pattern[str], text: str) -> bool | 
 def parse_prompt(text: str) -> PromptAttributes:
     """Read the attributes a prompt states. Never raises on odd text: it states less."""
     lowered = " ".join(str(text).lower().replace("\u2011", "-").replace("\u2013", "-").split())
-    storeys = _parse_storeys(lowered)
     return PromptAttributes(
         function=_earliest(_FUNCTION_TABLE, lowered),
         region=_earliest(_REGION_TABLE, lowered),
         footprint=_earliest(_FOOTPRINT_TABLE, lowered),
-        storeys=storeys,
+        storeys=_parse_storeys(lowered),
         roof=_parse_roof(lowered),
         wall_material=_parse_wall_material(lowered),
-        balconies=_parse_balconies(lowered, storeys),
+        balconies=_parse_balconies(lowered),
         chimneys=_parse_count(_CHIMNEYS, lowered),
         has_porch=_parse_flag(_PORCH, _NO_PORCH, lowered),
         has_stair=_parse_flag(_STAIR, _NO_STAIR, lowered),

@@ -4,7 +4,9 @@ wall dropped (`attachment.detached_floors`), each switched off in turn. Best of 
 as `generate` samples, on the first N val prompts, seed 0. Each row also counts the chosen layouts
 that still have such slabs, read by the rules themselves on the settled boxes: how often the
 defects reach the built layout. Arguments: N, then the rows to run (0 neither rule, 1 stacked
-slabs only, 2 both, shipped), merged into val.json."""
+slabs only, 2 both, shipped), merged into val.json. val.json was measured with slabs dropped
+when more than 0.05 m from every wall; the shipped DETACHED_SLAB_M is 0.5 m (a completion's
+slabs sampled 0.1 m inside the drawn walls were dropped at 0.05 m), not rerun here."""
 import json, sys
 from pathlib import Path
 import torch
