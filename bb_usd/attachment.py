@@ -589,8 +589,8 @@ def seat_roofs(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozense
 
 def lift_pierced_roofs(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int]) -> int:
     """Raise each roof, not fixed, that walls under its plan (`_under`, not grown) pierce by more
-    than seating reaches: walls that start below its base and stand more than ROOF_TOLERANCE_M above it. It
-    goes onto their highest top. Returns how many moved."""
+    than seating reaches: walls that start below its base and stand more than ROOF_TOLERANCE_M
+    above it. It goes onto their highest top. Returns how many moved."""
     lifted = 0
     for i, roof in enumerate(boxes):
         if roof.category != "roof" or i in fixed:
