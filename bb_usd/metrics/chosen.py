@@ -33,3 +33,21 @@ def chosen_readings(stated: Sequence[PromptAttributes], chosen: Sequence[Chosen]
             "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
             "roof_cover": float(np.mean(covers)) if covers else None,
             "checks": {k: {"share": v["share"], "prompts": v["prompts"]} for k, v in checks.items()}}
+
+
+def sweep_row(model, pairs: Sequence[tuple[str, PromptAttributes]], defects=None) -> tuple[list[Chosen], dict]:
+    """One row of a val sweep: best of 8 with two passes, as `generate` samples, for each
+    (prompt, stated) pair, five prompts a batch, seed 0. Returns the chosen and the row: for each
+    count `defects(settled boxes)` gives, the share of layouts where it is positive
+    (`layouts_with_<name>`), then `chosen_readings` flattened."""
+    from bb_usd.candidates import best_layouts
+    from bb_usd.model.sample import SamplerSettings
+
+    prompts = [prompt for prompt, _ in pairs]
+    chosen = [c for i in range(0, len(prompts), 5)
+              for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0, settings=SamplerSettings())]
+    found = [defects(c.settled.boxes) for c in chosen] if defects else []
+    readings = chosen_readings([stated for _, stated in pairs], chosen)
+    return chosen, {**{f"layouts_with_{k}": sum(f[k] > 0 for f in found) / len(found) for k in (found[0] if found else {})},
+                    **{k: v for k, v in readings.items() if k != "checks"},
+                    **{k: v["share"] for k, v in readings["checks"].items()}}

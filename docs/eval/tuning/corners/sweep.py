@@ -14,11 +14,9 @@ import numpy as np
 import torch
 import bb_usd.attachment as attachment
 import bb_usd.verifier as verifier
-from bb_usd.candidates import best_layouts
 from bb_usd.dataset.build import load_split
-from bb_usd.metrics.chosen import chosen_readings
+from bb_usd.metrics.chosen import sweep_row
 from bb_usd.model.evaluate import test_prompts
-from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
 
 STUB_M = 1.0
@@ -57,7 +55,6 @@ def rule(name):
     assert name == "min-length", name
     return SHIPPED
 pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
-prompts = [p for p, _ in pairs]
 model = shipped_model()
 report = Path("docs/eval/tuning/corners/val.json")
 out = json.loads(report.read_text()) if report.exists() else {}
@@ -65,12 +62,6 @@ for closes, stub_weight in rows:
     attachment._Walls.may_close = rule(closes)
     verifier.STUB_WALLS_WEIGHT = float(stub_weight)
     name = f"closes {closes}, STUB_WALLS_WEIGHT {float(stub_weight)}"
-    chosen = [c for i in range(0, n, 5) for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0,
-                                                              settings=SamplerSettings())]
-    found = [defects(c.settled.boxes) for c in chosen]
-    readings = chosen_readings([stated for _, stated in pairs], chosen)
-    out[name] = {**{f"layouts_with_{k}": sum(f[k] > 0 for f in found) / len(found) for k in found[0]},
-                 **{k: v for k, v in readings.items() if k != "checks"},
-                 **{k: v["share"] for k, v in readings["checks"].items()}}
+    _, out[name] = sweep_row(model, pairs, defects)
     print(name, json.dumps(out[name]), flush=True)
     report.write_text(json.dumps(out, indent=1) + "\n")

@@ -10,11 +10,9 @@ from pathlib import Path
 import numpy as np
 import torch
 import bb_usd.attachment as attachment
-from bb_usd.candidates import best_layouts
 from bb_usd.dataset.build import load_split
-from bb_usd.metrics.chosen import chosen_readings
+from bb_usd.metrics.chosen import sweep_row
 from bb_usd.model.evaluate import test_prompts
-from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
 
 SHIPPED = dict(attachment.MIN_OPENING_M)
@@ -29,7 +27,6 @@ torch.set_num_threads(1)
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
 only = [int(r) for r in sys.argv[2:]]
 pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
-prompts = [p for p, _ in pairs]
 model = shipped_model()
 report = Path("docs/eval/tuning/opening-size/val.json")
 out = json.loads(report.read_text()) if report.exists() else {}
@@ -38,14 +35,10 @@ for number, (name, least) in enumerate(rows.items()):
     if only and number not in only:
         continue
     attachment.MIN_OPENING_M = least
-    chosen = [c for i in range(0, n, 5) for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0,
-                                                              settings=SamplerSettings())]
+    chosen, row = sweep_row(model, pairs)
     openings = [[b for b in c.settled.boxes if b.category in SHIPPED] for c in chosen]
-    readings = chosen_readings([stated for _, stated in pairs], chosen)
     out[name] = {"layouts_with_small_opening": float(np.mean([any(map(small, o)) for o in openings])),
                  "small_openings": sum(map(small, sum(openings, []))) / max(1, len(sum(openings, []))),
-                 "openings_per_layout": float(np.mean([len(o) for o in openings])),
-                 **{k: v for k, v in readings.items() if k != "checks"},
-                 **{k: v["share"] for k, v in readings["checks"].items()}}
+                 "openings_per_layout": float(np.mean([len(o) for o in openings])), **row}
     print(name, json.dumps(out[name]), flush=True)
     report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")
