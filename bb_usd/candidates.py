@@ -6,7 +6,8 @@ fixed while the model fills in the rest. `second_pass` is the two-pass sampler: 
 winner's settled structure and resamples everything attached to it.
 
 The metric scale of each candidate follows the rules (`bb_usd.rules.recover_metres`): a storey
-count given (or stated in the prompt) or a height, else the layout's own doors and windows.
+count given (or stated in the prompt, with the function it states) or a height, else the
+layout's own doors and windows.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ def best_layouts(model, prompts: list[str], *, candidates: int, seed: int, setti
         for unit in group:
             if not unit.boxes:
                 continue
-            sampled = recover_metres(unit, height_m, storeys or stated.storeys)
+            sampled = recover_metres(unit, height_m, storeys or stated.storeys, stated.function)
             pool.append((sampled, settle(sampled), sum(b.category in OPENINGS for b in sampled)))
         if not pool:
             raise BBError(f"the model sampled only empty layouts for {prompt!r} with seed {seed}; try another --seed")

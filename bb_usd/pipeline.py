@@ -27,6 +27,7 @@ from bb_usd.layout import (
 from bb_usd.model import defaults
 from bb_usd.pcg.build import build_geometry
 from bb_usd.planners import DEFAULT_PLANNER, plan_layout
+from bb_usd.prompt import parse_prompt
 from bb_usd.render import save_layout_png
 from bb_usd.rules import build_rule_layout, rescale_metric
 from bb_usd.usd.preview import write_preview
@@ -146,7 +147,7 @@ def replan(out_dir: Path, options: BuildOptions = BuildOptions()) -> Path:
 def _rule_layout_from_boxes(boxes: list[Box], *, prompt: str, seed: int | None, generator: Generator,
                             options: BuildOptions, storeys: int | None = None,
                             footprint: str | None = None) -> RuleLayout:
-    boxes = rescale_metric(boxes, options.height_m, options.storeys)
+    boxes = rescale_metric(boxes, options.height_m, options.storeys, parse_prompt(prompt).function)
     return build_rule_layout(boxes, prompt=prompt, seed=seed, generator=generator,
                              storeys=options.storeys or storeys, footprint=footprint)
 
@@ -154,7 +155,6 @@ def _rule_layout_from_boxes(boxes: list[Box], *, prompt: str, seed: int | None, 
 def procedural_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
     """The grammar as layout source, driven by the attributes parsed from the prompt."""
     from bb_usd.dataset.grammar import generate_building, sample_spec
-    from bb_usd.prompt import parse_prompt
 
     attrs = parse_prompt(prompt)
     if options.storeys is not None:
@@ -231,7 +231,7 @@ def completed_layout(source: MetricLayout, options: BuildOptions) -> RuleLayout:
                                energy_guidance=options.energy_guidance)
     settings.check()
     model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
-    held = rescale_metric(list(source.boxes), options.height_m, options.storeys)
+    held = rescale_metric(list(source.boxes), options.height_m, options.storeys, parse_prompt(source.prompt).function)
     chosen = best_completion(model, held, source.prompt, candidates=options.candidates, seed=source.seed or 0,
                              settings=settings)
     generator = Generator(source="model", model=f"bb-usd-layout/{model.family}+completion", checkpoint=model.sha256[:12])

@@ -3,9 +3,11 @@
 The rules, in order:
 
 1. **Metric scale** (`recover_metres`, for normalised layouts). The first that applies wins:
-   `height_m` (the building's total height), then `storeys` (STOREY_M per storey over the wall
-   height), then the median door height (DOOR_HEIGHT_M), then rows of windows (one storey each,
-   read as `bb_usd.dataset.measure` reads them), then DEFAULT_EXTENT_M for the largest extent.
+   `height_m` (the building's total height), then `storeys` (the walls' height is
+   `storeys_height_m`: a ground storey and STOREY_HEIGHTS_M's upper ones, per function the
+   prompt states), then the median door height (DOOR_HEIGHT_M), then rows of windows (one
+   storey each, read as `bb_usd.dataset.measure` reads them, heights as for `storeys`), then
+   DEFAULT_EXTENT_M for the largest extent.
    Layouts already in metres keep their scale unless `height_m` or `storeys` is given, in which
    case they are rescaled the same way.
    The ground is put at z = 0.
@@ -33,8 +35,16 @@ from bb_usd.layout import (
     component_id,
 )
 
-STOREY_M = 3.0
-DOOR_HEIGHT_M = 2.1
+# (ground storey, each upper storey) in metres of wall height, per function, fitted on the train
+# split by docs/eval/tuning/metric-scale/fit.py; None (no function stated) is the fit over all.
+# A flat 3.0 m a storey recovered 0.87x of the grammar's own scale on val (median; 0.44x at the
+# 10th percentile, tall halls), these 1.01x (0.92x to 1.12x from the 10th to 90th).
+STOREY_HEIGHTS_M: dict[str | None, tuple[float, float]] = {
+    "apartment": (3.76, 2.97), "church": (8.44, 0.0), "house": (3.58, 2.88), "office": (5.11, 3.61),
+    "pavilion": (4.07, 3.14), "school": (4.53, 3.87), "shop": (4.48, 3.02), "townhouse": (3.54, 2.99),
+    "villa": (3.63, 2.95), "warehouse": (7.19, 6.14), None: (4.33, 3.03),
+}
+DOOR_HEIGHT_M = 2.23    # the grammar's median door height (train split); 2.1 m recovered 0.93x
 DEFAULT_EXTENT_M = 12.0
 GRID_M = 0.001
 ATTACH_TOLERANCE_M = 0.5
@@ -92,25 +102,33 @@ def _wall_height(boxes: list[Box]) -> float:
     return float(max(b.max[2] for b in walls) - min(b.min[2] for b in walls))
 
 
-def metric_scale(unit: BoxLayout, height_m: float | None = None, storeys: int | None = None) -> float:
+def storeys_height_m(storeys: int, function: str | None = None) -> float:
+    """The walls' height of a building of `storeys` storeys and `function` (None: not stated)."""
+    ground, upper = STOREY_HEIGHTS_M.get(function, STOREY_HEIGHTS_M[None])
+    return ground + upper * (storeys - 1)
+
+
+def metric_scale(unit: BoxLayout, height_m: float | None = None, storeys: int | None = None,
+                 function: str | None = None) -> float:
     """Metres per unit of a normalised layout, by the rule in this module's docstring."""
     boxes = unit.boxes
     if height_m is not None:
         return height_m / float(max(b.max[2] for b in boxes) - min(b.min[2] for b in boxes))
     if storeys is not None:
-        return storeys * STOREY_M / _wall_height(boxes)
+        return storeys_height_m(storeys, function) / _wall_height(boxes)
     doors = [b.size[2] for b in boxes if b.category == "door"]
     if doors:
         return DOOR_HEIGHT_M / float(np.median(doors))
     rows = storeys_from_windows(boxes)
     if rows:
-        return rows * STOREY_M / _wall_height(boxes)
+        return storeys_height_m(rows, function) / _wall_height(boxes)
     return DEFAULT_EXTENT_M
 
 
-def recover_metres(unit: BoxLayout, height_m: float | None = None, storeys: int | None = None) -> list[Box]:
-    """Boxes in metres with the ground at z = 0."""
-    scale = metric_scale(unit, height_m, storeys)
+def recover_metres(unit: BoxLayout, height_m: float | None = None, storeys: int | None = None,
+                   function: str | None = None) -> list[Box]:
+    """Boxes in metres with the ground at z = 0; `function` is the one the prompt states."""
+    scale = metric_scale(unit, height_m, storeys, function)
     ground = min(b.min[2] for b in unit.boxes)
     out = []
     for b in unit.boxes:
@@ -120,11 +138,12 @@ def recover_metres(unit: BoxLayout, height_m: float | None = None, storeys: int 
     return out
 
 
-def rescale_metric(boxes: list[Box], height_m: float | None = None, storeys: int | None = None) -> list[Box]:
+def rescale_metric(boxes: list[Box], height_m: float | None = None, storeys: int | None = None,
+                   function: str | None = None) -> list[Box]:
     """Apply a --height or --storeys override to boxes that are already in metres."""
     if height_m is None and storeys is None:
         return boxes
-    return recover_metres(BoxLayout.from_metric(boxes), height_m, storeys)
+    return recover_metres(BoxLayout.from_metric(boxes), height_m, storeys, function)
 
 
 def infer_storeys(boxes: list[Box]) -> int | None:

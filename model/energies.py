@@ -20,8 +20,11 @@ All three are zero, to within TOLERANCE_M, on grammar layouts; the tests check t
 shipped test split and that a step along their gradient lowers them.
 
 Distances need a metric scale, and a sampled layout has none until the rules recover it.
-`metres_per_unit` estimates it the way the rules do first: the median door is DOOR_HEIGHT_M tall,
-else the building's largest extent is FALLBACK_EXTENT_M.
+`metres_per_unit` estimates it from the doors, as the rules' door rule does: the median door is
+DOOR_HEIGHT_M tall, else the building's largest extent is FALLBACK_EXTENT_M. DOOR_HEIGHT_M stays
+the 2.1 m the guidance's weights and TOLERANCE_M were tuned with on val, though the rules now
+take the grammar's median door (2.23 m) for the metres a layout is built in: the guidance only
+needs a consistent unit, 6 % off in either direction.
 
 `EnergyGuidance` is what the samplers call: over the last `span` of the schedule it moves x̂0 a
 fraction of the way down each energy's gradient (a Gauss-Newton step on the squared violations,

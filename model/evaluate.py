@@ -128,7 +128,8 @@ def chain_set(model: LoadedModel, prompts: list[str], seed: int, settings: Sampl
         return [c.settled.boxes for c in best_layouts(model, prompts, candidates=candidates, seed=seed,
                                                        settings=settings, passes=passes)]
     layouts = [group[0] for group in sample_layouts(model, prompts, seed=seed, settings=settings)]
-    return [recover_metres(unit, None, parse_prompt(p).storeys) if unit.boxes else [] for unit, p in zip(layouts, prompts)]
+    stated = [parse_prompt(p) for p in prompts]
+    return [recover_metres(unit, None, s.storeys, s.function) if unit.boxes else [] for unit, s in zip(layouts, stated)]
 
 
 def stage_sets(model: LoadedModel, name: str, settings: EvalSettings, ddim: SamplerSettings):

@@ -7,7 +7,7 @@ import bb_usd  # noqa: F401
 from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import Box, BoxLayout, Generator
 from bb_usd.rules import (
-    DOOR_HEIGHT_M, STOREY_M, build_rule_layout, infer_storeys, metric_scale, recover_metres, snap_to_grid,
+    DOOR_HEIGHT_M, build_rule_layout, infer_storeys, metric_scale, recover_metres, snap_to_grid, storeys_height_m,
 )
 
 USER = Generator(source="user")
@@ -120,9 +120,29 @@ def test_metric_scale_priority_height_then_storeys_then_doors():
     unit = _unit_house()
     height = max(b.max[2] for b in unit.boxes) - min(b.min[2] for b in unit.boxes)
     assert metric_scale(unit, height_m=12.0) == pytest.approx(12.0 / height)
-    assert metric_scale(unit, storeys=4) == pytest.approx(4 * STOREY_M / height)
+    assert metric_scale(unit, storeys=4) == pytest.approx(storeys_height_m(4) / height)
+    assert metric_scale(unit, storeys=4, function="warehouse") == pytest.approx(storeys_height_m(4, "warehouse") / height)
     door = next(b for b in unit.boxes if b.category == "door")
     assert metric_scale(unit) == pytest.approx(DOOR_HEIGHT_M / door.size[2])
+
+
+def test_storey_heights_recover_the_grammars_own_scale_better_than_three_metres_a_storey():
+    # The grammar's buildings, normalised as a sample is, then scaled from their storeys and
+    # function: the fitted heights land near the true scale where a flat 3 m a storey fell short.
+    from bb_usd.dataset.grammar import generate_building, sample_spec
+
+    fitted, flat = [], []
+    for seed in range(60):
+        rng = np.random.default_rng(seed)
+        building = generate_building(sample_spec(rng), rng)
+        boxes = building.to_metric_layout().boxes
+        unit = BoxLayout.from_metric(boxes)
+        spec = building.spec
+        fitted.append(metric_scale(unit, storeys=spec.storeys, function=spec.function) / unit.scale_m)
+        wall_height = max(b.max[2] for b in unit.boxes if b.category == "wall") - min(b.min[2] for b in unit.boxes if b.category == "wall")
+        flat.append(3.0 * spec.storeys / wall_height / unit.scale_m)
+    fitted_error, flat_error = np.mean(np.abs(np.log(fitted))), np.mean(np.abs(np.log(flat)))
+    assert fitted_error < 0.12 and fitted_error < flat_error / 2, (fitted_error, flat_error)
 
 
 def test_recovered_metres_put_the_door_at_its_height_and_the_ground_at_zero():

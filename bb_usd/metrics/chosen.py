@@ -1,6 +1,7 @@
 """What best of K chose, read as the val sweeps under docs/eval/tuning/ report it: the share of
 sampled openings the attachment step dropped (as unattachable or overlapping), wall ends that
-meet another wall, roof cover, and the faithfulness checks of what each prompt states."""
+meet another wall, roof cover, the windows' width and glazed share, and the faithfulness checks
+of what each prompt states."""
 
 from __future__ import annotations
 
@@ -9,16 +10,32 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from bb_usd.layout import OPENINGS
+from bb_usd.layout import OPENINGS, Box
 from bb_usd.metrics.faithfulness import faithfulness
 from bb_usd.metrics.structure import wall_roof_readings
 from bb_usd.prompt import PromptAttributes
+from bb_usd.rules import gap_distance, wall_normal_axis
 
 if TYPE_CHECKING:
     from bb_usd.candidates import Chosen
 
 # Both kinds are counted whatever the verifier weighs (a sweep may change `verifier.DROPPED_KINDS`).
 DROPPED_OPENING_KINDS = ("unattached", "overlapping")
+
+
+def glazing(boxes: Sequence[Box]) -> tuple[list[float], float]:
+    """Each window's width along its wall (the wall nearest it) and the glazed share of the
+    walls' faces (window area over wall length times height). The val buildings' first 40:
+    1.46 m median width, 0.148 glazed."""
+    walls = [b for b in boxes if b.category == "wall"]
+    widths, glazed = [], 0.0
+    for window in (b for b in boxes if b.category == "window" and walls):
+        host = min(walls, key=lambda w: gap_distance(w, window))
+        width = float(window.size[1 - wall_normal_axis(host)])
+        widths.append(width)
+        glazed += width * float(window.size[2])
+    faces = sum(max(w.size[:2]) * w.size[2] for w in walls)
+    return widths, glazed / faces if faces else 0.0
 
 
 def chosen_readings(stated: Sequence[PromptAttributes], chosen: Sequence[Chosen]) -> dict:
@@ -28,10 +45,14 @@ def chosen_readings(stated: Sequence[PromptAttributes], chosen: Sequence[Chosen]
     dropped = sum(d.kind in DROPPED_OPENING_KINDS and d.category in OPENINGS for c in chosen for d in c.settled.dropped)
     readings = [wall_roof_readings(c.settled.boxes) for c in chosen]
     covers = [r["roof_cover"] for r in readings if r["roof_cover"] is not None]
+    windows = [glazing(c.settled.boxes) for c in chosen]
+    widths = [w for ws, _ in windows for w in ws]
     checks = faithfulness([(s, c.settled.boxes) for s, c in zip(stated, chosen)])["checks"]
     return {"dropped_openings_share": dropped / sampled if sampled else 0.0, "sampled_openings": sampled,
             "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
             "roof_cover": float(np.mean(covers)) if covers else None,
+            "window_width_median_m": float(np.median(widths)) if widths else None,
+            "glazed_share": float(np.mean([share for _, share in windows])),
             "checks": {k: {"share": v["share"], "prompts": v["prompts"]} for k, v in checks.items()}}
 
 
