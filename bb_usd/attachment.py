@@ -51,7 +51,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    wall stands on the ground, a floor or a wall.
 5. **Openings attach and snap.** A door or window attaches to the nearest wall within
    OPENING_TOLERANCE_M (of those it touches, the one whose slab centre is nearest its own). It
-   is moved onto that wall's slab, takes the wall's thickness as its depth, is grown to the
+   is moved onto that wall's slab, takes the wall's thickness as its depth and its larger plan
+   extent as its width (a model draws the two apart and often puts the width on the wall's
+   normal; the grammar's openings are wider than their walls are thick), is grown to the
    grammar's smallest opening where it is smaller (MIN_OPENING_M: wider about its centre, taller
    from its sill; a 0.2 m slit is no window), and is clamped into the face (shrunk where it is
    larger). An opening with no wall that near is dropped.
@@ -61,6 +63,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    the line of a box that must stay, a fixed one or one the median would push off its wall).
    The grammar's sills on one wall are equal or a storey apart, its heads at least 0.98 m
    apart and its columns at least 0.145 m apart (300 buildings), so it is left alone.
+   Then windows line up across rows: one within COLUMN_ACROSS_ROWS_M of a column of another
+   row's windows, of a width within COLUMN_WIDTH_RATIO of its own, moves onto it where it stays
+   clear of its own row (rows taken fullest first; their windows' centres are the columns).
 7. **Upper floors stay inside.** A floor slab above the ground that reaches out of the walls'
    plan (the bounding rectangle of their outer faces, less the thinnest wall's thickness) is
    clipped to it; one left narrower than MIN_FLOOR_M is dropped. The grammar's upper slabs
@@ -75,20 +80,36 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    kept, else the larger. A floor slab with more than STACKED_SLAB_SHARE of its plan inside a
    larger slab's, its top within SLAB_GAP_M of that slab's, is a second slab of one floor and is
    dropped (the grammar's slabs that overlap in plan lie level or at least 2.7 m apart, 400
-   buildings). A pillar whose centre lies under no roof (its plan grown by
-   UNDER_ROOF_M) is dropped: the grammar's 568 pillars, over 400 buildings, all stand under one.
+   buildings). A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
+   roof over it (its centre under the roof's plan grown by UNDER_ROOF_M) is stretched or cut to
+   that base. Two or more of the others standing in front of one wall (at most PORCH_DEPTH_M
+   out) get a porch roof, as the grammar builds one: from the wall's face over them, at their
+   median top. The rest, under no roof or with every roof over them farther than that, are
+   dropped. The grammar's 568 pillars, over 400 buildings, all touch the base of the roof over
+   them.
 9. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
    wall's face overlap, the smaller moves along the wall to the nearest place, at its own sill
    and head, that leaves PIER_M to every opening it shares a row with and PIER_M plus the wall's
    thickness to the wall's ends (the grammar's piers and end margins are at least 0.3 m, over
-   300 buildings). Where the wall has no such place it is dropped. A fixed opening never moves,
-   and the edit layer refuses an opening that would overlap.
+   300 buildings). Where the wall has no such place at its width, it tries again narrowed to
+   the grammar's smallest (MIN_OPENING_M), and where there is none at that either it is
+   dropped. A fixed opening never moves, and the edit layer refuses an opening that would
+   overlap.
 10. **Attachables touch what carries them.** A balcony, awning, pipe, railing, chimney or
    accessory that touches none of the boxes it attaches to (the rules' ATTACH_TARGETS, to
    CORNER_MET_M) is moved against the nearest of them within ATTACHABLE_TOLERANCE_M, by the
    shortest move along each axis; a chimney moves on into its roof's plan, and a balcony takes
    the railings standing on it along. One with none that near is dropped. The grammar's
    attachables all touch their boxes (400 buildings), so it is left alone.
+11. **Window grids complete.** A wall whose windows stand in at least two columns (centres within
+   COLUMN_TOLERANCE_M) and two rows (sills within ALIGN_TOLERANCE_M) gets a window in each
+   empty place of that grid, at its column's centre and width and its row's sill and head,
+   where it stays PIER_M clear of every opening on the wall and PIER_M plus the wall's
+   thickness inside its ends (a door below, a shop front or a band blocks it). The model leaves
+   places empty that the grammar fills: the windows of its best of 8 filled 60 % of their
+   walls' grids against the val buildings' 84 %, doors counted (40 val prompts). No new row or
+   column is made, so the storeys the windows show stay as sampled. Over 400 grammar
+   buildings nothing is added.
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
 and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
@@ -110,6 +131,12 @@ ROOF_TOLERANCE_M = 3.0
 OPENING_TOLERANCE_M = 2.0
 ALIGN_TOLERANCE_M = 0.25
 COLUMN_TOLERANCE_M = 0.1
+# Windows of different rows whose centres lie this near, and whose widths are within this
+# ratio, share a column: the grammar's windows off another row's column by 0.6 m or less are
+# all bands or shop fronts at least 2.86 times as wide (400 train buildings), while 27 % of the
+# model's best-of-8 windows were 0.1 to 0.6 m off one of equal width (40 val prompts).
+COLUMN_ACROSS_ROWS_M = 0.6
+COLUMN_WIDTH_RATIO = 2.0
 MOVED_M = 5e-4
 DUPLICATE_SHARE = 0.5
 DUPLICATE_GAP_M = 1.0
@@ -140,6 +167,15 @@ EAVES_M = 0.75
 # The attachables best of 8 left apart from their boxes lay 0.5 to 2.3 m from the nearest, mostly
 # along one axis (20 val prompts); a pipe 3.5 m out stands alone in the yard.
 ATTACHABLE_TOLERANCE_M = 2.5
+# Every grammar pillar's top touches the base of the roof over it (568 over 400 buildings). Of the
+# 34 pillars best of 8 chose for 40 val prompts, 21 stopped 0.05 to 1.06 m short of one and 13
+# stood 3.2 to 12 m below the nearest: free-standing posts beside a house, carrying nothing.
+PILLAR_REACH_M = 1.5
+# The grammar's porches: 2 or 4 pillars 1.5 to 3 m out from the facade, under a roof 0.25 to
+# 0.35 m thick (flat) reaching from the facade over them, at least 2.5 m up.
+PORCH_DEPTH_M = 3.5
+PORCH_ROOF_M = 0.3
+PORCH_CLEAR_M = 2.2
 # (width along the face, height): the grammar's smallest window and door, over 400 train buildings.
 MIN_OPENING_M = {"window": (0.8, 1.0), "door": (0.9, 2.1)}
 
@@ -169,6 +205,7 @@ class Settled(BaseModel):
     walls_lowered: int = 0
     openings_moved: int = 0
     attachables_moved: int = 0
+    pillars_seated: int = 0
 
 
 def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
@@ -651,10 +688,16 @@ def _nearest_wall(gap: float) -> str:
 
 
 def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
-    """An opening moved onto a wall's slab, as deep as the wall, grown to at least
-    MIN_OPENING_M (wider about its centre, taller from its sill), clamped into its face."""
+    """An opening moved onto a wall's slab, as deep as the wall and as wide as its larger plan
+    extent, grown to at least MIN_OPENING_M (wider about its centre, taller from its sill),
+    clamped into its face."""
     lo, hi = opening.min.astype(float), opening.max.astype(float)
     axis = _normal(wall_lo, wall_hi)
+    # The model draws an opening's two plan extents apart, and 43 % of the openings it drew for
+    # 40 val prompts were deeper than wide: the width was put on the wall's normal. The depth
+    # is the wall's whatever was sampled, so the larger extent is the width.
+    width, centre = float(max(hi[:2] - lo[:2])), (lo[1 - axis] + hi[1 - axis]) / 2
+    lo[1 - axis], hi[1 - axis] = centre - width / 2, centre + width / 2
     lo[axis], hi[axis] = wall_lo[axis], wall_hi[axis]
     least_width, least_height = MIN_OPENING_M[opening.category]
     for face_axis, least in ((1 - axis, least_width), (2, least_height)):
@@ -709,6 +752,48 @@ def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed
     return moved
 
 
+def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
+                              fixed: frozenset[int]) -> int:
+    """Step 6, second part, in place: a window whose centre along its wall lies within
+    COLUMN_ACROSS_ROWS_M of a column of another row's windows, of a width within
+    COLUMN_WIDTH_RATIO of its own, moves onto that column where it stays PIER_M clear of its
+    own row and inside the wall's face. Rows are taken fullest first, and their windows' centres
+    are the columns; a window that does not move starts a column of its own. Returns how many
+    moved."""
+    by_wall: dict[int, list[int]] = {}
+    for i, k in hosts.items():
+        if boxes[i].category == "window":
+            by_wall.setdefault(k, []).append(i)
+    moved = 0
+    for k, members in by_wall.items():
+        along = 1 - _normal(walls.lo[k], walls.hi[k])
+        rows = sorted(_groups({i: float(boxes[i].min[2]) for i in members}, ALIGN_TOLERANCE_M),
+                      key=lambda row: (-len(row), float(boxes[row[0]].min[2])))
+        if len(rows) < 2:
+            continue
+        columns: list[tuple[float, float]] = []          # (centre, width) of the windows placed
+        for row in rows:
+            placed = []
+            for i in sorted(row, key=lambda i: (i not in fixed, i)):
+                lo, hi = boxes[i].min.astype(float), boxes[i].max.astype(float)
+                width, centre = hi[along] - lo[along], (lo[along] + hi[along]) / 2
+                near = [c for c, w in columns if abs(c - centre) <= COLUMN_ACROSS_ROWS_M
+                        and max(w, width) <= COLUMN_WIDTH_RATIO * min(w, width)]
+                target = min(near, key=lambda c: abs(c - centre)) if near and i not in fixed else centre
+                lo[along], hi[along] = target - width / 2, target + width / 2
+                fits = (lo[along] >= walls.lo[k][along] - MOVED_M and hi[along] <= walls.hi[k][along] + MOVED_M
+                        and all(_overlap(lo, hi, boxes[j].min, boxes[j].max, along) <= -PIER_M + MOVED_M
+                                for j in placed))
+                if abs(target - centre) > MOVED_M and fits:
+                    boxes[i] = _box("window", lo, hi)
+                    moved += 1
+                else:
+                    target = centre
+                placed.append(i)
+                columns.append((target, width))
+    return moved
+
+
 def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int],
                   carriers: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[int, int]]:
     """(roof to drop, the roof it stands within) for each roof, not fixed, more than
@@ -756,14 +841,77 @@ def _within_earlier(boxes: list[Box], order: list[int], fixed: frozenset[int], d
     return out
 
 
-def stray_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[int]:
-    """The pillars, not fixed, whose plan centre lies under no roof (its plan grown by
-    UNDER_ROOF_M)."""
+def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> tuple[int, list[tuple[int, str]]]:
+    """In place: each pillar, not fixed, whose top lies within PILLAR_REACH_M of the base of a
+    roof over it (its plan centre under the roof's plan grown by UNDER_ROOF_M; the roof whose
+    base is nearest its top) is stretched or cut to that base. Returns how many, and (pillar to
+    drop, why) for the others: under no roof, or with every roof over it too far to carry."""
     roofs = [b for i, b in enumerate(boxes) if b.category == "roof" and i not in removed]
-    return [i for i, b in enumerate(boxes)
-            if b.category == "pillar" and i not in fixed and i not in removed
-            and not any(np.all(r.min[:2] - UNDER_ROOF_M <= b.center[:2])
-                        and np.all(b.center[:2] <= r.max[:2] + UNDER_ROOF_M) for r in roofs)]
+    seated, out = 0, []
+    for i, pillar in enumerate(boxes):
+        if pillar.category != "pillar" or i in fixed or i in removed:
+            continue
+        over = [r for r in roofs if np.all(r.min[:2] - UNDER_ROOF_M <= pillar.center[:2])
+                and np.all(pillar.center[:2] <= r.max[:2] + UNDER_ROOF_M)]
+        if not over:
+            out.append((i, "under no roof"))
+            continue
+        gap = min((float(r.min[2] - pillar.max[2]) for r in over), key=abs)
+        if abs(gap) > PILLAR_REACH_M or pillar.max[2] + gap <= pillar.min[2]:
+            out.append((i, f"carries no roof: the nearest roof over it starts {abs(gap):.1f} m "
+                           f"{'above' if gap > 0 else 'below'} its top"))
+        elif abs(gap) > CORNER_MET_M:
+            top = pillar.max.astype(float)
+            top[2] += gap
+            boxes[i] = _box("pillar", pillar.min, top)
+            seated += 1
+    return seated, out
+
+
+def porch_roofs(boxes: list[Box], walls: _Walls, live: list[int], pillars: list[int]
+                ) -> list[tuple[Box, list[int], int]]:
+    """In place, for `pillars` that carry no roof: (porch roof to add, the pillars it rests on,
+    the wall it abuts) for each group of at least two standing in front of one wall's outer
+    face (centre along the wall within its length, far face at most PORCH_DEPTH_M out). The roof
+    reaches from that face over the pillars, PORCH_ROOF_M thick, at their median top, which
+    each pillar is stretched or cut to; a group lower than PORCH_CLEAR_M is left alone."""
+    fronts: dict[tuple[int, bool], list[int]] = {}
+    for i in pillars:
+        pillar, reaches = boxes[i], []
+        for k in live:
+            normal = _normal(walls.lo[k], walls.hi[k])
+            if not walls.lo[k][1 - normal] <= pillar.center[1 - normal] <= walls.hi[k][1 - normal]:
+                continue
+            if pillar.min[normal] >= walls.hi[k][normal] - MOVED_M:
+                reaches.append((float(pillar.max[normal] - walls.hi[k][normal]), k, True))
+            elif pillar.max[normal] <= walls.lo[k][normal] + MOVED_M:
+                reaches.append((float(walls.lo[k][normal] - pillar.min[normal]), k, False))
+        reach, k, outward = min(reaches, default=(np.inf, -1, True))
+        if reach <= PORCH_DEPTH_M:
+            fronts.setdefault((k, outward), []).append(i)
+    out = []
+    for (k, outward), group in fronts.items():
+        if len(group) < 2:
+            continue
+        normal = _normal(walls.lo[k], walls.hi[k])
+        along = 1 - normal
+        top = float(np.median([boxes[i].max[2] for i in group]))
+        if top - min(float(boxes[i].min[2]) for i in group) < PORCH_CLEAR_M:
+            continue
+        for i in group:
+            hi = boxes[i].max.astype(float)
+            hi[2] = top
+            boxes[i] = _box("pillar", boxes[i].min, hi)
+        lo, hi = np.zeros(3), np.zeros(3)
+        lo[along] = min(float(boxes[i].min[along]) for i in group)
+        hi[along] = max(float(boxes[i].max[along]) for i in group)
+        if outward:
+            lo[normal], hi[normal] = walls.hi[k][normal], max(float(boxes[i].max[normal]) for i in group)
+        else:
+            lo[normal], hi[normal] = min(float(boxes[i].min[normal]) for i in group), walls.lo[k][normal]
+        lo[2], hi[2] = top, top + PORCH_ROOF_M
+        out.append((_box("roof", lo, hi), sorted(group), k))
+    return out
 
 
 def _touching_move(box: Box, target: Box) -> np.ndarray:
@@ -846,22 +994,81 @@ def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _
             # Clear of every other opening in its row, placed or not: it lands on none of them.
             same_row = [j for j in members if j != i and j not in dropped
                         and _overlap(lo, hi, boxes[j].min, boxes[j].max, 2) > MOVED_M]
-            width = hi[along] - lo[along]
-            starts = [s for j in same_row for s in (boxes[j].min[along] - PIER_M - width, boxes[j].max[along] + PIER_M)]
-            free = [s for s in starts
-                    if w_lo[along] + end_margin - MOVED_M <= s and s + width <= w_hi[along] - end_margin + MOVED_M
-                    and all(s + width <= boxes[j].min[along] - PIER_M + MOVED_M
-                            or s >= boxes[j].max[along] + PIER_M - MOVED_M for j in same_row)]
-            if not free:
+            place = None
+            drawn = hi[along] - lo[along]
+            for width in dict.fromkeys((drawn, min(drawn, MIN_OPENING_M[boxes[i].category][0]))):
+                starts = [s for j in same_row for s in (boxes[j].min[along] - PIER_M - width, boxes[j].max[along] + PIER_M)]
+                free = [s for s in starts
+                        if w_lo[along] + end_margin - MOVED_M <= s and s + width <= w_hi[along] - end_margin + MOVED_M
+                        and all(s + width <= boxes[j].min[along] - PIER_M + MOVED_M
+                                or s >= boxes[j].max[along] + PIER_M - MOVED_M for j in same_row)]
+                if free:
+                    place = min(free, key=lambda s: (abs(s - (lo[along] + hi[along] - width) / 2), s)), width
+                    break
+            if place is None:
                 out.append((i, other))
                 dropped.add(i)
                 continue
-            start = min(free, key=lambda s: (abs(s - lo[along]), s))
+            start, width = place
             hi[along], lo[along] = start + width, start
             boxes[i] = _box(boxes[i].category, lo, hi)
             kept.append(i)
             moved += 1
     return moved, out
+
+
+def _groups(values: dict[int, float], tolerance: float) -> list[list[int]]:
+    """The keys of `values` grouped where sorted values lie within `tolerance` of the next."""
+    order = sorted(values, key=values.get)
+    groups: list[list[int]] = []
+    for i in order:
+        if groups and values[i] - values[groups[-1][-1]] <= tolerance:
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    return groups
+
+
+def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
+                          removed: set[int]) -> list[tuple[int, Box, int, int]]:
+    """Step 11: (wall, window to add, its column's first window, its row's first window) for each
+    empty place in the grid of a wall's window columns and rows, where a window of its column's
+    width and its row's sill and head fits: PIER_M clear of every opening on that wall, and
+    PIER_M plus the wall's thickness inside its ends. A wall with one column or one row has no
+    grid to complete."""
+    by_wall: dict[int, list[int]] = {}
+    for i, k in hosts.items():
+        if i not in removed and boxes[i].category == "window":
+            by_wall.setdefault(k, []).append(i)
+    out = []
+    for k, members in by_wall.items():
+        w_lo, w_hi = walls.lo[k], walls.hi[k]
+        normal = _normal(w_lo, w_hi)
+        along = 1 - normal
+        columns = _groups({i: float(boxes[i].center[along]) for i in members}, COLUMN_TOLERANCE_M)
+        rows = _groups({i: float(boxes[i].min[2]) for i in members}, ALIGN_TOLERANCE_M)
+        if len(columns) < 2 or len(rows) < 2:
+            continue
+        openings = [(boxes[i].min, boxes[i].max) for i, h in hosts.items() if h == k and i not in removed]
+        end_margin = PIER_M + float(w_hi[normal] - w_lo[normal])
+        for column in columns:
+            centre = float(np.median([boxes[i].center[along] for i in column]))
+            width = float(np.median([boxes[i].size[along] for i in column]))
+            for row in rows:
+                if set(column) & set(row):
+                    continue
+                lo, hi = w_lo.astype(float).copy(), w_hi.astype(float).copy()
+                lo[along], hi[along] = centre - width / 2, centre + width / 2
+                lo[2], hi[2] = np.median([boxes[i].min[2] for i in row]), np.median([boxes[i].max[2] for i in row])
+                inside = (lo[along] >= w_lo[along] + end_margin - MOVED_M
+                          and hi[along] <= w_hi[along] - end_margin + MOVED_M
+                          and lo[2] >= w_lo[2] - MOVED_M and hi[2] <= w_hi[2] + MOVED_M)
+                clear = all(_overlap(lo, hi, o_lo, o_hi, along) <= -PIER_M + MOVED_M
+                            or _overlap(lo, hi, o_lo, o_hi, 2) <= -PIER_M + MOVED_M for o_lo, o_hi in openings)
+                if inside and clear:
+                    openings.append((lo, hi))
+                    out.append((k, _box("window", lo, hi), column[0], row[0]))
+    return out
 
 
 def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, float]:
@@ -892,7 +1099,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
               "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0,
               "facades_closed": 0, "roofs_widened": 0, "roofs_trimmed": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0,
-              "attachables_moved": 0}
+              "attachables_moved": 0, "pillars_seated": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -1007,7 +1214,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         if not (np.allclose(snapped_box.min, box.min, atol=MOVED_M) and np.allclose(snapped_box.max, box.max, atol=MOVED_M)):
             out[i] = snapped_box
             snapped += 1
-    aligned = align_openings(out, hosts, walls, fixed)
+    aligned = align_openings(out, hosts, walls, fixed) + align_columns_across_rows(out, hosts, walls, fixed)
     # A side wall added in this pass has no id yet; it stands where no wall met both ends, so it
     # is no duplicate, and a reason naming it says what it is.
     for i, box in enumerate(out[:len(boxes)]):
@@ -1028,9 +1235,17 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         dropped.append(DroppedBox(id=names[i], category="floor", kind="duplicate",
                                   reason=f"a second slab of {names[within]}'s floor"))
         removed.add(i)
-    for i in stray_pillars(out, fixed, removed):
-        dropped.append(DroppedBox(id=names[i], category="pillar", kind="unattached", reason="under no roof"))
-        removed.add(i)
+    pillars, unseated = seat_pillars(out, fixed, removed)
+    roofed = set()
+    for roof, carried, k in porch_roofs(out, walls, live, [i for i, _ in unseated]):
+        reasons[len(out)] = (f"the porch roof on {', '.join(names[i] for i in carried)} in front of "
+                             f"{wall_name(walls.index[k])}")
+        out.append(roof)
+        roofed.update(carried)
+    for i, why in unseated:
+        if i not in roofed:
+            dropped.append(DroppedBox(id=names[i], category="pillar", kind="unattached", reason=why))
+            removed.add(i)
     attached, unattachable = attach_attachables(out, fixed, removed)
     for i, why in unattachable:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="unattached", reason=why))
@@ -1041,6 +1256,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                                   reason=f"overlaps {names[other]} on {wall_name(walls.index[hosts[i]])}, "
                                          "with no free place on that wall"))
         removed.add(i)
+    for k, window, column, row in complete_window_grids(out, hosts, walls, removed):
+        reasons[len(out)] = (f"completes the window grid of {wall_name(walls.index[k])}: the column of "
+                             f"{names[column]}, the row of {names[row]}")
+        out.append(window)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
                    corners_closed=corners, roofs_seated=roofs, boxes_lifted=lifted, walls_thinned=thinned,
@@ -1054,4 +1273,5 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                    walls_raised=raised,
                    walls_lowered=lowered,
                    openings_moved=cleared,
-                   attachables_moved=attached), reasons
+                   attachables_moved=attached,
+                   pillars_seated=pillars), reasons

@@ -288,7 +288,7 @@ class DroppedBox(_Strict):
 
 class AddedBox(_Strict):
     """A box the attachment step (`bb_usd.attachment`) added that the sampler did not give, and
-    why: today only the side wall between two parallel walls that both stand open at one end."""
+    why: a wall closing an open side or facade, or a window completing a wall's window grid."""
 
     id: str
     category: str

@@ -56,6 +56,54 @@ def test_a_slit_window_and_a_low_door_grow_to_the_grammars_smallest_keeping_sill
     assert door.size == pytest.approx((0.9, 0.3, 2.1)) and door.min[2] == pytest.approx(0.0)
 
 
+def test_a_window_drawn_deeper_than_wide_turns_its_width_onto_the_wall():
+    turned = box("window", (2, -4, 3.5), (0.5, 1.3, 1.4))         # 1.3 m along the front wall's normal
+    settled = settle([*walls(), turned])
+    assert settled.boxes[-1].size == pytest.approx((1.3, 0.3, 1.4))
+    assert settled.boxes[-1].center == pytest.approx((2, -4, 3.5))
+
+
+def test_a_missing_window_of_a_walls_grid_is_added_where_it_fits_and_said_so():
+    # Two columns by two rows on the front wall, one place empty; a door under the right column
+    # blocks the ground row there on the back wall, so nothing is added beside it.
+    front = [box("window", (x, -4, z), (1.2, 0.3, 1.4)) for x, z in ((-2, 1.6), (2, 1.6), (-2, 4.6))]
+    back = [box("window", (-2, 4, 4.6), (1.2, 0.3, 1.4)), box("window", (2, 4, 4.6), (1.2, 0.3, 1.4)),
+            box("window", (-2, 4, 1.6), (1.2, 0.3, 1.4)), box("door", (2, 4, 1.05), (1.0, 0.3, 2.1))]
+    settled = settle([*walls(), *front, *back])
+    assert len(settled.boxes) == 12
+    added = settled.boxes[-1]
+    assert added.category == "window" and added.center == pytest.approx((2, -4, 4.6)) and added.size == pytest.approx((1.2, 0.3, 1.4))
+    assert [(a.id, a.reason) for a in settled.added] == [
+        ("Window_0011", "completes the window grid of Wall_0000: the column of Window_0005, the row of Window_0006")]
+    assert settle(settled.boxes).boxes == settled.boxes
+
+
+def test_a_wall_with_one_row_of_windows_gets_none_added():
+    row = [box("window", (x, -4, 1.6), (1.2, 0.3, 1.4)) for x in (-3, 0, 3)]
+    assert settle([*walls(), *row]).added == []
+
+
+def test_a_window_with_no_room_at_its_width_takes_the_grammars_smallest_before_it_is_dropped():
+    # 0.9 m free between a band and a window: the 1.4 m window overlapping the band fits there at 0.8 m.
+    band = box("window", (-1.525, -4, 1.6), (6.05, 0.3, 1.4))
+    right = box("window", (3.775, -4, 1.6), (1.55, 0.3, 1.4))
+    squeezed = box("window", (1.7, -4, 1.6), (1.4, 0.3, 1.4))
+    settled = settle([*walls(), band, right, squeezed])
+    assert settled.dropped == []
+    assert settled.boxes[-1].min[0] == pytest.approx(1.8) and settled.boxes[-1].size[0] == pytest.approx(0.8)
+
+
+def test_windows_a_storey_apart_and_a_little_off_each_others_column_line_up_but_a_band_does_not():
+    ground = [box("window", (x, -4, 1.6), (1.2, 0.3, 1.4)) for x in (-3, 0, 3)]
+    upper = [box("window", (x, -4, 4.6), (1.2, 0.3, 1.4)) for x in (-2.6, 3.5)]
+    band = box("window", (0.4, 4, 4.6), (7.0, 0.3, 1.4))                 # on the back wall
+    back = box("window", (0, 4, 1.6), (1.2, 0.3, 1.4))
+    settled = settle([*walls(), *ground, *upper, band, back])
+    assert [b.center[0] for b in settled.boxes[7:9]] == pytest.approx([-3, 3])
+    assert settled.boxes[9].center[0] == pytest.approx(0.4) and settled.boxes[10].center[0] == pytest.approx(0)
+    assert settle(settled.boxes).boxes == settled.boxes
+
+
 def test_a_window_past_the_walls_top_is_clamped_into_the_face():
     settled = settle([*walls(), box("window", (2, -4, 6.2), (1.2, 0.3, 1.4))])
     assert settled.boxes[-1].max[2] == pytest.approx(6.0)
@@ -245,6 +293,32 @@ def test_a_pillar_under_no_roof_is_dropped_and_a_porch_pillar_kept():
     settled = settle([*walls(), roof, porch_roof, porch, stray])
     assert [(d.id, d.kind, d.reason) for d in settled.dropped] == [("Pillar_0007", "unattached", "under no roof")]
     assert settle([*walls(), roof, porch_roof, stray], fixed={6}).dropped == []
+
+
+def test_a_pillar_short_of_its_porch_roof_reaches_it_and_one_far_below_the_main_roof_is_dropped():
+    roof, porch_roof = box("roof", (0, 0, 7.0), (10.6, 8.6, 2.0)), box("roof", (0, -5.5, 3.1), (3.0, 2.0, 0.2))
+    carrying = box("pillar", (-1.2, -6.2, 1.5), (0.3, 0.3, 3.0))       # the porch roof sits on it at 3.0 m
+    short = box("pillar", (1.2, -6.2, 1.2), (0.3, 0.3, 2.4))          # its twin stops 0.6 m short
+    post = box("pillar", (-4.0, -4.6, 1.2), (0.3, 0.3, 2.4))          # under the main roof's eaves, 3.6 m short
+    settled = settle([*walls(), roof, porch_roof, carrying, short, post])
+    assert settled.boxes[7].max[2] == pytest.approx(3.0) and settled.boxes[7].min[2] == pytest.approx(0.0)
+    assert settled.pillars_seated == 1
+    assert [(d.id, d.reason) for d in settled.dropped] == [
+        ("Pillar_0008", "carries no roof: the nearest roof over it starts 3.6 m above its top")]
+
+
+def test_two_pillars_in_front_of_a_wall_under_no_roof_get_the_porch_roof_the_grammar_builds():
+    roof = box("roof", (0, 0, 7.0), (10.6, 8.6, 2.0))
+    pillars = [box("pillar", (x, -6.4, 1.4), (0.3, 0.3, h)) for x, h in ((-1.5, 2.8), (1.5, 2.6))]
+    settled = settle([*walls(), roof, *pillars])
+    assert settled.dropped == []
+    porch = settled.boxes[-1]
+    assert porch.category == "roof"
+    assert porch.min == pytest.approx((-1.65, -6.55, 2.75)) and porch.max == pytest.approx((1.65, -4.15, 3.05))
+    assert [b.max[2] for b in settled.boxes[5:7]] == pytest.approx([2.75, 2.75])     # their median top
+    assert [(a.id, a.reason) for a in settled.added] == [
+        ("Roof_0007", "the porch roof on Pillar_0005, Pillar_0006 in front of Wall_0000")]
+    assert settle(settled.boxes).boxes == settled.boxes
 
 
 def test_a_box_sunk_below_the_ground_is_lifted_onto_it():

@@ -1,0 +1,56 @@
+"""Val (run from the repository root): pillars dropped only when under no roof (the last rule)
+against pillars that must carry a roof (`attachment.seat_pillars`: one within PILLAR_REACH_M
+of the base of a roof over it reaches that base, the others are dropped), and against that
+with a porch roof added on two or more of the others in front of one wall
+(`attachment.porch_roofs`). Best of 8 with two
+passes as `generate` samples, on the first N val prompts, seed 0, every other rule as shipped.
+Each row also counts the chosen layouts with a pillar whose top is more than 0.05 m from the
+base of every roof over it. Arguments: N, then the rows to run (0 the last rule, 1 pillars
+carry a roof, 2 and porch roofs, shipped), merged into val.json."""
+import json, sys
+from pathlib import Path
+import numpy as np
+import torch
+import bb_usd.attachment as attachment
+from bb_usd.dataset.build import load_split
+from bb_usd.metrics.chosen import sweep_row
+from bb_usd.model.evaluate import test_prompts
+from bb_usd.pipeline import shipped_model
+
+SHIPPED = attachment.seat_pillars, attachment.porch_roofs
+
+
+def roofs_over(pillar, boxes):
+    return [r for r in boxes if r.category == "roof" and np.all(r.min[:2] - attachment.UNDER_ROOF_M <= pillar.center[:2])
+            and np.all(pillar.center[:2] <= r.max[:2] + attachment.UNDER_ROOF_M)]
+
+
+def under_no_roof(boxes, fixed, removed):
+    """The last rule: drop the pillars under no roof, move none."""
+    kept = [b for i, b in enumerate(boxes) if i not in removed]
+    return 0, [(i, "under no roof") for i, b in enumerate(boxes)
+               if b.category == "pillar" and i not in fixed and i not in removed and not roofs_over(b, kept)]
+
+
+def carrying_nothing(boxes):
+    return {"pillar_carrying_nothing": sum(b.category == "pillar" and all(abs(r.min[2] - b.max[2]) > 0.05 for r in roofs_over(b, boxes))
+                                           for b in boxes)}
+
+
+torch.set_num_threads(1)
+n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
+only = [int(r) for r in sys.argv[2:]]
+pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
+model = shipped_model()
+report = Path("docs/eval/tuning/pillars/val.json")
+out = json.loads(report.read_text()) if report.exists() else {}
+rows = {"pillars under a roof kept": (under_no_roof, lambda *args: []), "pillars carry a roof": (SHIPPED[0], lambda *args: []),
+        "pillars carry a roof, porch roofs added (shipped)": SHIPPED}
+for number, (name, (seat, porches)) in enumerate(rows.items()):
+    if only and number not in only:
+        continue
+    attachment.seat_pillars, attachment.porch_roofs = seat, porches
+    chosen, row = sweep_row(model, pairs, carrying_nothing)
+    out[name] = {"pillars_per_layout": float(np.mean([sum(b.category == "pillar" for b in c.settled.boxes) for c in chosen])), **row}
+    print(name, json.dumps(out[name]), flush=True)
+    report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")

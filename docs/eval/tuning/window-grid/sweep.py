@@ -1,0 +1,62 @@
+"""Val (run from the repository root): the attachment step with and without completing each
+wall's grid of window columns and rows (`attachment.complete_window_grids`, step 11), and with
+windows a little off another row's column lined up first (`attachment.align_columns_across_rows`,
+step 6). Best of 8
+with two passes as `generate` samples, on the first N val prompts, seed 0, every other rule as
+shipped. Besides the sweep readings, each row gives the windows per layout and the share of
+their walls' grid places (columns x rows of the openings on a wall, doors counted) that hold an
+opening; the first 40 val buildings: 15.3 windows, 0.84. Arguments: N, then the rows to run
+(0 neither, 1 grids completed, 2 both, shipped), merged into val.json."""
+import json, sys
+from pathlib import Path
+import numpy as np
+import torch
+import bb_usd.attachment as attachment
+from bb_usd.dataset.build import load_split
+from bb_usd.layout import OPENINGS
+from bb_usd.metrics.chosen import sweep_row
+from bb_usd.model.evaluate import test_prompts
+from bb_usd.pipeline import shipped_model
+from bb_usd.rules import gap_distance, wall_normal_axis
+
+SHIPPED = attachment.complete_window_grids, attachment.align_columns_across_rows
+
+
+def groups(values, tolerance):
+    values = sorted(values)
+    return 1 + sum(b - a > tolerance for a, b in zip(values, values[1:]))
+
+
+def grid_fill(boxes):
+    """Mean over walls with openings of openings / (columns x rows)."""
+    walls = [b for b in boxes if b.category == "wall"]
+    on_wall = {}
+    for opening in (b for b in boxes if b.category in OPENINGS and walls):
+        k = min(range(len(walls)), key=lambda k: gap_distance(walls[k], opening))
+        on_wall.setdefault(k, []).append(opening)
+    fills = [len(o) / (groups([b.center[1 - wall_normal_axis(walls[k])] for b in o], attachment.COLUMN_TOLERANCE_M)
+                       * groups([b.min[2] for b in o], attachment.ALIGN_TOLERANCE_M)) for k, o in on_wall.items()]
+    return float(np.mean(fills)) if fills else 0.0
+
+
+torch.set_num_threads(1)
+n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
+only = [int(r) for r in sys.argv[2:]]
+records = load_split(Path("data/blocks"), "val")[:n]
+pairs = test_prompts(records)
+print("val buildings", json.dumps({"windows_per_layout": float(np.mean([sum(b.category == "window" for b in r.boxes) for r in records])),
+                                   "grid_fill": float(np.mean([grid_fill(r.boxes) for r in records]))}), flush=True)
+model = shipped_model()
+report = Path("docs/eval/tuning/window-grid/val.json")
+out = json.loads(report.read_text()) if report.exists() else {}
+rows = {"grids as sampled": (lambda *args: [], lambda *args: 0), "grids completed": (SHIPPED[0], lambda *args: 0),
+        "columns lined up across rows, grids completed (shipped)": SHIPPED}
+for number, (name, (complete, columns)) in enumerate(rows.items()):
+    if only and number not in only:
+        continue
+    attachment.complete_window_grids, attachment.align_columns_across_rows = complete, columns
+    chosen, row = sweep_row(model, pairs)
+    out[name] = {"windows_per_layout": float(np.mean([sum(b.category == "window" for b in c.settled.boxes) for c in chosen])),
+                 "grid_fill": float(np.mean([grid_fill(c.settled.boxes) for c in chosen])), **row}
+    print(name, json.dumps(out[name]), flush=True)
+    report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")
