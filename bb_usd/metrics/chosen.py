@@ -5,7 +5,9 @@ of what each prompt states."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -72,3 +74,31 @@ def sweep_row(model, pairs: Sequence[tuple[str, PromptAttributes]], defects=None
     return chosen, {**{f"layouts_with_{k}": sum(f[k] > 0 for f in found) / len(found) for k in (found[0] if found else {})},
                     **{k: v for k, v in readings.items() if k != "checks"},
                     **{k: v["share"] for k, v in readings["checks"].items()}}
+
+
+def run_sweep(model, report: Path, rows: dict[str, Callable[[], None]], argv: Sequence[str], *,
+              readings: Callable[[list, list], dict] | None = None, defects=None) -> None:
+    """A val sweep's command line. `argv` is N (the first N val prompts, default 40), then the
+    numbers of the rows to run (all when none). For each row its setup is called, then
+    `sweep_row` on `model` at one thread; `readings(chosen, val records)` adds keys of the
+    sweep's own in front. Each row prints as it finishes and is merged into the JSON `report`,
+    in the order of `rows`."""
+    import torch
+
+    from bb_usd.dataset.build import load_split
+    from bb_usd.model.evaluate import test_prompts
+
+    torch.set_num_threads(1)
+    n = int(argv[0]) if argv else 40
+    only = [int(r) for r in argv[1:]]
+    records = load_split(Path("data/blocks"), "val")[:n]
+    pairs = test_prompts(records)
+    out = json.loads(report.read_text()) if report.exists() else {}
+    for number, (name, setup) in enumerate(rows.items()):
+        if only and number not in only:
+            continue
+        setup()
+        chosen, row = sweep_row(model, pairs, defects)
+        out[name] = {**(readings(chosen, records) if readings else {}), **row}
+        print(name, json.dumps(out[name]), flush=True)
+        report.write_text(json.dumps({k: out[k] for k in rows if k in out}, indent=1) + "\n")

@@ -4,14 +4,10 @@ along the wall (the last rule) against the larger of its two plan extents (shipp
 than wide. Best of 8 with two passes as `generate` samples, on the first N val prompts, seed 0,
 every other rule as shipped. Arguments: N, then the rows to run (0 the last rule, 1 shipped),
 merged into val.json."""
-import json, sys
+import sys
 from pathlib import Path
-import numpy as np
-import torch
 import bb_usd.attachment as attachment
-from bb_usd.dataset.build import load_split
-from bb_usd.metrics.chosen import sweep_row
-from bb_usd.model.evaluate import test_prompts
+from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
 
 SHIPPED = attachment.snap_opening
@@ -27,20 +23,12 @@ def along_the_wall_as_drawn(opening, wall_lo, wall_hi):
     return SHIPPED(attachment._box(opening.category, lo, hi), wall_lo, wall_hi)
 
 
-torch.set_num_threads(1)
-n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
-only = [int(r) for r in sys.argv[2:]]
-pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
-model = shipped_model()
-report = Path("docs/eval/tuning/opening-width/val.json")
-out = json.loads(report.read_text()) if report.exists() else {}
-rows = {"width as drawn along the wall": along_the_wall_as_drawn,
-        "width the larger plan extent (shipped)": SHIPPED}
-for number, (name, snap) in enumerate(rows.items()):
-    if only and number not in only:
-        continue
-    attachment.snap_opening = snap
-    chosen, row = sweep_row(model, pairs)
-    out[name] = row
-    print(name, json.dumps(row), flush=True)
-    report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")
+def snapping(snap):
+    def setup():
+        attachment.snap_opening = snap
+    return setup
+
+
+run_sweep(shipped_model(), Path("docs/eval/tuning/opening-width/val.json"),
+          {"width as drawn along the wall": snapping(along_the_wall_as_drawn),
+           "width the larger plan extent (shipped)": snapping(SHIPPED)}, sys.argv[1:])

@@ -7,14 +7,11 @@ passes as `generate` samples, on the first N val prompts, seed 0, every other ru
 Each row also counts the chosen layouts with a pillar whose top is more than 0.05 m from the
 base of every roof over it. Arguments: N, then the rows to run (0 the last rule, 1 pillars
 carry a roof, 2 and porch roofs, shipped), merged into val.json."""
-import json, sys
+import sys
 from pathlib import Path
 import numpy as np
-import torch
 import bb_usd.attachment as attachment
-from bb_usd.dataset.build import load_split
-from bb_usd.metrics.chosen import sweep_row
-from bb_usd.model.evaluate import test_prompts
+from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
 
 SHIPPED = attachment.seat_pillars, attachment.porch_roofs
@@ -37,20 +34,18 @@ def carrying_nothing(boxes):
                                            for b in boxes)}
 
 
-torch.set_num_threads(1)
-n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
-only = [int(r) for r in sys.argv[2:]]
-pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
-model = shipped_model()
-report = Path("docs/eval/tuning/pillars/val.json")
-out = json.loads(report.read_text()) if report.exists() else {}
-rows = {"pillars under a roof kept": (under_no_roof, lambda *args: []), "pillars carry a roof": (SHIPPED[0], lambda *args: []),
-        "pillars carry a roof, porch roofs added (shipped)": SHIPPED}
-for number, (name, (seat, porches)) in enumerate(rows.items()):
-    if only and number not in only:
-        continue
-    attachment.seat_pillars, attachment.porch_roofs = seat, porches
-    chosen, row = sweep_row(model, pairs, carrying_nothing)
-    out[name] = {"pillars_per_layout": float(np.mean([sum(b.category == "pillar" for b in c.settled.boxes) for c in chosen])), **row}
-    print(name, json.dumps(out[name]), flush=True)
-    report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")
+def rules_(seat, porches):
+    def setup():
+        attachment.seat_pillars, attachment.porch_roofs = seat, porches
+    return setup
+
+
+def pillars(chosen, records):
+    return {"pillars_per_layout": float(np.mean([sum(b.category == "pillar" for b in c.settled.boxes) for c in chosen]))}
+
+
+run_sweep(shipped_model(), Path("docs/eval/tuning/pillars/val.json"),
+          {"pillars under a roof kept": rules_(under_no_roof, lambda *args: []),
+           "pillars carry a roof": rules_(SHIPPED[0], lambda *args: []),
+           "pillars carry a roof, porch roofs added (shipped)": rules_(*SHIPPED)},
+          sys.argv[1:], readings=pillars, defects=carrying_nothing)

@@ -10,12 +10,10 @@ opening; the first 40 val buildings: 15.3 windows, 0.84. Arguments: N, then the 
 import json, sys
 from pathlib import Path
 import numpy as np
-import torch
 import bb_usd.attachment as attachment
 from bb_usd.dataset.build import load_split
 from bb_usd.layout import OPENINGS
-from bb_usd.metrics.chosen import sweep_row
-from bb_usd.model.evaluate import test_prompts
+from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
 from bb_usd.rules import gap_distance, wall_normal_axis
 
@@ -39,24 +37,21 @@ def grid_fill(boxes):
     return float(np.mean(fills)) if fills else 0.0
 
 
-torch.set_num_threads(1)
+def windows(boxes):
+    return {"windows_per_layout": float(np.mean([sum(b.category == "window" for b in layout) for layout in boxes])),
+            "grid_fill": float(np.mean([grid_fill(layout) for layout in boxes]))}
+
+
+def rules_(complete, columns):
+    def setup():
+        attachment.complete_window_grids, attachment.align_columns_across_rows = complete, columns
+    return setup
+
+
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
-only = [int(r) for r in sys.argv[2:]]
-records = load_split(Path("data/blocks"), "val")[:n]
-pairs = test_prompts(records)
-print("val buildings", json.dumps({"windows_per_layout": float(np.mean([sum(b.category == "window" for b in r.boxes) for r in records])),
-                                   "grid_fill": float(np.mean([grid_fill(r.boxes) for r in records]))}), flush=True)
-model = shipped_model()
-report = Path("docs/eval/tuning/window-grid/val.json")
-out = json.loads(report.read_text()) if report.exists() else {}
-rows = {"grids as sampled": (lambda *args: [], lambda *args: 0), "grids completed": (SHIPPED[0], lambda *args: 0),
-        "columns lined up across rows, grids completed (shipped)": SHIPPED}
-for number, (name, (complete, columns)) in enumerate(rows.items()):
-    if only and number not in only:
-        continue
-    attachment.complete_window_grids, attachment.align_columns_across_rows = complete, columns
-    chosen, row = sweep_row(model, pairs)
-    out[name] = {"windows_per_layout": float(np.mean([sum(b.category == "window" for b in c.settled.boxes) for c in chosen])),
-                 "grid_fill": float(np.mean([grid_fill(c.settled.boxes) for c in chosen])), **row}
-    print(name, json.dumps(out[name]), flush=True)
-    report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")
+print("val buildings", json.dumps(windows([r.boxes for r in load_split(Path("data/blocks"), "val")[:n]])), flush=True)
+run_sweep(shipped_model(), Path("docs/eval/tuning/window-grid/val.json"),
+          {"grids as sampled": rules_(lambda *args: [], lambda *args: 0),
+           "grids completed": rules_(SHIPPED[0], lambda *args: 0),
+           "columns lined up across rows, grids completed (shipped)": rules_(*SHIPPED)},
+          sys.argv[1:], readings=lambda chosen, records: windows([c.settled.boxes for c in chosen]))
