@@ -82,11 +82,12 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    dropped (the grammar's slabs that overlap in plan lie level or at least 2.7 m apart, 400
    buildings). A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
    roof over it (its centre under the roof's plan grown by UNDER_ROOF_M) is stretched or cut to
-   that base. Two or more of the others standing in front of one wall (at most PORCH_DEPTH_M
-   out) get a porch roof, as the grammar builds one: from the wall's face over them, at their
-   median top. The rest, under no roof or with every roof over them farther than that, are
-   dropped. The grammar's 568 pillars, over 400 buildings, all touch the base of the roof over
-   them.
+   that base, stands on the ground (or the floor or stair under it) and under the roof's plan,
+   which grows over it where it pokes out. Two or more of the others standing in front of one
+   wall (at most PORCH_DEPTH_M out) get a porch roof, as the grammar builds one: from the wall's
+   face over them, at their median top. The rest, under no roof or with every roof over them
+   farther than that, are dropped. The grammar's 568 pillars, over 400 buildings, all touch the
+   base of the roof over them.
 9. **Openings on one wall never overlap.** Of two doors or windows whose rectangles on one
    wall's face overlap, the smaller moves along the wall to the nearest place, at its own sill
    and head, that leaves PIER_M to every opening it shares a row with and PIER_M plus the wall's
@@ -841,30 +842,46 @@ def _within_earlier(boxes: list[Box], order: list[int], fixed: frozenset[int], d
     return out
 
 
-def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> tuple[int, list[tuple[int, str]]]:
+def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int], ground: float
+                 ) -> tuple[int, list[tuple[int, str]]]:
     """In place: each pillar, not fixed, whose top lies within PILLAR_REACH_M of the base of a
     roof over it (its plan centre under the roof's plan grown by UNDER_ROOF_M; the roof whose
-    base is nearest its top) is stretched or cut to that base. Returns how many, and (pillar to
-    drop, why) for the others: under no roof, or with every roof over it too far to carry."""
-    roofs = [b for i, b in enumerate(boxes) if b.category == "roof" and i not in removed]
+    base is nearest its top) is stretched or cut to that base, the roof's plan (unless fixed)
+    grows over it, and a pillar hovering above the ground is lowered onto the highest floor or
+    stair top under it, or the ground. Returns how many pillars changed, and (pillar to drop,
+    why) for the others: under no roof, or with every roof over it too far to carry."""
+    roofs = [i for i, b in enumerate(boxes) if b.category == "roof" and i not in removed]
     seated, out = 0, []
     for i, pillar in enumerate(boxes):
         if pillar.category != "pillar" or i in fixed or i in removed:
             continue
-        over = [r for r in roofs if np.all(r.min[:2] - UNDER_ROOF_M <= pillar.center[:2])
-                and np.all(pillar.center[:2] <= r.max[:2] + UNDER_ROOF_M)]
+        over = [j for j in roofs if np.all(boxes[j].min[:2] - UNDER_ROOF_M <= pillar.center[:2])
+                and np.all(pillar.center[:2] <= boxes[j].max[:2] + UNDER_ROOF_M)]
         if not over:
             out.append((i, "under no roof"))
             continue
-        gap = min((float(r.min[2] - pillar.max[2]) for r in over), key=abs)
+        j = min(over, key=lambda j: abs(float(boxes[j].min[2] - pillar.max[2])))
+        gap = float(boxes[j].min[2] - pillar.max[2])
         if abs(gap) > PILLAR_REACH_M or pillar.max[2] + gap <= pillar.min[2]:
             out.append((i, f"carries no roof: the nearest roof over it starts {abs(gap):.1f} m "
                            f"{'above' if gap > 0 else 'below'} its top"))
-        elif abs(gap) > CORNER_MET_M:
-            top = pillar.max.astype(float)
-            top[2] += gap
-            boxes[i] = _box("pillar", pillar.min, top)
+            continue
+        lo, hi = pillar.min.astype(float), pillar.max.astype(float)
+        hi[2] += gap
+        supports = [float(b.max[2]) for b in boxes if b.category in ("floor", "stair")
+                    and np.all(b.min[:2] <= pillar.center[:2]) and np.all(pillar.center[:2] <= b.max[:2])
+                    and b.max[2] <= lo[2] + GROUND_TOLERANCE_M]
+        standing_on = max([ground, *supports])
+        if lo[2] - standing_on > GROUND_TOLERANCE_M:
+            lo[2] = standing_on
+        if not (np.allclose(lo, pillar.min, atol=CORNER_MET_M) and np.allclose(hi, pillar.max, atol=CORNER_MET_M)):
+            boxes[i] = _box("pillar", lo, hi)
             seated += 1
+        roof = boxes[j]
+        if j not in fixed and (np.any(lo[:2] < roof.min[:2] - CORNER_MET_M) or np.any(hi[:2] > roof.max[:2] + CORNER_MET_M)):
+            r_lo, r_hi = roof.min.astype(float), roof.max.astype(float)
+            r_lo[:2], r_hi[:2] = np.minimum(r_lo[:2], lo[:2]), np.maximum(r_hi[:2], hi[:2])
+            boxes[j] = _box("roof", r_lo, r_hi)
     return seated, out
 
 
@@ -1114,7 +1131,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
                 added.append(AddedBox(id=component_id(box.category, new_source[-1]), category=box.category,
                                       reason=reasons[i]))
         current, source = once.boxes, new_source
-        if not once.dropped and not any(moved.values()):
+        if not once.dropped and not any(moved.values()) and not reasons:
             break
     gone = {d.id for d in dropped}
     return Settled(boxes=current, source_index=source, dropped=dropped, added=[a for a in added if a.id not in gone],
@@ -1235,7 +1252,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         dropped.append(DroppedBox(id=names[i], category="floor", kind="duplicate",
                                   reason=f"a second slab of {names[within]}'s floor"))
         removed.add(i)
-    pillars, unseated = seat_pillars(out, fixed, removed)
+    pillars, unseated = seat_pillars(out, fixed, removed, _ground(boxes, fixed))
     roofed = set()
     for roof, carried, k in porch_roofs(out, walls, live, [i for i, _ in unseated]):
         reasons[len(out)] = (f"the porch roof on {', '.join(names[i] for i in carried)} in front of "

@@ -321,6 +321,15 @@ def test_two_pillars_in_front_of_a_wall_under_no_roof_get_the_porch_roof_the_gra
     assert settle(settled.boxes).boxes == settled.boxes
 
 
+def test_a_hovering_pillar_under_the_eaves_stands_on_the_ground_and_the_roof_grows_over_it():
+    roof = box("roof", (0, 0, 7.0), (10.6, 8.6, 2.0))                 # base at 6.0 m, plan to y = -4.3
+    pillar = box("pillar", (0, -4.8, 3.2), (0.4, 0.4, 4.8))           # 0.8 to 5.6 m, out to y = -5.0
+    settled = settle([*walls(), roof, pillar])
+    assert settled.boxes[5].min[2] == pytest.approx(0.0) and settled.boxes[5].max[2] == pytest.approx(6.0)
+    assert settled.boxes[4].min[1] == pytest.approx(-5.0)
+    assert settle(settled.boxes).boxes == settled.boxes
+
+
 def test_a_box_sunk_below_the_ground_is_lifted_onto_it():
     slab = box("floor", (0, 0, -0.6), (9.8, 7.8, 0.4))           # 0.8 m into the ground
     settled = settle([*walls(), slab], fixed={0, 1, 2, 3})
