@@ -24,3 +24,14 @@ def test_a_window_far_from_every_wall_is_read_as_dropped_and_the_house_as_closed
     assert readings["wall_ends_met"] == 1.0
     assert readings["roof_cover"] == pytest.approx(1.0)
     assert readings["checks"]["storeys_exact"] == {"share": 0.5, "prompts": 2}
+
+
+def test_glazing_reads_each_windows_width_along_its_wall_and_the_glazed_share_of_the_faces():
+    from bb_usd.metrics.chosen import glazing
+
+    wall = box("wall", (0, 0, 3), (10, 0.3, 6))
+    side = box("wall", (5, 4, 3), (0.3, 8, 6))
+    windows = [box("window", (-2, 0, 1.5), (1.2, 0.3, 1.4)), box("window", (5, 3, 1.5), (0.3, 0.9, 1.4))]
+    widths, share = glazing([wall, side, *windows])
+    assert widths == pytest.approx([1.2, 0.9])
+    assert share == pytest.approx((1.2 + 0.9) * 1.4 / (10 * 6 + 8 * 6))
