@@ -59,7 +59,10 @@ STATE_FORMAT = "bb-usd-train-state/2"
 STATE_PART_BYTES = 20 * 1024 * 1024
 VAL_BATCH = 64
 STRUCTURE_PROMPTS = 24
-STRUCTURE_SAMPLER = SamplerSettings(sampler="ddim", steps=25, guidance=1.0)
+# Raw, as the model samples: the energies (on by default since this probe was written) would hide
+# what training does to floating openings. The text-only run's probes up to step 5,500 were
+# sampled with them, so its log reads about 0 % floating where the shipped run's reads 34 %.
+STRUCTURE_SAMPLER = SamplerSettings(sampler="ddim", steps=25, guidance=1.0, energy_guidance=False)
 BF16_MIN_SPEEDUP = 1.2       # bf16 must beat fp32 by this much to be worth its rounding
 
 
