@@ -123,7 +123,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from bb_usd.layout import OPENINGS, AddedBox, Box, DroppedBox, component_id
-from bb_usd.rules import ATTACH_TARGETS, overlap_volume, snap_values
+from bb_usd.rules import ATTACH_TARGETS, clusters, overlap_volume, snap_values
 
 CORNER_MET_M = 0.05
 CORNER_TOLERANCE_M = 4.0
@@ -768,7 +768,7 @@ def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: _W
     moved = 0
     for k, members in by_wall.items():
         along = 1 - _normal(walls.lo[k], walls.hi[k])
-        rows = sorted(_groups({i: float(boxes[i].min[2]) for i in members}, ALIGN_TOLERANCE_M),
+        rows = sorted(clusters(members, ALIGN_TOLERANCE_M, key=lambda i: float(boxes[i].min[2])),
                       key=lambda row: (-len(row), float(boxes[row[0]].min[2])))
         if len(rows) < 2:
             continue
@@ -1034,18 +1034,6 @@ def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _
     return moved, out
 
 
-def _groups(values: dict[int, float], tolerance: float) -> list[list[int]]:
-    """The keys of `values` grouped where sorted values lie within `tolerance` of the next."""
-    order = sorted(values, key=values.get)
-    groups: list[list[int]] = []
-    for i in order:
-        if groups and values[i] - values[groups[-1][-1]] <= tolerance:
-            groups[-1].append(i)
-        else:
-            groups.append([i])
-    return groups
-
-
 def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
                           removed: set[int]) -> list[tuple[int, Box, int, int]]:
     """Step 11: (wall, window to add, its column's first window, its row's first window) for each
@@ -1062,8 +1050,8 @@ def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls
         w_lo, w_hi = walls.lo[k], walls.hi[k]
         normal = _normal(w_lo, w_hi)
         along = 1 - normal
-        columns = _groups({i: float(boxes[i].center[along]) for i in members}, COLUMN_TOLERANCE_M)
-        rows = _groups({i: float(boxes[i].min[2]) for i in members}, ALIGN_TOLERANCE_M)
+        columns = clusters(members, COLUMN_TOLERANCE_M, key=lambda i: float(boxes[i].center[along]))
+        rows = clusters(members, ALIGN_TOLERANCE_M, key=lambda i: float(boxes[i].min[2]))
         if len(columns) < 2 or len(rows) < 2:
             continue
         openings = [(boxes[i].min, boxes[i].max) for i, h in hosts.items() if h == k and i not in removed]

@@ -214,22 +214,23 @@ def _attach(box: Box, index: int, boxes: list[Box], building_centre: np.ndarray)
 
 # --- Alignment ---------------------------------------------------------------------------------
 
-def _clusters(values: list[float], tolerance: float) -> list[list[float]]:
-    """Group sorted values whose neighbours are within `tolerance` (single linkage)."""
-    groups: list[list[float]] = []
-    for v in sorted(values):
-        if groups and v - groups[-1][-1] <= tolerance:
-            groups[-1].append(v)
+def clusters(items, tolerance: float, key=float) -> list[list]:
+    """Group items, sorted by `key`, whose neighbours' keys lie within `tolerance` (single
+    linkage)."""
+    groups: list[list] = []
+    for item in sorted(items, key=key):
+        if groups and key(item) - key(groups[-1][-1]) <= tolerance:
+            groups[-1].append(item)
         else:
-            groups.append([v])
+            groups.append([item])
     return groups
 
 
 def snap_values(values: list[float], tolerance: float, held: frozenset[float] = frozenset()) -> dict[float, float]:
-    """value -> its group's shared line (groups: `_clusters`): a held value when the group has
+    """value -> its group's shared line (groups: `clusters`): a held value when the group has
     one (a box that must not move), else the group's median, to the millimetre."""
     snapped = {}
-    for group in _clusters(values, tolerance):
+    for group in clusters(values, tolerance):
         anchors = [v for v in group if v in held]
         line = anchors[0] if anchors else round(float(np.median(group)), 3)
         snapped.update({v: line for v in group})
