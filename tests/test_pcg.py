@@ -11,7 +11,8 @@ from bb_usd.asset_library import load_library
 from bb_usd.layout import CATEGORIES, Attachment, Component, Generator, RuleLayout
 from bb_usd.pcg.build import all_inputs
 from bb_usd.pcg.parts import REVEALS, box, build_parts, to_manifold
-from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ROOF_MIN_RISE, ROOF_OVERHANG_M, ComponentInputs
+from bb_usd.pcg.parts import ROOF_MIN_PITCH_SHARE
+from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ROOF_OVERHANG_M, ComponentInputs
 from bb_usd.pcg.stretch import Border, slice_map, stretch_vertices
 from bb_usd.pcg.tiles import ASPECT_RANGE, TileSpec, build_tiles, pane_counts, step_count
 from bb_usd.usd.geometry_checks import expected_wall_volume, mesh_volume, open_edges
@@ -246,8 +247,23 @@ def test_a_roof_sits_on_its_walls_and_overhangs_their_footprint():
     assert points[:, 2].min() == pytest.approx(3.0, abs=1e-6)               # seated on the walls' top
     assert points[:, 0].min() == pytest.approx(-4 - ROOF_OVERHANG_M, abs=1e-6)
     assert points[:, 1].max() == pytest.approx(4 + ROOF_OVERHANG_M, abs=1e-6)
-    # at least ROOF_MIN_RISE of the shorter plan side high, so the pitch reads
-    assert points[:, 2].max() == pytest.approx(3.0 + max(4.5 - 3.0, ROOF_MIN_RISE * (8 + 2 * ROOF_OVERHANG_M)), abs=1e-5)
+    # at least ROOF_MIN_PITCH_SHARE of the gable's own pitch (3.5 over 8) high, so the pitch reads
+    least = ROOF_MIN_PITCH_SHARE * 3.5 / 8 * (8 + 2 * ROOF_OVERHANG_M)
+    assert least > 4.5 - 3.0
+    assert points[:, 2].max() == pytest.approx(3.0 + least, abs=1e-5)
+
+
+def test_a_flat_roof_keeps_its_boxs_height_where_a_gable_is_raised():
+    walls = [Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)
+             for i, (c, s) in enumerate([((0, -4.85, 4), (10, 0.3, 8)), ((0, 4.85, 4), (10, 0.3, 8)),
+                                         ((-4.85, 0, 4), (0.3, 10, 8)), ((4.85, 0, 4), (0.3, 10, 8))])]
+    roof = Component(id="Roof_0004", category="roof", center_m=(0, 0, 8.45), size_m=(10, 10, 0.9))
+    layout = RuleLayout(scale_m=10, generator=Generator(source="user"), components=[*walls, roof])
+    inputs = all_inputs(layout)["Roof_0004"]
+    tops = {family: (np.concatenate([p.vertices for p in build_parts(LIBRARY.style("roof", family), inputs)])
+                     + np.asarray(roof.center_m))[:, 2].max() for family in ("flat", "gable")}
+    assert tops["flat"] == pytest.approx(8.9, abs=1e-5)          # the parapet as tall as the box
+    assert tops["gable"] == pytest.approx(8 + ROOF_MIN_PITCH_SHARE * 3.5 / 8 * (10 + 2 * ROOF_OVERHANG_M), abs=1e-5)
 
 
 def test_a_component_faces_away_from_the_wall_it_is_attached_to():

@@ -11,7 +11,7 @@ are recorded as a `reveals` face subset of the wall body, which takes the wall's
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from manifold3d import Manifold, Mesh, OpType
@@ -25,6 +25,11 @@ from bb_usd.pcg.tiles import build_tiles
 REVEALS = "reveals"
 # Quarter turns about +z as exact integer matrices: a float rotation would leave 1e-17 residues.
 TURNS = {0: ((1, 0), (0, 1)), 1: ((0, -1), (1, 0)), 2: ((-1, 0), (0, -1)), 3: ((0, 1), (-1, 0))}
+# A roof rises at least this share of its asset's own pitch (natural height over its shorter plan
+# side), so a gable squashed by the sampler still reads as pitched (0.26 of its span) while a flat
+# roof's parapet keeps the box's height down to 0.06 of the span: one pitch for every style had
+# raised a 10 m flat roof's parapet to 2.6 m.
+ROOF_MIN_PITCH_SHARE = 0.6
 
 
 @dataclass(frozen=True)
@@ -95,8 +100,21 @@ def _faces_from(mesh, original_ids: set[int]) -> np.ndarray:
     return np.concatenate(faces).astype(np.int32) if faces else np.zeros(0, np.int32)
 
 
+def steep_enough(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
+    """A roof's inputs raised, from its seat, to ROOF_MIN_PITCH_SHARE of the style's own pitch."""
+    natural = np.asarray(style.size_ratio, dtype=np.float64)
+    width, depth, height = inputs.size
+    least = ROOF_MIN_PITCH_SHARE * natural[2] / float(np.min(natural[:2])) * min(width, depth)
+    if height >= least:
+        return inputs
+    ox, oy, oz = inputs.offset
+    return replace(inputs, size=(width, depth, least), offset=(ox, oy, oz + (least - height) / 2))
+
+
 def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
     """Every sub-component mesh of a component in the style `style`."""
+    if inputs.category == "roof":
+        inputs = steep_enough(inputs, style)
     parts = []
     for name, solid in stretched_parts(style, inputs.size).items():
         solid, cutter_ids = carve(placed(solid, inputs), inputs)

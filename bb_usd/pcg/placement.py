@@ -11,8 +11,9 @@
 - Walls: their cutters, and the overlap they cede to an overlapping wall. Where two walls
   overlap, the overlap belongs to the larger one (then the lower index), so the walls together
   are the union of their boxes with no doubled faces, and each stays its own payload.
-- Roofs are fitted to the walls they stand on: seated on their top, spanning their footprint
-  plus ROOF_OVERHANG_M, and at least ROOF_MIN_PITCH steep.
+- Roofs are fitted to the walls they stand on: seated on their top and spanning their footprint
+  plus ROOF_OVERHANG_M. How steep each style at least rises is the parts' business
+  (`bb_usd.pcg.parts.steep_enough`): a gable and a flat roof share these inputs.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ CUTTER_OVERSHOOT_M = 0.2
 ROOF_OVERHANG_M = 0.3
 ROOF_SEAT_M = 1.5            # walls whose top is this close to a roof's bottom carry it
 ROOF_REACH_M = 1.0           # a roof spans the walls below at most this far beyond its own box
-ROOF_MIN_RISE = 0.25         # rise over the shorter plan side, so a pitched roof reads as one
+ROOF_MIN_M = 0.1             # a roof box below its walls' top still rises this far above them
 MIN_OPENING_M = 0.05
 
 
@@ -208,7 +209,7 @@ def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
         plan_lo = np.maximum(np.min([b[0][:2] for b in below], axis=0), lo[:2] - ROOF_REACH_M) - ROOF_OVERHANG_M
         plan_hi = np.minimum(np.max([b[1][:2] for b in below], axis=0), hi[:2] + ROOF_REACH_M) + ROOF_OVERHANG_M
         seat = max(b[1][2] for b in below)
-        rise = max(hi[2] - seat, ROOF_MIN_RISE * float(np.min(plan_hi - plan_lo)))
+        rise = max(hi[2] - seat, ROOF_MIN_M)
         lo = np.array([plan_lo[0], plan_lo[1], seat])
         hi = np.array([plan_hi[0], plan_hi[1], seat + rise])
     size = hi - lo
