@@ -42,6 +42,15 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    bounding rectangle of its carriers (the walls and pillars that touch its plan and start
    below its base) is trimmed to that rectangle grown by EAVES_M: a dome 4 m wider than its
    walls on each side is a hat, not a roof. The grammar's eaves reach at most 0.69 m.
+   **Roof edges stand on facades.** Along each edge of a roof that at least two walls carry, the
+   stretches over no wall (its outer face within ROOF_EDGE_REACH_M of the edge), no pillar
+   (PILLAR_SPAN_M) and no other roof (SHARED_EDGE_M, the seam between two wings) are open fronts:
+   the walls along that side set back by up to FACADE_SEARCH_M come out to the facade's line (the
+   roof's edge less its median eaves on the other sides), bringing their doors and windows and
+   what hangs on their outer face (CARRIED_M), and the wall beside an open stretch is lengthened
+   across it, or a wall is added there. Corners then close again. Over 400 grammar buildings no
+   roof edge is open; of what best of 8 chose for 40 val prompts, 12 % of the roof edges' length
+   was.
    **Walls reach their roof and stand on something.** A wall under a roof (at least half its
    length, and its centre line, inside the roof's plan grown by UNDER_ROOF_M) whose top is
    below the lowest such roof's base is raised to it. A wall whose bottom is above the ground
@@ -111,6 +120,13 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    walls' grids against the val buildings' 84 %, doors counted (40 val prompts). No new row or
    column is made, so the storeys the windows show stay as sampled. Over 400 grammar
    buildings nothing is added.
+12. **Every storey of a windowed wall has windows.** A wall's storeys run between its bottom and
+   the tops of the floor slabs across or beside it (at least MIN_STOREY_M apart) and up to its
+   top. A storey of a wall with windows that has no door or window gets the wall's fullest row
+   (the highest of equals) at the same height above its floor, or as high as fits below its
+   ceiling, each window that stays PIER_M clear of every opening and inside the wall's ends
+   (moved in where the face had clamped it against one). The grammar leaves no storey of a
+   windowed wall bare (400 buildings); best of 8 left 34 % of them bare (40 val prompts).
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
 and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
@@ -177,6 +193,24 @@ PILLAR_REACH_M = 1.5
 PORCH_DEPTH_M = 3.5
 PORCH_ROOF_M = 0.3
 PORCH_CLEAR_M = 2.2
+# A roof's edge stands over a facade: a wall under it (its top within ROOF_TOLERANCE_M below the
+# roof's base, which raising walls to their roof closes) whose outer face lies within ROOF_EDGE_REACH_M of the edge, a pillar within
+# PILLAR_SPAN_M (a colonnade's), or another roof within SHARED_EDGE_M (the seam between two wings: the grammar's lie up to
+# 0.82 m apart).
+# Over 400 train buildings 99.2 % of the grammar's roof edges do; of what best of 8 chose for 40
+# val prompts, 87.7 %, and 40 % of the layouts left more than a tenth of a roof's edge open: an
+# open front under a roof, floors showing. A wall set back from the facade by up to
+# FACADE_SEARCH_M comes onto it.
+ROOF_EDGE_REACH_M = 1.0
+PILLAR_SPAN_M = 2.0
+SHARED_EDGE_M = 1.0
+FACADE_SEARCH_M = 2.5
+CARRIED_M = 0.5
+EDGE_STEP_M = 0.25
+# A storey is at least this tall (the grammar's: 2.7 m and more, 400 train buildings), and a floor
+# slab this far off a wall's slab still marks its storeys (slabs stop at the walls' inner faces).
+MIN_STOREY_M = 2.4
+SLAB_REACH_M = 0.5
 # (width along the face, height): the grammar's smallest window and door, over 400 train buildings.
 MIN_OPENING_M = {"window": (0.8, 1.0), "door": (0.9, 2.1)}
 
@@ -207,6 +241,7 @@ class Settled(BaseModel):
     openings_moved: int = 0
     attachables_moved: int = 0
     pillars_seated: int = 0
+    roof_edges_closed: int = 0
 
 
 def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
@@ -555,6 +590,146 @@ def trim_roofs_to_eaves(boxes: list[Box], walls: _Walls, live: list[int], fixed:
         boxes[i] = _box("roof", lo, hi)
         trimmed += 1
     return trimmed
+
+
+def _edge_runs(covered: np.ndarray, ts: np.ndarray) -> list[tuple[float, float]]:
+    """The stretches (from, to) of the sample positions `ts` that `covered` leaves uncovered."""
+    runs, start = [], None
+    for t, hit in zip(ts, covered):
+        if not hit and start is None:
+            start = t
+        elif hit and start is not None:
+            runs.append((start, t))
+            start = None
+    if start is not None:
+        runs.append((start, float(ts[-1])))
+    return [(a, b) for a, b in runs if b - a >= MIN_WALL_LENGTH_M]
+
+
+def _carried_by(boxes: list[Box], k: int, walls: _Walls, live: list[int], side: int) -> list[int]:
+    """What moves with wall slot k when it moves out to its facade on `side` (0 low, 1 high): the
+    doors and windows that attach to it, and what hangs on its outer face (a balcony, awning,
+    pipe or accessory within CARRIED_M of it, beyond its centre line, and the railings on such
+    a balcony)."""
+    lo, hi = walls.lo[k], walls.hi[k]
+    normal = _normal(lo, hi)
+    middle = (lo[normal] + hi[normal]) / 2
+    carried = []
+    for i, b in enumerate(boxes):
+        if b is None:
+            continue
+        if b.category in OPENINGS:
+            if _host(b, walls, live)[0] == k:
+                carried.append(i)
+        elif ("wall" in ATTACH_TARGETS.get(b.category, ()) and _gap(b.min, b.max, lo, hi) <= CARRIED_M
+              and (b.center[normal] > middle if side == 1 else b.center[normal] < middle)):
+            carried.append(i)
+    balconies = [boxes[i] for i in carried if boxes[i].category == "balcony"]
+    carried += [i for i, b in enumerate(boxes) if b is not None and b.category == "railing"
+                and any(_gap(b.min, b.max, c.min, c.max) <= CORNER_MET_M for c in balconies)]
+    return carried
+
+
+def _facade_walls(walls: _Walls, under: list[int], lo: np.ndarray, hi: np.ndarray, normal: int, side: int,
+                  reach: float) -> list[int]:
+    """The walls of `under` facing along `normal` whose outer face lies from ROOF_EDGE_REACH_M
+    outside the roof lo..hi's edge on `side` (0 low, 1 high) to `reach` inside it."""
+    edge = (lo if side == 0 else hi)[normal]
+    return [k for k in under if _normal(walls.lo[k], walls.hi[k]) == normal
+            and -ROOF_EDGE_REACH_M <= ((walls.lo[k][normal] - edge) if side == 0 else (edge - walls.hi[k][normal])) <= reach]
+
+
+def _roof_eaves(walls: _Walls, under: list[int], lo: np.ndarray, hi: np.ndarray) -> dict[tuple[int, int], float]:
+    """{(normal, side): how far the roof lo..hi reaches beyond the outer face of the walls along
+    that edge (their median; negative where it sits inside a parapet)}, for the edges with walls."""
+    eaves = {}
+    for normal in (0, 1):
+        for side in (0, 1):
+            edge = (lo if side == 0 else hi)[normal]
+            faces = [(walls.lo[k] if side == 0 else walls.hi[k])[normal]
+                     for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M)]
+            if faces:
+                eaves[normal, side] = float(np.median([(f - edge) if side == 0 else (edge - f) for f in faces]))
+    return eaves
+
+
+def _move_wall_out(boxes: list[Box], walls: _Walls, live: list[int], k: int, side: int, line: float) -> bool:
+    """Move wall slot k along its normal until its outer face on `side` lies on `line`, with what
+    it carries; False where it is fixed or already there."""
+    normal = _normal(walls.lo[k], walls.hi[k])
+    shift = line - (walls.lo[k] if side == 0 else walls.hi[k])[normal]
+    if walls.fixed[k] or abs(shift) <= CORNER_MET_M:
+        return False
+    for i in _carried_by(boxes, k, walls, live, side):
+        centre = np.asarray(boxes[i].center, dtype=float)
+        centre[normal] += shift
+        boxes[i] = Box(category=boxes[i].category, center=tuple(centre.tolist()), size=boxes[i].size)
+    walls.lo[k][normal] += shift
+    walls.hi[k][normal] += shift
+    return True
+
+
+def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int]) -> tuple[int, list[tuple[int, int]]]:
+    """Stand a facade under every open stretch of a roof's edge, in place. Returns how many walls
+    moved or lengthened and, per wall added, (its slot, the roof's index in `boxes`); added slots
+    are appended to `walls`, with index None until placed."""
+    roofs = [i for i, b in enumerate(boxes) if b is not None and b.category == "roof"]
+    pillars = [(b.min, b.max, PILLAR_SPAN_M) for b in boxes if b is not None and b.category == "pillar"]
+    changed, added = 0, []
+    for r in roofs:
+        lo, hi = boxes[r].min.astype(float), boxes[r].max.astype(float)
+        under = [k for k in live if walls.lo[k][2] < lo[2] and walls.hi[k][2] >= lo[2] - ROOF_TOLERANCE_M
+                 and min(_overlap(walls.lo[k], walls.hi[k], lo, hi, axis) for axis in (0, 1)) >= -ROOF_EDGE_REACH_M]
+        eaves = _roof_eaves(walls, under, lo, hi)
+        if len(under) < 2 or not eaves:
+            continue                                    # a porch's roof, or a roof on nothing
+        usual = float(np.median(list(eaves.values())))
+        beside = pillars + [(boxes[o].min, boxes[o].max, SHARED_EDGE_M) for o in roofs if o != r]
+        for normal, side in ((0, 0), (0, 1), (1, 0), (1, 1)):
+            along = 1 - normal
+            start = lo[along] + eaves.get((along, 0), usual)
+            stop = hi[along] - eaves.get((along, 1), usual)
+            if stop - start < MIN_WALL_LENGTH_M:
+                continue
+            ts = np.linspace(start, stop, max(2, int(np.ceil((stop - start) / EDGE_STEP_M)) + 1))
+            edge = (lo if side == 0 else hi)[normal]
+            line = edge + eaves.get((normal, side), usual) * (1 if side == 0 else -1)    # the facade's outer face
+            points = np.zeros((len(ts), 2))
+            points[:, normal], points[:, along] = edge, ts
+
+            def open_runs() -> list[tuple[float, float]]:
+                hit = np.zeros(len(ts), dtype=bool)
+                for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M):
+                    hit |= (ts >= walls.lo[k][along] - ROOF_EDGE_REACH_M) & (ts <= walls.hi[k][along] + ROOF_EDGE_REACH_M)
+                for b_lo, b_hi, grow in beside:
+                    hit |= np.all((points >= b_lo[:2] - grow) & (points <= b_hi[:2] + grow), axis=1)
+                return _edge_runs(hit, ts)
+
+            if not open_runs():
+                continue
+            set_back = _facade_walls(walls, under, lo, hi, normal, side, FACADE_SEARCH_M)
+            changed += sum(_move_wall_out(boxes, walls, live, k, side, line) for k in set_back)
+            thickness = float(np.median([walls.hi[k][normal] - walls.lo[k][normal] for k in set_back])) if set_back else WALL_M
+            for run_lo, run_hi in open_runs():
+                run_lo = start if run_lo - start < ROOF_EDGE_REACH_M else run_lo
+                run_hi = stop if stop - run_hi < ROOF_EDGE_REACH_M else run_hi
+                facade = [k for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M) if not walls.fixed[k]]
+                before = [k for k in facade if abs(walls.hi[k][along] - run_lo) <= 2 * ROOF_EDGE_REACH_M]
+                after = [k for k in facade if abs(walls.lo[k][along] - run_hi) <= 2 * ROOF_EDGE_REACH_M]
+                if before:
+                    walls.hi[before[0]][along] = run_hi
+                    changed += 1
+                elif after:
+                    walls.lo[after[0]][along] = run_lo
+                    changed += 1
+                else:
+                    w_lo, w_hi = np.zeros(3), np.zeros(3)
+                    w_lo[along], w_hi[along] = run_lo, run_hi
+                    w_lo[normal], w_hi[normal] = (line, line + thickness) if side == 0 else (line - thickness, line)
+                    w_lo[2], w_hi[2] = min(walls.lo[k][2] for k in under), lo[2]
+                    added.append((_append_wall(walls, w_lo, w_hi), r))
+                    under.append(added[-1][0])
+    return changed, added
 
 
 def raise_walls_to_roofs(walls: _Walls, live: list[int], roofs: list[tuple[np.ndarray, np.ndarray]]) -> int:
@@ -1076,6 +1251,75 @@ def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls
     return out
 
 
+def _storeys(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
+    """The storeys of the wall lo..hi, as (floor, ceiling) heights: its bottom and the tops of
+    the floor slabs across it or beside it (within SLAB_REACH_M of its slab), a
+    level only where it stands MIN_STOREY_M above the one below; the last storey reaches the
+    wall's top. A storey lower than MIN_STOREY_M is none."""
+    normal = _normal(lo, hi)
+    tops = sorted(float(b.max[2]) for i, b in enumerate(boxes) if i not in removed and b.category == "floor"
+                  and lo[2] + MIN_STOREY_M <= b.max[2] <= hi[2] - MIN_STOREY_M
+                  and _overlap(lo, hi, b.min, b.max, 1 - normal) > 0
+                  and _overlap(lo, hi, b.min, b.max, normal) >= -SLAB_REACH_M)
+    levels = [float(lo[2])]
+    for top in tops:
+        if top - levels[-1] >= MIN_STOREY_M:
+            levels.append(top)
+    bands = list(zip(levels, levels[1:] + [float(hi[2])]))
+    return [(a, b) for a, b in bands if b - a >= MIN_STOREY_M]
+
+
+def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
+                       removed: set[int]) -> list[tuple[int, Box, int, float]]:
+    """Step 12: (wall, window to add, the window it repeats, the storey's floor height) for each
+    storey of a wall with windows that has no opening: its fullest row of windows (the highest
+    of equals) is repeated there at the same height above the storey's floor, each window that
+    fits below the storey's ceiling, PIER_M clear of every opening on the wall and PIER_M plus the
+    wall's thickness inside its ends."""
+    by_wall: dict[int, list[int]] = {}
+    for i, k in hosts.items():
+        if i not in removed:
+            by_wall.setdefault(k, []).append(i)
+    out = []
+    for k, members in by_wall.items():
+        w_lo, w_hi = walls.lo[k], walls.hi[k]
+        storeys = _storeys(boxes, removed, w_lo, w_hi)
+        windows = [i for i in members if boxes[i].category == "window"]
+        if len(storeys) < 2 or not windows:
+            continue
+        normal = _normal(w_lo, w_hi)
+        along = 1 - normal
+        rows = clusters(windows, ALIGN_TOLERANCE_M, key=lambda i: float(boxes[i].min[2]))
+        template = max(rows, key=lambda row: (len(row), float(np.median([boxes[i].min[2] for i in row]))))
+        sill = float(np.median([boxes[i].min[2] for i in template]))
+        floor = max((a for a, _ in storeys if a <= sill + MOVED_M), default=storeys[0][0])
+        openings = [(boxes[i].min, boxes[i].max) for i in members]
+        end_margin = PIER_M + float(w_hi[normal] - w_lo[normal])
+        for a, b in storeys:
+            if any(_overlap(np.array([0, 0, a]), np.array([0, 0, b]), o_lo, o_hi, 2) > PIER_M for o_lo, o_hi in openings):
+                continue
+            for i in template:
+                lo, hi = boxes[i].min.astype(float).copy(), boxes[i].max.astype(float).copy()
+                height = hi[2] - lo[2]
+                # Where floors are missing a row's storey reads tall, its sill standing higher
+                # above that floor than the storey repeated into allows: it goes as high as fits.
+                lo[2] = a + min(lo[2] - floor, b - a - height - PIER_M)
+                hi[2] = lo[2] + height
+                # A window the face clamps against an end still repeats, moved inside the margin.
+                shift = (max(0.0, w_lo[along] + end_margin - lo[along])
+                         - max(0.0, hi[along] - (w_hi[along] - end_margin)))
+                lo[along] += shift
+                hi[along] += shift
+                inside = (hi[2] <= b - PIER_M + MOVED_M and lo[along] >= w_lo[along] + end_margin - MOVED_M
+                          and hi[along] <= w_hi[along] - end_margin + MOVED_M)
+                clear = all(_overlap(lo, hi, o_lo, o_hi, along) <= -PIER_M + MOVED_M
+                            or _overlap(lo, hi, o_lo, o_hi, 2) <= -PIER_M + MOVED_M for o_lo, o_hi in openings)
+                if inside and clear:
+                    openings.append((lo, hi))
+                    out.append((k, _box("window", lo, hi), i, a))
+    return out
+
+
 def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, float]:
     """The wall slot an opening attaches to (the nearest within OPENING_TOLERANCE_M, nearest
     slab first among those it touches), and its distance to the nearest wall."""
@@ -1104,7 +1348,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
               "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0,
               "facades_closed": 0, "roofs_widened": 0, "roofs_trimmed": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0,
-              "attachables_moved": 0, "pillars_seated": 0}
+              "attachables_moved": 0, "pillars_seated": 0, "roof_edges_closed": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -1180,6 +1424,14 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     roofs = seat_roofs(out, walls, live, fixed) + lift_pierced_roofs(out, walls, live, fixed)
     widened = reach_roofs_over_walls(out, walls, live, fixed)
     trimmed = trim_roofs_to_eaves(out, walls, live, fixed)
+    edges, edge_walls = close_roof_edges(out, walls, live)
+    for k, r in edge_walls:
+        walls.index[k] = len(out)
+        reasons[len(out)] = f"the facade under the open edge of {names[r]}"
+        out.append(_box("wall", walls.lo[k], walls.hi[k]))
+        live.append(k)
+    if edges or edge_walls:
+        corners += close_corners(walls, live)
     raised = raise_walls_to_roofs(walls, live, [(b.min, b.max) for b in out if b.category == "roof"])
     lowered = lower_walls_onto_supports(out, walls, live, _ground(boxes, fixed))
     for k in live:
@@ -1264,6 +1516,11 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for k, window, column, row in complete_window_grids(out, hosts, walls, removed):
         reasons[len(out)] = (f"completes the window grid of {wall_name(walls.index[k])}: the column of "
                              f"{names[column]}, the row of {names[row]}")
+        hosts[len(out)] = k
+        out.append(window)
+    for k, window, repeated, floor in repeat_window_rows(out, hosts, walls, removed):
+        reasons[len(out)] = (f"repeats {names[repeated] if repeated < len(names) else 'the row'} on the storey at "
+                             f"{floor:.2f} m of {wall_name(walls.index[k])}")
         out.append(window)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
@@ -1279,4 +1536,5 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                    walls_lowered=lowered,
                    openings_moved=cleared,
                    attachables_moved=attached,
-                   pillars_seated=pillars), reasons
+                   pillars_seated=pillars,
+                   roof_edges_closed=edges + len(edge_walls)), reasons

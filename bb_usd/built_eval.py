@@ -71,7 +71,7 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
               "dropped_unattached": 0, "dropped_overlapping": 0, "dropped_duplicate": 0, "dropped_openings": 0,
               "wall_payloads": 0,
               "leaky_wall_payloads": 0, "errors": 0, "warnings": 0, "buildings_without_error": 0,
-              "wall_ends": 0, "wall_ends_met": 0}
+              "wall_ends": 0, "wall_ends_met": 0, "roof_edge_points": 0, "roof_edge_points_walled": 0}
     built: list[list[Box]] = []
     stated_and_built: list[tuple[PromptAttributes, RuleLayout]] = []
     seconds = []
@@ -107,6 +107,8 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
             totals["buildings_without_error"] += int(report.error_count == 0)
             totals["wall_ends"] += readings["wall_ends"]
             totals["wall_ends_met"] += readings["wall_ends_met"]
+            totals["roof_edge_points"] += readings["roof_edge_points"]
+            totals["roof_edge_points_walled"] += readings["roof_edge_points_walled"]
             if progress:
                 print(f"{i + 1}/{len(prompts)}: {report.error_count} errors, {len(layout.dropped)} dropped", flush=True)
     grammar_cover = _roof_cover([[b.to_box() for b in r.boxes] for r in reference])
@@ -124,6 +126,7 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
         "watertight_wall_payloads": 1 - totals["leaky_wall_payloads"] / max(totals["wall_payloads"], 1),
         "wall_ends_meeting": totals["wall_ends_met"] / max(totals["wall_ends"], 1),
         "roof_cover": _roof_cover(built), "grammar_roof_cover": grammar_cover,
+        "roof_edges_walled": totals["roof_edge_points_walled"] / max(totals["roof_edge_points"], 1),
         "generate_median_s": float(np.median(seconds)) if seconds else None,
         "faithfulness": built_faithfulness(stated_and_built),
     }
@@ -150,6 +153,7 @@ def built_markdown(summary: dict) -> str:
         ("wall ends meeting another wall", f"{summary['wall_ends_meeting']:.1%}"),
         ("roof cover (grammar's on the same prompts)",
          f"{summary['roof_cover']:.1%} ({summary['grammar_roof_cover']:.1%}; ratio {summary['roof_cover_of_grammar']:.2f})"),
+        ("roof edges over a wall (no open front under a roof)", f"{summary['roof_edges_walled']:.1%}"),
         ("generate, median seconds", f"{summary['generate_median_s']:.1f}"),
     ]
     lines = ["## Built stages", "", f"{summary['protocol']['prompts']}, seed {summary['protocol']['seed']}, "

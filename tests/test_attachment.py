@@ -83,6 +83,36 @@ def test_a_wall_with_one_row_of_windows_gets_none_added():
     assert settle([*walls(), *row]).added == []
 
 
+def tall_walls():
+    """A 10 x 8 m ring of 0.3 m walls, 9 m tall, with floor slabs topping out at 3 and 6 m."""
+    ring = [box("wall", (0, -4, 4.5), (10.3, 0.3, 9)), box("wall", (0, 4, 4.5), (10.3, 0.3, 9)),
+            box("wall", (-5, 0, 4.5), (0.3, 8.3, 9)), box("wall", (5, 0, 4.5), (0.3, 8.3, 9))]
+    return ring + [box("floor", (0, 0, z - 0.1), (9.7, 7.7, 0.2)) for z in (3.0, 6.0)]
+
+
+def test_a_storey_a_windowed_wall_leaves_bare_gets_its_fullest_row_at_the_same_height():
+    # The front's windows stand on the middle storey only; the ground storey has a door beside
+    # where its row would go, the top storey nothing.
+    row = [box("window", (x, -4, 4.6), (1.2, 0.3, 1.4)) for x in (-3, 0, 3)]
+    door = box("door", (-1.5, -4, 1.05), (1.0, 0.3, 2.1))
+    settled = settle([*tall_walls(), *row, door])
+    added = settled.boxes[len(settled.boxes) - len(settled.added):]
+    assert [b.center for b in added] == [pytest.approx((x, -4, 7.6)) for x in (-3, 0, 3)]
+    assert all(b.size == pytest.approx((1.2, 0.3, 1.4)) for b in added)
+    assert settled.added[0].reason == "repeats Window_0006 on the storey at 6.00 m of Wall_0000"
+    assert settle(settled.boxes).boxes == settled.boxes
+
+
+def test_a_row_whose_storey_reads_tall_repeats_low_enough_to_fit_and_a_wall_without_floors_gets_none():
+    # One slab at 3 m only: the upper storey reads 6 m tall and its window stands 4.1 m above
+    # that floor; repeated into the 3 m ground storey it stands as high as fits under its ceiling.
+    ring, slabs = tall_walls()[:4], tall_walls()[4:5]
+    window = box("window", (0, -4, 7.8), (1.2, 0.3, 1.4))
+    settled = settle([*ring, *slabs, window])
+    assert [b.center for b in settled.boxes[6:]] == [pytest.approx((0, -4, 3.0 - 0.3 - 0.7))]
+    assert settle([*walls(), box("window", (0, -4, 4.6), (1.2, 0.3, 1.4))]).added == []
+
+
 def test_a_window_with_no_room_at_its_width_takes_the_grammars_smallest_before_it_is_dropped():
     # 0.9 m free between a band and a window: the 1.4 m window overlapping the band fits there at 0.8 m.
     band = box("window", (-1.525, -4, 1.6), (6.05, 0.3, 1.4))
@@ -402,6 +432,53 @@ def test_a_stretch_stopped_only_by_cross_walls_gets_a_wall_of_its_own():
     assert new.min[1] == pytest.approx(-0.85) and new.max[1] == pytest.approx(1.85)
     assert new.max[0] == pytest.approx(5.15) and new.size[0] == pytest.approx(0.3)
     assert new.min[2] == pytest.approx(0.0) and new.max[2] == pytest.approx(6.0)
+
+
+def test_a_facade_set_back_under_a_roofs_open_edge_comes_out_to_it_with_its_window_and_closes_it():
+    # As best of 8 drew a block of flats: the right wall 1.4 m inside the roof's edge and stopping
+    # 5 m short of the back wall, which runs on past it to the edge: half the right side stands open.
+    ring = [box("wall", (-0.7, -4, 3), (8.9, 0.3, 6)), box("wall", (0, 4, 3), (10.3, 0.3, 6)),
+            box("wall", (-5, 0, 3), (0.3, 8.3, 6)), box("wall", (3.6, -2.575, 3), (0.3, 3.15, 6))]
+    window = box("window", (3.6, -2.5, 3.5), (0.3, 1.2, 1.4))
+    balcony = box("balcony", (4.35, -2.5, 2.7), (1.2, 1.6, 0.2))                 # on its outer face
+    roof = box("roof", (0, 0, 7.0), (10.8, 8.8, 2.0))
+    settled = settle([*ring, window, balcony, roof])
+    assert settled.roof_edges_closed >= 1 and settled.added == [] and settled.dropped == []
+    right, moved, hung = settled.boxes[3], settled.boxes[4], settled.boxes[5]
+    assert right.min[0] == pytest.approx(4.85) and right.max[0] == pytest.approx(5.15)   # on the roof's eaves line
+    assert right.min[1] == pytest.approx(-4.15) and right.max[1] == pytest.approx(4.15)  # across the open stretch
+    assert moved.center == pytest.approx((5.0, -2.5, 3.5))                               # its window came along
+    assert hung.center == pytest.approx((5.75, -2.5, 2.7))                               # and its balcony
+    assert settled.boxes[0].max[0] == pytest.approx(5.15)                                # the front meets it
+    assert wall_roof_readings(settled.boxes)["wall_ends_met"] == 8
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+
+
+def test_a_roofs_edge_with_no_wall_near_gets_a_facade_of_its_own():
+    # As best of 8 drew a ten-storey office: front and back stop half-way, a cross wall runs the
+    # whole width, and nothing stands under the roof's right half.
+    ring = [box("wall", (-2.575, -4, 3), (5.15, 0.3, 6)), box("wall", (-2.575, 4, 3), (5.15, 0.3, 6)),
+            box("wall", (-5, 0, 3), (0.3, 8.3, 6)), box("wall", (0, 0, 3), (10.3, 0.3, 6))]
+    settled = settle([*ring, box("roof", (0, 0, 7.0), (10.8, 8.8, 2.0))])
+    added = {a.reason: settled.boxes[settled.source_index.index(int(a.id.split("_")[1]))] for a in settled.added}
+    right = added["the facade under the open edge of Roof_0004"]
+    assert right.min[0] == pytest.approx(4.85) and right.max[0] == pytest.approx(5.15)
+    assert right.min[1] == pytest.approx(-4.15) and right.max[1] == pytest.approx(4.15)
+    assert right.min[2] == pytest.approx(0.0) and right.max[2] == pytest.approx(6.0)
+    assert settled.boxes[0].max[0] == pytest.approx(5.15) and settled.boxes[1].max[0] == pytest.approx(5.15)
+    readings = wall_roof_readings(settled.boxes)
+    assert readings["wall_ends_met"] == readings["wall_ends"]
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+
+
+def test_the_seam_between_two_units_roofs_is_no_open_edge():
+    # The grammar's terrace: two units under their own roofs 0.8 m apart, no party wall.
+    ring = [box("wall", (-2.5, -4, 3), (5.0, 0.3, 6)), box("wall", (2.5, -4, 3), (5.0, 0.3, 6)),
+            box("wall", (-2.5, 4, 3), (5.0, 0.3, 6)), box("wall", (2.5, 4, 3), (5.0, 0.3, 6)),
+            box("wall", (-5, 0, 3), (0.3, 8.3, 6)), box("wall", (5, 0, 3), (0.3, 8.3, 6))]
+    roofs = [box("roof", (-2.55, 0, 6.2), (4.3, 7.7, 0.4)), box("roof", (2.55, 0, 6.2), (4.3, 7.7, 0.4))]
+    settled = settle([*ring, *roofs])
+    assert settled.roof_edges_closed == 0 and same(settled.boxes, [*ring, *roofs])
 
 
 def test_a_wall_below_its_roof_is_raised_to_it_and_one_on_nothing_lowered():

@@ -150,6 +150,23 @@ def test_roof_cover_and_seating():
     assert wall_roof_readings(house()[:5])["roof_cover"] == 0.0          # no roof at all
 
 
+def test_roof_edges_over_walls_see_an_open_front_and_not_a_seam_or_a_colonnade():
+    closed = wall_roof_readings(house())
+    assert closed["roof_edge_points"] > 0 and closed["roof_edge_points_walled"] == closed["roof_edge_points"]
+    open_front = wall_roof_readings([b for i, b in enumerate(house()) if i != 0])
+    share = open_front["roof_edge_points_walled"] / open_front["roof_edge_points"]
+    front = 2 * (5 - 0.15 - 1.0)        # the front edge between what the side walls reach
+    assert share == pytest.approx(1 - front / (2 * 10.4 + 2 * 8.4), abs=0.015)
+    wings = house()
+    wings[5:6] = [box("roof", (-2.7, 0, 6.2), (5.0, 8.4, 0.4)), box("roof", (2.7, 0, 6.2), (5.0, 8.4, 0.4))]
+    seam = wall_roof_readings(wings)
+    assert seam["roof_edge_points_walled"] == seam["roof_edge_points"]
+    posts = [box("pillar", (x, y, 3), (0.3, 0.3, 6)) for x in (-5, -1.5, 1.5, 5) for y in (-4, 4)]
+    colonnade = wall_roof_readings([*posts, box("roof", (0, 0, 6.2), (10.4, 8.4, 0.4))])
+    assert colonnade["roof_edge_points_walled"] / colonnade["roof_edge_points"] > 0.6
+    assert wall_roof_readings(house()[:5])["roof_edge_points"] == 0       # no roof: no edge
+
+
 def test_same_category_duplicates_are_counted_once_per_extra_box():
     reading = wall_roof_readings(house([IN_WALL, IN_WALL, IN_WALL]))
     assert reading["duplicates"] == 2

@@ -1,6 +1,6 @@
 """What best of K chose, read as the val sweeps under docs/eval/tuning/ report it: the share of
 sampled openings the attachment step dropped (as unattachable or overlapping), wall ends that
-meet another wall, roof cover, the windows' width and glazed share, and the faithfulness checks
+meet another wall, roof cover, roof edges over a wall, the windows' width and glazed share, and the faithfulness checks
 of what each prompt states."""
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ def chosen_readings(stated: Sequence[PromptAttributes], chosen: Sequence[Chosen]
     return {"dropped_openings_share": dropped / sampled if sampled else 0.0, "sampled_openings": sampled,
             "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
             "roof_cover": float(np.mean(covers)) if covers else None,
+            "roof_edges_walled": sum(r["roof_edge_points_walled"] for r in readings) / max(1, sum(r["roof_edge_points"] for r in readings)),
             "window_width_median_m": float(np.median(widths)) if widths else None,
             "glazed_share": float(np.mean([share for _, share in windows])),
             "checks": {k: {"share": v["share"], "prompts": v["prompts"]} for k, v in checks.items()}}

@@ -33,6 +33,11 @@ Per layout (`layout_structure`) and pooled over a set (`set_structure`):
     bounding rectangle, rasterised at COVER_CELLS cells a side) that roof boxes cover, mean
     over layouts with walls; `roofs_on_walls`: the share of roof boxes whose bottom lies within
     ROOF_SEAT_TOLERANCE_M of the top of a wall they overlap in plan;
+  - `roof_edges_walled`: the share of points along the roofs' plan edges (every EDGE_STEP_M)
+    that stand over a wall whose bottom is below the roof's base and whose plan lies within
+    EDGE_WALL_REACH_M (a pillar's within EDGE_PILLAR_REACH_M, a colonnade), or lie within
+    EDGE_SEAM_M of another roof (the seam between two wings): no open front under a roof.
+    The grammar's: 100.0 % over 400 train buildings;
   - `duplicates`: the share of boxes with an earlier box of the same category at IoU > OVERLAP_IOU.
 * **Histogram distances** (`histogram_distances`) of a set from the reference set, for the
   per-layout box count (bins of width COUNT_BIN over 0..MAX_SLOTS) and for the pooled category
@@ -55,6 +60,10 @@ SUPPORT_TOLERANCE_M = 0.05
 CORNER_TOLERANCE_M = 0.05
 ROOF_SEAT_TOLERANCE_M = 0.3
 COVER_CELLS = 64
+EDGE_STEP_M = 0.5
+EDGE_WALL_REACH_M = 1.0
+EDGE_PILLAR_REACH_M = 2.0
+EDGE_SEAM_M = 1.0
 OVERLAP_IOU = 0.5
 COUNT_BIN = 4
 ATTACHABLE = frozenset(OPENINGS) | frozenset(ATTACH_TARGETS)
@@ -160,6 +169,38 @@ def _plan_cover(target_lo: np.ndarray, target_hi: np.ndarray, lo: np.ndarray, hi
     return float(covered.mean())
 
 
+def _edge_points(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Points every EDGE_STEP_M along the edges of the plan rectangle lo..hi (2,)."""
+    points = []
+    for axis in (0, 1):
+        ts = np.arange(lo[1 - axis], hi[1 - axis] + 1e-9, EDGE_STEP_M)
+        for edge in (lo[axis], hi[axis]):
+            side = np.empty((len(ts), 2))
+            side[:, axis], side[:, 1 - axis] = edge, ts
+            points.append(side)
+    return np.concatenate(points)
+
+
+def _roof_edges(lo: np.ndarray, hi: np.ndarray, cats: np.ndarray) -> tuple[int, int]:
+    """(edge points, those walled) over the layout's roofs (see `roof_edges_walled`)."""
+    roofs = np.flatnonzero(cats == "roof")
+    reach = np.where(cats == "wall", EDGE_WALL_REACH_M, np.where(cats == "pillar", EDGE_PILLAR_REACH_M, np.nan))
+    total = walled = 0
+    for r in roofs:
+        points = _edge_points(lo[r, :2], hi[r, :2])
+        others = roofs[roofs != r]
+        seam = ((points[:, None] >= lo[None, others, :2] - EDGE_SEAM_M)
+                & (points[:, None] <= hi[None, others, :2] + EDGE_SEAM_M)).all(-1).any(-1)
+        points = points[~seam]
+        carriers = np.flatnonzero(~np.isnan(reach) & (lo[:, 2] < lo[r, 2]))
+        grow = reach[carriers, None]
+        inside = ((points[:, None] >= lo[None, carriers, :2] - grow[None])
+                  & (points[:, None] <= hi[None, carriers, :2] + grow[None])).all(-1).any(-1)
+        total += len(points)
+        walled += int(inside.sum())
+    return total, walled
+
+
 def wall_roof_readings(boxes: Sequence[Box]) -> dict:
     """Wall ends that meet another wall, roof cover and seating, and same-category duplicates."""
     lo, hi, cats = box_arrays(boxes)
@@ -167,7 +208,9 @@ def wall_roof_readings(boxes: Sequence[Box]) -> dict:
     wall_idx = np.flatnonzero(cats_arr == "wall") if len(cats) else np.zeros(0, dtype=int)
     roof_idx = np.flatnonzero(cats_arr == "roof") if len(cats) else np.zeros(0, dtype=int)
     out = {"wall_ends": 0, "wall_ends_met": 0, "roof_cover": None, "roofs": len(roof_idx), "roofs_on_walls": 0,
-           "duplicates": 0}
+           "duplicates": 0, "roof_edge_points": 0, "roof_edge_points_walled": 0}
+    if len(roof_idx):
+        out["roof_edge_points"], out["roof_edge_points_walled"] = _roof_edges(lo, hi, cats_arr)
     if len(wall_idx):
         w_lo, w_hi = lo[wall_idx], hi[wall_idx]
         along = 1 - _normal_axes(w_lo, w_hi)
@@ -236,6 +279,7 @@ def set_structure(layouts: Sequence[LayoutLike]) -> dict:
         "opening_gap_p90_m": float(np.percentile(gaps, 90)) if gaps.size else None,
         "wall_ends_meeting": _rate(total("wall_ends_met"), total("wall_ends")),
         "roof_cover": float(np.mean(covers)) if covers else None,
+        "roof_edges_walled": _rate(total("roof_edge_points_walled"), total("roof_edge_points")),
         "roofs_on_walls": _rate(total("roofs_on_walls"), total("roofs")),
         "duplicates": _rate(total("duplicates"), total("boxes")),
     }

@@ -1,0 +1,32 @@
+"""Val (run from the repository root): the attachment step without and with its roof-edge rule
+(`attachment.close_roof_edges`: a facade under every open stretch of a roof's edge). Best of 8
+with two passes as `generate` samples, on the first N val prompts, seed 0, every other rule as
+shipped. Each row also counts the chosen layouts that leave more than a tenth of their roofs'
+edges over no wall (`roof_edges_walled` below 0.9; the grammar's 400 train buildings: none).
+Arguments: N, then the rows to run (0 without, 1 with, shipped), merged into val.json."""
+import sys
+from pathlib import Path
+import bb_usd.attachment as attachment
+from bb_usd.metrics.chosen import run_sweep
+from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.pipeline import shipped_model
+
+SHIPPED = attachment.close_roof_edges
+
+
+def open_front(boxes):
+    readings = wall_roof_readings(boxes)
+    points = readings["roof_edge_points"]
+    return {"open_roof_edge": int(points > 0 and readings["roof_edge_points_walled"] < 0.9 * points)}
+
+
+def rule(close):
+    def setup():
+        attachment.close_roof_edges = close
+    return setup
+
+
+run_sweep(shipped_model(), Path("docs/eval/tuning/roof-edges/val.json"),
+          {"without the roof-edge rule": rule(lambda boxes, walls, live: (0, [])),
+           "with the roof-edge rule (shipped)": rule(SHIPPED)},
+          sys.argv[1:], defects=open_front)

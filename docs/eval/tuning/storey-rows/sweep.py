@@ -1,0 +1,58 @@
+"""Val (run from the repository root): the attachment step without and with its storey rule
+(`attachment.repeat_window_rows`: a bare storey of a windowed wall gets the wall's fullest row).
+Best of 8 with two passes as `generate` samples, on the first N val prompts, seed 0, every other
+rule as shipped. Each row also counts the chosen layouts with a bare storey on a windowed wall
+(storeys and hosts as the step reads them; the grammar's 400 train buildings: none) and the
+share of such storeys that are bare. Arguments: N, then the rows to run (0 without, 1 with,
+shipped), merged into val.json."""
+import sys
+from pathlib import Path
+import numpy as np
+import bb_usd.attachment as attachment
+from bb_usd.metrics.chosen import run_sweep
+from bb_usd.pipeline import shipped_model
+
+SHIPPED = attachment.repeat_window_rows
+
+
+def storeys_of_windowed_walls(boxes):
+    """(storeys of the walls with a window, those with no opening)."""
+    walls = attachment._Walls(boxes)
+    live = list(range(len(walls.index)))
+    hosted = {}
+    for b in boxes:
+        if b.category in ("window", "door"):
+            k, _ = attachment._host(b, walls, live)
+            if k is not None:
+                hosted.setdefault(k, []).append(b)
+    total = bare = 0
+    for k, openings in hosted.items():
+        storeys = attachment._storeys(boxes, set(), walls.lo[k], walls.hi[k])
+        if len(storeys) < 2 or not any(o.category == "window" for o in openings):
+            continue
+        for a, b in storeys:
+            total += 1
+            bare += not any(min(b, o.max[2]) - max(a, o.min[2]) > attachment.PIER_M for o in openings)
+    return total, bare
+
+
+def bare_storey(boxes):
+    return {"bare_storey": storeys_of_windowed_walls(boxes)[1]}
+
+
+def bare_share(chosen, records):
+    counts = [storeys_of_windowed_walls(c.settled.boxes) for c in chosen]
+    return {"bare_storeys_share": sum(b for _, b in counts) / max(1, sum(t for t, _ in counts)),
+            "windows_per_layout": float(np.mean([sum(b.category == "window" for b in c.settled.boxes) for c in chosen]))}
+
+
+def rule(repeat):
+    def setup():
+        attachment.repeat_window_rows = repeat
+    return setup
+
+
+run_sweep(shipped_model(), Path("docs/eval/tuning/storey-rows/val.json"),
+          {"without the storey rule": rule(lambda boxes, hosts, walls, removed: []),
+           "with the storey rule (shipped)": rule(SHIPPED)},
+          sys.argv[1:], readings=bare_share, defects=bare_storey)
