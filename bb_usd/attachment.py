@@ -653,14 +653,16 @@ def _roof_eaves(walls: _Walls, under: list[int], lo: np.ndarray, hi: np.ndarray)
     return eaves
 
 
-def _move_wall_out(boxes: list[Box], walls: _Walls, live: list[int], k: int, side: int, line: float) -> bool:
+def _move_wall_out(boxes: list[Box], walls: _Walls, live: list[int], k: int, side: int, line: float,
+                   fixed: frozenset[int]) -> bool:
     """Move wall slot k along its normal until its outer face on `side` lies on `line`, with what
-    it carries; False where it is fixed or already there."""
+    it carries; False where it, or something it carries, is fixed, or it is already there."""
     normal = _normal(walls.lo[k], walls.hi[k])
     shift = line - (walls.lo[k] if side == 0 else walls.hi[k])[normal]
-    if walls.fixed[k] or abs(shift) <= CORNER_MET_M:
+    carried = _carried_by(boxes, k, walls, live, side)
+    if walls.fixed[k] or abs(shift) <= CORNER_MET_M or fixed & set(carried):
         return False
-    for i in _carried_by(boxes, k, walls, live, side):
+    for i in carried:
         centre = np.asarray(boxes[i].center, dtype=float)
         centre[normal] += shift
         boxes[i] = Box(category=boxes[i].category, center=tuple(centre.tolist()), size=boxes[i].size)
@@ -669,7 +671,8 @@ def _move_wall_out(boxes: list[Box], walls: _Walls, live: list[int], k: int, sid
     return True
 
 
-def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int]) -> tuple[int, list[tuple[int, int]]]:
+def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int] = frozenset()
+                     ) -> tuple[int, list[tuple[int, int]]]:
     """Stand a facade under every open stretch of a roof's edge, in place. Returns how many walls
     moved or lengthened and, per wall added, (its slot, the roof's index in `boxes`); added slots
     are appended to `walls`, with index None until placed."""
@@ -708,7 +711,7 @@ def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int]) -> tuple[
             if not open_runs():
                 continue
             set_back = _facade_walls(walls, under, lo, hi, normal, side, FACADE_SEARCH_M)
-            changed += sum(_move_wall_out(boxes, walls, live, k, side, line) for k in set_back)
+            changed += sum(_move_wall_out(boxes, walls, live, k, side, line, fixed) for k in set_back)
             thickness = float(np.median([walls.hi[k][normal] - walls.lo[k][normal] for k in set_back])) if set_back else WALL_M
             for run_lo, run_hi in open_runs():
                 run_lo = start if run_lo - start < ROOF_EDGE_REACH_M else run_lo
@@ -722,7 +725,7 @@ def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int]) -> tuple[
                 elif after:
                     walls.lo[after[0]][along] = run_lo
                     changed += 1
-                else:
+                elif lo[2] - min(walls.lo[k][2] for k in under) >= MIN_STOREY_M:
                     w_lo, w_hi = np.zeros(3), np.zeros(3)
                     w_lo[along], w_hi[along] = run_lo, run_hi
                     w_lo[normal], w_hi[normal] = (line, line + thickness) if side == 0 else (line - thickness, line)
@@ -1424,7 +1427,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     roofs = seat_roofs(out, walls, live, fixed) + lift_pierced_roofs(out, walls, live, fixed)
     widened = reach_roofs_over_walls(out, walls, live, fixed)
     trimmed = trim_roofs_to_eaves(out, walls, live, fixed)
-    edges, edge_walls = close_roof_edges(out, walls, live)
+    edges, edge_walls = close_roof_edges(out, walls, live, fixed)
     for k, r in edge_walls:
         walls.index[k] = len(out)
         reasons[len(out)] = f"the facade under the open edge of {names[r]}"

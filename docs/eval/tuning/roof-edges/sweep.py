@@ -27,6 +27,6 @@ def rule(close):
 
 
 run_sweep(shipped_model(), Path("docs/eval/tuning/roof-edges/val.json"),
-          {"without the roof-edge rule": rule(lambda boxes, walls, live: (0, [])),
+          {"without the roof-edge rule": rule(lambda boxes, walls, live, fixed=frozenset(): (0, [])),
            "with the roof-edge rule (shipped)": rule(SHIPPED)},
           sys.argv[1:], defects=open_front)
