@@ -1024,10 +1024,10 @@ def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int], gro
                  ) -> tuple[int, list[tuple[int, str]]]:
     """In place: each pillar, not fixed, whose top lies within PILLAR_REACH_M of the base of a
     roof over it (its plan centre under the roof's plan grown by UNDER_ROOF_M; the roof whose
-    base is nearest its top) is stretched or cut to that base, the roof's plan (unless fixed)
-    grows over it, and a pillar hovering above the ground is lowered onto the highest floor or
+    base is nearest its top) is stretched or cut to that base, the roof's plan grows over it, and a pillar hovering above the ground is lowered onto the highest floor or
     stair top under it, or the ground. Returns how many pillars changed, and (pillar to drop,
-    why) for the others: under no roof, or with every roof over it too far to carry."""
+    why) for the others: under no roof, or with every roof over it too far to carry. Under a
+    fixed roof (a first pass's, in the second), the pillar moves in under its plan instead."""
     roofs = [i for i, b in enumerate(boxes) if b.category == "roof" and i not in removed]
     seated, out = 0, []
     for i, pillar in enumerate(boxes):
@@ -1046,6 +1046,9 @@ def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int], gro
             continue
         lo, hi = pillar.min.astype(float), pillar.max.astype(float)
         hi[2] += gap
+        if j in fixed:                  # a held roof cannot grow over it: it steps in under the roof
+            move = _into_plan(pillar, boxes[j])
+            lo, hi = lo + move, hi + move
         supports = [float(b.max[2]) for b in boxes if b.category in ("floor", "stair")
                     and np.all(b.min[:2] <= pillar.center[:2]) and np.all(pillar.center[:2] <= b.max[:2])
                     and b.max[2] <= lo[2] + GROUND_TOLERANCE_M]

@@ -360,6 +360,15 @@ def test_a_hovering_pillar_under_the_eaves_stands_on_the_ground_and_the_roof_gro
     assert settle(settled.boxes).boxes == settled.boxes
 
 
+def test_a_pillar_poking_out_of_a_held_roof_steps_in_under_it():
+    # The second pass holds the first pass's roof: it cannot grow over a pillar sampled beside it.
+    roof = box("roof", (0, 0, 7.0), (10.6, 8.6, 2.0))                 # plan to y = -4.3
+    pillar = box("pillar", (0, -4.8, 3.0), (0.4, 0.4, 6.0))           # out to y = -5.0
+    settled = settle([*walls(), roof, pillar], fixed={0, 1, 2, 3, 4})
+    assert settled.boxes[4] == roof
+    assert settled.boxes[5].min[1] == pytest.approx(-4.3) and settled.boxes[5].max[2] == pytest.approx(6.0)
+
+
 def test_a_box_sunk_below_the_ground_is_lifted_onto_it():
     slab = box("floor", (0, 0, -0.6), (9.8, 7.8, 0.4))           # 0.8 m into the ground
     settled = settle([*walls(), slab], fixed={0, 1, 2, 3})
