@@ -51,6 +51,11 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    across it, or a wall is added there. Corners then close again. Over 400 grammar buildings no
    roof edge is open; of what best of 8 chose for 40 val prompts, 12 % of the roof edges' length
    was.
+   **Wings have a roof.** In a layout with a roof, two or more walls that touch one another and
+   stand under no roof (nor are a terrace's parapet) get a flat roof PORCH_ROOF_M thick over their plans' rectangle, at
+   the highest of their tops: a wing the model drew without its roof. Over 400 grammar
+   buildings every wall stands under a roof; of what best of 8 chose for 40 val prompts, 12 %
+   had walls under none.
    **Walls reach their roof and stand on something.** A wall under a roof (at least half its
    length, and its centre line, inside the roof's plan grown by UNDER_ROOF_M) whose top is
    below the lowest such roof's base is raised to it. A wall whose bottom is above the ground
@@ -735,6 +740,33 @@ def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int], fixed: fr
     return changed, added
 
 
+def roof_bare_wings(boxes: list[Box], walls: _Walls, live: list[int]) -> list[tuple[Box, list[int]]]:
+    """(roof to add, the wall slots it covers) for each group of two or more walls that touch one
+    another (to CARRIED_M) and stand under no roof (nor are a terrace's parapet), in a layout
+    with a roof: a flat roof PORCH_ROOF_M thick over the rectangle of their plans, at the
+    highest of their tops."""
+    roofs = [(b.min, b.max) for b in boxes if b is not None and b.category == "roof"]
+    if not roofs:
+        return []                   # a layout with no roof at all (a user's shell) gets none
+    bare = [k for k in live if not _under(walls.lo[k], walls.hi[k], _normal(walls.lo[k], walls.hi[k]), roofs)
+            and not _capped_by_terrace(k, boxes, walls, live)]
+    groups: list[list[int]] = []
+    for k in bare:
+        touching = [g for g in groups if any(_gap(walls.lo[k], walls.hi[k], walls.lo[j], walls.hi[j]) <= CARRIED_M for j in g)]
+        merged = [k] + [j for g in touching for j in g]
+        groups = [g for g in groups if g not in touching] + [merged]
+    out = []
+    for group in (g for g in groups if len(g) >= 2):
+        lo = np.min([walls.lo[k] for k in group], axis=0)
+        hi = np.max([walls.hi[k] for k in group], axis=0)
+        lo[2], hi[2] = hi[2], hi[2] + PORCH_ROOF_M
+        roof = _box("roof", lo, hi)
+        if all(_plan_share(roof, Box(category="roof", center=tuple((r_lo + r_hi) / 2), size=tuple(r_hi - r_lo)))
+               <= ROOF_INSIDE_SHARE for r_lo, r_hi in roofs):
+            out.append((roof, sorted(group)))
+    return out
+
+
 def raise_walls_to_roofs(walls: _Walls, live: list[int], roofs: list[tuple[np.ndarray, np.ndarray]]) -> int:
     """Raise every wall under a roof whose top is below the lowest such roof's base, in place;
     returns how many."""
@@ -1402,6 +1434,9 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     def wall_name(i: int) -> str:
         return names[i] if i < len(names) else "the side wall added there"
 
+    def box_name(i: int) -> str:
+        return names[i] if i < len(names) else f"the {out[i].category} added there"
+
     walls = _Walls(boxes, fixed)
     thinned = thin_walls(walls)
     gone = merge_duplicate_walls(walls)
@@ -1438,6 +1473,9 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         live.append(k)
     if edges or edge_walls:
         corners += close_corners(walls, live)
+    for roof, covered in roof_bare_wings(out, walls, live):
+        reasons[len(out)] = f"the roof over {', '.join(wall_name(walls.index[k]) for k in covered)}, under none"
+        out.append(roof)
     raised = raise_walls_to_roofs(walls, live, [(b.min, b.max) for b in out if b.category == "roof"])
     lowered = lower_walls_onto_supports(out, walls, live, _ground(boxes, fixed))
     for k in live:
@@ -1492,7 +1530,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
             removed.add(copy)
     for i, within in stacked_roofs(out, fixed, removed, _carriers(out, walls, live)):
         dropped.append(DroppedBox(id=names[i], category="roof", kind="duplicate",
-                                  reason=f"stands within {names[within]} in plan"))
+                                  reason=f"stands within {box_name(within)} in plan"))
         removed.add(i)
     for i, within in stacked_slabs(out, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category="floor", kind="duplicate",

@@ -480,6 +480,23 @@ def test_a_roofs_edge_with_no_wall_near_gets_a_facade_of_its_own():
     assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
 
 
+def test_a_wing_drawn_without_its_roof_gets_a_flat_one_and_a_shell_with_no_roof_none():
+    # A roofed 10 x 8 m block and, behind it, a 4 m deep wing of three walls 4.5 m tall, roofless.
+    wing = [box("wall", (0, 8, 2.25), (10.3, 0.3, 4.5)), box("wall", (-5, 6, 2.25), (0.3, 4.3, 4.5)),
+            box("wall", (5, 6, 2.25), (0.3, 4.3, 4.5))]
+    settled = settle([*roofed(), *wing])
+    added = [a for a in settled.added if a.category == "roof"]
+    assert [a.reason for a in added] == ["the roof over Wall_0005, Wall_0006, Wall_0007, under none"]
+    # Its roof reaches over the block's back wall, so it seats on that wall's top, and the
+    # wing's walls rise to it (the walls say how tall a roof stands).
+    roof = settled.boxes[-1]
+    assert roof.min[2] == pytest.approx(6.0) and roof.size[2] == pytest.approx(0.3)
+    assert roof.max[1] == pytest.approx(8.15) and roof.min[0] == pytest.approx(-5.15)
+    assert all(b.max[2] == pytest.approx(6.0) for b in settled.boxes[5:8])
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+    assert [a for a in settle([*walls(), *wing]).added if a.category == "roof"] == []
+
+
 def test_the_seam_between_two_units_roofs_is_no_open_edge():
     # The grammar's terrace: two units under their own roofs 0.8 m apart, no party wall.
     ring = [box("wall", (-2.5, -4, 3), (5.0, 0.3, 6)), box("wall", (2.5, -4, 3), (5.0, 0.3, 6)),
