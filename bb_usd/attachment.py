@@ -49,8 +49,8 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    roof's edge less its median eaves on the other sides), bringing their doors and windows and
    what hangs on their outer face (CARRIED_M), and the wall beside an open stretch is lengthened
    across it, or a wall is added there. Corners then close again. Over 400 grammar buildings no
-   roof edge is open; of what best of 8 chose for 40 val prompts, 12 % of the roof edges' length
-   was.
+   roof edge is open; of what best of 8 chose for 40 val prompts, 13.4 % of the roof edges'
+   length was.
    **Wings have a roof.** In a layout with a roof, two or more walls that touch one another and
    stand under no roof (nor are a terrace's parapet) get a flat roof PORCH_ROOF_M thick over their plans' rectangle, at
    the highest of their tops: a wing the model drew without its roof. Over 400 grammar
@@ -199,13 +199,13 @@ PORCH_DEPTH_M = 3.5
 PORCH_ROOF_M = 0.3
 PORCH_CLEAR_M = 2.2
 # A roof's edge stands over a facade: a wall under it (its top within ROOF_TOLERANCE_M below the
-# roof's base, which raising walls to their roof closes) whose outer face lies within ROOF_EDGE_REACH_M of the edge, a pillar within
-# PILLAR_SPAN_M (a colonnade's), or another roof within SHARED_EDGE_M (the seam between two wings: the grammar's lie up to
-# 0.82 m apart).
-# Over 400 train buildings 99.2 % of the grammar's roof edges do; of what best of 8 chose for 40
-# val prompts, 87.7 %, and 40 % of the layouts left more than a tenth of a roof's edge open: an
-# open front under a roof, floors showing. A wall set back from the facade by up to
-# FACADE_SEARCH_M comes onto it.
+# roof's base, which raising walls to their roof closes) whose outer face lies within
+# ROOF_EDGE_REACH_M of the edge, a pillar within PILLAR_SPAN_M (a colonnade's), or another roof
+# within SHARED_EDGE_M (the seam between two wings: the grammar's lie up to 0.82 m apart). Over
+# 400 train buildings all of the grammar's roof edges do; of what best of 8 chose for 40 val
+# prompts, 86.6 % of the edges' length, and 37.5 % of the layouts left more than a tenth of a
+# roof's edge open: an open front under a roof, floors showing. A wall set back from the facade
+# by up to FACADE_SEARCH_M comes onto it.
 ROOF_EDGE_REACH_M = 1.0
 PILLAR_SPAN_M = 2.0
 SHARED_EDGE_M = 1.0
@@ -641,7 +641,12 @@ def _facade_walls(walls: _Walls, under: list[int], lo: np.ndarray, hi: np.ndarra
     outside the roof lo..hi's edge on `side` (0 low, 1 high) to `reach` inside it."""
     edge = (lo if side == 0 else hi)[normal]
     return [k for k in under if _normal(walls.lo[k], walls.hi[k]) == normal
-            and -ROOF_EDGE_REACH_M <= ((walls.lo[k][normal] - edge) if side == 0 else (edge - walls.hi[k][normal])) <= reach]
+            and -ROOF_EDGE_REACH_M <= _inset(walls, k, normal, side, edge) <= reach]
+
+
+def _inset(walls: _Walls, k: int, normal: int, side: int, edge: float) -> float:
+    """How far wall slot k's outer face on `side` lies inside a roof edge at `edge`."""
+    return float((walls.lo[k][normal] - edge) if side == 0 else (edge - walls.hi[k][normal]))
 
 
 def _roof_eaves(walls: _Walls, under: list[int], lo: np.ndarray, hi: np.ndarray) -> dict[tuple[int, int], float]:
@@ -651,10 +656,10 @@ def _roof_eaves(walls: _Walls, under: list[int], lo: np.ndarray, hi: np.ndarray)
     for normal in (0, 1):
         for side in (0, 1):
             edge = (lo if side == 0 else hi)[normal]
-            faces = [(walls.lo[k] if side == 0 else walls.hi[k])[normal]
-                     for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M)]
-            if faces:
-                eaves[normal, side] = float(np.median([(f - edge) if side == 0 else (edge - f) for f in faces]))
+            insets = [_inset(walls, k, normal, side, edge)
+                      for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M)]
+            if insets:
+                eaves[normal, side] = float(np.median(insets))
     return eaves
 
 
@@ -708,7 +713,8 @@ def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int], fixed: fr
             def open_runs() -> list[tuple[float, float]]:
                 hit = np.zeros(len(ts), dtype=bool)
                 for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M):
-                    hit |= (ts >= walls.lo[k][along] - ROOF_EDGE_REACH_M) & (ts <= walls.hi[k][along] + ROOF_EDGE_REACH_M)
+                    hit |= ((ts >= walls.lo[k][along] - ROOF_EDGE_REACH_M)
+                            & (ts <= walls.hi[k][along] + ROOF_EDGE_REACH_M))
                 for b_lo, b_hi, grow in beside:
                     hit |= np.all((points >= b_lo[:2] - grow) & (points <= b_hi[:2] + grow), axis=1)
                 return _edge_runs(hit, ts)
@@ -717,11 +723,13 @@ def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int], fixed: fr
                 continue
             set_back = _facade_walls(walls, under, lo, hi, normal, side, FACADE_SEARCH_M)
             changed += sum(_move_wall_out(boxes, walls, live, k, side, line, fixed) for k in set_back)
-            thickness = float(np.median([walls.hi[k][normal] - walls.lo[k][normal] for k in set_back])) if set_back else WALL_M
+            thickness = (float(np.median([walls.hi[k][normal] - walls.lo[k][normal] for k in set_back]))
+                         if set_back else WALL_M)
             for run_lo, run_hi in open_runs():
                 run_lo = start if run_lo - start < ROOF_EDGE_REACH_M else run_lo
                 run_hi = stop if stop - run_hi < ROOF_EDGE_REACH_M else run_hi
-                facade = [k for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M) if not walls.fixed[k]]
+                facade = [k for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M)
+                          if not walls.fixed[k]]
                 before = [k for k in facade if abs(walls.hi[k][along] - run_lo) <= 2 * ROOF_EDGE_REACH_M]
                 after = [k for k in facade if abs(walls.lo[k][along] - run_hi) <= 2 * ROOF_EDGE_REACH_M]
                 if before:
@@ -752,7 +760,8 @@ def roof_bare_wings(boxes: list[Box], walls: _Walls, live: list[int]) -> list[tu
             and not _capped_by_terrace(k, boxes, walls, live)]
     groups: list[list[int]] = []
     for k in bare:
-        touching = [g for g in groups if any(_gap(walls.lo[k], walls.hi[k], walls.lo[j], walls.hi[j]) <= CARRIED_M for j in g)]
+        touching = [g for g in groups
+                    if any(_gap(walls.lo[k], walls.hi[k], walls.lo[j], walls.hi[j]) <= CARRIED_M for j in g)]
         merged = [k] + [j for g in touching for j in g]
         groups = [g for g in groups if g not in touching] + [merged]
     out = []
@@ -1054,12 +1063,13 @@ def _within_earlier(boxes: list[Box], order: list[int], fixed: frozenset[int], d
 
 def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int], ground: float
                  ) -> tuple[int, list[tuple[int, str]]]:
-    """In place: each pillar, not fixed, whose top lies within PILLAR_REACH_M of the base of a
-    roof over it (its plan centre under the roof's plan grown by UNDER_ROOF_M; the roof whose
-    base is nearest its top) is stretched or cut to that base, the roof's plan grows over it, and a pillar hovering above the ground is lowered onto the highest floor or
-    stair top under it, or the ground. Returns how many pillars changed, and (pillar to drop,
-    why) for the others: under no roof, or with every roof over it too far to carry. Under a
-    fixed roof (a first pass's, in the second), the pillar moves in under its plan instead."""
+    """In place: each pillar, not fixed, whose top lies within PILLAR_REACH_M of the base of a roof
+    over it (its plan centre under the roof's plan grown by UNDER_ROOF_M; the roof whose base is
+    nearest its top) is stretched or cut to that base, the roof's plan grows over it, and a
+    pillar hovering above the ground is lowered onto the highest floor or stair top under it, or
+    the ground. Returns how many pillars changed, and (pillar to drop, why) for the others:
+    under no roof, or with every roof over it too far to carry. Under a fixed roof (a first
+    pass's, in the second), the pillar moves in under its plan instead."""
     roofs = [i for i, b in enumerate(boxes) if b.category == "roof" and i not in removed]
     seated, out = 0, []
     for i, pillar in enumerate(boxes):
@@ -1334,7 +1344,7 @@ def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
         openings = [(boxes[i].min, boxes[i].max) for i in members]
         end_margin = PIER_M + float(w_hi[normal] - w_lo[normal])
         for a, b in storeys:
-            if any(_overlap(np.array([0, 0, a]), np.array([0, 0, b]), o_lo, o_hi, 2) > PIER_M for o_lo, o_hi in openings):
+            if any(min(b, o_hi[2]) - max(a, o_lo[2]) > PIER_M for o_lo, o_hi in openings):      # not bare
                 continue
             for i in template:
                 lo, hi = boxes[i].min.astype(float).copy(), boxes[i].max.astype(float).copy()

@@ -53,7 +53,8 @@ def chosen_readings(stated: Sequence[PromptAttributes], chosen: Sequence[Chosen]
     return {"dropped_openings_share": dropped / sampled if sampled else 0.0, "sampled_openings": sampled,
             "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
             "roof_cover": float(np.mean(covers)) if covers else None,
-            "roof_edges_walled": sum(r["roof_edge_points_walled"] for r in readings) / max(1, sum(r["roof_edge_points"] for r in readings)),
+            "roof_edges_walled": (sum(r["roof_edge_points_walled"] for r in readings)
+                                  / max(1, sum(r["roof_edge_points"] for r in readings))),
             "window_width_median_m": float(np.median(widths)) if widths else None,
             "glazed_share": float(np.mean([share for _, share in windows])),
             "checks": {k: {"share": v["share"], "prompts": v["prompts"]} for k, v in checks.items()}}
