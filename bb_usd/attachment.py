@@ -132,6 +132,11 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    ceiling, each window that stays PIER_M clear of every opening and inside the wall's ends
    (moved in where the face had clamped it against one). The grammar leaves no storey of a
    windowed wall bare (400 buildings); best of 8 left 34 % of them bare (40 val prompts).
+13. **A facade the step stood has windows.** A wall added in steps 3 or 4 (an open side, facade
+   or roof edge closed) takes the windows of the facade across from it (the parallel wall at
+   least SIDE_MIN_M away that overlaps it most, among those with windows), each at its place
+   along the wall and its sill and head, where it fits clear of the others and inside the
+   wall's ends. The grammar needs no wall added, so nothing is.
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
 and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
@@ -1368,6 +1373,45 @@ def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
     return out
 
 
+def dress_added_facades(boxes: list[Box], hosts: dict[int, int], walls: _Walls, removed: set[int],
+                        added: list[int]) -> list[tuple[int, Box, int]]:
+    """Step 13: (wall, window to add, the window it copies) for each wall slot in `added` (the
+    walls this pass stood where none was) that has no opening: the windows of the facade across
+    from it (the parallel wall at least SIDE_MIN_M away whose span along overlaps its own most,
+    among those with windows), each at its place along and its sill and head, where it stays
+    PIER_M clear of the others and PIER_M plus the wall's thickness inside its ends."""
+    by_wall: dict[int, list[int]] = {}
+    for i, k in hosts.items():
+        if i not in removed:
+            by_wall.setdefault(k, []).append(i)
+    out = []
+    for k in added:
+        if by_wall.get(k):
+            continue
+        lo, hi = walls.lo[k], walls.hi[k]
+        normal = _normal(lo, hi)
+        along = 1 - normal
+        across = [j for j, members in by_wall.items() if j != k and _normal(walls.lo[j], walls.hi[j]) == normal
+                  and -_overlap(lo, hi, walls.lo[j], walls.hi[j], normal) >= SIDE_MIN_M
+                  and any(boxes[i].category == "window" for i in members)]
+        if not across:
+            continue
+        j = max(across, key=lambda j: _overlap(lo, hi, walls.lo[j], walls.hi[j], along))
+        end_margin = PIER_M + float(hi[normal] - lo[normal])
+        placed: list[tuple[np.ndarray, np.ndarray]] = []
+        for i in sorted(i for i in by_wall[j] if boxes[i].category == "window"):
+            w_lo, w_hi = boxes[i].min.astype(float).copy(), boxes[i].max.astype(float).copy()
+            w_lo[normal], w_hi[normal] = lo[normal], hi[normal]
+            inside = (w_lo[along] >= lo[along] + end_margin - MOVED_M and w_hi[along] <= hi[along] - end_margin + MOVED_M
+                      and w_lo[2] >= lo[2] - MOVED_M and w_hi[2] <= hi[2] + MOVED_M)
+            clear = all(_overlap(w_lo, w_hi, o_lo, o_hi, along) <= -PIER_M + MOVED_M
+                        or _overlap(w_lo, w_hi, o_lo, o_hi, 2) <= -PIER_M + MOVED_M for o_lo, o_hi in placed)
+            if inside and clear:
+                placed.append((w_lo, w_hi))
+                out.append((k, _box("window", w_lo, w_hi), i))
+    return out
+
+
 def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, float]:
     """The wall slot an opening attaches to (the nearest within OPENING_TOLERANCE_M, nearest
     slab first among those it touches), and its distance to the nearest wall."""
@@ -1573,8 +1617,13 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         hosts[len(out)] = k
         out.append(window)
     for k, window, repeated, floor in repeat_window_rows(out, hosts, walls, removed):
-        reasons[len(out)] = (f"repeats {names[repeated] if repeated < len(names) else 'the row'} on the storey at "
+        reasons[len(out)] = (f"repeats {box_name(repeated)} on the storey at "
                              f"{floor:.2f} m of {wall_name(walls.index[k])}")
+        hosts[len(out)] = k
+        out.append(window)
+    added_walls = [k for k, *_ in sides] + [k for k, *_ in facade_walls] + [k for k, _ in edge_walls]
+    for k, window, copied in dress_added_facades(out, hosts, walls, removed, added_walls):
+        reasons[len(out)] = f"takes {box_name(copied)} from the facade across, onto {wall_name(walls.index[k])}"
         out.append(window)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),

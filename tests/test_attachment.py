@@ -497,6 +497,19 @@ def test_a_wing_drawn_without_its_roof_gets_a_flat_one_and_a_shell_with_no_roof_
     assert [a for a in settle([*walls(), *wing]).added if a.category == "roof"] == []
 
 
+def test_a_facade_the_step_adds_takes_the_windows_of_the_facade_across():
+    ring = [box("wall", (-2.575, -4, 3), (5.15, 0.3, 6)), box("wall", (-2.575, 4, 3), (5.15, 0.3, 6)),
+            box("wall", (-5, 0, 3), (0.3, 8.3, 6)), box("wall", (0, 0, 3), (10.3, 0.3, 6))]
+    left = [box("window", (-5, y, 3.5), (0.3, 1.2, 1.4)) for y in (-2.5, 2.5)]
+    settled = settle([*ring, *left, box("roof", (0, 0, 7.0), (10.8, 8.8, 2.0))])
+    copied = {a.reason: settled.boxes[settled.source_index.index(int(a.id.split("_")[1]))]
+              for a in settled.added if a.category == "window"}
+    assert sorted(copied) == [f"takes Window_000{i} from the facade across, onto the side wall added there"
+                              for i in (4, 5)]
+    assert sorted(b.center for b in copied.values()) == [pytest.approx((5.0, y, 3.5)) for y in (-2.5, 2.5)]
+    assert same(settle(settled.boxes).boxes, settled.boxes, atol=1e-9)
+
+
 def test_the_seam_between_two_units_roofs_is_no_open_edge():
     # The grammar's terrace: two units under their own roofs 0.8 m apart, no party wall.
     ring = [box("wall", (-2.5, -4, 3), (5.0, 0.3, 6)), box("wall", (2.5, -4, 3), (5.0, 0.3, 6)),
