@@ -11,7 +11,7 @@ from bb_usd.asset_library import load_library
 from bb_usd.layout import CATEGORIES, Attachment, Component, Generator, RuleLayout
 from bb_usd.pcg.build import all_inputs
 from bb_usd.pcg.parts import REVEALS, box, build_parts, to_manifold
-from bb_usd.pcg.parts import ROOF_MIN_PITCH_SHARE
+from bb_usd.pcg.parts import FLAT_ROOF_MOST_M, ROOF_MIN_PITCH_SHARE
 from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ROOF_OVERHANG_M, ComponentInputs
 from bb_usd.pcg.stretch import Border, slice_map, stretch_vertices
 from bb_usd.pcg.tiles import ASPECT_RANGE, TileSpec, build_tiles, pane_counts, step_count
@@ -264,6 +264,20 @@ def test_a_flat_roof_keeps_its_boxs_height_where_a_gable_is_raised():
                      + np.asarray(roof.center_m))[:, 2].max() for family in ("flat", "gable")}
     assert tops["flat"] == pytest.approx(8.9, abs=1e-5)          # the parapet as tall as the box
     assert tops["gable"] == pytest.approx(8 + ROOF_MIN_PITCH_SHARE * 3.5 / 8 * (10 + 2 * ROOF_OVERHANG_M), abs=1e-5)
+
+
+def test_a_flat_roof_drawn_as_tall_as_a_pitched_one_keeps_a_parapets_height():
+    walls = [Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)
+             for i, (c, s) in enumerate([((0, -4.85, 4), (10, 0.3, 8)), ((0, 4.85, 4), (10, 0.3, 8)),
+                                         ((-4.85, 0, 4), (0.3, 10, 8)), ((4.85, 0, 4), (0.3, 10, 8))])]
+    roof = Component(id="Roof_0004", category="roof", center_m=(0, 0, 9.5), size_m=(10, 10, 3.0))
+    layout = RuleLayout(scale_m=10, generator=Generator(source="user"), components=[*walls, roof])
+    inputs = all_inputs(layout)["Roof_0004"]
+    tops = {family: (np.concatenate([p.vertices for p in build_parts(LIBRARY.style("roof", family), inputs)])
+                     + np.asarray(roof.center_m))[:, 2] for family in ("flat", "gable")}
+    assert tops["flat"].min() == pytest.approx(8.0, abs=1e-5)                   # seated on the walls
+    assert tops["flat"].max() == pytest.approx(8.0 + FLAT_ROOF_MOST_M, abs=1e-5)
+    assert tops["gable"].max() == pytest.approx(11.0, abs=1e-5)                 # a pitched one keeps it
 
 
 def test_a_component_faces_away_from_the_wall_it_is_attached_to():

@@ -30,6 +30,11 @@ TURNS = {0: ((1, 0), (0, 1)), 1: ((0, -1), (1, 0)), 2: ((-1, 0), (0, -1)), 3: ((
 # roof's parapet keeps the box's height down to 0.06 of the span: one pitch for every style had
 # raised a 10 m flat roof's parapet to 2.6 m.
 ROOF_MIN_PITCH_SHARE = 0.6
+# A flat roof is a deck inside a parapet, and a parapet has a height of its own, not a pitch: the
+# grammar's flat roofs are 0.25 to 0.4 m boxes inside walls rising about a metre above them. The
+# model often draws its roof box as tall as a pitched roof's (2 to 4 m) and the planner may still
+# name it flat, which built a black box storeys tall; the parapet stops at this height.
+FLAT_ROOF_MOST_M = 1.2
 
 
 @dataclass(frozen=True)
@@ -100,21 +105,25 @@ def _faces_from(mesh, original_ids: set[int]) -> np.ndarray:
     return np.concatenate(faces).astype(np.int32) if faces else np.zeros(0, np.int32)
 
 
-def steep_enough(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
-    """A roof's inputs raised, from its seat, to ROOF_MIN_PITCH_SHARE of the style's own pitch."""
+def fitted_rise(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
+    """A roof's inputs with their height, from the seat, at least ROOF_MIN_PITCH_SHARE of the
+    style's own pitch times the shorter span, and a flat roof's at most FLAT_ROOF_MOST_M."""
     natural = np.asarray(style.size_ratio, dtype=np.float64)
     width, depth, height = inputs.size
     least = ROOF_MIN_PITCH_SHARE * natural[2] / float(np.min(natural[:2])) * min(width, depth)
-    if height >= least:
+    fitted = max(height, least)
+    if style.name == "flat":
+        fitted = min(fitted, max(least, FLAT_ROOF_MOST_M))
+    if fitted == height:
         return inputs
     ox, oy, oz = inputs.offset
-    return replace(inputs, size=(width, depth, least), offset=(ox, oy, oz + (least - height) / 2))
+    return replace(inputs, size=(width, depth, fitted), offset=(ox, oy, oz + (fitted - height) / 2))
 
 
 def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
     """Every sub-component mesh of a component in the style `style`."""
     if inputs.category == "roof":
-        inputs = steep_enough(inputs, style)
+        inputs = fitted_rise(inputs, style)
     parts = []
     for name, solid in stretched_parts(style, inputs.size).items():
         solid, cutter_ids = carve(placed(solid, inputs), inputs)

@@ -13,7 +13,7 @@
   are the union of their boxes with no doubled faces, and each stays its own payload.
 - Roofs are fitted to the walls they stand on: seated on their top and spanning their footprint
   plus ROOF_OVERHANG_M. How steep each style at least rises is the parts' business
-  (`bb_usd.pcg.parts.steep_enough`): a gable and a flat roof share these inputs.
+  (`bb_usd.pcg.parts.fitted_rise`): a gable and a flat roof share these inputs.
 """
 
 from __future__ import annotations
