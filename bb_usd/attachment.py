@@ -87,6 +87,10 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    every wall is dropped: a deck or plinth standing apart from the building. The grammar's
    2,171 slabs over 400 buildings all touch a wall; a completion's slabs sampled 0.1 m inside
    the drawn walls are nearer than that, and stay.
+   **Stairs stand on something.** A stair whose bottom is above the ground and on nothing (no
+   floor, roof, balcony or stair top under its plan centre) is lowered onto the highest such top
+   below it, or the ground: the grammar's 205 stairs (400 buildings) all stand on one, and the
+   shipped demo's townhouse had one 2.7 m up its facade.
 8. **Duplicates go.** A box of the same category as an earlier one, at 3-D IoU above
    DUPLICATE_IOU after the steps above, is dropped (the metrics' same-class duplicate); so is a
    roof with more than ROOF_INSIDE_SHARE of its plan inside another roof's, at any height (the
@@ -252,6 +256,7 @@ class Settled(BaseModel):
     attachables_moved: int = 0
     pillars_seated: int = 0
     roof_edges_closed: int = 0
+    stairs_grounded: int = 0
 
 
 def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
@@ -775,9 +780,9 @@ def roof_bare_wings(boxes: list[Box], walls: _Walls, live: list[int]) -> list[tu
         hi = np.max([walls.hi[k] for k in group], axis=0)
         lo[2], hi[2] = hi[2], hi[2] + PORCH_ROOF_M
         roof = _box("roof", lo, hi)
-        if all(_plan_share(roof, Box(category="roof", center=tuple((r_lo + r_hi) / 2), size=tuple(r_hi - r_lo)))
-               <= ROOF_INSIDE_SHARE for r_lo, r_hi in roofs):
-            out.append((roof, sorted(group)))
+        if all(_plan_share(roof, other) <= ROOF_INSIDE_SHARE and _plan_share(other, roof) <= ROOF_INSIDE_SHARE
+               for other in [*(_box("roof", r_lo, r_hi) for r_lo, r_hi in roofs), *(r for r, _ in out)]):
+            out.append((roof, sorted(group)))    # no roof it adds stands within another, nor one within it
     return out
 
 
@@ -1064,6 +1069,28 @@ def _within_earlier(boxes: list[Box], order: list[int], fixed: frozenset[int], d
         else:
             out.append((i, within))
     return out
+
+
+def ground_stairs(boxes: list[Box], fixed: frozenset[int], removed: set[int], ground: float) -> int:
+    """In place: each stair, not fixed, whose bottom lies above the ground and on nothing (no
+    floor, roof, balcony or other stair top under its plan centre within GROUND_TOLERANCE_M) is
+    lowered onto the highest such top below it, or the ground, keeping its height. Returns how
+    many moved. The grammar's 205 stairs over 400 buildings all stand on one."""
+    lowered = 0
+    for i, stair in enumerate(boxes):
+        if stair.category != "stair" or i in fixed or i in removed:
+            continue
+        tops = [float(b.max[2]) for j, b in enumerate(boxes) if j != i and j not in removed
+                and b.category in ("floor", "roof", "balcony", "stair")
+                and np.all(b.min[:2] <= stair.center[:2]) and np.all(stair.center[:2] <= b.max[:2])
+                and b.max[2] <= stair.min[2] + GROUND_TOLERANCE_M]
+        standing_on = max([ground, *tops])
+        if stair.min[2] - standing_on > GROUND_TOLERANCE_M:
+            centre = np.asarray(stair.center, dtype=float)
+            centre[2] -= float(stair.min[2]) - standing_on
+            boxes[i] = Box(category="stair", center=tuple(centre.tolist()), size=stair.size)
+            lowered += 1
+    return lowered
 
 
 def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int], ground: float
@@ -1440,7 +1467,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
               "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0,
               "facades_closed": 0, "roofs_widened": 0, "roofs_trimmed": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0,
-              "attachables_moved": 0, "pillars_seated": 0, "roof_edges_closed": 0}
+              "attachables_moved": 0, "pillars_seated": 0, "roof_edges_closed": 0, "stairs_grounded": 0}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -1570,6 +1597,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
             out[i] = snapped_box
             snapped += 1
     aligned = align_openings(out, hosts, walls, fixed) + align_columns_across_rows(out, hosts, walls, fixed)
+    stairs = ground_stairs(out, fixed, removed, _ground(boxes, fixed))
     # A side wall added in this pass has no id yet; it stands where no wall met both ends, so it
     # is no duplicate, and a reason naming it says what it is.
     for i, box in enumerate(out[:len(boxes)]):
@@ -1640,4 +1668,5 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                    openings_moved=cleared,
                    attachables_moved=attached,
                    pillars_seated=pillars,
-                   roof_edges_closed=edges + len(edge_walls)), reasons
+                   roof_edges_closed=edges + len(edge_walls),
+                   stairs_grounded=stairs), reasons

@@ -369,6 +369,17 @@ def test_a_pillar_poking_out_of_a_held_roof_steps_in_under_it():
     assert settled.boxes[5].min[1] == pytest.approx(-4.3) and settled.boxes[5].max[2] == pytest.approx(6.0)
 
 
+def test_a_stair_hovering_on_the_facade_comes_down_to_the_ground_and_one_on_a_terrace_stays():
+    hovering = box("stair", (2, -5.0, 3.0), (1.5, 1.6, 0.7))            # 2.65 m up, on nothing
+    deck = box("floor", (-2, -5.5, 0.25), (3, 2.6, 0.5))
+    on_deck = box("stair", (-2, -5.5, 0.85), (1.2, 1.0, 0.7))           # stands on the deck's top
+    settled = settle([*roofed(), hovering, deck, on_deck])
+    assert settled.stairs_grounded == 1
+    assert settled.boxes[5].min[2] == pytest.approx(0.0) and settled.boxes[5].size == pytest.approx((1.5, 1.6, 0.7))
+    assert settled.boxes[7] == on_deck
+    assert settle(settled.boxes).boxes == settled.boxes
+
+
 def test_a_box_sunk_below_the_ground_is_lifted_onto_it():
     slab = box("floor", (0, 0, -0.6), (9.8, 7.8, 0.4))           # 0.8 m into the ground
     settled = settle([*walls(), slab], fixed={0, 1, 2, 3})
