@@ -136,11 +136,13 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    ceiling, each window that stays PIER_M clear of every opening and inside the wall's ends
    (moved in where the face had clamped it against one). The grammar leaves no storey of a
    windowed wall bare (400 buildings); best of 8 left 34 % of them bare (40 val prompts).
-13. **A facade the step stood has windows.** A wall added in steps 3 or 4 (an open side, facade
-   or roof edge closed) takes the windows of the facade across from it (the parallel wall at
-   least SIDE_MIN_M away that overlaps it most, among those with windows), each at its place
-   along the wall and its sill and head, where it fits clear of the others and inside the
-   wall's ends. The grammar needs no wall added, so nothing is.
+13. **A facade stood under an open roof edge has windows.** A wall added under a roof's open
+   edge (step 4) takes the windows of the facade across from it (the parallel wall at least
+   SIDE_MIN_M away that overlaps it most, among those with windows), each at its place along
+   the wall and its sill and head, where it fits clear of the others and inside the wall's
+   ends. Not the walls steps 3 adds across an open side: those can stand where a facade of
+   windows already runs (a glass tower's copies overlaid its curtain wall). The grammar needs
+   no wall added, so nothing is.
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
 and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
@@ -1403,7 +1405,7 @@ def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
 def dress_added_facades(boxes: list[Box], hosts: dict[int, int], walls: _Walls, removed: set[int],
                         added: list[int]) -> list[tuple[int, Box, int]]:
     """Step 13: (wall, window to add, the window it copies) for each wall slot in `added` (the
-    walls this pass stood where none was) that has no opening: the windows of the facade across
+    walls this pass stood under open roof edges) that has no opening: the windows of the facade across
     from it (the parallel wall at least SIDE_MIN_M away whose span along overlaps its own most,
     among those with windows), each at its place along and its sill and head, where it stays
     PIER_M clear of the others and PIER_M plus the wall's thickness inside its ends."""
@@ -1649,8 +1651,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                              f"{floor:.2f} m of {wall_name(walls.index[k])}")
         hosts[len(out)] = k
         out.append(window)
-    added_walls = [k for k, *_ in sides] + [k for k, *_ in facade_walls] + [k for k, _ in edge_walls]
-    for k, window, copied in dress_added_facades(out, hosts, walls, removed, added_walls):
+    for k, window, copied in dress_added_facades(out, hosts, walls, removed, [k for k, _ in edge_walls]):
         reasons[len(out)] = f"takes {box_name(copied)} from the facade across, onto {wall_name(walls.index[k])}"
         out.append(window)
     keep = [i for i in range(len(out)) if i not in removed]
