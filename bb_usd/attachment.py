@@ -119,7 +119,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    CORNER_MET_M) is moved against the nearest of them within ATTACHABLE_TOLERANCE_M, by the
    shortest move along each axis; a chimney moves on into its roof's plan, and a balcony takes
    the railings standing on it along. One with none that near is dropped. The grammar's
-   attachables all touch their boxes (400 buildings), so it is left alone.
+   attachables all touch their boxes (400 buildings), so it is left alone. A railing touching a
+   balcony then takes the balcony's plan and stands on its top, 1.0 to 1.1 m tall, as every
+   one of the grammar's railings does.
 11. **Window grids complete.** A wall whose windows stand in at least two columns (centres within
    COLUMN_TOLERANCE_M) and two rows (sills within ALIGN_TOLERANCE_M) gets a window in each
    empty place of that grid, at its column's centre and width and its row's sill and head,
@@ -227,6 +229,8 @@ EDGE_STEP_M = 0.25
 # slab this far off a wall's slab still marks its storeys (slabs stop at the walls' inner faces).
 MIN_STOREY_M = 2.4
 SLAB_REACH_M = 0.5
+# The grammar's railings stand 1.0 to 1.1 m tall (331 over 400 buildings).
+RAILING_HEIGHT_M = (1.0, 1.1)
 # (width along the face, height): the grammar's smallest window and door, over 400 train buildings.
 MIN_OPENING_M = {"window": (0.8, 1.0), "door": (0.9, 2.1)}
 
@@ -1239,6 +1243,29 @@ def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int
     return moved, unattached
 
 
+def fit_railings(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> int:
+    """In place: each railing, not fixed, whose nearest balcony lies within CORNER_MET_M takes
+    that balcony's plan and stands on its top, its height clamped into RAILING_HEIGHT_M.
+    Returns how many changed. Every one of the grammar's 331 railings (400 buildings) is its
+    balcony's plan, standing on it; the model draws them askew and deep, which the railing
+    asset builds as a dark shelf beside the balcony."""
+    balconies = [b for j, b in enumerate(boxes) if b.category == "balcony" and j not in removed]
+    fitted = 0
+    for i, railing in enumerate(boxes):
+        if railing.category != "railing" or i in fixed or i in removed or not balconies:
+            continue
+        balcony = min(balconies, key=lambda b: _gap(railing.min, railing.max, b.min, b.max))
+        if _gap(railing.min, railing.max, balcony.min, balcony.max) > CORNER_MET_M:
+            continue
+        lo, hi = balcony.min.astype(float).copy(), balcony.max.astype(float).copy()
+        lo[2] = hi[2]
+        hi[2] = lo[2] + float(np.clip(railing.size[2], *RAILING_HEIGHT_M))
+        if not (np.allclose(lo, railing.min, atol=MOVED_M) and np.allclose(hi, railing.max, atol=MOVED_M)):
+            boxes[i] = _box("railing", lo, hi)
+            fitted += 1
+    return fitted
+
+
 def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
                                removed: set[int]) -> tuple[int, list[tuple[int, int]]]:
     """Step 9 in place: move each opening that overlaps a larger one on its wall to the nearest
@@ -1635,6 +1662,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i, why in unattachable:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="unattached", reason=why))
         removed.add(i)
+    attached += fit_railings(out, fixed, removed)
     cleared, blocked = clear_overlapping_openings(out, hosts, walls, fixed, removed)
     for i, other in blocked:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="overlapping",

@@ -638,8 +638,21 @@ def test_a_pipe_standing_off_its_wall_moves_against_it_and_a_balcony_takes_its_r
     front = -4.15                                                     # the front wall's outer face
     assert moved["pipe"].max[1] == pytest.approx(front) and moved["pipe"].center[0] == pytest.approx(3)
     assert moved["balcony"].max[1] == pytest.approx(front)
-    assert moved["railing"].center[1] - moved["balcony"].center[1] == pytest.approx(-0.55)
-    assert settled.attachables_moved == 2 and settled.dropped == []
+    # its railing came along, and takes the balcony's plan on its top, as the grammar's all do
+    assert moved["railing"].min[:2] == pytest.approx(moved["balcony"].min[:2])
+    assert moved["railing"].max[:2] == pytest.approx(moved["balcony"].max[:2])
+    assert moved["railing"].min[2] == pytest.approx(moved["balcony"].max[2]) and moved["railing"].size[2] == pytest.approx(1.0)
+    assert settled.attachables_moved == 3 and settled.dropped == []
+    assert same(settle(settled.boxes).boxes, settled.boxes)
+
+
+def test_a_railing_drawn_askew_below_its_balcony_takes_the_balconys_plan_on_its_top():
+    # As the demo's townhouse drew one: 1.25 m deep, hanging 0.35 m below the balcony's top.
+    balcony = box("balcony", (2.8, -4.75, 3.2), (1.7, 1.2, 0.4))
+    railing = box("railing", (2.3, -4.9, 2.9), (2.0, 1.25, 0.95))
+    settled = settle([*roofed(), balcony, railing])
+    fitted = settled.boxes[-1]
+    assert fitted.min == pytest.approx(np.array([1.95, -5.35, 3.4])) and fitted.max == pytest.approx(np.array([3.65, -4.15, 4.4]))
     assert same(settle(settled.boxes).boxes, settled.boxes)
 
 
