@@ -1077,6 +1077,17 @@ def _within_earlier(boxes: list[Box], order: list[int], fixed: frozenset[int], d
     return out
 
 
+def _standing_on(boxes: list[Box], centre, bottom: float, ground: float, categories: tuple[str, ...],
+                 skip: set[int]) -> float:
+    """The height a box whose plan centre is `centre` and whose bottom is `bottom` stands on: the
+    highest top, at most GROUND_TOLERANCE_M above that bottom, of the boxes of `categories` (not
+    in `skip`) whose plan holds the centre, or the ground."""
+    tops = [float(b.max[2]) for j, b in enumerate(boxes) if j not in skip and b.category in categories
+            and np.all(b.min[:2] <= centre[:2]) and np.all(centre[:2] <= b.max[:2])
+            and b.max[2] <= bottom + GROUND_TOLERANCE_M]
+    return max([ground, *tops])
+
+
 def ground_stairs(boxes: list[Box], fixed: frozenset[int], removed: set[int], ground: float) -> int:
     """In place: each stair, not fixed, whose bottom lies above the ground and on nothing (no
     floor, roof, balcony or other stair top under its plan centre within GROUND_TOLERANCE_M) is
@@ -1086,11 +1097,8 @@ def ground_stairs(boxes: list[Box], fixed: frozenset[int], removed: set[int], gr
     for i, stair in enumerate(boxes):
         if stair.category != "stair" or i in fixed or i in removed:
             continue
-        tops = [float(b.max[2]) for j, b in enumerate(boxes) if j != i and j not in removed
-                and b.category in ("floor", "roof", "balcony", "stair")
-                and np.all(b.min[:2] <= stair.center[:2]) and np.all(stair.center[:2] <= b.max[:2])
-                and b.max[2] <= stair.min[2] + GROUND_TOLERANCE_M]
-        standing_on = max([ground, *tops])
+        standing_on = _standing_on(boxes, stair.center, float(stair.min[2]), ground,
+                                   ("floor", "roof", "balcony", "stair"), removed | {i})
         if stair.min[2] - standing_on > GROUND_TOLERANCE_M:
             centre = np.asarray(stair.center, dtype=float)
             centre[2] -= float(stair.min[2]) - standing_on
@@ -1129,10 +1137,7 @@ def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int], gro
         if j in fixed:                  # a held roof cannot grow over it: it steps in under the roof
             move = _into_plan(pillar, boxes[j])
             lo, hi = lo + move, hi + move
-        supports = [float(b.max[2]) for b in boxes if b.category in ("floor", "stair")
-                    and np.all(b.min[:2] <= pillar.center[:2]) and np.all(pillar.center[:2] <= b.max[:2])
-                    and b.max[2] <= lo[2] + GROUND_TOLERANCE_M]
-        standing_on = max([ground, *supports])
+        standing_on = _standing_on(boxes, pillar.center, float(lo[2]), ground, ("floor", "stair"), set())
         if lo[2] - standing_on > GROUND_TOLERANCE_M:
             lo[2] = standing_on
         if not (np.allclose(lo, pillar.min, atol=CORNER_MET_M) and np.allclose(hi, pillar.max, atol=CORNER_MET_M)):

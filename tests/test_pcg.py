@@ -253,28 +253,27 @@ def test_a_roof_sits_on_its_walls_and_overhangs_their_footprint():
     assert points[:, 2].max() == pytest.approx(3.0 + least, abs=1e-5)
 
 
-def test_a_flat_roof_keeps_its_boxs_height_where_a_gable_is_raised():
+def roof_heights(roof_z: float, roof_height: float) -> dict[str, np.ndarray]:
+    """The z of every vertex of a flat and a gable roof built on a 10 x 10 m ring of 8 m walls,
+    from one roof box centred at `roof_z`, `roof_height` tall."""
     walls = [Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)
              for i, (c, s) in enumerate([((0, -4.85, 4), (10, 0.3, 8)), ((0, 4.85, 4), (10, 0.3, 8)),
                                          ((-4.85, 0, 4), (0.3, 10, 8)), ((4.85, 0, 4), (0.3, 10, 8))])]
-    roof = Component(id="Roof_0004", category="roof", center_m=(0, 0, 8.45), size_m=(10, 10, 0.9))
+    roof = Component(id="Roof_0004", category="roof", center_m=(0, 0, roof_z), size_m=(10, 10, roof_height))
     layout = RuleLayout(scale_m=10, generator=Generator(source="user"), components=[*walls, roof])
     inputs = all_inputs(layout)["Roof_0004"]
-    tops = {family: (np.concatenate([p.vertices for p in build_parts(LIBRARY.style("roof", family), inputs)])
-                     + np.asarray(roof.center_m))[:, 2].max() for family in ("flat", "gable")}
+    return {family: (np.concatenate([p.vertices for p in build_parts(LIBRARY.style("roof", family), inputs)])
+                     + np.asarray(roof.center_m))[:, 2] for family in ("flat", "gable")}
+
+
+def test_a_flat_roof_keeps_its_boxs_height_where_a_gable_is_raised():
+    tops = {family: z.max() for family, z in roof_heights(8.45, 0.9).items()}
     assert tops["flat"] == pytest.approx(8.9, abs=1e-5)          # the parapet as tall as the box
     assert tops["gable"] == pytest.approx(8 + ROOF_MIN_PITCH_SHARE * 3.5 / 8 * (10 + 2 * ROOF_OVERHANG_M), abs=1e-5)
 
 
 def test_a_flat_roof_drawn_as_tall_as_a_pitched_one_keeps_a_parapets_height():
-    walls = [Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)
-             for i, (c, s) in enumerate([((0, -4.85, 4), (10, 0.3, 8)), ((0, 4.85, 4), (10, 0.3, 8)),
-                                         ((-4.85, 0, 4), (0.3, 10, 8)), ((4.85, 0, 4), (0.3, 10, 8))])]
-    roof = Component(id="Roof_0004", category="roof", center_m=(0, 0, 9.5), size_m=(10, 10, 3.0))
-    layout = RuleLayout(scale_m=10, generator=Generator(source="user"), components=[*walls, roof])
-    inputs = all_inputs(layout)["Roof_0004"]
-    tops = {family: (np.concatenate([p.vertices for p in build_parts(LIBRARY.style("roof", family), inputs)])
-                     + np.asarray(roof.center_m))[:, 2] for family in ("flat", "gable")}
+    tops = roof_heights(9.5, 3.0)
     assert tops["flat"].min() == pytest.approx(8.0, abs=1e-5)                   # seated on the walls
     assert tops["flat"].max() == pytest.approx(8.0 + FLAT_ROOF_MOST_M, abs=1e-5)
     assert tops["gable"].max() == pytest.approx(11.0, abs=1e-5)                 # a pitched one keeps it
