@@ -121,7 +121,10 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    the railings standing on it along. One with none that near is dropped. The grammar's
    attachables all touch their boxes (400 buildings), so it is left alone. A railing touching a
    balcony then takes the balcony's plan and stands on its top, 1.0 to 1.1 m tall, as every
-   one of the grammar's railings does.
+   one of the grammar's railings does. A balcony thicker than BALCONY_MOST_M is thinned from
+   below to BALCONY_M, and one with no railing on it gets one: the grammar's 331 balconies (400
+   buildings) are 0.15 to 0.25 m slabs, each with its railing; the model drew 0.6 m blocks
+   with none, which read as a box stuck on the facade.
 11. **Window grids complete.** A wall whose windows stand in at least two columns (centres within
    COLUMN_TOLERANCE_M) and two rows (sills within ALIGN_TOLERANCE_M) gets a window in each
    empty place of that grid, at its column's centre and width and its row's sill and head,
@@ -231,6 +234,9 @@ MIN_STOREY_M = 2.4
 SLAB_REACH_M = 0.5
 # The grammar's railings stand 1.0 to 1.1 m tall (331 over 400 buildings).
 RAILING_HEIGHT_M = (1.0, 1.1)
+# The grammar's balconies are 0.15 to 0.25 m thick, 0.2 m at the median (331 over 400 buildings).
+BALCONY_MOST_M = 0.3
+BALCONY_M = 0.2
 # (width along the face, height): the grammar's smallest window and door, over 400 train buildings.
 MIN_OPENING_M = {"window": (0.8, 1.0), "door": (0.9, 2.1)}
 
@@ -1271,6 +1277,36 @@ def fit_railings(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> 
     return fitted
 
 
+def thin_balconies(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> int:
+    """In place: each balcony, not fixed, thicker than BALCONY_MOST_M keeps its top (the floor
+    its door opens onto) and is BALCONY_M thick below it. Returns how many changed."""
+    thinned = 0
+    for i, balcony in enumerate(boxes):
+        if balcony.category == "balcony" and i not in fixed and i not in removed and balcony.size[2] > BALCONY_MOST_M:
+            lo, hi = balcony.min.astype(float).copy(), balcony.max.astype(float)
+            lo[2] = hi[2] - BALCONY_M
+            boxes[i] = _box("balcony", lo, hi)
+            thinned += 1
+    return thinned
+
+
+def rail_bare_balconies(boxes: list[Box], removed: set[int]) -> list[tuple[Box, int]]:
+    """(railing, balcony index) for each balcony no railing touches (to CORNER_MET_M): the
+    balcony's plan on its top, as tall as the grammar's shortest railing (RAILING_HEIGHT_M)."""
+    railings = [r for j, r in enumerate(boxes) if r.category == "railing" and j not in removed]
+    out = []
+    for i, balcony in enumerate(boxes):
+        if balcony.category != "balcony" or i in removed:
+            continue
+        if any(_gap(r.min, r.max, balcony.min, balcony.max) <= CORNER_MET_M for r in railings):
+            continue
+        lo, hi = balcony.min.astype(float).copy(), balcony.max.astype(float).copy()
+        lo[2] = hi[2]
+        hi[2] = lo[2] + RAILING_HEIGHT_M[0]
+        out.append((_box("railing", lo, hi), i))
+    return out
+
+
 def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
                                removed: set[int]) -> tuple[int, list[tuple[int, int]]]:
     """Step 9 in place: move each opening that overlaps a larger one on its wall to the nearest
@@ -1667,7 +1703,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i, why in unattachable:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="unattached", reason=why))
         removed.add(i)
-    attached += fit_railings(out, fixed, removed)
+    attached += thin_balconies(out, fixed, removed) + fit_railings(out, fixed, removed)
+    for railing, balcony in rail_bare_balconies(out, removed):
+        reasons[len(out)] = f"the railing of {box_name(balcony)}, which had none"
+        out.append(railing)
     cleared, blocked = clear_overlapping_openings(out, hosts, walls, fixed, removed)
     for i, other in blocked:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="overlapping",

@@ -463,7 +463,8 @@ def test_a_facade_set_back_under_a_roofs_open_edge_comes_out_to_it_with_its_wind
     balcony = box("balcony", (4.35, -2.5, 2.7), (1.2, 1.6, 0.2))                 # on its outer face
     roof = box("roof", (0, 0, 7.0), (10.8, 8.8, 2.0))
     settled = settle([*ring, window, balcony, roof])
-    assert settled.roof_edges_closed >= 1 and settled.added == [] and settled.dropped == []
+    assert settled.roof_edges_closed >= 1 and settled.dropped == []
+    assert [a.category for a in settled.added] == ["railing"]                           # the balcony's
     right, moved, hung = settled.boxes[3], settled.boxes[4], settled.boxes[5]
     assert right.min[0] == pytest.approx(4.85) and right.max[0] == pytest.approx(5.15)   # on the roof's eaves line
     assert right.min[1] == pytest.approx(-4.15) and right.max[1] == pytest.approx(4.15)  # across the open stretch
@@ -653,6 +654,18 @@ def test_a_railing_drawn_askew_below_its_balcony_takes_the_balconys_plan_on_its_
     settled = settle([*roofed(), balcony, railing])
     fitted = settled.boxes[-1]
     assert fitted.min == pytest.approx(np.array([1.95, -5.35, 3.4])) and fitted.max == pytest.approx(np.array([3.65, -4.15, 4.4]))
+    assert same(settle(settled.boxes).boxes, settled.boxes)
+
+
+def test_a_balcony_drawn_as_a_block_with_no_railing_becomes_a_slab_and_gets_its_railing():
+    # As a townhouse drew one: 0.6 m thick against the front wall, nothing on it.
+    balcony = box("balcony", (0, -4.9, 3.3), (2.2, 1.5, 0.6))
+    settled = settle([*roofed(), balcony])
+    slab, railing = settled.boxes[-2:]
+    assert slab.category == "balcony" and slab.max[2] == pytest.approx(3.6) and slab.size[2] == pytest.approx(0.2)
+    assert railing.category == "railing"
+    assert railing.min == pytest.approx(np.array([-1.1, -5.65, 3.6])) and railing.max == pytest.approx(np.array([1.1, -4.15, 4.6]))
+    assert [a.reason for a in settled.added] == ["the railing of Balcony_0005, which had none"]
     assert same(settle(settled.boxes).boxes, settled.boxes)
 
 

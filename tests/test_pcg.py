@@ -11,7 +11,7 @@ from bb_usd.asset_library import load_library
 from bb_usd.layout import CATEGORIES, Attachment, Component, Generator, RuleLayout
 from bb_usd.pcg.build import all_inputs
 from bb_usd.pcg.parts import REVEALS, box, build_parts, to_manifold
-from bb_usd.pcg.parts import FLAT_ROOF_MOST_M, ROOF_MIN_PITCH_SHARE
+from bb_usd.pcg.parts import FLAT_ROOF_MOST_M, RAILING_RUN_DEEPEST_M, ROOF_MIN_PITCH_SHARE
 from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ROOF_OVERHANG_M, ComponentInputs
 from bb_usd.pcg.stretch import Border, slice_map, stretch_vertices
 from bb_usd.pcg.tiles import ASPECT_RANGE, TileSpec, build_tiles, pane_counts, step_count
@@ -288,6 +288,44 @@ def test_a_component_faces_away_from_the_wall_it_is_attached_to():
     top = steps.vertices[np.isclose(steps.vertices[:, 2], steps.vertices[:, 2].max())]
     low = steps.vertices[np.isclose(steps.vertices[:, 2], steps.vertices[:, 2].min())]
     assert top[:, 0].mean() < low[:, 0].mean()       # the top step is at the wall, the flight runs out (+x)
+
+
+def balcony_with_railing(face: str) -> RuleLayout:
+    """A 3 m wall along y at x = 0, a 2 x 1.5 m balcony out on its `face` side, its railing on top."""
+    sign = 1 if face[0] == "+" else -1
+    wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 3), size_m=(0.3, 6, 6))
+    balcony = Component(id="Balcony_0001", category="balcony", center_m=(sign * 0.9, 0, 3.1), size_m=(1.5, 2.0, 0.2),
+                        parent="Wall_0000", attachment=Attachment(target="Wall_0000", face=face, uv=(0.5, 0.5)))
+    railing = Component(id="Railing_0002", category="railing", center_m=(sign * 0.9, 0, 3.7), size_m=(1.5, 2.0, 1.0),
+                        parent="Balcony_0001", attachment=Attachment(target="Balcony_0001", face="top", uv=(0.5, 0.5)))
+    return RuleLayout(scale_m=6, generator=Generator(source="user"), components=[wall, balcony, railing])
+
+
+@pytest.mark.parametrize("face", ["+x", "-x"])
+def test_a_railing_on_a_balcony_runs_round_its_three_open_edges_and_leaves_the_walls_side_open(face):
+    sign = 1 if face[0] == "+" else -1
+    inputs = all_inputs(balcony_with_railing(face))["Railing_0002"]
+    assert inputs.size[1] > RAILING_RUN_DEEPEST_M           # as deep as its balcony: an enclosure
+    parts = build_parts(LIBRARY.style("railing", "solid"), inputs)
+    body = to_manifold(parts[0].vertices, parts[0].triangles, "railing body")
+    lo, hi = extent(parts[0])
+    assert lo[:2] == pytest.approx([-0.75, -1.0], abs=1e-6) and hi[:2] == pytest.approx([0.75, 1.0], abs=1e-6)
+    assert body.volume() < 0.3 * 1.5 * 2.0 * 1.0                   # runs, not a plate filling the box
+
+    def solid_at(x, y):     # is there railing in a 10 cm column at (x, y), component-local?
+        return not (body ^ box((x - 0.05, y - 0.05, -0.3), (x + 0.05, y + 0.05, 0.3))).is_empty()
+
+    assert solid_at(sign * 0.7, 0.0)                      # the front, away from the wall
+    assert solid_at(0.0, 0.95) and solid_at(0.0, -0.95)   # both sides
+    assert not solid_at(-sign * 0.7, 0.0)                 # the wall's side is open
+    assert not solid_at(0.0, 0.0)                         # and the balcony's middle free
+    for part in parts:
+        assert open_edges(part.triangles) == 0
+
+
+def test_a_shallow_railing_is_one_straight_run():
+    parts = parts_of("railing", "solid", (3.0, 0.15, 1.0))
+    assert mesh_volume(parts["body"].vertices, parts["body"].triangles) == pytest.approx(3.0 * 0.15 * 0.95, rel=0.02)
 
 
 def test_openings_outline_is_rectangular_so_one_hole_fits_every_style():

@@ -2,6 +2,7 @@
 
     asset parts at natural size --stretch rules--> canonical box --quarter turns--> component frame
 
+A railing box as deep as a balcony is built as several such runs (`railing_runs`).
 `scale` and `fixed-border` parts are the asset's own meshes moved by bb_usd.pcg.stretch; `tile`
 parts are rebuilt at the new size by bb_usd.pcg.tiles. A wall's parts are then carved: one
 `batch_boolean` per part subtracts every cutter and every ceded wall box at once. The faces a
@@ -35,6 +36,10 @@ ROOF_MIN_PITCH_SHARE = 0.6
 # model often draws its roof box as tall as a pitched roof's (2 to 4 m) and the planner may still
 # name it flat, which built a black box storeys tall; the parapet stops at this height.
 FLAT_ROOF_MOST_M = 1.2
+# A railing asset is one straight run, a few centimetres deep. A railing box deeper than this is
+# a balcony's enclosure (every grammar railing takes its balcony's plan, and so does the
+# attachment step's): stretched as one run it read as a dark plate lying on the balcony.
+RAILING_RUN_DEEPEST_M = 0.4
 
 
 @dataclass(frozen=True)
@@ -120,13 +125,36 @@ def fitted_rise(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
     return replace(inputs, size=(width, depth, fitted), offset=(ox, oy, oz + (fitted - height) / 2))
 
 
+def railing_runs(inputs: ComponentInputs, style: AssetStyle) -> list[ComponentInputs]:
+    """The straight runs a railing is built from: itself, or, deeper than RAILING_RUN_DEEPEST_M,
+    one run of the asset's own depth along its front (canonical +y) and one along each side,
+    each facing out, leaving the back (the wall's side) open."""
+    width, depth, height = inputs.size
+    if inputs.category != "railing" or depth <= RAILING_RUN_DEEPEST_M:
+        return [inputs]
+    thick = min(float(style.size_ratio[1]), depth / 2)
+    (a, b), (c, d) = TURNS[inputs.turns]
+    ox, oy, oz = inputs.offset
+
+    def run(turn: int, length: float, x: float, y: float) -> ComponentInputs:
+        return replace(inputs, turns=(inputs.turns + turn) % 4, size=(length, thick, height),
+                       offset=(ox + a * x + b * y, oy + c * x + d * y, oz))
+
+    # A quarter turn takes a run's outward +y to -x (turn 1) or +x (turn 3).
+    return [run(0, width, 0.0, (depth - thick) / 2),
+            run(1, depth, -(width - thick) / 2, 0.0), run(3, depth, (width - thick) / 2, 0.0)]
+
+
 def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
     """Every sub-component mesh of a component in the style `style`."""
     if inputs.category == "roof":
         inputs = fitted_rise(inputs, style)
+    runs = [(run, stretched_parts(style, run.size)) for run in railing_runs(inputs, style)]
     parts = []
-    for name, solid in stretched_parts(style, inputs.size).items():
-        solid, cutter_ids = carve(placed(solid, inputs), inputs)
+    for name in style.stretch:
+        pieces = [placed(solids[name], run) for run, solids in runs]
+        solid = pieces[0] if len(pieces) == 1 else Manifold.batch_boolean(pieces, OpType.Add)
+        solid, cutter_ids = carve(solid, inputs)
         vertices, triangles, mesh = _arrays(solid)
         reveals = _faces_from(mesh, cutter_ids) if name == "body" else np.zeros(0, np.int32)
         # A cutter that ends up cutting nothing (it lies in a corner the wall ceded) leaves no

@@ -4,7 +4,8 @@
 - Frame: every asset is modelled in a canonical frame (x along the face, y outward, z up).
   A component's frame turns that by quarter turns about z: its outward side is the face it is
   attached to, else the side away from the building's centre; its `along` axis is the other
-  horizontal axis (for a free-standing part, the longer side of its box).
+  horizontal axis (for a free-standing part, the longer side of its box). A railing on a
+  balcony takes its balcony's frame, so the side it leaves open is the wall's.
 - Openings are fitted into their wall (the rules' alignment, enforced in the geometry): clamped
   inside the wall's face and centred in its thickness, so no part pokes out of the wall. The
   same fitted box is the cutter that carves the wall, so every opening fits its part.
@@ -225,6 +226,8 @@ def component_inputs(comp: Component, layout: RuleLayout, site: Site) -> Compone
         return _opening_inputs(comp, wall, site)
     if comp.category == "roof":
         return _roof_inputs(comp, site)
-    normal, outward = _frame(comp, site, None)
+    parent = layout.component(comp.parent) if comp.parent else None
+    on_balcony = comp.category == "railing" and parent is not None and parent.category == "balcony"
+    normal, outward = _frame(parent if on_balcony else comp, site, None)
     return ComponentInputs(comp.category, quarter_turns(normal, outward), _canonical(size_of(comp), normal),
                            (0.0, 0.0, 0.0))
