@@ -148,6 +148,13 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    ends. Not the walls steps 3 adds across an open side: those can stand where a facade of
    windows already runs (a glass tower's copies overlaid its curtain wall). The grammar needs
    no wall added, so nothing is.
+14. **A building with windows has a door.** A layout with windows and no door gets one (DOOR_M,
+   a single door): on an outer wall (not `_inner`: no wall stands on both its sides) standing on
+   the ground, at the top of a stair that reaches the wall, else at the ground floor of the wall
+   with the most windows; at the free place nearest the stair's (the wall's) middle, clear of
+   every opening. Where no wall has one, the sampled ground-storey window nearest the middle
+   gives its place up (dropped as `replaced`). The grammar's 400 buildings all have doors;
+   of what best of 8 chose for 40 val prompts, 22.5 % had none.
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
 and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
@@ -160,7 +167,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from bb_usd.layout import OPENINGS, AddedBox, Box, DroppedBox, component_id
-from bb_usd.rules import ATTACH_TARGETS, clusters, overlap_volume, snap_values
+from bb_usd.rules import ATTACH_TARGETS, DOOR_HEIGHT_M, clusters, overlap_volume, snap_values
 
 CORNER_MET_M = 0.05
 CORNER_TOLERANCE_M = 4.0
@@ -237,6 +244,16 @@ RAILING_HEIGHT_M = (1.0, 1.1)
 # The grammar's balconies are 0.15 to 0.25 m thick, 0.2 m at the median (331 over 400 buildings).
 BALCONY_MOST_M = 0.3
 BALCONY_M = 0.2
+# A wall stands inside the building when another wall stands on both sides of it at more than
+# half of this many points along it (at its first storey's mid height).
+INNER_SAMPLES = 7
+# The door a building without one gets: the grammar's single doors are 0.9 to 1.2 m wide (221 of
+# its 443 doors, 400 buildings; the rest are double doors and shop fronts), DOOR_HEIGHT_M tall.
+DOOR_M = (1.0, DOOR_HEIGHT_M)
+# A door opens onto a stair whose plan comes this near its wall and whose top stands at most
+# DOOR_SILL_MOST_M above the wall's bottom (the grammar's doors stand at most 1.4 m up).
+STAIR_REACH_M = 0.5
+DOOR_SILL_MOST_M = 1.5
 # (width along the face, height): the grammar's smallest window and door, over 400 train buildings.
 MIN_OPENING_M = {"window": (0.8, 1.0), "door": (0.9, 2.1)}
 
@@ -1307,6 +1324,19 @@ def rail_bare_balconies(boxes: list[Box], removed: set[int]) -> list[tuple[Box, 
     return out
 
 
+def _free_start(first: float, last: float, width: float, wanted: float, taken: list[tuple[float, float]],
+                candidates_only: bool = False) -> float | None:
+    """Where along a wall an opening `width` wide starts, nearest `wanted` (ties to the lower),
+    inside first..last and PIER_M clear of each (lo, hi) in `taken`, or None. The places tried
+    are `wanted` itself (unless `candidates_only`) and those just clear of a taken one."""
+    starts = [s for lo, hi in taken for s in (lo - PIER_M - width, hi + PIER_M)]
+    if not candidates_only:
+        starts.append(float(np.clip(wanted, first, last - width)))
+    free = [s for s in starts if first - MOVED_M <= s and s + width <= last + MOVED_M
+            and all(s + width <= lo - PIER_M + MOVED_M or s >= hi + PIER_M - MOVED_M for lo, hi in taken)]
+    return min(free, key=lambda s: (abs(s - wanted), s)) if free else None
+
+
 def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
                                removed: set[int]) -> tuple[int, list[tuple[int, int]]]:
     """Step 9 in place: move each opening that overlaps a larger one on its wall to the nearest
@@ -1338,14 +1368,12 @@ def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _
                         and _overlap(lo, hi, boxes[j].min, boxes[j].max, 2) > MOVED_M]
             place = None
             drawn = hi[along] - lo[along]
+            taken = [(float(boxes[j].min[along]), float(boxes[j].max[along])) for j in same_row]
             for width in dict.fromkeys((drawn, min(drawn, MIN_OPENING_M[boxes[i].category][0]))):
-                starts = [s for j in same_row for s in (boxes[j].min[along] - PIER_M - width, boxes[j].max[along] + PIER_M)]
-                free = [s for s in starts
-                        if w_lo[along] + end_margin - MOVED_M <= s and s + width <= w_hi[along] - end_margin + MOVED_M
-                        and all(s + width <= boxes[j].min[along] - PIER_M + MOVED_M
-                                or s >= boxes[j].max[along] + PIER_M - MOVED_M for j in same_row)]
-                if free:
-                    place = min(free, key=lambda s: (abs(s - (lo[along] + hi[along] - width) / 2), s)), width
+                start = _free_start(w_lo[along] + end_margin, w_hi[along] - end_margin, width,
+                                    (lo[along] + hi[along] - width) / 2, taken, candidates_only=True)
+                if start is not None:
+                    place = start, width
                     break
             if place is None:
                 out.append((i, other))
@@ -1507,6 +1535,94 @@ def dress_added_facades(boxes: list[Box], hosts: dict[int, int], walls: _Walls, 
                 placed.append((w_lo, w_hi))
                 out.append((k, _box("window", w_lo, w_hi), i))
     return out
+
+
+def _inner(walls: _Walls, k: int, live: list[int]) -> bool:
+    """Whether wall k stands inside the building: at more than half of INNER_SAMPLES points along
+    it, at its first storey's mid height, another wall overlapping that point stands on each
+    side of it along its normal."""
+    lo, hi = walls.lo[k], walls.hi[k]
+    normal = _normal(lo, hi)
+    along = 1 - normal
+    z = lo[2] + min(hi[2] - lo[2], 2 * MIN_STOREY_M) / 2
+    inside = 0
+    for t in np.linspace(lo[along], hi[along], INNER_SAMPLES + 2)[1:-1]:
+        sides = set()
+        for j in live:
+            j_lo, j_hi = walls.lo[j], walls.hi[j]
+            if j != k and j_lo[along] <= t <= j_hi[along] and j_lo[2] <= z <= j_hi[2]:
+                if j_hi[normal] <= lo[normal] + MOVED_M:
+                    sides.add(0)
+                elif j_lo[normal] >= hi[normal] - MOVED_M:
+                    sides.add(1)
+        inside += len(sides) == 2
+    return inside > INNER_SAMPLES / 2
+
+
+def hidden_openings(boxes: list[Box]) -> int:
+    """How many doors and windows among `boxes` open in a wall standing inside the building
+    (`_inner`), where no one sees them: the grammar's 400 buildings have 0.35 such walls each and
+    0.05 openings on them (0.4 % of their openings)."""
+    walls = _Walls(boxes)
+    live = list(range(len(walls.index)))
+    inner = {k for k in live if _inner(walls, k, live)}
+    return sum(_host(b, walls, live)[0] in inner for b in boxes if b.category in OPENINGS) if inner else 0
+
+
+def _ground_floor(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray) -> float:
+    """The ground storey's floor at wall lo..hi: the highest top of a slab across or beside it
+    (within SLAB_REACH_M) that lies at most PIER_M above its bottom, else its bottom."""
+    normal = _normal(lo, hi)
+    return max((float(b.max[2]) for i, b in enumerate(boxes) if i not in removed and b.category == "floor"
+                and lo[2] <= b.max[2] <= lo[2] + PIER_M and _overlap(lo, hi, b.min, b.max, 1 - normal) > 0
+                and _overlap(lo, hi, b.min, b.max, normal) >= -SLAB_REACH_M), default=float(lo[2]))
+
+
+def add_missing_door(boxes: list[Box], hosts: dict[int, int], walls: _Walls, live: list[int], removed: set[int],
+                     fixed: frozenset[int], ground: float, sampled: int) -> tuple[int, Box, int | None, int | None] | None:
+    """Step 14: for a layout with windows and no door, (wall, door, the stair it opens onto, the
+    window it takes the place of), or None. The door (DOOR_M) goes on an outer wall standing on
+    the ground: above a stair that reaches that wall (its top as sill), else at the ground floor
+    of the wall with the most windows (the longest of equals); at the free place nearest the
+    stair's (the wall's) centre, PIER_M clear of every opening and PIER_M plus the wall's
+    thickness inside its ends. Where no wall has such a place, the ground-storey window nearest
+    that centre gives up its place, its column the door's (a sampled one, not fixed: the boxes
+    before index `sampled`; the window rules' own stay)."""
+    kept = [b.category for i, b in enumerate(boxes) if i not in removed]
+    if "door" in kept or "window" not in kept:
+        return None
+    outer = [k for k in live if walls.lo[k][2] <= ground + GROUND_TOLERANCE_M and not _inner(walls, k, live)]
+    stairs = [i for i, b in enumerate(boxes) if b.category == "stair" and i not in removed]
+    reach = {(i, k): _gap(boxes[i].min, boxes[i].max, walls.lo[k], walls.hi[k]) for i in stairs for k in outer}
+    onto_stairs = sorted(((i, k) for (i, k), gap in reach.items() if gap <= STAIR_REACH_M
+                          and boxes[i].max[2] - walls.lo[k][2] <= DOOR_SILL_MOST_M), key=lambda ik: (reach[ik], ik))
+    windows = {k: sum(boxes[i].category == "window" for i, w in hosts.items() if w == k and i not in removed) for k in outer}
+    fronts = sorted(outer, key=lambda k: (-windows[k], -max((walls.hi[k] - walls.lo[k])[:2]), k))
+    width, height = DOOR_M
+    for replacing in (False, True):
+        for stair, k in [*onto_stairs, *((None, k) for k in fronts)]:
+            lo, hi = walls.lo[k].astype(float).copy(), walls.hi[k].astype(float).copy()
+            normal = _normal(lo, hi)
+            along = 1 - normal
+            sill = float(boxes[stair].max[2]) if stair is not None else _ground_floor(boxes, removed, lo, hi)
+            if sill + height > hi[2] - PIER_M:
+                continue
+            centre = float(boxes[stair].center[along]) if stair is not None else float(lo[along] + hi[along]) / 2
+            end_margin = PIER_M + float(hi[normal] - lo[normal])
+            band = [i for i, w in hosts.items() if w == k and i not in removed
+                    and min(boxes[i].max[2], sill + height) - max(boxes[i].min[2], sill) > -PIER_M]
+            givers = sorted((i for i in band if boxes[i].category == "window" and i < sampled and i not in fixed),
+                            key=lambda i: (abs(boxes[i].center[along] - centre), i))
+            for given_up in givers if replacing else [None]:
+                wanted = centre if given_up is None else float(boxes[given_up].center[along])
+                taken = [(float(boxes[i].min[along]), float(boxes[i].max[along])) for i in band if i != given_up]
+                start = _free_start(float(lo[along]) + end_margin, float(hi[along]) - end_margin, width,
+                                    wanted - width / 2, taken)
+                if start is not None:
+                    lo[along], hi[along] = start, start + width
+                    lo[2], hi[2] = sill, sill + height
+                    return k, _box("door", lo, hi), stair, given_up
+    return None
 
 
 def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, float]:
@@ -1726,6 +1842,17 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for k, window, copied in dress_added_facades(out, hosts, walls, removed, [k for k, _ in edge_walls]):
         reasons[len(out)] = f"takes {box_name(copied)} from the facade across, onto {wall_name(walls.index[k])}"
         out.append(window)
+    door = add_missing_door(out, hosts, walls, live, removed, fixed, _ground(boxes, fixed), len(boxes))
+    if door is not None:
+        k, box, stair, given_up = door
+        reasons[len(out)] = (f"the door of a building with none, on {wall_name(walls.index[k])}"
+                             + (f" at the top of {box_name(stair)}" if stair is not None else ""))
+        if given_up is not None:
+            dropped.append(DroppedBox(id=box_name(given_up), category="window", kind="replaced",
+                                      reason=f"gave its place to the door on {wall_name(walls.index[k])}"))
+            removed.add(given_up)
+        hosts[len(out)] = k
+        out.append(box)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
                    corners_closed=corners, roofs_seated=roofs, boxes_lifted=lifted, walls_thinned=thinned,

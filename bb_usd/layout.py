@@ -277,12 +277,13 @@ class Generator(_Strict):
 
 class DroppedBox(_Strict):
     """A sampled box the attachment step (`bb_usd.attachment`) left out, and why: `unattached`
-    (nothing to attach to near enough), `duplicate` (merged into, or a copy of, another box) or
-    `overlapping` (an opening overlapping a larger one on its wall, with no free place on it)."""
+    (nothing to attach to near enough), `duplicate` (merged into, or a copy of, another box),
+    `overlapping` (an opening overlapping a larger one on its wall, with no free place on it) or
+    `replaced` (a window that gave its place to the door a building without one gets)."""
 
     id: str
     category: str
-    kind: Literal["unattached", "duplicate", "overlapping"]
+    kind: Literal["unattached", "duplicate", "overlapping", "replaced"]
     reason: str
 
 

@@ -10,7 +10,10 @@ Structure (each a share in [0, 1], weight 1 unless stated):
   train buildings), weight STUB_WALLS_WEIGHT: what is left of a wall the attachment step cut
   onto a wall it crossed, or one sampled as a post;
 - `unsupported`: boxes resting on nothing (`bb_usd.metrics.structure.supported_mask`);
-- `roof_gap`: the share of the walls' plan no roof covers.
+- `roof_gap`: the share of the walls' plan no roof covers;
+- `hidden_openings`: the share of the openings that open in a wall standing inside the building
+  (`bb_usd.attachment.hidden_openings`), weight HIDDEN_OPENINGS_WEIGHT: a window no one sees
+  is one missing from a facade.
 
 Faithfulness to what the prompt states (`bb_usd.prompt.parse_prompt`; absent when not stated):
 - `storeys`: storeys read from the boxes against the stated count, one per storey off;
@@ -30,7 +33,7 @@ from collections import Counter
 
 import numpy as np
 
-from bb_usd.attachment import Settled
+from bb_usd.attachment import Settled, hidden_openings
 from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import OPENINGS, Verdict
 from bb_usd.metrics.structure import supported_mask, wall_roof_readings
@@ -41,6 +44,7 @@ OPEN_ENDS_WEIGHT = 2.0
 DROPPED_OPENINGS_WEIGHT = 1.0
 STUB_WALLS_WEIGHT = 1.0
 STUB_WALL_M = 1.0
+HIDDEN_OPENINGS_WEIGHT = 1.0
 DROPPED_KINDS = frozenset({"unattached", "overlapping"})
 
 
@@ -58,6 +62,8 @@ def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttribu
         "unsupported": float(1 - np.mean(supported_mask(boxes))) if boxes else 1.0,
         "roof_gap": 1 - readings["roof_cover"] if readings["roof_cover"] is not None else 1.0,
     }
+    openings = sum(b.category in OPENINGS for b in boxes)
+    parts["hidden_openings"] = HIDDEN_OPENINGS_WEIGHT * hidden_openings(boxes) / openings if openings else 0.0
     counts = Counter(b.category for b in boxes)
     if stated.storeys is not None:
         parts["storeys"] = float(abs(measured_storeys(boxes) - stated.storeys))

@@ -23,6 +23,10 @@ def walls(front_y=-4.0, right_x=5.0):
             box("wall", (-5, 0, 3), (0.3, 8.3, 6)), box("wall", (right_x, 0, 3), (0.3, 8.3, 6))]
 
 
+def windows_of(settled) -> list[Box]:
+    return [b for b in settled.boxes if b.category == "window"]
+
+
 def same(a: list[Box], b: list[Box], atol=1e-3) -> bool:
     return len(a) == len(b) and all(np.allclose(x.min, y.min, atol=atol) and np.allclose(x.max, y.max, atol=atol)
                                     and x.category == y.category for x, y in zip(a, b))
@@ -40,7 +44,7 @@ def test_grammar_buildings_are_left_unchanged(i):
 def test_a_window_in_front_of_its_wall_is_moved_into_the_slab_at_the_walls_depth():
     window = box("window", (2, -4.8, 3.5), (1.2, 0.1, 1.4))
     settled = settle([*walls(), window])
-    moved = settled.boxes[-1]
+    moved = windows_of(settled)[-1]
     assert moved.center == pytest.approx((2, -4, 3.5))
     assert moved.size == pytest.approx((1.2, 0.3, 1.4))
     assert settled.openings_snapped == 1
@@ -59,8 +63,8 @@ def test_a_slit_window_and_a_low_door_grow_to_the_grammars_smallest_keeping_sill
 def test_a_window_drawn_deeper_than_wide_turns_its_width_onto_the_wall():
     turned = box("window", (2, -4, 3.5), (0.5, 1.3, 1.4))         # 1.3 m along the front wall's normal
     settled = settle([*walls(), turned])
-    assert settled.boxes[-1].size == pytest.approx((1.3, 0.3, 1.4))
-    assert settled.boxes[-1].center == pytest.approx((2, -4, 3.5))
+    assert windows_of(settled)[-1].size == pytest.approx((1.3, 0.3, 1.4))
+    assert windows_of(settled)[-1].center == pytest.approx((2, -4, 3.5))
 
 
 def test_a_missing_window_of_a_walls_grid_is_added_where_it_fits_and_said_so():
@@ -80,7 +84,7 @@ def test_a_missing_window_of_a_walls_grid_is_added_where_it_fits_and_said_so():
 
 def test_a_wall_with_one_row_of_windows_gets_none_added():
     row = [box("window", (x, -4, 1.6), (1.2, 0.3, 1.4)) for x in (-3, 0, 3)]
-    assert settle([*walls(), *row]).added == []
+    assert [a for a in settle([*walls(), *row]).added if a.category == "window"] == []
 
 
 def tall_walls():
@@ -109,8 +113,8 @@ def test_a_row_whose_storey_reads_tall_repeats_low_enough_to_fit_and_a_wall_with
     ring, slabs = tall_walls()[:4], tall_walls()[4:5]
     window = box("window", (0, -4, 7.8), (1.2, 0.3, 1.4))
     settled = settle([*ring, *slabs, window])
-    assert [b.center for b in settled.boxes[6:]] == [pytest.approx((0, -4, 3.0 - 0.3 - 0.7))]
-    assert settle([*walls(), box("window", (0, -4, 4.6), (1.2, 0.3, 1.4))]).added == []
+    assert [b.center for b in windows_of(settled)[1:]] == [pytest.approx((0, -4, 3.0 - 0.3 - 0.7))]
+    assert [a.category for a in settle([*walls(), box("window", (0, -4, 4.6), (1.2, 0.3, 1.4))]).added] == ["door"]
 
 
 def test_a_window_with_no_room_at_its_width_takes_the_grammars_smallest_before_it_is_dropped():
@@ -120,7 +124,7 @@ def test_a_window_with_no_room_at_its_width_takes_the_grammars_smallest_before_i
     squeezed = box("window", (1.7, -4, 1.6), (1.4, 0.3, 1.4))
     settled = settle([*walls(), band, right, squeezed])
     assert settled.dropped == []
-    assert settled.boxes[-1].min[0] == pytest.approx(1.8) and settled.boxes[-1].size[0] == pytest.approx(0.8)
+    assert windows_of(settled)[-1].min[0] == pytest.approx(1.8) and windows_of(settled)[-1].size[0] == pytest.approx(0.8)
 
 
 def test_windows_a_storey_apart_and_a_little_off_each_others_column_line_up_but_a_band_does_not():
@@ -136,8 +140,8 @@ def test_windows_a_storey_apart_and_a_little_off_each_others_column_line_up_but_
 
 def test_a_window_past_the_walls_top_is_clamped_into_the_face():
     settled = settle([*walls(), box("window", (2, -4, 6.2), (1.2, 0.3, 1.4))])
-    assert settled.boxes[-1].max[2] == pytest.approx(6.0)
-    assert settled.boxes[-1].size[2] == pytest.approx(1.4)
+    assert windows_of(settled)[-1].max[2] == pytest.approx(6.0)
+    assert windows_of(settled)[-1].size[2] == pytest.approx(1.4)
 
 
 def test_an_opening_far_from_every_wall_is_dropped_and_said_so():
@@ -464,7 +468,7 @@ def test_a_facade_set_back_under_a_roofs_open_edge_comes_out_to_it_with_its_wind
     roof = box("roof", (0, 0, 7.0), (10.8, 8.8, 2.0))
     settled = settle([*ring, window, balcony, roof])
     assert settled.roof_edges_closed >= 1 and settled.dropped == []
-    assert [a.category for a in settled.added] == ["railing"]                           # the balcony's
+    assert [a.category for a in settled.added] == ["railing", "door"]           # the balcony's, the house's
     right, moved, hung = settled.boxes[3], settled.boxes[4], settled.boxes[5]
     assert right.min[0] == pytest.approx(4.85) and right.max[0] == pytest.approx(5.15)   # on the roof's eaves line
     assert right.min[1] == pytest.approx(-4.15) and right.max[1] == pytest.approx(4.15)  # across the open stretch
@@ -667,6 +671,41 @@ def test_a_balcony_drawn_as_a_block_with_no_railing_becomes_a_slab_and_gets_its_
     assert railing.min == pytest.approx(np.array([-1.1, -5.65, 3.6])) and railing.max == pytest.approx(np.array([1.1, -4.15, 4.6]))
     assert [a.reason for a in settled.added] == ["the railing of Balcony_0005, which had none"]
     assert same(settle(settled.boxes).boxes, settled.boxes)
+
+
+def test_a_house_with_windows_and_no_door_gets_one_at_the_ground_floor_of_its_most_windowed_wall():
+    ground_slab = box("floor", (0, 0, 0.1), (9.7, 7.7, 0.2))
+    front = [box("window", (x, -4, z), (1.2, 0.3, 1.4)) for x in (-3, 3) for z in (1.6, 4.6)]
+    back = [box("window", (0, 4, 4.6), (1.2, 0.3, 1.4))]
+    settled = settle([*walls(), ground_slab, *front, *back])
+    door = [b for b in settled.boxes if b.category == "door"]
+    assert len(door) == 1                                             # centred on the front, on the slab
+    assert door[0].min == pytest.approx(np.array([-0.5, -4.15, 0.2])) and door[0].max == pytest.approx(np.array([0.5, -3.85, 2.43]))
+    assert [a.reason for a in settled.added] == ["the door of a building with none, on Wall_0000"]
+    assert same(settle(settled.boxes).boxes, settled.boxes)
+
+
+def test_a_stair_against_a_wall_of_a_house_with_no_door_gets_the_door_at_its_top():
+    stair = box("stair", (5.9, 1.0, 0.4), (1.5, 1.2, 0.8))           # against the right wall's outer face
+    settled = settle([*walls(), box("window", (0, -4, 1.6), (1.2, 0.3, 1.4)), stair])
+    door = [b for b in settled.boxes if b.category == "door"][0]
+    assert door.min == pytest.approx(np.array([4.85, 0.5, 0.8])) and door.max == pytest.approx(np.array([5.15, 1.5, 3.03]))
+    assert [a.reason for a in settled.added] == ["the door of a building with none, on Wall_0003 at the top of Stair_0005"]
+
+
+def test_a_door_with_no_free_place_takes_the_place_of_the_window_nearest_the_middle():
+    row = [box("window", (x, -4, 1.6), (1.2, 0.3, 1.4)) for x in (-3.6, -1.8, 0, 1.8, 3.6)]   # 0.6 m piers
+    settled = settle([box("wall", (0, -4, 3), (10.3, 0.3, 6)), *row])
+    assert [(d.id, d.kind) for d in settled.dropped] == [("Window_0003", "replaced")]
+    door = [b for b in settled.boxes if b.category == "door"][0]
+    assert door.center[0] == pytest.approx(0.0) and door.min[2] == pytest.approx(0.0)
+    assert len(windows_of(settled)) == 4
+
+
+def test_a_layout_with_a_door_or_without_windows_gets_no_door():
+    door = box("door", (0, -4, 1.1), (1.0, 0.3, 2.2))
+    assert [a.category for a in settle([*walls(), door, box("window", (3, -4, 1.6), (1.2, 0.3, 1.4))]).added] == []
+    assert settle(walls()).added == []
 
 
 def test_a_chimney_beside_its_roof_moves_into_its_plan_and_one_far_from_everything_is_dropped():

@@ -33,7 +33,15 @@ def parts_of(boxes, stated=PromptAttributes()):
 def test_a_sound_house_that_says_what_was_asked_costs_nothing():
     parts = parts_of(house(storeys=3), PromptAttributes(storeys=3, roof="gable", chimneys=0))
     assert parts == {"dropped_openings": 0.0, "open_wall_ends": 0.0, "stub_walls": 0.0, "unsupported": 0.0,
-                     "roof_gap": 0.0, "storeys": 0.0, "roof": 0.0, "chimneys": 0.0}
+                     "roof_gap": 0.0, "hidden_openings": 0.0, "storeys": 0.0, "roof": 0.0, "chimneys": 0.0}
+
+
+def test_windows_in_a_wall_inside_the_building_count_as_hidden():
+    # A wall across the middle of the plan, between the front and the back, with two windows.
+    partition = [box("wall", (0, 0, 4.5), (9.7, 0.3, 9.0)), box("window", (-2, 0, 1.5), (1.2, 0.3, 1.4)),
+                 box("window", (2, 0, 1.5), (1.2, 0.3, 1.4))]
+    parts = parts_of(house(storeys=3) + partition)
+    assert parts["hidden_openings"] == pytest.approx(2 / 6)          # of the settled openings, its door too
 
 
 def test_an_opening_dropped_for_overlapping_counts_as_dropped():
