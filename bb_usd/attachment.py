@@ -62,7 +62,12 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    and on nothing (no floor or wall under at least half its length whose top it stands on, or
    whose height it starts within, to GROUND_TOLERANCE_M) is lowered onto the highest such top
    below it, or the ground. Over 400 grammar buildings no wall is below its roof, and every
-   wall stands on the ground, a floor or a wall.
+   wall stands on the ground, a floor or a wall. A facade that stands on a slab more than
+   STILTS_M above the lowest walls, on a side of the walls' plan (its outer face within
+   FACADE_TOLERANCE_M of it), with no wall or pillar under it (at least half its length, within
+   PIER_M of its slab) comes down to the lowest walls' bottom: a glass tower stood its front on
+   the first floor's slab with nothing under it. The grammar's 400 buildings have no such wall;
+   of what best of 8 chose for 40 val prompts, 10 % had one.
 5. **Openings attach and snap.** A door or window attaches to the nearest wall within
    OPENING_TOLERANCE_M (of those it touches, the one whose slab centre is nearest its own). It
    is moved onto that wall's slab, takes the wall's thickness as its depth and its larger plan
@@ -148,13 +153,18 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    ends. Not the walls steps 3 adds across an open side: those can stand where a facade of
    windows already runs (a glass tower's copies overlaid its curtain wall). The grammar needs
    no wall added, so nothing is.
-14. **A building with windows has a door.** A layout with windows and no door gets one (DOOR_M,
-   a single door): on an outer wall (not `_inner`: no wall stands on both its sides) standing on
-   the ground, at the top of a stair that reaches the wall, else at the ground floor of the wall
-   with the most windows; at the free place nearest the stair's (the wall's) middle, clear of
-   every opening. Where no wall has one, the sampled ground-storey window nearest the middle
-   gives its place up (dropped as `replaced`). The grammar's 400 buildings all have doors;
-   of what best of 8 chose for 40 val prompts, 22.5 % had none.
+14. **A stair leads to a door.** A stair that reaches an outer wall (not `_inner`: no wall
+   stands on both its sides; its plan within STAIR_REACH_M, its top at most DOOR_SILL_MOST_M
+   above the wall's bottom) and that no door touches slides along the wall onto the wall's door
+   it reaches whose centre lies within STAIR_SLIDE_M of its own, else gets a door (DOOR_M, a single door)
+   at its top, at the free place nearest its middle. The grammar's stairs that reach a wall all
+   touch their door (400 buildings); of what best of 8 chose for 40 val prompts, 27.5 % had a
+   stair no door was near.
+15. **A building with windows has a door.** A layout with windows and no door gets one at the
+   ground floor of the outer wall standing lowest with the most windows, at the free place
+   nearest its middle. Where no wall has one, the sampled ground-storey window nearest the
+   middle gives its place up (dropped as `replaced`). The grammar's 400 buildings all have
+   doors; of what best of 8 chose for 40 val prompts, 22.5 % had none.
 
 Every step leaves a box that already satisfies it exactly as it was, so `settle` is idempotent
 and leaves the grammar's buildings unchanged. The tolerances were chosen on the val split
@@ -238,6 +248,9 @@ EDGE_STEP_M = 0.25
 # A storey is at least this tall (the grammar's: 2.7 m and more, 400 train buildings), and a floor
 # slab this far off a wall's slab still marks its storeys (slabs stop at the walls' inner faces).
 MIN_STOREY_M = 2.4
+# A facade on the plan's side standing this far above the lowest walls with nothing under it is
+# on stilts (step 4).
+STILTS_M = 1.0
 SLAB_REACH_M = 0.5
 # The grammar's railings stand 1.0 to 1.1 m tall (331 over 400 buildings).
 RAILING_HEIGHT_M = (1.0, 1.1)
@@ -254,6 +267,8 @@ DOOR_M = (1.0, DOOR_HEIGHT_M)
 # DOOR_SILL_MOST_M above the wall's bottom (the grammar's doors stand at most 1.4 m up).
 STAIR_REACH_M = 0.5
 DOOR_SILL_MOST_M = 1.5
+# A stair slides along its wall onto a door whose centre is at most this far from its own.
+STAIR_SLIDE_M = 3.0
 # (width along the face, height): the grammar's smallest window and door, over 400 train buildings.
 MIN_OPENING_M = {"window": (0.8, 1.0), "door": (0.9, 2.1)}
 
@@ -286,6 +301,7 @@ class Settled(BaseModel):
     pillars_seated: int = 0
     roof_edges_closed: int = 0
     stairs_grounded: int = 0
+    stairs_led_to_doors: int = 0
 
 
 def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
@@ -846,6 +862,33 @@ def lower_walls_onto_supports(boxes: list[Box], walls: _Walls, live: list[int], 
         if any(t_lo[2] - GROUND_TOLERANCE_M <= lo[2] <= t_hi[2] + GROUND_TOLERANCE_M for t_lo, t_hi in under):
             continue                                    # it stands on that, or in it
         lo[2] = max([ground, *(float(t_hi[2]) for _, t_hi in under if t_hi[2] < lo[2])])
+        lowered += 1
+    return lowered
+
+
+def ground_raised_facades(boxes: list[Box], walls: _Walls, live: list[int]) -> int:
+    """In place: each wall, not fixed, on a side of the walls' plan whose bottom stands more than
+    STILTS_M above the lowest wall's, with no wall or pillar under it, comes down to that bottom
+    (the module docstring, step 4). Returns how many."""
+    if not live:
+        return 0
+    lowest = min(float(walls.lo[k][2]) for k in live)
+    plan_lo = np.min([walls.lo[k] for k in live], axis=0)
+    plan_hi = np.max([walls.hi[k] for k in live], axis=0)
+    pillars = [(b.min, b.max) for b in boxes if b is not None and b.category == "pillar"]
+    lowered = 0
+    for k in live:
+        lo, hi = walls.lo[k], walls.hi[k]
+        normal = _normal(lo, hi)
+        along = 1 - normal
+        on_side = lo[normal] - plan_lo[normal] <= FACADE_TOLERANCE_M or plan_hi[normal] - hi[normal] <= FACADE_TOLERANCE_M
+        if walls.fixed[k] or lo[2] - lowest <= STILTS_M or not on_side:
+            continue
+        if any(p_lo[2] < lo[2] - PIER_M and _overlap(lo, hi, p_lo, p_hi, normal) >= -PIER_M
+               and _overlap(lo, hi, p_lo, p_hi, along) >= DUPLICATE_SHARE * (hi[along] - lo[along])
+               for p_lo, p_hi in [*((walls.lo[j], walls.hi[j]) for j in live if j != k), *pillars]):
+            continue
+        lo[2] = lowest
         lowered += 1
     return lowered
 
@@ -1578,50 +1621,105 @@ def _ground_floor(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.nd
                 and _overlap(lo, hi, b.min, b.max, normal) >= -SLAB_REACH_M), default=float(lo[2]))
 
 
+def _outer_walls(walls: _Walls, live: list[int]) -> list[int]:
+    """The walls a door may open in: outer ones (not `_inner`) standing lowest (on the ground,
+    or on a plinth slab)."""
+    if not live:
+        return []
+    lowest = min(float(walls.lo[k][2]) for k in live)
+    return [k for k in live if walls.lo[k][2] <= lowest + GROUND_TOLERANCE_M and not _inner(walls, k, live)]
+
+
+def _door_on(boxes: list[Box], hosts: dict[int, int], walls: _Walls, k: int, removed: set[int], sill: float,
+             centre: float, givers: list[int] | None) -> tuple[Box, int | None] | None:
+    """A door (DOOR_M) on wall k from `sill`, at the free place nearest `centre` along the wall,
+    PIER_M clear of every opening on it and PIER_M plus its thickness inside its ends, and None
+    where there is none. With `givers` (windows), where there is no such place the first of them
+    in its row, nearest `centre`, gives its place up: (door, that window)."""
+    width, height = DOOR_M
+    lo, hi = walls.lo[k].astype(float).copy(), walls.hi[k].astype(float).copy()
+    if sill + height > hi[2] - PIER_M:
+        return None
+    normal = _normal(lo, hi)
+    along = 1 - normal
+    end_margin = PIER_M + float(hi[normal] - lo[normal])
+    row = [i for i, w in hosts.items() if w == k and i not in removed
+           and min(boxes[i].max[2], sill + height) - max(boxes[i].min[2], sill) > -PIER_M]
+    nearest = sorted((i for i in givers or [] if i in row), key=lambda i: (abs(boxes[i].center[along] - centre), i))
+    for given_up in [None, *nearest]:
+        wanted = centre if given_up is None else float(boxes[given_up].center[along])
+        taken = [(float(boxes[i].min[along]), float(boxes[i].max[along])) for i in row if i != given_up]
+        start = _free_start(float(lo[along]) + end_margin, float(hi[along]) - end_margin, width, wanted - width / 2, taken)
+        if start is not None:
+            lo[along], hi[along] = start, start + width
+            lo[2], hi[2] = sill, sill + height
+            return _box("door", lo, hi), given_up
+    return None
+
+
+def lead_stairs_to_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls, live: list[int], removed: set[int],
+                         fixed: frozenset[int]) -> tuple[int, list[tuple[int, int, int]]]:
+    """Step 14, in place: each stair that reaches an outer wall (its plan within STAIR_REACH_M,
+    its top at most DOOR_SILL_MOST_M above the wall's bottom) and that no door touches
+    (CORNER_MET_M) slides along the wall onto the door in it that it reaches (its sill at most
+    PIER_M above the stair's top) whose centre lies within STAIR_SLIDE_M of its own, else gets
+    a door at its top, at the free place nearest its middle,
+    appended to `boxes` and `hosts`. Returns how many slid, and (door index, wall, stair) for
+    each door added."""
+    outer = _outer_walls(walls, live)
+    slid, added = 0, []
+    for i in range(len(boxes)):
+        stair = boxes[i]
+        if stair.category != "stair" or i in removed:
+            continue
+        doors = [j for j, b in enumerate(boxes) if b.category == "door" and j not in removed]
+        if any(_gap(stair.min, stair.max, boxes[j].min, boxes[j].max) <= CORNER_MET_M for j in doors):
+            continue
+        reach = sorted((_gap(stair.min, stair.max, walls.lo[k], walls.hi[k]), k) for k in outer
+                       if stair.max[2] - walls.lo[k][2] <= DOOR_SILL_MOST_M)
+        if not reach or reach[0][0] > STAIR_REACH_M:
+            continue
+        k = reach[0][1]
+        along = 1 - _normal(walls.lo[k], walls.hi[k])
+        beside = sorted((abs(boxes[j].center[along] - stair.center[along]), j) for j in doors
+                        if hosts.get(j) == k and boxes[j].min[2] <= stair.max[2] + PIER_M)
+        if beside and beside[0][0] <= STAIR_SLIDE_M:
+            if i not in fixed:
+                move = np.zeros(3)
+                move[along] = boxes[beside[0][1]].center[along] - stair.center[along]
+                boxes[i] = _box("stair", stair.min + move, stair.max + move)
+                slid += 1
+            continue
+        door = _door_on(boxes, hosts, walls, k, removed, float(stair.max[2]), float(stair.center[along]), None)
+        if door is not None:
+            hosts[len(boxes)] = k
+            added.append((len(boxes), k, i))
+            boxes.append(door[0])
+    return slid, added
+
+
 def add_missing_door(boxes: list[Box], hosts: dict[int, int], walls: _Walls, live: list[int], removed: set[int],
-                     fixed: frozenset[int], ground: float, sampled: int) -> tuple[int, Box, int | None, int | None] | None:
-    """Step 14: for a layout with windows and no door, (wall, door, the stair it opens onto, the
-    window it takes the place of), or None. The door (DOOR_M) goes on an outer wall standing on
-    the ground: above a stair that reaches that wall (its top as sill), else at the ground floor
-    of the wall with the most windows (the longest of equals); at the free place nearest the
-    stair's (the wall's) centre, PIER_M clear of every opening and PIER_M plus the wall's
-    thickness inside its ends. Where no wall has such a place, the ground-storey window nearest
-    that centre gives up its place, its column the door's (a sampled one, not fixed: the boxes
-    before index `sampled`; the window rules' own stay)."""
+                     fixed: frozenset[int], sampled: int) -> tuple[int, Box, int | None] | None:
+    """Step 15: for a layout with windows and no door, (wall, door, the window it takes the
+    place of), or None. The door (DOOR_M, `_door_on`) goes at the ground floor of the outer wall
+    with the most windows (the longest of equals), at the free place nearest its middle; where no
+    wall has one, the ground-storey window nearest the middle of the first gives its place up, its
+    column the door's (a sampled one, not fixed: the boxes before index `sampled`; the window
+    rules' own stay)."""
     kept = [b.category for i, b in enumerate(boxes) if i not in removed]
     if "door" in kept or "window" not in kept:
         return None
-    outer = [k for k in live if walls.lo[k][2] <= ground + GROUND_TOLERANCE_M and not _inner(walls, k, live)]
-    stairs = [i for i, b in enumerate(boxes) if b.category == "stair" and i not in removed]
-    reach = {(i, k): _gap(boxes[i].min, boxes[i].max, walls.lo[k], walls.hi[k]) for i in stairs for k in outer}
-    onto_stairs = sorted(((i, k) for (i, k), gap in reach.items() if gap <= STAIR_REACH_M
-                          and boxes[i].max[2] - walls.lo[k][2] <= DOOR_SILL_MOST_M), key=lambda ik: (reach[ik], ik))
+    outer = _outer_walls(walls, live)
     windows = {k: sum(boxes[i].category == "window" for i, w in hosts.items() if w == k and i not in removed) for k in outer}
     fronts = sorted(outer, key=lambda k: (-windows[k], -max((walls.hi[k] - walls.lo[k])[:2]), k))
-    width, height = DOOR_M
+    givers = [i for i in hosts if boxes[i].category == "window" and i < sampled and i not in fixed and i not in removed]
     for replacing in (False, True):
-        for stair, k in [*onto_stairs, *((None, k) for k in fronts)]:
-            lo, hi = walls.lo[k].astype(float).copy(), walls.hi[k].astype(float).copy()
-            normal = _normal(lo, hi)
-            along = 1 - normal
-            sill = float(boxes[stair].max[2]) if stair is not None else _ground_floor(boxes, removed, lo, hi)
-            if sill + height > hi[2] - PIER_M:
-                continue
-            centre = float(boxes[stair].center[along]) if stair is not None else float(lo[along] + hi[along]) / 2
-            end_margin = PIER_M + float(hi[normal] - lo[normal])
-            band = [i for i, w in hosts.items() if w == k and i not in removed
-                    and min(boxes[i].max[2], sill + height) - max(boxes[i].min[2], sill) > -PIER_M]
-            givers = sorted((i for i in band if boxes[i].category == "window" and i < sampled and i not in fixed),
-                            key=lambda i: (abs(boxes[i].center[along] - centre), i))
-            for given_up in givers if replacing else [None]:
-                wanted = centre if given_up is None else float(boxes[given_up].center[along])
-                taken = [(float(boxes[i].min[along]), float(boxes[i].max[along])) for i in band if i != given_up]
-                start = _free_start(float(lo[along]) + end_margin, float(hi[along]) - end_margin, width,
-                                    wanted - width / 2, taken)
-                if start is not None:
-                    lo[along], hi[along] = start, start + width
-                    lo[2], hi[2] = sill, sill + height
-                    return k, _box("door", lo, hi), stair, given_up
+        for k in fronts:
+            lo, hi = walls.lo[k], walls.hi[k]
+            door = _door_on(boxes, hosts, walls, k, removed, _ground_floor(boxes, removed, lo, hi),
+                            float(lo[1 - _normal(lo, hi)] + hi[1 - _normal(lo, hi)]) / 2, givers if replacing else None)
+            if door is not None:
+                return k, door[0], door[1]
     return None
 
 
@@ -1650,10 +1748,7 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     new_index = iter(range(len(boxes), 10 ** 6))     # an added box's index follows every sampled one
     dropped: list[DroppedBox] = []
     added: list[AddedBox] = []
-    counts = {"walls_merged": 0, "corners_closed": 0, "roofs_seated": 0, "boxes_lifted": 0, "walls_thinned": 0, "openings_snapped": 0,
-              "openings_aligned": 0, "floors_clipped": 0, "sides_added": 0,
-              "facades_closed": 0, "roofs_widened": 0, "roofs_trimmed": 0, "walls_raised": 0, "walls_lowered": 0, "openings_moved": 0,
-              "attachables_moved": 0, "pillars_seated": 0, "roof_edges_closed": 0, "stairs_grounded": 0}
+    counts = {name: 0 for name, field in Settled.model_fields.items() if field.annotation is int}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
         once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
@@ -1744,7 +1839,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
         reasons[len(out)] = f"the roof over {', '.join(wall_name(walls.index[k]) for k in covered)}, under none"
         out.append(roof)
     raised = raise_walls_to_roofs(walls, live, [(b.min, b.max) for b in out if b.category == "roof"])
-    lowered = lower_walls_onto_supports(out, walls, live, _ground(boxes, fixed))
+    lowered = lower_walls_onto_supports(out, walls, live, _ground(boxes, fixed)) + ground_raised_facades(out, walls, live)
     for k in live:
         i = walls.index[k]
         if not (np.allclose(walls.lo[k], out[i].min) and np.allclose(walls.hi[k], out[i].max)):
@@ -1842,17 +1937,19 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for k, window, copied in dress_added_facades(out, hosts, walls, removed, [k for k, _ in edge_walls]):
         reasons[len(out)] = f"takes {box_name(copied)} from the facade across, onto {wall_name(walls.index[k])}"
         out.append(window)
-    door = add_missing_door(out, hosts, walls, live, removed, fixed, _ground(boxes, fixed), len(boxes))
-    if door is not None:
-        k, box, stair, given_up = door
-        reasons[len(out)] = (f"the door of a building with none, on {wall_name(walls.index[k])}"
-                             + (f" at the top of {box_name(stair)}" if stair is not None else ""))
+    stairs_slid, stair_doors = lead_stairs_to_doors(out, hosts, walls, live, removed, fixed)
+    for i, k, stair in stair_doors:
+        reasons[i] = f"the door at the top of {box_name(stair)}, on {wall_name(walls.index[k])}"
+    missing = add_missing_door(out, hosts, walls, live, removed, fixed, len(boxes))
+    if missing is not None:
+        k, door, given_up = missing
+        reasons[len(out)] = f"the door of a building with none, on {wall_name(walls.index[k])}"
         if given_up is not None:
-            dropped.append(DroppedBox(id=box_name(given_up), category="window", kind="replaced",
+            dropped.append(DroppedBox(id=names[given_up], category="window", kind="replaced",
                                       reason=f"gave its place to the door on {wall_name(walls.index[k])}"))
             removed.add(given_up)
         hosts[len(out)] = k
-        out.append(box)
+        out.append(door)
     keep = [i for i in range(len(out)) if i not in removed]
     return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
                    corners_closed=corners, roofs_seated=roofs, boxes_lifted=lifted, walls_thinned=thinned,
@@ -1869,4 +1966,4 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                    attachables_moved=attached,
                    pillars_seated=pillars,
                    roof_edges_closed=edges + len(edge_walls),
-                   stairs_grounded=stairs), reasons
+                   stairs_grounded=stairs, stairs_led_to_doors=stairs_slid), reasons

@@ -685,12 +685,31 @@ def test_a_house_with_windows_and_no_door_gets_one_at_the_ground_floor_of_its_mo
     assert same(settle(settled.boxes).boxes, settled.boxes)
 
 
-def test_a_stair_against_a_wall_of_a_house_with_no_door_gets_the_door_at_its_top():
+def test_a_stair_against_a_wall_with_no_door_gets_one_at_its_top_and_the_house_no_other():
     stair = box("stair", (5.9, 1.0, 0.4), (1.5, 1.2, 0.8))           # against the right wall's outer face
     settled = settle([*walls(), box("window", (0, -4, 1.6), (1.2, 0.3, 1.4)), stair])
-    door = [b for b in settled.boxes if b.category == "door"][0]
-    assert door.min == pytest.approx(np.array([4.85, 0.5, 0.8])) and door.max == pytest.approx(np.array([5.15, 1.5, 3.03]))
-    assert [a.reason for a in settled.added] == ["the door of a building with none, on Wall_0003 at the top of Stair_0005"]
+    doors = [b for b in settled.boxes if b.category == "door"]
+    assert len(doors) == 1
+    assert doors[0].min == pytest.approx(np.array([4.85, 0.5, 0.8])) and doors[0].max == pytest.approx(np.array([5.15, 1.5, 3.03]))
+    assert [a.reason for a in settled.added] == ["the door at the top of Stair_0005, on Wall_0003"]
+    assert same(settle(settled.boxes).boxes, settled.boxes)
+
+
+def test_a_stair_beside_the_door_of_its_wall_slides_onto_it_and_one_far_from_it_gets_its_own():
+    door = box("door", (-2, -4, 1.1), (1.0, 0.3, 2.2))
+    near = box("stair", (0.5, -4.75, 0.3), (1.5, 1.2, 0.6))          # 2.5 m along the front from the door
+    settled = settle([*walls(), door, near])
+    assert settled.boxes[-1].center == pytest.approx((-2, -4.75, 0.3)) and settled.stairs_led_to_doors == 1
+    far = box("stair", (3.5, -4.75, 0.3), (1.5, 1.2, 0.6))           # 5.5 m from it
+    settled = settle([*walls(), door, far])
+    assert settled.boxes[5].center == pytest.approx((3.5, -4.75, 0.3))
+    assert [a.reason for a in settled.added] == ["the door at the top of Stair_0005, on Wall_0000"]
+    assert settled.boxes[-1].min == pytest.approx(np.array([3.0, -4.15, 0.6]))
+    upstairs = box("door", (0.5, -4, 4.1), (1.0, 0.3, 2.2))           # a balcony's door above it: out of reach
+    settled = settle([*walls(), upstairs, near])
+    stair, door = settled.boxes[5], settled.boxes[-1]
+    assert [a.category for a in settled.added] == ["door"] and door.min[2] == pytest.approx(0.6)
+    assert door.center[0] == pytest.approx(stair.center[0])          # its own door, not the one upstairs
 
 
 def test_a_door_with_no_free_place_takes_the_place_of_the_window_nearest_the_middle():
@@ -706,6 +725,19 @@ def test_a_layout_with_a_door_or_without_windows_gets_no_door():
     door = box("door", (0, -4, 1.1), (1.0, 0.3, 2.2))
     assert [a.category for a in settle([*walls(), door, box("window", (3, -4, 1.6), (1.2, 0.3, 1.4))]).added] == []
     assert settle(walls()).added == []
+
+
+def test_a_facade_standing_on_the_first_floors_slab_with_nothing_under_it_comes_down():
+    # As a glass tower drew its front: from the 3 m slab up, the ground storey open beneath it.
+    front, *rest = tall_walls()[:4]
+    rest.append(box("floor", (0, 0, 2.9), (10.3, 8.3, 0.2)))        # its slab runs under the front,
+    raised = box("wall", (0, -4, 6.0), (10.3, 0.34, 6.0))            # still under it once clipped
+    settled = settle([raised, *rest])
+    assert settled.boxes[0].min[2] == pytest.approx(0.0) and settled.boxes[0].max[2] == pytest.approx(9.0)
+    # an upper tier set back on its podium's roof, with the podium's wall under its edge, stays
+    podium = [box("wall", (0, -4, 1.5), (10.3, 0.3, 3.0))]
+    settled = settle([raised, *rest, *podium])
+    assert settled.boxes[0].min[2] == pytest.approx(3.0)
 
 
 def test_a_chimney_beside_its_roof_moves_into_its_plan_and_one_far_from_everything_is_dropped():

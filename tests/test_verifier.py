@@ -5,7 +5,7 @@ import pytest
 from bb_usd.attachment import settle
 from bb_usd.layout import Box
 from bb_usd.prompt import PromptAttributes
-from bb_usd.verifier import choose, penalty_parts
+from bb_usd.verifier import HIDDEN_OPENINGS_WEIGHT, choose, penalty_parts
 
 
 def box(category, center, size):
@@ -41,7 +41,7 @@ def test_windows_in_a_wall_inside_the_building_count_as_hidden():
     partition = [box("wall", (0, 0, 4.5), (9.7, 0.3, 9.0)), box("window", (-2, 0, 1.5), (1.2, 0.3, 1.4)),
                  box("window", (2, 0, 1.5), (1.2, 0.3, 1.4))]
     parts = parts_of(house(storeys=3) + partition)
-    assert parts["hidden_openings"] == pytest.approx(2 / 6)          # of the settled openings, its door too
+    assert parts["hidden_openings"] == pytest.approx(HIDDEN_OPENINGS_WEIGHT * 2 / 6, abs=1e-6)   # its door counted too
 
 
 def test_an_opening_dropped_for_overlapping_counts_as_dropped():

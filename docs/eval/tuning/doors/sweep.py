@@ -1,5 +1,6 @@
-"""Val (run from the repository root): the attachment step without and with its door rule
-(`attachment.add_missing_door`: a layout with windows and no door gets one), and the verifier
+"""Val (run from the repository root): the attachment step without and with its door rules
+(`attachment.lead_stairs_to_doors`: a stair against a wall slides onto its door or gets one;
+`attachment.add_missing_door`: a layout with windows and no door gets one), and the verifier
 without and with its `hidden_openings` part (openings in a wall inside the building). Best of 8
 with two passes as `generate` samples, on the first N val prompts, seed 0, every other rule as
 shipped. Each row counts the chosen layouts with no door, with a ground stair no door is near
@@ -15,7 +16,7 @@ import bb_usd.verifier as verifier
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
 
-SHIPPED_DOOR, SHIPPED_WEIGHT = attachment.add_missing_door, verifier.HIDDEN_OPENINGS_WEIGHT
+SHIPPED = attachment.lead_stairs_to_doors, attachment.add_missing_door, verifier.HIDDEN_OPENINGS_WEIGHT
 
 
 def facade_defects(boxes):
@@ -32,16 +33,17 @@ def shares(chosen, records):
             "windows_per_layout": float(np.mean([sum(b.category == "window" for b in layout) for layout in boxes]))}
 
 
-def row(door, weight):
+def row(doors: bool, weight: float):
     def setup():
-        attachment.add_missing_door = door if door else (lambda *args: None)
+        attachment.lead_stairs_to_doors = SHIPPED[0] if doors else (lambda *args: (0, []))
+        attachment.add_missing_door = SHIPPED[1] if doors else (lambda *args: None)
         verifier.HIDDEN_OPENINGS_WEIGHT = weight
     return setup
 
 
 run_sweep(shipped_model(), Path("docs/eval/tuning/doors/val.json"),
-          {"without the door rule or hidden_openings": row(None, 0.0),
-           "with the door rule, without hidden_openings": row(SHIPPED_DOOR, 0.0),
-           "with the door rule and hidden_openings (weight 1)": row(SHIPPED_DOOR, 1.0),
-           "with the door rule and hidden_openings (weight 0.5)": row(SHIPPED_DOOR, 0.5)},
+          {"without the door rules or hidden_openings": row(False, 0.0),
+           "with the door rules, without hidden_openings": row(True, 0.0),
+           "with the door rules and hidden_openings (weight 1)": row(True, 1.0),
+           "with the door rules and hidden_openings (weight 0.2, shipped)": row(True, SHIPPED[2])},
           sys.argv[1:], readings=shares, defects=facade_defects)
