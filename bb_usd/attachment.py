@@ -126,7 +126,8 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    the railings standing on it along. One with none that near is dropped. The grammar's
    attachables all touch their boxes (400 buildings), so it is left alone. A railing touching a
    balcony then takes the balcony's plan and stands on its top, 1.0 to 1.1 m tall, as every
-   one of the grammar's railings does. A balcony thicker than BALCONY_MOST_M is thinned from
+   one of the grammar's railings does. A balcony against a wall's face that reaches past the
+   wall's end slides along the face into it, as every grammar balcony lies. A balcony thicker than BALCONY_MOST_M is thinned from
    below to BALCONY_M, and one with no railing on it gets one: the grammar's 331 balconies (400
    buildings) are 0.15 to 0.25 m slabs, each with its railing; the model drew 0.6 m blocks
    with none, which read as a box stuck on the facade.
@@ -1314,6 +1315,43 @@ def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int
     return moved, unattached
 
 
+def slide_balconies_onto_faces(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> int:
+    """In place: each balcony, not fixed, standing against a wall's face (outside its slab,
+    within CORNER_MET_M of it) but reaching past the wall's end slides along the face to lie
+    within it (centred on it where it is wider), the railings on it along. Returns how many
+    moved. The grammar's balconies all lie within their wall's face (400 buildings); the
+    shortest move onto a wall can leave one hanging past the building's corner."""
+    walls = [b for j, b in enumerate(boxes) if b.category == "wall" and j not in removed]
+    moved = 0
+    for i, balcony in enumerate(boxes):
+        if balcony.category != "balcony" or i in fixed or i in removed:
+            continue
+        faces = []
+        for wall in walls:
+            normal = _normal(wall.min, wall.max)
+            outside = balcony.min[normal] >= wall.max[normal] - MOVED_M or balcony.max[normal] <= wall.min[normal] + MOVED_M
+            if outside and _gap(balcony.min, balcony.max, wall.min, wall.max) <= CORNER_MET_M \
+                    and _overlap(balcony.min, balcony.max, wall.min, wall.max, 1 - normal) > 0:
+                faces.append((-_overlap(balcony.min, balcony.max, wall.min, wall.max, 1 - normal), wall))
+        if not faces:
+            continue
+        wall = min(faces, key=lambda f: f[0])[1]
+        along = 1 - _normal(wall.min, wall.max)
+        move = np.zeros(3)
+        if balcony.size[along] >= wall.size[along]:
+            move[along] = wall.center[along] - balcony.center[along]
+        else:
+            move[along] = max(0.0, wall.min[along] - balcony.min[along]) + min(0.0, wall.max[along] - balcony.max[along])
+        if abs(move[along]) <= MOVED_M:
+            continue
+        carried = [j for j, r in enumerate(boxes) if r.category == "railing" and j not in fixed and j not in removed
+                   and _gap(r.min, r.max, balcony.min, balcony.max) <= CORNER_MET_M]
+        for j in [i, *carried]:
+            boxes[j] = _box(boxes[j].category, boxes[j].min + move, boxes[j].max + move)
+        moved += 1
+    return moved
+
+
 def fit_railings(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> int:
     """In place: each railing, not fixed, whose nearest balcony lies within CORNER_MET_M takes
     that balcony's plan and stands on its top, its height clamped into RAILING_HEIGHT_M.
@@ -1914,7 +1952,8 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i, why in unattachable:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="unattached", reason=why))
         removed.add(i)
-    attached += thin_balconies(out, fixed, removed) + fit_railings(out, fixed, removed)
+    attached += (slide_balconies_onto_faces(out, fixed, removed) + thin_balconies(out, fixed, removed)
+                 + fit_railings(out, fixed, removed))
     for railing, balcony in rail_bare_balconies(out, removed):
         reasons[len(out)] = f"the railing of {box_name(balcony)}, which had none"
         out.append(railing)

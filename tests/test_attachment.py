@@ -740,6 +740,17 @@ def test_a_facade_standing_on_the_first_floors_slab_with_nothing_under_it_comes_
     assert settled.boxes[0].min[2] == pytest.approx(3.0)
 
 
+def test_a_balcony_hanging_past_the_end_of_its_wall_slides_onto_the_face_with_its_railing():
+    # As a canal house drew one: on the front's face, but 2.5 m of its 3 m past the corner.
+    balcony = box("balcony", (-6.0, -4.95, 3.5), (3.0, 1.6, 0.2))
+    railing = box("railing", (-6.0, -4.95, 4.1), (3.0, 1.6, 1.0))
+    settled = settle([*roofed(), balcony, railing])
+    slab, rail = settled.boxes[5], settled.boxes[6]
+    assert slab.min[0] == pytest.approx(-5.15) and slab.max[1] == pytest.approx(-4.15)
+    assert rail.min[:2] == pytest.approx(slab.min[:2]) and rail.max[:2] == pytest.approx(slab.max[:2])
+    assert same(settle(settled.boxes).boxes, settled.boxes)
+
+
 def test_a_chimney_beside_its_roof_moves_into_its_plan_and_one_far_from_everything_is_dropped():
     chimney = box("chimney", (6.0, 0, 8.5), (0.6, 0.6, 2))            # 0.4 m past the roof's edge
     stray = box("pipe", (12, 0, 3), (0.2, 0.2, 6))
