@@ -5,7 +5,8 @@ back every description the Blocks grammar writes (a test checks that round trip 
 buildings), and it reads the usual ways people say the same thing: digits or words ("3 storey",
 "three-storey", "five stories", "two-floor"), synonyms ("pitched roof" -> gable, "flat-roofed",
 "domed", "skyscraper" -> office, "block of flats" -> apartment), negations ("no balconies",
-"without a chimney"); "a balcony on each floor" states no count.
+"without a chimney"); "a balcony on each floor" and "with balconies" state no count, only that
+balconies are wanted (`wants_balconies`).
 
 An attribute the prompt does not state stays None; the grammar then samples it.
 
@@ -48,6 +49,9 @@ class PromptAttributes(BaseModel):
     roof: RoofKind | None = None
     wall_material: WallMaterial | None = None
     balconies: int | None = Field(default=None, ge=0)
+    # "with balconies", "balconies on every floor": balconies asked for with no count (`balconies`
+    # stays None); the verifier holds a layout to having some.
+    wants_balconies: bool | None = None
     chimneys: int | None = Field(default=None, ge=0)
     has_porch: bool | None = None
     has_stair: bool | None = None
@@ -104,6 +108,7 @@ def _count_value(match: re.Match[str]) -> int:
 
 _STOREYS = re.compile(rf"\b(?P<n>{_NUMBER}|single)[\s-]*{_STOREY_UNIT}\b")
 _BALCONIES = _count_pattern(r"balcony|balconies")
+_BALCONY_WORD = re.compile(r"\bbalcon(?:y|ies)\b")
 _CHIMNEYS = _count_pattern(r"chimneys|chimney")
 # "a balcony on each floor", "balconies on every level" state balconies but no count the
 # verifier could hold a layout to: read as "a balcony" they would ask for exactly one, and read
@@ -129,6 +134,11 @@ def _parse_count(pattern: re.Pattern[str], text: str) -> int | None:
 
 def _parse_balconies(text: str) -> int | None:
     return None if _BALCONY_PER_STOREY.search(text) else _parse_count(_BALCONIES, text)
+
+
+def _wants_balconies(text: str) -> bool | None:
+    """True when the text names balconies but states no count of them."""
+    return True if _parse_balconies(text) is None and _BALCONY_WORD.search(text) else None
 
 
 # --- keyword tables: (pattern, value), the earliest match in the text wins ------------------------
@@ -261,6 +271,7 @@ def parse_prompt(text: str) -> PromptAttributes:
         roof=_parse_roof(lowered),
         wall_material=_parse_wall_material(lowered),
         balconies=_parse_balconies(lowered),
+        wants_balconies=_wants_balconies(lowered),
         chimneys=_parse_count(_CHIMNEYS, lowered),
         has_porch=_parse_flag(_PORCH, _NO_PORCH, lowered),
         has_stair=_parse_flag(_STAIR, _NO_STAIR, lowered),

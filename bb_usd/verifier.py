@@ -18,7 +18,8 @@ Structure (each a share in [0, 1], weight 1 unless stated):
 Faithfulness to what the prompt states (`bb_usd.prompt.parse_prompt`; absent when not stated):
 - `storeys`: storeys read from the boxes against the stated count, one per storey off;
 - `roof`: 1 when a roof is stated and there is none;
-- `balconies`, `chimneys`: one per box off the stated count;
+- `balconies`, `chimneys`: one per box off the stated count; balconies asked for with no count
+  (`wants_balconies`: "with balconies", "balconies on every floor"), 1 when there are none;
 - `porch`, `stair`: 1 when presence differs from what is stated.
 
 The weights were chosen on the val split (100 prompts, 8 cached candidates each); the README
@@ -71,6 +72,8 @@ def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttribu
         parts["roof"] = float(counts["roof"] == 0)
     if stated.balconies is not None:
         parts["balconies"] = COUNT_WEIGHT * abs(counts["balcony"] - stated.balconies)
+    elif stated.wants_balconies:
+        parts["balconies"] = COUNT_WEIGHT * float(counts["balcony"] == 0)
     if stated.chimneys is not None:
         parts["chimneys"] = COUNT_WEIGHT * abs(counts["chimney"] - stated.chimneys)
     if stated.has_porch is not None:

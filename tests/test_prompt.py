@@ -47,8 +47,11 @@ from bb_usd.prompt import PromptAttributes, parse_prompt
     ("a pair of balconies and twin chimneys", dict(balconies=2, chimneys=2)),
     ("a single balcony", dict(balconies=1)),
     ("3 small projecting balconies", dict(balconies=3)),
-    ("a 5 floor block of flats with balconies on every level", dict(storeys=5, function="apartment")),
-    ("a three-storey house with a balcony on each floor", dict(storeys=3, function="house")),   # not one balcony
+    ("a 5 floor block of flats with balconies on every level", dict(storeys=5, function="apartment", wants_balconies=True)),
+    ("a three-storey house with a balcony on each floor", dict(storeys=3, function="house", wants_balconies=True)),  # not one
+    ("a villa with balconies", dict(function="villa", wants_balconies=True)),
+    ("a villa with two balconies and no chimney", dict(function="villa", balconies=2, chimneys=0)),
+    ("a house with no balconies", dict(function="house", balconies=0)),
     ("an L-shaped school", dict(footprint="L", function="school")),
     ("a U-shaped villa around a courtyard", dict(footprint="U", function="villa")),
     ("an office with stepped setbacks", dict(footprint="setback", function="office")),

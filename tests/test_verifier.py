@@ -36,6 +36,13 @@ def test_a_sound_house_that_says_what_was_asked_costs_nothing():
                      "roof_gap": 0.0, "hidden_openings": 0.0, "storeys": 0.0, "roof": 0.0, "chimneys": 0.0}
 
 
+def test_balconies_asked_for_without_a_count_cost_one_only_when_there_are_none():
+    wanted = PromptAttributes(wants_balconies=True)
+    assert parts_of(house(), wanted)["balconies"] == 1.0
+    balcony = [box("balcony", (0, -4.85, 3.0), (2.0, 1.4, 0.2)), box("railing", (0, -4.85, 3.6), (2.0, 1.4, 1.0))]
+    assert parts_of(house() + balcony, wanted)["balconies"] == 0.0
+
+
 def test_windows_in_a_wall_inside_the_building_count_as_hidden():
     # A wall across the middle of the plan, between the front and the back, with two windows.
     partition = [box("wall", (0, 0, 4.5), (9.7, 0.3, 9.0)), box("window", (-2, 0, 1.5), (1.2, 0.3, 1.4)),
