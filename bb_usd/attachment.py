@@ -127,7 +127,8 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    attachables all touch their boxes (400 buildings), so it is left alone. A railing touching a
    balcony then takes the balcony's plan and stands on its top, 1.0 to 1.1 m tall, as every
    one of the grammar's railings does. A balcony against a wall's face that reaches past the
-   wall's end slides along the face into it, as every grammar balcony lies. A balcony thicker than BALCONY_MOST_M is thinned from
+   wall's end slides along the face into it, as every grammar balcony lies. A balcony thicker
+   than BALCONY_MOST_M is thinned from
    below to BALCONY_M, and one with no railing on it gets one: the grammar's 331 balconies (400
    buildings) are 0.15 to 0.25 m slabs, each with its railing; the model drew 0.6 m blocks
    with none, which read as a box stuck on the facade.
@@ -1271,10 +1272,11 @@ def _touching_move(box: Box, target: Box) -> np.ndarray:
     return np.where(below > 0, below, np.where(above < 0, above, 0.0))
 
 
-def _into_plan(box: Box, target: Box) -> np.ndarray:
-    """The horizontal move that puts `box`'s plan inside `target`'s, where it fits."""
+def _into_plan(box: Box, target: Box, axes: tuple[int, ...] = (0, 1)) -> np.ndarray:
+    """The move along `axes` (horizontal by default) that puts `box` inside `target`, on each
+    axis where it fits."""
     move = np.zeros(3)
-    for axis in (0, 1):
+    for axis in axes:
         if box.size[axis] <= target.size[axis]:
             move[axis] = max(0.0, target.min[axis] - box.min[axis]) + min(0.0, target.max[axis] - box.max[axis])
     return move
@@ -1337,11 +1339,9 @@ def slide_balconies_onto_faces(boxes: list[Box], fixed: frozenset[int], removed:
             continue
         wall = min(faces, key=lambda f: f[0])[1]
         along = 1 - _normal(wall.min, wall.max)
-        move = np.zeros(3)
-        if balcony.size[along] >= wall.size[along]:
+        move = _into_plan(balcony, wall, (along,))
+        if balcony.size[along] > wall.size[along]:
             move[along] = wall.center[along] - balcony.center[along]
-        else:
-            move[along] = max(0.0, wall.min[along] - balcony.min[along]) + min(0.0, wall.max[along] - balcony.max[along])
         if abs(move[along]) <= MOVED_M:
             continue
         carried = [j for j, r in enumerate(boxes) if r.category == "railing" and j not in fixed and j not in removed
@@ -1754,8 +1754,9 @@ def add_missing_door(boxes: list[Box], hosts: dict[int, int], walls: _Walls, liv
     for replacing in (False, True):
         for k in fronts:
             lo, hi = walls.lo[k], walls.hi[k]
-            door = _door_on(boxes, hosts, walls, k, removed, _ground_floor(boxes, removed, lo, hi),
-                            float(lo[1 - _normal(lo, hi)] + hi[1 - _normal(lo, hi)]) / 2, givers if replacing else None)
+            middle = float(lo[1 - _normal(lo, hi)] + hi[1 - _normal(lo, hi)]) / 2
+            door = _door_on(boxes, hosts, walls, k, removed, _ground_floor(boxes, removed, lo, hi), middle,
+                            givers if replacing else None)
             if door is not None:
                 return k, door[0], door[1]
     return None
