@@ -126,8 +126,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    the railings standing on it along. One with none that near is dropped. The grammar's
    attachables all touch their boxes (400 buildings), so it is left alone. A railing touching a
    balcony then takes the balcony's plan and stands on its top, 1.0 to 1.1 m tall, as every
-   one of the grammar's railings does. A balcony against a wall's face that reaches past the
-   wall's end slides along the face into it, as every grammar balcony lies. A balcony thicker
+   one of the grammar's railings does. A balcony on a wall comes out of its slab to stand flush
+   on its face, and one reaching past the wall's end slides along the face into it, as every
+   grammar balcony stands. A balcony thicker
    than BALCONY_MOST_M is thinned from
    below to BALCONY_M, and one with no railing on it gets one: the grammar's 331 balconies (400
    buildings) are 0.15 to 0.25 m slabs, each with its railing; the model drew 0.6 m blocks
@@ -1317,32 +1318,34 @@ def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int
     return moved, unattached
 
 
-def slide_balconies_onto_faces(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> int:
-    """In place: each balcony, not fixed, standing against a wall's face (outside its slab,
-    within CORNER_MET_M of it) but reaching past the wall's end slides along the face to lie
-    within it (centred on it where it is wider), the railings on it along. Returns how many
-    moved. The grammar's balconies all lie within their wall's face (400 buildings); the
-    shortest move onto a wall can leave one hanging past the building's corner."""
+def seat_balconies_on_faces(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> int:
+    """In place: each balcony, not fixed, on a wall (touching it, to CORNER_MET_M, along its
+    length; the wall it runs along furthest) comes out of the wall's slab to stand flush on its
+    face, on the side its centre lies, and slides along the face to lie within it (centred on
+    it where it is wider), the railings on it along. Returns how many moved. The grammar's
+    balconies all stand flush on their wall's face, within it (400 buildings); the model sinks
+    some into the wall, and the shortest move onto a wall can leave one past its end."""
     walls = [b for j, b in enumerate(boxes) if b.category == "wall" and j not in removed]
     moved = 0
     for i, balcony in enumerate(boxes):
         if balcony.category != "balcony" or i in fixed or i in removed:
             continue
-        faces = []
-        for wall in walls:
-            normal = _normal(wall.min, wall.max)
-            outside = balcony.min[normal] >= wall.max[normal] - MOVED_M or balcony.max[normal] <= wall.min[normal] + MOVED_M
-            if outside and _gap(balcony.min, balcony.max, wall.min, wall.max) <= CORNER_MET_M \
-                    and _overlap(balcony.min, balcony.max, wall.min, wall.max, 1 - normal) > 0:
-                faces.append((-_overlap(balcony.min, balcony.max, wall.min, wall.max, 1 - normal), wall))
-        if not faces:
+        runs = [(_overlap(balcony.min, balcony.max, w.min, w.max, 1 - _normal(w.min, w.max)), j)
+                for j, w in enumerate(walls) if _gap(balcony.min, balcony.max, w.min, w.max) <= CORNER_MET_M]
+        runs = [(run, j) for run, j in runs if run > 0]
+        if not runs:
             continue
-        wall = min(faces, key=lambda f: f[0])[1]
-        along = 1 - _normal(wall.min, wall.max)
+        wall = walls[max(runs)[1]]
+        normal = _normal(wall.min, wall.max)
+        along = 1 - normal
         move = _into_plan(balcony, wall, (along,))
         if balcony.size[along] > wall.size[along]:
             move[along] = wall.center[along] - balcony.center[along]
-        if abs(move[along]) <= MOVED_M:
+        if balcony.center[normal] >= wall.center[normal]:
+            move[normal] = max(0.0, wall.max[normal] - balcony.min[normal])
+        else:
+            move[normal] = min(0.0, wall.min[normal] - balcony.max[normal])
+        if np.all(np.abs(move) <= MOVED_M):
             continue
         carried = [j for j, r in enumerate(boxes) if r.category == "railing" and j not in fixed and j not in removed
                    and _gap(r.min, r.max, balcony.min, balcony.max) <= CORNER_MET_M]
@@ -1953,7 +1956,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i, why in unattachable:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="unattached", reason=why))
         removed.add(i)
-    attached += (slide_balconies_onto_faces(out, fixed, removed) + thin_balconies(out, fixed, removed)
+    attached += (seat_balconies_on_faces(out, fixed, removed) + thin_balconies(out, fixed, removed)
                  + fit_railings(out, fixed, removed))
     for railing, balcony in rail_bare_balconies(out, removed):
         reasons[len(out)] = f"the railing of {box_name(balcony)}, which had none"

@@ -751,6 +751,14 @@ def test_a_balcony_hanging_past_the_end_of_its_wall_slides_onto_the_face_with_it
     assert same(settle(settled.boxes).boxes, settled.boxes)
 
 
+def test_a_balcony_sunk_into_its_wall_comes_out_to_stand_flush_on_its_face():
+    # As the tutorial's townhouse drew one: centred 0.1 m outside the front's centre line, half in the wall.
+    balcony = box("balcony", (1.0, -4.1, 3.5), (2.5, 1.3, 0.2))
+    settled = settle([*roofed(), balcony])
+    slab = settled.boxes[5]
+    assert slab.max[1] == pytest.approx(-4.15) and slab.min[1] == pytest.approx(-5.45) and slab.center[0] == pytest.approx(1.0)
+
+
 def test_a_chimney_beside_its_roof_moves_into_its_plan_and_one_far_from_everything_is_dropped():
     chimney = box("chimney", (6.0, 0, 8.5), (0.6, 0.6, 2))            # 0.4 m past the roof's edge
     stray = box("pipe", (12, 0, 3), (0.2, 0.2, 6))
