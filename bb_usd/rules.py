@@ -17,7 +17,8 @@ The rules, in order:
    wall's outer face. Balconies, awnings and pipes attach to the nearest wall face (a pipe that
    is a roof vent to its roof); railings to the nearest balcony, stair or roof; chimneys to a
    roof; accessories to a roof or a wall.
-   "Nearest" means within ATTACH_TOLERANCE_M. A component that must attach but cannot is
+   "Nearest" means within ATTACH_TOLERANCE_M; between targets equally near and overlapped, the
+   wall the component runs along furthest wins. A component that must attach but cannot is
    marked floating and stays free-standing.
 4. **Hierarchy.** An attached component's parent is its attachment target, so openings nest
    under their wall and railing -> balcony -> wall nests twice.
@@ -174,6 +175,15 @@ def face_uv(target: Box, face: str, point: np.ndarray) -> tuple[float, float]:
     return float(frac[0]), float(frac[1])
 
 
+def _run_along(box: Box, target: Box) -> float:
+    """How far `box` runs along wall `target` (0 for another category, or where it runs past)."""
+    if target.category != "wall":
+        return 0.0
+    along = 1 - wall_normal_axis(target)
+    (lo, hi), (t_lo, t_hi) = _bounds(box), _bounds(target)
+    return max(0.0, float(min(hi[along], t_hi[along]) - max(lo[along], t_lo[along])))
+
+
 def _nearest_face(target: Box, box: Box) -> str:
     offset = (np.asarray(box.center) - np.asarray(target.center)) / (np.asarray(target.size) / 2)
     axis = int(np.argmax(np.abs(offset)))
@@ -195,14 +205,17 @@ def _attach(box: Box, index: int, boxes: list[Box], building_centre: np.ndarray)
     if box.category not in ATTACH_TARGETS:
         return None
     preference = ATTACH_TARGETS[box.category]
+    # Between targets equally near and overlapped, the wall it runs along furthest carries it: a
+    # balcony at a building's corner touches the side wall's end, but hangs on the front. (Volumes
+    # are rounded: two boxes that only touch overlap by float noise, 1e-17 m^3.)
     candidates = [
-        (gap_distance(box, t), -overlap_volume(box, t), preference.index(t.category), j)
+        (gap_distance(box, t), -round(overlap_volume(box, t), 9), -_run_along(box, t), preference.index(t.category), j)
         for j, t in enumerate(boxes) if j != index and t.category in preference
     ]
     candidates = [c for c in candidates if c[0] <= ATTACH_TOLERANCE_M]
     if not candidates:
         return "floating"
-    target_index = min(candidates)[3]
+    target_index = min(candidates)[-1]
     target = boxes[target_index]
     if target.category == "wall":
         axis = wall_normal_axis(target)

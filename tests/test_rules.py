@@ -63,6 +63,15 @@ def test_nested_attachment_railing_to_balcony_to_wall():
     assert railing.parent == "Balcony_0001" and railing.attachment.face == "top"
 
 
+def test_a_balcony_at_a_corner_hangs_on_the_wall_it_runs_along_not_the_one_whose_end_it_touches():
+    # The side wall (x = 5) ends where the front runs; the balcony hangs on the side wall's outer
+    # face, its back corner touching the front's end: the front comes first, at an equal gap.
+    boxes = [wall(0, -4, 10.3, 0.3), wall(5, 0, 0.3, 8.3),
+             Box(category="balcony", center=(5.9, -2.9, 3.1), size=(1.5, 2.0, 0.2))]
+    balcony = rule(boxes).component("Balcony_0002")
+    assert balcony.parent == "Wall_0001" and balcony.attachment.face == "+x"
+
+
 def test_chimney_attaches_to_the_roof_and_floats_without_one():
     roof = Box(category="roof", center=(0, 0, 7), size=(10, 8, 2))
     chimney = Box(category="chimney", center=(3, 2, 8.5), size=(0.7, 0.7, 2))
