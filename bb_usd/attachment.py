@@ -103,7 +103,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    kept, else the larger. A floor slab with more than STACKED_SLAB_SHARE of its plan inside a
    larger slab's, its top within SLAB_GAP_M of that slab's, is a second slab of one floor and is
    dropped (the grammar's slabs that overlap in plan lie level or at least 2.7 m apart, 400
-   buildings). A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
+   buildings). A stair with more than DUPLICATE_SHARE of its plan inside a larger stair's is
+   dropped: the grammar's stairs never overlap in plan, and the model drew one entrance as
+   two to four stairs stepping over each other. A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
    roof over it (its centre under the roof's plan grown by UNDER_ROOF_M) is stretched or cut to
    that base, stands on the ground (or the floor or stair under it) and under the roof's plan,
    which grows over it where it pokes out. Two or more of the others standing in front of one
@@ -1124,6 +1126,15 @@ def stacked_slabs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) ->
                            and _plan_share(boxes[i], boxes[j]) > STACKED_SLAB_SHARE)
 
 
+def stacked_stairs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[tuple[int, int]]:
+    """(stair to drop, the stair it doubles) for each stair, not fixed, more than DUPLICATE_SHARE
+    of whose plan lies inside a larger stair's, at any height: the grammar's stairs never
+    overlap in plan (400 buildings), the model draws one entrance as two to four."""
+    stairs = sorted((i for i, b in enumerate(boxes) if b.category == "stair" and i not in removed),
+                    key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
+    return _within_earlier(boxes, stairs, fixed, lambda i, j: _plan_share(boxes[i], boxes[j]) > DUPLICATE_SHARE)
+
+
 def _plan_share(box: Box, other: Box) -> float:
     """The share of `box`'s plan that lies inside `other`'s."""
     plan = float(box.size[0] * box.size[1])
@@ -1940,6 +1951,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i, within in stacked_slabs(out, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category="floor", kind="duplicate",
                                   reason=f"a second slab of {names[within]}'s floor"))
+        removed.add(i)
+    for i, within in stacked_stairs(out, fixed, removed):
+        dropped.append(DroppedBox(id=names[i], category="stair", kind="duplicate",
+                                  reason=f"stands over {names[within]}'s plan"))
         removed.add(i)
     pillars, unseated = seat_pillars(out, fixed, removed, _ground(boxes, fixed))
     roofed = set()

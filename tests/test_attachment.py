@@ -759,6 +759,16 @@ def test_a_balcony_sunk_into_its_wall_comes_out_to_stand_flush_on_its_face():
     assert slab.max[1] == pytest.approx(-4.15) and slab.min[1] == pytest.approx(-5.45) and slab.center[0] == pytest.approx(1.0)
 
 
+def test_stairs_drawn_over_one_another_become_one_and_a_stair_beside_another_stays():
+    door = box("door", (2.0, -4, 1.3), (1.0, 0.3, 2.2))
+    big = box("stair", (2.0, -4.95, 0.35), (2.0, 1.6, 0.7))
+    over = box("stair", (2.2, -4.9, 0.4), (1.4, 1.1, 0.8))           # its plan wholly inside the big one's
+    beside = box("stair", (-3.0, -4.95, 0.35), (1.5, 1.6, 0.7))
+    settled = settle([*walls(), door, big, over, beside])
+    assert [(d.id, d.reason) for d in settled.dropped] == [("Stair_0006", "stands over Stair_0005's plan")]
+    assert sum(b.category == "stair" for b in settled.boxes) == 2
+
+
 def test_a_chimney_beside_its_roof_moves_into_its_plan_and_one_far_from_everything_is_dropped():
     chimney = box("chimney", (6.0, 0, 8.5), (0.6, 0.6, 2))            # 0.4 m past the roof's edge
     stray = box("pipe", (12, 0, 3), (0.2, 0.2, 6))
