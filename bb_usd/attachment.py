@@ -1715,15 +1715,16 @@ def lead_stairs_to_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
     its top at most DOOR_SILL_MOST_M above the wall's bottom) and that no door touches
     (CORNER_MET_M) slides along the wall onto the door in it that it reaches (its sill at most
     PIER_M above the stair's top) whose centre lies within STAIR_SLIDE_M of its own, else gets
-    a door at its top, at the free place nearest its middle,
-    appended to `boxes` and `hosts`. Returns how many slid, and (door index, wall, stair) for
-    each door added."""
+    a door at its top, at the free place nearest its middle, appended to `boxes` and `hosts`;
+    the largest stair first. Returns how many slid, and (door index, wall, stair) for each door
+    added."""
     outer = _outer_walls(walls, live)
     slid, added = 0, []
-    for i in range(len(boxes)):
+    # The largest stair first: it gets the door, and the smaller ones beside it slide onto it.
+    stairs = sorted((i for i, b in enumerate(boxes) if b.category == "stair" and i not in removed),
+                    key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
+    for i in stairs:
         stair = boxes[i]
-        if stair.category != "stair" or i in removed:
-            continue
         doors = [j for j, b in enumerate(boxes) if b.category == "door" and j not in removed]
         if any(_gap(stair.min, stair.max, boxes[j].min, boxes[j].max) <= CORNER_MET_M for j in doors):
             continue
