@@ -104,8 +104,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    larger slab's, its top within SLAB_GAP_M of that slab's, is a second slab of one floor and is
    dropped (the grammar's slabs that overlap in plan lie level or at least 2.7 m apart, 400
    buildings). A stair with more than DUPLICATE_SHARE of its plan inside a larger stair's is
-   dropped: the grammar's stairs never overlap in plan, and the model drew one entrance as
-   two to four stairs stepping over each other. A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
+   dropped, before stairs come down (step 7), so one standing on a dropped one falls with it:
+   the grammar's stairs never overlap in plan, and the model drew one entrance as two to four
+   stairs stepping over each other. A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
    roof over it (its centre under the roof's plan grown by UNDER_ROOF_M) is stretched or cut to
    that base, stands on the ground (or the floor or stair under it) and under the roof's plan,
    which grows over it where it pokes out. Two or more of the others standing in front of one
@@ -1932,6 +1933,11 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
             out[i] = snapped_box
             snapped += 1
     aligned = align_openings(out, hosts, walls, fixed) + align_columns_across_rows(out, hosts, walls, fixed)
+    # Doubled stairs go before the rest come down: one standing on a dropped one falls with it.
+    for i, within in stacked_stairs(out, fixed, removed):
+        dropped.append(DroppedBox(id=names[i], category="stair", kind="duplicate",
+                                  reason=f"stands over {names[within]}'s plan"))
+        removed.add(i)
     stairs = ground_stairs(out, fixed, removed, _ground(boxes, fixed))
     # A side wall added in this pass has no id yet; it stands where no wall met both ends, so it
     # is no duplicate, and a reason naming it says what it is.
@@ -1952,10 +1958,6 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i, within in stacked_slabs(out, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category="floor", kind="duplicate",
                                   reason=f"a second slab of {names[within]}'s floor"))
-        removed.add(i)
-    for i, within in stacked_stairs(out, fixed, removed):
-        dropped.append(DroppedBox(id=names[i], category="stair", kind="duplicate",
-                                  reason=f"stands over {names[within]}'s plan"))
         removed.add(i)
     pillars, unseated = seat_pillars(out, fixed, removed, _ground(boxes, fixed))
     roofed = set()

@@ -767,6 +767,14 @@ def test_stairs_drawn_over_one_another_become_one_and_a_stair_beside_another_sta
     settled = settle([*walls(), door, big, over, beside])
     assert [(d.id, d.reason) for d in settled.dropped] == [("Stair_0006", "stands over Stair_0005's plan")]
     assert sum(b.category == "stair" for b in settled.boxes) == 2
+    # a stair drawn on top of a smaller one it covers comes down with it, and gets one door
+    lower = box("stair", (2.0, -4.95, 0.35), (1.4, 1.2, 0.7))
+    upper = box("stair", (2.0, -4.95, 1.05), (2.0, 1.6, 0.7))
+    settled = settle([*walls(), box("window", (-3, -4, 1.6), (1.2, 0.3, 1.4)), lower, upper])
+    stairs = [b for b in settled.boxes if b.category == "stair"]
+    doors = [b for b in settled.boxes if b.category == "door"]
+    assert len(stairs) == 1 and stairs[0].min[2] == pytest.approx(0.0)
+    assert len(doors) == 1 and doors[0].min[2] == pytest.approx(0.7)
 
 
 def test_a_chimney_beside_its_roof_moves_into_its_plan_and_one_far_from_everything_is_dropped():
