@@ -130,8 +130,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    attachables all touch their boxes (400 buildings), so it is left alone. A railing touching a
    balcony then takes the balcony's plan and stands on its top, 1.0 to 1.1 m tall, as every
    one of the grammar's railings does. A balcony on a wall comes out of its slab to stand flush
-   on its face, and one reaching past the wall's end slides along the face into it, as every
-   grammar balcony stands. A balcony thicker
+   on its outer face (the side its centre lies, unless only that side is inside the building),
+   and one reaching past the wall's end slides along the face into it, as every grammar
+   balcony stands. A balcony thicker
    than BALCONY_MOST_M is thinned from
    below to BALCONY_M, and one with no railing on it gets one: the grammar's 331 balconies (400
    buildings) are 0.15 to 0.25 m slabs, each with its railing; the model drew 0.6 m blocks
@@ -1330,13 +1331,25 @@ def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int
     return moved, unattached
 
 
+def _walled_in(walls: list[Box], wall: Box, side: int, box: Box) -> bool:
+    """Whether another wall parallel to `wall` stands on its `side` (+1 or -1 along its normal)
+    across `box`'s span along it and height: that side of the wall is inside the building."""
+    normal = _normal(wall.min, wall.max)
+    return any(w is not wall and _normal(w.min, w.max) == normal
+               and (w.min[normal] >= wall.max[normal] - MOVED_M if side > 0 else w.max[normal] <= wall.min[normal] + MOVED_M)
+               and _overlap(box.min, box.max, w.min, w.max, 1 - normal) > 0 and _overlap(box.min, box.max, w.min, w.max, 2) > 0
+               for w in walls)
+
+
 def seat_balconies_on_faces(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> int:
     """In place: each balcony, not fixed, on a wall (touching it, to CORNER_MET_M, along its
     length; the wall it runs along furthest) comes out of the wall's slab to stand flush on its
-    face, on the side its centre lies, and slides along the face to lie within it (centred on
+    face, on the side its centre lies, or on the other where that side is inside the building
+    (`_walled_in`) and the other is not, and slides along the face to lie within it (centred on
     it where it is wider), the railings on it along. Returns how many moved. The grammar's
-    balconies all stand flush on their wall's face, within it (400 buildings); the model sinks
-    some into the wall, and the shortest move onto a wall can leave one past its end."""
+    balconies all stand flush on the outer face of their wall, within it (400 buildings); the
+    model sinks some into the wall or hangs them inside the building, and the shortest move onto
+    a wall can leave one past its end."""
     walls = [b for j, b in enumerate(boxes) if b.category == "wall" and j not in removed]
     moved = 0
     for i, balcony in enumerate(boxes):
@@ -1353,10 +1366,15 @@ def seat_balconies_on_faces(boxes: list[Box], fixed: frozenset[int], removed: se
         move = _into_plan(balcony, wall, (along,))
         if balcony.size[along] > wall.size[along]:
             move[along] = wall.center[along] - balcony.center[along]
-        if balcony.center[normal] >= wall.center[normal]:
-            move[normal] = max(0.0, wall.max[normal] - balcony.min[normal])
+        side = 1 if balcony.center[normal] >= wall.center[normal] else -1
+        if _walled_in(walls, wall, side, balcony) and not _walled_in(walls, wall, -side, balcony):
+            side = -side                # it hung inside the building: out onto the facade
+        if side > 0:
+            move[normal] = wall.max[normal] - balcony.min[normal]
         else:
-            move[normal] = min(0.0, wall.min[normal] - balcony.max[normal])
+            move[normal] = wall.min[normal] - balcony.max[normal]
+        if side * move[normal] < 0:     # standing off the face is the attach step's, not this one's
+            move[normal] = 0.0
         if np.all(np.abs(move) <= MOVED_M):
             continue
         carried = [j for j, r in enumerate(boxes) if r.category == "railing" and j not in fixed and j not in removed

@@ -751,6 +751,17 @@ def test_a_balcony_hanging_past_the_end_of_its_wall_slides_onto_the_face_with_it
     assert same(settle(settled.boxes).boxes, settled.boxes)
 
 
+def test_a_balcony_hung_inside_the_building_goes_out_onto_the_facade():
+    # As a block of flats drew one: on the inner side of the front wall, over the rooms.
+    balcony = box("balcony", (1.0, -3.15, 3.5), (2.5, 1.4, 0.2))
+    railing = box("railing", (1.0, -3.15, 4.1), (2.5, 1.4, 1.0))
+    settled = settle([*roofed(), balcony, railing])
+    slab, rail = settled.boxes[5], settled.boxes[6]
+    assert slab.max[1] == pytest.approx(-4.15) and slab.min[1] == pytest.approx(-5.55)
+    assert rail.min[:2] == pytest.approx(slab.min[:2]) and rail.max[:2] == pytest.approx(slab.max[:2])
+    assert same(settle(settled.boxes).boxes, settled.boxes)
+
+
 def test_a_balcony_sunk_into_its_wall_comes_out_to_stand_flush_on_its_face():
     # As the tutorial's townhouse drew one: centred 0.1 m outside the front's centre line, half in the wall.
     balcony = box("balcony", (1.0, -4.1, 3.5), (2.5, 1.3, 0.2))
