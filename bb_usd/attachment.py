@@ -122,6 +122,12 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    the grammar's smallest (MIN_OPENING_M), and where there is none at that either it is
    dropped. A fixed opening never moves, and the edit layer refuses an opening that would
    overlap.
+   **Openings behind the facade come out to it.** A window or door in a wall inside the building (another
+   wall on both its sides, under a roof on both, `_inner`) moves onto the nearest outer wall
+   parallel to it whose face spans its place and height, where it stays clear of the openings
+   there: the model drew a second skin of walls behind its facades and put a quarter of its
+   openings in it (26 % of what best of 8 chose for 40 val prompts; the grammar's courtyard and
+   notch walls face open sky, so none of its 400 buildings changes).
 10. **Attachables touch what carries them.** A balcony, awning, pipe, railing, chimney or
    accessory that touches none of the boxes it attaches to (the rules' ATTACH_TARGETS, to
    CORNER_MET_M) is moved against the nearest of them within ATTACHABLE_TOLERANCE_M, by the
@@ -1501,6 +1507,44 @@ def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _
     return moved, out
 
 
+def bring_openings_to_facades(boxes: list[Box], hosts: dict[int, int], walls: _Walls, live: list[int],
+                              fixed: frozenset[int], removed: set[int]) -> int:
+    """Step 9, in place: each window or door, not fixed, in a wall inside the building (`_inner`) moves
+    onto the nearest outer wall parallel to it whose face spans its place along and its height,
+    at that place, where it stays PIER_M clear of every opening there and PIER_M plus the wall's
+    thickness inside its ends. Returns how many moved. The model drew a second skin of walls
+    behind its facades and put its windows in it: 29 % of the openings best of 8 chose for 40 val
+    prompts, against the grammar's 0.4 %."""
+    roofs = _roof_plans(boxes, removed)
+    inner = {k for k in live if _inner(walls, k, live, roofs)}
+    outer = [k for k in live if k not in inner]
+    moved = 0
+    for i in sorted(hosts):
+        k = hosts[i]
+        if k not in inner or i in fixed or i in removed or boxes[i].category not in OPENINGS:
+            continue
+        lo, hi = boxes[i].min.astype(float).copy(), boxes[i].max.astype(float).copy()
+        normal = _normal(walls.lo[k], walls.hi[k])
+        along = 1 - normal
+        facades = sorted((abs(float((walls.lo[j][normal] + walls.hi[j][normal]) - (lo[normal] + hi[normal]))) / 2, j)
+                         for j in outer if _normal(walls.lo[j], walls.hi[j]) == normal)
+        for _, j in facades:
+            f_lo, f_hi = walls.lo[j], walls.hi[j]
+            end_margin = PIER_M + float(f_hi[normal] - f_lo[normal])
+            inside = (lo[along] >= f_lo[along] + end_margin - MOVED_M and hi[along] <= f_hi[along] - end_margin + MOVED_M
+                      and lo[2] >= f_lo[2] - MOVED_M and hi[2] <= f_hi[2] + MOVED_M)
+            clear = all(_overlap(lo, hi, boxes[o].min, boxes[o].max, along) <= -PIER_M + MOVED_M
+                        or _overlap(lo, hi, boxes[o].min, boxes[o].max, 2) <= -PIER_M + MOVED_M
+                        for o, w in hosts.items() if w == j and o not in removed)
+            if inside and clear:
+                lo[normal], hi[normal] = f_lo[normal], f_hi[normal]
+                boxes[i] = _box(boxes[i].category, lo, hi)
+                hosts[i] = j
+                moved += 1
+                break
+    return moved
+
+
 def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
                           removed: set[int]) -> list[tuple[int, Box, int, int]]:
     """Step 11: (wall, window to add, its column's first window, its row's first window) for each
@@ -1651,25 +1695,35 @@ def dress_added_facades(boxes: list[Box], hosts: dict[int, int], walls: _Walls, 
     return out
 
 
-def _inner(walls: _Walls, k: int, live: list[int]) -> bool:
+def _roof_plans(boxes: list[Box], removed: set[int] = frozenset()) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(b.min, b.max) for i, b in enumerate(boxes) if b is not None and b.category == "roof" and i not in removed]
+
+
+def _inner(walls: _Walls, k: int, live: list[int], roofs: list[tuple[np.ndarray, np.ndarray]]) -> bool:
     """Whether wall k stands inside the building: at more than half of INNER_SAMPLES points along
     it, at its first storey's mid height, another wall overlapping that point stands on each
-    side of it along its normal."""
+    side of it along its normal, with a roof over the space between on both sides where the
+    layout has a roof. (A courtyard's walls, and a U's in its notch, have walls beyond them
+    across open sky; with no roof at all the walls alone decide, so that leaving the roof out
+    never hides nothing.)"""
     lo, hi = walls.lo[k], walls.hi[k]
     normal = _normal(lo, hi)
     along = 1 - normal
     z = lo[2] + min(hi[2] - lo[2], 2 * MIN_STOREY_M) / 2
     inside = 0
     for t in np.linspace(lo[along], hi[along], INNER_SAMPLES + 2)[1:-1]:
-        sides = set()
+        below, above = -np.inf, np.inf          # the nearest wall face on each side
         for j in live:
             j_lo, j_hi = walls.lo[j], walls.hi[j]
             if j != k and j_lo[along] <= t <= j_hi[along] and j_lo[2] <= z <= j_hi[2]:
                 if j_hi[normal] <= lo[normal] + MOVED_M:
-                    sides.add(0)
+                    below = max(below, float(j_hi[normal]))
                 elif j_lo[normal] >= hi[normal] - MOVED_M:
-                    sides.add(1)
-        inside += len(sides) == 2
+                    above = min(above, float(j_lo[normal]))
+        if np.isfinite(below) and np.isfinite(above):
+            middles = ((below + lo[normal]) / 2, (hi[normal] + above) / 2)
+            inside += not roofs or all(any(r_lo[along] <= t <= r_hi[along] and r_lo[normal] <= m <= r_hi[normal]
+                                           for r_lo, r_hi in roofs) for m in middles)
     return inside > INNER_SAMPLES / 2
 
 
@@ -1679,7 +1733,8 @@ def hidden_openings(boxes: list[Box]) -> int:
     0.05 openings on them (0.4 % of their openings)."""
     walls = _Walls(boxes)
     live = list(range(len(walls.index)))
-    inner = {k for k in live if _inner(walls, k, live)}
+    roofs = _roof_plans(boxes)
+    inner = {k for k in live if _inner(walls, k, live, roofs)}
     return sum(_host(b, walls, live)[0] in inner for b in boxes if b.category in OPENINGS) if inner else 0
 
 
@@ -1692,13 +1747,14 @@ def _ground_floor(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.nd
                 and _overlap(lo, hi, b.min, b.max, normal) >= -SLAB_REACH_M), default=float(lo[2]))
 
 
-def _outer_walls(walls: _Walls, live: list[int]) -> list[int]:
+def _outer_walls(boxes: list[Box], walls: _Walls, live: list[int], removed: set[int]) -> list[int]:
     """The walls a door may open in: outer ones (not `_inner`) standing lowest (on the ground,
     or on a plinth slab)."""
     if not live:
         return []
     lowest = min(float(walls.lo[k][2]) for k in live)
-    return [k for k in live if walls.lo[k][2] <= lowest + GROUND_TOLERANCE_M and not _inner(walls, k, live)]
+    roofs = _roof_plans(boxes, removed)
+    return [k for k in live if walls.lo[k][2] <= lowest + GROUND_TOLERANCE_M and not _inner(walls, k, live, roofs)]
 
 
 def _door_on(boxes: list[Box], hosts: dict[int, int], walls: _Walls, k: int, removed: set[int], sill: float,
@@ -1737,7 +1793,7 @@ def lead_stairs_to_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
     a door at its top, at the free place nearest its middle, appended to `boxes` and `hosts`;
     the largest stair first. Returns how many slid, and (door index, wall, stair) for each door
     added."""
-    outer = _outer_walls(walls, live)
+    outer = _outer_walls(boxes, walls, live, removed)
     slid, added = 0, []
     # The largest stair first: it gets the door, and the smaller ones beside it slide onto it.
     stairs = sorted((i for i, b in enumerate(boxes) if b.category == "stair" and i not in removed),
@@ -1781,7 +1837,7 @@ def add_missing_door(boxes: list[Box], hosts: dict[int, int], walls: _Walls, liv
     kept = [b.category for i, b in enumerate(boxes) if i not in removed]
     if "door" in kept or "window" not in kept:
         return None
-    outer = _outer_walls(walls, live)
+    outer = _outer_walls(boxes, walls, live, removed)
     windows = {k: sum(boxes[i].category == "window" for i, w in hosts.items() if w == k and i not in removed) for k in outer}
     fronts = sorted(outer, key=lambda k: (-windows[k], -max((walls.hi[k] - walls.lo[k])[:2]), k))
     givers = [i for i in hosts if boxes[i].category == "window" and i < sampled and i not in fixed and i not in removed]
@@ -2003,6 +2059,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                                   reason=f"overlaps {names[other]} on {wall_name(walls.index[hosts[i]])}, "
                                          "with no free place on that wall"))
         removed.add(i)
+    cleared += bring_openings_to_facades(out, hosts, walls, live, fixed, removed)
     for k, window, column, row in complete_window_grids(out, hosts, walls, removed):
         reasons[len(out)] = (f"completes the window grid of {wall_name(walls.index[k])}: the column of "
                              f"{names[column]}, the row of {names[row]}")

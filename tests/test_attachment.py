@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bb_usd.attachment import MIN_WALL_LENGTH_M, settle
+from bb_usd.attachment import MIN_WALL_LENGTH_M, hidden_openings, settle
 from bb_usd.dataset.grammar import generate_building, sample_spec
 from bb_usd.layout import Box, Generator
 from bb_usd.metrics.structure import wall_roof_readings
@@ -786,6 +786,18 @@ def test_stairs_drawn_over_one_another_become_one_and_a_stair_beside_another_sta
     doors = [b for b in settled.boxes if b.category == "door"]
     assert len(stairs) == 1 and stairs[0].min[2] == pytest.approx(0.0)
     assert len(doors) == 1 and doors[0].min[2] == pytest.approx(0.7)
+
+
+def test_windows_in_a_wall_behind_the_facade_move_onto_the_facade_and_a_courtyards_stay_hidden_from_none():
+    # A second skin 2 m behind the front, under the roof, with the windows the front lacks.
+    skin = [box("wall", (0, -2, 3), (9.7, 0.3, 6)), *(box("window", (x, -2, 1.6), (1.2, 0.3, 1.4)) for x in (-2, 2))]
+    settled = settle([*roofed(), *skin])
+    moved = windows_of(settled)
+    assert [w.center for w in moved] == [pytest.approx((-2, -4, 1.6)), pytest.approx((2, -4, 1.6))]
+    # with no roof over the strip in front of it, that strip is a courtyard and the wall a facade
+    back_roof = box("roof", (0, 1.0, 7), (10.6, 6.3, 2))
+    assert hidden_openings([*walls(), back_roof, *skin]) == 0
+    assert hidden_openings([*roofed(), *skin]) == 2
 
 
 def test_a_chimney_beside_its_roof_moves_into_its_plan_and_one_far_from_everything_is_dropped():

@@ -2,7 +2,7 @@
 
 import pytest
 
-from bb_usd.attachment import settle
+from bb_usd.attachment import Settled, settle
 from bb_usd.layout import Box
 from bb_usd.prompt import PromptAttributes
 from bb_usd.verifier import HIDDEN_OPENINGS_WEIGHT, choose, penalty_parts
@@ -44,11 +44,17 @@ def test_balconies_asked_for_without_a_count_cost_one_only_when_there_are_none()
 
 
 def test_windows_in_a_wall_inside_the_building_count_as_hidden():
-    # A wall across the middle of the plan, between the front and the back, with two windows.
+    # A wall across the middle of the plan, under the roof, between the front and the back, with
+    # two windows: scored as drawn (settling would move them onto the facades).
     partition = [box("wall", (0, 0, 4.5), (9.7, 0.3, 9.0)), box("window", (-2, 0, 1.5), (1.2, 0.3, 1.4)),
                  box("window", (2, 0, 1.5), (1.2, 0.3, 1.4))]
-    parts = parts_of(house(storeys=3) + partition)
-    assert parts["hidden_openings"] == pytest.approx(HIDDEN_OPENINGS_WEIGHT * 2 / 6, abs=1e-6)   # its door counted too
+    boxes = house(storeys=3) + partition
+    drawn = Settled(boxes=boxes, source_index=list(range(len(boxes))), dropped=[])
+    parts = penalty_parts(drawn, 5, PromptAttributes())
+    assert parts["hidden_openings"] == pytest.approx(HIDDEN_OPENINGS_WEIGHT * 2 / 5, abs=1e-6)
+    roofless = [b for b in boxes if b.category != "roof"]         # no roof at all: the walls alone decide
+    assert penalty_parts(Settled(boxes=roofless, source_index=list(range(len(roofless))), dropped=[]), 5,
+                         PromptAttributes())["hidden_openings"] == pytest.approx(HIDDEN_OPENINGS_WEIGHT * 2 / 5, abs=1e-6)
 
 
 def test_an_opening_dropped_for_overlapping_counts_as_dropped():
