@@ -11,6 +11,9 @@ Structure (each a share in [0, 1], weight 1 unless stated):
   onto a wall it crossed, or one sampled as a post;
 - `unsupported`: boxes resting on nothing (`bb_usd.metrics.structure.supported_mask`);
 - `roof_gap`: the share of the walls' plan no roof covers;
+- `shallow_plan`: 1 when the walls' plan is shallower than SHALLOWEST_PLAN_M on its shorter
+  side (the grammar's shallowest is 3.58 m, over its 1,600 train buildings): a block of flats
+  2.75 m deep is a wall, not a building;
 - `hidden_openings`: the share of the openings that open in a wall standing inside the building
   (`bb_usd.attachment.hidden_openings`), weight HIDDEN_OPENINGS_WEIGHT: a window no one sees
   is one missing from a facade.
@@ -46,6 +49,7 @@ DROPPED_OPENINGS_WEIGHT = 1.0
 STUB_WALLS_WEIGHT = 1.0
 STUB_WALL_M = 1.0
 HIDDEN_OPENINGS_WEIGHT = 0.2
+SHALLOWEST_PLAN_M = 3.5
 DROPPED_KINDS = frozenset({"unattached", "overlapping"})
 
 
@@ -63,6 +67,9 @@ def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttribu
         "unsupported": float(1 - np.mean(supported_mask(boxes))) if boxes else 1.0,
         "roof_gap": 1 - readings["roof_cover"] if readings["roof_cover"] is not None else 1.0,
     }
+    if walls:
+        plan = np.max([b.max[:2] for b in walls], axis=0) - np.min([b.min[:2] for b in walls], axis=0)
+        parts["shallow_plan"] = float(min(plan) < SHALLOWEST_PLAN_M)
     openings = sum(b.category in OPENINGS for b in boxes)
     parts["hidden_openings"] = HIDDEN_OPENINGS_WEIGHT * hidden_openings(boxes) / openings if openings else 0.0
     counts = Counter(b.category for b in boxes)

@@ -33,7 +33,15 @@ def parts_of(boxes, stated=PromptAttributes()):
 def test_a_sound_house_that_says_what_was_asked_costs_nothing():
     parts = parts_of(house(storeys=3), PromptAttributes(storeys=3, roof="gable", chimneys=0))
     assert parts == {"dropped_openings": 0.0, "open_wall_ends": 0.0, "stub_walls": 0.0, "unsupported": 0.0,
-                     "roof_gap": 0.0, "hidden_openings": 0.0, "storeys": 0.0, "roof": 0.0, "chimneys": 0.0}
+                     "roof_gap": 0.0, "shallow_plan": 0.0, "hidden_openings": 0.0, "storeys": 0.0, "roof": 0.0,
+                     "chimneys": 0.0}
+
+
+def test_a_plan_shallower_than_the_grammars_shallowest_costs_one():
+    slab = [box("wall", (0, -1.2, 4.5), (10.3, 0.3, 9)), box("wall", (0, 1.2, 4.5), (10.3, 0.3, 9)),
+            box("wall", (-5, 0, 4.5), (0.3, 2.7, 9)), box("wall", (5, 0, 4.5), (0.3, 2.7, 9)),
+            box("roof", (0, 0, 10), (10.6, 3.0, 2))] + storey_windows(3)
+    assert parts_of(slab)["shallow_plan"] == 1.0
 
 
 def test_balconies_asked_for_without_a_count_cost_one_only_when_there_are_none():
