@@ -103,7 +103,7 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    kept, else the larger. A floor slab with more than STACKED_SLAB_SHARE of its plan inside a
    larger slab's, its top within SLAB_GAP_M of that slab's, is a second slab of one floor and is
    dropped (the grammar's slabs that overlap in plan lie level or at least 2.7 m apart, 400
-   buildings). A stair with more than DUPLICATE_SHARE of its plan inside a larger stair's is
+   buildings); so is a balcony doubling another that way (the grammar's stack a storey apart). A stair with more than DUPLICATE_SHARE of its plan inside a larger stair's is
    dropped, before stairs come down (step 7), so one standing on a dropped one falls with it:
    the grammar's stairs never overlap in plan, and the model drew one entrance as two to four
    stairs stepping over each other. A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
@@ -1072,7 +1072,8 @@ def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: _W
     """Step 6, second part, in place: a window whose centre along its wall lies within
     COLUMN_ACROSS_ROWS_M of a column of another row's windows, of a width within
     COLUMN_WIDTH_RATIO of its own, moves onto that column where it stays PIER_M clear of its
-    own row and inside the wall's face. Rows are taken fullest first, and their windows' centres
+    own row and of every other opening on the wall (a door below: moved onto it, step 9 would
+    move it back, pass after pass) and inside the wall's face. Rows are taken fullest first, and their windows' centres
     are the columns; a window that does not move starts a column of its own. Returns how many
     moved."""
     by_wall: dict[int, list[int]] = {}
@@ -1098,7 +1099,10 @@ def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: _W
                 lo[along], hi[along] = target - width / 2, target + width / 2
                 fits = (lo[along] >= walls.lo[k][along] - MOVED_M and hi[along] <= walls.hi[k][along] + MOVED_M
                         and all(_overlap(lo, hi, boxes[j].min, boxes[j].max, along) <= -PIER_M + MOVED_M
-                                for j in placed))
+                                for j in placed)
+                        and all(_overlap(lo, hi, boxes[j].min, boxes[j].max, along) <= -PIER_M + MOVED_M
+                                or _overlap(lo, hi, boxes[j].min, boxes[j].max, 2) <= -PIER_M + MOVED_M
+                                for j, w in hosts.items() if w == k and j not in row))
                 if abs(target - centre) > MOVED_M and fits:
                     boxes[i] = _box("window", lo, hi)
                     moved += 1
@@ -1123,11 +1127,12 @@ def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int],
     return _within_earlier(boxes, roofs, fixed, lambda i, j: _plan_share(boxes[i], boxes[j]) > ROOF_INSIDE_SHARE)
 
 
-def stacked_slabs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[tuple[int, int]]:
-    """(floor to drop, the floor it doubles) for each floor slab, not fixed, more than
-    STACKED_SLAB_SHARE of whose plan lies inside a larger slab's whose top is within SLAB_GAP_M
-    of its own: one floor sampled as a stack of thin slabs."""
-    floors = sorted((i for i, b in enumerate(boxes) if b.category == "floor" and i not in removed),
+def stacked_slabs(boxes: list[Box], fixed: frozenset[int], removed: set[int], category: str = "floor"
+                  ) -> list[tuple[int, int]]:
+    """(slab to drop, the slab it doubles) for each floor slab (or balcony, by `category`), not
+    fixed, more than STACKED_SLAB_SHARE of whose plan lies inside a larger one's whose top is
+    within SLAB_GAP_M of its own: one floor, or one balcony, sampled as a stack of thin slabs."""
+    floors = sorted((i for i, b in enumerate(boxes) if b.category == category and i not in removed),
                     key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
     return _within_earlier(boxes, floors, fixed,
                            lambda i, j: abs(float(boxes[i].max[2] - boxes[j].max[2])) < SLAB_GAP_M
@@ -1429,7 +1434,8 @@ def thin_balconies(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -
 
 def rail_bare_balconies(boxes: list[Box], removed: set[int]) -> list[tuple[Box, int]]:
     """(railing, balcony index) for each balcony no railing touches (to CORNER_MET_M): the
-    balcony's plan on its top, as tall as the grammar's shortest railing (RAILING_HEIGHT_M)."""
+    balcony's plan on its top, as tall as the grammar's shortest railing (RAILING_HEIGHT_M),
+    unless a railing already stands there (IoU above DUPLICATE_IOU)."""
     railings = [r for j, r in enumerate(boxes) if r.category == "railing" and j not in removed]
     out = []
     for i, balcony in enumerate(boxes):
@@ -1440,7 +1446,9 @@ def rail_bare_balconies(boxes: list[Box], removed: set[int]) -> list[tuple[Box, 
         lo, hi = balcony.min.astype(float).copy(), balcony.max.astype(float).copy()
         lo[2] = hi[2]
         hi[2] = lo[2] + RAILING_HEIGHT_M[0]
-        out.append((_box("railing", lo, hi), i))
+        railing = _box("railing", lo, hi)
+        if not any(_iou(railing, r) > DUPLICATE_IOU for r in railings):   # step 8 would drop it again
+            out.append((railing, i))
     return out
 
 
@@ -1812,7 +1820,7 @@ def lead_stairs_to_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
         beside = sorted((abs(boxes[j].center[along] - stair.center[along]), j) for j in doors
                         if hosts.get(j) == k and boxes[j].min[2] <= stair.max[2] + PIER_M)
         if beside and beside[0][0] <= STAIR_SLIDE_M:
-            if i not in fixed:
+            if i not in fixed and beside[0][0] > MOVED_M:     # one already centred on it stays
                 move = np.zeros(3)
                 move[along] = boxes[beside[0][1]].center[along] - stair.center[along]
                 boxes[i] = _box("stair", stair.min + move, stair.max + move)
@@ -2032,6 +2040,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
     for i, within in stacked_slabs(out, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category="floor", kind="duplicate",
                                   reason=f"a second slab of {names[within]}'s floor"))
+        removed.add(i)
+    for i, within in stacked_slabs(out, fixed, removed, "balcony"):
+        dropped.append(DroppedBox(id=names[i], category="balcony", kind="duplicate",
+                                  reason=f"a second slab of {names[within]}"))
         removed.add(i)
     pillars, unseated = seat_pillars(out, fixed, removed, _ground(boxes, fixed))
     roofed = set()

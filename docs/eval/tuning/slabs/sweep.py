@@ -17,7 +17,7 @@ from bb_usd.model.evaluate import test_prompts
 from bb_usd.pipeline import shipped_model
 
 SHIPPED = {"stacked_slabs": attachment.stacked_slabs, "detached_floors": attachment.detached_floors}
-OFF = {"stacked_slabs": lambda boxes, fixed, removed: [],
+OFF = {"stacked_slabs": lambda *args: [],
        "detached_floors": lambda boxes, walls, live, fixed, removed: []}
 
 
