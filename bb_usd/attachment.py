@@ -342,6 +342,28 @@ def _overlap(lo_a, hi_a, lo_b, hi_b, axis: int) -> float:
     return float(min(hi_a[axis], hi_b[axis]) - max(lo_a[axis], lo_b[axis]))
 
 
+def _clear_of(lo: np.ndarray, hi: np.ndarray, others, along: int) -> bool:
+    """Whether the opening lo..hi stays PIER_M clear, along its wall or in height, of every
+    (lo, hi) in `others`."""
+    return all(_overlap(lo, hi, o_lo, o_hi, along) <= -PIER_M + MOVED_M or _overlap(lo, hi, o_lo, o_hi, 2) <= -PIER_M + MOVED_M
+               for o_lo, o_hi in others)
+
+
+def _in_face(lo: np.ndarray, hi: np.ndarray, w_lo: np.ndarray, w_hi: np.ndarray, along: int, end_margin: float) -> bool:
+    """Whether the opening lo..hi lies inside wall w_lo..w_hi's face: `end_margin` inside its
+    ends, within its bottom and top."""
+    return (lo[along] >= w_lo[along] + end_margin - MOVED_M and hi[along] <= w_hi[along] - end_margin + MOVED_M
+            and lo[2] >= w_lo[2] - MOVED_M and hi[2] <= w_hi[2] + MOVED_M)
+
+
+def _shift_with_railings(boxes: list[Box], i: int, move: np.ndarray, fixed: frozenset[int], removed: set[int]) -> None:
+    """In place: box i moved by `move`, with the railings (not fixed) that touch it."""
+    carried = [j for j, r in enumerate(boxes) if r.category == "railing" and j not in fixed and j not in removed
+               and _gap(r.min, r.max, boxes[i].min, boxes[i].max) <= CORNER_MET_M]
+    for j in [i, *carried]:
+        boxes[j] = _box(boxes[j].category, boxes[j].min + move, boxes[j].max + move)
+
+
 class _Walls:
     """The wall boxes as mutable bounds, with their indices in the layout."""
 
@@ -1100,9 +1122,8 @@ def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: _W
                 fits = (lo[along] >= walls.lo[k][along] - MOVED_M and hi[along] <= walls.hi[k][along] + MOVED_M
                         and all(_overlap(lo, hi, boxes[j].min, boxes[j].max, along) <= -PIER_M + MOVED_M
                                 for j in placed)
-                        and all(_overlap(lo, hi, boxes[j].min, boxes[j].max, along) <= -PIER_M + MOVED_M
-                                or _overlap(lo, hi, boxes[j].min, boxes[j].max, 2) <= -PIER_M + MOVED_M
-                                for j, w in hosts.items() if w == k and j not in row))
+                        and _clear_of(lo, hi, [(boxes[j].min, boxes[j].max) for j, w in hosts.items()
+                                               if w == k and j not in row], along))
                 if abs(target - centre) > MOVED_M and fits:
                     boxes[i] = _box("window", lo, hi)
                     moved += 1
@@ -1334,10 +1355,10 @@ def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int
             move = _touching_move(box, target)
             if category == "chimney":
                 move += _into_plan(_box(category, box.min + move, box.max + move), target)
-            carried = [j for j, r in enumerate(boxes) if r.category == "railing" and j not in fixed and j not in removed
-                       and _gap(r.min, r.max, box.min, box.max) <= CORNER_MET_M] if category == "balcony" else []
-            for j in [i, *carried]:
-                boxes[j] = _box(boxes[j].category, boxes[j].min + move, boxes[j].max + move)
+            if category == "balcony":
+                _shift_with_railings(boxes, i, move, fixed, removed)
+            else:
+                boxes[i] = _box(category, box.min + move, box.max + move)
             moved += 1
     return moved, unattached
 
@@ -1388,10 +1409,7 @@ def seat_balconies_on_faces(boxes: list[Box], fixed: frozenset[int], removed: se
             move[normal] = 0.0
         if np.all(np.abs(move) <= MOVED_M):
             continue
-        carried = [j for j, r in enumerate(boxes) if r.category == "railing" and j not in fixed and j not in removed
-                   and _gap(r.min, r.max, balcony.min, balcony.max) <= CORNER_MET_M]
-        for j in [i, *carried]:
-            boxes[j] = _box(boxes[j].category, boxes[j].min + move, boxes[j].max + move)
+        _shift_with_railings(boxes, i, move, fixed, removed)
         moved += 1
     return moved
 
@@ -1539,12 +1557,8 @@ def bring_openings_to_facades(boxes: list[Box], hosts: dict[int, int], walls: _W
         for _, j in facades:
             f_lo, f_hi = walls.lo[j], walls.hi[j]
             end_margin = PIER_M + float(f_hi[normal] - f_lo[normal])
-            inside = (lo[along] >= f_lo[along] + end_margin - MOVED_M and hi[along] <= f_hi[along] - end_margin + MOVED_M
-                      and lo[2] >= f_lo[2] - MOVED_M and hi[2] <= f_hi[2] + MOVED_M)
-            clear = all(_overlap(lo, hi, boxes[o].min, boxes[o].max, along) <= -PIER_M + MOVED_M
-                        or _overlap(lo, hi, boxes[o].min, boxes[o].max, 2) <= -PIER_M + MOVED_M
-                        for o, w in hosts.items() if w == j and o not in removed)
-            if inside and clear:
+            if _in_face(lo, hi, f_lo, f_hi, along, end_margin) and _clear_of(
+                    lo, hi, [(boxes[o].min, boxes[o].max) for o, w in hosts.items() if w == j and o not in removed], along):
                 lo[normal], hi[normal] = f_lo[normal], f_hi[normal]
                 boxes[i] = _box(boxes[i].category, lo, hi)
                 hosts[i] = j
@@ -1584,12 +1598,7 @@ def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls
                 lo, hi = w_lo.astype(float).copy(), w_hi.astype(float).copy()
                 lo[along], hi[along] = centre - width / 2, centre + width / 2
                 lo[2], hi[2] = np.median([boxes[i].min[2] for i in row]), np.median([boxes[i].max[2] for i in row])
-                inside = (lo[along] >= w_lo[along] + end_margin - MOVED_M
-                          and hi[along] <= w_hi[along] - end_margin + MOVED_M
-                          and lo[2] >= w_lo[2] - MOVED_M and hi[2] <= w_hi[2] + MOVED_M)
-                clear = all(_overlap(lo, hi, o_lo, o_hi, along) <= -PIER_M + MOVED_M
-                            or _overlap(lo, hi, o_lo, o_hi, 2) <= -PIER_M + MOVED_M for o_lo, o_hi in openings)
-                if inside and clear:
+                if _in_face(lo, hi, w_lo, w_hi, along, end_margin) and _clear_of(lo, hi, openings, along):
                     openings.append((lo, hi))
                     out.append((k, _box("window", lo, hi), column[0], row[0]))
     return out
@@ -1656,9 +1665,7 @@ def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
                 hi[along] += shift
                 inside = (hi[2] <= b - PIER_M + MOVED_M and lo[along] >= w_lo[along] + end_margin - MOVED_M
                           and hi[along] <= w_hi[along] - end_margin + MOVED_M)
-                clear = all(_overlap(lo, hi, o_lo, o_hi, along) <= -PIER_M + MOVED_M
-                            or _overlap(lo, hi, o_lo, o_hi, 2) <= -PIER_M + MOVED_M for o_lo, o_hi in openings)
-                if inside and clear:
+                if inside and _clear_of(lo, hi, openings, along):
                     openings.append((lo, hi))
                     out.append((k, _box("window", lo, hi), i, a))
     return out
@@ -1693,11 +1700,7 @@ def dress_added_facades(boxes: list[Box], hosts: dict[int, int], walls: _Walls, 
         for i in sorted(i for i in by_wall[j] if boxes[i].category == "window"):
             w_lo, w_hi = boxes[i].min.astype(float).copy(), boxes[i].max.astype(float).copy()
             w_lo[normal], w_hi[normal] = lo[normal], hi[normal]
-            inside = (w_lo[along] >= lo[along] + end_margin - MOVED_M and w_hi[along] <= hi[along] - end_margin + MOVED_M
-                      and w_lo[2] >= lo[2] - MOVED_M and w_hi[2] <= hi[2] + MOVED_M)
-            clear = all(_overlap(w_lo, w_hi, o_lo, o_hi, along) <= -PIER_M + MOVED_M
-                        or _overlap(w_lo, w_hi, o_lo, o_hi, 2) <= -PIER_M + MOVED_M for o_lo, o_hi in placed)
-            if inside and clear:
+            if _in_face(w_lo, w_hi, lo, hi, along, end_margin) and _clear_of(w_lo, w_hi, placed, along):
                 placed.append((w_lo, w_hi))
                 out.append((k, _box("window", w_lo, w_hi), i))
     return out
@@ -1852,7 +1855,8 @@ def add_missing_door(boxes: list[Box], hosts: dict[int, int], walls: _Walls, liv
     for replacing in (False, True):
         for k in fronts:
             lo, hi = walls.lo[k], walls.hi[k]
-            middle = float(lo[1 - _normal(lo, hi)] + hi[1 - _normal(lo, hi)]) / 2
+            along = 1 - _normal(lo, hi)
+            middle = float(lo[along] + hi[along]) / 2
             door = _door_on(boxes, hosts, walls, k, removed, _ground_floor(boxes, removed, lo, hi), middle,
                             givers if replacing else None)
             if door is not None:

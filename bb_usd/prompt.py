@@ -136,9 +136,9 @@ def _parse_balconies(text: str) -> int | None:
     return None if _BALCONY_PER_STOREY.search(text) else _parse_count(_BALCONIES, text)
 
 
-def _wants_balconies(text: str) -> bool | None:
-    """True when the text names balconies but states no count of them."""
-    return True if _parse_balconies(text) is None and _BALCONY_WORD.search(text) else None
+def _wants_balconies(text: str, balconies: int | None) -> bool | None:
+    """True when the text names balconies but states no count of them (`balconies`, parsed)."""
+    return True if balconies is None and _BALCONY_WORD.search(text) else None
 
 
 # --- keyword tables: (pattern, value), the earliest match in the text wins ------------------------
@@ -263,6 +263,7 @@ def _parse_flag(yes: re.Pattern[str], no: re.Pattern[str], text: str) -> bool | 
 def parse_prompt(text: str) -> PromptAttributes:
     """Read the attributes a prompt states. Never raises on odd text: it states less."""
     lowered = " ".join(str(text).lower().replace("\u2011", "-").replace("\u2013", "-").split())
+    balconies = _parse_balconies(lowered)
     return PromptAttributes(
         function=_earliest(_FUNCTION_TABLE, lowered),
         region=_earliest(_REGION_TABLE, lowered),
@@ -270,8 +271,8 @@ def parse_prompt(text: str) -> PromptAttributes:
         storeys=_parse_storeys(lowered),
         roof=_parse_roof(lowered),
         wall_material=_parse_wall_material(lowered),
-        balconies=_parse_balconies(lowered),
-        wants_balconies=_wants_balconies(lowered),
+        balconies=balconies,
+        wants_balconies=_wants_balconies(lowered, balconies),
         chimneys=_parse_count(_CHIMNEYS, lowered),
         has_porch=_parse_flag(_PORCH, _NO_PORCH, lowered),
         has_stair=_parse_flag(_STAIR, _NO_STAIR, lowered),

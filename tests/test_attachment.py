@@ -740,26 +740,28 @@ def test_a_facade_standing_on_the_first_floors_slab_with_nothing_under_it_comes_
     assert settled.boxes[0].min[2] == pytest.approx(3.0)
 
 
-def test_a_balcony_hanging_past_the_end_of_its_wall_slides_onto_the_face_with_its_railing():
-    # As a canal house drew one: on the front's face, but 2.5 m of its 3 m past the corner.
-    balcony = box("balcony", (-6.0, -4.95, 3.5), (3.0, 1.6, 0.2))
-    railing = box("railing", (-6.0, -4.95, 4.1), (3.0, 1.6, 1.0))
+def settled_balcony(centre, plan) -> Box:
+    """The balcony of a 3.4 m high slab `plan` (x, y) at `centre`, with its railing on top, once
+    settled in the roofed ring; its railing followed it, and settling again changes nothing."""
+    balcony = box("balcony", (centre[0], centre[1], 3.5), (*plan, 0.2))
+    railing = box("railing", (centre[0], centre[1], 4.1), (*plan, 1.0))
     settled = settle([*roofed(), balcony, railing])
     slab, rail = settled.boxes[5], settled.boxes[6]
-    assert slab.min[0] == pytest.approx(-5.15) and slab.max[1] == pytest.approx(-4.15)
     assert rail.min[:2] == pytest.approx(slab.min[:2]) and rail.max[:2] == pytest.approx(slab.max[:2])
     assert same(settle(settled.boxes).boxes, settled.boxes)
+    return slab
+
+
+def test_a_balcony_hanging_past_the_end_of_its_wall_slides_onto_the_face_with_its_railing():
+    # As a canal house drew one: on the front's face, but 2.5 m of its 3 m past the corner.
+    slab = settled_balcony((-6.0, -4.95), (3.0, 1.6))
+    assert slab.min[0] == pytest.approx(-5.15) and slab.max[1] == pytest.approx(-4.15)
 
 
 def test_a_balcony_hung_inside_the_building_goes_out_onto_the_facade():
     # As a block of flats drew one: on the inner side of the front wall, over the rooms.
-    balcony = box("balcony", (1.0, -3.15, 3.5), (2.5, 1.4, 0.2))
-    railing = box("railing", (1.0, -3.15, 4.1), (2.5, 1.4, 1.0))
-    settled = settle([*roofed(), balcony, railing])
-    slab, rail = settled.boxes[5], settled.boxes[6]
+    slab = settled_balcony((1.0, -3.15), (2.5, 1.4))
     assert slab.max[1] == pytest.approx(-4.15) and slab.min[1] == pytest.approx(-5.55)
-    assert rail.min[:2] == pytest.approx(slab.min[:2]) and rail.max[:2] == pytest.approx(slab.max[:2])
-    assert same(settle(settled.boxes).boxes, settled.boxes)
 
 
 def test_a_balcony_sunk_into_its_wall_comes_out_to_stand_flush_on_its_face():
