@@ -75,7 +75,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    normal; the grammar's openings are wider than their walls are thick), is grown to the
    grammar's smallest opening where it is smaller (MIN_OPENING_M: wider about its centre, taller
    from its sill; a 0.2 m slit is no window), and is clamped into the face (shrunk where it is
-   larger). An opening with no wall that near is dropped.
+   larger). One reaching more than CORNER_REACH_M into a wall that meets its wall's end at a
+   right angle is moved out of it, or shortened, to stop at that wall's face (`clear_of_corners`).
+   An opening with no wall that near is dropped.
 6. **Openings align.** Openings of one category on one wall whose sills (or heads) lie within
    ALIGN_TOLERANCE_M of each other take one sill (head); those whose centres along the face lie
    within COLUMN_TOLERANCE_M take one column (the rules' `snap_values`: the group's median, or
@@ -155,10 +157,16 @@ whose parts hold together, and every box that cannot be placed is dropped and re
 12. **Every storey of a windowed wall has windows.** A wall's storeys run between its bottom and
    the tops of the floor slabs across or beside it (at least MIN_STOREY_M apart) and up to its
    top. A storey of a wall with windows that has no door or window gets the wall's fullest row
-   (the highest of equals) at the same height above its floor, or as high as fits below its
+   (the highest of equals) at the sill of the building's windows on that storey nearest the
+   height it had above its own floor, else at that height, or as high as fits below its
    ceiling, each window that stays PIER_M clear of every opening and inside the wall's ends
    (moved in where the face had clamped it against one). The grammar leaves no storey of a
    windowed wall bare (400 buildings); best of 8 left 34 % of them bare (40 val prompts).
+   Where the prompt states the storeys (`settle(..., storeys=N)`), a storey at least
+   TALL_STOREY_SHARE times the walls' height over N tall is a run of missing floor slabs: it is
+   cut into that many equal storeys, round(its height / (height over N)). The grammar's storeys
+   reach at most 1.39 times its walls' height over its storeys (400 buildings, 6,966 storeys);
+   of what best of 8 chose for the 28 of 40 val prompts stating storeys, 31 % reached 1.5 times.
 13. **A facade stood under an open roof edge has windows.** A wall added under a roof's open
    edge (step 4) takes the windows of the facade across from it (the parallel wall at least
    SIDE_MIN_M away that overlaps it most, among those with windows), each at its place along
@@ -261,6 +269,7 @@ EDGE_STEP_M = 0.25
 # A storey is at least this tall (the grammar's: 2.7 m and more, 400 train buildings), and a floor
 # slab this far off a wall's slab still marks its storeys (slabs stop at the walls' inner faces).
 MIN_STOREY_M = 2.4
+TALL_STOREY_SHARE = 1.6
 # A facade on the plan's side standing this far above the lowest walls with nothing under it is
 # on stilts (step 4).
 STILTS_M = 1.0
@@ -282,6 +291,11 @@ STAIR_REACH_M = 0.5
 DOOR_SILL_MOST_M = 1.5
 # A stair slides along its wall onto a door whose centre is at most this far from its own.
 STAIR_SLIDE_M = 3.0
+# An opening reaching further than this into a wall that meets its own wall's end stops at that
+# wall's face: the grammar's reach at most 0.136 m into one (3.9 % of its 5,465 openings, 400
+# buildings); 16 % of what best of 8 chose for 40 val prompts reached in, 0.38 m at the median (a
+# ribbon window ran on through the corner).
+CORNER_REACH_M = 0.15
 # (width along the face, height): the grammar's smallest window and door, over 400 train buildings.
 MIN_OPENING_M = {"window": (0.8, 1.0), "door": (0.9, 2.1)}
 
@@ -1024,25 +1038,61 @@ def _nearest_wall(gap: float) -> str:
     return "no wall in the layout" if not np.isfinite(gap) else f"{gap:.1f} m from the nearest wall"
 
 
+def _open_face(walls: _Walls, live: list[int], k: int, bottom: float, top: float) -> tuple[float, float]:
+    """The span along wall k's face between the walls meeting its ends at right angles (touching
+    it, standing between heights `bottom` and `top`): the part of the face a window shows in."""
+    lo, hi = walls.lo[k], walls.hi[k]
+    normal = _normal(lo, hi)
+    along = 1 - normal
+    middle = (lo[along] + hi[along]) / 2
+    start, end = float(lo[along]), float(hi[along])
+    for j in live:
+        j_lo, j_hi = walls.lo[j], walls.hi[j]
+        if (j == k or _normal(j_lo, j_hi) == normal or _gap(lo, hi, j_lo, j_hi) > MOVED_M
+                or min(top, j_hi[2]) <= max(bottom, j_lo[2])):
+            continue
+        if j_lo[along] <= lo[along] + MOVED_M and j_hi[along] < middle:
+            start = max(start, float(j_hi[along]))
+        if j_hi[along] >= hi[along] - MOVED_M and j_lo[along] > middle:
+            end = min(end, float(j_lo[along]))
+    return start, end
+
+
 def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
     """An opening moved onto a wall's slab, as deep as the wall and as wide as its larger plan
     extent, grown to at least MIN_OPENING_M (wider about its centre, taller from its sill),
     clamped into its face."""
     lo, hi = opening.min.astype(float), opening.max.astype(float)
     axis = _normal(wall_lo, wall_hi)
+    along = 1 - axis
     # The model draws an opening's two plan extents apart, and 43 % of the openings it drew for
     # 40 val prompts were deeper than wide: the width was put on the wall's normal. The depth
     # is the wall's whatever was sampled, so the larger extent is the width.
-    width, centre = float(max(hi[:2] - lo[:2])), (lo[1 - axis] + hi[1 - axis]) / 2
-    lo[1 - axis], hi[1 - axis] = centre - width / 2, centre + width / 2
+    width, centre = float(max(hi[:2] - lo[:2])), (lo[along] + hi[along]) / 2
+    lo[along], hi[along] = centre - width / 2, centre + width / 2
     lo[axis], hi[axis] = wall_lo[axis], wall_hi[axis]
     least_width, least_height = MIN_OPENING_M[opening.category]
-    for face_axis, least in ((1 - axis, least_width), (2, least_height)):
+    for face_axis, least in ((along, least_width), (2, least_height)):
         sampled = hi[face_axis] - lo[face_axis]
         size = min(max(sampled, least), wall_hi[face_axis] - wall_lo[face_axis])
         grown_from = lo[face_axis] - (max(0.0, size - sampled) / 2 if face_axis != 2 else 0.0)
         start = float(np.clip(grown_from, wall_lo[face_axis], wall_hi[face_axis] - size))
         lo[face_axis], hi[face_axis] = start, start + size
+    return _box(opening.category, lo, hi)
+
+
+def clear_of_corners(opening: Box, walls: _Walls, live: list[int], k: int) -> Box:
+    """A snapped opening on wall k reaching more than CORNER_REACH_M past its open face
+    (`_open_face`) moved into it, shortened where the face is shorter (to no less than
+    MIN_OPENING_M's width); any other returned as it is."""
+    start, end = _open_face(walls, live, k, float(opening.min[2]), float(opening.max[2]))
+    along = 1 - _normal(walls.lo[k], walls.hi[k])
+    lo, hi = opening.min.astype(float), opening.max.astype(float)
+    if max(start - lo[along], hi[along] - end) <= CORNER_REACH_M:
+        return opening
+    size = max(MIN_OPENING_M[opening.category][0], min(hi[along] - lo[along], end - start))
+    lo[along] = float(np.clip(lo[along], start, max(start, end - size)))
+    hi[along] = lo[along] + size
     return _box(opening.category, lo, hi)
 
 
@@ -1604,11 +1654,14 @@ def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls
     return out
 
 
-def _storeys(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
+def _storeys(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray,
+             storey_m: float | None = None) -> list[tuple[float, float]]:
     """The storeys of the wall lo..hi, as (floor, ceiling) heights: its bottom and the tops of
     the floor slabs across it or beside it (within SLAB_REACH_M of its slab), a
     level only where it stands MIN_STOREY_M above the one below; the last storey reaches the
-    wall's top. A storey lower than MIN_STOREY_M is none."""
+    wall's top. A storey lower than MIN_STOREY_M is none. With `storey_m` (the walls' height
+    over the storeys the prompt states), one at least TALL_STOREY_SHARE times that tall is cut
+    into round(its height / storey_m) equal storeys."""
     normal = _normal(lo, hi)
     tops = sorted(float(b.max[2]) for i, b in enumerate(boxes) if i not in removed and b.category == "floor"
                   and lo[2] + MIN_STOREY_M <= b.max[2] <= hi[2] - MIN_STOREY_M
@@ -1618,25 +1671,35 @@ def _storeys(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray
     for top in tops:
         if top - levels[-1] >= MIN_STOREY_M:
             levels.append(top)
-    bands = list(zip(levels, levels[1:] + [float(hi[2])]))
-    return [(a, b) for a, b in bands if b - a >= MIN_STOREY_M]
+    bands = [(a, b) for a, b in zip(levels, levels[1:] + [float(hi[2])]) if b - a >= MIN_STOREY_M]
+    if storey_m is None:
+        return bands
+    out = []
+    for a, b in bands:
+        parts = max(1, round((b - a) / storey_m)) if b - a >= TALL_STOREY_SHARE * storey_m else 1
+        out += [(a + (b - a) * j / parts, a + (b - a) * (j + 1) / parts) for j in range(parts)]
+    return out
 
 
 def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
-                       removed: set[int]) -> list[tuple[int, Box, int, float]]:
+                       removed: set[int], storey_m: float | None = None) -> list[tuple[int, Box, int, float]]:
     """Step 12: (wall, window to add, the window it repeats, the storey's floor height) for each
     storey of a wall with windows that has no opening: its fullest row of windows (the highest
-    of equals) is repeated there at the same height above the storey's floor, each window that
-    fits below the storey's ceiling, PIER_M clear of every opening on the wall and PIER_M plus the
-    wall's thickness inside its ends."""
+    of equals) is repeated there, each window that fits below the storey's ceiling, PIER_M clear
+    of every opening on the wall and PIER_M plus the wall's thickness inside its ends. The row
+    goes at the sill of the building's windows on that storey nearest the height it had above
+    its own floor (storeys line up round the building), or at that height where no window of
+    the building stands on the storey; as high as fits below the ceiling. `storey_m` cuts tall
+    storeys as `_storeys` says."""
     by_wall: dict[int, list[int]] = {}
     for i, k in hosts.items():
         if i not in removed:
             by_wall.setdefault(k, []).append(i)
+    sills = [float(boxes[i].min[2]) for i in hosts if i not in removed and boxes[i].category == "window"]
     out = []
     for k, members in by_wall.items():
         w_lo, w_hi = walls.lo[k], walls.hi[k]
-        storeys = _storeys(boxes, removed, w_lo, w_hi)
+        storeys = _storeys(boxes, removed, w_lo, w_hi, storey_m)
         windows = [i for i in members if boxes[i].category == "window"]
         if len(storeys) < 2 or not windows:
             continue
@@ -1645,28 +1708,32 @@ def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
         rows = clusters(windows, ALIGN_TOLERANCE_M, key=lambda i: float(boxes[i].min[2]))
         template = max(rows, key=lambda row: (len(row), float(np.median([boxes[i].min[2] for i in row]))))
         sill = float(np.median([boxes[i].min[2] for i in template]))
+        tallest = max(float(boxes[i].size[2]) for i in template)
         floor = max((a for a, _ in storeys if a <= sill + MOVED_M), default=storeys[0][0])
         openings = [(boxes[i].min, boxes[i].max) for i in members]
         end_margin = PIER_M + float(w_hi[normal] - w_lo[normal])
         for a, b in storeys:
             if any(min(b, o_hi[2]) - max(a, o_lo[2]) > PIER_M for o_lo, o_hi in openings):      # not bare
                 continue
+            # Where floors are missing a row's storey reads tall, its sill standing higher above
+            # that floor than the storey repeated into allows: it goes as high as fits.
+            wanted = a + min(sill - floor, b - a - tallest - PIER_M)
+            fitting = [z for z in sills if a <= z <= b - tallest - PIER_M + MOVED_M]
+            row_sill = min(fitting, key=lambda z: abs(z - wanted)) if fitting else wanted
             for i in template:
                 lo, hi = boxes[i].min.astype(float).copy(), boxes[i].max.astype(float).copy()
-                height = hi[2] - lo[2]
-                # Where floors are missing a row's storey reads tall, its sill standing higher
-                # above that floor than the storey repeated into allows: it goes as high as fits.
-                lo[2] = a + min(lo[2] - floor, b - a - height - PIER_M)
-                hi[2] = lo[2] + height
+                lo[2], hi[2] = row_sill + (lo[2] - sill), row_sill + (hi[2] - sill)
                 # A window the face clamps against an end still repeats, moved inside the margin.
                 shift = (max(0.0, w_lo[along] + end_margin - lo[along])
                          - max(0.0, hi[along] - (w_hi[along] - end_margin)))
                 lo[along] += shift
                 hi[along] += shift
-                inside = (hi[2] <= b - PIER_M + MOVED_M and lo[along] >= w_lo[along] + end_margin - MOVED_M
+                inside = (lo[2] >= a - MOVED_M and hi[2] <= b - PIER_M + MOVED_M
+                          and lo[along] >= w_lo[along] + end_margin - MOVED_M
                           and hi[along] <= w_hi[along] - end_margin + MOVED_M)
                 if inside and _clear_of(lo, hi, openings, along):
                     openings.append((lo, hi))
+                    sills.append(float(lo[2]))
                     out.append((k, _box("window", lo, hi), i, a))
     return out
 
@@ -1880,11 +1947,12 @@ def _host(opening: Box, walls: _Walls, live: list[int]) -> tuple[int | None, flo
     return (k if gap <= OPENING_TOLERANCE_M else None), gap
 
 
-def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> Settled:
+def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset(), storeys: int | None = None) -> Settled:
     """The attachment and alignment step on boxes in metres (see the module docstring), repeated
     until a pass changes nothing (a lengthened wall may make a new duplicate), so that settling a
     settled layout gives it back. Boxes at the indices in `fixed` (a user's, in a completion)
-    are never moved, resized or dropped: the others settle around them."""
+    are never moved, resized or dropped: the others settle around them. `storeys` is the count
+    the prompt states, if it states one (step 12 cuts storeys too tall for it)."""
     current, source = list(boxes), list(range(len(boxes)))
     new_index = iter(range(len(boxes), 10 ** 6))     # an added box's index follows every sampled one
     dropped: list[DroppedBox] = []
@@ -1892,7 +1960,8 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset()) -> 
     counts = {name: 0 for name, field in Settled.model_fields.items() if field.annotation is int}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
-        once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held)
+        once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held,
+                                     storeys)
         dropped += once.dropped
         moved = {name: getattr(once, name) for name in counts}
         counts = {name: counts[name] + moved[name] for name in counts}
@@ -1929,7 +1998,8 @@ def lift_sunken(boxes: list[Box], fixed: frozenset[int]) -> tuple[list[Box], int
     return out, lifted
 
 
-def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> tuple[Settled, dict[int, str]]:
+def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
+                 storeys: int | None = None) -> tuple[Settled, dict[int, str]]:
     """One pass of the steps; `names` are the boxes' ids, for the reasons. Also returns why
     each added box (by its index in this pass's output) was added."""
     boxes, lifted = lift_sunken(boxes, fixed)
@@ -2014,7 +2084,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
             removed.add(i)
             continue
         hosts[i] = host
-        snapped_box = snap_opening(box, walls.lo[host], walls.hi[host])
+        snapped_box = clear_of_corners(snap_opening(box, walls.lo[host], walls.hi[host]), walls, live, host)
         if not (np.allclose(snapped_box.min, box.min, atol=MOVED_M) and np.allclose(snapped_box.max, box.max, atol=MOVED_M)):
             out[i] = snapped_box
             snapped += 1
@@ -2081,7 +2151,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int]) -> t
                              f"{names[column]}, the row of {names[row]}")
         hosts[len(out)] = k
         out.append(window)
-    for k, window, repeated, floor in repeat_window_rows(out, hosts, walls, removed):
+    storey_m = None
+    if storeys and live:
+        storey_m = (max(float(walls.hi[k][2]) for k in live) - min(float(walls.lo[k][2]) for k in live)) / storeys
+    for k, window, repeated, floor in repeat_window_rows(out, hosts, walls, removed, storey_m):
         reasons[len(out)] = (f"repeats {box_name(repeated)} on the storey at "
                              f"{floor:.2f} m of {wall_name(walls.index[k])}")
         hosts[len(out)] = k

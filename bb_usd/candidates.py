@@ -53,23 +53,26 @@ def best_layouts(model, prompts: list[str], *, candidates: int, seed: int, setti
             if not unit.boxes:
                 continue
             sampled = recover_metres(unit, height_m, storeys or stated.storeys, stated.function)
-            pool.append((sampled, settle(sampled), sum(b.category in OPENINGS for b in sampled)))
+            pool.append((sampled, settle(sampled, storeys=storeys or stated.storeys),
+                         sum(b.category in OPENINGS for b in sampled)))
         if not pool:
             raise BBError(f"the model sampled only empty layouts for {prompt!r} with seed {seed}; try another --seed")
         index, verdict = choose([(settled, openings) for _, settled, openings in pool], stated)
         chosen = Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict)
         if passes == 2:
-            chosen = second_pass(model, chosen, prompt, candidates=candidates, seed=seed + 1, settings=settings)
+            chosen = second_pass(model, chosen, prompt, candidates=candidates, seed=seed + 1, settings=settings,
+                                 storeys=storeys)
         out.append(chosen)
     return out
 
 
 def best_completion(model, held: list[Box], prompt: str, *, candidates: int, seed: int, settings,
-                    exclude_new: frozenset[str] = frozenset()) -> Chosen:
+                    exclude_new: frozenset[str] = frozenset(), storeys: int | None = None) -> Chosen:
     """The verifier's best of `candidates` completions of the boxes `held` (metres): the model
     samples everything else around them (inpainting, in the frame of the held boxes), new boxes
     of the categories in `exclude_new` are discarded, and the attachment step settles the rest
-    without moving a held one. The held boxes come first in the result, exactly as given."""
+    without moving a held one (`storeys`, else the count the prompt states, as `settle` takes it).
+    The held boxes come first in the result, exactly as given."""
     from bb_usd.model.sample import regenerate
 
     if candidates < 1:
@@ -80,10 +83,11 @@ def best_completion(model, held: list[Box], prompt: str, *, candidates: int, see
     completions = regenerate(model, unit, keep=list(range(len(held))), prompt=prompt, seed=seed,
                              settings=settings, n=candidates)
     fixed = frozenset(range(len(held)))
+    storeys = storeys or parse_prompt(prompt).storeys
     pool = []
     for completion in completions:
         sampled = [*held, *(b for b in completion.to_metric()[len(held):] if b.category not in exclude_new)]
-        pool.append((sampled, settle(sampled, fixed), sum(b.category in OPENINGS for b in sampled[len(held):])))
+        pool.append((sampled, settle(sampled, fixed, storeys), sum(b.category in OPENINGS for b in sampled[len(held):])))
     index, verdict = choose([(settled, openings) for _, settled, openings in pool], parse_prompt(prompt))
     return Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict)
 
@@ -92,7 +96,8 @@ def best_completion(model, held: list[Box], prompt: str, *, candidates: int, see
 STRUCTURE = frozenset({"wall", "floor", "roof"})
 
 
-def second_pass(model, first: Chosen, prompt: str, *, candidates: int, seed: int, settings) -> Chosen:
+def second_pass(model, first: Chosen, prompt: str, *, candidates: int, seed: int, settings,
+                storeys: int | None = None) -> Chosen:
     """The two-pass sampler's second pass: hold `first`'s settled walls, floors and roofs, and
     resample every other box (openings and what attaches to them; new structure is discarded)
     around them, best of
@@ -104,7 +109,7 @@ def second_pass(model, first: Chosen, prompt: str, *, candidates: int, seed: int
     if not held:
         return first
     again = best_completion(model, held, prompt, candidates=candidates, seed=seed, settings=settings,
-                            exclude_new=STRUCTURE)
+                            exclude_new=STRUCTURE, storeys=storeys)
     if again.verdict.penalty >= first.verdict.penalty:
         return first
     return Chosen(sampled=again.sampled, settled=again.settled,

@@ -117,6 +117,38 @@ def test_a_row_whose_storey_reads_tall_repeats_low_enough_to_fit_and_a_wall_with
     assert [a.category for a in settle([*walls(), box("window", (0, -4, 4.6), (1.2, 0.3, 1.4))]).added] == ["door"]
 
 
+def test_a_storey_tall_for_the_stated_storeys_is_cut_and_each_part_gets_the_row():
+    # No slab at all: the 9 m walls read one storey unless the prompt says three.
+    ring = tall_walls()[:4]
+    row = [box("window", (x, -4, 1.7), (1.2, 0.3, 1.4)) for x in (-3, 3)]
+    door = box("door", (0, -4, 1.05), (1.0, 0.3, 2.1))
+    assert settle([*ring, *row, door]).added == []
+    settled = settle([*ring, *row, door], storeys=3)
+    assert sorted(b.center for b in windows_of(settled)[2:]) == [
+        pytest.approx(c) for c in sorted((x, -4, z) for x in (-3, 3) for z in (4.7, 7.7))]
+    assert settled.added[0].reason.startswith("repeats Window_0004 on the storey at 3.00 m")
+    assert settle(settled.boxes, storeys=3).boxes == settled.boxes
+
+
+def test_a_repeated_row_takes_the_sill_of_the_buildings_windows_on_that_storey():
+    # The back's upper row stands 1.3 m above its floor; the front's repeats there, not 1.0 m up.
+    back = [box("window", (x, 4, z), (1.2, 0.3, 1.4)) for x in (-3, 3) for z in (1.7, 5.0)]
+    front = [box("window", (x, -4, 1.7), (1.2, 0.3, 1.4)) for x in (-3, 3)]
+    door = box("door", (0, -4, 1.05), (1.0, 0.3, 2.1))
+    settled = settle([*tall_walls(), *back, *front, door])
+    added = settled.boxes[len(settled.boxes) - len(settled.added):]
+    assert {round(b.min[2], 3) for b in added if b.center[1] < 0 and b.min[2] < 6} == {4.3}
+
+
+def test_a_ribbon_running_into_its_corners_stops_at_the_walls_that_meet_it_and_one_a_hand_in_stays():
+    ribbon = box("window", (0, -4, 1.6), (10.3, 0.3, 1.4))
+    settled = settle([*walls(), ribbon])
+    kept = windows_of(settled)[0]
+    assert (kept.min[0], kept.max[0]) == (pytest.approx(-4.85), pytest.approx(4.85))
+    near = box("window", (4.25, 4, 1.6), (1.4, 0.3, 1.4))       # 0.1 m into the right wall
+    assert windows_of(settle([*walls(), near]))[0] == near
+
+
 def test_a_window_with_no_room_at_its_width_takes_the_grammars_smallest_before_it_is_dropped():
     # 0.9 m free between a band and a window: the 1.4 m window overlapping the band fits there at 0.8 m.
     band = box("window", (-1.525, -4, 1.6), (6.05, 0.3, 1.4))
