@@ -153,7 +153,13 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    places empty that the grammar fills: the windows of its best of 8 filled 60 % of their
    walls' grids against the val buildings' 84 %, doors counted (40 val prompts). No new row or
    column is made, so the storeys the windows show stay as sampled. Over 400 grammar
-   buildings nothing is added.
+   buildings nothing is added. Before that, **a row of windows takes one width**: a window
+   narrower than the widest of its row (windows on one wall with sills within
+   ALIGN_TOLERANCE_M, the widest narrower than ROW_WINDOW_MOST_M) widens about its centre to
+   it, where it stays PIER_M clear of every opening on the wall and inside the wall's ends. The
+   grammar's rows of such windows are all of one width (1,072 rows of two or more, 400
+   buildings; wider ones are shop fronts and ribbons, which share rows with windows); 77 % of
+   the rows best of 8 chose for 40 val prompts were not.
 12. **Every storey of a windowed wall has windows.** A wall's storeys run between its bottom and
    the tops of the floor slabs across or beside it (at least MIN_STOREY_M apart) and up to its
    top. A storey of a wall with windows that has no door or window gets the wall's fullest row
@@ -296,6 +302,9 @@ STAIR_SLIDE_M = 3.0
 # buildings); 16 % of what best of 8 chose for 40 val prompts reached in, 0.38 m at the median (a
 # ribbon window ran on through the corner).
 CORNER_REACH_M = 0.15
+# The grammar's windows up to this wide come in rows of one width; its wider ones (shop fronts,
+# ribbons: none between 2.5 and 3 m, 400 buildings) share rows with them.
+ROW_WINDOW_MOST_M = 2.5
 # (width along the face, height): the grammar's smallest window and door, over 400 train buildings.
 MIN_OPENING_M = {"window": (0.8, 1.0), "door": (0.9, 2.1)}
 
@@ -1617,6 +1626,40 @@ def bring_openings_to_facades(boxes: list[Box], hosts: dict[int, int], walls: _W
     return moved
 
 
+def even_row_widths(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
+                    removed: set[int]) -> int:
+    """Step 11, first part, in place: each window of a row (windows on one wall whose sills lie
+    within ALIGN_TOLERANCE_M, the widest under ROW_WINDOW_MOST_M) narrower than the row's
+    widest widens about its centre to it, where it stays PIER_M clear of every other opening on
+    the wall and PIER_M plus the wall's thickness inside its ends. Returns how many widened."""
+    by_wall: dict[int, list[int]] = {}
+    for i, k in hosts.items():
+        if i not in removed:
+            by_wall.setdefault(k, []).append(i)
+    widened = 0
+    for k, members in by_wall.items():
+        w_lo, w_hi = walls.lo[k], walls.hi[k]
+        normal = _normal(w_lo, w_hi)
+        along = 1 - normal
+        end_margin = PIER_M + float(w_hi[normal] - w_lo[normal])
+        windows = [i for i in members if boxes[i].category == "window"]
+        for row in clusters(windows, ALIGN_TOLERANCE_M, key=lambda i: float(boxes[i].min[2])):
+            widest = max(float(boxes[i].size[along]) for i in row)
+            if widest >= ROW_WINDOW_MOST_M:
+                continue
+            for i in row:
+                if i in fixed or boxes[i].size[along] >= widest - MOVED_M:
+                    continue
+                lo, hi = boxes[i].min.astype(float), boxes[i].max.astype(float)
+                centre = (lo[along] + hi[along]) / 2
+                lo[along], hi[along] = centre - widest / 2, centre + widest / 2
+                others = [(boxes[j].min, boxes[j].max) for j in members if j != i]
+                if _in_face(lo, hi, w_lo, w_hi, along, end_margin) and _clear_of(lo, hi, others, along):
+                    boxes[i] = _box("window", lo, hi)
+                    widened += 1
+    return widened
+
+
 def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
                           removed: set[int]) -> list[tuple[int, Box, int, int]]:
     """Step 11: (wall, window to add, its column's first window, its row's first window) for each
@@ -1723,14 +1766,17 @@ def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
             for i in template:
                 lo, hi = boxes[i].min.astype(float).copy(), boxes[i].max.astype(float).copy()
                 lo[2], hi[2] = row_sill + (lo[2] - sill), row_sill + (hi[2] - sill)
-                # A window the face clamps against an end still repeats, moved inside the margin.
-                shift = (max(0.0, w_lo[along] + end_margin - lo[along])
-                         - max(0.0, hi[along] - (w_hi[along] - end_margin)))
+                # A window the face clamps against an end still repeats, moved inside the margin;
+                # a band too long for the margins repeats where it runs (step 5 keeps it out of
+                # the corners).
+                margins = (w_lo[along] + end_margin, w_hi[along] - end_margin)
+                if hi[along] - lo[along] > margins[1] - margins[0]:
+                    margins = (min(margins[0], lo[along]), max(margins[1], hi[along]))
+                shift = max(0.0, margins[0] - lo[along]) - max(0.0, hi[along] - margins[1])
                 lo[along] += shift
                 hi[along] += shift
                 inside = (lo[2] >= a - MOVED_M and hi[2] <= b - PIER_M + MOVED_M
-                          and lo[along] >= w_lo[along] + end_margin - MOVED_M
-                          and hi[along] <= w_hi[along] - end_margin + MOVED_M)
+                          and lo[along] >= margins[0] - MOVED_M and hi[along] <= margins[1] + MOVED_M)
                 if inside and _clear_of(lo, hi, openings, along):
                     openings.append((lo, hi))
                     sills.append(float(lo[2]))
@@ -2146,6 +2192,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
                                          "with no free place on that wall"))
         removed.add(i)
     cleared += bring_openings_to_facades(out, hosts, walls, live, fixed, removed)
+    aligned += even_row_widths(out, hosts, walls, fixed, removed)
     for k, window, column, row in complete_window_grids(out, hosts, walls, removed):
         reasons[len(out)] = (f"completes the window grid of {wall_name(walls.index[k])}: the column of "
                              f"{names[column]}, the row of {names[row]}")

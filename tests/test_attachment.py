@@ -149,6 +149,26 @@ def test_a_ribbon_running_into_its_corners_stops_at_the_walls_that_meet_it_and_o
     assert windows_of(settle([*walls(), near]))[0] == near
 
 
+def test_a_narrow_window_in_a_row_widens_to_the_rows_widest_where_it_fits_and_a_shop_front_row_stays():
+    row = [box("window", (-3, -4, 1.6), (1.4, 0.3, 1.4)), box("window", (0, -4, 1.6), (0.8, 0.3, 1.4)),
+           box("window", (3, -4, 1.6), (1.0, 0.3, 1.4))]
+    door = box("door", (0, 4, 1.05), (1.0, 0.3, 2.1))
+    settled = settle([*walls(), *row, door])
+    assert [round(w.size[0], 3) for w in windows_of(settled)] == [1.4, 1.4, 1.4]
+    assert [w.center[0] for w in windows_of(settled)] == [pytest.approx(x) for x in (-3, 0, 3)]
+    shop = [box("window", (-2, -4, 1.6), (4.0, 0.3, 1.4)), box("window", (3, -4, 1.6), (1.0, 0.3, 1.4))]
+    assert windows_of(settle([*walls(), *shop, door])) == shop
+
+
+def test_a_band_too_long_for_the_end_margins_repeats_where_it_runs():
+    band = box("window", (0, -4, 4.6), (9.4, 0.3, 1.4))          # 0.15 m from the side walls' faces
+    door = box("door", (0, 4, 1.05), (1.0, 0.3, 2.1))
+    settled = settle([*tall_walls(), band, door])
+    repeated = [w for w in windows_of(settled) if w.min[2] > 6]
+    assert [(w.min[0], w.max[0], w.min[2]) for w in repeated] == [
+        (pytest.approx(-4.7), pytest.approx(4.7), pytest.approx(6.0 + 4.6 - 0.7 - 3.0))]
+
+
 def test_a_window_with_no_room_at_its_width_takes_the_grammars_smallest_before_it_is_dropped():
     # 0.9 m free between a band and a window: the 1.4 m window overlapping the band fits there at 0.8 m.
     band = box("window", (-1.525, -4, 1.6), (6.05, 0.3, 1.4))
