@@ -105,7 +105,10 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    kept, else the larger. A floor slab with more than STACKED_SLAB_SHARE of its plan inside a
    larger slab's, its top within SLAB_GAP_M of that slab's, is a second slab of one floor and is
    dropped (the grammar's slabs that overlap in plan lie level or at least 2.7 m apart, 400
-   buildings); so is a balcony doubling another that way (the grammar's stack a storey apart). A stair with more than DUPLICATE_SHARE of its plan inside a larger stair's is
+   buildings). A balcony whose plan overlaps a larger balcony's at all, its top less than
+   MIN_STOREY_M from that one's, is dropped too: the grammar's balconies that overlap in plan
+   stand at least 2.71 m apart (269 pairs, 400 buildings); the model stacked up to four within
+   2.4 m on one wall. A stair with more than DUPLICATE_SHARE of its plan inside a larger stair's is
    dropped, before stairs come down (step 7), so one standing on a dropped one falls with it:
    the grammar's stairs never overlap in plan, and the model drew one entrance as two to four
    stairs stepping over each other. A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
@@ -1207,16 +1210,29 @@ def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int],
     return _within_earlier(boxes, roofs, fixed, lambda i, j: _plan_share(boxes[i], boxes[j]) > ROOF_INSIDE_SHARE)
 
 
-def stacked_slabs(boxes: list[Box], fixed: frozenset[int], removed: set[int], category: str = "floor"
-                  ) -> list[tuple[int, int]]:
-    """(slab to drop, the slab it doubles) for each floor slab (or balcony, by `category`), not
-    fixed, more than STACKED_SLAB_SHARE of whose plan lies inside a larger one's whose top is
-    within SLAB_GAP_M of its own: one floor, or one balcony, sampled as a stack of thin slabs."""
-    floors = sorted((i for i, b in enumerate(boxes) if b.category == category and i not in removed),
-                    key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
-    return _within_earlier(boxes, floors, fixed,
-                           lambda i, j: abs(float(boxes[i].max[2] - boxes[j].max[2])) < SLAB_GAP_M
-                           and _plan_share(boxes[i], boxes[j]) > STACKED_SLAB_SHARE)
+def stacked_slabs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[tuple[int, int]]:
+    """(slab to drop, the slab it doubles) for each floor slab, not fixed, more than
+    STACKED_SLAB_SHARE of whose plan lies inside a larger one's whose top is within SLAB_GAP_M
+    of its own: one floor sampled as a stack of thin slabs."""
+    return _stacked(boxes, fixed, removed, "floor", SLAB_GAP_M, STACKED_SLAB_SHARE)
+
+
+def stacked_balconies(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[tuple[int, int]]:
+    """(balcony to drop, the balcony it doubles) for each balcony, not fixed, whose plan overlaps
+    a larger one's whose top is less than MIN_STOREY_M from its own: balconies a storey apart
+    at the least."""
+    return _stacked(boxes, fixed, removed, "balcony", MIN_STOREY_M, 0.0)
+
+
+def _stacked(boxes: list[Box], fixed: frozenset[int], removed: set[int], category: str, gap: float,
+             share: float) -> list[tuple[int, int]]:
+    """(box to drop, the box it doubles) for each box of `category` more than `share` of whose
+    plan lies inside a larger one's (taken largest first) with its top less than `gap` away."""
+    slabs = sorted((i for i, b in enumerate(boxes) if b.category == category and i not in removed),
+                   key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
+    return _within_earlier(boxes, slabs, fixed,
+                           lambda i, j: abs(float(boxes[i].max[2] - boxes[j].max[2])) < gap
+                           and _plan_share(boxes[i], boxes[j]) > share)
 
 
 def stacked_stairs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[tuple[int, int]]:
@@ -2161,9 +2177,9 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
         dropped.append(DroppedBox(id=names[i], category="floor", kind="duplicate",
                                   reason=f"a second slab of {names[within]}'s floor"))
         removed.add(i)
-    for i, within in stacked_slabs(out, fixed, removed, "balcony"):
+    for i, within in stacked_balconies(out, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category="balcony", kind="duplicate",
-                                  reason=f"a second slab of {names[within]}"))
+                                  reason=f"within a storey of {names[within]}, over or under it"))
         removed.add(i)
     pillars, unseated = seat_pillars(out, fixed, removed, _ground(boxes, fixed))
     roofed = set()

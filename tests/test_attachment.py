@@ -854,12 +854,15 @@ def test_windows_in_a_wall_behind_the_facade_move_onto_the_facade_and_a_courtyar
     assert hidden_openings([*roofed(), *skin]) == 2
 
 
-def test_a_balcony_drawn_twice_a_hand_apart_is_one_balcony_and_one_a_storey_up_is_another():
+def test_balconies_within_a_storey_of_each_other_are_one_balcony_and_one_a_storey_up_is_another():
     low = box("balcony", (0, -4.85, 3.4), (2.5, 1.4, 0.2))
     double = box("balcony", (0.1, -4.85, 3.7), (2.3, 1.4, 0.2))       # 0.3 m above it
+    askew = box("balcony", (1.9, -4.85, 4.6), (2.0, 1.4, 0.2))        # 1.2 m up, a fifth of it over
     upper = box("balcony", (0, -4.85, 6.4), (2.5, 1.4, 0.2))          # a storey up
-    settled = settle([*roofed(), low, double, upper])
-    assert [(d.id, d.reason) for d in settled.dropped] == [("Balcony_0006", "a second slab of Balcony_0005")]
+    settled = settle([*roofed(), low, double, askew, upper])
+    assert [(d.id, d.reason) for d in settled.dropped] == [
+        ("Balcony_0006", "within a storey of Balcony_0005, over or under it"),
+        ("Balcony_0007", "within a storey of Balcony_0005, over or under it")]
     assert sum(b.category == "balcony" for b in settled.boxes) == 2
     assert sum(b.category == "railing" for b in settled.boxes) == 2
 
