@@ -8,7 +8,8 @@ re-running it.
 
 Each style is one file, asset_prims/<category>/<style>.usda, holding:
 - a root Xform (kind = component) with assetInfo and customData `bb` = {category, styleTags,
-  description, sizeRatio, materials, defaultMaterial, stretch (per sub-component)};
+  description, sizeRatio, materials, defaultMaterial, stretch (per sub-component), mounts (the
+  categories the style stands on; empty: any the rules attach its category to)};
 - one Mesh per sub-component at the asset's natural size, centred at the origin.
 asset_prims/materials.usda holds one UsdPreviewSurface material per material name.
 """
@@ -45,6 +46,10 @@ class StyleEntry:
     fixed_materials: dict[str, str] = field(default_factory=dict)
     # The material this style is usually built in; None takes the category's default.
     default_material: str | None = None
+    # The categories of box this style stands on, where its category attaches to several (the
+    # grammar puts signs and lamps on facades, rooftop units, antennas and dormers on roofs);
+    # empty: any the rules attach the category to.
+    mounts: tuple[str, ...] = ()
 
 
 # Materials: name -> (diffuse RGB, roughness, metallic, opacity, description). The description is
@@ -189,12 +194,15 @@ LIBRARY: dict[str, tuple[tuple[str, ...], str, tuple[StyleEntry, ...]]] = {
     )),
     "accessory": (("metal", "timber", "plastic", "steel"), "metal", (
         StyleEntry("rooftop_unit", "a rooftop air-conditioning unit", ("modern", "office", "industrial"), (2.0, 1.5, 1.2),
-                   build(shapes.accessory, kind="rooftop_unit")),
-        StyleEntry("antenna", "a thin rooftop antenna mast", ("modern",), (0.3, 0.3, 2.0), build(shapes.accessory, kind="antenna")),
+                   build(shapes.accessory, kind="rooftop_unit"), mounts=("roof",)),
+        StyleEntry("antenna", "a thin rooftop antenna mast", ("modern",), (0.3, 0.3, 2.0), build(shapes.accessory, kind="antenna"),
+                   mounts=("roof",)),
         StyleEntry("dormer", "a small dormer on a pitched roof", ("residential", "victorian"), (1.5, 1.5, 1.5),
-                   build(shapes.accessory, kind="dormer"), {"window": "glass"}, default_material="timber"),
-        StyleEntry("sign", "a shop sign board", ("shop",), (2.0, 0.1, 0.6), build(shapes.accessory, kind="sign"), default_material="plastic"),
-        StyleEntry("lamp", "a wall lamp", ("traditional",), (0.3, 0.3, 0.5), build(shapes.accessory, kind="lamp"), {"lantern": "glass"}),
+                   build(shapes.accessory, kind="dormer"), {"window": "glass"}, default_material="timber", mounts=("roof",)),
+        StyleEntry("sign", "a shop sign board", ("shop",), (2.0, 0.1, 0.6), build(shapes.accessory, kind="sign"), default_material="plastic",
+                   mounts=("wall",)),
+        StyleEntry("lamp", "a wall lamp", ("traditional",), (0.3, 0.3, 0.5), build(shapes.accessory, kind="lamp"), {"lantern": "glass"},
+                   mounts=("wall",)),
     )),
 }
 
@@ -275,6 +283,7 @@ def write_style_asset(folder: Path, category: str, materials: tuple[str, ...], d
         "border": Vt.DoubleArray(shape.border.flat()),
         "tiles": {name: spec.to_custom_data() for name, spec in tiles.items()},
         "fixedMaterials": dict(entry.fixed_materials),
+        "mounts": Vt.StringArray(list(entry.mounts)),
     })
     for name, (rule, item) in shape.parts.items():
         solid = item if rule != "tile" else build_tiles(item, entry.size_ratio, solids.get(item.clip))

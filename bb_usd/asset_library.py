@@ -38,6 +38,7 @@ class AssetStyle:
     border: Border                           # the slice border of fixed-border parts
     tiles: dict[str, TileSpec]               # tile sub-components' parameters
     fixed_materials: dict[str, str]
+    mounts: tuple[str, ...]                  # the categories it stands on; empty: any its category attaches to
     path: Path
 
     @property
@@ -106,7 +107,7 @@ def _read_style(path: Path) -> AssetStyle:
             materials=tuple(meta["materials"]), default_material=meta["defaultMaterial"],
             stretch=stretch, stretch_axes=str(meta["stretchAxes"]), border=Border.from_flat(meta["border"]),
             tiles={name: TileSpec.from_custom_data(dict(spec)) for name, spec in dict(meta["tiles"]).items()},
-            fixed_materials=dict(meta["fixedMaterials"]), path=path)
+            fixed_materials=dict(meta["fixedMaterials"]), mounts=tuple(meta["mounts"]), path=path)
     except KeyError as exc:
         raise InputError(f"{path}: asset metadata lacks {exc.args[0]!r}") from None
     except (TypeError, ValueError, IndexError) as exc:
@@ -177,11 +178,15 @@ class AssetLibrary:
             seen.update(dict.fromkeys(style.materials))
         return tuple(seen)
 
-    def retrieve(self, category: str, family: str | None, size: tuple[float, float, float]) -> AssetStyle:
-        """Category, then style, then the closest size ratio; ties break on the style name."""
+    def retrieve(self, category: str, family: str | None, size: tuple[float, float, float],
+                 host: str | None = None) -> AssetStyle:
+        """Category, then style (with none given, those that stand on a box of category `host`,
+        where any does), then the closest size ratio; ties break on the style name."""
         candidates = [self.style(category, family)] if family else self.styles(category)
         if not candidates:
             raise InputError(f"asset library has no {category} styles")
+        if not family:
+            candidates = [s for s in candidates if not s.mounts or host in s.mounts] or candidates
 
         def ratio_distance(style: AssetStyle) -> tuple[float, str]:
             want = sorted(size)

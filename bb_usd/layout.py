@@ -356,6 +356,10 @@ class RuleLayout(_Strict):
                 return comp
         raise InputError(f"component {component_id!r} does not exist")
 
+    def host_category(self, comp: Component) -> str | None:
+        """The category of the box `comp` is attached to (what its style must stand on), or None."""
+        return self.component(comp.attachment.target).category if comp.attachment else None
+
     def children(self, parent_id: str | None) -> list[Component]:
         return [c for c in self.components if c.parent == parent_id]
 

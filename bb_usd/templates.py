@@ -41,6 +41,7 @@ class Template:
     style_materials: dict[str, tuple[str, ...]]     # style -> the materials it may take
     style_default_material: dict[str, str]
     subcomponents: dict[str, tuple[str, ...]]       # style -> its sub-component prims
+    style_mounts: dict[str, tuple[str, ...]]        # style -> the categories it stands on (empty: any)
 
     @property
     def style_names(self) -> tuple[str, ...]:
@@ -49,6 +50,13 @@ class Template:
     @property
     def material_names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.materials)
+
+    def styles_on(self, host: str | None) -> tuple[Value, ...]:
+        """The styles that stand on a box of category `host` (a component's attachment target;
+        None: attached to nothing): those mounting on it or on anything, or every style where
+        none does."""
+        fitting = tuple(v for v in self.styles if not self.style_mounts[v.name] or host in self.style_mounts[v.name])
+        return fitting or self.styles
 
     def allowed(self, key: str) -> tuple[str, ...]:
         if key == "style":
@@ -75,6 +83,7 @@ def build_template(library: AssetLibrary, category: str) -> Template:
         style_materials={s.name: s.materials for s in styles},
         style_default_material={s.name: s.default_material for s in styles},
         subcomponents={s.name: s.subcomponents for s in styles},
+        style_mounts={s.name: s.mounts for s in styles},
     )
 
 

@@ -70,3 +70,13 @@ class FakeServer:
         self.release.set()
         self.httpd.shutdown()
         self.httpd.server_close()
+
+
+def accessorised_layout() -> RuleLayout:
+    """A wall and a roof, each with an accessory of the same box (so size cannot choose)."""
+    parts = [{"id": "Wall_0000", "category": "wall", "center_m": (0, 0, 1.5), "size_m": (8, 0.3, 3)},
+             {"id": "Roof_0001", "category": "roof", "center_m": (0, 2, 4), "size_m": (8, 4.3, 2)}]
+    for i, host, face in ((2, "Wall_0000", "+y"), (3, "Roof_0001", "top")):
+        parts.append({"id": f"Accessory_000{i}", "category": "accessory", "center_m": (0, 0.5, 2), "size_m": (1.5, 1.5, 1.5),
+                      "parent": host, "attachment": {"target": host, "face": face, "uv": (0.5, 0.5)}})
+    return RuleLayout(scale_m=8, generator=Generator(source="user"), components=parts)

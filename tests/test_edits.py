@@ -18,6 +18,7 @@ from bb_usd.usd import edits as edits_module
 from bb_usd.usd.edits import apply_edit_set, rebuild, undo_last_edit_set
 from bb_usd.usd.lock import building_lock
 from bb_usd.usd.read_stage import open_building
+from bb_usd.planners.openai_chat import palette_keys
 from bb_usd.templates import templates
 from conftest import BB_USD_SCRIPT
 from edit_helpers import copy_building, file_hashes, flattened, generate_office
@@ -222,9 +223,9 @@ def test_replanning_with_another_planner_rewrites_styles_usda_only(office, caplo
     assert cli_main(["plan", str(office)]) == 0
     assert changed_files(before, file_hashes(office)) == set()   # the same planner: byte-identical
 
-    categories = sorted({c.category for c in open_building(office).layout.components})
-    answer = {c: {"family": templates()[c].style_names[-1], "material": templates()[c].style_materials[
-        templates()[c].style_names[-1]][-1], "rationale": "the fake model's pick"} for c in categories}
+    keys = palette_keys(open_building(office).layout, templates())
+    answer = {key: {"family": styles[-1].name, "material": templates()[category].style_materials[styles[-1].name][-1],
+                    "rationale": "the fake model's pick"} for key, (category, styles) in keys.items()}
     server = FakeServer()
     server.reply = lambda request: chat(json.dumps(answer))
     try:

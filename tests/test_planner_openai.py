@@ -20,7 +20,7 @@ from bb_usd.planners import check_styles, get_planner
 from bb_usd.planners.embedding import EmbeddingPlanner
 from bb_usd.templates import templates
 from bb_usd.planners.openai_chat import OpenAIPlanner
-from planner_helpers import SMALL_HOUSE, FakeServer, chat, small_house, unset_llm_environment
+from planner_helpers import SMALL_HOUSE, FakeServer, accessorised_layout, chat, small_house, unset_llm_environment
 
 DATA = SMALL_HOUSE
 KEY = "sk-test-DO-NOT-LEAK-7f3a9c1e5b"
@@ -386,3 +386,25 @@ def test_a_bad_instruction_answer_falls_back_to_the_embedding_reading(server, ho
     (warning,) = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
     assert reason in warning and warning.endswith("falling back to the embedding planner")
     assert len(server.requests) == 3
+
+
+def test_accessories_get_one_choice_per_host_each_from_the_styles_that_stand_there(server):
+    layout = accessorised_layout()
+    answer = {"wall": {"family": "plain", "material": "stucco"}, "roof": {"family": "gable", "material": "slate"},
+              "accessory on wall": {"family": "sign", "material": "timber"},
+              "accessory on roof": {"family": "antenna", "material": "steel"}}
+    server.reply = lambda request: chat(json.dumps({k: {**v, "rationale": "fake"} for k, v in answer.items()}))
+    styled = {c.id: c.style.family for c in planner(server.base_url).plan("a cottage", layout).components}
+    assert (styled["Accessory_0002"], styled["Accessory_0003"]) == ("sign", "antenna")
+    assert "accessory on wall:\n  - lamp:" in server.requests[0]["body"]["messages"][1]["content"]
+
+
+
+def test_a_roof_style_chosen_for_an_accessory_on_a_wall_is_a_bad_answer(server, caplog):
+    layout = accessorised_layout()
+    answer = {"wall": {"family": "plain", "material": "stucco"}, "roof": {"family": "gable", "material": "slate"},
+              "accessory on wall": {"family": "dormer", "material": "timber"},      # dormers stand on roofs
+              "accessory on roof": {"family": "antenna", "material": "steel"}}
+    server.reply = lambda request: chat(json.dumps({k: {**v, "rationale": "fake"} for k, v in answer.items()}))
+    styled = planner(server.base_url).plan(layout.prompt, layout)
+    assert_fell_back(styled, layout, caplog, "accessory on wall.family: 'dormer' is not one of its styles (lamp, sign)")

@@ -11,8 +11,9 @@ from bb_usd.asset_library import AssetLibrary, load_library
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, Generator, RuleLayout
 from bb_usd.planners.embedding import EmbeddingPlanner
-from bb_usd.planners.openai_chat import style_schema
+from bb_usd.planners.openai_chat import palette_keys, style_schema
 from bb_usd.templates import build_template, templates
+from planner_helpers import accessorised_layout
 
 
 def test_every_category_has_a_template_from_the_library():
@@ -49,10 +50,30 @@ def extended_library(tmp_path_factory) -> AssetLibrary:
 def test_a_new_asset_file_extends_the_templates_the_llm_schema_and_the_embedding_planner(extended_library):
     vocabulary = {c: build_template(extended_library, c) for c in CATEGORIES}
     assert "glass_block" in vocabulary["wall"].style_names
-    schema = style_schema(["wall"], vocabulary)
+    schema = style_schema({"wall": ("wall", vocabulary["wall"].styles)}, vocabulary)
     assert "glass_block" in schema["properties"]["wall"]["properties"]["family"]["enum"]
 
     wall = {"id": "Wall_0000", "category": "wall", "center_m": (0, 0, 1.5), "size_m": (0.3, 6, 3)}
     layout = RuleLayout(scale_m=6, generator=Generator(source="user"), components=[wall])
     styled = EmbeddingPlanner(vocabulary).plan("a pavilion of translucent glass blocks", layout)
     assert styled.components[0].style.family == "glass_block"
+
+
+def test_an_accessory_takes_a_style_that_stands_on_what_it_is_attached_to():
+    accessory = templates()["accessory"]
+    assert [v.name for v in accessory.styles_on("wall")] == ["lamp", "sign"]
+    assert [v.name for v in accessory.styles_on("roof")] == ["antenna", "dormer", "rooftop_unit"]
+    assert templates()["window"].styles_on("wall") == templates()["window"].styles
+    library = load_library()
+    assert library.retrieve("accessory", None, (1.5, 1.5, 1.5)).name == "dormer"      # the nearest ratio
+    assert library.retrieve("accessory", None, (1.5, 1.5, 1.5), "wall").name in ("lamp", "sign")
+
+    layout = accessorised_layout()
+    styled = {c.id: c.style.family for c in EmbeddingPlanner().plan("a cottage with dormers", layout).components}
+    assert styled["Accessory_0003"] == "dormer" and styled["Accessory_0002"] in ("lamp", "sign")
+
+    keys = palette_keys(layout, templates())
+    assert list(keys) == ["wall", "roof", "accessory on wall", "accessory on roof"]
+    schema = style_schema(keys, templates())
+    assert schema["properties"]["accessory on wall"]["properties"]["family"]["enum"] == ["lamp", "sign"]
+    assert schema["properties"]["accessory on roof"]["properties"]["family"]["enum"] == ["antenna", "dormer", "rooftop_unit"]

@@ -39,7 +39,7 @@ def _library_default(layout: RuleLayout) -> RuleLayout:
     library = load_library()
 
     def style(comp) -> Style:
-        chosen = library.retrieve(comp.category, None, comp.size_m)
+        chosen = library.retrieve(comp.category, None, comp.size_m, layout.host_category(comp))
         return Style(family=chosen.name, material=chosen.default_material, source="layout")
 
     return layout.model_copy(update={"components": [c.model_copy(update={"style": style(c)}) for c in layout.components]})

@@ -78,7 +78,7 @@ def build_geometry(out_dir: Path, layout: RuleLayout, library: AssetLibrary, *, 
     inputs = all_inputs(layout)
     records: dict[str, ComponentGeometry] = {}
     for comp in tqdm(layout.components, desc="geometry", unit="component", disable=not progress, leave=False):
-        default_style = library.retrieve(comp.category, None, comp.size_m).name
+        default_style = library.retrieve(comp.category, None, comp.size_m, layout.host_category(comp)).name
         digest = inputs_hash(inputs[comp.id], library)
         if wanted is not None and comp.id not in wanted:
             records[comp.id] = ComponentGeometry(digest, PCG_VERSION, default_style)

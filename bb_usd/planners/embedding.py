@@ -97,9 +97,10 @@ class EmbeddingPlanner:
             template = self.templates[comp.category]
             zone = None if comp.category in ROOF_LEVEL else storey_zone(comp, storey_m)
             query = _query_for(comp.category, zone, component_side(comp, centre), phrases, general)
-            key = (comp.category, query.text)
+            host = layout.host_category(comp)
+            key = (comp.category, query.text, host)
             if key not in choices:
-                choices[key] = self._choose(template, query, general, stated, wall_materials)
+                choices[key] = self._choose(template, template.styles_on(host), query, general, stated, wall_materials)
                 if comp.category == "wall":
                     wall_materials.append(choices[key].material)
             style = choices[key]
@@ -117,18 +118,21 @@ class EmbeddingPlanner:
 
         return parse_instruction(instruction, layout, nearest)
 
-    def _choose(self, template: Template, query: _Query, general: str, stated, wall_materials: list[str]) -> Style:
+    def _choose(self, template: Template, styles: tuple[Value, ...], query: _Query, general: str, stated,
+                wall_materials: list[str]) -> Style:
+        """The style (of `styles`, those that stand on the component's host) and material."""
         category = template.category
         about = f"'{query.text}'"
-        named_style = named_value(template.style_names, query.text)
-        if category == "roof" and stated.roof in template.style_names:
+        names = tuple(v.name for v in styles)
+        named_style = named_value(names, query.text)
+        if category == "roof" and stated.roof in names:
             family, why_family = stated.roof, f"the prompt asks for a {stated.roof} roof"
         elif named_style:
             family, why_family = named_style, f"named in {about}"
         else:
-            scores = self._score(query, general, [v.text for v in template.styles])
+            scores = self._score(query, general, [v.text for v in styles])
             best = int(np.argmax(scores))
-            family = template.styles[best].name
+            family = styles[best].name
             why_family = f"nearest description to {about} (score {scores[best]:.2f})"
 
         allowed = template.style_materials[family]

@@ -2,7 +2,9 @@
 server, LM Studio all speak `POST {base_url}/chat/completions`).
 
 The model picks one style family and material per category present in the layout (one palette
-per building), constrained by a JSON Schema built from the category templates (bb_usd.templates,
+per building; a category whose styles differ by what they stand on, the accessories, gets one
+key per host, "accessory on wall" and "accessory on roof"), constrained by a JSON Schema built
+from the category templates (bb_usd.templates,
 from the asset library), so a new asset style extends the schema with no code change. The answer
 is validated again here (servers differ in how strictly they enforce a schema). Bad answers and
 transient HTTP failures are retried within a bounded number of attempts and one total time
@@ -30,12 +32,12 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
 
 from bb_usd.errors import InputError
-from bb_usd.layout import RuleLayout, Style
+from bb_usd.layout import Component, RuleLayout, Style
 from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Move, Remove, Resize, SetVariant
 from bb_usd.planners import get_planner
 from bb_usd.planners.instructions import Instruction
 from bb_usd.planners.phrases import component_side, footprint_centre, storey_height, storey_zone
-from bb_usd.templates import Template, templates
+from bb_usd.templates import Template, Value, templates
 
 log = logging.getLogger(__name__)
 
@@ -161,17 +163,50 @@ class AttemptFailed(Exception):
         self.retryable = retryable
 
 
-def style_schema(categories: list[str], vocabulary: dict[str, Template]) -> dict:
-    """The structured-output schema: per category, enums of its template's styles and materials.
+# A palette key: a category, or "<category> on <host>" where the category's styles differ by what
+# they stand on (accessories: signs and lamps on walls, rooftop units on roofs); its category
+# and the styles it may take.
+Palette = dict[str, tuple[str, tuple[Value, ...]]]
+
+
+def palette_keys(layout: RuleLayout, vocabulary: dict[str, Template]) -> Palette:
+    """One key per category of the layout, split by host where that changes its styles."""
+    keys: Palette = {}
+    for comp in layout.components:
+        template = vocabulary[comp.category]
+        host = layout.host_category(comp)
+        styles = template.styles_on(host)
+        keys.setdefault(_key(comp.category, host, styles, template), (comp.category, styles))
+    return keys
+
+
+def _key(category: str, host: str | None, styles: tuple[Value, ...], template: Template) -> str:
+    return category if styles == template.styles else f"{category} on {host or 'nothing'}"
+
+
+def component_key(layout: RuleLayout, comp: Component, vocabulary: dict[str, Template]) -> str:
+    template = vocabulary[comp.category]
+    host = layout.host_category(comp)
+    return _key(comp.category, host, template.styles_on(host), template)
+
+
+def whole_categories(categories: list[str], vocabulary: dict[str, Template]) -> Palette:
+    """Every style of each category, one key each (the edit instructions' choices)."""
+    return {c: (c, vocabulary[c].styles) for c in categories}
+
+
+def style_schema(keys: Palette, vocabulary: dict[str, Template]) -> dict:
+    """The structured-output schema: per palette key, enums of its styles and its category's
+    materials.
 
     Only keywords every listed server accepts in strict mode are used (no maxLength or
     per-family anyOf), so the family/material pairing is checked after the answer arrives.
     """
-    def choice(category: str) -> dict:
+    def choice(category: str, styles: tuple[Value, ...]) -> dict:
         return {
             "type": "object",
             "properties": {
-                "family": {"type": "string", "enum": list(vocabulary[category].style_names)},
+                "family": {"type": "string", "enum": [v.name for v in styles]},
                 "material": {"type": "string", "enum": list(vocabulary[category].material_names)},
                 "rationale": {"type": "string", "description": "why, in at most 20 words"},
             },
@@ -181,19 +216,19 @@ def style_schema(categories: list[str], vocabulary: dict[str, Template]) -> dict
 
     return {
         "type": "object",
-        "properties": {c: choice(c) for c in categories},
-        "required": list(categories),
+        "properties": {key: choice(category, styles) for key, (category, styles) in keys.items()},
+        "required": list(keys),
         "additionalProperties": False,
     }
 
 
-def describe_options(categories: list[str], vocabulary: dict[str, Template]) -> str:
+def describe_options(keys: Palette, vocabulary: dict[str, Template]) -> str:
     """The templates' descriptions, so the model chooses by meaning and not by name alone."""
     lines = []
-    for category in categories:
+    for key, (category, styles) in keys.items():
         template = vocabulary[category]
-        lines.append(f"{category}:")
-        for style in template.styles:
+        lines.append(f"{key}:")
+        for style in styles:
             materials = ", ".join(template.style_materials[style.name])
             lines.append(f"  - {style.name}: {style.description.rstrip('.')}. Materials: {materials} "
                          f"(default {template.style_default_material[style.name]}).")
@@ -239,27 +274,25 @@ class OpenAIPlanner:
         return f"OpenAIPlanner(url={self.url!r}, model={self.model!r})"
 
     def plan(self, prompt: str, layout: RuleLayout) -> RuleLayout:
-        categories = list(dict.fromkeys(c.category for c in layout.components))
+        keys = palette_keys(layout, self.templates)
         try:
-            answer = self._ask(*self._style_request(prompt, layout, categories),
-                               check=lambda content: self._check(content, categories))
+            answer = self._ask(*self._style_request(prompt, layout, keys),
+                               check=lambda content: self._check(content, keys))
         except AttemptFailed as exc:
             fallback = get_planner()   # the offline default, `embedding`
             log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner",
                         exc, fallback.name)
             return fallback.plan(prompt, layout)
         palette = {
-            category: Style(family=choice.family, material=choice.material, source=self.name,
-                            rationale=self._redact(choice.rationale, RATIONALE_CHARS) or "no reason given")
-            for category, choice in answer.items()
+            key: Style(family=choice.family, material=choice.material, source=self.name,
+                       rationale=self._redact(choice.rationale, RATIONALE_CHARS) or "no reason given")
+            for key, choice in answer.items()
         }
-        components = [
-            c.model_copy(update={
-                "style": palette[c.category],
-                "subcomponents": list(self.templates[c.category].subcomponents[palette[c.category].family]),
-            })
-            for c in layout.components
-        ]
+        components = []
+        for c in layout.components:
+            style = palette[component_key(layout, c, self.templates)]
+            components.append(c.model_copy(update={
+                "style": style, "subcomponents": list(self.templates[c.category].subcomponents[style.family])}))
         return layout.model_copy(update={"components": components})
 
     def instruct(self, instruction: str, layout: RuleLayout) -> Instruction:
@@ -282,7 +315,8 @@ class OpenAIPlanner:
                  f"material {c.style.material if c.style else '-'}" for c in layout.components]
         categories = list(dict.fromkeys(c.category for c in layout.components))
         user = "\n".join([f"Instruction: {instruction}", "Components:", *lines,
-                          "Allowed choices:\n" + describe_options(categories, self.templates)])
+                          "Allowed choices:\n" + describe_options(whole_categories(categories, self.templates),
+                                                                   self.templates)])
         messages = [{"role": "system", "content": EDIT_SYSTEM_PROMPT}, {"role": "user", "content": user}]
         return messages, ops_schema(layout, self.templates), OP_TOKENS * max_ops(layout) + 64
 
@@ -317,16 +351,16 @@ class OpenAIPlanner:
             reading.ops.append(op)
         return reading
 
-    def _style_request(self, prompt: str, layout: RuleLayout, categories: list[str]) -> tuple[list[dict], dict, int]:
-        counts = Counter(c.category for c in layout.components)
+    def _style_request(self, prompt: str, layout: RuleLayout, keys: Palette) -> tuple[list[dict], dict, int]:
+        counts = Counter(component_key(layout, c, self.templates) for c in layout.components)
         building = "\n".join(filter(None, [
             f"Building description: {prompt or '(none)'}",
             f"Storeys: {layout.storeys}" if layout.storeys else "",
-            "Components: " + ", ".join(f"{counts[c]} {c}" for c in categories),
-            "Allowed choices:\n" + describe_options(categories, self.templates),
+            "Components: " + ", ".join(f"{counts[key]} {key}" for key in keys),
+            "Allowed choices:\n" + describe_options(keys, self.templates),
         ]))
         messages = [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": building}]
-        return messages, style_schema(categories, self.templates), TOKENS_PER_CATEGORY * len(categories) + 64
+        return messages, style_schema(keys, self.templates), TOKENS_PER_CATEGORY * len(keys) + 64
 
     def _ask(self, messages: list[dict], schema: dict, max_tokens: int, check):
         """Up to 1 + retries attempts within timeout_s in all; `check(content)` turns a reply into
@@ -398,7 +432,7 @@ class OpenAIPlanner:
             raise AttemptFailed("the server's reply has no text content") from None
         return content
 
-    def _check(self, content: str, categories: list[str]) -> dict[str, CategoryChoice]:
+    def _check(self, content: str, keys: Palette) -> dict[str, CategoryChoice]:
         """The answer, valid against the library, or AttemptFailed naming the first fault."""
         try:
             answer = ANSWER.validate_json(content)
@@ -406,17 +440,19 @@ class OpenAIPlanner:
             error = exc.errors()[0]
             where = ".".join(str(p) for p in error["loc"])
             raise AttemptFailed(f"answer: {where + ': ' if where else ''}{error['msg']}") from None
-        for category in categories:
-            if category not in answer:
-                raise AttemptFailed(f"answer: {category}: missing")
-        for category, choice in answer.items():
-            if category not in categories:
-                raise AttemptFailed(f"answer: {category!r}: not a category of this layout")
+        for key in keys:
+            if key not in answer:
+                raise AttemptFailed(f"answer: {key}: missing")
+        for key, choice in answer.items():
+            if key not in keys:
+                raise AttemptFailed(f"answer: {key!r}: not a category of this layout")
+            category, styles = keys[key]
             template = self.templates[category]
-            if choice.family not in template.style_names:
-                raise AttemptFailed(f"answer: {category}.family: {choice.family!r} is not a {category} style")
+            if choice.family not in [v.name for v in styles]:
+                raise AttemptFailed(f"answer: {key}.family: {choice.family!r} is not one of its styles "
+                                    f"({', '.join(v.name for v in styles)})")
             if choice.material not in template.style_materials[choice.family]:
-                raise AttemptFailed(f"answer: {category}.material: {choice.material!r} is not a material "
+                raise AttemptFailed(f"answer: {key}.material: {choice.material!r} is not a material "
                                     f"of {category} style {choice.family}")
         return answer
 

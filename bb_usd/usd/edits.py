@@ -202,7 +202,7 @@ def _add(building: Building, op: Add, where: str) -> str:
     style = library.style(op.category, new.style.family)
     new = new.model_copy(update={"subcomponents": list(style.subcomponents)})
     paths = {**building.paths, new.id: building.paths[wall.id].AppendChild(new.id)}
-    geometry = ComponentGeometry(inputs_hash(all_inputs(layout)[new.id], library), PCG_VERSION, library.retrieve(new.category, None, new.size_m).name)
+    geometry = ComponentGeometry(inputs_hash(all_inputs(layout)[new.id], library), PCG_VERSION, library.retrieve(new.category, None, new.size_m, "wall").name)
     define_component(building.stage, new, paths[new.id], layout, library, geometry, paths)
     prim = building.stage.GetPrimAtPath(paths[new.id])
     _author_choice(prim, "style", new.style.family, new.style.rationale)
