@@ -77,7 +77,12 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    from its sill; a 0.2 m slit is no window), and is clamped into the face (shrunk where it is
    larger). One reaching more than CORNER_REACH_M into a wall that meets its wall's end at a
    right angle is moved out of it, or shortened, to stop at that wall's face (`clear_of_corners`).
-   An opening with no wall that near is dropped.
+   An opening with no wall that near is dropped. **A door stands at its wall's foot**
+   (`lower_high_doors`): one whose sill lies more than DOOR_SILL_MOST_M above its wall's bottom,
+   with no balcony at its sill, comes down onto the ground storey's floor (a slab top across the
+   wall at most DOOR_SILL_MOST_M up, else the wall's bottom). The grammar's doors stand at most
+   1.4 m up (512 doors, 400 buildings); 11 of the 60 doors best of 8 chose for 40 val prompts
+   stood 1.55 to 3.25 m up a facade, over nothing.
 6. **Openings align.** Openings of one category on one wall whose sills (or heads) lie within
    ALIGN_TOLERANCE_M of each other take one sill (head); those whose centres along the face lie
    within COLUMN_TOLERANCE_M take one column (the rules' `snap_values`: the group's median, or
@@ -1108,6 +1113,27 @@ def clear_of_corners(opening: Box, walls: _Walls, live: list[int], k: int) -> Bo
     return _box(opening.category, lo, hi)
 
 
+def lower_high_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
+                     removed: set[int]) -> int:
+    """Step 5, last part, in place: each door, not fixed, whose sill stands more than
+    DOOR_SILL_MOST_M above its wall's bottom and that no balcony meets at its sill (its top
+    within PIER_M of the sill, within PIER_M of the door) comes down onto its wall's ground
+    storey floor (`_ground_floor` within DOOR_SILL_MOST_M). Returns how many came down."""
+    lowered = 0
+    for i, k in hosts.items():
+        door = boxes[i]
+        if door.category != "door" or i in fixed or door.min[2] - walls.lo[k][2] <= DOOR_SILL_MOST_M:
+            continue
+        if any(b.category == "balcony" and j not in removed and abs(float(b.max[2] - door.min[2])) <= PIER_M
+               and _gap(b.min, b.max, door.min, door.max) <= PIER_M for j, b in enumerate(boxes)):
+            continue
+        floor = _ground_floor(boxes, removed, walls.lo[k], walls.hi[k], DOOR_SILL_MOST_M)
+        boxes[i] = Box(category="door", center=(door.center[0], door.center[1], floor + door.size[2] / 2),
+                       size=door.size)
+        lowered += 1
+    return lowered
+
+
 def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int]) -> int:
     """Step 6 in place: align sills, heads and columns of same-category openings per wall;
     returns how many openings moved. A fixed opening, or one the shared line would push out of
@@ -1878,12 +1904,12 @@ def hidden_openings(boxes: list[Box]) -> int:
     return sum(_host(b, walls, live)[0] in inner for b in boxes if b.category in OPENINGS) if inner else 0
 
 
-def _ground_floor(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray) -> float:
+def _ground_floor(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray, reach: float = PIER_M) -> float:
     """The ground storey's floor at wall lo..hi: the highest top of a slab across or beside it
-    (within SLAB_REACH_M) that lies at most PIER_M above its bottom, else its bottom."""
+    (within SLAB_REACH_M) that lies at most `reach` above its bottom, else its bottom."""
     normal = _normal(lo, hi)
     return max((float(b.max[2]) for i, b in enumerate(boxes) if i not in removed and b.category == "floor"
-                and lo[2] <= b.max[2] <= lo[2] + PIER_M and _overlap(lo, hi, b.min, b.max, 1 - normal) > 0
+                and lo[2] <= b.max[2] <= lo[2] + reach and _overlap(lo, hi, b.min, b.max, 1 - normal) > 0
                 and _overlap(lo, hi, b.min, b.max, normal) >= -SLAB_REACH_M), default=float(lo[2]))
 
 
@@ -2150,6 +2176,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
         if not (np.allclose(snapped_box.min, box.min, atol=MOVED_M) and np.allclose(snapped_box.max, box.max, atol=MOVED_M)):
             out[i] = snapped_box
             snapped += 1
+    snapped += lower_high_doors(out, hosts, walls, fixed, removed)
     aligned = align_openings(out, hosts, walls, fixed) + align_columns_across_rows(out, hosts, walls, fixed)
     # Doubled stairs go before the rest come down: one standing on a dropped one falls with it.
     for i, within in stacked_stairs(out, fixed, removed):

@@ -169,6 +169,18 @@ def test_a_band_too_long_for_the_end_margins_repeats_where_it_runs():
         (pytest.approx(-4.7), pytest.approx(4.7), pytest.approx(6.0 + 4.6 - 0.7 - 3.0))]
 
 
+def test_a_door_halfway_up_its_facade_comes_down_to_the_ground_storey_floor_and_one_onto_a_balcony_stays():
+    high = box("door", (-2, -4, 3.6), (1.0, 0.3, 2.2))             # its sill 2.5 m up
+    settled = settle([*walls(), high])
+    assert [d.min[2] for d in settled.boxes if d.category == "door"] == [pytest.approx(0.0)]
+    raised = box("floor", (0, 0, 0.9), (9.7, 7.7, 0.2))            # a raised ground floor, its top 1.0 m up
+    settled = settle([*walls(), raised, high])
+    assert [d.min[2] for d in settled.boxes if d.category == "door"] == [pytest.approx(1.0)]
+    balcony = box("balcony", (-2, -4.85, 2.4), (2.0, 1.4, 0.2))     # its top at the door's sill
+    settled = settle([*walls(), high, balcony])
+    assert [d.min[2] for d in settled.boxes if d.category == "door"] == [pytest.approx(2.5)]
+
+
 def test_a_window_with_no_room_at_its_width_takes_the_grammars_smallest_before_it_is_dropped():
     # 0.9 m free between a band and a window: the 1.4 m window overlapping the band fits there at 0.8 m.
     band = box("window", (-1.525, -4, 1.6), (6.05, 0.3, 1.4))
@@ -758,9 +770,10 @@ def test_a_stair_beside_the_door_of_its_wall_slides_onto_it_and_one_far_from_it_
     assert [a.reason for a in settled.added] == ["the door at the top of Stair_0005, on Wall_0000"]
     assert settled.boxes[-1].min == pytest.approx(np.array([3.0, -4.15, 0.6]))
     upstairs = box("door", (0.5, -4, 4.1), (1.0, 0.3, 2.2))           # a balcony's door above it: out of reach
-    settled = settle([*walls(), upstairs, near])
+    its_balcony = box("balcony", (0.5, -4.85, 2.9), (2.0, 1.4, 0.2))
+    settled = settle([*walls(), upstairs, near, its_balcony])
     stair, door = settled.boxes[5], settled.boxes[-1]
-    assert [a.category for a in settled.added] == ["door"] and door.min[2] == pytest.approx(0.6)
+    assert [a.category for a in settled.added] == ["railing", "door"] and door.min[2] == pytest.approx(0.6)
     assert door.center[0] == pytest.approx(stair.center[0])          # its own door, not the one upstairs
 
 
