@@ -24,6 +24,11 @@ from bb_usd.pcg.tiles import TileSpec
 STRETCH_RULES = ("scale", "fixed-border", "tile")
 
 
+def stands_on(mounts: tuple[str, ...], host: str | None) -> bool:
+    """Whether a style that mounts on `mounts` (empty: anything) stands on a box of category `host`."""
+    return not mounts or host in mounts
+
+
 @dataclass(frozen=True)
 class AssetStyle:
     category: str
@@ -186,7 +191,7 @@ class AssetLibrary:
         if not candidates:
             raise InputError(f"asset library has no {category} styles")
         if not family:
-            candidates = [s for s in candidates if not s.mounts or host in s.mounts] or candidates
+            candidates = [s for s in candidates if stands_on(s.mounts, host)] or candidates
 
         def ratio_distance(style: AssetStyle) -> tuple[float, str]:
             want = sorted(size)

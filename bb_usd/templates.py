@@ -14,7 +14,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
-from bb_usd.asset_library import AssetLibrary, load_library
+from bb_usd.asset_library import AssetLibrary, load_library, stands_on
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES
 
@@ -55,7 +55,7 @@ class Template:
         """The styles that stand on a box of category `host` (a component's attachment target;
         None: attached to nothing): those mounting on it or on anything, or every style where
         none does."""
-        fitting = tuple(v for v in self.styles if not self.style_mounts[v.name] or host in self.style_mounts[v.name])
+        fitting = tuple(v for v in self.styles if stands_on(self.style_mounts[v.name], host))
         return fitting or self.styles
 
     def allowed(self, key: str) -> tuple[str, ...]:
