@@ -1904,6 +1904,37 @@ def hidden_openings(boxes: list[Box]) -> int:
     return sum(_host(b, walls, live)[0] in inner for b in boxes if b.category in OPENINGS) if inner else 0
 
 
+def _storey_m(walls: _Walls, live: list[int], storeys: int | None) -> float | None:
+    """The walls' height over the storeys a prompt states, or None where it states none."""
+    if not storeys or not live:
+        return None
+    return (max(float(walls.hi[k][2]) for k in live) - min(float(walls.lo[k][2]) for k in live)) / storeys
+
+
+def bare_storeys(boxes: list[Box], storeys: int | None = None) -> tuple[int, int]:
+    """(storeys of the walls with a window, how many of them have no door or window), storeys
+    read as step 12 reads them (tall ones cut for `storeys`, the count a prompt states): what
+    the val sweeps of that step count. The grammar's 400 buildings have none bare."""
+    walls = _Walls(boxes)
+    live = list(range(len(walls.index)))
+    storey_m = _storey_m(walls, live, storeys)
+    hosted: dict[int, list[Box]] = {}
+    for b in boxes:
+        if b.category in OPENINGS:
+            k, _ = _host(b, walls, live)
+            if k is not None:
+                hosted.setdefault(k, []).append(b)
+    total = bare = 0
+    for k, openings in hosted.items():
+        bands = _storeys(boxes, set(), walls.lo[k], walls.hi[k], storey_m)
+        if len(bands) < 2 or not any(o.category == "window" for o in openings):
+            continue
+        for a, b in bands:
+            total += 1
+            bare += not any(min(b, o.max[2]) - max(a, o.min[2]) > PIER_M for o in openings)
+    return total, bare
+
+
 def _ground_floor(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray, reach: float = PIER_M) -> float:
     """The ground storey's floor at wall lo..hi: the highest top of a slab across or beside it
     (within SLAB_REACH_M) that lies at most `reach` above its bottom, else its bottom."""
@@ -2241,10 +2272,7 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
                              f"{names[column]}, the row of {names[row]}")
         hosts[len(out)] = k
         out.append(window)
-    storey_m = None
-    if storeys and live:
-        storey_m = (max(float(walls.hi[k][2]) for k in live) - min(float(walls.lo[k][2]) for k in live)) / storeys
-    for k, window, repeated, floor in repeat_window_rows(out, hosts, walls, removed, storey_m):
+    for k, window, repeated, floor in repeat_window_rows(out, hosts, walls, removed, _storey_m(walls, live, storeys)):
         reasons[len(out)] = (f"repeats {box_name(repeated)} on the storey at "
                              f"{floor:.2f} m of {wall_name(walls.index[k])}")
         hosts[len(out)] = k

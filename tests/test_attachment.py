@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bb_usd.attachment import MIN_WALL_LENGTH_M, hidden_openings, settle
+from bb_usd.attachment import MIN_WALL_LENGTH_M, bare_storeys, hidden_openings, settle
 from bb_usd.dataset.grammar import generate_building, sample_spec
 from bb_usd.layout import Box, Generator
 from bb_usd.metrics.structure import wall_roof_readings
@@ -115,6 +115,15 @@ def test_a_row_whose_storey_reads_tall_repeats_low_enough_to_fit_and_a_wall_with
     settled = settle([*ring, *slabs, window])
     assert [b.center for b in windows_of(settled)[1:]] == [pytest.approx((0, -4, 3.0 - 0.3 - 0.7))]
     assert [a.category for a in settle([*walls(), box("window", (0, -4, 4.6), (1.2, 0.3, 1.4))]).added] == ["door"]
+
+
+def test_bare_storeys_counts_the_storeys_of_windowed_walls_that_have_no_opening():
+    row = [box("window", (x, -4, 4.6), (1.2, 0.3, 1.4)) for x in (-3, 0, 3)]
+    door = box("door", (-1.5, -4, 1.05), (1.0, 0.3, 2.1))
+    assert bare_storeys([*tall_walls(), *row, door]) == (3, 1)               # the top storey
+    assert bare_storeys([*tall_walls()[:4], *row, door]) == (0, 0)           # no slab: one storey
+    assert bare_storeys([*tall_walls()[:4], *row, door], storeys=3) == (3, 1)
+    assert bare_storeys(settle([*tall_walls(), *row, door]).boxes) == (3, 0)
 
 
 def test_a_storey_tall_for_the_stated_storeys_is_cut_and_each_part_gets_the_row():

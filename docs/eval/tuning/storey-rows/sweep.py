@@ -15,33 +15,12 @@ from bb_usd.pipeline import shipped_model
 SHIPPED = attachment.repeat_window_rows
 
 
-def storeys_of_windowed_walls(boxes):
-    """(storeys of the walls with a window, those with no opening)."""
-    walls = attachment._Walls(boxes)
-    live = list(range(len(walls.index)))
-    hosted = {}
-    for b in boxes:
-        if b.category in ("window", "door"):
-            k, _ = attachment._host(b, walls, live)
-            if k is not None:
-                hosted.setdefault(k, []).append(b)
-    total = bare = 0
-    for k, openings in hosted.items():
-        storeys = attachment._storeys(boxes, set(), walls.lo[k], walls.hi[k])
-        if len(storeys) < 2 or not any(o.category == "window" for o in openings):
-            continue
-        for a, b in storeys:
-            total += 1
-            bare += not any(min(b, o.max[2]) - max(a, o.min[2]) > attachment.PIER_M for o in openings)
-    return total, bare
-
-
 def bare_storey(boxes):
-    return {"bare_storey": storeys_of_windowed_walls(boxes)[1]}
+    return {"bare_storey": attachment.bare_storeys(boxes)[1]}
 
 
 def bare_share(chosen, records):
-    counts = [storeys_of_windowed_walls(c.settled.boxes) for c in chosen]
+    counts = [attachment.bare_storeys(c.settled.boxes) for c in chosen]
     return {"bare_storeys_share": sum(b for _, b in counts) / max(1, sum(t for t, _ in counts)),
             "windows_per_layout": float(np.mean([sum(b.category == "window" for b in c.settled.boxes) for c in chosen]))}
 

@@ -21,32 +21,10 @@ from bb_usd.rules import infer_storeys
 SHIPPED = attachment.TALL_STOREY_SHARE
 
 
-def storeys_of_windowed_walls(boxes, stated):
-    """(storeys of the walls with a window, those with no opening), tall ones cut for `stated`."""
-    walls = attachment._Walls(boxes)
-    live = list(range(len(walls.index)))
-    storey_m = (max(walls.hi[k][2] for k in live) - min(walls.lo[k][2] for k in live)) / stated
-    hosted = {}
-    for b in boxes:
-        if b.category in ("window", "door"):
-            k, _ = attachment._host(b, walls, live)
-            if k is not None:
-                hosted.setdefault(k, []).append(b)
-    total = bare = 0
-    for k, openings in hosted.items():
-        storeys = attachment._storeys(boxes, set(), walls.lo[k], walls.hi[k], storey_m)
-        if len(storeys) < 2 or not any(o.category == "window" for o in openings):
-            continue
-        for a, b in storeys:
-            total += 1
-            bare += not any(min(b, o.max[2]) - max(a, o.min[2]) > attachment.PIER_M for o in openings)
-    return total, bare
-
-
 def tall_storey_readings(chosen, records):
     attachment.TALL_STOREY_SHARE = SHIPPED        # the same cut reads every row
     stated = [(c.settled.boxes, s.storeys) for c, (_, s) in zip(chosen, test_prompts(records)) if s.storeys]
-    counts = [storeys_of_windowed_walls(boxes, n) for boxes, n in stated]
+    counts = [attachment.bare_storeys(boxes, n) for boxes, n in stated]
     return {"bare_cut_storeys_share": sum(b for _, b in counts) / max(1, sum(t for t, _ in counts)),
             "layouts_with_bare_cut_storey": sum(b > 0 for _, b in counts) / max(1, len(counts)),
             "layouts_reading_too_many_storeys": sum((infer_storeys(boxes) or 0) > n + 1 for boxes, n in stated)
