@@ -58,6 +58,14 @@ class Template:
         fitting = tuple(v for v in self.styles if stands_on(self.style_mounts[v.name], host))
         return fitting or self.styles
 
+    def check_stands_on(self, style: str, host: str | None, where: str) -> None:
+        """A one-line InputError, naming `where` and the styles that do, unless `style` (one of
+        this category's) stands on a box of category `host`."""
+        fitting = tuple(v.name for v in self.styles_on(host))
+        if style not in fitting:
+            on = f"a {host}" if host else "nothing"
+            raise InputError(f"{where}: {style!r} does not stand on {on} (styles that do: {', '.join(fitting)})")
+
     def allowed(self, key: str) -> tuple[str, ...]:
         if key == "style":
             return self.style_names

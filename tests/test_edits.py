@@ -112,6 +112,8 @@ def test_remove_resize_and_move_in_one_set(office):
     (["--set", "Wall_0099.style=plain"], "set: Wall_0099 is not a component of "),
     (["--set", "Wall_0003.style=red_brick"], "set: Wall_0003.style: 'red_brick' is not a wall style (allowed: "),
     (["--set", "Wall_0003.material=gold"], "'gold' is not a wall material"),
+    (["--set", "Accessory_0044.style=dormer"],
+     "set: Accessory_0044.style: 'dormer' does not stand on a wall (styles that do: lamp, sign)"),
     (["--set", "Wall_0003.colour=red"], "--set: 'colour' is not an editable attribute"),
     (["--set", "Wall_0003"], "--set: expected ID.key=value"),
     (["--set", "Window_0035.size=1,2"], "--set size: expected 3 comma-separated numbers"),

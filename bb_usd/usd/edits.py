@@ -82,7 +82,10 @@ def _component(building: Building, component: str, where: str) -> Component:
 
 def _set_variant(building: Building, op: SetVariant, where: str) -> None:
     comp = _component(building, op.target, where)
-    templates()[comp.category].check(op.key, op.value, f"{where}: {op.target}.{op.key}")
+    template = templates()[comp.category]
+    template.check(op.key, op.value, f"{where}: {op.target}.{op.key}")
+    if op.key == "style":
+        template.check_stands_on(op.value, building.layout.host_category(comp), f"{where}: {op.target}.style")
     variant_set = STYLE_SET if op.key == "style" else MATERIAL_SET
     prim = building.prim(op.target)
     variants = prim.GetVariantSets().GetVariantSet(variant_set)
