@@ -8,8 +8,9 @@ re-running it.
 
 Each style is one file, asset_prims/<category>/<style>.usda, holding:
 - a root Xform (kind = component) with assetInfo and customData `bb` = {category, styleTags,
-  description, sizeRatio, materials, defaultMaterial, stretch (per sub-component), mounts (the
-  categories the style stands on; empty: any the rules attach its category to)};
+  description, sizeRatio, materials, defaultMaterial, stretch (per sub-component), mounts (what
+  the style stands on: a category, "roof", or a category's style, "roof:gable"; empty: whatever
+  the rules attach its category to)};
 - one Mesh per sub-component at the asset's natural size, centred at the origin.
 asset_prims/materials.usda holds one UsdPreviewSurface material per material name.
 """
@@ -79,6 +80,8 @@ MATERIALS: dict[str, tuple[tuple[float, float, float], float, float, float, str]
 }
 
 GLASS = {"glass": "glass"}
+# A dormer breaks out of a sloping roof face: on a flat roof or a dome it would be a hut.
+PITCHED_ROOFS = ("roof:gable", "roof:hip", "roof:mansard", "roof:pyramid", "roof:shed")
 
 
 def _decor(mode_axes: str, pitch, bar) -> TileSpec:
@@ -198,7 +201,8 @@ LIBRARY: dict[str, tuple[tuple[str, ...], str, tuple[StyleEntry, ...]]] = {
         StyleEntry("antenna", "a thin rooftop antenna mast", ("modern",), (0.3, 0.3, 2.0), build(shapes.accessory, kind="antenna"),
                    mounts=("roof",)),
         StyleEntry("dormer", "a small dormer on a pitched roof", ("residential", "victorian"), (1.5, 1.5, 1.5),
-                   build(shapes.accessory, kind="dormer"), {"window": "glass"}, default_material="timber", mounts=("roof",)),
+                   build(shapes.accessory, kind="dormer"), {"window": "glass"}, default_material="timber",
+                   mounts=PITCHED_ROOFS),
         StyleEntry("sign", "a shop sign board", ("shop",), (2.0, 0.1, 0.6), build(shapes.accessory, kind="sign"), default_material="plastic",
                    mounts=("wall",)),
         StyleEntry("lamp", "a wall lamp", ("traditional",), (0.3, 0.3, 0.5), build(shapes.accessory, kind="lamp"), {"lantern": "glass"},

@@ -24,9 +24,19 @@ from bb_usd.pcg.tiles import TileSpec
 STRETCH_RULES = ("scale", "fixed-border", "tile")
 
 
-def stands_on(mounts: tuple[str, ...], host: str | None) -> bool:
-    """Whether a style that mounts on `mounts` (empty: anything) stands on a box of category `host`."""
-    return not mounts or host in mounts
+def stands_on(mounts: tuple[str, ...], host: str | None, host_style: str | None = None) -> bool:
+    """Whether a style that mounts on `mounts` stands on a box of category `host` styled
+    `host_style`. A mount is a category ("roof": any roof) or a category and one of its styles
+    ("roof:gable"); no mounts at all: anything. Where the host's style is not known yet
+    (`host_style` None), a style-qualified mount counts for its whole category: the style could
+    stand there once the host is styled."""
+    if not mounts:
+        return True
+    for mount in mounts:
+        category, _, style = mount.partition(":")
+        if category == host and (not style or host_style is None or style == host_style):
+            return True
+    return False
 
 
 @dataclass(frozen=True)
@@ -156,6 +166,10 @@ class AssetLibrary:
                 missing = [m for m in (*style.materials, *style.fixed_materials.values()) if m not in self.looks]
                 if missing:
                     raise InputError(f"{style.path}: materials {missing} are not in {self.materials_path}")
+                for mount in style.mounts:
+                    category, _, host_style = mount.partition(":")
+                    if category not in self._styles or (host_style and host_style not in self._styles[category]):
+                        raise InputError(f"{style.path}: mount {mount!r} names no category or style of the library")
 
     def digest(self, category: str) -> str:
         """A hash of the category's asset files: geometry built from them is stale when it changes."""

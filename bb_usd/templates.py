@@ -51,19 +51,20 @@ class Template:
     def material_names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.materials)
 
-    def styles_on(self, host: str | None) -> tuple[Value, ...]:
+    def styles_on(self, host: str | None, host_style: str | None = None) -> tuple[Value, ...]:
         """The styles that stand on a box of category `host` (a component's attachment target;
-        None: attached to nothing): those mounting on it or on anything, or every style where
-        none does."""
-        fitting = tuple(v for v in self.styles if stands_on(self.style_mounts[v.name], host))
+        None: attached to nothing) styled `host_style` (None: not styled yet): those mounting on
+        it or on anything, or every style where none does."""
+        fitting = tuple(v for v in self.styles if stands_on(self.style_mounts[v.name], host, host_style))
         return fitting or self.styles
 
-    def check_stands_on(self, style: str, host: str | None, where: str) -> None:
+    def check_stands_on(self, style: str, host: str | None, host_style: str | None, where: str) -> None:
         """A one-line InputError, naming `where` and the styles that do, unless `style` (one of
-        this category's) stands on a box of category `host`."""
-        fitting = tuple(v.name for v in self.styles_on(host))
+        this category's) stands on its host."""
+        fitting = tuple(v.name for v in self.styles_on(host, host_style))
         if style not in fitting:
-            on = f"a {host}" if host else "nothing"
+            on_category = style in (v.name for v in self.styles_on(host))    # then only the host's style is wrong
+            on = f"a {host_style + ' ' if on_category else ''}{host}" if host else "nothing"
             raise InputError(f"{where}: {style!r} does not stand on {on} (styles that do: {', '.join(fitting)})")
 
     def allowed(self, key: str) -> tuple[str, ...]:

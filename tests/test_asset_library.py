@@ -5,7 +5,7 @@ from importlib import resources
 from pathlib import Path
 
 import pytest
-from pxr import Sdf, Usd, UsdGeom, UsdShade
+from pxr import Sdf, Usd, UsdGeom, UsdShade, Vt
 
 from bb_usd.asset_authoring import write_library
 from bb_usd.asset_library import STRETCH_RULES, AssetLibrary, load_library
@@ -112,6 +112,13 @@ def test_an_unknown_stretch_rule_names_the_file_and_the_part(library_copy):
     edit_metadata(library_copy / "roof" / "gable.usda",
                   lambda data: data.update(stretch={**dict(data["stretch"]), "ridge": "melt"}))
     with pytest.raises(InputError, match=r"roof/gable\.usda: sub-component 'ridge' has unknown stretch rule 'melt'"):
+        AssetLibrary(library_copy)
+
+
+@pytest.mark.parametrize("mount", ["gazebo", "roof:thatched"])
+def test_a_mount_on_no_category_or_style_names_the_file(library_copy, mount):
+    edit_metadata(library_copy / "accessory" / "dormer.usda", lambda data: data.update(mounts=Vt.StringArray([mount])))
+    with pytest.raises(InputError, match=rf"accessory/dormer\.usda: mount '{mount}' names no category or style"):
         AssetLibrary(library_copy)
 
 

@@ -114,6 +114,8 @@ def test_remove_resize_and_move_in_one_set(office):
     (["--set", "Wall_0003.material=gold"], "'gold' is not a wall material"),
     (["--set", "Accessory_0044.style=dormer"],
      "set: Accessory_0044.style: 'dormer' does not stand on a wall (styles that do: lamp, sign)"),
+    (["--set", "Roof_0028.style=flat", "--set", "Accessory_0046.style=dormer"],
+     "edit 2 (set): Accessory_0046.style: 'dormer' does not stand on a flat roof (styles that do: antenna, rooftop_unit)"),
     (["--set", "Wall_0003.colour=red"], "--set: 'colour' is not an editable attribute"),
     (["--set", "Wall_0003"], "--set: expected ID.key=value"),
     (["--set", "Window_0035.size=1,2"], "--set size: expected 3 comma-separated numbers"),

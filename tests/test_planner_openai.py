@@ -408,3 +408,18 @@ def test_a_roof_style_chosen_for_an_accessory_on_a_wall_is_a_bad_answer(server, 
     server.reply = lambda request: chat(json.dumps({k: {**v, "rationale": "fake"} for k, v in answer.items()}))
     styled = planner(server.base_url).plan(layout.prompt, layout)
     assert_fell_back(styled, layout, caplog, "accessory on wall.family: 'dormer' is not one of its styles (lamp, sign)")
+
+
+def test_a_dormer_on_the_flat_roof_the_same_answer_chose_is_retried_with_the_reason(server, caplog):
+    layout = accessorised_layout()
+    answer = {"wall": {"family": "plain", "material": "stucco"}, "roof": {"family": "flat", "material": "bitumen"},
+              "accessory on wall": {"family": "sign", "material": "timber"},
+              "accessory on roof": {"family": "dormer", "material": "timber"}}
+    fixed = {**answer, "accessory on roof": {"family": "antenna", "material": "steel"}}
+    replies = iter([chat(json.dumps({k: {**v, "rationale": "fake"} for k, v in a.items()})) for a in (answer, fixed)])
+    server.reply = lambda request: next(replies)
+    styled = {c.id: c.style.family for c in planner(server.base_url).plan("a cottage", layout).components}
+    assert (styled["Roof_0001"], styled["Accessory_0003"]) == ("flat", "antenna") and not caplog.records
+    retry = server.requests[1]["body"]["messages"][-1]["content"]
+    assert ("accessory on roof.family: 'dormer' does not stand on a flat roof "
+            "(styles that do: antenna, rooftop_unit)") in retry

@@ -63,6 +63,8 @@ def test_an_accessory_takes_a_style_that_stands_on_what_it_is_attached_to():
     accessory = templates()["accessory"]
     assert [v.name for v in accessory.styles_on("wall")] == ["lamp", "sign"]
     assert [v.name for v in accessory.styles_on("roof")] == ["antenna", "dormer", "rooftop_unit"]
+    assert [v.name for v in accessory.styles_on("roof", "gable")] == ["antenna", "dormer", "rooftop_unit"]
+    assert [v.name for v in accessory.styles_on("roof", "flat")] == ["antenna", "rooftop_unit"]
     assert templates()["window"].styles_on("wall") == templates()["window"].styles
     library = load_library()
     assert library.retrieve("accessory", None, (1.5, 1.5, 1.5)).name == "dormer"      # the nearest ratio
@@ -77,3 +79,13 @@ def test_an_accessory_takes_a_style_that_stands_on_what_it_is_attached_to():
     schema = style_schema(keys, templates())
     assert schema["properties"]["accessory on wall"]["properties"]["family"]["enum"] == ["lamp", "sign"]
     assert schema["properties"]["accessory on roof"]["properties"]["family"]["enum"] == ["antenna", "dormer", "rooftop_unit"]
+
+
+@pytest.mark.parametrize("prompt, roof, accessory", [
+    ("a cottage with dormers and a gable roof", "gable", "dormer"),
+    ("a cottage with dormers and a flat roof", "flat", ("antenna", "rooftop_unit")),
+])
+def test_a_dormer_stands_only_on_a_pitched_roof(prompt, roof, accessory):
+    styled = {c.id: c.style.family for c in EmbeddingPlanner().plan(prompt, accessorised_layout()).components}
+    assert styled["Roof_0001"] == roof
+    assert styled["Accessory_0003"] in accessory

@@ -55,6 +55,14 @@ class _Query:
     text: str
 
 
+def _attachment_depth(layout: RuleLayout, comp: Component) -> int:
+    """How many attachments lead from `comp` to a box attached to nothing (the layout has no cycles)."""
+    depth = 0
+    while comp.attachment is not None:
+        comp, depth = layout.component(comp.attachment.target), depth + 1
+    return depth
+
+
 class EmbeddingPlanner:
     name = "embedding"
 
@@ -90,17 +98,21 @@ class EmbeddingPlanner:
 
         choices: dict[tuple, Style] = {}
         wall_materials: list[str] = []
-        # Walls first: the other categories lean to the walls' material.
-        ordered = sorted(layout.components, key=lambda c: c.category != "wall")
+        # Walls first, as the other categories lean to the walls' material; and a host before
+        # what it carries, which must stand on the host's style (a dormer on a pitched roof).
+        ordered = sorted(layout.components, key=lambda c: (c.category != "wall", _attachment_depth(layout, c)))
         styled: dict[str, Component] = {}
         for comp in ordered:
             template = self.templates[comp.category]
             zone = None if comp.category in ROOF_LEVEL else storey_zone(comp, storey_m)
             query = _query_for(comp.category, zone, component_side(comp, centre), phrases, general)
-            host = layout.host_category(comp)
-            key = (comp.category, query.text, host)
+            host_category = layout.host_category(comp)
+            host = styled.get(comp.attachment.target) if comp.attachment else None
+            host_style = host.style.family if host else None
+            key = (comp.category, query.text, host_category, host_style)
             if key not in choices:
-                choices[key] = self._choose(template, template.styles_on(host), query, general, stated, wall_materials)
+                choices[key] = self._choose(template, template.styles_on(host_category, host_style), query,
+                                            general, stated, wall_materials)
                 if comp.category == "wall":
                     wall_materials.append(choices[key].material)
             style = choices[key]

@@ -277,7 +277,7 @@ class OpenAIPlanner:
         keys = palette_keys(layout, self.templates)
         try:
             answer = self._ask(*self._style_request(prompt, layout, keys),
-                               check=lambda content: self._check(content, keys))
+                               check=lambda content: self._check(content, keys, layout))
         except AttemptFailed as exc:
             fallback = get_planner()   # the offline default, `embedding`
             log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner",
@@ -432,8 +432,9 @@ class OpenAIPlanner:
             raise AttemptFailed("the server's reply has no text content") from None
         return content
 
-    def _check(self, content: str, keys: Palette) -> dict[str, CategoryChoice]:
-        """The answer, valid against the library, or AttemptFailed naming the first fault."""
+    def _check(self, content: str, keys: Palette, layout: RuleLayout) -> dict[str, CategoryChoice]:
+        """The answer, valid against the library and with every style standing on its host's
+        chosen style, or AttemptFailed naming the first fault."""
         try:
             answer = ANSWER.validate_json(content)
         except ValidationError as exc:
@@ -454,6 +455,15 @@ class OpenAIPlanner:
             if choice.material not in template.style_materials[choice.family]:
                 raise AttemptFailed(f"answer: {key}.material: {choice.material!r} is not a material "
                                     f"of {category} style {choice.family}")
+        for comp in layout.components:
+            if comp.attachment is None:
+                continue
+            key, host = component_key(layout, comp, self.templates), layout.component(comp.attachment.target)
+            family, host_family = answer[key].family, answer[component_key(layout, host, self.templates)].family
+            fitting = [v.name for v in self.templates[comp.category].styles_on(host.category, host_family)]
+            if family not in fitting:
+                raise AttemptFailed(f"answer: {key}.family: {family!r} does not stand on a {host_family} "
+                                    f"{host.category} (styles that do: {', '.join(fitting)})")
         return answer
 
     def _redact(self, text: str, limit: int) -> str:

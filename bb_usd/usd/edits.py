@@ -85,7 +85,9 @@ def _set_variant(building: Building, op: SetVariant, where: str) -> None:
     template = templates()[comp.category]
     template.check(op.key, op.value, f"{where}: {op.target}.{op.key}")
     if op.key == "style":
-        template.check_stands_on(op.value, building.layout.host_category(comp), f"{where}: {op.target}.style")
+        host = building.layout.component(comp.attachment.target) if comp.attachment else None
+        template.check_stands_on(op.value, host and host.category, host and host.style and host.style.family,
+                                 f"{where}: {op.target}.style")
     variant_set = STYLE_SET if op.key == "style" else MATERIAL_SET
     prim = building.prim(op.target)
     variants = prim.GetVariantSets().GetVariantSet(variant_set)
