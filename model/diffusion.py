@@ -14,6 +14,10 @@
   (`bb_usd.model.energies`: x̂0 moved down attachment, support and overlap energies over the
   last part of the schedule, known slots held).
 
+- Slots: axis-aligned (20 channels), or oriented (`bb_usd.model.slots`: plan size as along and
+  across plus an orientation channel), which the chain runs in while its inputs, outputs, losses
+  on x̂0 and energies stay axis-aligned.
+
 Every denoiser called here has the signature
     model(x_t, t, text, text_mask, drop_text) -> prediction, all shaped like x_t,
 and a denoiser with `takes_attributes = True` also takes `attributes=` (B, A) prompt-attribute
@@ -27,8 +31,9 @@ from typing import Literal
 
 import torch
 
-from bb_usd.layout import CATEGORIES, EMPTY_INDEX
+from bb_usd.layout import CATEGORIES, EMPTY_INDEX, SLOT_DIM
 from bb_usd.model.energies import EnergyGuidance
+from bb_usd.model.slots import ORIENTED_DIM, axis_aligned, oriented, reoriented
 
 WALL_INDEX = CATEGORIES.index("wall")
 OPENING_INDICES = (CATEGORIES.index("door"), CATEGORIES.index("window"))
@@ -121,11 +126,15 @@ def attachment_error(x0_hat: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Tens
 
 class GaussianDiffusion:
     def __init__(self, steps: int = 1000, beta_start: float = 1e-4, beta_end: float = 0.02,
-                 prediction: Prediction = "eps"):
+                 prediction: Prediction = "eps", oriented: bool = False):
         if prediction not in ("eps", "v"):
             raise ValueError(f"prediction must be 'eps' or 'v', got {prediction!r}")
         self.steps = steps
         self.prediction = prediction
+        # Oriented slots (`bb_usd.model.slots`): the chain runs in them, everything outside it
+        # (data, known slots, energies, losses on x̂0, samples) stays axis-aligned.
+        self.oriented = oriented
+        self.slot_dim = ORIENTED_DIM if oriented else SLOT_DIM
         betas = torch.linspace(beta_start, beta_end, steps, dtype=torch.float64)
         alphas_cumprod = torch.cumprod(1 - betas, dim=0)
         prev = torch.cat([torch.ones(1, dtype=torch.float64), alphas_cumprod[:-1]])
@@ -135,6 +144,14 @@ class GaussianDiffusion:
         self.posterior_log_variance = torch.log(torch.cat([self.posterior_variance[1:2], self.posterior_variance[1:]]))
         self.posterior_mean_x0 = (betas * prev.sqrt() / (1 - alphas_cumprod)).float()
         self.posterior_mean_xt = ((1 - prev) * (1 - betas).sqrt() / (1 - alphas_cumprod)).float()
+
+    def chain_slots(self, x: torch.Tensor) -> torch.Tensor:
+        """Axis-aligned slots (..., 20) as the chain holds them."""
+        return oriented(x) if self.oriented else x
+
+    def axis_slots(self, x: torch.Tensor, *, hard: bool) -> torch.Tensor:
+        """Chain slots as axis-aligned ones (`hard`: orientation by its sign, as a sample decodes)."""
+        return axis_aligned(x, hard=hard) if self.oriented else x
 
     @staticmethod
     def _at(values: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
@@ -165,25 +182,28 @@ class GaussianDiffusion:
              class_weight: float = 1.0, iou_weight: float = 0.1, attach_weight: float = 0.0,
              cond_drop: float = 0.1, generator: torch.Generator | None = None,
              t: torch.Tensor | None = None, noise: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-        """The training losses of one batch. `t` and `noise` may be given to score a fixed val
-        batch the same way every time; otherwise they are drawn."""
+        """The training losses of one batch of axis-aligned slots `x0`. `t` and `noise` (shaped
+        like the chain's slots) may be given to score a fixed val batch the same way every time;
+        otherwise they are drawn."""
         batch = x0.shape[0]
+        target_x0 = self.chain_slots(x0)
         if t is None:
             t = torch.randint(0, self.steps, (batch,), device=x0.device, generator=generator)
         if noise is None:
-            noise = torch.randn(x0.shape, device=x0.device, generator=generator)
-        x_t = self.q_sample(x0, t, noise)
+            noise = torch.randn(target_x0.shape, device=x0.device, generator=generator)
+        x_t = self.q_sample(target_x0, t, noise)
         drop = (torch.rand(batch, device=x0.device, generator=generator) < cond_drop if cond_drop > 0
                 else torch.zeros(batch, dtype=torch.bool, device=x0.device))
         out = denoise(model, x_t, t, cond, drop)
-        err = (out.float() - self.target(x0, noise, t)) ** 2
-        box = err[..., :6].mean()
-        cls = err[..., 6:].mean()
+        err = (out.float() - self.target(target_x0, noise, t)) ** 2
+        box = torch.cat([err[..., :6], err[..., SLOT_DIM:]], dim=-1).mean()    # the orientation is box
+        cls = err[..., 6:SLOT_DIM].mean()
         losses = {"box": box, "class": cls}
         total = box_weight * box + class_weight * cls
         # Both x̂0 terms are weighted by ᾱ_t: x̂0 is only meaningful at low noise.
         abar = self.alphas_cumprod.to(x0.device)[t]
-        x0_hat = self.x0_and_eps(x_t, t, out.float())[0] if iou_weight > 0 or attach_weight > 0 else None
+        x0_hat = (self.axis_slots(self.x0_and_eps(x_t, t, out.float())[0], hard=False)
+                  if iou_weight > 0 or attach_weight > 0 else None)
         if iou_weight > 0:
             boxes = (x0_hat[..., :6].clamp(-1, 1) + 1) / 2
             mask = iou_pair_mask(x0[..., 6:].argmax(-1), (x0[..., :6] + 1) / 2)
@@ -227,23 +247,27 @@ class GaussianDiffusion:
         """RePaint: overwrite the known slots with the known x0 noised to step t (exact at None)."""
         if inpaint is None:
             return x
-        if t is None:
-            known = inpaint.x0
-        else:
+        known = self.chain_slots(inpaint.x0)
+        if t is not None:
             noise = torch.randn(x.shape, device=x.device, generator=generator)
-            known = self.q_sample(inpaint.x0, torch.full((x.shape[0],), t, device=x.device, dtype=torch.long), noise)
+            known = self.q_sample(known, torch.full((x.shape[0],), t, device=x.device, dtype=torch.long), noise)
         return torch.where(inpaint.known[..., None], known, x)
 
     def _guide(self, x0: torch.Tensor, step: int, energy: EnergyGuidance | None, inpaint: Inpaint | None) -> torch.Tensor:
         """x̂0 moved down the layout energies, over the guidance's span of the schedule."""
         if energy is None or not energy.active(step, self.steps):
             return x0
-        return energy.correct(x0, None if inpaint is None else inpaint.known)
+        known = None if inpaint is None else inpaint.known
+        if not self.oriented:
+            return energy.correct(x0, known)
+        return reoriented(energy.correct(self.axis_slots(x0, hard=True), known), x0)
 
     @torch.no_grad()
     def sample_ddpm(self, model, shape: tuple[int, int, int], cond: Condition, *, guidance: float = 1.0,
                     energy: EnergyGuidance | None = None, inpaint: Inpaint | None = None,
                     generator: torch.Generator | None = None, device: torch.device | str = "cpu") -> torch.Tensor:
+        """Axis-aligned slots `shape` (B, N, 20) by ancestral sampling."""
+        shape = (*shape[:-1], self.slot_dim)
         x = torch.randn(shape, device=device, generator=generator)
         for step in range(self.steps - 1, -1, -1):
             x = self._impose(x, inpaint, step, generator)
@@ -256,7 +280,7 @@ class GaussianDiffusion:
                 x = mean + (0.5 * self._at(self.posterior_log_variance, t)).exp() * noise
             else:
                 x = mean
-        return self._impose(x, inpaint, None, generator)
+        return self.axis_slots(self._impose(x, inpaint, None, generator), hard=True)
 
     def ddim_timesteps(self, steps: int) -> list[int]:
         if not 1 <= steps <= self.steps:
@@ -269,7 +293,9 @@ class GaussianDiffusion:
                     guidance: float = 1.0, energy: EnergyGuidance | None = None, eta: float = 0.0,
                     inpaint: Inpaint | None = None, generator: torch.Generator | None = None,
                     device: torch.device | str = "cpu") -> torch.Tensor:
+        """Axis-aligned slots `shape` (B, N, 20) by DDIM over `steps` of the schedule."""
         schedule = self.ddim_timesteps(steps)
+        shape = (*shape[:-1], self.slot_dim)
         x = torch.randn(shape, device=device, generator=generator)
         abar = self.alphas_cumprod.to(device)
         for i, step in enumerate(schedule):
@@ -288,4 +314,4 @@ class GaussianDiffusion:
             x = a_prev.sqrt() * x0 + direction
             if eta > 0 and i + 1 < len(schedule):
                 x = x + sigma * torch.randn(shape, device=device, generator=generator)
-        return self._impose(x, inpaint, None, generator)
+        return self.axis_slots(self._impose(x, inpaint, None, generator), hard=True)

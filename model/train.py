@@ -40,7 +40,7 @@ from typing import Literal
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 from torch import distributed as dist
 from torch import nn
 from tqdm import tqdm
@@ -74,6 +74,7 @@ class TrainConfig(BaseModel):
     family: Literal["transformer", "diffuscene", "atiss"] = "transformer"
     network: dict = Field(default_factory=dict)          # constructor kwargs of the family
     prediction: Literal["eps", "v"] = "eps"
+    oriented: bool = False                               # bb_usd.model.slots; transformer only
     padding: Literal["real", "zero"] = "real"
     n_slots: int = Field(DEFAULT_SLOTS, ge=8, le=MAX_SLOTS)
     steps: int = Field(6000, ge=1)
@@ -95,6 +96,13 @@ class TrainConfig(BaseModel):
     structure_every: int = Field(2000, ge=0)             # 0: no sampled val structure
     checkpoint_every: int = Field(250, ge=1)
     threads: int | None = None
+
+    @field_validator("oriented")
+    @classmethod
+    def _oriented_transformer(cls, value: bool, info) -> bool:
+        if value and info.data.get("family") != "transformer":
+            raise ValueError("only the transformer family samples oriented slots")
+        return value
 
 
 def load_config(path: Path, **overrides) -> TrainConfig:
@@ -190,19 +198,28 @@ def _distributed() -> tuple[int, int]:
 def model_kwargs(config: TrainConfig) -> dict:
     kwargs = dict(config.network)
     kwargs.setdefault("text_dim", TEXT_DIM)
+    if config.oriented:
+        kwargs["oriented"] = True
     if config.family == "diffuscene":
         kwargs.setdefault("n_slots", config.n_slots)
     return kwargs
 
 
 def diffusion_kwargs(config: TrainConfig) -> dict | None:
-    return None if config.family == "atiss" else {"steps": 1000, "prediction": config.prediction}
+    if config.family == "atiss":
+        return None
+    return {"steps": 1000, "prediction": config.prediction, **({"oriented": True} if config.oriented else {})}
 
 
 def _resumable(config: dict | None) -> dict | None:
     """What must match to resume: everything but the step budget (a run may be extended or cut
-    short), the thread count (a machine detail) and the run folder itself (it may be moved)."""
-    return None if config is None else {k: v for k, v in config.items() if k not in ("steps", "threads", "out")}
+    short), the thread count (a machine detail) and the run folder itself (it may be moved). A
+    run saved before a field existed reads as that field's default."""
+    if config is None:
+        return None
+    defaults = {name: field.get_default(call_default_factory=True)
+                for name, field in TrainConfig.model_fields.items() if not field.is_required()}
+    return {k: v for k, v in {**defaults, **config}.items() if k not in ("steps", "threads", "out")}
 
 
 class ValProbe:

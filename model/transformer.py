@@ -28,6 +28,7 @@ import torch
 from torch import nn
 
 from bb_usd.layout import SLOT_DIM
+from bb_usd.model.slots import ORIENTED_DIM, axis_aligned
 from bb_usd.model.attributes import NOT_STATED, VOCAB
 
 
@@ -81,9 +82,12 @@ class LayoutDenoiser(nn.Module):
     """Permutation-equivariant Transformer denoiser for box layouts."""
 
     def __init__(self, width: int = 256, depth: int = 8, heads: int = 8, text_dim: int = 384,
-                 spatial_encoding: bool = True, slot_dim: int = SLOT_DIM, attributes: bool = False):
+                 spatial_encoding: bool = True, attributes: bool = False, oriented: bool = False):
         super().__init__()
-        self.slot_dim = slot_dim
+        # Oriented slots (bb_usd.model.slots) carry one more channel; the spatial encoding reads
+        # their axis-aligned view, so it sees the same corners either way.
+        self.oriented = oriented
+        slot_dim = self.slot_dim = ORIENTED_DIM if oriented else SLOT_DIM
         self.takes_attributes = attributes
         self.attribute_embeds = (nn.ModuleList([nn.Embedding(size, width) for size in VOCAB.values()])
                                  if attributes else None)
@@ -122,12 +126,12 @@ class LayoutDenoiser(nn.Module):
     def forward(self, x_t: torch.Tensor, t: torch.Tensor, text: torch.Tensor,
                 text_mask: torch.Tensor, drop_text: torch.Tensor | None = None,
                 attributes: torch.Tensor | None = None) -> torch.Tensor:
-        """x_t (B, N, 20); t (B,); text (B, L, text_dim); text_mask (B, L) True for real tokens;
+        """x_t (B, N, 20), or 21 oriented; t (B,); text (B, L, text_dim); text_mask (B, L) True for real tokens;
         drop_text (B,) bool: use the null condition for these rows (CFG training and sampling);
         attributes (B, A) indices, None meaning none stated (only with `attributes=True`)."""
         h = self.input_proj(x_t)
         if self.spatial is not None:
-            h = h + self.spatial(box_corners(x_t))
+            h = h + self.spatial(box_corners(axis_aligned(x_t, hard=False) if self.oriented else x_t))
         width = h.shape[-1]
         c = self.time_embed(timestep_embedding(t, width))
         if drop_text is not None and bool(drop_text.any()):

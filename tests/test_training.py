@@ -174,8 +174,27 @@ def test_a_moved_run_folder_still_resumes(tmp_path, blocks):
     assert load_checkpoint(final).step == 6
 
 
+def test_an_oriented_run_trains_loads_and_samples_axis_aligned_layouts(tmp_path, blocks):
+    from bb_usd.model.sample import SamplerSettings, sample_layouts
+
+    config = load_config(_config(tmp_path, blocks, steps=4, oriented=True, prediction="v", attach_weight=0.05))
+    model = load_checkpoint(train(config, progress=False))
+    assert model.diffusion.oriented and model.network.oriented
+    (layouts,) = sample_layouts(model, ["a small house"], settings=SamplerSettings(steps=3))
+    assert all(len(box.size) == 3 for box in layouts[0].boxes)
+
+
+def test_a_run_saved_before_a_config_field_existed_still_resumes(tmp_path, blocks):
+    config = load_config(_config(tmp_path, blocks, steps=4))
+    train(config, progress=False)
+    state = load_resume_state(config.out, "cpu")
+    assert train_module._resumable({k: v for k, v in state["config"].items() if k != "oriented"}) \
+        == train_module._resumable(config.model_dump(mode="json"))
+
+
 @pytest.mark.parametrize("text, message", [
     ("steps = 0\n", "steps: Input should be greater than or equal to 1"),
+    ("family = 'diffuscene'\noriented = true\n", "oriented: Value error, only the transformer family samples oriented"),
     ("family = 'gan'\n", "family: Input should be"),
     ("data = [\n", "malformed TOML"),
 ])
