@@ -51,6 +51,7 @@ from bb_usd.model.attributes import attribute_indices
 from bb_usd.model.checkpoint import LoadedModel, build_network, save_checkpoint
 from bb_usd.model.data import LayoutBatches, prepare
 from bb_usd.model.diffusion import Condition, GaussianDiffusion
+from bb_usd.model.slots import ORIENTED_DIM
 from bb_usd.model.sample import SamplerSettings, decode, run_sampler
 from bb_usd.model.text import ENCODER_ID, TEXT_DIM, cached_token_embeddings, pad_tokens
 from bb_usd.prompt import parse_prompt
@@ -235,7 +236,8 @@ class ValProbe:
         self.x0, self.cond = fixed.next(VAL_BATCH)
         g = torch.Generator().manual_seed(54321)
         self.t = torch.linspace(0, 999, VAL_BATCH).round().long()
-        self.noise = torch.randn(self.x0.shape, generator=g)
+        chain_dim = ORIENTED_DIM if config.oriented else self.x0.shape[-1]      # the noise is the chain's
+        self.noise = torch.randn((*self.x0.shape[:-1], chain_dim), generator=g)
         pairs = test_prompts(records[:STRUCTURE_PROMPTS])
         self.prompts = [text for text, _ in pairs]
         self.stated = [stated for _, stated in pairs]

@@ -177,7 +177,8 @@ def test_a_moved_run_folder_still_resumes(tmp_path, blocks):
 def test_an_oriented_run_trains_loads_and_samples_axis_aligned_layouts(tmp_path, blocks):
     from bb_usd.model.sample import SamplerSettings, sample_layouts
 
-    config = load_config(_config(tmp_path, blocks, steps=4, oriented=True, prediction="v", attach_weight=0.05))
+    config = load_config(_config(tmp_path, blocks, steps=4, oriented=True, prediction="v", attach_weight=0.05,
+                                 val_every=2, structure_every=4))
     model = load_checkpoint(train(config, progress=False))
     assert model.diffusion.oriented and model.network.oriented
     (layouts,) = sample_layouts(model, ["a small house"], settings=SamplerSettings(steps=3))
