@@ -35,7 +35,9 @@ def model_card(model: LoadedModel, *, command: str, machine: str, eval_markdown:
         f"- **Diffusion:** DDPM T = 1000, linear betas 1e-4..0.02, {config.get('prediction', 'eps')}-prediction; "
         f"classifier-free guidance with condition dropout {config.get('cond_drop')}",
         f"- **Slots:** {meta.get('n_slots')}, padding `{meta.get('padding')}` "
-        "(PadReal: padding slots copy real boxes' l and s, class empty)",
+        "(PadReal: padding slots copy real boxes' l and s, class empty), "
+        + ("oriented (plan size as along and across plus an orientation channel, `model/slots.py`)"
+           if config.get("oriented") else "axis-aligned"),
         f"- **Text encoder:** {meta.get('text_encoder')}, token embeddings through cross-attention"
         f"{'; plus one token per prompt attribute the parser reads (storeys, roof, function, footprint, balconies, chimneys, porch, stair), dropped for guidance' if config.get('network', {}).get('attributes') else ''}",
         f"- **Data:** the procedural Blocks dataset, train split only (`{portable(config.get('data', ''))}`), "
