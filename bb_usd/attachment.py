@@ -1372,7 +1372,8 @@ def porch_roofs(boxes: list[Box], walls: _Walls, live: list[int], pillars: list[
     the wall it abuts) for each group of at least two standing in front of one wall's outer
     face (centre along the wall within its length, far face at most PORCH_DEPTH_M out). The roof
     reaches from that face over the pillars, PORCH_ROOF_M thick, at their median top, which
-    each pillar is stretched or cut to; a group lower than PORCH_CLEAR_M is left alone."""
+    each pillar is stretched or cut to; a pillar starting less than PORCH_CLEAR_M under that top
+    leaves the group, and a group left with fewer than two is left alone."""
     fronts: dict[tuple[int, bool], list[int]] = {}
     for i in pillars:
         pillar, reaches = boxes[i], []
@@ -1394,7 +1395,10 @@ def porch_roofs(boxes: list[Box], walls: _Walls, live: list[int], pillars: list[
         normal = _normal(walls.lo[k], walls.hi[k])
         along = 1 - normal
         top = float(np.median([boxes[i].max[2] for i in group]))
-        if top - min(float(boxes[i].min[2]) for i in group) < PORCH_CLEAR_M:
+        # A pillar starting within PORCH_CLEAR_M under the roof's base (one drawn high up) would
+        # be cut to nothing: it is left out, to be dropped with the others that carry nothing.
+        group = [i for i in group if top - float(boxes[i].min[2]) >= PORCH_CLEAR_M]
+        if len(group) < 2:
             continue
         for i in group:
             hi = boxes[i].max.astype(float)

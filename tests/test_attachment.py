@@ -428,6 +428,17 @@ def test_two_pillars_in_front_of_a_wall_under_no_roof_get_the_porch_roof_the_gra
     assert settle(settled.boxes).boxes == settled.boxes
 
 
+def test_a_pillar_drawn_above_the_porch_roofs_base_leaves_the_porch_and_is_dropped():
+    roof = box("roof", (0, 0, 7.0), (10.6, 8.6, 2.0))
+    pillars = [box("pillar", (x, -6.4, z), (0.3, 0.3, h)) for x, z, h in ((-1.5, 1.4, 2.8), (1.5, 1.3, 2.6),
+                                                                          (0.0, 3.75, 1.5))]  # 3.0 to 4.5 m up
+    settled = settle([*walls(), roof, *pillars])
+    assert [(d.id, d.reason) for d in settled.dropped] == [("Pillar_0007", "under no roof")]
+    assert [(a.id, a.reason) for a in settled.added] == [
+        ("Roof_0008", "the porch roof on Pillar_0005, Pillar_0006 in front of Wall_0000")]
+    assert all(b.size[2] > 0 for b in settled.boxes)
+
+
 def test_a_hovering_pillar_under_the_eaves_stands_on_the_ground_and_the_roof_grows_over_it():
     roof = box("roof", (0, 0, 7.0), (10.6, 8.6, 2.0))                 # base at 6.0 m, plan to y = -4.3
     pillar = box("pillar", (0, -4.8, 3.2), (0.4, 0.4, 4.8))           # 0.8 to 5.6 m, out to y = -5.0
