@@ -679,7 +679,9 @@ def test_an_upper_tier_on_its_terrace_and_a_held_wall_stay_as_they_are():
     assert same(settle(held, fixed={0}).boxes, held)
 
 
-CATEGORIES = ("wall", "wall", "wall", "window", "window", "door", "roof", "floor", "balcony", "chimney")
+# Walls and windows weighted up, as layouts have them; every category is drawn.
+CATEGORIES = ("wall", "wall", "wall", "window", "window", "door", "roof", "floor", "balcony", "chimney",
+              "pillar", "pillar", "stair", "pipe", "railing", "awning", "accessory")
 
 
 @st.composite
