@@ -202,6 +202,8 @@ _MATERIAL_TABLE = _table([
     (r"\b(?:stone|limestone|sandstone|granite)(?:-built)?\b", "stone"),
     (r"\bconcrete\b", "concrete"),
     (r"\b(?:stucco|rendered|plastered|whitewashed)\b", "stucco"),
+    # A colour of walls is render's: the library's white and cream walls are stucco.
+    (r"\b(?:white|cream)(?:[\s-]+(?:painted|washed))?[\s-]+walls?\b|\b(?:white|cream)-walled\b", "stucco"),
     (r"\b(?:timber|wooden|wood)(?:-clad)?\b", "timber"),
     (r"\bmetal[\s-]+(?:clad|panel|panels|panelled|sheet)\b|\bcorrugated\b|\b(?:steel|aluminium)-clad\b",
      "metal_panel"),

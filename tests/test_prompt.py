@@ -40,6 +40,8 @@ from bb_usd.prompt import PromptAttributes, parse_prompt
     ("glass office building", dict(function="office", wall_material="glass")),
     ("a metal-clad warehouse", dict(function="warehouse", wall_material="metal_panel")),
     ("rendered villa", dict(function="villa", wall_material="stucco")),
+    ("a seaside villa with a balcony and white walls", dict(function="villa", wall_material="stucco", balconies=1)),
+    ("a cream-walled cottage", dict(function="house", wall_material="stucco")),
     ("house with stone steps", dict(function="house", has_stair=True)),
     ("a house with two brick chimneys", dict(function="house", chimneys=2)),
     ("a house with a copper dome", dict(function="house", roof="dome")),
