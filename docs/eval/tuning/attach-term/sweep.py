@@ -1,7 +1,7 @@
 """Val, through the whole sampler (run from the repository root): models compared as `generate`
 uses them, best of 8 with two passes, every attachment rule as shipped, on the first N val
 prompts, seed 0, one thread. Arguments: N, then NAME=CHECKPOINT for each row; rows merge into
-val.json beside this file (or the file named by BB_SWEEP_REPORT). Each row also reads the bare
+pipeline.json beside this file (or the file named by BB_SWEEP_REPORT). Each row also reads the bare
 storeys of windowed walls cut for the stated storeys, as the tall-storeys sweep does."""
 import json
 import os
@@ -17,7 +17,7 @@ from bb_usd.model.checkpoint import load_checkpoint
 from bb_usd.model.evaluate import test_prompts
 
 torch.set_num_threads(1)
-report = Path(os.environ.get("BB_SWEEP_REPORT", Path(__file__).with_name("val.json")))
+report = Path(os.environ.get("BB_SWEEP_REPORT", Path(__file__).with_name("pipeline.json")))
 n = int(sys.argv[1])
 pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
 out = json.loads(report.read_text()) if report.exists() else {}
