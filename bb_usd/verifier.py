@@ -16,7 +16,12 @@ Structure (each a share in [0, 1], weight 1 unless stated):
   2.75 m deep is a wall, not a building;
 - `hidden_openings`: the share of the openings that open in a wall standing inside the building
   (`bb_usd.attachment.hidden_openings`), weight HIDDEN_OPENINGS_WEIGHT: a window no one sees
-  is one missing from a facade.
+  is one missing from a facade;
+- `bare_walls`: how far the windows' share of the walls' faces (`bb_usd.metrics.chosen.glazing`)
+  falls short of LEAST_GLAZED, as a fraction of it, weight BARE_WALLS_WEIGHT: the grammar's
+  buildings glaze a median 10 % of their walls and only a tenth of them under 4 % (600 train
+  buildings), while the model's glaze half what the grammar's do, so among candidates the bare
+  ones lose.
 
 Faithfulness to what the prompt states (`bb_usd.prompt.parse_prompt`; absent when not stated):
 - `storeys`: storeys read from the boxes against the stated count, one per storey off;
@@ -40,6 +45,7 @@ import numpy as np
 from bb_usd.attachment import Settled, hidden_openings
 from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import OPENINGS, Verdict
+from bb_usd.metrics.chosen import glazing
 from bb_usd.metrics.structure import supported_mask, wall_roof_readings
 from bb_usd.prompt import PromptAttributes
 
@@ -50,6 +56,8 @@ STUB_WALLS_WEIGHT = 1.0
 STUB_WALL_M = 1.0
 HIDDEN_OPENINGS_WEIGHT = 0.2
 SHALLOWEST_PLAN_M = 3.5
+LEAST_GLAZED = 0.04
+BARE_WALLS_WEIGHT = 1.0
 DROPPED_KINDS = frozenset({"unattached", "overlapping"})
 
 
@@ -72,6 +80,8 @@ def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttribu
         parts["shallow_plan"] = float(min(plan) < SHALLOWEST_PLAN_M)
     openings = sum(b.category in OPENINGS for b in boxes)
     parts["hidden_openings"] = HIDDEN_OPENINGS_WEIGHT * hidden_openings(boxes) / openings if openings else 0.0
+    if walls:
+        parts["bare_walls"] = BARE_WALLS_WEIGHT * max(0.0, 1 - glazing(boxes)[1] / LEAST_GLAZED)
     counts = Counter(b.category for b in boxes)
     if stated.storeys is not None:
         parts["storeys"] = float(abs(measured_storeys(boxes) - stated.storeys))

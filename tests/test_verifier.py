@@ -5,7 +5,7 @@ import pytest
 from bb_usd.attachment import Settled, settle
 from bb_usd.layout import Box
 from bb_usd.prompt import PromptAttributes
-from bb_usd.verifier import HIDDEN_OPENINGS_WEIGHT, choose, penalty_parts
+from bb_usd.verifier import BARE_WALLS_WEIGHT, HIDDEN_OPENINGS_WEIGHT, LEAST_GLAZED, choose, penalty_parts
 
 
 def box(category, center, size):
@@ -30,11 +30,26 @@ def parts_of(boxes, stated=PromptAttributes()):
     return penalty_parts(settle(boxes), openings, stated)
 
 
+def side_windows(storeys: int) -> list[Box]:
+    """A window a storey on the back and both ends, beside `storey_windows` on the front: 6 % of
+    the walls' faces glazed."""
+    return [box("window", centre, size) for s in range(storeys) for centre, size in (
+        ((2, 4, 1.5 + 3 * s), (1.2, 0.3, 1.4)), ((-5, 0, 1.5 + 3 * s), (0.3, 1.2, 1.4)),
+        ((5, 0, 1.5 + 3 * s), (0.3, 1.2, 1.4)))]
+
+
 def test_a_sound_house_that_says_what_was_asked_costs_nothing():
-    parts = parts_of(house(storeys=3), PromptAttributes(storeys=3, roof="gable", chimneys=0))
+    parts = parts_of(house(storeys=3) + side_windows(3), PromptAttributes(storeys=3, roof="gable", chimneys=0))
     assert parts == {"dropped_openings": 0.0, "open_wall_ends": 0.0, "stub_walls": 0.0, "unsupported": 0.0,
-                     "roof_gap": 0.0, "shallow_plan": 0.0, "hidden_openings": 0.0, "storeys": 0.0, "roof": 0.0,
-                     "chimneys": 0.0}
+                     "roof_gap": 0.0, "shallow_plan": 0.0, "hidden_openings": 0.0, "bare_walls": 0.0,
+                     "storeys": 0.0, "roof": 0.0, "chimneys": 0.0}
+
+
+def test_walls_glazed_under_the_least_cost_their_shortfall():
+    # Three 1.2 x 1.4 m windows over 334.8 m2 of wall: 1.5 % glazed, 0.62 of the way short of 4 %.
+    assert parts_of(house(storeys=3))["bare_walls"] == pytest.approx(BARE_WALLS_WEIGHT * (1 - 5.04 / 334.8 / LEAST_GLAZED))
+    blank = [b for b in house(storeys=3) if b.category != "window"]
+    assert parts_of(blank)["bare_walls"] == BARE_WALLS_WEIGHT
 
 
 def test_a_plan_shallower_than_the_grammars_shallowest_costs_one():
@@ -92,7 +107,8 @@ def test_a_wall_sampled_as_a_post_counts_as_a_stub():
 
 def test_choose_keeps_the_lowest_penalty_and_records_every_candidate():
     stated = PromptAttributes(storeys=3)
-    candidates = [house(storeys=2, roof=False), house(storeys=3), house(storeys=3, right_x=11)]
+    candidates = [house(storeys=2, roof=False) + side_windows(2), house(storeys=3) + side_windows(3),
+                  house(storeys=3, right_x=11) + side_windows(3)]
     index, verdict = choose([(settle(c), 3) for c in candidates], stated)
     assert index == 1
     assert verdict.chosen == 1 and verdict.candidates == 3
