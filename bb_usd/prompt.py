@@ -202,8 +202,11 @@ _MATERIAL_TABLE = _table([
     (r"\b(?:stone|limestone|sandstone|granite)(?:-built)?\b", "stone"),
     (r"\bconcrete\b", "concrete"),
     (r"\b(?:stucco|rendered|plastered|whitewashed)\b", "stucco"),
-    # A colour of walls is render's: the library's white and cream walls are stucco.
-    (r"\b(?:white|cream)(?:[\s-]+(?:painted|washed))?[\s-]+walls?\b|\b(?:white|cream)-walled\b", "stucco"),
+    # A colour of walls is render's: the library's white and cream walls are stucco, and so are
+    # a white house's ("a narrow white lighthouse keeper's cottage").
+    (r"\b(?:white|cream)(?:[\s-]+(?:painted|washed))?[\s-]+walls?\b|\b(?:white|cream)-walled\b"
+     r"|\b(?:white|cream)[\s-]+(?:[\w']+[\s-]+){0,3}?(?:house|cottage|villa|bungalow|farmhouse|townhouse|"
+     r"chapel|church|home)s?\b", "stucco"),
     (r"\b(?:timber|wooden|wood)(?:-clad)?\b", "timber"),
     (r"\bmetal[\s-]+(?:clad|panel|panels|panelled|sheet)\b|\bcorrugated\b|\b(?:steel|aluminium)-clad\b",
      "metal_panel"),
