@@ -124,6 +124,17 @@ def attachment_error(x0_hat: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Tens
     return offset(x0_hat) - offset(x0), has_host
 
 
+def opening_size_error(x0_hat: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per opening slot, the error of its plan size across and along its host wall (the wall it
+    overlaps most in the ground truth, whose normal the ground truth gives), in x̂0 against the
+    ground truth x0 (network space). Returns (error (B, N, 2), mask (B, N) of openings with a host)."""
+    classes = x0[..., 6:].argmax(-1)
+    host, has_host = host_walls(classes, (x0[..., :6] + 1) / 2)
+    across = normal_axis(x0[..., 3:6].gather(1, host[..., None].expand(-1, -1, 3)))
+    axes = torch.stack([across, 1 - across], dim=-1) + 3                     # size channels: across, along
+    return x0_hat.gather(-1, axes) - x0.gather(-1, axes), has_host
+
+
 class GaussianDiffusion:
     def __init__(self, steps: int = 1000, beta_start: float = 1e-4, beta_end: float = 0.02,
                  prediction: Prediction = "eps", oriented: bool = False):
@@ -180,6 +191,7 @@ class GaussianDiffusion:
 
     def loss(self, model, x0: torch.Tensor, cond: Condition, *, box_weight: float = 1.0,
              class_weight: float = 1.0, iou_weight: float = 0.1, attach_weight: float = 0.0,
+             opening_size_weight: float = 0.0,
              cond_drop: float = 0.1, generator: torch.Generator | None = None,
              t: torch.Tensor | None = None, noise: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         """The training losses of one batch of axis-aligned slots `x0`. `t` and `noise` (shaped
@@ -203,7 +215,7 @@ class GaussianDiffusion:
         # Both x̂0 terms are weighted by ᾱ_t: x̂0 is only meaningful at low noise.
         abar = self.alphas_cumprod.to(x0.device)[t]
         x0_hat = (self.axis_slots(self.x0_and_eps(x_t, t, out.float())[0], hard=False)
-                  if iou_weight > 0 or attach_weight > 0 else None)
+                  if iou_weight > 0 or attach_weight > 0 or opening_size_weight > 0 else None)
         if iou_weight > 0:
             boxes = (x0_hat[..., :6].clamp(-1, 1) + 1) / 2
             mask = iou_pair_mask(x0[..., 6:].argmax(-1), (x0[..., :6] + 1) / 2)
@@ -222,6 +234,16 @@ class GaussianDiffusion:
             attach_loss = attach_weight * weighted.sum() / has_host.sum().clamp(min=1)
             losses["attach"] = attach_loss
             total = total + attach_loss
+        if opening_size_weight > 0:
+            # The same smooth L1 for an opening's depth across its wall and width along it: a
+            # denoiser unsure which way the wall runs otherwise averages the two.
+            error, has_host = opening_size_error(x0_hat, x0)
+            per_opening = torch.nn.functional.smooth_l1_loss(error / ATTACH_SCALE, torch.zeros_like(error),
+                                                             reduction="none").sum(-1)
+            weighted = abar[:, None] * per_opening * has_host
+            size_loss = opening_size_weight * weighted.sum() / has_host.sum().clamp(min=1)
+            losses["opening_size"] = size_loss
+            total = total + size_loss
         losses["total"] = total
         return losses
 

@@ -91,6 +91,7 @@ class TrainConfig(BaseModel):
     class_weight: float = 1.0
     iou_weight: float = 0.1
     attach_weight: float = Field(0.0, ge=0)
+    opening_size_weight: float = Field(0.0, ge=0)
     seed: int = 0
     log_every: int = Field(25, ge=1)
     val_every: int = Field(250, ge=0)                    # 0: no val loss
@@ -144,6 +145,7 @@ class Objective(nn.Module):
         c = self.config
         return self.diffusion.loss(self.network, x0, cond, box_weight=c.box_weight, class_weight=c.class_weight,
                                    iou_weight=c.iou_weight, attach_weight=c.attach_weight,
+                                   opening_size_weight=c.opening_size_weight,
                                    cond_drop=c.cond_drop if cond_drop is None else cond_drop, t=t, noise=noise)
 
 

@@ -77,3 +77,19 @@ def test_the_oriented_loss_trains_the_orientation_channel():
     assert set(losses) == {"box", "class", "iou", "attach", "total"}
     losses["total"].backward()
     assert net.output_proj.weight.grad[ORIENTATION].abs().sum() > 0
+
+
+def test_the_opening_size_term_reads_a_window_turned_across_its_wall():
+    from bb_usd.model.diffusion import opening_size_error
+
+    x0 = house_slots()
+    error, has_host = opening_size_error(x0, x0)
+    assert has_host[:, 1].all() and not has_host[:, 0].any()          # the window has a host, the wall none
+    assert torch.equal(error, torch.zeros_like(error))
+    turned = x0.clone()
+    turned[:, 1, 3], turned[:, 1, 4] = x0[:, 1, 4], x0[:, 1, 3]        # its width and depth swapped
+    error, _ = opening_size_error(turned, x0)
+    assert (error[:, 1, 0] > 0).all() and (error[:, 1, 1] < 0).all()    # deeper across, narrower along
+    net, diffusion = oriented_pair()
+    losses = diffusion.loss(net, x0, text_condition(8), opening_size_weight=0.02, generator=torch.Generator().manual_seed(0))
+    assert losses["opening_size"] > 0
