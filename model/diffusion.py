@@ -7,7 +7,8 @@
   every pair that overlaps in the ground truth (wall corners, roof with chimney, balcony with
   railing: the data has them, so penalising them fights the data). An optional attachment term
   pulls each opening's x̂0 centre, along its host wall's normal, to where the ground truth has
-  it relative to the wall (the host is the wall it overlaps most in the ground truth).
+  it relative to the wall (the host is the wall it overlaps most in the ground truth); an
+  optional opening-size term does the same for its plan size across and along that wall.
 - Samplers: ancestral DDPM, DDIM with any number of steps, both with classifier-free guidance,
   RePaint-style inpainting (known slots are re-noised to the current step and written
   over the sample at every step, and written exactly at the end) and energy guidance
@@ -135,6 +136,16 @@ def opening_size_error(x0_hat: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Te
     return x0_hat.gather(-1, axes) - x0.gather(-1, axes), has_host
 
 
+def _opening_loss(error: torch.Tensor, has_host: torch.Tensor, abar: torch.Tensor) -> torch.Tensor:
+    """Smooth L1 of an opening term's error (B, N) or (B, N, K) in units of ATTACH_SCALE
+    (quadratic within 0.1 m, linear beyond, so a wildly wrong x̂0 at moderate noise cannot
+    dominate the batch), weighted by ᾱ_t (B,), averaged over the openings that have a host."""
+    per_opening = torch.nn.functional.smooth_l1_loss(error / ATTACH_SCALE, torch.zeros_like(error), reduction="none")
+    if per_opening.dim() == 3:
+        per_opening = per_opening.sum(-1)
+    return (abar[:, None] * per_opening * has_host).sum() / has_host.sum().clamp(min=1)
+
+
 class GaussianDiffusion:
     def __init__(self, steps: int = 1000, beta_start: float = 1e-4, beta_end: float = 0.02,
                  prediction: Prediction = "eps", oriented: bool = False):
@@ -224,26 +235,14 @@ class GaussianDiffusion:
             iou_loss = (iou_weight * abar * per_sample).mean()       # iou_weight = 0.1 is the paper's
             losses["iou"] = iou_loss
             total = total + iou_loss
-        if attach_weight > 0:
-            error, has_host = attachment_error(x0_hat, x0)
-            # Smooth L1 in units of ATTACH_SCALE: quadratic within 0.1 m, linear beyond, so a
-            # wildly wrong x̂0 at moderate noise cannot dominate the batch.
-            per_opening = torch.nn.functional.smooth_l1_loss(error / ATTACH_SCALE, torch.zeros_like(error),
-                                                             reduction="none")
-            weighted = abar[:, None] * per_opening * has_host
-            attach_loss = attach_weight * weighted.sum() / has_host.sum().clamp(min=1)
-            losses["attach"] = attach_loss
-            total = total + attach_loss
-        if opening_size_weight > 0:
-            # The same smooth L1 for an opening's depth across its wall and width along it: a
-            # denoiser unsure which way the wall runs otherwise averages the two.
-            error, has_host = opening_size_error(x0_hat, x0)
-            per_opening = torch.nn.functional.smooth_l1_loss(error / ATTACH_SCALE, torch.zeros_like(error),
-                                                             reduction="none").sum(-1)
-            weighted = abar[:, None] * per_opening * has_host
-            size_loss = opening_size_weight * weighted.sum() / has_host.sum().clamp(min=1)
-            losses["opening_size"] = size_loss
-            total = total + size_loss
+        # The opening terms: the centre across the host wall, and the plan size across and along
+        # it (a denoiser unsure which way the wall runs otherwise averages the two).
+        for name, weight, error_of in (("attach", attach_weight, attachment_error),
+                                       ("opening_size", opening_size_weight, opening_size_error)):
+            if weight > 0:
+                error, has_host = error_of(x0_hat, x0)
+                losses[name] = weight * _opening_loss(error, has_host, abar)
+                total = total + losses[name]
         losses["total"] = total
         return losses
 
