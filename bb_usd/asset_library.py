@@ -32,11 +32,16 @@ def stands_on(mounts: tuple[str, ...], host: str | None, host_style: str | None 
     stand there once the host is styled."""
     if not mounts:
         return True
-    for mount in mounts:
-        category, _, style = mount.partition(":")
+    for category, style in map(mount_parts, mounts):
         if category == host and (not style or host_style is None or style == host_style):
             return True
     return False
+
+
+def mount_parts(mount: str) -> tuple[str, str]:
+    """A mount as (category, style), the style "" where the mount names a whole category."""
+    category, _, style = mount.partition(":")
+    return category, style
 
 
 @dataclass(frozen=True)
@@ -167,7 +172,7 @@ class AssetLibrary:
                 if missing:
                     raise InputError(f"{style.path}: materials {missing} are not in {self.materials_path}")
                 for mount in style.mounts:
-                    category, _, host_style = mount.partition(":")
+                    category, host_style = mount_parts(mount)
                     if category not in self._styles or (host_style and host_style not in self._styles[category]):
                         raise InputError(f"{style.path}: mount {mount!r} names no category or style of the library")
 

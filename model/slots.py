@@ -4,13 +4,14 @@ The axis-aligned slot (`bb_usd.layout.BoxLayout.to_array`, 20 channels: centre, 
 class) is what the data, the metrics and the energies speak. In it a window's width and depth
 trade places with its wall's direction, and the D4 augmentation shows every wall both ways; a
 denoiser unsure which way a wall runs predicts the mean of the two, so the sampled window is
-narrower than any in the data and deeper than its wall (measured on the shipped model: median
-width along the wall 0.63x the data's, depth across it 1.43x, 34 % deeper than wide).
+narrower than any in the data and deeper than its wall (measured on the shipped model over 40
+val prompts, `docs/eval/tuning/oriented/widths.json`: median width along the wall 0.54x the
+data's, depth across it 1.97x, 40 % deeper than wide).
 
 An oriented slot (21 channels) holds the plan size as (along = the larger extent, across = the
 smaller) and appends one orientation channel, +1 where the box runs along x and -1 along y.
-Doubt about direction then lands in that one channel, whose sign decides, and the sizes stay as
-sharp as the data's. A diffusion over oriented slots (`GaussianDiffusion(oriented=True)`)
+Doubt about direction then lands in that one channel, whose sign decides. Measured at 2000
+steps it fixed the walls but not the windows (the model card), so no shipped config uses it. A diffusion over oriented slots (`GaussianDiffusion(oriented=True)`)
 converts at its boundary: data and known slots in, axis-aligned slots out; its losses and
 energies read the axis-aligned view.
 """

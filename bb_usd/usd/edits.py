@@ -86,8 +86,8 @@ def _set_variant(building: Building, op: SetVariant, where: str) -> None:
     template.check(op.key, op.value, f"{where}: {op.target}.{op.key}")
     if op.key == "style":
         host = building.layout.component(comp.attachment.target) if comp.attachment else None
-        template.check_stands_on(op.value, host and host.category, host and host.style and host.style.family,
-                                 f"{where}: {op.target}.style")
+        host_style = host.style.family if host and host.style else None
+        template.check_stands_on(op.value, host.category if host else None, host_style, f"{where}: {op.target}.style")
     variant_set = STYLE_SET if op.key == "style" else MATERIAL_SET
     prim = building.prim(op.target)
     variants = prim.GetVariantSets().GetVariantSet(variant_set)
