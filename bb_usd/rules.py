@@ -5,9 +5,9 @@ The rules, in order:
 1. **Metric scale** (`recover_metres`, for normalised layouts). The first that applies wins:
    `height_m` (the building's total height), then `storeys` (the walls' height is
    `storeys_height_m`: a ground storey and STOREY_HEIGHTS_M's upper ones, per function the
-   prompt states), then the median door height (DOOR_HEIGHT_M), then rows of windows (one
-   storey each, read as `bb_usd.dataset.measure` reads them, heights as for `storeys`), then
-   DEFAULT_EXTENT_M for the largest extent.
+   prompt states), then the median door height (DOOR_HEIGHT_M), then the median window
+   height (WINDOW_HEIGHT_M), then DEFAULT_EXTENT_M for the largest extent. Window rows cannot
+   set the scale of a normalised layout: they are told apart by a gap in metres.
    Layouts already in metres keep their scale unless `height_m` or `storeys` is given, in which
    case they are rescaled the same way.
    The ground is put at z = 0.
@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bb_usd.dataset.measure import measured_storeys, storeys_from_windows
+from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import (
     OPENINGS, AddedBox, Attachment, Box, BoxLayout, Component, DroppedBox, Generator, RuleLayout, Verdict,
     component_id,
@@ -46,6 +46,10 @@ STOREY_HEIGHTS_M: dict[str | None, tuple[float, float]] = {
     "villa": (3.63, 2.95), "warehouse": (7.19, 6.14), None: (4.33, 3.03),
 }
 DOOR_HEIGHT_M = 2.23    # the grammar's median door height (train split); 2.1 m recovered 0.93x
+# The grammar's median window height (train split). On the val buildings with their doors
+# removed it recovers the true scale within 15 % for 74 % of them (doors: 91 %); counting
+# window rows at their own implied scale managed 66 %.
+WINDOW_HEIGHT_M = 1.46
 DEFAULT_EXTENT_M = 12.0
 GRID_M = 0.001
 ATTACH_TOLERANCE_M = 0.5
@@ -120,9 +124,9 @@ def metric_scale(unit: BoxLayout, height_m: float | None = None, storeys: int | 
     doors = [b.size[2] for b in boxes if b.category == "door"]
     if doors:
         return DOOR_HEIGHT_M / float(np.median(doors))
-    rows = storeys_from_windows(boxes)
-    if rows:
-        return storeys_height_m(rows, function) / _wall_height(boxes)
+    windows = [b.size[2] for b in boxes if b.category == "window"]
+    if windows:
+        return WINDOW_HEIGHT_M / float(np.median(windows))
     return DEFAULT_EXTENT_M
 
 

@@ -7,7 +7,8 @@ import bb_usd  # noqa: F401
 from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import Box, BoxLayout, Generator
 from bb_usd.rules import (
-    DOOR_HEIGHT_M, build_rule_layout, infer_storeys, metric_scale, recover_metres, snap_to_grid, storeys_height_m,
+    DOOR_HEIGHT_M, WINDOW_HEIGHT_M, build_rule_layout, infer_storeys, metric_scale, recover_metres, snap_to_grid,
+    storeys_height_m,
 )
 
 USER = Generator(source="user")
@@ -133,6 +134,11 @@ def test_metric_scale_priority_height_then_storeys_then_doors():
     assert metric_scale(unit, storeys=4, function="warehouse") == pytest.approx(storeys_height_m(4, "warehouse") / height)
     door = next(b for b in unit.boxes if b.category == "door")
     assert metric_scale(unit) == pytest.approx(DOOR_HEIGHT_M / door.size[2])
+    # Without a door the windows set the scale; counting their rows in unit coordinates would
+    # read one storey for any building.
+    doorless = unit.model_copy(update={"boxes": [b for b in unit.boxes if b.category != "door"]})
+    window = next(b for b in doorless.boxes if b.category == "window")
+    assert metric_scale(doorless) == pytest.approx(WINDOW_HEIGHT_M / window.size[2])
 
 
 def test_storey_heights_recover_the_grammars_own_scale_better_than_three_metres_a_storey():
