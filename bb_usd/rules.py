@@ -48,7 +48,7 @@ STOREY_HEIGHTS_M: dict[str | None, tuple[float, float]] = {
 DOOR_HEIGHT_M = 2.23    # the grammar's median door height (train split); 2.1 m recovered 0.93x
 # The grammar's median window height (train split). On the val buildings with their doors
 # removed it recovers the true scale within 15 % for 74 % of them (doors: 91 %); counting
-# window rows at their own implied scale managed 66 %.
+# window rows at their own implied scale managed 66 % (docs/eval/tuning/metric-scale/doorless.py).
 WINDOW_HEIGHT_M = 1.46
 DEFAULT_EXTENT_M = 12.0
 GRID_M = 0.001
