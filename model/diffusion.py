@@ -9,6 +9,9 @@
   pulls each opening's x̂0 centre, along its host wall's normal, to where the ground truth has
   it relative to the wall (the host is the wall it overlaps most in the ground truth); an
   optional opening-size term does the same for its plan size across and along that wall.
+- Self-conditioning, for a denoiser that takes it: in training, half the rows first get the
+  network's own x̂0 (no gradient) as `previous`, the other half none; a fixed val batch (`t`
+  given) always gets it, as every sampler step after the first does.
 - Samplers: ancestral DDPM, DDIM with any number of steps, both with classifier-free guidance,
   RePaint-style inpainting (known slots are re-noised to the current step and written
   over the sample at every step, and written exactly at the end) and energy guidance
@@ -54,11 +57,16 @@ class Condition:
     attributes: torch.Tensor | None = None
 
 
-def denoise(model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, drop: torch.Tensor | None) -> torch.Tensor:
-    """One network call; attributes go only to a denoiser that takes them."""
+def denoise(model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, drop: torch.Tensor | None,
+            previous: torch.Tensor | None = None) -> torch.Tensor:
+    """One network call; attributes, and the x̂0 of the step before, go only to a denoiser that
+    takes them."""
+    extra = {}
     if getattr(model, "takes_attributes", False):
-        return model(x_t, t, cond.tokens, cond.mask, drop, attributes=cond.attributes)
-    return model(x_t, t, cond.tokens, cond.mask, drop)
+        extra["attributes"] = cond.attributes
+    if getattr(model, "takes_self_condition", False):
+        extra["previous"] = previous
+    return model(x_t, t, cond.tokens, cond.mask, drop, **extra)
 
 
 @dataclass(frozen=True)
@@ -210,6 +218,7 @@ class GaussianDiffusion:
         otherwise they are drawn."""
         batch = x0.shape[0]
         target_x0 = self.chain_slots(x0)
+        fixed = t is not None
         if t is None:
             t = torch.randint(0, self.steps, (batch,), device=x0.device, generator=generator)
         if noise is None:
@@ -217,7 +226,8 @@ class GaussianDiffusion:
         x_t = self.q_sample(target_x0, t, noise)
         drop = (torch.rand(batch, device=x0.device, generator=generator) < cond_drop if cond_drop > 0
                 else torch.zeros(batch, dtype=torch.bool, device=x0.device))
-        out = denoise(model, x_t, t, cond, drop)
+        out = denoise(model, x_t, t, cond, drop, self._previous_estimate(model, x_t, t, cond, drop, fixed,
+                                                                          generator))
         err = (out.float() - self.target(target_x0, noise, t)) ** 2
         box = torch.cat([err[..., :6], err[..., SLOT_DIM:]], dim=-1).mean()    # the orientation is box
         cls = err[..., 6:SLOT_DIM].mean()
@@ -246,20 +256,37 @@ class GaussianDiffusion:
         losses["total"] = total
         return losses
 
+    def _previous_estimate(self, model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition,
+                           drop: torch.Tensor, fixed: bool, generator: torch.Generator | None) -> torch.Tensor | None:
+        """Self-conditioning's `previous` for a training batch: the network's clamped x̂0 on
+        every row of a fixed batch, else on a random half and zero on the rest; None for a
+        denoiser that does not take it."""
+        if not getattr(model, "takes_self_condition", False):
+            return None
+        with torch.no_grad():
+            estimate = self.x0_and_eps(x_t, t, denoise(model, x_t, t, cond, drop).float())[0].clamp(-1, 1)
+        if fixed:
+            return estimate
+        keep = torch.rand(x_t.shape[0], device=x_t.device, generator=generator) < 0.5
+        return torch.where(keep[:, None, None], estimate, torch.zeros_like(estimate))
+
     # --- sampling ---------------------------------------------------------------------------
 
-    def _predict(self, model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, guidance: float) -> torch.Tensor:
-        """The network output, with classifier-free guidance when guidance != 1."""
+    def _predict(self, model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, guidance: float,
+                 previous: torch.Tensor | None) -> torch.Tensor:
+        """The network output, with classifier-free guidance when guidance != 1; `previous` is
+        the step before's x̂0 (None at the first step), for a self-conditioning denoiser."""
         batch = x_t.shape[0]
         t_batch = torch.full((batch,), int(t), device=x_t.device, dtype=torch.long)
         if guidance == 1.0:
-            return denoise(model, x_t, t_batch, cond, None).float()
+            return denoise(model, x_t, t_batch, cond, None, previous).float()
         attributes = None if cond.attributes is None else torch.cat([cond.attributes, cond.attributes])
         doubled = Condition(tokens=torch.cat([cond.tokens, cond.tokens]), mask=torch.cat([cond.mask, cond.mask]),
                             attributes=attributes)
         drop = torch.cat([torch.zeros(batch, dtype=torch.bool, device=x_t.device),
                           torch.ones(batch, dtype=torch.bool, device=x_t.device)])
-        both = denoise(model, torch.cat([x_t, x_t]), torch.cat([t_batch, t_batch]), doubled, drop).float()
+        both = denoise(model, torch.cat([x_t, x_t]), torch.cat([t_batch, t_batch]), doubled, drop,
+                       None if previous is None else torch.cat([previous, previous])).float()
         conditional, unconditional = both[:batch], both[batch:]
         return unconditional + guidance * (conditional - unconditional)
 
@@ -290,11 +317,13 @@ class GaussianDiffusion:
         """Axis-aligned slots `shape` (B, N, 20) by ancestral sampling."""
         shape = (*shape[:-1], self.slot_dim)
         x = torch.randn(shape, device=device, generator=generator)
+        previous = None
         for step in range(self.steps - 1, -1, -1):
             x = self._impose(x, inpaint, step, generator)
             t = torch.full((shape[0],), step, device=device, dtype=torch.long)
-            x0, _ = self.x0_and_eps(x, t, self._predict(model, x, step, cond, guidance))
-            x0 = self._guide(x0.clamp(-1, 1), step, energy, inpaint)
+            x0, _ = self.x0_and_eps(x, t, self._predict(model, x, step, cond, guidance, previous))
+            previous = x0 = x0.clamp(-1, 1)       # self-conditioning reads x̂0 as trained: before the energies
+            x0 = self._guide(x0, step, energy, inpaint)
             mean = self._at(self.posterior_mean_x0, t) * x0 + self._at(self.posterior_mean_xt, t) * x
             if step > 0:
                 noise = torch.randn(shape, device=device, generator=generator)
@@ -319,11 +348,12 @@ class GaussianDiffusion:
         shape = (*shape[:-1], self.slot_dim)
         x = torch.randn(shape, device=device, generator=generator)
         abar = self.alphas_cumprod.to(device)
+        previous = None
         for i, step in enumerate(schedule):
             x = self._impose(x, inpaint, step, generator)
             t = torch.full((shape[0],), step, device=device, dtype=torch.long)
-            x0, _ = self.x0_and_eps(x, t, self._predict(model, x, step, cond, guidance))
-            x0 = x0.clamp(-1, 1)
+            x0, _ = self.x0_and_eps(x, t, self._predict(model, x, step, cond, guidance, previous))
+            previous = x0 = x0.clamp(-1, 1)
             a = abar[step]
             a_prev = abar[schedule[i + 1]] if i + 1 < len(schedule) else torch.tensor(1.0, device=device)
             # Re-derive ε from the clamped x0 so the update stays consistent with it; the energy

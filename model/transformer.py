@@ -18,6 +18,10 @@ Design choices, stated where they are made:
 - Spatial encoding (BuildingBlock): a one-hidden-layer MLP of the noised box corners l ± s/2,
   computed in [0, 1] space and clamped there, added to the slot tokens.
 - The output projection is zero-initialised, so the untrained model predicts zero.
+- With `self_condition=True` (Chen et al., "Analog Bits"), the network also reads its own x̂0
+  from the sampler's previous step, through a linear layer initialised to zero, so it starts as
+  the network without it and learns how far to trust its last estimate. A slot can then be
+  placed against where the other boxes are about to land, not against their noised positions.
 """
 
 from __future__ import annotations
@@ -82,7 +86,8 @@ class LayoutDenoiser(nn.Module):
     """Permutation-equivariant Transformer denoiser for box layouts."""
 
     def __init__(self, width: int = 256, depth: int = 8, heads: int = 8, text_dim: int = 384,
-                 spatial_encoding: bool = True, attributes: bool = False, oriented: bool = False):
+                 spatial_encoding: bool = True, attributes: bool = False, oriented: bool = False,
+                 self_condition: bool = False):
         super().__init__()
         # Oriented slots (bb_usd.model.slots) carry one more channel; the spatial encoding reads
         # their axis-aligned view, so it sees the same corners either way.
@@ -92,6 +97,8 @@ class LayoutDenoiser(nn.Module):
         self.attribute_embeds = (nn.ModuleList([nn.Embedding(size, width) for size in VOCAB.values()])
                                  if attributes else None)
         self.input_proj = nn.Linear(slot_dim, width)
+        self.takes_self_condition = self_condition
+        self.previous_proj = nn.Linear(slot_dim, width) if self_condition else None
         self.spatial = (nn.Sequential(nn.Linear(6, width), nn.GELU(approximate="tanh"), nn.Linear(width, width))
                         if spatial_encoding else None)
         self.time_embed = nn.Sequential(nn.Linear(width, width), nn.SiLU(), nn.Linear(width, width))
@@ -119,17 +126,22 @@ class LayoutDenoiser(nn.Module):
         nn.init.normal_(self.time_embed[2].weight, std=0.02)
         for embedding in self.attribute_embeds or ():
             nn.init.normal_(embedding.weight, std=0.02)
-        for layer in (self.final_modulation[1], self.output_proj):
+        zeroed = [self.final_modulation[1], self.output_proj] + ([self.previous_proj] if self.previous_proj else [])
+        for layer in zeroed:
             nn.init.zeros_(layer.weight)
             nn.init.zeros_(layer.bias)
 
     def forward(self, x_t: torch.Tensor, t: torch.Tensor, text: torch.Tensor,
                 text_mask: torch.Tensor, drop_text: torch.Tensor | None = None,
-                attributes: torch.Tensor | None = None) -> torch.Tensor:
+                attributes: torch.Tensor | None = None, previous: torch.Tensor | None = None) -> torch.Tensor:
         """x_t (B, N, 20), or 21 oriented; t (B,); text (B, L, text_dim); text_mask (B, L) True for real tokens;
         drop_text (B,) bool: use the null condition for these rows (CFG training and sampling);
-        attributes (B, A) indices, None meaning none stated (only with `attributes=True`)."""
+        attributes (B, A) indices, None meaning none stated (only with `attributes=True`);
+        previous: the x̂0 of the step before, shaped like x_t, None meaning none yet (all zero;
+        only with `self_condition=True`)."""
         h = self.input_proj(x_t)
+        if self.previous_proj is not None:
+            h = h + self.previous_proj(torch.zeros_like(x_t) if previous is None else previous.to(x_t.dtype))
         if self.spatial is not None:
             h = h + self.spatial(box_corners(axis_aligned(x_t, hard=False) if self.oriented else x_t))
         width = h.shape[-1]

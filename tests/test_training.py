@@ -236,3 +236,16 @@ def test_every_shipped_config_loads_and_builds_its_network(path):
     else:
         shipped = load_config(path.with_name("transformer.toml"))
         assert (config.steps, config.batch, config.data) == (shipped.steps, shipped.batch, shipped.data)
+
+
+def test_a_self_conditioning_run_trains_resumes_and_samples(tmp_path, blocks):
+    from bb_usd.model.sample import SamplerSettings, sample_layouts
+
+    path = _config(tmp_path, blocks, steps=4, prediction="v", val_every=2, structure_every=4)
+    path.write_text(path.read_text().replace("attributes = true }", "attributes = true, self_condition = true }"))
+    config = load_config(path)
+    train(config, progress=False)
+    model = load_checkpoint(train(config.model_copy(update={"steps": 6}), progress=False))
+    assert model.step == 6 and model.network.takes_self_condition
+    (layouts,) = sample_layouts(model, ["a small house"], settings=SamplerSettings(steps=3))
+    assert layouts[0].boxes
