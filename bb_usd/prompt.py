@@ -118,13 +118,18 @@ _BALCONY_PER_STOREY = re.compile(
     rf"\bbalcon(?:y|ies)\s+(?:on|at|to|for)\s+(?:each|every|all(?:\s+the)?)\s+(?:upper\s+)?{_STOREY_UNIT}\b")
 
 
+# A bungalow is one storey (the grammar names only its one-storey houses so); a count stated
+# beside the word wins.
+_BUNGALOW = re.compile(r"\bbungalows?\b")
+
+
 def _parse_storeys(text: str) -> int | None:
     for match in _STOREYS.finditer(text):
         token = match.group("n")
         value = 1 if token == "single" else _number_value(token)
         if value >= 1:          # "0 floors" states nothing usable
             return value
-    return None
+    return 1 if _BUNGALOW.search(text) else None
 
 
 def _parse_count(pattern: re.Pattern[str], text: str) -> int | None:

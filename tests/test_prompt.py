@@ -18,6 +18,8 @@ from bb_usd.prompt import PromptAttributes, parse_prompt
     ("two-floor villa", dict(storeys=2, function="villa")),
     ("a 12-storey skyscraper", dict(storeys=12, function="office")),
     ("single-storey bungalow", dict(storeys=1, function="house")),
+    ("a low bungalow with a gable roof", dict(storeys=1, function="house", roof="gable")),
+    ("a two-storey bungalow", dict(storeys=2, function="house")),
     ("ten storeys tall apartment block", dict(storeys=10, function="apartment")),
     ("cottage with a pitched roof", dict(function="house", roof="gable")),
     ("a flat-roofed school", dict(function="school", roof="flat")),

@@ -149,7 +149,9 @@ class _Phrases:
         if spec.function == "townhouse" and spec.units > 1:
             count = _number(self.rng, spec.units)
             nouns = [f"row of {count} townhouses", f"row of {count} terraced houses"]
-        return self.pick(nouns), {"function": spec.function}
+        noun = self.pick(nouns)
+        # A bungalow is a one-storey house, and the parser reads the word so.
+        return noun, {"function": spec.function, **({"storeys": 1} if noun == "bungalow" else {})}
 
     def region(self) -> tuple[str, dict]:
         return self.pick(_REGION_ADJECTIVES[self.spec.region]), {"region": self.spec.region}
@@ -383,10 +385,12 @@ def _keywords(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
 def _caption(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
     """"Flat-roofed concrete apartment block" (a short caption)."""
     stated: dict = {}
-    text = _words(ph.roofed()[0], _maybe(rng, 0.7, ph.material_adjective(), stated),
-                  _maybe(rng, 0.4, ph.footprint_adjective(), stated) if ph.spec.footprint != "courtyard" else "",
-                  ph.function()[0])
-    stated.update({"roof": ph.spec.roof, "function": ph.spec.function})
+    roofed = ph.roofed()[0]
+    material = _maybe(rng, 0.7, ph.material_adjective(), stated)
+    footprint = _maybe(rng, 0.4, ph.footprint_adjective(), stated) if ph.spec.footprint != "courtyard" else ""
+    noun, function_stated = ph.function()
+    text = _words(roofed, material, footprint, noun)
+    stated.update({"roof": ph.spec.roof, **function_stated})
     return text[0].upper() + text[1:], stated
 
 
