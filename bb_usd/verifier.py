@@ -28,7 +28,9 @@ Faithfulness to what the prompt states (`bb_usd.prompt.parse_prompt`; absent whe
 - `roof`: 1 when a roof is stated and there is none;
 - `balconies`, `chimneys`: one per box off the stated count; balconies asked for with no count
   (`wants_balconies`: "with balconies", "balconies on every floor"), 1 when there are none;
-- `porch`, `stair`: 1 when presence differs from what is stated.
+- `porch`, `stair`: 1 when presence differs from what is stated; a porch is a pillar standing
+  clear of every wall (`clear_pillars`): one inside a wall's slab is hidden in it, and the
+  grammar's 688 pillars (400 train buildings) all stand clear.
 
 The weights were chosen on the val split (100 prompts, 8 cached candidates each); the README
 gives the measurement. The roof's kind (gable, hip, ...) is not scored: boxes do not show it, the planner's roof style
@@ -44,7 +46,7 @@ import numpy as np
 
 from bb_usd.attachment import Settled, hidden_openings
 from bb_usd.dataset.measure import measured_storeys
-from bb_usd.layout import OPENINGS, Verdict
+from bb_usd.layout import OPENINGS, Box, Verdict
 from bb_usd.metrics.chosen import glazing
 from bb_usd.metrics.structure import supported_mask, wall_roof_readings
 from bb_usd.prompt import PromptAttributes
@@ -59,6 +61,17 @@ SHALLOWEST_PLAN_M = 3.5
 LEAST_GLAZED = 0.04
 BARE_WALLS_WEIGHT = 1.0
 DROPPED_KINDS = frozenset({"unattached", "overlapping"})
+
+
+def clear_pillars(boxes: list[Box]) -> int:
+    """The pillars whose plan centre lies in no wall's plan at their height."""
+    walls = [b for b in boxes if b.category == "wall"]
+
+    def buried(pillar: Box) -> bool:
+        return any(np.all(w.min[:2] <= pillar.center[:2]) and np.all(pillar.center[:2] <= w.max[:2])
+                   and pillar.min[2] < w.max[2] and pillar.max[2] > w.min[2] for w in walls)
+
+    return sum(b.category == "pillar" and not buried(b) for b in boxes)
 
 
 def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttributes) -> dict[str, float]:
@@ -94,7 +107,7 @@ def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttribu
     if stated.chimneys is not None:
         parts["chimneys"] = COUNT_WEIGHT * abs(counts["chimney"] - stated.chimneys)
     if stated.has_porch is not None:
-        parts["porch"] = float((counts["pillar"] > 0) != stated.has_porch)
+        parts["porch"] = float((clear_pillars(boxes) > 0) != stated.has_porch)
     if stated.has_stair is not None:
         parts["stair"] = float((counts["stair"] > 0) != stated.has_stair)
     return {name: round(value, 6) for name, value in parts.items()}

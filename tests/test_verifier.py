@@ -99,6 +99,15 @@ def test_each_shortfall_shows_in_its_own_part():
     assert parts["balconies"] == 2.0
 
 
+def test_pillars_hidden_in_a_wall_are_no_porch():
+    wanted = PromptAttributes(has_porch=True)
+    buried = [box("pillar", (x, -4, 3), (0.3, 0.3, 6)) for x in (-1, 1)]
+    out_front = [box("pillar", (x, -6, 1.5), (0.3, 0.3, 3)) for x in (-1, 1)]
+    assert sum(b.category == "pillar" for b in settle(house() + buried).boxes) == 2      # kept, but hidden
+    assert parts_of(house() + buried, wanted)["porch"] == 1.0
+    assert parts_of(house() + out_front, wanted)["porch"] == 0.0
+
+
 def test_a_wall_sampled_as_a_post_counts_as_a_stub():
     post = box("wall", (11, 0, 3), (0.3, 0.6, 6))                  # beside the house, too far to join it
     parts = parts_of([*house(storeys=2), post])
