@@ -113,7 +113,9 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    buildings). A balcony whose plan overlaps a larger balcony's at all, its top less than
    MIN_STOREY_M from that one's, is dropped too: the grammar's balconies that overlap in plan
    stand at least 2.71 m apart (269 pairs, 400 buildings); the model stacked up to four within
-   2.4 m on one wall. A stair with more than DUPLICATE_SHARE of its plan inside a larger stair's is
+   2.4 m on one wall. A balcony whose base is less than LOWEST_BALCONY_M above the ground is
+   dropped: the grammar's balconies all start at least 2.64 m up (331 over 400 train buildings),
+   and a low bungalow of the dozen prompts had one at 1.8 m on its only storey. A stair with more than DUPLICATE_SHARE of its plan inside a larger stair's is
    dropped, before stairs come down (step 7), so one standing on a dropped one falls with it:
    the grammar's stairs never overlap in plan, and the model drew one entrance as two to four
    stairs stepping over each other. A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
@@ -283,6 +285,9 @@ EDGE_STEP_M = 0.25
 # A storey is at least this tall (the grammar's: 2.7 m and more, 400 train buildings), and a floor
 # slab this far off a wall's slab still marks its storeys (slabs stop at the walls' inner faces).
 MIN_STOREY_M = 2.4
+# Under the grammar's lowest balcony base (2.64 m above the ground, 331 balconies over 400 train
+# buildings): a balcony starting lower stands on the ground storey.
+LOWEST_BALCONY_M = 2.5
 TALL_STOREY_SHARE = 1.6
 # A facade on the plan's side standing this far above the lowest walls with nothing under it is
 # on stilts (step 4).
@@ -1248,6 +1253,12 @@ def stacked_balconies(boxes: list[Box], fixed: frozenset[int], removed: set[int]
     a larger one's whose top is less than MIN_STOREY_M from its own: balconies a storey apart
     at the least."""
     return _stacked(boxes, fixed, removed, "balcony", MIN_STOREY_M, 0.0)
+
+
+def ground_balconies(boxes: list[Box], fixed: frozenset[int], removed: set[int], ground: float) -> list[int]:
+    """The balconies, not fixed, whose base lies less than LOWEST_BALCONY_M above the ground."""
+    return [i for i, b in enumerate(boxes) if b.category == "balcony" and i not in fixed and i not in removed
+            and b.min[2] - ground < LOWEST_BALCONY_M]
 
 
 def _stacked(boxes: list[Box], fixed: frozenset[int], removed: set[int], category: str, gap: float,
@@ -2242,6 +2253,10 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
     for i, within in stacked_balconies(out, fixed, removed):
         dropped.append(DroppedBox(id=names[i], category="balcony", kind="duplicate",
                                   reason=f"within a storey of {names[within]}, over or under it"))
+        removed.add(i)
+    for i in ground_balconies(out, fixed, removed, _ground(boxes, fixed)):
+        dropped.append(DroppedBox(id=names[i], category="balcony", kind="unattached",
+                                  reason=f"starts {out[i].min[2] - _ground(boxes, fixed):.1f} m up, on the ground storey"))
         removed.add(i)
     pillars, unseated = seat_pillars(out, fixed, removed, _ground(boxes, fixed))
     roofed = set()

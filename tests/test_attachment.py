@@ -179,15 +179,23 @@ def test_a_band_too_long_for_the_end_margins_repeats_where_it_runs():
 
 
 def test_a_door_halfway_up_its_facade_comes_down_to_the_ground_storey_floor_and_one_onto_a_balcony_stays():
-    high = box("door", (-2, -4, 3.6), (1.0, 0.3, 2.2))             # its sill 2.5 m up
+    high = box("door", (-2, -4, 4.0), (1.0, 0.3, 2.2))             # its sill 2.9 m up
     settled = settle([*walls(), high])
     assert [d.min[2] for d in settled.boxes if d.category == "door"] == [pytest.approx(0.0)]
     raised = box("floor", (0, 0, 0.9), (9.7, 7.7, 0.2))            # a raised ground floor, its top 1.0 m up
     settled = settle([*walls(), raised, high])
     assert [d.min[2] for d in settled.boxes if d.category == "door"] == [pytest.approx(1.0)]
-    balcony = box("balcony", (-2, -4.85, 2.4), (2.0, 1.4, 0.2))     # its top at the door's sill
+    balcony = box("balcony", (-2, -4.85, 2.8), (2.0, 1.4, 0.2))     # its top at the door's sill
     settled = settle([*walls(), high, balcony])
-    assert [d.min[2] for d in settled.boxes if d.category == "door"] == [pytest.approx(2.5)]
+    assert [d.min[2] for d in settled.boxes if d.category == "door"] == [pytest.approx(2.9)]
+
+
+def test_a_balcony_on_the_ground_storey_goes_and_one_a_storey_up_stays():
+    low = box("balcony", (2, -4.85, 1.9), (2.0, 1.4, 0.2))           # its base 1.8 m up
+    up = box("balcony", (-2, -4.85, 3.1), (2.0, 1.4, 0.2))           # its base 3.0 m up
+    settled = settle([*walls(), low, up])
+    assert [b.center[2] for b in settled.boxes if b.category == "balcony"] == [pytest.approx(3.1)]
+    assert [d.reason for d in settled.dropped if d.category == "balcony"] == ["starts 1.8 m up, on the ground storey"]
 
 
 def test_a_window_with_no_room_at_its_width_takes_the_grammars_smallest_before_it_is_dropped():

@@ -1,0 +1,30 @@
+"""Val (run from the repository root): the attachment step without and with its ground-storey
+balcony rule (`attachment.ground_balconies`: a balcony starting under LOWEST_BALCONY_M above
+the ground goes). Best of 8 with two passes as `generate` samples, on the first N val prompts,
+seed 0, every other rule as shipped. Each row counts the chosen layouts with a balcony starting
+under LOWEST_BALCONY_M (the grammar's 400 train buildings: none). Arguments: N, then the rows to
+run (0 without, 1 with, shipped), merged into val.json beside this file."""
+import sys
+from pathlib import Path
+
+import bb_usd.attachment as attachment
+from bb_usd.metrics.chosen import run_sweep
+from bb_usd.pipeline import shipped_model
+
+SHIPPED = attachment.ground_balconies
+
+
+def low_balcony(boxes):
+    return {"ground_balcony": sum(b.category == "balcony" and b.min[2] < attachment.LOWEST_BALCONY_M for b in boxes)}
+
+
+def rule(find):
+    def setup():
+        attachment.ground_balconies = find
+    return setup
+
+
+run_sweep(shipped_model(), Path("docs/eval/tuning/ground-balconies/val.json"),
+          {"without the ground-balcony rule": rule(lambda boxes, fixed, removed, ground: []),
+           "with the ground-balcony rule (shipped)": rule(SHIPPED)},
+          sys.argv[1:], defects=low_balcony)
