@@ -115,10 +115,11 @@ whose parts hold together, and every box that cannot be placed is dropped and re
    stand at least 2.71 m apart (269 pairs, 400 buildings); the model stacked up to four within
    2.4 m on one wall. A balcony whose base is less than LOWEST_BALCONY_M above the ground is
    dropped: the grammar's balconies all start at least 2.64 m up (331 over 400 train buildings),
-   and a low bungalow of the dozen prompts had one at 1.8 m on its only storey. A stair with more than DUPLICATE_SHARE of its plan inside a larger stair's is
-   dropped, before stairs come down (step 7), so one standing on a dropped one falls with it:
-   the grammar's stairs never overlap in plan, and the model drew one entrance as two to four
-   stairs stepping over each other. A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
+   and a low bungalow of the dozen prompts had one at 1.8 m on its only storey. A stair with
+   more than DUPLICATE_SHARE of its plan inside a larger stair's is dropped, before stairs come
+   down (step 7), so one standing on a dropped one falls with it: the grammar's stairs never
+   overlap in plan, and the model drew one entrance as two to four stairs stepping over each
+   other. A pillar carries a roof: one whose top lies within PILLAR_REACH_M of the base of a
    roof over it (its centre under the roof's plan grown by UNDER_ROOF_M) is stretched or cut to
    that base, stands on the ground (or the floor or stair under it) and under the roof's plan,
    which grows over it where it pokes out. Two or more of the others standing in front of one
@@ -2254,11 +2255,12 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
         dropped.append(DroppedBox(id=names[i], category="balcony", kind="duplicate",
                                   reason=f"within a storey of {names[within]}, over or under it"))
         removed.add(i)
-    for i in ground_balconies(out, fixed, removed, _ground(boxes, fixed)):
+    ground = _ground(boxes, fixed)
+    for i in ground_balconies(out, fixed, removed, ground):
         dropped.append(DroppedBox(id=names[i], category="balcony", kind="unattached",
-                                  reason=f"starts {out[i].min[2] - _ground(boxes, fixed):.1f} m up, on the ground storey"))
+                                  reason=f"starts {out[i].min[2] - ground:.1f} m up, on the ground storey"))
         removed.add(i)
-    pillars, unseated = seat_pillars(out, fixed, removed, _ground(boxes, fixed))
+    pillars, unseated = seat_pillars(out, fixed, removed, ground)
     roofed = set()
     for roof, carried, k in porch_roofs(out, walls, live, [i for i, _ in unseated]):
         reasons[len(out)] = (f"the porch roof on {', '.join(names[i] for i in carried)} in front of "
