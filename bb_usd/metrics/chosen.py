@@ -78,6 +78,13 @@ def sweep_row(model, pairs: Sequence[tuple[str, PromptAttributes]], defects=None
                     **{k: v["share"] for k, v in readings["checks"].items()}}
 
 
+def setting(module, name: str, value) -> Callable[[], None]:
+    """A sweep row's setup: `module.name = value` (a rule swapped for the row's variant)."""
+    def setup() -> None:
+        setattr(module, name, value)
+    return setup
+
+
 def run_sweep(model, report: Path, rows: dict[str, Callable[[], None]], argv: Sequence[str], *,
               readings: Callable[[list, list], dict] | None = None, defects=None) -> None:
     """A val sweep's command line. `argv` is N (the first N val prompts, default 40), then the

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import bb_usd.attachment as attachment
-from bb_usd.metrics.chosen import run_sweep
+from bb_usd.metrics.chosen import run_sweep, setting
 from bb_usd.pipeline import shipped_model
 
 SHIPPED = attachment.ground_balconies
@@ -19,9 +19,7 @@ def low_balcony(boxes):
 
 
 def rule(find):
-    def setup():
-        attachment.ground_balconies = find
-    return setup
+    return setting(attachment, "ground_balconies", find)
 
 
 run_sweep(shipped_model(), Path("docs/eval/tuning/ground-balconies/val.json"),

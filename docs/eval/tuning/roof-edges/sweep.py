@@ -7,7 +7,7 @@ Arguments: N, then the rows to run (0 without, 1 with, shipped), merged into val
 import sys
 from pathlib import Path
 import bb_usd.attachment as attachment
-from bb_usd.metrics.chosen import run_sweep
+from bb_usd.metrics.chosen import run_sweep, setting
 from bb_usd.metrics.structure import wall_roof_readings
 from bb_usd.pipeline import shipped_model
 
@@ -21,9 +21,7 @@ def open_front(boxes):
 
 
 def rule(close):
-    def setup():
-        attachment.close_roof_edges = close
-    return setup
+    return setting(attachment, "close_roof_edges", close)
 
 
 run_sweep(shipped_model(), Path("docs/eval/tuning/roof-edges/val.json"),

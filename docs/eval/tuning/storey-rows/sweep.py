@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 import numpy as np
 import bb_usd.attachment as attachment
-from bb_usd.metrics.chosen import run_sweep
+from bb_usd.metrics.chosen import run_sweep, setting
 from bb_usd.pipeline import shipped_model
 
 SHIPPED = attachment.repeat_window_rows
@@ -26,9 +26,7 @@ def bare_share(chosen, records):
 
 
 def rule(repeat):
-    def setup():
-        attachment.repeat_window_rows = repeat
-    return setup
+    return setting(attachment, "repeat_window_rows", repeat)
 
 
 run_sweep(shipped_model(), Path("docs/eval/tuning/storey-rows/val.json"),
