@@ -30,7 +30,7 @@ indices (`bb_usd.model.attributes`); `denoise` passes them only to such a denois
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import torch
@@ -55,6 +55,10 @@ class Condition:
     tokens: torch.Tensor
     mask: torch.Tensor
     attributes: torch.Tensor | None = None
+    # For a denoiser with `text_context`: what it computes of the fields above (and the row
+    # drops of `drop`) once for a whole sampling chain; `chain_condition` fills it.
+    context: object | None = None
+    drop: torch.Tensor | None = None
 
 
 def denoise(model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, drop: torch.Tensor | None,
@@ -66,7 +70,25 @@ def denoise(model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, drop: to
         extra["attributes"] = cond.attributes
     if getattr(model, "takes_self_condition", False):
         extra["previous"] = previous
+    if cond.context is not None:
+        extra["context"] = cond.context
     return model(x_t, t, cond.tokens, cond.mask, drop, **extra)
+
+
+def chain_condition(model, cond: Condition, guidance: float) -> Condition:
+    """The condition every step of a sampling chain reads: for classifier-free guidance, the
+    batch twice over with its second half dropped, so both passes run as one network call; and
+    for a denoiser that has `text_context` (the Transformer), its cross-attention keys and
+    values, computed here once instead of at every step."""
+    if guidance != 1.0:
+        batch = cond.tokens.shape[0]
+        cond = Condition(tokens=torch.cat([cond.tokens, cond.tokens]), mask=torch.cat([cond.mask, cond.mask]),
+                         attributes=None if cond.attributes is None else torch.cat([cond.attributes] * 2),
+                         drop=torch.arange(2 * batch, device=cond.tokens.device) >= batch)
+    if hasattr(model, "text_context"):
+        attributes = cond.attributes if getattr(model, "takes_attributes", False) else None
+        cond = replace(cond, context=model.text_context(cond.tokens, cond.mask, cond.drop, attributes))
+    return cond
 
 
 @dataclass(frozen=True)
@@ -274,18 +296,14 @@ class GaussianDiffusion:
 
     def _predict(self, model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, guidance: float,
                  previous: torch.Tensor | None) -> torch.Tensor:
-        """The network output, with classifier-free guidance when guidance != 1; `previous` is
-        the step before's x̂0 (None at the first step), for a self-conditioning denoiser."""
+        """The network output for `cond` from `chain_condition`, with classifier-free guidance
+        when guidance != 1; `previous` is the step before's x̂0 (None at the first step), for a
+        self-conditioning denoiser."""
         batch = x_t.shape[0]
         t_batch = torch.full((batch,), int(t), device=x_t.device, dtype=torch.long)
         if guidance == 1.0:
             return denoise(model, x_t, t_batch, cond, None, previous).float()
-        attributes = None if cond.attributes is None else torch.cat([cond.attributes, cond.attributes])
-        doubled = Condition(tokens=torch.cat([cond.tokens, cond.tokens]), mask=torch.cat([cond.mask, cond.mask]),
-                            attributes=attributes)
-        drop = torch.cat([torch.zeros(batch, dtype=torch.bool, device=x_t.device),
-                          torch.ones(batch, dtype=torch.bool, device=x_t.device)])
-        both = denoise(model, torch.cat([x_t, x_t]), torch.cat([t_batch, t_batch]), doubled, drop,
+        both = denoise(model, torch.cat([x_t, x_t]), torch.cat([t_batch, t_batch]), cond, cond.drop,
                        None if previous is None else torch.cat([previous, previous])).float()
         conditional, unconditional = both[:batch], both[batch:]
         return unconditional + guidance * (conditional - unconditional)
@@ -317,6 +335,7 @@ class GaussianDiffusion:
         """Axis-aligned slots `shape` (B, N, 20) by ancestral sampling."""
         shape = (*shape[:-1], self.slot_dim)
         x = torch.randn(shape, device=device, generator=generator)
+        cond = chain_condition(model, cond, guidance)
         previous = None
         for step in range(self.steps - 1, -1, -1):
             x = self._impose(x, inpaint, step, generator)
@@ -348,6 +367,7 @@ class GaussianDiffusion:
         shape = (*shape[:-1], self.slot_dim)
         x = torch.randn(shape, device=device, generator=generator)
         abar = self.alphas_cumprod.to(device)
+        cond = chain_condition(model, cond, guidance)
         previous = None
         for i, step in enumerate(schedule):
             x = self._impose(x, inpaint, step, generator)

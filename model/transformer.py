@@ -27,8 +27,10 @@ Design choices, stated where they are made:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from bb_usd.layout import SLOT_DIM
@@ -52,14 +54,44 @@ def box_corners(x: torch.Tensor) -> torch.Tensor:
 
 
 def modulate(x: torch.Tensor, shift: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
-    return x * (1 + scale[:, None]) + shift[:, None]
+    """x * (1 + scale) + shift in one pass; shift and scale are (B, 1, W)."""
+    return torch.addcmul(shift, x, 1 + scale)
+
+
+def split_heads(x: torch.Tensor, heads: int) -> torch.Tensor:
+    """(B, N, W) -> (B, heads, N, W / heads), a view."""
+    batch, n, width = x.shape
+    return x.view(batch, n, heads, width // heads).transpose(1, 2)
+
+
+def merge_heads(x: torch.Tensor) -> torch.Tensor:
+    """(B, heads, N, D) -> (B, N, heads * D)."""
+    batch, heads, n, dim = x.shape
+    return x.transpose(1, 2).reshape(batch, n, heads * dim)
+
+
+@dataclass(frozen=True)
+class TextContext:
+    """What the cross-attention of every block reads of the condition: its keys and values,
+    (B, heads, L, D) per block, and which of the L tokens are real, (B, 1, 1, L). It does not
+    change over a sampling chain, so the samplers compute it once instead of once per step."""
+
+    keys: tuple[torch.Tensor, ...]
+    values: tuple[torch.Tensor, ...]
+    mask: torch.Tensor
 
 
 class Block(nn.Module):
-    """Self-attention, cross-attention to text, MLP; each branch adaLN-modulated and gated."""
+    """Self-attention, cross-attention to text, MLP; each branch adaLN-modulated and gated.
+
+    The attentions keep `nn.MultiheadAttention`'s parameters (and so its checkpoints) but run
+    through `scaled_dot_product_attention` directly: the module's own path re-projects the
+    text's keys and values at every call and copies its inputs, 40 % of a sampling step here
+    (BENCHMARKS.md). `tests/test_model_transformer.py` holds the two equal."""
 
     def __init__(self, width: int, heads: int, mlp_ratio: float = 4.0):
         super().__init__()
+        self.heads = heads
         self.norm1 = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
         self.self_attn = nn.MultiheadAttention(width, heads, batch_first=True)
         self.norm2 = nn.LayerNorm(width, elementwise_affine=False, eps=1e-6)
@@ -72,14 +104,27 @@ class Block(nn.Module):
         nn.init.zeros_(self.modulation[1].weight)
         nn.init.zeros_(self.modulation[1].bias)
 
-    def forward(self, x: torch.Tensor, c: torch.Tensor, text: torch.Tensor, text_pad: torch.Tensor) -> torch.Tensor:
-        (s1, sc1, g1, s2, sc2, g2, s3, sc3, g3) = self.modulation(c).chunk(9, dim=-1)
+    def text_keys_values(self, tokens: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The cross-attention's keys and values of text tokens (B, L, W), each (B, heads, L, D)."""
+        width = tokens.shape[-1]
+        keys, values = F.linear(tokens, self.cross_attn.in_proj_weight[width:],
+                                self.cross_attn.in_proj_bias[width:]).chunk(2, dim=-1)
+        return split_heads(keys, self.heads), split_heads(values, self.heads)
+
+    def forward(self, x: torch.Tensor, c: torch.Tensor, keys: torch.Tensor, values: torch.Tensor,
+                text_mask: torch.Tensor) -> torch.Tensor:
+        (s1, sc1, g1, s2, sc2, g2, s3, sc3, g3) = self.modulation(c)[:, None].chunk(9, dim=-1)
         h = modulate(self.norm1(x), s1, sc1)
-        x = x + g1[:, None] * self.self_attn(h, h, h, need_weights=False)[0]
+        q, k, v = F.linear(h, self.self_attn.in_proj_weight, self.self_attn.in_proj_bias).chunk(3, dim=-1)
+        attended = F.scaled_dot_product_attention(*(split_heads(part, self.heads) for part in (q, k, v)))
+        x = torch.addcmul(x, g1, self.self_attn.out_proj(merge_heads(attended)))
         h = modulate(self.norm2(x), s2, sc2)
-        x = x + g2[:, None] * self.cross_attn(h, text, text, key_padding_mask=text_pad, need_weights=False)[0]
+        width = x.shape[-1]
+        q = F.linear(h, self.cross_attn.in_proj_weight[:width], self.cross_attn.in_proj_bias[:width])
+        attended = F.scaled_dot_product_attention(split_heads(q, self.heads), keys, values, attn_mask=text_mask)
+        x = torch.addcmul(x, g2, self.cross_attn.out_proj(merge_heads(attended)))
         h = modulate(self.norm3(x), s3, sc3)
-        return x + g3[:, None] * self.mlp(h)
+        return torch.addcmul(x, g3, self.mlp(h))
 
 
 class LayoutDenoiser(nn.Module):
@@ -133,19 +178,31 @@ class LayoutDenoiser(nn.Module):
 
     def forward(self, x_t: torch.Tensor, t: torch.Tensor, text: torch.Tensor,
                 text_mask: torch.Tensor, drop_text: torch.Tensor | None = None,
-                attributes: torch.Tensor | None = None, previous: torch.Tensor | None = None) -> torch.Tensor:
+                attributes: torch.Tensor | None = None, previous: torch.Tensor | None = None,
+                context: TextContext | None = None) -> torch.Tensor:
         """x_t (B, N, 20), or 21 oriented; t (B,); text (B, L, text_dim); text_mask (B, L) True for real tokens;
         drop_text (B,) bool: use the null condition for these rows (CFG training and sampling);
         attributes (B, A) indices, None meaning none stated (only with `attributes=True`);
         previous: the x̂0 of the step before, shaped like x_t, None meaning none yet (all zero;
-        only with `self_condition=True`)."""
+        only with `self_condition=True`); context: `text_context` of the same text, mask, drop
+        and attributes, which it then stands for (a sampler computes it once per chain)."""
         h = self.input_proj(x_t)
         if self.previous_proj is not None:
             h = h + self.previous_proj(torch.zeros_like(x_t) if previous is None else previous.to(x_t.dtype))
         if self.spatial is not None:
             h = h + self.spatial(box_corners(axis_aligned(x_t, hard=False) if self.oriented else x_t))
-        width = h.shape[-1]
-        c = self.time_embed(timestep_embedding(t, width))
+        c = self.time_embed(timestep_embedding(t, h.shape[-1]))
+        if context is None:
+            context = self.text_context(text, text_mask, drop_text, attributes)
+        for block, keys, values in zip(self.blocks, context.keys, context.values):
+            h = block(h, c, keys, values, context.mask)
+        shift, scale = self.final_modulation(c)[:, None].chunk(2, dim=-1)
+        return self.output_proj(modulate(self.final_norm(h), shift, scale))
+
+    def text_context(self, text: torch.Tensor, text_mask: torch.Tensor, drop_text: torch.Tensor | None = None,
+                     attributes: torch.Tensor | None = None) -> TextContext:
+        """Every block's cross-attention keys and values of the condition (`forward`'s arguments
+        of the same names)."""
         if drop_text is not None and bool(drop_text.any()):
             null = self.null_text.expand(text.shape[0], text.shape[1], -1)
             keep = ~drop_text[:, None, None]
@@ -157,11 +214,8 @@ class LayoutDenoiser(nn.Module):
         tokens = self.text_proj(text)
         if self.attribute_embeds is not None:
             tokens, text_mask = self._with_attribute_tokens(tokens, text_mask, attributes, drop_text)
-        text_pad = ~text_mask
-        for block in self.blocks:
-            h = block(h, c, tokens, text_pad)
-        shift, scale = self.final_modulation(c).chunk(2, dim=-1)
-        return self.output_proj(modulate(self.final_norm(h), shift, scale))
+        keys, values = zip(*(block.text_keys_values(tokens) for block in self.blocks))
+        return TextContext(keys=keys, values=values, mask=text_mask[:, None, None, :])
 
     def _with_attribute_tokens(self, tokens: torch.Tensor, mask: torch.Tensor, attributes: torch.Tensor | None,
                                drop_text: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
