@@ -289,10 +289,10 @@ def _probe(city: Path, street: list[str]) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3) -> dict:
+def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3, arcs: tuple[str, ...] = ("reference", "payload")) -> dict:
     """Open time and peak RSS of a `buildings`-building city.usda in a fresh process, with
     payloads unloaded, and with one street (the first row of the grid) loaded; for the city
-    written with references to its buildings (the default) and with payloads, in one run.
+    written with each of `arcs` to its buildings (payloads are the default), in one run.
 
     The city is assembled from the building folders of a city `bb-usd city` wrote at `source`,
     copied round-robin into distinct folders (so every building's layers are distinct files,
@@ -308,8 +308,11 @@ def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3) -> dict:
     if not names:
         raise ValueError(f"{source}: no buildings in {BUILDINGS_DIR}/")
     columns = max(1, math.ceil(math.sqrt(buildings)))
-    unloaded: dict[str, list] = {arc: [] for arc in ARCS}
-    street: dict[str, list] = {arc: [] for arc in ARCS}
+    for arc in arcs:
+        if arc not in ARCS:
+            raise ValueError(f"--arcs: {arc!r} is not one of {', '.join(ARCS)}")
+    unloaded: dict[str, list] = {arc: [] for arc in arcs}
+    street: dict[str, list] = {arc: [] for arc in arcs}
     with tempfile.TemporaryDirectory() as tmp:
         city = Path(tmp) / "city"
         made = []
@@ -327,18 +330,19 @@ def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3) -> dict:
             made.append(copy.name)
         row = [f"/{CITY_PRIM}/{name}" for name in made[:columns]]
         for _ in range(runs):
-            for arc in ARCS:        # interleaved, so both see the same machine
+            for arc in arcs:        # interleaved, so both see the same machine
                 root = write_city_stage(city, made, arc)
                 unloaded[arc].append(_probe(root, []))
                 street[arc].append(_probe(root, row))
     median = lambda rows, key: round(statistics.median(r[key] for r in rows), 3)   # noqa: E731
     report = {"source": str(source), "buildings": buildings, "runs": runs, "street_buildings": columns}
-    for arc in ARCS:
+    for arc in arcs:
         report[arc] = {
             "unloaded_open_median_s": median(unloaded[arc], "open_s"),
             "unloaded_max_rss_mb": median(unloaded[arc], "max_rss_mb"),
             "street_open_median_s": median(street[arc], "open_s"), "street_load_median_s": median(street[arc], "load_s"),
             "street_meshes": street[arc][0]["meshes"], "street_max_rss_mb": median(street[arc], "max_rss_mb")}
-    report["payload_over_reference_open"] = round(
-        report["payload"]["unloaded_open_median_s"] / report["reference"]["unloaded_open_median_s"], 4)
+    if set(ARCS) <= set(arcs):
+        report["payload_over_reference_open"] = round(
+            report["payload"]["unloaded_open_median_s"] / report["reference"]["unloaded_open_median_s"], 4)
     return report

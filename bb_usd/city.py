@@ -8,8 +8,10 @@ Folder layout:
 Each building is written by the pipeline's atomic publish (a temporary sibling folder, renamed
 when complete), so a building folder that exists is whole. A rerun skips those, removes the
 temporary folders a killed run left behind, and builds the rest; `city.usda` is written last,
-by rename, over every finished building. Payloads stay per component inside each building, so
-`city.usda` opened with payloads unloaded reads only layers, no geometry.
+by rename, over every finished building. Each building comes in as a payload (or, on
+request, a reference), and payloads stay per component inside each building: `city.usda` opened
+with payloads unloaded reads no building layer at all, and a loaded building still reads no
+geometry until its components are loaded.
 
 Workers load the layout model and the text encoder once, not per building: the default executor
 is a local process pool (loading in its initializer), `ray` runs the same jobs on Ray actors
@@ -39,11 +41,12 @@ from pathlib import Path
 from types import ModuleType
 
 import numpy as np
-from pxr import Gf, Kind, Usd, UsdGeom, Vt
+from pxr import Gf, Kind, Sdf, Usd, UsdGeom, Vt
 from tqdm import tqdm
 
 from bb_usd.errors import BBError, InputError
 from bb_usd.layout import RuleLayout
+from bb_usd.usd.schemas import BUILDING_TYPE, author_fallback_prim_types
 
 CITY_FILE = "city.usda"
 BUILDINGS_DIR = "buildings"
@@ -165,15 +168,22 @@ def _footprint(folder: Path) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def write_city_stage(out_dir: Path, names: list[str], arc: str = "reference") -> Path:
+def _define_attribute(spec: Sdf.PrimSpec, name: str, type_name: Sdf.ValueTypeName, value,
+                      variability: Sdf.Variability = Sdf.VariabilityVarying) -> None:
+    Sdf.AttributeSpec(spec, name, type_name, variability).default = value
+
+
+def write_city_stage(out_dir: Path, names: list[str], arc: str = "payload") -> Path:
     """city.usda: the finished buildings on a square street grid, each plot as wide as the
     widest footprint plus STREET_M, each building centred on its plot. Written by rename.
 
-    `arc` is how each building comes in. A reference (the default) composes every building's
-    layer stack when the city opens: its prims, variants and bounds are all there, but opening
-    costs about 13 ms a building here, 85 % of it parsing the text layers. A payload defers all
-    of that until the building is loaded, so the city opens in milliseconds; each prim then
-    carries the building's kind and extentsHint, so tools see bounds while it is unloaded."""
+    `arc` is how each building comes in. A payload (the default) defers the building's layer
+    stack until it is loaded, so the city opens in milliseconds with nothing loaded; each
+    building prim carries its type (BBBuilding, with the layer's fallbackPrimTypes for tools
+    without our plugin), kind and extentsHint, so tools see what and where it is while
+    unloaded. A reference composes every building's layers when the city opens: its prims,
+    variants and bounds are all there at once, but opening costs about 13 ms a building here,
+    85 % of it parsing the text layers (BENCHMARKS.md)."""
     if arc not in ARCS:
         raise InputError(f"--arcs: {arc!r} is not one of {', '.join(ARCS)}")
     footprints = {name: _footprint(out_dir / BUILDINGS_DIR / name) for name in names}
@@ -187,20 +197,32 @@ def write_city_stage(out_dir: Path, names: list[str], arc: str = "reference") ->
     city = UsdGeom.Xform.Define(stage, f"/{CITY_PRIM}").GetPrim()
     stage.SetDefaultPrim(city)
     Usd.ModelAPI(city).SetKind(Kind.Tokens.assembly)
-    for slot, name in enumerate(names):
-        lo, hi = footprints[name]
-        row, column = divmod(slot, columns)
-        centre = np.array([column * plot, row * plot, 0.0]) - np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0])
-        # Typeless here, so the prim keeps the BBBuilding type (and its fallback) it references.
-        prim = stage.DefinePrim(f"/{CITY_PRIM}/{name}")
-        asset = f"./{BUILDINGS_DIR}/{name}/building.usda"
-        if arc == "payload":
-            prim.GetPayloads().AddPayload(asset)
-            Usd.ModelAPI(prim).SetKind(Kind.Tokens.assembly)
-            UsdGeom.ModelAPI.Apply(prim).SetExtentsHint(Vt.Vec3fArray([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())]))
-        else:
-            prim.GetReferences().AddReference(asset)
-        UsdGeom.Xformable(prim).AddTranslateOp().Set(Gf.Vec3d(*centre.tolist()))
+    if arc == "payload":
+        author_fallback_prim_types(stage)
+    layer = stage.GetRootLayer()
+    city_spec = layer.GetPrimAtPath(city.GetPath())
+    # Authored as specs in one change block: through the Usd API every prim would recompose the
+    # open stage, 2 ms a building (16 s of a 10,000-building city).
+    with Sdf.ChangeBlock():
+        for slot, name in enumerate(names):
+            lo, hi = footprints[name]
+            row, column = divmod(slot, columns)
+            centre = np.array([column * plot, row * plot, 0.0]) - np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0])
+            asset = f"./{BUILDINGS_DIR}/{name}/building.usda"
+            if arc == "payload":
+                spec = Sdf.PrimSpec(city_spec, name, Sdf.SpecifierDef, BUILDING_TYPE)
+                spec.payloadList.Prepend(Sdf.Payload(asset))
+                spec.kind = Kind.Tokens.assembly
+                spec.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["GeomModelAPI"]))
+                _define_attribute(spec, UsdGeom.Tokens.extentsHint, Sdf.ValueTypeNames.Float3Array,
+                                  Vt.Vec3fArray([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())]))
+            else:
+                # Typeless here, so the prim keeps the BBBuilding type (and its fallback) it references.
+                spec = Sdf.PrimSpec(city_spec, name, Sdf.SpecifierDef)
+                spec.referenceList.Prepend(Sdf.Reference(asset))
+            _define_attribute(spec, "xformOp:translate", Sdf.ValueTypeNames.Double3, Gf.Vec3d(*centre.tolist()))
+            _define_attribute(spec, UsdGeom.Tokens.xformOpOrder, Sdf.ValueTypeNames.TokenArray,
+                              Vt.TokenArray(["xformOp:translate"]), Sdf.VariabilityUniform)
     stage.GetRootLayer().Save()
     del stage
     os.replace(tmp, target)
@@ -351,7 +373,7 @@ def _run_ray(todo: list[BuildingJob], workers: int | None, settings: _BuildSetti
 
 def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, ...] = DEFAULT_MIX, seed: int = 0,
                   workers: int | None = None, layout_source: str = "model", bake_all: bool = True,
-                  executor: str = "local", ray_address: str | None = None, arc: str = "reference",
+                  executor: str = "local", ray_address: str | None = None, arc: str = "payload",
                   progress: bool = False) -> CitySummary:
     """Generate `count` buildings into `out_dir` (resuming an earlier run there) and write
     city.usda over every finished one. Failures are collected, not raised. `executor="ray"`

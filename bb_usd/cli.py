@@ -232,7 +232,8 @@ def _cmd_bench_city_open(args: argparse.Namespace) -> int:
 
     if not (Path(args.source) / "city.usda").is_file():
         raise InputError(f"--from: {args.source} holds no city.usda (write one with `bb-usd city`)")
-    print(json.dumps(bench_city_open(args.source, buildings=args.buildings, runs=args.repeats), indent=2))
+    print(json.dumps(bench_city_open(args.source, buildings=args.buildings, runs=args.repeats, arcs=args.arcs),
+                     indent=2))
     return 0
 
 
@@ -344,6 +345,16 @@ def _seed_list(text: str) -> list[int]:
     if not seeds or len(set(seeds)) != len(seeds):
         raise argparse.ArgumentTypeError(f"must be one or more distinct integers, got {text!r}")
     return seeds
+
+
+def _arc_list(text: str) -> tuple[str, ...]:
+    from bb_usd.city import ARCS
+
+    arcs = tuple(part.strip() for part in text.split(",") if part.strip())
+    unknown = [arc for arc in arcs if arc not in ARCS]
+    if not arcs or unknown or len(set(arcs)) != len(arcs):
+        raise argparse.ArgumentTypeError(f"must be distinct names among {', '.join(ARCS)}, got {text!r}")
+    return arcs
 
 
 def _positive_int(text: str) -> int:
@@ -486,10 +497,10 @@ def make_parser() -> argparse.ArgumentParser:
                    help="local: a process pool here (default); ray: Ray actors on the cluster at --ray-address, "
                         "else on a throwaway one started on 127.0.0.1 whose files go in a new folder under "
                         "$RAY_TMPDIR (else $TMPDIR, else /tmp), removed after (pip install 'bb-usd[ray]')")
-    p.add_argument("--arcs", choices=("reference", "payload"), default="reference",
-                   help="how city.usda brings in each building: reference (default: the whole city composes "
-                        "on open), or payload (opens in milliseconds with payloads unloaded; load buildings "
-                        "as needed)")
+    p.add_argument("--arcs", choices=("reference", "payload"), default="payload",
+                   help="how city.usda brings in each building: payload (default: opens in milliseconds with "
+                        "payloads unloaded, each building typed and bounded; load buildings as needed), or "
+                        "reference (the whole city composes on open)")
     p.add_argument("--ray-address", metavar="ADDR",
                    help="host:port of a running Ray cluster (default: $RAY_ADDRESS); its workers must import "
                         "this bb-usd (same machine, same Python)")
@@ -606,6 +617,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--from", dest="source", type=Path, required=True, help="a folder `bb-usd city` wrote")
     p.add_argument("--buildings", type=_positive_int, default=1000)
     p.add_argument("--repeats", type=_positive_int, default=3)
+    p.add_argument("--arcs", type=_arc_list, default=("reference", "payload"),
+                   help="comma-separated: which city.usda arcs to time (default: reference,payload)")
     p.set_defaults(run=_cmd_bench_city_open)
     p = bench.add_parser("sample", help="sampling throughput per model family and sampler, in one run")
     # The defaults finish in about 5 min on 2 cores (each DDPM-1000 run is 72 s at batch 4);

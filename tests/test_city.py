@@ -69,31 +69,58 @@ def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_p
     for name, files in kept.items():
         assert hashes(buildings / name) == files                                       # not redone
 
+    # The default city: every building a payload, typed and bounded while unloaded.
     stage = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
-    children = stage.GetDefaultPrim().GetChildren()
+    children = stage.GetDefaultPrim().GetAllChildren()        # GetChildren() skips unloaded prims
     assert [p.GetName() for p in children] == ["B_0000", "B_0001", "B_0002"]
-    assert all(p.GetTypeName() == "BBBuilding" and p.GetChild("Looks") for p in children)
+    assert all(p.GetTypeName() == "BBBuilding" and p.HasAuthoredPayloads() and not p.IsLoaded() and
+               not p.GetAllChildren() and Usd.ModelAPI(p).GetKind() == "assembly" for p in children)
     assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0 and UsdGeom.GetStageUpAxis(stage) == "Z"
     origins = [UsdGeom.Xformable(p).ComputeLocalToWorldTransform(0).ExtractTranslation() for p in children]
     assert len({(round(o[0]), round(o[1])) for o in origins}) == 3                      # one plot each
+    bounds = UsdGeom.BBoxCache(0, ["default"], useExtentsHint=True).ComputeWorldBound(children[1]).ComputeAlignedRange()
+    assert not bounds.IsEmpty() and bounds.GetSize()[2] > 2
+    placed_at = UsdGeom.Xformable(children[1]).ComputeLocalToWorldTransform(0)
+    stage.Load("/City/B_0001")
+    loaded = stage.GetPrimAtPath("/City/B_0001")
+    assert loaded.GetTypeName() == "BBBuilding" and loaded.GetChild("Looks")
+    assert [p.GetName() for p in stage.GetPrimAtPath("/City").GetChildren()] == ["B_0001"]   # only it loaded
+    assert UsdGeom.Xformable(loaded).ComputeLocalToWorldTransform(0) == placed_at
 
     assert cli_main(["preview", str(out), "--size", "96"]) == 0                          # a city folder previews
     with Image.open(out / "preview.png") as picture:
         assert picture.size == (96, 96) and len(picture.getcolors(maxcolors=96 * 96)) > 2
 
-    # The same buildings as payloads: nothing of them composes until loaded, but bounds are there.
-    placed_at = UsdGeom.Xformable(children[1]).ComputeLocalToWorldTransform(0)
-    del stage, children                      # let go of the referencing city.usda layer
-    write_city_stage(out, ["B_0000", "B_0001", "B_0002"], arc="payload")
-    lazy = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
-    assert lazy.GetPrimAtPath("/City/B_0001").HasAuthoredPayloads()
-    unloaded = lazy.GetPrimAtPath("/City/B_0001")
-    assert not unloaded.IsLoaded() and not unloaded.GetChildren() and unloaded.GetTypeName() == ""
-    assert Usd.ModelAPI(unloaded).GetKind() == "assembly"
-    bounds = UsdGeom.BBoxCache(0, ["default"], useExtentsHint=True).ComputeWorldBound(unloaded).ComputeAlignedRange()
-    lazy.Load("/City/B_0001")
-    loaded = lazy.GetPrimAtPath("/City/B_0001")
-    assert loaded.GetTypeName() == "BBBuilding" and loaded.GetChild("Looks")
-    assert [p.GetName() for p in lazy.GetPrimAtPath("/City").GetChildren() if p.IsLoaded()] == ["B_0001"]
-    assert UsdGeom.Xformable(loaded).ComputeLocalToWorldTransform(0) == placed_at
-    assert not bounds.IsEmpty() and bounds.GetSize()[2] > 2
+    # The same buildings referenced: the whole city composes on open.
+    del stage, children, loaded                      # let go of the city.usda layer
+    write_city_stage(out, ["B_0000", "B_0001", "B_0002"], arc="reference")
+    eager = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
+    referenced = eager.GetDefaultPrim().GetChildren()
+    assert [p.GetName() for p in referenced] == ["B_0000", "B_0001", "B_0002"]
+    assert all(p.GetTypeName() == "BBBuilding" and p.GetChild("Looks") and not p.HasAuthoredPayloads()
+               for p in referenced)
+    assert UsdGeom.Xformable(referenced[1]).ComputeLocalToWorldTransform(0) == placed_at
+
+
+def test_a_ten_thousand_building_city_is_written_and_opens_unloaded(small_house_lean, tmp_path):
+    """The default city at district scale, scaled by symlinking one building 10,000 times
+    (unloaded, no building layer is read, so the copies need no files of their own)."""
+    buildings = tmp_path / BUILDINGS_DIR
+    buildings.mkdir()
+    names = [f"B_{i:05d}" for i in range(10_000)]
+    for name in names:
+        os.symlink(small_house_lean, buildings / name)
+    root = write_city_stage(tmp_path, names)
+
+    stage = Usd.Stage.Open(str(root), Usd.Stage.LoadNone)
+    city = stage.GetDefaultPrim()
+    children = city.GetAllChildren()
+    assert len(children) == 10_000 and not any(p.IsLoaded() for p in children)
+    last = children[-1]
+    assert last.GetTypeName() == "BBBuilding" and last.HasAuthoredPayloads() and not last.GetChildren()
+    assert stage.GetRootLayer().pseudoRoot.GetInfo("fallbackPrimTypes")["BBBuilding"] == ["Xform"]
+    cache = UsdGeom.BBoxCache(0, ["default"], useExtentsHint=True)
+    first, final = (cache.ComputeWorldBound(p).ComputeAlignedRange() for p in (children[0], last))
+    assert not final.IsEmpty() and (final.GetMin() - first.GetMin()).GetLength() > 100    # far down the grid
+    stage.Load(last.GetPath())
+    assert stage.GetPrimAtPath(last.GetPath()).GetChild("Looks")                  # the building composes
