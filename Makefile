@@ -1,11 +1,12 @@
 # The two commands of the README. Both set up everything they need on a fresh machine.
 #   make demo   installs into .venv, generates a building into out/ and validates it
 #   make test   installs into .venv (with the test extras) and runs the test suite
+#   make test-fast   the suite without the tests marked slow: the everyday edit-test loop
 VENV ?= .venv
 PROMPT ?= a three-storey red brick townhouse with a gable roof and two balconies
 SOURCES := pyproject.toml $(shell find bb_usd model schemas_usd asset_prims -type f -not -name '*.pyc' 2>/dev/null)
 
-.PHONY: demo test install clean
+.PHONY: demo test test-fast install clean
 
 demo: $(VENV)/.installed
 	$(VENV)/bin/bb-usd generate "$(PROMPT)" --out out --seed 0
@@ -14,6 +15,9 @@ demo: $(VENV)/.installed
 test: $(VENV)/.installed
 	$(VENV)/bin/python tests/interop_env.py
 	$(VENV)/bin/pytest
+
+test-fast: $(VENV)/.installed
+	$(VENV)/bin/pytest -m "not slow"
 
 install: $(VENV)/.installed
 

@@ -346,3 +346,41 @@ def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3, arcs: tu
         report["payload_over_reference_open"] = round(
             report["payload"]["unloaded_open_median_s"] / report["reference"]["unloaded_open_median_s"], 4)
     return report
+
+
+class _Echo:
+    """A Ray actor that returns what a building call returns, doing no work: its round trip is
+    Ray's own per-task cost."""
+
+    def build(self, job, settings) -> tuple[str, float, None]:
+        return job.name, 0.0, None
+
+
+def bench_ray_tasks(calls: int = 200, runs: int = 3) -> dict:
+    """Ray's overhead per building call, on a throwaway local cluster like `city --executor ray`
+    starts: the cluster's start, an actor's start, and the round trip of a call that carries a
+    building job and its settings and returns a result, timed one at a time (latency) and all
+    submitted at once (throughput), medians of `runs`."""
+    from bb_usd.city import BuildingJob, BuildSettings, ray_session
+
+    job = BuildingJob(index=0, prompt=DEFAULT_PROMPT, seed=0)
+    settings = BuildSettings(Path(tempfile.gettempdir()).absolute(), "model", True)
+    start = time.perf_counter()
+    with ray_session(None) as ray:
+        cluster_s = time.perf_counter() - start
+        start = time.perf_counter()
+        actor = ray.remote(num_cpus=1)(_Echo).remote()
+        ray.get(actor.build.remote(job, settings))
+        actor_s = time.perf_counter() - start
+        latency, pipelined = [], []
+        for _ in range(runs):
+            start = time.perf_counter()
+            for _ in range(calls):
+                ray.get(actor.build.remote(job, settings))
+            latency.append((time.perf_counter() - start) / calls)
+            start = time.perf_counter()
+            ray.get([actor.build.remote(job, settings) for _ in range(calls)])
+            pipelined.append((time.perf_counter() - start) / calls)
+    return {"calls": calls, "runs": runs, "cluster_start_s": round(cluster_s, 2), "actor_start_s": round(actor_s, 3),
+            "round_trip_median_ms": round(1000 * statistics.median(latency), 3),
+            "pipelined_per_call_median_ms": round(1000 * statistics.median(pipelined), 3)}

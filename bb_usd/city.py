@@ -243,7 +243,7 @@ def _remove_leftovers(buildings: Path) -> None:
 
 
 @dataclass(frozen=True)
-class _BuildSettings:
+class BuildSettings:
     """What every building of one run shares; `buildings` is absolute, since a Ray worker's
     working directory is not ours."""
     buildings: Path
@@ -251,7 +251,7 @@ class _BuildSettings:
     bake_all: bool
 
 
-def _run_local(todo: list[BuildingJob], workers: int | None, settings: _BuildSettings) -> Iterator[Result]:
+def _run_local(todo: list[BuildingJob], workers: int | None, settings: BuildSettings) -> Iterator[Result]:
     cpus = os.cpu_count() or 1
     workers = min(workers or cpus, len(todo))
     # spawn, not fork: a forked worker would inherit this process's torch and pxr state
@@ -272,11 +272,11 @@ class _RayBuilder:
     def ready(self) -> None:
         """Returns once the models are loaded (or raises what stopped them loading)."""
 
-    def build(self, job: BuildingJob, settings: _BuildSettings) -> Result:
+    def build(self, job: BuildingJob, settings: BuildSettings) -> Result:
         return _build_one(job, settings.buildings, settings.layout_source, settings.bake_all)
 
 
-def _require_ray() -> None:
+def require_ray() -> None:
     if importlib.util.find_spec("ray") is None:
         raise InputError(f"--executor ray: ray is not installed; {RAY_INSTALL}")
 
@@ -298,7 +298,7 @@ def _probe_cluster(address: str) -> None:
 
 
 @contextlib.contextmanager
-def _ray_session(address: str | None) -> Iterator[ModuleType]:
+def ray_session(address: str | None) -> Iterator[ModuleType]:
     """Connect to the cluster at `address`, or start a throwaway one on 127.0.0.1 whose files all
     go in one new folder under $RAY_TMPDIR (else $TMPDIR, else /tmp), removed afterwards."""
     if address is not None:
@@ -344,9 +344,9 @@ def _last_line(exc: BaseException) -> str:
     return next((line for line in reversed(str(exc).splitlines()) if line.strip()), type(exc).__name__)
 
 
-def _run_ray(todo: list[BuildingJob], workers: int | None, settings: _BuildSettings,
+def _run_ray(todo: list[BuildingJob], workers: int | None, settings: BuildSettings,
              address: str | None) -> Iterator[Result]:
-    with _ray_session(address) as ray:
+    with ray_session(address) as ray:
         cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
         count = min(workers or cpus, len(todo))
         builder = ray.remote(num_cpus=1)(_RayBuilder)
@@ -388,7 +388,7 @@ def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, 
     if executor not in EXECUTORS:
         raise InputError(f"--executor: one of {', '.join(EXECUTORS)}, got {executor!r}")
     if executor == "ray":
-        _require_ray()
+        require_ray()
     jobs = city_jobs(count, prompts, seed)
     buildings = out_dir / BUILDINGS_DIR
     buildings.mkdir(parents=True, exist_ok=True)
@@ -401,7 +401,7 @@ def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, 
         else:
             todo.append(job)
     if todo:
-        settings = _BuildSettings(buildings.absolute(), layout_source, bake_all)
+        settings = BuildSettings(buildings.absolute(), layout_source, bake_all)
         results = (_run_local(todo, workers, settings) if executor == "local"
                    else _run_ray(todo, workers, settings, ray_address))
         for name, seconds, error in tqdm(results, total=len(todo), desc="city", unit="building",

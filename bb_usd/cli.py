@@ -237,6 +237,15 @@ def _cmd_bench_city_open(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench_ray_tasks(args: argparse.Namespace) -> int:
+    from bb_usd.bench import bench_ray_tasks
+    from bb_usd.city import require_ray
+
+    require_ray()
+    print(json.dumps(bench_ray_tasks(calls=args.calls, runs=args.repeats), indent=2))
+    return 0
+
+
 def _cmd_city(args: argparse.Namespace) -> int:
     from bb_usd.city import DEFAULT_MIX, generate_city, read_prompts
 
@@ -620,6 +629,10 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--arcs", type=_arc_list, default=("reference", "payload"),
                    help="comma-separated: which city.usda arcs to time (default: reference,payload)")
     p.set_defaults(run=_cmd_bench_city_open)
+    p = bench.add_parser("ray-tasks", help="Ray's own cost per building call on a local cluster (start, round trip)")
+    p.add_argument("--calls", type=_positive_int, default=200)
+    p.add_argument("--repeats", type=_positive_int, default=3)
+    p.set_defaults(run=_cmd_bench_ray_tasks)
     p = bench.add_parser("sample", help="sampling throughput per model family and sampler, in one run")
     # The defaults finish in about 5 min on 2 cores (each DDPM-1000 run is 72 s at batch 4);
     # batch 16 with 3 repeats took about 25 min.

@@ -11,6 +11,8 @@ import pytest
 import bb_usd
 from bb_usd import api
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 README = Path(__file__).parents[1] / "README.md"
 
 

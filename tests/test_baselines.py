@@ -11,6 +11,8 @@ from bb_usd.model.diffusion import Condition, GaussianDiffusion
 from bb_usd.model.unet1d import DiffuSceneDenoiser
 from model_helpers import randomised, text_condition
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 TINY_UNET = dict(width=32, channel_mults=(1, 2), heads=2, dim_head=16, groups=4, text_width=32)
 TINY_ATISS = dict(width=64, depth=2, heads=4, bins=32, frequencies=4)
 

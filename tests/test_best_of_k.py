@@ -9,6 +9,8 @@ from pxr import Sdf
 from bb_usd.attachment import settle
 from bb_usd.layout import Box
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 PROMPT = "a narrow four-storey canal house with a steep gable roof"
 
 

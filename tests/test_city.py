@@ -16,6 +16,8 @@ from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
 from conftest import BB_USD_SCRIPT
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 PROMPTS = ["a small stucco cottage with a clay tile roof", "an industrial warehouse with a shed roof"]
 
 

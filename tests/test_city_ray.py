@@ -19,6 +19,8 @@ from pxr import Usd
 
 from bb_usd.city import BUILDINGS_DIR, CITY_FILE
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 RAY_SCRIPT = BB_USD_SCRIPT.parent / "ray"
 PROMPT = "a small stucco cottage with a clay tile roof"
 STOP_S = 30
@@ -112,7 +114,9 @@ def test_a_city_on_a_running_ray_cluster_then_its_rerun(tmp_path, cluster, bb_us
     assert all((p / "building.usda").is_file() and (p / "layout.json").is_file() for p in buildings.iterdir())
     assert bb_usd("validate", "--max-combinations", "1", buildings / "B_0001").returncode == 0
     stage = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
-    assert [p.GetName() for p in stage.GetDefaultPrim().GetChildren()] == ["B_0000", "B_0001", "B_0002"]
+    children = stage.GetDefaultPrim().GetAllChildren()         # unloaded payloads, so not GetChildren()
+    assert [p.GetName() for p in children] == ["B_0000", "B_0001", "B_0002"]
+    assert all(p.GetTypeName() == "BBBuilding" and p.HasAuthoredPayloads() for p in children)
 
     again = city(3, out, "--ray-address", address, env=env, cwd=tmp_path)
     assert again.returncode == 0 and "0 built now, 3 already there" in again.stdout, again.stderr

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 WALLS = {"prompt": "a two-storey brick house with a gable roof and a chimney", "seed": 0, "boxes": [
     {"category": "wall", "center": [0, -4, 3], "size": [10.3, 0.3, 6]},
     {"category": "wall", "center": [0, 4, 3], "size": [10.3, 0.3, 6]},

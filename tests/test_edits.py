@@ -24,6 +24,8 @@ from conftest import BB_USD_SCRIPT
 from edit_helpers import copy_building, file_hashes, flattened, generate_office
 from planner_helpers import FakeServer, chat, unset_llm_environment
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):

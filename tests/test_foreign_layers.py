@@ -20,6 +20,8 @@ from bb_usd.usd.edits import rebuild
 from bb_usd.usd.read_stage import open_building
 from bb_usd.usd.stage import geometry_path
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 WALL = "Wall_0000"
 COMMANDS = (("edit", "{dir}", "--set", f"{WALL}.material=stone"), ("rebuild", "{dir}"),
             ("export", "{dir}", "--format", "obj"))

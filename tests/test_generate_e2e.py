@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 PROMPT = "a three-storey red brick townhouse with a gable roof and two balconies"
 
 

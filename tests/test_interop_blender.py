@@ -14,7 +14,7 @@ from pxr import Sdf, Usd, UsdGeom, UsdShade
 
 from bb_usd.usd.schemas import plugin_folder
 
-pytestmark = pytest.mark.interop
+pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 MM = 1e-3
 

@@ -6,7 +6,7 @@ import pytest
 from interop_threejs import threejs_load
 from pxr import Usd, UsdGeom, UsdShade
 
-pytestmark = pytest.mark.interop
+pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 MM = 1e-3
 

@@ -3,11 +3,14 @@ a report that scored that very file."""
 
 import json
 
+import pytest
 from PIL import Image
 
 import bb_usd  # noqa: F401
 from bb_usd.model.checkpoint import file_sha256, save_checkpoint
 from bb_usd.model.transformer import LayoutDenoiser
+
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
 
 
 def _checkpoint(folder):

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 REPO = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
 

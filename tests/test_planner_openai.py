@@ -22,6 +22,8 @@ from bb_usd.templates import templates
 from bb_usd.planners.openai_chat import OpenAIPlanner
 from planner_helpers import SMALL_HOUSE, FakeServer, accessorised_layout, chat, small_house, unset_llm_environment
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 DATA = SMALL_HOUSE
 KEY = "sk-test-DO-NOT-LEAK-7f3a9c1e5b"
 

@@ -22,6 +22,8 @@ from planner_helpers import small_house, unset_llm_environment
 from bb_usd.usd.stage import MATERIAL_SET, STYLE_SET, prim_paths, write_styles_layer
 from bb_usd.usd import schemas as S
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 # Generous: one answer takes ~10-60 s on two shared cores, and a retry may follow.
 TIMEOUT_S = 600.0
 

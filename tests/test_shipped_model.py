@@ -14,6 +14,8 @@ from bb_usd.layout import Box, BoxLayout
 from bb_usd.model.checkpoint import load_checkpoint, shipped_checkpoint
 from bb_usd.model.sample import SamplerSettings, regenerate
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 MODEL_DIR = Path(str(resources.files("bb_usd.model")))
 REPORTS = Path(__file__).resolve().parent.parent / "docs" / "eval"
 

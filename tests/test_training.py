@@ -23,6 +23,8 @@ from bb_usd.model.text import TEXT_DIM, token_cache_key
 from bb_usd.model import train as train_module
 from bb_usd.model.train import load_config, load_resume_state, train
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 BB_USD = Path(sys.executable).parent / "bb-usd"
 
 

@@ -9,6 +9,8 @@ from bb_usd.errors import InputError
 from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
 
+pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+
 PROMPT = "a three-storey brick house with two chimneys and a gable roof"
 FAST = SamplerSettings(steps=10)
 
