@@ -136,7 +136,7 @@ def pcg_layout(components: int, prompt: str = DEFAULT_PROMPT, max_seed: int = 20
 
 def _carve_ratio(walls: list, repeats: int) -> dict:
     """Each wall carved with one batch_boolean, against one subtraction per cutter (the baseline
-    DESIGN §7 warns against), on the same solids in the same run."""
+    ARCHITECTURE §7 finds no faster), on the same solids in the same run."""
     from manifold3d import Manifold, OpType
 
     batch, sequential = [], []

@@ -2,7 +2,7 @@
 
 Three pictures:
 
-* `render_layout(layout, "top")`: the paper's evaluation view (DESIGN §8, image FD/KID). An
+* `render_layout(layout, "top")`: the paper's evaluation view (ARCHITECTURE §8, image FD/KID). An
   orthographic camera looks from direction (0, 0, 1) toward the unit cube's centre
   (0.5, 0.5, 0.5). Every box is its x/y rectangle, filled with its category colour at alpha 0.3
   over a white background. The unit square fills the image less a fixed margin
@@ -269,7 +269,7 @@ def _render_oblique(lo: np.ndarray, hi: np.ndarray, cat: np.ndarray, size: int) 
 def render_layout(layout: BoxLayout, view: View = "top", size: int = 256) -> Image.Image:
     """Render a unit-cube box layout as an RGB image on white (see the module docstring).
 
-    "top" is the evaluation view of DESIGN §8; "oblique" the preview. A layout with no boxes
+    "top" is the evaluation view of ARCHITECTURE §8; "oblique" the preview. A layout with no boxes
     gives a blank white image.
     """
     size = _check_size(size)

@@ -114,7 +114,7 @@ def test_without_fallback_prim_types_the_client_loses_the_xforms(tmp_path):
 
 @pytest.mark.parametrize("author_root", [True, False])
 def test_only_the_root_layer_fallbacks_count(tmp_path, author_root):
-    """building.usda sublayers layout.usda (DESIGN §3): a client reads fallbackPrimTypes from
+    """building.usda sublayers layout.usda (ARCHITECTURE §3): a client reads fallbackPrimTypes from
     the stage's root layer only, so the root must carry it too, not just the sublayer."""
     layout = Usd.Stage.CreateNew(str(tmp_path / "layout.usda"))
     expected = _write_building(layout)

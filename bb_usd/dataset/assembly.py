@@ -7,7 +7,7 @@ extras (accessories.py) -> fit to the budget -> glazing boxes.
 
 Parts that the spec asks for (walls, slabs, roofs, entrance, porch, stairs, balconies,
 chimneys) are always built. The glazing plan and the optional extras are then fitted around
-them (DESIGN.md §2, the box budget), in two passes:
+them (ARCHITECTURE §2, the box budget), in two passes:
 
 1. a soft target drawn per building (SOFT_TARGET) sheds extras beyond the first few and the
    glazing of facades that no storey needs, so the dataset averages about 35 boxes like the

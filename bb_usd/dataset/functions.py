@@ -1,6 +1,6 @@
 """Per-function rules of the Blocks grammar: what each building type looks like.
 
-Ranges follow DESIGN.md §2's real-world dimensions table (metres). Weights are relative
+Ranges follow the real-world dimensions table of ARCHITECTURE §2 (metres). Weights are relative
 sampling weights; an attribute a prompt states overrides them (any function can take any
 roof, footprint or material when asked).
 """

@@ -1,4 +1,4 @@
-"""Evaluation metrics (DESIGN §8): layout-space and image FD / KID, structure, text faithfulness.
+"""Evaluation metrics (ARCHITECTURE §8): layout-space and image FD / KID, structure, text faithfulness.
 
     distances      frechet_distance, kernel_inception_distance          (numpy only)
     structure      set_structure, layout_structure, histogram_distances (numpy + rules)

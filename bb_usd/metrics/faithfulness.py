@@ -1,4 +1,4 @@
-"""Text faithfulness: does a generated layout show what its prompt stated? (DESIGN §8)
+"""Text faithfulness: does a generated layout show what its prompt stated? (ARCHITECTURE §8)
 
 For each (stated attributes, boxes in metres) pair, every stated attribute that can be read from
 boxes alone is checked, with the readings of `bb_usd.dataset.measure`:

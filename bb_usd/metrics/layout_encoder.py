@@ -15,7 +15,7 @@ Nothing depends on slot order, so the feature is exactly invariant to permuting 
 **Training** (`train_layout_encoder`, on the *training split only*; the checkpoint records the
 sorted ids it was trained on, so `check_disjoint` can prove a reference set was never seen):
 * a SimCLR contrastive loss (NT-Xent, temperature 0.2) between two views of each building,
-  each view one of the 8 D4 augmentations of DESIGN §2 (quarter turns about z x mirror in x,
+  each view one of the 8 D4 augmentations of ARCHITECTURE §2 (quarter turns about z x mirror in x,
   the same maps as `BoxLayout.augmented`) plus small jitter (centres sigma 0.01 of the
   building's extent, sizes x exp(N(0, 0.03))). The feature must tell buildings apart while
   ignoring what does not change a building;

@@ -5,7 +5,7 @@
 
 `named_sets` maps a name ("ours", "diffuscene", "atiss", "test split", ...) to its samples,
 each a (stated prompt attributes, boxes in metres) pair; `reference` is the reference layouts
-(the test split's boxes, DESIGN §8). Per set the report holds
+(the test split's boxes, ARCHITECTURE §8). Per set the report holds
 
 * `layout_fd`, `layout_kid` {mean, std}: in the layout encoder's feature space;
 * `image_fd`, `image_kid` keyed by extractor (`efficientnet-lite0`, and `inception` when

@@ -1,4 +1,4 @@
-"""Structural metrics of box layouts in metres (DESIGN §8, "Structure").
+"""Structural metrics of box layouts in metres (ARCHITECTURE §8, "Structure").
 
 Per layout (`layout_structure`) and pooled over a set (`set_structure`):
 

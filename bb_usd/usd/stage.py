@@ -1,4 +1,4 @@
-"""Authors a building's layered stage from a styled RuleLayout (DESIGN.md §3).
+"""Authors a building's layered stage from a styled RuleLayout (ARCHITECTURE §3).
 
 Files, all in one output folder:
 - `layout.usda`: the hierarchy, schemas, box attributes, semantics labels, extentsHint, and

@@ -1,5 +1,5 @@
 """`bb-usd validate`: Pixar's UsdValidation validators plus bb-usd's own, over the variant
-combinations of a building that matter (DESIGN.md §3, "Validation").
+combinations of a building that matter (ARCHITECTURE §3, "Validation").
 
 How it works
 - bb-usd's rules are UsdValidation validators too. Each rule is a small class with its own name
@@ -553,7 +553,7 @@ def register_validators() -> list[UsdValidation.Validator]:
             if registry.HasValidator(rule.name):
                 continue
             for type_name in rule.schema_types:
-                if not Tf.Type.FindByName(type_name):  # DESIGN.md trap: an alias never runs
+                if not Tf.Type.FindByName(type_name):  # ARCHITECTURE §10: an alias never runs
                     raise RuntimeError(f"{rule.name}: schemaTypes entry {type_name!r} is not a TfType name")
             metadata = UsdValidation.ValidatorMetadata(
                 name=rule.name, keywords=[KEYWORD], doc=rule.description,
