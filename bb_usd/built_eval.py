@@ -61,7 +61,8 @@ def built_faithfulness(pairs: list[tuple[PromptAttributes, RuleLayout]]) -> dict
 def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_combinations: int = 8,
                    progress: bool = False) -> dict:
     from bb_usd.dataset.build import load_split
-    from bb_usd.model.evaluate import portable, test_prompts, write_atomically
+    from bb_usd.files import write_atomically
+    from bb_usd.model.evaluate import portable, test_prompts
     from bb_usd.pipeline import BuildOptions, generate
     from bb_usd.usd.validate import validate_building
 

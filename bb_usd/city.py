@@ -45,6 +45,7 @@ from pxr import Gf, Kind, Sdf, Usd, UsdGeom, Vt
 from tqdm import tqdm
 
 from bb_usd.errors import BBError, InputError
+from bb_usd.files import replacing
 from bb_usd.layout import RuleLayout
 from bb_usd.usd.schemas import BUILDING_TYPE, author_fallback_prim_types
 
@@ -187,11 +188,17 @@ def write_city_stage(out_dir: Path, names: list[str], arc: str = "payload") -> P
     if arc not in ARCS:
         raise InputError(f"--arcs: {arc!r} is not one of {', '.join(ARCS)}")
     footprints = {name: _footprint(out_dir / BUILDINGS_DIR / name) for name in names}
+    target = out_dir / CITY_FILE
+    with replacing(target) as tmp:
+        _write_city_layer(tmp, names, footprints, arc)
+    return target
+
+
+def _write_city_layer(path: Path, names: list[str], footprints: dict[str, tuple[np.ndarray, np.ndarray]],
+                      arc: str) -> None:
     plot = max((float(np.max(hi[:2] - lo[:2])) for lo, hi in footprints.values()), default=0.0) + STREET_M
     columns = max(1, math.ceil(math.sqrt(len(names))))
-    target = out_dir / CITY_FILE
-    tmp = out_dir / f".{CITY_FILE}.tmp-{os.getpid()}.usda"
-    stage = Usd.Stage.CreateNew(str(tmp), Usd.Stage.LoadNone)
+    stage = Usd.Stage.CreateNew(str(path), Usd.Stage.LoadNone)
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
     city = UsdGeom.Xform.Define(stage, f"/{CITY_PRIM}").GetPrim()
@@ -224,9 +231,6 @@ def write_city_stage(out_dir: Path, names: list[str], arc: str = "payload") -> P
             _define_attribute(spec, UsdGeom.Tokens.xformOpOrder, Sdf.ValueTypeNames.TokenArray,
                               Vt.TokenArray(["xformOp:translate"]), Sdf.VariabilityUniform)
     stage.GetRootLayer().Save()
-    del stage
-    os.replace(tmp, target)
-    return target
 
 
 # --- the run ----------------------------------------------------------------------------------

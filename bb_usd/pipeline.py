@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from bb_usd.asset_library import load_library
-from bb_usd.errors import BBError, InputError
+from bb_usd.errors import InputError
+from bb_usd.files import replacing
 from bb_usd.layout import (
     DEFAULT_SLOTS, MAX_SLOTS, Box, BoxLayout, Generator, MetricLayout, RuleLayout, read_layout,
 )
@@ -135,12 +136,8 @@ def replan(out_dir: Path, options: BuildOptions = BuildOptions()) -> Path:
                                                            for c in generated.components]})
     styled = plan_layout(options.planner, unstyled, llm_base_url=options.llm_base_url, llm_model=options.llm_model)
     target = building.folder / STYLES_FILE
-    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}.usda")
-    try:
+    with replacing(target) as tmp:
         write_styles_layer(tmp, styled)
-        os.replace(tmp, target)
-    finally:
-        tmp.unlink(missing_ok=True)
     return target
 
 

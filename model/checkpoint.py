@@ -11,7 +11,6 @@ line that names the file.
 from __future__ import annotations
 
 import hashlib
-import os
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -21,6 +20,7 @@ import torch
 from torch import nn
 
 from bb_usd.errors import BBError, InputError
+from bb_usd.files import replacing
 from bb_usd.model.diffusion import GaussianDiffusion
 
 FORMAT = "bb-usd-layout-model/1"
@@ -81,9 +81,8 @@ def save_checkpoint(path: Path, *, family: str, network: nn.Module, model_kwargs
     payload = {"format": FORMAT, "family": family, "model": model_kwargs, "diffusion": diffusion_kwargs,
                "state_dict": {k: _storage(v) for k, v in network.state_dict().items()},
                "step": int(step), "meta": meta}
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        torch.save(payload, tmp)
     return path
 
 

@@ -35,6 +35,7 @@ import numpy as np
 import torch
 
 from bb_usd.errors import InputError
+from bb_usd.files import write_atomically
 from bb_usd.model import defaults
 from bb_usd.model.checkpoint import LoadedModel, load_checkpoint
 from bb_usd.model.sample import SamplerSettings, sample_layouts
@@ -240,12 +241,6 @@ def run_eval(settings: EvalSettings) -> dict:
     write_atomically(settings.out / "eval.json", json.dumps(report, indent=2, sort_keys=True) + "\n")
     write_atomically(settings.out / "eval.md", "\n\n".join(s.strip() for s in sections if s) + "\n")
     return report
-
-
-def write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
 
 
 def score_paraphrased(per_model: dict[str, list], encoder, prompts: int) -> dict:

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import os
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from bb_usd.errors import BBError
+from bb_usd.files import replacing
 from bb_usd.model.diffusion import Condition
 from bb_usd.model.minilm import load_minilm
 
@@ -105,7 +105,6 @@ def cached_token_embeddings(texts: list[str], cache: Path) -> dict[str, torch.Te
             return dict(zip(unique, stored["tokens"]))
     tokens = [t.half() for t in text_encoder().token_embeddings(unique)]
     cache.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cache.with_suffix(".tmp")
-    torch.save({"key": key, "tokens": tokens}, tmp)
-    os.replace(tmp, cache)
+    with replacing(cache) as tmp:
+        torch.save({"key": key, "tokens": tokens}, tmp)
     return dict(zip(unique, tokens))

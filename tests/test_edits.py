@@ -8,13 +8,13 @@ import time
 import pytest
 from pxr import Gf, Sdf, Usd
 
+import bb_usd.files as files_module
 from bb_usd.cli import main as cli_main
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.layout import Box
 from bb_usd.rules import wall_normal_axis
 from bb_usd.pcg.build import geometry_path
-from bb_usd.usd import edits as edits_module
 from bb_usd.usd.edits import apply_edit_set, rebuild, undo_last_edit_set
 from bb_usd.usd.lock import building_lock
 from bb_usd.usd.read_stage import open_building
@@ -206,10 +206,10 @@ def test_a_crash_before_the_commit_leaves_the_old_layer_and_undo_drops_the_recor
             raise KeyboardInterrupt
         real_replace(src, dst)
 
-    monkeypatch.setattr(edits_module.os, "replace", crash_on_edits)
+    monkeypatch.setattr(files_module.os, "replace", crash_on_edits)
     with pytest.raises(KeyboardInterrupt):
         apply_edit_set(office, EditSet(ops=[SetVariant(target="Wall_0000", key="material", value="stone")]))
-    monkeypatch.setattr(edits_module.os, "replace", real_replace)
+    monkeypatch.setattr(files_module.os, "replace", real_replace)
     assert (office / "edits.usda").read_bytes() == edits_before
     result = undo_last_edit_set(office)
     assert "never landed" in result.applied[0]

@@ -11,12 +11,14 @@ muntins) is an empty Mesh: the prim stays, so opinions a user layered on it keep
 
 from __future__ import annotations
 
-import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 from pxr import Gf, Sdf, UsdGeom, Vt
 
+from bb_usd.files import replacing
 from bb_usd.pcg.parts import PartMesh
 
 GEOM_PRIM = "Geom"
@@ -66,35 +68,28 @@ def _define_mesh(geom: Sdf.PrimSpec, part: PartMesh) -> None:
         _attribute(subset, "indices", Sdf.ValueTypeNames.IntArray, Vt.IntArray.FromNumpy(faces))
 
 
-def _new_payload_layer(tmp: Path, custom: dict) -> tuple[Sdf.Layer, Sdf.PrimSpec]:
-    layer = Sdf.Layer.CreateNew(str(tmp))
-    layer.pseudoRoot.SetInfo("metersPerUnit", 1.0)
-    layer.pseudoRoot.SetInfo("upAxis", UsdGeom.Tokens.z)
-    layer.defaultPrim = GEOM_PRIM
-    layer.customLayerData = custom
-    return layer, Sdf.PrimSpec(layer, GEOM_PRIM, Sdf.SpecifierDef, "Xform")
-
-
-def _save_atomically(layer: Sdf.Layer, tmp: Path, path: Path) -> Path:
-    layer.Save()
-    del layer
-    os.replace(tmp, path)
-    return path
-
-
-def _temporary(path: Path) -> Path:
+@contextmanager
+def _payload_layer(path: Path, custom: dict) -> Iterator[Sdf.PrimSpec]:
+    """A new payload layer for `path`, its metadata set, yielding its empty `/Geom` to fill; it
+    is saved and renamed over `path` when the block ends."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    return path.with_name(f".{path.stem}.tmp{os.getpid()}.usdc")
+    with replacing(path) as tmp:
+        layer = Sdf.Layer.CreateNew(str(tmp))
+        layer.pseudoRoot.SetInfo("metersPerUnit", 1.0)
+        layer.pseudoRoot.SetInfo("upAxis", UsdGeom.Tokens.z)
+        layer.defaultPrim = GEOM_PRIM
+        layer.customLayerData = custom
+        yield Sdf.PrimSpec(layer, GEOM_PRIM, Sdf.SpecifierDef, "Xform")
+        layer.Save()
 
 
 def write_geometry_payload(path: Path, parts: list[PartMesh], inputs_hash: str) -> Path:
     """Write `parts` to `path` (.usdc), replacing it atomically. The layer records the inputs
     hash it was built from, so a rebuild can tell a stale payload from the file alone."""
-    tmp = _temporary(path)
-    layer, geom = _new_payload_layer(tmp, {INPUTS_HASH_KEY: inputs_hash})
-    for part in parts:
-        _define_mesh(geom, part)
-    return _save_atomically(layer, tmp, path)
+    with _payload_layer(path, {INPUTS_HASH_KEY: inputs_hash}) as geom:
+        for part in parts:
+            _define_mesh(geom, part)
+    return path
 
 
 BAKED_KEY = "bb:baked"
@@ -103,9 +98,9 @@ BAKED_KEY = "bb:baked"
 def write_placeholder_payload(path: Path) -> Path:
     """An empty `/Geom` standing in for a style variant that --no-bake did not build, so every
     payload arc resolves. It records no inputs hash: a rebuild treats it as stale once selected."""
-    tmp = _temporary(path)
-    layer, _ = _new_payload_layer(tmp, {BAKED_KEY: False})
-    return _save_atomically(layer, tmp, path)
+    with _payload_layer(path, {BAKED_KEY: False}):
+        pass
+    return path
 
 
 def is_placeholder(layer: Sdf.Layer) -> bool:

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import shutil
 from dataclasses import dataclass, field
@@ -32,6 +31,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 from bb_usd.asset_library import load_library
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
+from bb_usd.files import replacing, write_atomically
 from bb_usd.layout import OPENINGS, Attachment, Box, Component, RuleLayout, Style, component_id
 from bb_usd.pcg.build import PCG_VERSION, ComponentGeometry, all_inputs, build_geometry, geometry_path, inputs_hash
 from bb_usd.pcg.payload import GEOM_PRIM, payload_inputs_hash
@@ -276,21 +276,18 @@ def apply_edit_set(folder: Path, edit_set: EditSet, *, bake_all: bool = True) ->
         S.author_fallback_prim_types(building.edits)
     result.rebuilt = rebuild_changed(building, bake_all=bake_all)
 
-    tmp_layer = edits_path.with_name(f".{edits_path.name}.tmp-{os.getpid()}")
-    if not building.edits.Export(str(tmp_layer)):
-        raise InputError(f"{edits_path}: cannot write")
-    # The snapshot and the record land before the new layer: undo finds them whenever it is needed.
-    history = _history(building.folder)
-    history.mkdir(parents=True, exist_ok=True)
-    entries = _entries(building.folder)
-    stem = f"{int(entries[-1].stem) + 1 if entries else 1:04d}"
-    (history / f"{stem}.usda").write_bytes(before)
-    record = {"edit_set": edit_set.model_dump(mode="json"), "applied": result.applied,
-              "before_sha256": _sha256(before), "after_sha256": _sha256(tmp_layer.read_bytes())}
-    tmp_record = history / f".{stem}.json.tmp"
-    tmp_record.write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
-    os.replace(tmp_record, history / f"{stem}.json")
-    os.replace(tmp_layer, edits_path)    # the commit point
+    with replacing(edits_path) as tmp_layer:          # its rename at the end is the commit point
+        if not building.edits.Export(str(tmp_layer)):
+            raise InputError(f"{edits_path}: cannot write")
+        # The snapshot and the record land before the new layer: undo finds them whenever it is needed.
+        history = _history(building.folder)
+        history.mkdir(parents=True, exist_ok=True)
+        entries = _entries(building.folder)
+        stem = f"{int(entries[-1].stem) + 1 if entries else 1:04d}"
+        (history / f"{stem}.usda").write_bytes(before)
+        record = {"edit_set": edit_set.model_dump(mode="json"), "applied": result.applied,
+                  "before_sha256": _sha256(before), "after_sha256": _sha256(tmp_layer.read_bytes())}
+        write_atomically(history / f"{stem}.json", json.dumps(record, indent=2) + "\n")
     return result
 
 
@@ -313,9 +310,8 @@ def undo_last_edit_set(folder: Path, *, bake_all: bool = True) -> EditResult:
     if current != record["after_sha256"]:
         raise InputError(f"{edits_path}: changed by another tool since the last edit set; undo would "
                          f"discard those changes, so nothing was undone")
-    tmp = edits_path.with_name(f".{edits_path.name}.tmp-{os.getpid()}")
-    shutil.copyfile(snapshot, tmp)
-    os.replace(tmp, edits_path)
+    with replacing(edits_path) as tmp:
+        shutil.copyfile(snapshot, tmp)
     entry.unlink()
     snapshot.unlink()
     building = open_building(folder)

@@ -24,7 +24,6 @@ leaves no partial file.
 
 from __future__ import annotations
 
-import os
 import tempfile
 from pathlib import Path
 from typing import Callable
@@ -34,6 +33,7 @@ import trimesh
 from pxr import Sdf, Tf, Usd, UsdUtils
 
 from bb_usd.errors import InputError
+from bb_usd.files import replacing
 from bb_usd.pcg.payload import PROVENANCE_FAMILY
 from bb_usd.usd.preview import Surface, meshes_with_surfaces
 from bb_usd.usd.read_stage import open_building
@@ -102,7 +102,7 @@ def pbr_material(surface: Surface) -> trimesh.visual.material.PBRMaterial:
 
 def write_glb(stage: Usd.Stage, target: Path) -> None:
     glb = trimesh.exchange.gltf.export_glb(y_up_scene(stage), include_normals=False)
-    write_atomically(target, lambda tmp: tmp.write_bytes(glb))
+    write_export(target, lambda tmp: tmp.write_bytes(glb))
 
 
 def write_obj(stage: Usd.Stage, target: Path) -> None:
@@ -111,8 +111,8 @@ def write_obj(stage: Usd.Stage, target: Path) -> None:
         y_up_scene(stage), include_normals=False, include_color=False, include_texture=True,
         return_texture=True, write_texture=False, mtl_name=mtl.name)
     # The .mtl lands first, so the .obj never names a library that is not there yet.
-    write_atomically(mtl, lambda tmp: tmp.write_bytes(files[mtl.name]))
-    write_atomically(target, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    write_export(mtl, lambda tmp: tmp.write_bytes(files[mtl.name]))
+    write_export(target, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def remove_provenance_subsets(layer: Sdf.Layer) -> None:
@@ -147,18 +147,16 @@ def write_usdz(stage: Usd.Stage, target: Path) -> None:
             if not UsdUtils.CreateNewUsdzPackage(str(layer), str(tmp)):
                 raise InputError(f"{target}: cannot write the usdz package")
 
-        write_atomically(target, package)
+        write_export(target, package)
 
 
-def write_atomically(target: Path, write: Callable[[Path], None]) -> None:
-    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}{target.suffix}")
+def write_export(target: Path, write: Callable[[Path], None]) -> None:
+    """`write(tmp)` makes the file, which then replaces `target` (bb_usd.files.replacing)."""
     try:
         # Only the default DIR/export/ can be missing (check_out_path vets --out's folder): it is
         # created once there is something to write, so a failed export leaves no empty folder.
         target.parent.mkdir(exist_ok=True)
-        write(tmp)
-        os.replace(tmp, target)
+        with replacing(target) as tmp:
+            write(tmp)
     except OSError as exc:
         raise InputError(f"{target}: cannot write ({exc.strerror or exc})") from None
-    finally:
-        tmp.unlink(missing_ok=True)
