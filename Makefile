@@ -2,11 +2,12 @@
 #   make demo   installs into .venv, generates a building into out/ and validates it
 #   make test   installs into .venv (with the test extras) and runs the test suite
 #   make test-fast   the suite without the tests marked slow: the everyday edit-test loop
+#   make lint   ruff's lint and format check over the whole tree (run by .ci/run)
 VENV ?= .venv
 PROMPT ?= a three-storey red brick townhouse with a gable roof and two balconies
 SOURCES := pyproject.toml $(shell find bb_usd model schemas_usd asset_prims -type f -not -name '*.pyc' 2>/dev/null)
 
-.PHONY: demo test test-fast install clean
+.PHONY: demo test test-fast lint install clean
 
 demo: $(VENV)/.installed
 	$(VENV)/bin/bb-usd generate "$(PROMPT)" --out out --seed 0
@@ -18,6 +19,10 @@ test: $(VENV)/.installed
 
 test-fast: $(VENV)/.installed
 	$(VENV)/bin/pytest -m "not slow"
+
+lint: $(VENV)/.installed
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 
 install: $(VENV)/.installed
 

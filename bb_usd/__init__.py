@@ -18,7 +18,7 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str):
-    api = import_module("bb_usd.api")   # not `from bb_usd import api`: that asks this hook again
+    api = import_module("bb_usd.api")  # not `from bb_usd import api`: that asks this hook again
     if name in api.__all__:
         return getattr(api, name)
     raise AttributeError(f"module 'bb_usd' has no attribute {name!r}")

@@ -22,21 +22,44 @@ from bb_usd.city import DEFAULT_MIX, CitySummary, generate_city, read_prompts
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import BBError, InputError
 from bb_usd.pipeline import BuildOptions, build, generate
-from bb_usd.usd.edits import EditResult, apply_edit_set, rebuild, undo_last_edit_set as undo
+from bb_usd.usd.edits import EditResult, apply_edit_set, rebuild
+from bb_usd.usd.edits import undo_last_edit_set as undo
 from bb_usd.usd.export import export_building as export
 from bb_usd.usd.read_stage import Building, open_building
-from bb_usd.usd.validate import ValidationReport, validate_building as validate
+from bb_usd.usd.validate import ValidationReport
+from bb_usd.usd.validate import validate_building as validate
 
 __all__ = [
-    "generate", "build", "BuildOptions", "open_building", "Building", "edit", "undo", "rebuild", "validate",
-    "export", "generate_city",
-    "SetVariant", "Resize", "Move", "Add", "Remove", "EditSet", "EditResult", "ValidationReport",
-    "CitySummary", "DEFAULT_MIX", "read_prompts", "BBError", "InputError",
+    "generate",
+    "build",
+    "BuildOptions",
+    "open_building",
+    "Building",
+    "edit",
+    "undo",
+    "rebuild",
+    "validate",
+    "export",
+    "generate_city",
+    "SetVariant",
+    "Resize",
+    "Move",
+    "Add",
+    "Remove",
+    "EditSet",
+    "EditResult",
+    "ValidationReport",
+    "CitySummary",
+    "DEFAULT_MIX",
+    "read_prompts",
+    "BBError",
+    "InputError",
 ]
 
 
-def edit(folder: Path | str, *ops: SetVariant | Resize | Move | Add | Remove, instruction: str = "",
-         bake_all: bool = True) -> EditResult:
+def edit(
+    folder: Path | str, *ops: SetVariant | Resize | Move | Add | Remove, instruction: str = "", bake_all: bool = True
+) -> EditResult:
     """Apply `ops` to the building in `folder` as one edit set (one undo step), authored into its
     edits.usda, and rebuild the geometry they change; what `bb-usd edit` does."""
     if not ops:

@@ -53,12 +53,12 @@ class AssetStyle:
     size_ratio: tuple[float, float, float]
     materials: tuple[str, ...]
     default_material: str
-    stretch: dict[str, str]                  # sub-component -> stretch rule, sorted by name (USD keeps dictionary keys sorted)
-    stretch_axes: str                        # the axes the asset stretches on (others keep natural size)
-    border: Border                           # the slice border of fixed-border parts
-    tiles: dict[str, TileSpec]               # tile sub-components' parameters
+    stretch: dict[str, str]  # sub-component -> stretch rule, sorted by name (USD keeps dictionary keys sorted)
+    stretch_axes: str  # the axes the asset stretches on (others keep natural size)
+    border: Border  # the slice border of fixed-border parts
+    tiles: dict[str, TileSpec]  # tile sub-components' parameters
     fixed_materials: dict[str, str]
-    mounts: tuple[str, ...]                  # the categories it stands on; empty: any its category attaches to
+    mounts: tuple[str, ...]  # the categories it stands on; empty: any its category attaches to
     path: Path
 
     @property
@@ -122,20 +122,30 @@ def _read_style(path: Path) -> AssetStyle:
     try:
         stretch = dict(meta["stretch"])
         style = AssetStyle(
-            category=meta["category"], name=layer.defaultPrim, description=meta["description"],
-            tags=tuple(meta["styleTags"]), size_ratio=tuple(float(v) for v in meta["sizeRatio"]),
-            materials=tuple(meta["materials"]), default_material=meta["defaultMaterial"],
-            stretch=stretch, stretch_axes=str(meta["stretchAxes"]), border=Border.from_flat(meta["border"]),
+            category=meta["category"],
+            name=layer.defaultPrim,
+            description=meta["description"],
+            tags=tuple(meta["styleTags"]),
+            size_ratio=tuple(float(v) for v in meta["sizeRatio"]),
+            materials=tuple(meta["materials"]),
+            default_material=meta["defaultMaterial"],
+            stretch=stretch,
+            stretch_axes=str(meta["stretchAxes"]),
+            border=Border.from_flat(meta["border"]),
             tiles={name: TileSpec.from_custom_data(dict(spec)) for name, spec in dict(meta["tiles"]).items()},
-            fixed_materials=dict(meta["fixedMaterials"]), mounts=tuple(meta["mounts"]), path=path)
+            fixed_materials=dict(meta["fixedMaterials"]),
+            mounts=tuple(meta["mounts"]),
+            path=path,
+        )
     except KeyError as exc:
         raise InputError(f"{path}: asset metadata lacks {exc.args[0]!r}") from None
     except (TypeError, ValueError, IndexError) as exc:
         raise InputError(f"{path}: asset metadata is malformed ({exc})") from None
     for name, rule in style.stretch.items():
         if rule not in STRETCH_RULES:
-            raise InputError(f"{path}: sub-component {name!r} has unknown stretch rule {rule!r} "
-                             f"(rules: {', '.join(STRETCH_RULES)})")
+            raise InputError(
+                f"{path}: sub-component {name!r} has unknown stretch rule {rule!r} (rules: {', '.join(STRETCH_RULES)})"
+            )
         if rule == "tile" and name not in style.tiles:
             raise InputError(f"{path}: tile sub-component {name!r} has no tile parameters")
     return style
@@ -148,9 +158,13 @@ def _read_looks(path: Path) -> dict[str, MaterialLook]:
         shader = UsdShade.Shader(prim.GetChild("PreviewSurface"))
         value = lambda name: shader.GetInput(name).Get()  # noqa: E731
         looks[prim.GetName()] = MaterialLook(
-            name=prim.GetName(), diffuse=tuple(float(c) for c in value("diffuseColor")),
-            roughness=float(value("roughness")), metallic=float(value("metallic")),
-            opacity=float(value("opacity")), description=prim.GetDocumentation())
+            name=prim.GetName(),
+            diffuse=tuple(float(c) for c in value("diffuseColor")),
+            roughness=float(value("roughness")),
+            metallic=float(value("metallic")),
+            opacity=float(value("opacity")),
+            description=prim.GetDocumentation(),
+        )
     return looks
 
 
@@ -202,8 +216,9 @@ class AssetLibrary:
             seen.update(dict.fromkeys(style.materials))
         return tuple(seen)
 
-    def retrieve(self, category: str, family: str | None, size: tuple[float, float, float],
-                 host: str | None = None) -> AssetStyle:
+    def retrieve(
+        self, category: str, family: str | None, size: tuple[float, float, float], host: str | None = None
+    ) -> AssetStyle:
         """Category, then style (with none given, those that stand on a box of category `host`,
         where any does), then the closest size ratio; ties break on the style name."""
         candidates = [self.style(category, family)] if family else self.styles(category)

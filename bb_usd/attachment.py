@@ -355,8 +355,7 @@ class Settled(BaseModel):
 
 
 def _box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
-    return Box(category=category, center=tuple(float(v) for v in (lo + hi) / 2),
-               size=tuple(float(v) for v in hi - lo))
+    return Box(category=category, center=tuple(float(v) for v in (lo + hi) / 2), size=tuple(float(v) for v in hi - lo))
 
 
 def _normal(lo: np.ndarray, hi: np.ndarray) -> int:
@@ -382,21 +381,33 @@ def _overlap(lo_a, hi_a, lo_b, hi_b, axis: int) -> float:
 def _clear_of(lo: np.ndarray, hi: np.ndarray, others, along: int) -> bool:
     """Whether the opening lo..hi stays PIER_M clear, along its wall or in height, of every
     (lo, hi) in `others`."""
-    return all(_overlap(lo, hi, o_lo, o_hi, along) <= -PIER_M + MOVED_M or _overlap(lo, hi, o_lo, o_hi, 2) <= -PIER_M + MOVED_M
-               for o_lo, o_hi in others)
+    return all(
+        _overlap(lo, hi, o_lo, o_hi, along) <= -PIER_M + MOVED_M or _overlap(lo, hi, o_lo, o_hi, 2) <= -PIER_M + MOVED_M
+        for o_lo, o_hi in others
+    )
 
 
 def _in_face(lo: np.ndarray, hi: np.ndarray, w_lo: np.ndarray, w_hi: np.ndarray, along: int, end_margin: float) -> bool:
     """Whether the opening lo..hi lies inside wall w_lo..w_hi's face: `end_margin` inside its
     ends, within its bottom and top."""
-    return (lo[along] >= w_lo[along] + end_margin - MOVED_M and hi[along] <= w_hi[along] - end_margin + MOVED_M
-            and lo[2] >= w_lo[2] - MOVED_M and hi[2] <= w_hi[2] + MOVED_M)
+    return (
+        lo[along] >= w_lo[along] + end_margin - MOVED_M
+        and hi[along] <= w_hi[along] - end_margin + MOVED_M
+        and lo[2] >= w_lo[2] - MOVED_M
+        and hi[2] <= w_hi[2] + MOVED_M
+    )
 
 
 def _shift_with_railings(boxes: list[Box], i: int, move: np.ndarray, fixed: frozenset[int], removed: set[int]) -> None:
     """In place: box i moved by `move`, with the railings (not fixed) that touch it."""
-    carried = [j for j, r in enumerate(boxes) if r.category == "railing" and j not in fixed and j not in removed
-               and _gap(r.min, r.max, boxes[i].min, boxes[i].max) <= CORNER_MET_M]
+    carried = [
+        j
+        for j, r in enumerate(boxes)
+        if r.category == "railing"
+        and j not in fixed
+        and j not in removed
+        and _gap(r.min, r.max, boxes[i].min, boxes[i].max) <= CORNER_MET_M
+    ]
     for j in [i, *carried]:
         boxes[j] = _box(boxes[j].category, boxes[j].min + move, boxes[j].max + move)
 
@@ -410,8 +421,9 @@ class _Walls:
         self.lo = [boxes[i].min.astype(float) for i in self.index]
         self.hi = [boxes[i].max.astype(float) for i in self.index]
 
-    def end_meets(self, k: int, axis: int, end: int, tolerance: float, among: list[int] | None = None,
-                  corners_only: bool = False) -> int | None:
+    def end_meets(
+        self, k: int, axis: int, end: int, tolerance: float, among: list[int] | None = None, corners_only: bool = False
+    ) -> int | None:
         """The nearest other wall (of `among`) within `tolerance` of wall k's end face (0 low,
         1 high). With `corners_only`, only walls that can make a corner with it (perpendicular
         ones, or parallel ones whose slab it continues) and that it `may_close` onto."""
@@ -422,9 +434,11 @@ class _Walls:
         for j in range(len(self.index)) if among is None else among:
             if j == k or _overlap(lo, hi, self.lo[j], self.hi[j], 2) <= 0:
                 continue
-            if corners_only and (_normal(self.lo[j], self.hi[j]) != axis
-                                 and _overlap(lo, hi, self.lo[j], self.hi[j], 1 - axis) <= 0
-                                 or not self.may_close(k, axis, end, j)):
+            if corners_only and (
+                _normal(self.lo[j], self.hi[j]) != axis
+                and _overlap(lo, hi, self.lo[j], self.hi[j], 1 - axis) <= 0
+                or not self.may_close(k, axis, end, j)
+            ):
                 continue
             gap = _gap(lo, hi, self.lo[j], self.hi[j])
             if gap <= tolerance and (best is None or gap < best[0]):
@@ -458,7 +472,7 @@ def thin_walls(walls: _Walls) -> int:
         if t <= MAX_WALL_M or walls.fixed[k]:
             continue
         axis = _normal(walls.lo[k], walls.hi[k])
-        if walls.hi[k][axis] - centre[axis] >= centre[axis] - walls.lo[k][axis]:   # outer face: the high one
+        if walls.hi[k][axis] - centre[axis] >= centre[axis] - walls.lo[k][axis]:  # outer face: the high one
             walls.lo[k][axis] = walls.hi[k][axis] - target
         else:
             walls.hi[k][axis] = walls.lo[k][axis] + target
@@ -482,13 +496,15 @@ def merge_duplicate_walls(walls: _Walls) -> dict[int, int]:
             along = 1 - axis
             lower = min(a_hi[2] - a_lo[2], b_hi[2] - b_lo[2])
             shorter = min(a_hi[along] - a_lo[along], b_hi[along] - b_lo[along])
-            if (_overlap(a_lo, a_hi, b_lo, b_hi, axis) < -DUPLICATE_GAP_M
-                    or _overlap(a_lo, a_hi, b_lo, b_hi, along) < DUPLICATE_SHARE * shorter
-                    or _overlap(a_lo, a_hi, b_lo, b_hi, 2) < DUPLICATE_SHARE * lower):
+            if (
+                _overlap(a_lo, a_hi, b_lo, b_hi, axis) < -DUPLICATE_GAP_M
+                or _overlap(a_lo, a_hi, b_lo, b_hi, along) < DUPLICATE_SHARE * shorter
+                or _overlap(a_lo, a_hi, b_lo, b_hi, 2) < DUPLICATE_SHARE * lower
+            ):
                 continue
             if walls.fixed[k] and walls.fixed[j]:
                 continue
-            if walls.fixed[j]:                              # a fixed wall stays as it is
+            if walls.fixed[j]:  # a fixed wall stays as it is
                 gone.update({m: j for m, into in gone.items() if into == k})
                 gone[k] = j
                 break
@@ -511,7 +527,7 @@ def close_corners(walls: _Walls, live: list[int]) -> int:
         for k in live:
             if walls.fixed[k]:
                 continue
-            axis = 1 - _normal(walls.lo[k], walls.hi[k])       # along the wall's length
+            axis = 1 - _normal(walls.lo[k], walls.hi[k])  # along the wall's length
             for end in (0, 1):
                 if walls.end_meets(k, axis, end, CORNER_MET_M, live) is not None:
                     continue
@@ -555,13 +571,17 @@ def close_open_sides(walls: _Walls, live: list[int]) -> list[tuple[int, int, int
             along = 1 - normal
             shorter = min(a_hi[along] - a_lo[along], b_hi[along] - b_lo[along])
             apart = -_overlap(a_lo, a_hi, b_lo, b_hi, normal)
-            if (normal != _normal(b_lo, b_hi) or _overlap(a_lo, a_hi, b_lo, b_hi, along) < DUPLICATE_SHARE * shorter
-                    or not SIDE_MIN_M <= apart <= SIDE_MAX_M):
+            if (
+                normal != _normal(b_lo, b_hi)
+                or _overlap(a_lo, a_hi, b_lo, b_hi, along) < DUPLICATE_SHARE * shorter
+                or not SIDE_MIN_M <= apart <= SIDE_MAX_M
+            ):
                 continue
             for end in (0, 1):
                 ends = [(walls.lo[k] if end == 0 else walls.hi[k])[along] for k in (a, b)]
-                if (abs(ends[0] - ends[1]) > CORNER_TOLERANCE_M
-                        or any(walls.end_meets(k, along, end, CORNER_MET_M) is not None for k in (a, b))):
+                if abs(ends[0] - ends[1]) > CORNER_TOLERANCE_M or any(
+                    walls.end_meets(k, along, end, CORNER_MET_M) is not None for k in (a, b)
+                ):
                     continue
                 thickness = float(np.mean([walls.hi[k][normal] - walls.lo[k][normal] for k in (a, b)]))
                 face = min(ends) if end == 0 else max(ends)
@@ -584,8 +604,9 @@ def _append_wall(walls: _Walls, lo: np.ndarray, hi: np.ndarray) -> int:
     return len(walls.index) - 1
 
 
-def _under(lo: np.ndarray, hi: np.ndarray, normal: int, roofs: list[tuple[np.ndarray, np.ndarray]],
-           grow: float = UNDER_ROOF_M) -> list[int]:
+def _under(
+    lo: np.ndarray, hi: np.ndarray, normal: int, roofs: list[tuple[np.ndarray, np.ndarray]], grow: float = UNDER_ROOF_M
+) -> list[int]:
     """The roofs (indices into `roofs`) over the wall slab lo..hi (facing along `normal`): at
     least half of its length, and its centre line, inside the roof's plan grown by `grow`."""
     along = 1 - normal
@@ -601,8 +622,9 @@ def _under(lo: np.ndarray, hi: np.ndarray, normal: int, roofs: list[tuple[np.nda
     return over
 
 
-def close_open_facades(walls: _Walls, live: list[int], roofs: list[tuple[np.ndarray, np.ndarray]]
-                       ) -> tuple[int, list[tuple[int, int, int]]]:
+def close_open_facades(
+    walls: _Walls, live: list[int], roofs: list[tuple[np.ndarray, np.ndarray]]
+) -> tuple[int, list[tuple[int, int, int]]]:
     """Close every stretch of a plan side that stands open under a roof, in place. Returns how
     many closed and, per wall added, (its slot, the two stops' slots); added slots are appended
     to `walls`, with index None until placed."""
@@ -614,6 +636,7 @@ def close_open_facades(walls: _Walls, live: list[int], roofs: list[tuple[np.ndar
     for normal in (0, 1):
         along = 1 - normal
         for side, face in ((0, plan_lo[normal]), (1, plan_hi[normal])):
+
             def on_side(k: int) -> bool:
                 outer = (walls.lo[k] if side == 0 else walls.hi[k])[normal]
                 return _normal(walls.lo[k], walls.hi[k]) == normal and abs(outer - face) <= FACADE_TOLERANCE_M
@@ -621,8 +644,11 @@ def close_open_facades(walls: _Walls, live: list[int], roofs: list[tuple[np.ndar
             def reaches(k: int) -> bool:
                 if _normal(walls.lo[k], walls.hi[k]) != along:
                     return False
-                return (walls.lo[k][normal] <= face + FACADE_TOLERANCE_M if side == 0
-                        else walls.hi[k][normal] >= face - FACADE_TOLERANCE_M)
+                return (
+                    walls.lo[k][normal] <= face + FACADE_TOLERANCE_M
+                    if side == 0
+                    else walls.hi[k][normal] >= face - FACADE_TOLERANCE_M
+                )
 
             line = [k for k in live if on_side(k)]
             stops = sorted((walls.lo[k][along], walls.hi[k][along], k) for k in live if k in line or reaches(k))
@@ -637,7 +663,7 @@ def close_open_facades(walls: _Walls, live: list[int], roofs: list[tuple[np.ndar
                 right = [k for start, _, k in stops if abs(start - gap_hi) <= CORNER_MET_M]
                 if all(walls.fixed[k] for k in left + right):
                     continue
-                lo, hi = np.zeros(3), np.zeros(3)     # the stretch, as the wall that would close it
+                lo, hi = np.zeros(3), np.zeros(3)  # the stretch, as the wall that would close it
                 lo[along], hi[along] = gap_lo, gap_hi
                 lo[normal], hi[normal] = (face, face + thickness) if side == 0 else (face - thickness, face)
                 lo[2] = min(walls.lo[k][2] for k in left + right)
@@ -660,12 +686,18 @@ def _capped_by_terrace(k: int, boxes: list[Box], walls: _Walls, live: list[int])
     lo, hi = walls.lo[k], walls.hi[k]
     along = 1 - _normal(lo, hi)
     for slab in (b for b in boxes if b.category == "floor"):
-        if not (hi[2] - PARAPET_M <= slab.max[2] <= hi[2]
-                and _overlap(lo, hi, slab.min, slab.max, along) >= DUPLICATE_SHARE * (hi[along] - lo[along])):
+        if not (
+            hi[2] - PARAPET_M <= slab.max[2] <= hi[2]
+            and _overlap(lo, hi, slab.min, slab.max, along) >= DUPLICATE_SHARE * (hi[along] - lo[along])
+        ):
             continue
-        if any(j != k and abs(walls.lo[j][2] - slab.max[2]) <= GROUND_TOLERANCE_M
-               and _overlap(walls.lo[j], walls.hi[j], slab.min, slab.max, 0) > 0
-               and _overlap(walls.lo[j], walls.hi[j], slab.min, slab.max, 1) > 0 for j in live):
+        if any(
+            j != k
+            and abs(walls.lo[j][2] - slab.max[2]) <= GROUND_TOLERANCE_M
+            and _overlap(walls.lo[j], walls.hi[j], slab.min, slab.max, 0) > 0
+            and _overlap(walls.lo[j], walls.hi[j], slab.min, slab.max, 1) > 0
+            for j in live
+        ):
             return True
     return False
 
@@ -684,10 +716,11 @@ def reach_roofs_over_walls(boxes: list[Box], walls: _Walls, live: list[int], fix
             normal = _normal(walls.lo[k], walls.hi[k])
             along = 1 - normal
             w_lo, w_hi = walls.lo[k], walls.hi[k]
-            if (_overlap(w_lo, w_hi, lo, hi, along) < DUPLICATE_SHARE * (w_hi[along] - w_lo[along])
-                    or _under(w_lo, w_hi, normal, plans)):
+            if _overlap(w_lo, w_hi, lo, hi, along) < DUPLICATE_SHARE * (w_hi[along] - w_lo[along]) or _under(
+                w_lo, w_hi, normal, plans
+            ):
                 continue
-            beyond = max(w_lo[normal] - hi[normal], lo[normal] - w_hi[normal])     # from its inner face
+            beyond = max(w_lo[normal] - hi[normal], lo[normal] - w_hi[normal])  # from its inner face
             if not CORNER_MET_M < beyond <= ROOF_TOLERANCE_M or _capped_by_terrace(k, boxes, walls, live):
                 continue
             if w_lo[normal] > hi[normal]:
@@ -710,14 +743,19 @@ def trim_roofs_to_eaves(boxes: list[Box], walls: _Walls, live: list[int], fixed:
         if roof.category != "roof" or i in fixed:
             continue
         lo, hi = roof.min.astype(float), roof.max.astype(float)
-        under = [(c_lo, c_hi) for c_lo, c_hi in carriers if c_lo[2] <= lo[2] + CORNER_MET_M
-                 and _overlap(lo, hi, c_lo, c_hi, 0) >= -CORNER_MET_M and _overlap(lo, hi, c_lo, c_hi, 1) >= -CORNER_MET_M]
+        under = [
+            (c_lo, c_hi)
+            for c_lo, c_hi in carriers
+            if c_lo[2] <= lo[2] + CORNER_MET_M
+            and _overlap(lo, hi, c_lo, c_hi, 0) >= -CORNER_MET_M
+            and _overlap(lo, hi, c_lo, c_hi, 1) >= -CORNER_MET_M
+        ]
         if not under:
             continue
         eaves_lo = np.min([c_lo[:2] for c_lo, _ in under], axis=0) - EAVES_M
         eaves_hi = np.max([c_hi[:2] for _, c_hi in under], axis=0) + EAVES_M
         if np.all(lo[:2] >= eaves_lo - MOVED_M) and np.all(hi[:2] <= eaves_hi + MOVED_M):
-            continue                                    # within its eaves, to float32 rounding
+            continue  # within its eaves, to float32 rounding
         lo[:2], hi[:2] = np.maximum(lo[:2], eaves_lo), np.minimum(hi[:2], eaves_hi)
         boxes[i] = _box("roof", lo, hi)
         trimmed += 1
@@ -753,22 +791,35 @@ def _carried_by(boxes: list[Box], k: int, walls: _Walls, live: list[int], side: 
         if b.category in OPENINGS:
             if _host(b, walls, live)[0] == k:
                 carried.append(i)
-        elif ("wall" in ATTACH_TARGETS.get(b.category, ()) and _gap(b.min, b.max, lo, hi) <= CARRIED_M
-              and (b.center[normal] > middle if side == 1 else b.center[normal] < middle)):
+        elif (
+            "wall" in ATTACH_TARGETS.get(b.category, ())
+            and _gap(b.min, b.max, lo, hi) <= CARRIED_M
+            and (b.center[normal] > middle if side == 1 else b.center[normal] < middle)
+        ):
             carried.append(i)
     balconies = [boxes[i] for i in carried if boxes[i].category == "balcony"]
-    carried += [i for i, b in enumerate(boxes) if b is not None and b.category == "railing"
-                and any(_gap(b.min, b.max, c.min, c.max) <= CORNER_MET_M for c in balconies)]
+    carried += [
+        i
+        for i, b in enumerate(boxes)
+        if b is not None
+        and b.category == "railing"
+        and any(_gap(b.min, b.max, c.min, c.max) <= CORNER_MET_M for c in balconies)
+    ]
     return carried
 
 
-def _facade_walls(walls: _Walls, under: list[int], lo: np.ndarray, hi: np.ndarray, normal: int, side: int,
-                  reach: float) -> list[int]:
+def _facade_walls(
+    walls: _Walls, under: list[int], lo: np.ndarray, hi: np.ndarray, normal: int, side: int, reach: float
+) -> list[int]:
     """The walls of `under` facing along `normal` whose outer face lies from ROOF_EDGE_REACH_M
     outside the roof lo..hi's edge on `side` (0 low, 1 high) to `reach` inside it."""
     edge = (lo if side == 0 else hi)[normal]
-    return [k for k in under if _normal(walls.lo[k], walls.hi[k]) == normal
-            and -ROOF_EDGE_REACH_M <= _inset(walls, k, normal, side, edge) <= reach]
+    return [
+        k
+        for k in under
+        if _normal(walls.lo[k], walls.hi[k]) == normal
+        and -ROOF_EDGE_REACH_M <= _inset(walls, k, normal, side, edge) <= reach
+    ]
 
 
 def _inset(walls: _Walls, k: int, normal: int, side: int, edge: float) -> float:
@@ -783,15 +834,18 @@ def _roof_eaves(walls: _Walls, under: list[int], lo: np.ndarray, hi: np.ndarray)
     for normal in (0, 1):
         for side in (0, 1):
             edge = (lo if side == 0 else hi)[normal]
-            insets = [_inset(walls, k, normal, side, edge)
-                      for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M)]
+            insets = [
+                _inset(walls, k, normal, side, edge)
+                for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M)
+            ]
             if insets:
                 eaves[normal, side] = float(np.median(insets))
     return eaves
 
 
-def _move_wall_out(boxes: list[Box], walls: _Walls, live: list[int], k: int, side: int, line: float,
-                   fixed: frozenset[int]) -> bool:
+def _move_wall_out(
+    boxes: list[Box], walls: _Walls, live: list[int], k: int, side: int, line: float, fixed: frozenset[int]
+) -> bool:
     """Move wall slot k along its normal until its outer face on `side` lies on `line`, with what
     it carries; False where it, or something it carries, is fixed, or it is already there."""
     normal = _normal(walls.lo[k], walls.hi[k])
@@ -808,8 +862,9 @@ def _move_wall_out(boxes: list[Box], walls: _Walls, live: list[int], k: int, sid
     return True
 
 
-def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int] = frozenset()
-                     ) -> tuple[int, list[tuple[int, int]]]:
+def close_roof_edges(
+    boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int] = frozenset()
+) -> tuple[int, list[tuple[int, int]]]:
     """Stand a facade under every open stretch of a roof's edge, in place. Returns how many walls
     moved or lengthened and, per wall added, (its slot, the roof's index in `boxes`); added slots
     are appended to `walls`, with index None until placed."""
@@ -818,11 +873,16 @@ def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int], fixed: fr
     changed, added = 0, []
     for r in roofs:
         lo, hi = boxes[r].min.astype(float), boxes[r].max.astype(float)
-        under = [k for k in live if walls.lo[k][2] < lo[2] and walls.hi[k][2] >= lo[2] - ROOF_TOLERANCE_M
-                 and min(_overlap(walls.lo[k], walls.hi[k], lo, hi, axis) for axis in (0, 1)) >= -ROOF_EDGE_REACH_M]
+        under = [
+            k
+            for k in live
+            if walls.lo[k][2] < lo[2]
+            and walls.hi[k][2] >= lo[2] - ROOF_TOLERANCE_M
+            and min(_overlap(walls.lo[k], walls.hi[k], lo, hi, axis) for axis in (0, 1)) >= -ROOF_EDGE_REACH_M
+        ]
         eaves = _roof_eaves(walls, under, lo, hi)
         if len(under) < 2 or not eaves:
-            continue                                    # a porch's roof, or a roof on nothing
+            continue  # a porch's roof, or a roof on nothing
         usual = float(np.median(list(eaves.values())))
         beside = pillars + [(boxes[o].min, boxes[o].max, SHARED_EDGE_M) for o in roofs if o != r]
         for normal, side in ((0, 0), (0, 1), (1, 0), (1, 1)):
@@ -833,15 +893,16 @@ def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int], fixed: fr
                 continue
             ts = np.linspace(start, stop, max(2, int(np.ceil((stop - start) / EDGE_STEP_M)) + 1))
             edge = (lo if side == 0 else hi)[normal]
-            line = edge + eaves.get((normal, side), usual) * (1 if side == 0 else -1)    # the facade's outer face
+            line = edge + eaves.get((normal, side), usual) * (1 if side == 0 else -1)  # the facade's outer face
             points = np.zeros((len(ts), 2))
             points[:, normal], points[:, along] = edge, ts
 
             def open_runs() -> list[tuple[float, float]]:
                 hit = np.zeros(len(ts), dtype=bool)
                 for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M):
-                    hit |= ((ts >= walls.lo[k][along] - ROOF_EDGE_REACH_M)
-                            & (ts <= walls.hi[k][along] + ROOF_EDGE_REACH_M))
+                    hit |= (ts >= walls.lo[k][along] - ROOF_EDGE_REACH_M) & (
+                        ts <= walls.hi[k][along] + ROOF_EDGE_REACH_M
+                    )
                 for b_lo, b_hi, grow in beside:
                     hit |= np.all((points >= b_lo[:2] - grow) & (points <= b_hi[:2] + grow), axis=1)
                 return _edge_runs(hit, ts)
@@ -850,13 +911,17 @@ def close_roof_edges(boxes: list[Box], walls: _Walls, live: list[int], fixed: fr
                 continue
             set_back = _facade_walls(walls, under, lo, hi, normal, side, FACADE_SEARCH_M)
             changed += sum(_move_wall_out(boxes, walls, live, k, side, line, fixed) for k in set_back)
-            thickness = (float(np.median([walls.hi[k][normal] - walls.lo[k][normal] for k in set_back]))
-                         if set_back else WALL_M)
+            thickness = (
+                float(np.median([walls.hi[k][normal] - walls.lo[k][normal] for k in set_back])) if set_back else WALL_M
+            )
             for run_lo, run_hi in open_runs():
                 run_lo = start if run_lo - start < ROOF_EDGE_REACH_M else run_lo
                 run_hi = stop if stop - run_hi < ROOF_EDGE_REACH_M else run_hi
-                facade = [k for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M)
-                          if not walls.fixed[k]]
+                facade = [
+                    k
+                    for k in _facade_walls(walls, under, lo, hi, normal, side, ROOF_EDGE_REACH_M)
+                    if not walls.fixed[k]
+                ]
                 before = [k for k in facade if abs(walls.hi[k][along] - run_lo) <= 2 * ROOF_EDGE_REACH_M]
                 after = [k for k in facade if abs(walls.lo[k][along] - run_hi) <= 2 * ROOF_EDGE_REACH_M]
                 if before:
@@ -882,13 +947,18 @@ def roof_bare_wings(boxes: list[Box], walls: _Walls, live: list[int]) -> list[tu
     highest of their tops."""
     roofs = [(b.min, b.max) for b in boxes if b is not None and b.category == "roof"]
     if not roofs:
-        return []                   # a layout with no roof at all (a user's shell) gets none
-    bare = [k for k in live if not _under(walls.lo[k], walls.hi[k], _normal(walls.lo[k], walls.hi[k]), roofs)
-            and not _capped_by_terrace(k, boxes, walls, live)]
+        return []  # a layout with no roof at all (a user's shell) gets none
+    bare = [
+        k
+        for k in live
+        if not _under(walls.lo[k], walls.hi[k], _normal(walls.lo[k], walls.hi[k]), roofs)
+        and not _capped_by_terrace(k, boxes, walls, live)
+    ]
     groups: list[list[int]] = []
     for k in bare:
-        touching = [g for g in groups
-                    if any(_gap(walls.lo[k], walls.hi[k], walls.lo[j], walls.hi[j]) <= CARRIED_M for j in g)]
+        touching = [
+            g for g in groups if any(_gap(walls.lo[k], walls.hi[k], walls.lo[j], walls.hi[j]) <= CARRIED_M for j in g)
+        ]
         merged = [k] + [j for g in touching for j in g]
         groups = [g for g in groups if g not in touching] + [merged]
     out = []
@@ -897,9 +967,11 @@ def roof_bare_wings(boxes: list[Box], walls: _Walls, live: list[int]) -> list[tu
         hi = np.max([walls.hi[k] for k in group], axis=0)
         lo[2], hi[2] = hi[2], hi[2] + PORCH_ROOF_M
         roof = _box("roof", lo, hi)
-        if all(_plan_share(roof, other) <= ROOF_INSIDE_SHARE and _plan_share(other, roof) <= ROOF_INSIDE_SHARE
-               for other in [*(_box("roof", r_lo, r_hi) for r_lo, r_hi in roofs), *(r for r, _ in out)]):
-            out.append((roof, sorted(group)))    # no roof it adds stands within another, nor one within it
+        if all(
+            _plan_share(roof, other) <= ROOF_INSIDE_SHARE and _plan_share(other, roof) <= ROOF_INSIDE_SHARE
+            for other in [*(_box("roof", r_lo, r_hi) for r_lo, r_hi in roofs), *(r for r, _ in out)]
+        ):
+            out.append((roof, sorted(group)))  # no roof it adds stands within another, nor one within it
     return out
 
 
@@ -928,11 +1000,14 @@ def lower_walls_onto_supports(boxes: list[Box], walls: _Walls, live: list[int], 
         if walls.fixed[k] or lo[2] - ground <= GROUND_TOLERANCE_M:
             continue
         along = 1 - _normal(lo, hi)
-        under = [(t_lo, t_hi) for t_lo, t_hi in floors + [(walls.lo[j], walls.hi[j]) for j in live if j != k]
-                 if _overlap(lo, hi, t_lo, t_hi, along) >= DUPLICATE_SHARE * (hi[along] - lo[along])
-                 and _overlap(lo, hi, t_lo, t_hi, 1 - along) > 0]
+        under = [
+            (t_lo, t_hi)
+            for t_lo, t_hi in floors + [(walls.lo[j], walls.hi[j]) for j in live if j != k]
+            if _overlap(lo, hi, t_lo, t_hi, along) >= DUPLICATE_SHARE * (hi[along] - lo[along])
+            and _overlap(lo, hi, t_lo, t_hi, 1 - along) > 0
+        ]
         if any(t_lo[2] - GROUND_TOLERANCE_M <= lo[2] <= t_hi[2] + GROUND_TOLERANCE_M for t_lo, t_hi in under):
-            continue                                    # it stands on that, or in it
+            continue  # it stands on that, or in it
         lo[2] = max([ground, *(float(t_hi[2]) for _, t_hi in under if t_hi[2] < lo[2])])
         lowered += 1
     return lowered
@@ -953,12 +1028,17 @@ def ground_raised_facades(boxes: list[Box], walls: _Walls, live: list[int]) -> i
         lo, hi = walls.lo[k], walls.hi[k]
         normal = _normal(lo, hi)
         along = 1 - normal
-        on_side = lo[normal] - plan_lo[normal] <= FACADE_TOLERANCE_M or plan_hi[normal] - hi[normal] <= FACADE_TOLERANCE_M
+        on_side = (
+            lo[normal] - plan_lo[normal] <= FACADE_TOLERANCE_M or plan_hi[normal] - hi[normal] <= FACADE_TOLERANCE_M
+        )
         if walls.fixed[k] or lo[2] - lowest <= STILTS_M or not on_side:
             continue
-        if any(p_lo[2] < lo[2] - PIER_M and _overlap(lo, hi, p_lo, p_hi, normal) >= -PIER_M
-               and _overlap(lo, hi, p_lo, p_hi, along) >= DUPLICATE_SHARE * (hi[along] - lo[along])
-               for p_lo, p_hi in [*((walls.lo[j], walls.hi[j]) for j in live if j != k), *pillars]):
+        if any(
+            p_lo[2] < lo[2] - PIER_M
+            and _overlap(lo, hi, p_lo, p_hi, normal) >= -PIER_M
+            and _overlap(lo, hi, p_lo, p_hi, along) >= DUPLICATE_SHARE * (hi[along] - lo[along])
+            for p_lo, p_hi in [*((walls.lo[j], walls.hi[j]) for j in live if j != k), *pillars]
+        ):
             continue
         lo[2] = lowest
         lowered += 1
@@ -974,8 +1054,11 @@ def _highest_under(roof: Box, carriers: list[tuple[np.ndarray, np.ndarray]]) -> 
     """The highest top of the carriers under a roof; boxes that only touch its edge in plan are
     not under it."""
     lo, hi = roof.min, roof.max
-    under = [float(c_hi[2]) for c_lo, c_hi in carriers
-             if _overlap(lo, hi, c_lo, c_hi, 0) > CORNER_MET_M and _overlap(lo, hi, c_lo, c_hi, 1) > CORNER_MET_M]
+    under = [
+        float(c_hi[2])
+        for c_lo, c_hi in carriers
+        if _overlap(lo, hi, c_lo, c_hi, 0) > CORNER_MET_M and _overlap(lo, hi, c_lo, c_hi, 1) > CORNER_MET_M
+    ]
     return max(under) if under else None
 
 
@@ -1007,9 +1090,13 @@ def lift_pierced_roofs(boxes: list[Box], walls: _Walls, live: list[int], fixed: 
         if roof.category != "roof" or i in fixed:
             continue
         plan = [(roof.min, roof.max)]
-        tops = [float(walls.hi[k][2]) for k in live
-                if walls.lo[k][2] < roof.min[2] and walls.hi[k][2] > roof.max[2]
-                and _under(walls.lo[k], walls.hi[k], _normal(walls.lo[k], walls.hi[k]), plan, grow=0.0)]
+        tops = [
+            float(walls.hi[k][2])
+            for k in live
+            if walls.lo[k][2] < roof.min[2]
+            and walls.hi[k][2] > roof.max[2]
+            and _under(walls.lo[k], walls.hi[k], _normal(walls.lo[k], walls.hi[k]), plan, grow=0.0)
+        ]
         if tops and max(tops) - float(roof.min[2]) > ROOF_TOLERANCE_M:
             shift = np.array([0.0, 0.0, max(tops) - float(roof.min[2])])
             boxes[i] = _box("roof", roof.min + shift, roof.max + shift)
@@ -1043,8 +1130,9 @@ def clip_floors(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozens
     return clipped, outside
 
 
-def detached_floors(boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int],
-                    removed: set[int]) -> list[tuple[int, float]]:
+def detached_floors(
+    boxes: list[Box], walls: _Walls, live: list[int], fixed: frozenset[int], removed: set[int]
+) -> list[tuple[int, float]]:
     """(index, gap to the nearest wall in metres) of each floor slab, not fixed, farther than
     DETACHED_SLAB_M from every wall."""
     out = []
@@ -1071,8 +1159,12 @@ def _open_face(walls: _Walls, live: list[int], k: int, bottom: float, top: float
     start, end = float(lo[along]), float(hi[along])
     for j in live:
         j_lo, j_hi = walls.lo[j], walls.hi[j]
-        if (j == k or _normal(j_lo, j_hi) == normal or _gap(lo, hi, j_lo, j_hi) > MOVED_M
-                or min(top, j_hi[2]) <= max(bottom, j_lo[2])):
+        if (
+            j == k
+            or _normal(j_lo, j_hi) == normal
+            or _gap(lo, hi, j_lo, j_hi) > MOVED_M
+            or min(top, j_hi[2]) <= max(bottom, j_lo[2])
+        ):
             continue
         if j_lo[along] <= lo[along] + MOVED_M and j_hi[along] < middle:
             start = max(start, float(j_hi[along]))
@@ -1119,8 +1211,9 @@ def clear_of_corners(opening: Box, walls: _Walls, live: list[int], k: int) -> Bo
     return _box(opening.category, lo, hi)
 
 
-def lower_high_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
-                     removed: set[int]) -> int:
+def lower_high_doors(
+    boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int], removed: set[int]
+) -> int:
     """Step 5, last part, in place: each door, not fixed, whose sill stands more than
     DOOR_SILL_MOST_M above its wall's bottom and that no balcony meets at its sill (its top
     within PIER_M of the sill, within PIER_M of the door) comes down onto its wall's ground
@@ -1130,12 +1223,18 @@ def lower_high_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fix
         door = boxes[i]
         if door.category != "door" or i in fixed or door.min[2] - walls.lo[k][2] <= DOOR_SILL_MOST_M:
             continue
-        if any(b.category == "balcony" and j not in removed and abs(float(b.max[2] - door.min[2])) <= PIER_M
-               and _gap(b.min, b.max, door.min, door.max) <= PIER_M for j, b in enumerate(boxes)):
+        if any(
+            b.category == "balcony"
+            and j not in removed
+            and abs(float(b.max[2] - door.min[2])) <= PIER_M
+            and _gap(b.min, b.max, door.min, door.max) <= PIER_M
+            for j, b in enumerate(boxes)
+        ):
             continue
         floor = _ground_floor(boxes, removed, walls.lo[k], walls.hi[k], DOOR_SILL_MOST_M)
-        boxes[i] = Box(category="door", center=(door.center[0], door.center[1], floor + door.size[2] / 2),
-                       size=door.size)
+        boxes[i] = Box(
+            category="door", center=(door.center[0], door.center[1], floor + door.size[2] / 2), size=door.size
+        )
         lowered += 1
     return lowered
 
@@ -1158,10 +1257,14 @@ def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed
         centre = {i: (lo[i][along] + hi[i][along]) / 2 for i in members}
         held = {i for i in members if i in fixed}
         while True:
-            lines = [snap_values([feature[i] for i in members], tolerance, frozenset(feature[i] for i in held))
-                     for feature, tolerance in (({i: lo[i][2] for i in members}, ALIGN_TOLERANCE_M),
-                                                ({i: hi[i][2] for i in members}, ALIGN_TOLERANCE_M),
-                                                (centre, COLUMN_TOLERANCE_M))]
+            lines = [
+                snap_values([feature[i] for i in members], tolerance, frozenset(feature[i] for i in held))
+                for feature, tolerance in (
+                    ({i: lo[i][2] for i in members}, ALIGN_TOLERANCE_M),
+                    ({i: hi[i][2] for i in members}, ALIGN_TOLERANCE_M),
+                    (centre, COLUMN_TOLERANCE_M),
+                )
+            ]
             placed = {}
             for i in members:
                 new_lo, new_hi = lo[i].copy(), hi[i].copy()
@@ -1170,8 +1273,11 @@ def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed
                 new_lo[along] += shift
                 new_hi[along] += shift
                 placed[i] = (new_lo, new_hi)
-            stuck = {i for i, (a, b) in placed.items() if i not in held
-                     and not (a[2] < b[2] and np.all(a >= w_lo) and np.all(b <= w_hi))}
+            stuck = {
+                i
+                for i, (a, b) in placed.items()
+                if i not in held and not (a[2] < b[2] and np.all(a >= w_lo) and np.all(b <= w_hi))
+            }
             if not stuck:
                 break
             held |= stuck
@@ -1183,8 +1289,7 @@ def align_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed
     return moved
 
 
-def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
-                              fixed: frozenset[int]) -> int:
+def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int]) -> int:
     """Step 6, second part, in place: a window whose centre along its wall lies within
     COLUMN_ACROSS_ROWS_M of a column of another row's windows, of a width within
     COLUMN_WIDTH_RATIO of its own, moves onto that column where it stays PIER_M clear of its
@@ -1199,25 +1304,36 @@ def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: _W
     moved = 0
     for k, members in by_wall.items():
         along = 1 - _normal(walls.lo[k], walls.hi[k])
-        rows = sorted(clusters(members, ALIGN_TOLERANCE_M, key=lambda i: float(boxes[i].min[2])),
-                      key=lambda row: (-len(row), float(boxes[row[0]].min[2])))
+        rows = sorted(
+            clusters(members, ALIGN_TOLERANCE_M, key=lambda i: float(boxes[i].min[2])),
+            key=lambda row: (-len(row), float(boxes[row[0]].min[2])),
+        )
         if len(rows) < 2:
             continue
-        columns: list[tuple[float, float]] = []          # (centre, width) of the windows placed
+        columns: list[tuple[float, float]] = []  # (centre, width) of the windows placed
         for row in rows:
             placed = []
             for i in sorted(row, key=lambda i: (i not in fixed, i)):
                 lo, hi = boxes[i].min.astype(float), boxes[i].max.astype(float)
                 width, centre = hi[along] - lo[along], (lo[along] + hi[along]) / 2
-                near = [c for c, w in columns if abs(c - centre) <= COLUMN_ACROSS_ROWS_M
-                        and max(w, width) <= COLUMN_WIDTH_RATIO * min(w, width)]
+                near = [
+                    c
+                    for c, w in columns
+                    if abs(c - centre) <= COLUMN_ACROSS_ROWS_M and max(w, width) <= COLUMN_WIDTH_RATIO * min(w, width)
+                ]
                 target = min(near, key=lambda c: abs(c - centre)) if near and i not in fixed else centre
                 lo[along], hi[along] = target - width / 2, target + width / 2
-                fits = (lo[along] >= walls.lo[k][along] - MOVED_M and hi[along] <= walls.hi[k][along] + MOVED_M
-                        and all(_overlap(lo, hi, boxes[j].min, boxes[j].max, along) <= -PIER_M + MOVED_M
-                                for j in placed)
-                        and _clear_of(lo, hi, [(boxes[j].min, boxes[j].max) for j, w in hosts.items()
-                                               if w == k and j not in row], along))
+                fits = (
+                    lo[along] >= walls.lo[k][along] - MOVED_M
+                    and hi[along] <= walls.hi[k][along] + MOVED_M
+                    and all(_overlap(lo, hi, boxes[j].min, boxes[j].max, along) <= -PIER_M + MOVED_M for j in placed)
+                    and _clear_of(
+                        lo,
+                        hi,
+                        [(boxes[j].min, boxes[j].max) for j, w in hosts.items() if w == k and j not in row],
+                        along,
+                    )
+                )
                 if abs(target - centre) > MOVED_M and fits:
                     boxes[i] = _box("window", lo, hi)
                     moved += 1
@@ -1228,17 +1344,21 @@ def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: _W
     return moved
 
 
-def stacked_roofs(boxes: list[Box], fixed: frozenset[int], removed: set[int],
-                  carriers: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[int, int]]:
+def stacked_roofs(
+    boxes: list[Box], fixed: frozenset[int], removed: set[int], carriers: list[tuple[np.ndarray, np.ndarray]]
+) -> list[tuple[int, int]]:
     """(roof to drop, the roof it stands within) for each roof, not fixed, more than
     ROOF_INSIDE_SHARE of whose plan lies inside a roof judged before it: roofs resting on the
     walls first, then larger ones, so a dropped roof hides nothing."""
+
     def resting(i: int) -> bool:
         top = _highest_under(boxes[i], carriers)
         return top is not None and abs(float(boxes[i].min[2]) - top) <= CORNER_MET_M
 
-    roofs = sorted((i for i, b in enumerate(boxes) if b.category == "roof" and i not in removed),
-                   key=lambda i: (not resting(i), -float(boxes[i].size[0] * boxes[i].size[1]), i))
+    roofs = sorted(
+        (i for i, b in enumerate(boxes) if b.category == "roof" and i not in removed),
+        key=lambda i: (not resting(i), -float(boxes[i].size[0] * boxes[i].size[1]), i),
+    )
     return _within_earlier(boxes, roofs, fixed, lambda i, j: _plan_share(boxes[i], boxes[j]) > ROOF_INSIDE_SHARE)
 
 
@@ -1258,35 +1378,47 @@ def stacked_balconies(boxes: list[Box], fixed: frozenset[int], removed: set[int]
 
 def ground_balconies(boxes: list[Box], fixed: frozenset[int], removed: set[int], ground: float) -> list[int]:
     """The balconies, not fixed, whose base lies less than LOWEST_BALCONY_M above the ground."""
-    return [i for i, b in enumerate(boxes) if b.category == "balcony" and i not in fixed and i not in removed
-            and b.min[2] - ground < LOWEST_BALCONY_M]
+    return [
+        i
+        for i, b in enumerate(boxes)
+        if b.category == "balcony" and i not in fixed and i not in removed and b.min[2] - ground < LOWEST_BALCONY_M
+    ]
 
 
-def _stacked(boxes: list[Box], fixed: frozenset[int], removed: set[int], category: str, gap: float,
-             share: float) -> list[tuple[int, int]]:
+def _stacked(
+    boxes: list[Box], fixed: frozenset[int], removed: set[int], category: str, gap: float, share: float
+) -> list[tuple[int, int]]:
     """(box to drop, the box it doubles) for each box of `category` more than `share` of whose
     plan lies inside a larger one's (taken largest first) with its top less than `gap` away."""
-    slabs = sorted((i for i, b in enumerate(boxes) if b.category == category and i not in removed),
-                   key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
-    return _within_earlier(boxes, slabs, fixed,
-                           lambda i, j: abs(float(boxes[i].max[2] - boxes[j].max[2])) < gap
-                           and _plan_share(boxes[i], boxes[j]) > share)
+    slabs = sorted(
+        (i for i, b in enumerate(boxes) if b.category == category and i not in removed),
+        key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i),
+    )
+    return _within_earlier(
+        boxes,
+        slabs,
+        fixed,
+        lambda i, j: abs(float(boxes[i].max[2] - boxes[j].max[2])) < gap and _plan_share(boxes[i], boxes[j]) > share,
+    )
 
 
 def stacked_stairs(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> list[tuple[int, int]]:
     """(stair to drop, the stair it doubles) for each stair, not fixed, more than DUPLICATE_SHARE
     of whose plan lies inside a larger stair's, at any height: the grammar's stairs never
     overlap in plan (400 buildings), the model draws one entrance as two to four."""
-    stairs = sorted((i for i, b in enumerate(boxes) if b.category == "stair" and i not in removed),
-                    key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
+    stairs = sorted(
+        (i for i, b in enumerate(boxes) if b.category == "stair" and i not in removed),
+        key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i),
+    )
     return _within_earlier(boxes, stairs, fixed, lambda i, j: _plan_share(boxes[i], boxes[j]) > DUPLICATE_SHARE)
 
 
 def _plan_share(box: Box, other: Box) -> float:
     """The share of `box`'s plan that lies inside `other`'s."""
     plan = float(box.size[0] * box.size[1])
-    inside = (max(0.0, _overlap(box.min, box.max, other.min, other.max, 0))
-              * max(0.0, _overlap(box.min, box.max, other.min, other.max, 1)))
+    inside = max(0.0, _overlap(box.min, box.max, other.min, other.max, 0)) * max(
+        0.0, _overlap(box.min, box.max, other.min, other.max, 1)
+    )
     return inside / plan if plan > 0 else 0.0
 
 
@@ -1304,14 +1436,21 @@ def _within_earlier(boxes: list[Box], order: list[int], fixed: frozenset[int], d
     return out
 
 
-def _standing_on(boxes: list[Box], centre, bottom: float, ground: float, categories: tuple[str, ...],
-                 skip: set[int]) -> float:
+def _standing_on(
+    boxes: list[Box], centre, bottom: float, ground: float, categories: tuple[str, ...], skip: set[int]
+) -> float:
     """The height a box whose plan centre is `centre` and whose bottom is `bottom` stands on: the
     highest top, at most GROUND_TOLERANCE_M above that bottom, of the boxes of `categories` (not
     in `skip`) whose plan holds the centre, or the ground."""
-    tops = [float(b.max[2]) for j, b in enumerate(boxes) if j not in skip and b.category in categories
-            and np.all(b.min[:2] <= centre[:2]) and np.all(centre[:2] <= b.max[:2])
-            and b.max[2] <= bottom + GROUND_TOLERANCE_M]
+    tops = [
+        float(b.max[2])
+        for j, b in enumerate(boxes)
+        if j not in skip
+        and b.category in categories
+        and np.all(b.min[:2] <= centre[:2])
+        and np.all(centre[:2] <= b.max[:2])
+        and b.max[2] <= bottom + GROUND_TOLERANCE_M
+    ]
     return max([ground, *tops])
 
 
@@ -1324,8 +1463,9 @@ def ground_stairs(boxes: list[Box], fixed: frozenset[int], removed: set[int], gr
     for i, stair in enumerate(boxes):
         if stair.category != "stair" or i in fixed or i in removed:
             continue
-        standing_on = _standing_on(boxes, stair.center, float(stair.min[2]), ground,
-                                   ("floor", "roof", "balcony", "stair"), removed | {i})
+        standing_on = _standing_on(
+            boxes, stair.center, float(stair.min[2]), ground, ("floor", "roof", "balcony", "stair"), removed | {i}
+        )
         if stair.min[2] - standing_on > GROUND_TOLERANCE_M:
             centre = np.asarray(stair.center, dtype=float)
             centre[2] -= float(stair.min[2]) - standing_on
@@ -1334,8 +1474,9 @@ def ground_stairs(boxes: list[Box], fixed: frozenset[int], removed: set[int], gr
     return lowered
 
 
-def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int], ground: float
-                 ) -> tuple[int, list[tuple[int, str]]]:
+def seat_pillars(
+    boxes: list[Box], fixed: frozenset[int], removed: set[int], ground: float
+) -> tuple[int, list[tuple[int, str]]]:
     """In place: each pillar, not fixed, whose top lies within PILLAR_REACH_M of the base of a roof
     over it (its plan centre under the roof's plan grown by UNDER_ROOF_M; the roof whose base is
     nearest its top) is stretched or cut to that base, the roof's plan grows over it, and a
@@ -1348,20 +1489,29 @@ def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int], gro
     for i, pillar in enumerate(boxes):
         if pillar.category != "pillar" or i in fixed or i in removed:
             continue
-        over = [j for j in roofs if np.all(boxes[j].min[:2] - UNDER_ROOF_M <= pillar.center[:2])
-                and np.all(pillar.center[:2] <= boxes[j].max[:2] + UNDER_ROOF_M)]
+        over = [
+            j
+            for j in roofs
+            if np.all(boxes[j].min[:2] - UNDER_ROOF_M <= pillar.center[:2])
+            and np.all(pillar.center[:2] <= boxes[j].max[:2] + UNDER_ROOF_M)
+        ]
         if not over:
             out.append((i, "under no roof"))
             continue
         j = min(over, key=lambda j: abs(float(boxes[j].min[2] - pillar.max[2])))
         gap = float(boxes[j].min[2] - pillar.max[2])
         if abs(gap) > PILLAR_REACH_M or pillar.max[2] + gap <= pillar.min[2]:
-            out.append((i, f"carries no roof: the nearest roof over it starts {abs(gap):.1f} m "
-                           f"{'above' if gap > 0 else 'below'} its top"))
+            out.append(
+                (
+                    i,
+                    f"carries no roof: the nearest roof over it starts {abs(gap):.1f} m "
+                    f"{'above' if gap > 0 else 'below'} its top",
+                )
+            )
             continue
         lo, hi = pillar.min.astype(float), pillar.max.astype(float)
         hi[2] += gap
-        if j in fixed:                  # a held roof cannot grow over it: it steps in under the roof
+        if j in fixed:  # a held roof cannot grow over it: it steps in under the roof
             move = _into_plan(pillar, boxes[j])
             lo, hi = lo + move, hi + move
         standing_on = _standing_on(boxes, pillar.center, float(lo[2]), ground, ("floor", "stair"), set())
@@ -1371,15 +1521,18 @@ def seat_pillars(boxes: list[Box], fixed: frozenset[int], removed: set[int], gro
             boxes[i] = _box("pillar", lo, hi)
             seated += 1
         roof = boxes[j]
-        if j not in fixed and (np.any(lo[:2] < roof.min[:2] - CORNER_MET_M) or np.any(hi[:2] > roof.max[:2] + CORNER_MET_M)):
+        if j not in fixed and (
+            np.any(lo[:2] < roof.min[:2] - CORNER_MET_M) or np.any(hi[:2] > roof.max[:2] + CORNER_MET_M)
+        ):
             r_lo, r_hi = roof.min.astype(float), roof.max.astype(float)
             r_lo[:2], r_hi[:2] = np.minimum(r_lo[:2], lo[:2]), np.maximum(r_hi[:2], hi[:2])
             boxes[j] = _box("roof", r_lo, r_hi)
     return seated, out
 
 
-def porch_roofs(boxes: list[Box], walls: _Walls, live: list[int], pillars: list[int]
-                ) -> list[tuple[Box, list[int], int]]:
+def porch_roofs(
+    boxes: list[Box], walls: _Walls, live: list[int], pillars: list[int]
+) -> list[tuple[Box, list[int], int]]:
     """In place, for `pillars` that carry no roof: (porch roof to add, the pillars it rests on,
     the wall it abuts) for each group of at least two standing in front of one wall's outer
     face (centre along the wall within its length, far face at most PORCH_DEPTH_M out). The roof
@@ -1452,7 +1605,7 @@ def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int
     its roof's plan, and a balcony takes its railings along. Returns how many moved, and
     (index, why) for each with no target that near."""
     moved, unattached = 0, []
-    for category, names in ATTACH_TARGETS.items():     # balconies before the railings they carry
+    for category, names in ATTACH_TARGETS.items():  # balconies before the railings they carry
         for i, box in enumerate(boxes):
             if box.category != category or i in fixed or i in removed:
                 continue
@@ -1462,7 +1615,9 @@ def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int
                 continue
             if not gaps or min(gaps) > ATTACHABLE_TOLERANCE_M:
                 where = " or ".join(names)
-                unattached.append((i, f"no {where} in the layout" if not gaps else f"{min(gaps):.1f} m from the nearest {where}"))
+                unattached.append(
+                    (i, f"no {where} in the layout" if not gaps else f"{min(gaps):.1f} m from the nearest {where}")
+                )
                 continue
             # The first category in order of preference with one that near: a downpipe goes to
             # its wall, not to the eaves above it.
@@ -1484,10 +1639,14 @@ def _walled_in(walls: list[Box], wall: Box, side: int, box: Box) -> bool:
     """Whether another wall parallel to `wall` stands on its `side` (+1 or -1 along its normal)
     across `box`'s span along it and height: that side of the wall is inside the building."""
     normal = _normal(wall.min, wall.max)
-    return any(w is not wall and _normal(w.min, w.max) == normal
-               and (w.min[normal] >= wall.max[normal] - MOVED_M if side > 0 else w.max[normal] <= wall.min[normal] + MOVED_M)
-               and _overlap(box.min, box.max, w.min, w.max, 1 - normal) > 0 and _overlap(box.min, box.max, w.min, w.max, 2) > 0
-               for w in walls)
+    return any(
+        w is not wall
+        and _normal(w.min, w.max) == normal
+        and (w.min[normal] >= wall.max[normal] - MOVED_M if side > 0 else w.max[normal] <= wall.min[normal] + MOVED_M)
+        and _overlap(box.min, box.max, w.min, w.max, 1 - normal) > 0
+        and _overlap(box.min, box.max, w.min, w.max, 2) > 0
+        for w in walls
+    )
 
 
 def seat_balconies_on_faces(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> int:
@@ -1504,8 +1663,11 @@ def seat_balconies_on_faces(boxes: list[Box], fixed: frozenset[int], removed: se
     for i, balcony in enumerate(boxes):
         if balcony.category != "balcony" or i in fixed or i in removed:
             continue
-        runs = [(_overlap(balcony.min, balcony.max, w.min, w.max, 1 - _normal(w.min, w.max)), j)
-                for j, w in enumerate(walls) if _gap(balcony.min, balcony.max, w.min, w.max) <= CORNER_MET_M]
+        runs = [
+            (_overlap(balcony.min, balcony.max, w.min, w.max, 1 - _normal(w.min, w.max)), j)
+            for j, w in enumerate(walls)
+            if _gap(balcony.min, balcony.max, w.min, w.max) <= CORNER_MET_M
+        ]
         runs = [(run, j) for run, j in runs if run > 0]
         if not runs:
             continue
@@ -1517,12 +1679,12 @@ def seat_balconies_on_faces(boxes: list[Box], fixed: frozenset[int], removed: se
             move[along] = wall.center[along] - balcony.center[along]
         side = 1 if balcony.center[normal] >= wall.center[normal] else -1
         if _walled_in(walls, wall, side, balcony) and not _walled_in(walls, wall, -side, balcony):
-            side = -side                # it hung inside the building: out onto the facade
+            side = -side  # it hung inside the building: out onto the facade
         if side > 0:
             move[normal] = wall.max[normal] - balcony.min[normal]
         else:
             move[normal] = wall.min[normal] - balcony.max[normal]
-        if side * move[normal] < 0:     # standing off the face is the attach step's, not this one's
+        if side * move[normal] < 0:  # standing off the face is the attach step's, not this one's
             move[normal] = 0.0
         if np.all(np.abs(move) <= MOVED_M):
             continue
@@ -1582,26 +1744,38 @@ def rail_bare_balconies(boxes: list[Box], removed: set[int]) -> list[tuple[Box, 
         lo[2] = hi[2]
         hi[2] = lo[2] + RAILING_HEIGHT_M[0]
         railing = _box("railing", lo, hi)
-        if not any(_iou(railing, r) > DUPLICATE_IOU for r in railings):   # step 8 would drop it again
+        if not any(_iou(railing, r) > DUPLICATE_IOU for r in railings):  # step 8 would drop it again
             out.append((railing, i))
     return out
 
 
-def _free_start(first: float, last: float, width: float, wanted: float, taken: list[tuple[float, float]],
-                candidates_only: bool = False) -> float | None:
+def _free_start(
+    first: float,
+    last: float,
+    width: float,
+    wanted: float,
+    taken: list[tuple[float, float]],
+    candidates_only: bool = False,
+) -> float | None:
     """Where along a wall an opening `width` wide starts, nearest `wanted` (ties to the lower),
     inside first..last and PIER_M clear of each (lo, hi) in `taken`, or None. The places tried
     are `wanted` itself (unless `candidates_only`) and those just clear of a taken one."""
     starts = [s for lo, hi in taken for s in (lo - PIER_M - width, hi + PIER_M)]
     if not candidates_only:
         starts.append(float(np.clip(wanted, first, last - width)))
-    free = [s for s in starts if first - MOVED_M <= s and s + width <= last + MOVED_M
-            and all(s + width <= lo - PIER_M + MOVED_M or s >= hi + PIER_M - MOVED_M for lo, hi in taken)]
+    free = [
+        s
+        for s in starts
+        if first - MOVED_M <= s
+        and s + width <= last + MOVED_M
+        and all(s + width <= lo - PIER_M + MOVED_M or s >= hi + PIER_M - MOVED_M for lo, hi in taken)
+    ]
     return min(free, key=lambda s: (abs(s - wanted), s)) if free else None
 
 
-def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
-                               removed: set[int]) -> tuple[int, list[tuple[int, int]]]:
+def clear_overlapping_openings(
+    boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int], removed: set[int]
+) -> tuple[int, list[tuple[int, int]]]:
     """Step 9 in place: move each opening that overlaps a larger one on its wall to the nearest
     free place along it (fixed openings and larger ones are placed first, and a moved one lands
     clear of every other in its row); returns how many moved, and (opening to drop, the kept
@@ -1621,20 +1795,31 @@ def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _
         dropped: set[int] = set()
         for i in sorted(members, key=lambda i: (i not in fixed, -area[i], i)):
             lo, hi = boxes[i].min.astype(float), boxes[i].max.astype(float)
-            other = next((j for j in kept if all(_overlap(lo, hi, boxes[j].min, boxes[j].max, a) > MOVED_M
-                                                 for a in (along, 2))), None)
+            other = next(
+                (j for j in kept if all(_overlap(lo, hi, boxes[j].min, boxes[j].max, a) > MOVED_M for a in (along, 2))),
+                None,
+            )
             if other is None or i in fixed:
                 kept.append(i)
                 continue
             # Clear of every other opening in its row, placed or not: it lands on none of them.
-            same_row = [j for j in members if j != i and j not in dropped
-                        and _overlap(lo, hi, boxes[j].min, boxes[j].max, 2) > MOVED_M]
+            same_row = [
+                j
+                for j in members
+                if j != i and j not in dropped and _overlap(lo, hi, boxes[j].min, boxes[j].max, 2) > MOVED_M
+            ]
             place = None
             drawn = hi[along] - lo[along]
             taken = [(float(boxes[j].min[along]), float(boxes[j].max[along])) for j in same_row]
             for width in dict.fromkeys((drawn, min(drawn, MIN_OPENING_M[boxes[i].category][0]))):
-                start = _free_start(w_lo[along] + end_margin, w_hi[along] - end_margin, width,
-                                    (lo[along] + hi[along] - width) / 2, taken, candidates_only=True)
+                start = _free_start(
+                    w_lo[along] + end_margin,
+                    w_hi[along] - end_margin,
+                    width,
+                    (lo[along] + hi[along] - width) / 2,
+                    taken,
+                    candidates_only=True,
+                )
                 if start is not None:
                     place = start, width
                     break
@@ -1650,8 +1835,9 @@ def clear_overlapping_openings(boxes: list[Box], hosts: dict[int, int], walls: _
     return moved, out
 
 
-def bring_openings_to_facades(boxes: list[Box], hosts: dict[int, int], walls: _Walls, live: list[int],
-                              fixed: frozenset[int], removed: set[int]) -> int:
+def bring_openings_to_facades(
+    boxes: list[Box], hosts: dict[int, int], walls: _Walls, live: list[int], fixed: frozenset[int], removed: set[int]
+) -> int:
     """Step 9, in place: each window or door, not fixed, in a wall inside the building (`_inner`) moves
     onto the nearest outer wall parallel to it whose face spans its place along and its height,
     at that place, where it stays PIER_M clear of every opening there and PIER_M plus the wall's
@@ -1669,13 +1855,17 @@ def bring_openings_to_facades(boxes: list[Box], hosts: dict[int, int], walls: _W
         lo, hi = boxes[i].min.astype(float).copy(), boxes[i].max.astype(float).copy()
         normal = _normal(walls.lo[k], walls.hi[k])
         along = 1 - normal
-        facades = sorted((abs(float((walls.lo[j][normal] + walls.hi[j][normal]) - (lo[normal] + hi[normal]))) / 2, j)
-                         for j in outer if _normal(walls.lo[j], walls.hi[j]) == normal)
+        facades = sorted(
+            (abs(float((walls.lo[j][normal] + walls.hi[j][normal]) - (lo[normal] + hi[normal]))) / 2, j)
+            for j in outer
+            if _normal(walls.lo[j], walls.hi[j]) == normal
+        )
         for _, j in facades:
             f_lo, f_hi = walls.lo[j], walls.hi[j]
             end_margin = PIER_M + float(f_hi[normal] - f_lo[normal])
             if _in_face(lo, hi, f_lo, f_hi, along, end_margin) and _clear_of(
-                    lo, hi, [(boxes[o].min, boxes[o].max) for o, w in hosts.items() if w == j and o not in removed], along):
+                lo, hi, [(boxes[o].min, boxes[o].max) for o, w in hosts.items() if w == j and o not in removed], along
+            ):
                 lo[normal], hi[normal] = f_lo[normal], f_hi[normal]
                 boxes[i] = _box(boxes[i].category, lo, hi)
                 hosts[i] = j
@@ -1684,8 +1874,9 @@ def bring_openings_to_facades(boxes: list[Box], hosts: dict[int, int], walls: _W
     return moved
 
 
-def even_row_widths(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int],
-                    removed: set[int]) -> int:
+def even_row_widths(
+    boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixed: frozenset[int], removed: set[int]
+) -> int:
     """Step 11, first part, in place: each window of a row (windows on one wall whose sills lie
     within ALIGN_TOLERANCE_M, the widest under ROW_WINDOW_MOST_M) narrower than the row's
     widest widens about its centre to it, where it stays PIER_M clear of every other opening on
@@ -1718,8 +1909,9 @@ def even_row_widths(boxes: list[Box], hosts: dict[int, int], walls: _Walls, fixe
     return widened
 
 
-def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
-                          removed: set[int]) -> list[tuple[int, Box, int, int]]:
+def complete_window_grids(
+    boxes: list[Box], hosts: dict[int, int], walls: _Walls, removed: set[int]
+) -> list[tuple[int, Box, int, int]]:
     """Step 11: (wall, window to add, its column's first window, its row's first window) for each
     empty place in the grid of a wall's window columns and rows, where a window of its column's
     width and its row's sill and head fits: PIER_M clear of every opening on that wall, and
@@ -1755,8 +1947,9 @@ def complete_window_grids(boxes: list[Box], hosts: dict[int, int], walls: _Walls
     return out
 
 
-def _storeys(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray,
-             storey_m: float | None = None) -> list[tuple[float, float]]:
+def _storeys(
+    boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray, storey_m: float | None = None
+) -> list[tuple[float, float]]:
     """The storeys of the wall lo..hi, as (floor, ceiling) heights: its bottom and the tops of
     the floor slabs across it or beside it (within SLAB_REACH_M of its slab), a
     level only where it stands MIN_STOREY_M above the one below; the last storey reaches the
@@ -1764,10 +1957,15 @@ def _storeys(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray
     over the storeys the prompt states), one at least TALL_STOREY_SHARE times that tall is cut
     into round(its height / storey_m) equal storeys."""
     normal = _normal(lo, hi)
-    tops = sorted(float(b.max[2]) for i, b in enumerate(boxes) if i not in removed and b.category == "floor"
-                  and lo[2] + MIN_STOREY_M <= b.max[2] <= hi[2] - MIN_STOREY_M
-                  and _overlap(lo, hi, b.min, b.max, 1 - normal) > 0
-                  and _overlap(lo, hi, b.min, b.max, normal) >= -SLAB_REACH_M)
+    tops = sorted(
+        float(b.max[2])
+        for i, b in enumerate(boxes)
+        if i not in removed
+        and b.category == "floor"
+        and lo[2] + MIN_STOREY_M <= b.max[2] <= hi[2] - MIN_STOREY_M
+        and _overlap(lo, hi, b.min, b.max, 1 - normal) > 0
+        and _overlap(lo, hi, b.min, b.max, normal) >= -SLAB_REACH_M
+    )
     levels = [float(lo[2])]
     for top in tops:
         if top - levels[-1] >= MIN_STOREY_M:
@@ -1782,8 +1980,9 @@ def _storeys(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.ndarray
     return out
 
 
-def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
-                       removed: set[int], storey_m: float | None = None) -> list[tuple[int, Box, int, float]]:
+def repeat_window_rows(
+    boxes: list[Box], hosts: dict[int, int], walls: _Walls, removed: set[int], storey_m: float | None = None
+) -> list[tuple[int, Box, int, float]]:
     """Step 12: (wall, window to add, the window it repeats, the storey's floor height) for each
     storey of a wall with windows that has no opening: its fullest row of windows (the highest
     of equals) is repeated there, each window that fits below the storey's ceiling, PIER_M clear
@@ -1814,7 +2013,7 @@ def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
         openings = [(boxes[i].min, boxes[i].max) for i in members]
         end_margin = PIER_M + float(w_hi[normal] - w_lo[normal])
         for a, b in storeys:
-            if any(min(b, o_hi[2]) - max(a, o_lo[2]) > PIER_M for o_lo, o_hi in openings):      # not bare
+            if any(min(b, o_hi[2]) - max(a, o_lo[2]) > PIER_M for o_lo, o_hi in openings):  # not bare
                 continue
             # Where floors are missing a row's storey reads tall, its sill standing higher above
             # that floor than the storey repeated into allows: it goes as high as fits.
@@ -1833,8 +2032,12 @@ def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
                 shift = max(0.0, margins[0] - lo[along]) - max(0.0, hi[along] - margins[1])
                 lo[along] += shift
                 hi[along] += shift
-                inside = (lo[2] >= a - MOVED_M and hi[2] <= b - PIER_M + MOVED_M
-                          and lo[along] >= margins[0] - MOVED_M and hi[along] <= margins[1] + MOVED_M)
+                inside = (
+                    lo[2] >= a - MOVED_M
+                    and hi[2] <= b - PIER_M + MOVED_M
+                    and lo[along] >= margins[0] - MOVED_M
+                    and hi[along] <= margins[1] + MOVED_M
+                )
                 if inside and _clear_of(lo, hi, openings, along):
                     openings.append((lo, hi))
                     sills.append(float(lo[2]))
@@ -1842,8 +2045,9 @@ def repeat_window_rows(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
     return out
 
 
-def dress_added_facades(boxes: list[Box], hosts: dict[int, int], walls: _Walls, removed: set[int],
-                        added: list[int]) -> list[tuple[int, Box, int]]:
+def dress_added_facades(
+    boxes: list[Box], hosts: dict[int, int], walls: _Walls, removed: set[int], added: list[int]
+) -> list[tuple[int, Box, int]]:
     """Step 13: (wall, window to add, the window it copies) for each wall slot in `added` (the
     walls this pass stood under open roof edges) that has no opening: the windows of the facade across
     from it (the parallel wall at least SIDE_MIN_M away whose span along overlaps its own most,
@@ -1860,9 +2064,14 @@ def dress_added_facades(boxes: list[Box], hosts: dict[int, int], walls: _Walls, 
         lo, hi = walls.lo[k], walls.hi[k]
         normal = _normal(lo, hi)
         along = 1 - normal
-        across = [j for j, members in by_wall.items() if j != k and _normal(walls.lo[j], walls.hi[j]) == normal
-                  and -_overlap(lo, hi, walls.lo[j], walls.hi[j], normal) >= SIDE_MIN_M
-                  and any(boxes[i].category == "window" for i in members)]
+        across = [
+            j
+            for j, members in by_wall.items()
+            if j != k
+            and _normal(walls.lo[j], walls.hi[j]) == normal
+            and -_overlap(lo, hi, walls.lo[j], walls.hi[j], normal) >= SIDE_MIN_M
+            and any(boxes[i].category == "window" for i in members)
+        ]
         if not across:
             continue
         j = max(across, key=lambda j: _overlap(lo, hi, walls.lo[j], walls.hi[j], along))
@@ -1894,7 +2103,7 @@ def _inner(walls: _Walls, k: int, live: list[int], roofs: list[tuple[np.ndarray,
     z = lo[2] + min(hi[2] - lo[2], 2 * MIN_STOREY_M) / 2
     inside = 0
     for t in np.linspace(lo[along], hi[along], INNER_SAMPLES + 2)[1:-1]:
-        below, above = -np.inf, np.inf          # the nearest wall face on each side
+        below, above = -np.inf, np.inf  # the nearest wall face on each side
         for j in live:
             j_lo, j_hi = walls.lo[j], walls.hi[j]
             if j != k and j_lo[along] <= t <= j_hi[along] and j_lo[2] <= z <= j_hi[2]:
@@ -1904,8 +2113,10 @@ def _inner(walls: _Walls, k: int, live: list[int], roofs: list[tuple[np.ndarray,
                     above = min(above, float(j_lo[normal]))
         if np.isfinite(below) and np.isfinite(above):
             middles = ((below + lo[normal]) / 2, (hi[normal] + above) / 2)
-            inside += not roofs or all(any(r_lo[along] <= t <= r_hi[along] and r_lo[normal] <= m <= r_hi[normal]
-                                           for r_lo, r_hi in roofs) for m in middles)
+            inside += not roofs or all(
+                any(r_lo[along] <= t <= r_hi[along] and r_lo[normal] <= m <= r_hi[normal] for r_lo, r_hi in roofs)
+                for m in middles
+            )
     return inside > INNER_SAMPLES / 2
 
 
@@ -1955,9 +2166,18 @@ def _ground_floor(boxes: list[Box], removed: set[int], lo: np.ndarray, hi: np.nd
     """The ground storey's floor at wall lo..hi: the highest top of a slab across or beside it
     (within SLAB_REACH_M) that lies at most `reach` above its bottom, else its bottom."""
     normal = _normal(lo, hi)
-    return max((float(b.max[2]) for i, b in enumerate(boxes) if i not in removed and b.category == "floor"
-                and lo[2] <= b.max[2] <= lo[2] + reach and _overlap(lo, hi, b.min, b.max, 1 - normal) > 0
-                and _overlap(lo, hi, b.min, b.max, normal) >= -SLAB_REACH_M), default=float(lo[2]))
+    return max(
+        (
+            float(b.max[2])
+            for i, b in enumerate(boxes)
+            if i not in removed
+            and b.category == "floor"
+            and lo[2] <= b.max[2] <= lo[2] + reach
+            and _overlap(lo, hi, b.min, b.max, 1 - normal) > 0
+            and _overlap(lo, hi, b.min, b.max, normal) >= -SLAB_REACH_M
+        ),
+        default=float(lo[2]),
+    )
 
 
 def _outer_walls(boxes: list[Box], walls: _Walls, live: list[int], removed: set[int]) -> list[int]:
@@ -1970,8 +2190,16 @@ def _outer_walls(boxes: list[Box], walls: _Walls, live: list[int], removed: set[
     return [k for k in live if walls.lo[k][2] <= lowest + GROUND_TOLERANCE_M and not _inner(walls, k, live, roofs)]
 
 
-def _door_on(boxes: list[Box], hosts: dict[int, int], walls: _Walls, k: int, removed: set[int], sill: float,
-             centre: float, givers: list[int] | None) -> tuple[Box, int | None] | None:
+def _door_on(
+    boxes: list[Box],
+    hosts: dict[int, int],
+    walls: _Walls,
+    k: int,
+    removed: set[int],
+    sill: float,
+    centre: float,
+    givers: list[int] | None,
+) -> tuple[Box, int | None] | None:
     """A door (DOOR_M) on wall k from `sill`, at the free place nearest `centre` along the wall,
     PIER_M clear of every opening on it and PIER_M plus its thickness inside its ends, and None
     where there is none. With `givers` (windows), where there is no such place the first of them
@@ -1983,13 +2211,18 @@ def _door_on(boxes: list[Box], hosts: dict[int, int], walls: _Walls, k: int, rem
     normal = _normal(lo, hi)
     along = 1 - normal
     end_margin = PIER_M + float(hi[normal] - lo[normal])
-    row = [i for i, w in hosts.items() if w == k and i not in removed
-           and min(boxes[i].max[2], sill + height) - max(boxes[i].min[2], sill) > -PIER_M]
+    row = [
+        i
+        for i, w in hosts.items()
+        if w == k and i not in removed and min(boxes[i].max[2], sill + height) - max(boxes[i].min[2], sill) > -PIER_M
+    ]
     nearest = sorted((i for i in givers or [] if i in row), key=lambda i: (abs(boxes[i].center[along] - centre), i))
     for given_up in [None, *nearest]:
         wanted = centre if given_up is None else float(boxes[given_up].center[along])
         taken = [(float(boxes[i].min[along]), float(boxes[i].max[along])) for i in row if i != given_up]
-        start = _free_start(float(lo[along]) + end_margin, float(hi[along]) - end_margin, width, wanted - width / 2, taken)
+        start = _free_start(
+            float(lo[along]) + end_margin, float(hi[along]) - end_margin, width, wanted - width / 2, taken
+        )
         if start is not None:
             lo[along], hi[along] = start, start + width
             lo[2], hi[2] = sill, sill + height
@@ -1997,8 +2230,9 @@ def _door_on(boxes: list[Box], hosts: dict[int, int], walls: _Walls, k: int, rem
     return None
 
 
-def lead_stairs_to_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls, live: list[int], removed: set[int],
-                         fixed: frozenset[int]) -> tuple[int, list[tuple[int, int, int]]]:
+def lead_stairs_to_doors(
+    boxes: list[Box], hosts: dict[int, int], walls: _Walls, live: list[int], removed: set[int], fixed: frozenset[int]
+) -> tuple[int, list[tuple[int, int, int]]]:
     """Step 14, in place: each stair that reaches an outer wall (its plan within STAIR_REACH_M,
     its top at most DOOR_SILL_MOST_M above the wall's bottom) and that no door touches
     (CORNER_MET_M) slides along the wall onto the door in it that it reaches (its sill at most
@@ -2009,23 +2243,31 @@ def lead_stairs_to_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
     outer = _outer_walls(boxes, walls, live, removed)
     slid, added = 0, []
     # The largest stair first: it gets the door, and the smaller ones beside it slide onto it.
-    stairs = sorted((i for i, b in enumerate(boxes) if b.category == "stair" and i not in removed),
-                    key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i))
+    stairs = sorted(
+        (i for i, b in enumerate(boxes) if b.category == "stair" and i not in removed),
+        key=lambda i: (-float(boxes[i].size[0] * boxes[i].size[1]), i),
+    )
     for i in stairs:
         stair = boxes[i]
         doors = [j for j, b in enumerate(boxes) if b.category == "door" and j not in removed]
         if any(_gap(stair.min, stair.max, boxes[j].min, boxes[j].max) <= CORNER_MET_M for j in doors):
             continue
-        reach = sorted((_gap(stair.min, stair.max, walls.lo[k], walls.hi[k]), k) for k in outer
-                       if stair.max[2] - walls.lo[k][2] <= DOOR_SILL_MOST_M)
+        reach = sorted(
+            (_gap(stair.min, stair.max, walls.lo[k], walls.hi[k]), k)
+            for k in outer
+            if stair.max[2] - walls.lo[k][2] <= DOOR_SILL_MOST_M
+        )
         if not reach or reach[0][0] > STAIR_REACH_M:
             continue
         k = reach[0][1]
         along = 1 - _normal(walls.lo[k], walls.hi[k])
-        beside = sorted((abs(boxes[j].center[along] - stair.center[along]), j) for j in doors
-                        if hosts.get(j) == k and boxes[j].min[2] <= stair.max[2] + PIER_M)
+        beside = sorted(
+            (abs(boxes[j].center[along] - stair.center[along]), j)
+            for j in doors
+            if hosts.get(j) == k and boxes[j].min[2] <= stair.max[2] + PIER_M
+        )
         if beside and beside[0][0] <= STAIR_SLIDE_M:
-            if i not in fixed and beside[0][0] > MOVED_M:     # one already centred on it stays
+            if i not in fixed and beside[0][0] > MOVED_M:  # one already centred on it stays
                 move = np.zeros(3)
                 move[along] = boxes[beside[0][1]].center[along] - stair.center[along]
                 boxes[i] = _box("stair", stair.min + move, stair.max + move)
@@ -2039,8 +2281,15 @@ def lead_stairs_to_doors(boxes: list[Box], hosts: dict[int, int], walls: _Walls,
     return slid, added
 
 
-def add_missing_door(boxes: list[Box], hosts: dict[int, int], walls: _Walls, live: list[int], removed: set[int],
-                     fixed: frozenset[int], sampled: int) -> tuple[int, Box, int | None] | None:
+def add_missing_door(
+    boxes: list[Box],
+    hosts: dict[int, int],
+    walls: _Walls,
+    live: list[int],
+    removed: set[int],
+    fixed: frozenset[int],
+    sampled: int,
+) -> tuple[int, Box, int | None] | None:
     """Step 15: for a layout with windows and no door, (wall, door, the window it takes the
     place of), or None. The door (DOOR_M, `_door_on`) goes at the ground floor of the outer wall
     with the most windows (the longest of equals), at the free place nearest its middle; where no
@@ -2051,7 +2300,9 @@ def add_missing_door(boxes: list[Box], hosts: dict[int, int], walls: _Walls, liv
     if "door" in kept or "window" not in kept:
         return None
     outer = _outer_walls(boxes, walls, live, removed)
-    windows = {k: sum(boxes[i].category == "window" for i, w in hosts.items() if w == k and i not in removed) for k in outer}
+    windows = {
+        k: sum(boxes[i].category == "window" for i, w in hosts.items() if w == k and i not in removed) for k in outer
+    }
     fronts = sorted(outer, key=lambda k: (-windows[k], -max((walls.hi[k] - walls.lo[k])[:2]), k))
     givers = [i for i in hosts if boxes[i].category == "window" and i < sampled and i not in fixed and i not in removed]
     for replacing in (False, True):
@@ -2059,8 +2310,16 @@ def add_missing_door(boxes: list[Box], hosts: dict[int, int], walls: _Walls, liv
             lo, hi = walls.lo[k], walls.hi[k]
             along = 1 - _normal(lo, hi)
             middle = float(lo[along] + hi[along]) / 2
-            door = _door_on(boxes, hosts, walls, k, removed, _ground_floor(boxes, removed, lo, hi), middle,
-                            givers if replacing else None)
+            door = _door_on(
+                boxes,
+                hosts,
+                walls,
+                k,
+                removed,
+                _ground_floor(boxes, removed, lo, hi),
+                middle,
+                givers if replacing else None,
+            )
             if door is not None:
                 return k, door[0], door[1]
     return None
@@ -2089,14 +2348,15 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset(), sto
     are never moved, resized or dropped: the others settle around them. `storeys` is the count
     the prompt states, if it states one (step 12 cuts storeys too tall for it)."""
     current, source = list(boxes), list(range(len(boxes)))
-    new_index = iter(range(len(boxes), 10 ** 6))     # an added box's index follows every sampled one
+    new_index = iter(range(len(boxes), 10**6))  # an added box's index follows every sampled one
     dropped: list[DroppedBox] = []
     added: list[AddedBox] = []
     counts = {name: 0 for name, field in Settled.model_fields.items() if field.annotation is int}
     for _ in range(SETTLE_PASSES):
         held = frozenset(i for i, src in enumerate(source) if src in fixed)
-        once, reasons = _settle_once(current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held,
-                                     storeys)
+        once, reasons = _settle_once(
+            current, [component_id(b.category, source[i]) for i, b in enumerate(current)], held, storeys
+        )
         dropped += once.dropped
         moved = {name: getattr(once, name) for name in counts}
         counts = {name: counts[name] + moved[name] for name in counts}
@@ -2105,14 +2365,16 @@ def settle(boxes: list[Box], fixed: frozenset[int] | set[int] = frozenset(), sto
             new_source.append(source[i] if i < len(source) else next(new_index))
             if i in reasons:
                 box = once.boxes[position]
-                added.append(AddedBox(id=component_id(box.category, new_source[-1]), category=box.category,
-                                      reason=reasons[i]))
+                added.append(
+                    AddedBox(id=component_id(box.category, new_source[-1]), category=box.category, reason=reasons[i])
+                )
         current, source = once.boxes, new_source
         if not once.dropped and not any(moved.values()) and not reasons:
             break
     gone = {d.id for d in dropped}
-    return Settled(boxes=current, source_index=source, dropped=dropped, added=[a for a in added if a.id not in gone],
-                   **counts)
+    return Settled(
+        boxes=current, source_index=source, dropped=dropped, added=[a for a in added if a.id not in gone], **counts
+    )
 
 
 def _ground(boxes: list[Box], fixed: frozenset[int]) -> float:
@@ -2127,14 +2389,16 @@ def lift_sunken(boxes: list[Box], fixed: frozenset[int]) -> tuple[list[Box], int
     for i, box in enumerate(boxes):
         sunk = ground - float(box.min[2])
         if i not in fixed and sunk > GROUND_TOLERANCE_M:
-            out[i] = Box(category=box.category, center=(box.center[0], box.center[1], box.center[2] + sunk),
-                         size=box.size)
+            out[i] = Box(
+                category=box.category, center=(box.center[0], box.center[1], box.center[2] + sunk), size=box.size
+            )
             lifted += 1
     return out, lifted
 
 
-def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
-                 storeys: int | None = None) -> tuple[Settled, dict[int, str]]:
+def _settle_once(
+    boxes: list[Box], names: list[str], fixed: frozenset[int], storeys: int | None = None
+) -> tuple[Settled, dict[int, str]]:
     """One pass of the steps; `names` are the boxes' ids, for the reasons. Also returns why
     each added box (by its index in this pass's output) was added."""
     boxes, lifted = lift_sunken(boxes, fixed)
@@ -2155,16 +2419,19 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
     sides = close_open_sides(walls, live)
     for k, a, b in sides:
         walls.index[k] = len(out)
-        reasons[len(out)] = (f"the side wall closing the open end between {names[walls.index[a]]} and "
-                             f"{names[walls.index[b]]}")
+        reasons[len(out)] = (
+            f"the side wall closing the open end between {names[walls.index[a]]} and {names[walls.index[b]]}"
+        )
         out.append(None)
         live.append(k)
-    roof_plans = [(b.min, b.max) for b in out[:len(boxes)] if b.category == "roof"]
+    roof_plans = [(b.min, b.max) for b in out[: len(boxes)] if b.category == "roof"]
     facades, facade_walls = close_open_facades(walls, live, roof_plans)
     for k, a, b in facade_walls:
         walls.index[k] = len(out)
-        reasons[len(out)] = (f"the wall closing the open facade under the roof between "
-                             f"{wall_name(walls.index[a])} and {wall_name(walls.index[b])}")
+        reasons[len(out)] = (
+            f"the wall closing the open facade under the roof between "
+            f"{wall_name(walls.index[a])} and {wall_name(walls.index[b])}"
+        )
         out.append(None)
         live.append(k)
     for k in live:
@@ -2185,7 +2452,9 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
         reasons[len(out)] = f"the roof over {', '.join(wall_name(walls.index[k]) for k in covered)}, under none"
         out.append(roof)
     raised = raise_walls_to_roofs(walls, live, [(b.min, b.max) for b in out if b.category == "roof"])
-    lowered = lower_walls_onto_supports(out, walls, live, _ground(boxes, fixed)) + ground_raised_facades(out, walls, live)
+    lowered = lower_walls_onto_supports(out, walls, live, _ground(boxes, fixed)) + ground_raised_facades(
+        out, walls, live
+    )
     for k in live:
         i = walls.index[k]
         if not (np.allclose(walls.lo[k], out[i].min) and np.allclose(walls.hi[k], out[i].max)):
@@ -2194,14 +2463,23 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
     dropped: list[DroppedBox] = []
     removed = {walls.index[k] for k in gone}
     for k, into in gone.items():
-        dropped.append(DroppedBox(id=names[walls.index[k]], category="wall", kind="duplicate",
-                                  reason=f"a duplicate of {names[walls.index[into]]}, merged into it"))
+        dropped.append(
+            DroppedBox(
+                id=names[walls.index[k]],
+                category="wall",
+                kind="duplicate",
+                reason=f"a duplicate of {names[walls.index[into]]}, merged into it",
+            )
+        )
     for i in outside:
         dropped.append(DroppedBox(id=names[i], category="floor", kind="unattached", reason="outside the walls' plan"))
         removed.add(i)
     for i, nearest in detached_floors(out, walls, live, fixed, removed):
-        dropped.append(DroppedBox(id=names[i], category="floor", kind="unattached",
-                                  reason=f"touches no wall: {_nearest_wall(nearest)}"))
+        dropped.append(
+            DroppedBox(
+                id=names[i], category="floor", kind="unattached", reason=f"touches no wall: {_nearest_wall(nearest)}"
+            )
+        )
         removed.add(i)
     snapped = 0
     hosts: dict[int, int] = {}
@@ -2214,57 +2492,92 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
                 hosts[i] = host
             continue
         if host is None:
-            dropped.append(DroppedBox(id=names[i], category=box.category, kind="unattached",
-                                      reason=_nearest_wall(nearest)))
+            dropped.append(
+                DroppedBox(id=names[i], category=box.category, kind="unattached", reason=_nearest_wall(nearest))
+            )
             removed.add(i)
             continue
         hosts[i] = host
         snapped_box = clear_of_corners(snap_opening(box, walls.lo[host], walls.hi[host]), walls, live, host)
-        if not (np.allclose(snapped_box.min, box.min, atol=MOVED_M) and np.allclose(snapped_box.max, box.max, atol=MOVED_M)):
+        if not (
+            np.allclose(snapped_box.min, box.min, atol=MOVED_M) and np.allclose(snapped_box.max, box.max, atol=MOVED_M)
+        ):
             out[i] = snapped_box
             snapped += 1
     snapped += lower_high_doors(out, hosts, walls, fixed, removed)
     aligned = align_openings(out, hosts, walls, fixed) + align_columns_across_rows(out, hosts, walls, fixed)
     # Doubled stairs go before the rest come down: one standing on a dropped one falls with it.
     for i, within in stacked_stairs(out, fixed, removed):
-        dropped.append(DroppedBox(id=names[i], category="stair", kind="duplicate",
-                                  reason=f"stands over {names[within]}'s plan"))
+        dropped.append(
+            DroppedBox(id=names[i], category="stair", kind="duplicate", reason=f"stands over {names[within]}'s plan")
+        )
         removed.add(i)
     stairs = ground_stairs(out, fixed, removed, _ground(boxes, fixed))
     # A side wall added in this pass has no id yet; it stands where no wall met both ends, so it
     # is no duplicate, and a reason naming it says what it is.
-    for i, box in enumerate(out[:len(boxes)]):
+    for i, box in enumerate(out[: len(boxes)]):
         if i in removed:
             continue
-        twin = next((j for j in range(i) if j not in removed and out[j].category == box.category
-                     and _iou(out[j], box) > DUPLICATE_IOU and not (i in fixed and j in fixed)), None)
+        twin = next(
+            (
+                j
+                for j in range(i)
+                if j not in removed
+                and out[j].category == box.category
+                and _iou(out[j], box) > DUPLICATE_IOU
+                and not (i in fixed and j in fixed)
+            ),
+            None,
+        )
         if twin is not None:
-            copy, kept = (twin, i) if i in fixed else (i, twin)     # a fixed box is the one kept
-            dropped.append(DroppedBox(id=names[copy], category=box.category, kind="duplicate",
-                                      reason=f"a duplicate of {names[kept]}"))
+            copy, kept = (twin, i) if i in fixed else (i, twin)  # a fixed box is the one kept
+            dropped.append(
+                DroppedBox(
+                    id=names[copy], category=box.category, kind="duplicate", reason=f"a duplicate of {names[kept]}"
+                )
+            )
             removed.add(copy)
     for i, within in stacked_roofs(out, fixed, removed, _carriers(out, walls, live)):
-        dropped.append(DroppedBox(id=names[i], category="roof", kind="duplicate",
-                                  reason=f"stands within {box_name(within)} in plan"))
+        dropped.append(
+            DroppedBox(
+                id=names[i], category="roof", kind="duplicate", reason=f"stands within {box_name(within)} in plan"
+            )
+        )
         removed.add(i)
     for i, within in stacked_slabs(out, fixed, removed):
-        dropped.append(DroppedBox(id=names[i], category="floor", kind="duplicate",
-                                  reason=f"a second slab of {names[within]}'s floor"))
+        dropped.append(
+            DroppedBox(
+                id=names[i], category="floor", kind="duplicate", reason=f"a second slab of {names[within]}'s floor"
+            )
+        )
         removed.add(i)
     for i, within in stacked_balconies(out, fixed, removed):
-        dropped.append(DroppedBox(id=names[i], category="balcony", kind="duplicate",
-                                  reason=f"within a storey of {names[within]}, over or under it"))
+        dropped.append(
+            DroppedBox(
+                id=names[i],
+                category="balcony",
+                kind="duplicate",
+                reason=f"within a storey of {names[within]}, over or under it",
+            )
+        )
         removed.add(i)
     ground = _ground(boxes, fixed)
     for i in ground_balconies(out, fixed, removed, ground):
-        dropped.append(DroppedBox(id=names[i], category="balcony", kind="unattached",
-                                  reason=f"starts {out[i].min[2] - ground:.1f} m up, on the ground storey"))
+        dropped.append(
+            DroppedBox(
+                id=names[i],
+                category="balcony",
+                kind="unattached",
+                reason=f"starts {out[i].min[2] - ground:.1f} m up, on the ground storey",
+            )
+        )
         removed.add(i)
     pillars, unseated = seat_pillars(out, fixed, removed, ground)
     roofed = set()
     for roof, carried, k in porch_roofs(out, walls, live, [i for i, _ in unseated]):
-        reasons[len(out)] = (f"the porch roof on {', '.join(names[i] for i in carried)} in front of "
-                             f"{wall_name(walls.index[k])}")
+        reasons[len(out)] = (
+            f"the porch roof on {', '.join(names[i] for i in carried)} in front of {wall_name(walls.index[k])}"
+        )
         out.append(roof)
         roofed.update(carried)
     for i, why in unseated:
@@ -2275,27 +2588,39 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
     for i, why in unattachable:
         dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="unattached", reason=why))
         removed.add(i)
-    attached += (seat_balconies_on_faces(out, fixed, removed) + thin_balconies(out, fixed, removed)
-                 + fit_railings(out, fixed, removed))
+    attached += (
+        seat_balconies_on_faces(out, fixed, removed)
+        + thin_balconies(out, fixed, removed)
+        + fit_railings(out, fixed, removed)
+    )
     for railing, balcony in rail_bare_balconies(out, removed):
         reasons[len(out)] = f"the railing of {box_name(balcony)}, which had none"
         out.append(railing)
     cleared, blocked = clear_overlapping_openings(out, hosts, walls, fixed, removed)
     for i, other in blocked:
-        dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="overlapping",
-                                  reason=f"overlaps {names[other]} on {wall_name(walls.index[hosts[i]])}, "
-                                         "with no free place on that wall"))
+        dropped.append(
+            DroppedBox(
+                id=names[i],
+                category=out[i].category,
+                kind="overlapping",
+                reason=f"overlaps {names[other]} on {wall_name(walls.index[hosts[i]])}, "
+                "with no free place on that wall",
+            )
+        )
         removed.add(i)
     cleared += bring_openings_to_facades(out, hosts, walls, live, fixed, removed)
     aligned += even_row_widths(out, hosts, walls, fixed, removed)
     for k, window, column, row in complete_window_grids(out, hosts, walls, removed):
-        reasons[len(out)] = (f"completes the window grid of {wall_name(walls.index[k])}: the column of "
-                             f"{names[column]}, the row of {names[row]}")
+        reasons[len(out)] = (
+            f"completes the window grid of {wall_name(walls.index[k])}: the column of "
+            f"{names[column]}, the row of {names[row]}"
+        )
         hosts[len(out)] = k
         out.append(window)
     for k, window, repeated, floor in repeat_window_rows(out, hosts, walls, removed, _storey_m(walls, live, storeys)):
-        reasons[len(out)] = (f"repeats {box_name(repeated)} on the storey at "
-                             f"{floor:.2f} m of {wall_name(walls.index[k])}")
+        reasons[len(out)] = (
+            f"repeats {box_name(repeated)} on the storey at {floor:.2f} m of {wall_name(walls.index[k])}"
+        )
         hosts[len(out)] = k
         out.append(window)
     for k, window, copied in dress_added_facades(out, hosts, walls, removed, [k for k, _ in edge_walls]):
@@ -2309,25 +2634,40 @@ def _settle_once(boxes: list[Box], names: list[str], fixed: frozenset[int],
         k, door, given_up = missing
         reasons[len(out)] = f"the door of a building with none, on {wall_name(walls.index[k])}"
         if given_up is not None:
-            dropped.append(DroppedBox(id=names[given_up], category="window", kind="replaced",
-                                      reason=f"gave its place to the door on {wall_name(walls.index[k])}"))
+            dropped.append(
+                DroppedBox(
+                    id=names[given_up],
+                    category="window",
+                    kind="replaced",
+                    reason=f"gave its place to the door on {wall_name(walls.index[k])}",
+                )
+            )
             removed.add(given_up)
         hosts[len(out)] = k
         out.append(door)
     keep = [i for i in range(len(out)) if i not in removed]
-    return Settled(boxes=[out[i] for i in keep], source_index=keep, dropped=dropped, walls_merged=len(gone),
-                   corners_closed=corners, roofs_seated=roofs, boxes_lifted=lifted, walls_thinned=thinned,
-                   openings_snapped=snapped,
-                   openings_aligned=aligned,
-                   floors_clipped=floors,
-                   sides_added=len(sides),
-                   facades_closed=facades,
-                   roofs_widened=widened,
-                   roofs_trimmed=trimmed,
-                   walls_raised=raised,
-                   walls_lowered=lowered,
-                   openings_moved=cleared,
-                   attachables_moved=attached,
-                   pillars_seated=pillars,
-                   roof_edges_closed=edges + len(edge_walls),
-                   stairs_grounded=stairs, stairs_led_to_doors=stairs_slid), reasons
+    return Settled(
+        boxes=[out[i] for i in keep],
+        source_index=keep,
+        dropped=dropped,
+        walls_merged=len(gone),
+        corners_closed=corners,
+        roofs_seated=roofs,
+        boxes_lifted=lifted,
+        walls_thinned=thinned,
+        openings_snapped=snapped,
+        openings_aligned=aligned,
+        floors_clipped=floors,
+        sides_added=len(sides),
+        facades_closed=facades,
+        roofs_widened=widened,
+        roofs_trimmed=trimmed,
+        walls_raised=raised,
+        walls_lowered=lowered,
+        openings_moved=cleared,
+        attachables_moved=attached,
+        pillars_seated=pillars,
+        roof_edges_closed=edges + len(edge_walls),
+        stairs_grounded=stairs,
+        stairs_led_to_doors=stairs_slid,
+    ), reasons

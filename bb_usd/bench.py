@@ -35,19 +35,27 @@ def bench_generate(prompt: str | None = None, runs: int = 5, seed: int = 0, layo
                 start = time.perf_counter()
                 root = generate(prompt, out, seed=seed, layout_source=layout_source, options=options)
                 elapsed = time.perf_counter() - start
-                if run:                              # run 0 warms caches (asset library, pxr plugins)
+                if run:  # run 0 warms caches (asset library, pxr plugins)
                     seconds[name].append(elapsed)
                 if name == "default":
                     boxes = len(list((root.parent / "geometry").iterdir()))
-    result = {"prompt": prompt, "seed": seed, "layout_source": layout_source, "runs": runs, "boxes": boxes,
-              "candidates": defaults.CANDIDATES if layout_source == "model" else None,
-              "median_s": round(statistics.median(seconds["default"]), 3),
-              "all_s": [round(s, 3) for s in seconds["default"]]}
+    result = {
+        "prompt": prompt,
+        "seed": seed,
+        "layout_source": layout_source,
+        "runs": runs,
+        "boxes": boxes,
+        "candidates": defaults.CANDIDATES if layout_source == "model" else None,
+        "median_s": round(statistics.median(seconds["default"]), 3),
+        "all_s": [round(s, 3) for s in seconds["default"]],
+    }
     if layout_source == "model":
         for name, key in (("one pass", "one_pass"), ("single unguided sample", "single_unguided")):
             result[f"{key}_median_s"] = round(statistics.median(seconds[name]), 3)
             result[f"{key}_all_s"] = [round(s, 3) for s in seconds[name]]
-            result[f"ratio_to_{key}"] = round(statistics.median(seconds["default"]) / statistics.median(seconds[name]), 3)
+            result[f"ratio_to_{key}"] = round(
+                statistics.median(seconds["default"]) / statistics.median(seconds[name]), 3
+            )
     return result
 
 
@@ -72,16 +80,24 @@ def bench_sample(batch: int = 4, steps: int = 50, repeats: int = 2, seed: int = 
         config = load_config(configs / f"{family}.toml")
         network = build_network(family, model_kwargs(config)).eval()
         d_kwargs = diffusion_kwargs(config)
-        model = LoadedModel(family=family, network=network,
-                            diffusion=GaussianDiffusion(**d_kwargs) if d_kwargs else None,
-                            step=0, meta={"n_slots": config.n_slots}, path=configs, sha256="")
+        model = LoadedModel(
+            family=family,
+            network=network,
+            diffusion=GaussianDiffusion(**d_kwargs) if d_kwargs else None,
+            step=0,
+            meta={"n_slots": config.n_slots},
+            path=configs,
+            sha256="",
+        )
         samplers = [SamplerSettings(sampler="ddim", steps=steps, energy_guidance=False)]
-        if family == "transformer":     # the cost of energy guidance, at the same steps
+        if family == "transformer":  # the cost of energy guidance, at the same steps
             samplers.append(SamplerSettings(sampler="ddim", steps=steps, energy_guidance=True))
         if ddpm and model.diffusion is not None:
             samplers.append(SamplerSettings(sampler="ddpm", energy_guidance=False))
         for settings in samplers:
-            label = f"{family} {settings.sampler}-{settings.steps if settings.sampler == 'ddim' else model.diffusion.steps}"
+            label = (
+                f"{family} {settings.sampler}-{settings.steps if settings.sampler == 'ddim' else model.diffusion.steps}"
+            )
             if settings.energy_guidance:
                 label += " + energy"
             if model.diffusion is None:
@@ -91,13 +107,20 @@ def bench_sample(batch: int = 4, steps: int = 50, repeats: int = 2, seed: int = 
                 start = time.perf_counter()
                 run_sampler(model, cond, settings, torch.Generator().manual_seed(seed + repeat))
                 times.append(time.perf_counter() - start)
-            results[label] = {"layouts_per_s": round(batch / statistics.median(times), 3),
-                              "median_s": round(statistics.median(times), 3)}
+            results[label] = {
+                "layouts_per_s": round(batch / statistics.median(times), 3),
+                "median_s": round(statistics.median(times), 3),
+            }
     ours = results[f"transformer ddim-{steps}"]["layouts_per_s"]
     for entry in results.values():
         entry["ratio_to_ours_ddim"] = round(entry["layouts_per_s"] / ours, 3)
-    return {"batch": batch, "ddim_steps": steps, "repeats": repeats, "torch_threads": torch.get_num_threads(),
-            "results": results}
+    return {
+        "batch": batch,
+        "ddim_steps": steps,
+        "repeats": repeats,
+        "torch_threads": torch.get_num_threads(),
+        "results": results,
+    }
 
 
 @contextmanager
@@ -151,18 +174,26 @@ def _carve_ratio(walls: list, repeats: int) -> dict:
                 body = body - tool
             body.num_tri()
         sequential.append(time.perf_counter() - start)
-    return {"walls": len(walls), "cutters": sum(len(t) for _, t in walls),
-            "batch_median_s": round(statistics.median(batch), 4),
-            "sequential_median_s": round(statistics.median(sequential), 4),
-            "sequential_over_batch": round(statistics.median(sequential) / max(statistics.median(batch), 1e-9), 2)}
+    return {
+        "walls": len(walls),
+        "cutters": sum(len(t) for _, t in walls),
+        "batch_median_s": round(statistics.median(batch), 4),
+        "sequential_median_s": round(statistics.median(sequential), 4),
+        "sequential_over_batch": round(statistics.median(sequential) / max(statistics.median(batch), 1e-9), 2),
+    }
 
 
 def _building_walls(inputs: dict, library) -> list:
     from bb_usd.pcg.parts import box, placed, stretched_parts
 
-    return [(placed(stretched_parts(library.style("wall", "plain"), i.size)["body"], i),
-             [box(lo, hi) for lo, hi in (*i.cutters, *i.ceded)])
-            for i in inputs.values() if i.category == "wall" and (i.cutters or i.ceded)]
+    return [
+        (
+            placed(stretched_parts(library.style("wall", "plain"), i.size)["body"], i),
+            [box(lo, hi) for lo, hi in (*i.cutters, *i.ceded)],
+        )
+        for i in inputs.values()
+        if i.category == "wall" and (i.cutters or i.ceded)
+    ]
 
 
 def _dense_facade(columns: int = 8, rows: int = 6) -> list:
@@ -170,8 +201,11 @@ def _dense_facade(columns: int = 8, rows: int = 6) -> list:
     from bb_usd.pcg.parts import box
 
     body = box((-12, -0.15, -9), (12, 0.15, 9))
-    tools = [box((-12 + 3 * c + 0.9, -0.35, -9 + 3 * r + 0.75), (-12 + 3 * c + 2.1, 0.35, -9 + 3 * r + 2.25))
-             for c in range(columns) for r in range(rows)]
+    tools = [
+        box((-12 + 3 * c + 0.9, -0.35, -9 + 3 * r + 0.75), (-12 + 3 * c + 2.1, 0.35, -9 + 3 * r + 2.25))
+        for c in range(columns)
+        for r in range(rows)
+    ]
     return [(body, tools)]
 
 
@@ -202,20 +236,30 @@ def bench_pcg(components: int = 40, runs: int = 5, prompt: str | None = None) ->
         files = list(out.rglob("*.usdc"))
         triangles = sum(_triangles(path) for path in files)
         size = sum(path.stat().st_size for path in files)
-    return {"prompt": prompt, "seed": seed, "components": len(layout.components), "runs": runs,
-            "payload_files": len(files), "triangles": triangles, "output_bytes": size,
-            "median_s": round(statistics.median(seconds), 3), "all_s": [round(s, 3) for s in seconds],
-            "boolean_share": round(statistics.median(carve_share), 3),
-            "tile_union_share": round(statistics.median(tile_share), 3),
-            "carving_this_building": _carve_ratio(_building_walls(all_inputs(layout), library), runs),
-            "carving_dense_facade": _carve_ratio(_dense_facade(), runs)}
+    return {
+        "prompt": prompt,
+        "seed": seed,
+        "components": len(layout.components),
+        "runs": runs,
+        "payload_files": len(files),
+        "triangles": triangles,
+        "output_bytes": size,
+        "median_s": round(statistics.median(seconds), 3),
+        "all_s": [round(s, 3) for s in seconds],
+        "boolean_share": round(statistics.median(carve_share), 3),
+        "tile_union_share": round(statistics.median(tile_share), 3),
+        "carving_this_building": _carve_ratio(_building_walls(all_inputs(layout), library), runs),
+        "carving_dense_facade": _carve_ratio(_dense_facade(), runs),
+    }
 
 
 def _triangles(path: Path) -> int:
     from pxr import Usd, UsdGeom
 
     stage = Usd.Stage.Open(str(path))
-    return sum(len(UsdGeom.Mesh(p).GetFaceVertexCountsAttr().Get() or []) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    return sum(
+        len(UsdGeom.Mesh(p).GetFaceVertexCountsAttr().Get() or []) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)
+    )
 
 
 def bench_rebuild(runs: int = 5, prompt: str | None = None, seed: int = 0) -> dict:
@@ -230,8 +274,9 @@ def bench_rebuild(runs: int = 5, prompt: str | None = None, seed: int = 0) -> di
 
     prompt = prompt or DEFAULT_PROMPT
     with tempfile.TemporaryDirectory() as tmp:
-        folder = generate(prompt, Path(tmp) / "b", seed=seed, layout_source="procedural",
-                          options=BuildOptions(preview=False)).parent
+        folder = generate(
+            prompt, Path(tmp) / "b", seed=seed, layout_source="procedural", options=BuildOptions(preview=False)
+        ).parent
         building = open_building(folder)
         window = next(c for c in building.layout.components if c.category == "window" and c.parent)
         path = building.paths[window.id]
@@ -242,7 +287,8 @@ def bench_rebuild(runs: int = 5, prompt: str | None = None, seed: int = 0) -> di
             stage.SetEditTarget(layer)
             scale = 0.9 if run % 2 == 0 else 0.8
             stage.GetPrimAtPath(path).GetAttribute("bb:size").Set(
-                Gf.Vec3f(window.size_m[0] * scale, window.size_m[1], window.size_m[2] * scale))
+                Gf.Vec3f(window.size_m[0] * scale, window.size_m[1], window.size_m[2] * scale)
+            )
             layer.Save()
             start = time.perf_counter()
             rebuilt = rebuild(folder)
@@ -250,11 +296,17 @@ def bench_rebuild(runs: int = 5, prompt: str | None = None, seed: int = 0) -> di
             start = time.perf_counter()
             build_geometry(Path(tmp) / f"full{run}", open_building(folder).layout, load_library())
             full_seconds.append(time.perf_counter() - start)
-    return {"prompt": prompt, "seed": seed, "layout_source": "procedural", "runs": runs, "rebuilt": rebuilt,
-            "rebuild_median_s": round(statistics.median(edit_seconds), 3),
-            "rebuild_all_s": [round(s, 3) for s in edit_seconds],
-            "full_pcg_median_s": round(statistics.median(full_seconds), 3),
-            "rebuild_over_full": round(statistics.median(edit_seconds) / statistics.median(full_seconds), 3)}
+    return {
+        "prompt": prompt,
+        "seed": seed,
+        "layout_source": "procedural",
+        "runs": runs,
+        "rebuilt": rebuilt,
+        "rebuild_median_s": round(statistics.median(edit_seconds), 3),
+        "rebuild_all_s": [round(s, 3) for s in edit_seconds],
+        "full_pcg_median_s": round(statistics.median(full_seconds), 3),
+        "rebuild_over_full": round(statistics.median(edit_seconds) / statistics.median(full_seconds), 3),
+    }
 
 
 _OPEN_PROBE = """
@@ -284,12 +336,19 @@ def _probe(city: Path, street: list[str]) -> dict:
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, "-c", _OPEN_PROBE, str(city), json.dumps(street)],
-                         capture_output=True, text=True, check=True, cwd=tempfile.gettempdir())
+    out = subprocess.run(
+        [sys.executable, "-c", _OPEN_PROBE, str(city), json.dumps(street)],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tempfile.gettempdir(),
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3, arcs: tuple[str, ...] = ("reference", "payload")) -> dict:
+def bench_city_open(
+    source: Path, buildings: int = 1000, runs: int = 3, arcs: tuple[str, ...] = ("reference", "payload")
+) -> dict:
     """Open time and peak RSS of a `buildings`-building city.usda in a fresh process, with
     payloads unloaded, and with one street (the first row of the grid) loaded; for the city
     written with each of `arcs` to its buildings (payloads are the default), in one run.
@@ -330,21 +389,25 @@ def bench_city_open(source: Path, buildings: int = 1000, runs: int = 3, arcs: tu
             made.append(copy.name)
         row = [f"/{CITY_PRIM}/{name}" for name in made[:columns]]
         for _ in range(runs):
-            for arc in arcs:        # interleaved, so both see the same machine
+            for arc in arcs:  # interleaved, so both see the same machine
                 root = write_city_stage(city, made, arc)
                 unloaded[arc].append(_probe(root, []))
                 street[arc].append(_probe(root, row))
-    median = lambda rows, key: round(statistics.median(r[key] for r in rows), 3)   # noqa: E731
+    median = lambda rows, key: round(statistics.median(r[key] for r in rows), 3)  # noqa: E731
     report = {"source": str(source), "buildings": buildings, "runs": runs, "street_buildings": columns}
     for arc in arcs:
         report[arc] = {
             "unloaded_open_median_s": median(unloaded[arc], "open_s"),
             "unloaded_max_rss_mb": median(unloaded[arc], "max_rss_mb"),
-            "street_open_median_s": median(street[arc], "open_s"), "street_load_median_s": median(street[arc], "load_s"),
-            "street_meshes": street[arc][0]["meshes"], "street_max_rss_mb": median(street[arc], "max_rss_mb")}
+            "street_open_median_s": median(street[arc], "open_s"),
+            "street_load_median_s": median(street[arc], "load_s"),
+            "street_meshes": street[arc][0]["meshes"],
+            "street_max_rss_mb": median(street[arc], "max_rss_mb"),
+        }
     if set(ARCS) <= set(arcs):
         report["payload_over_reference_open"] = round(
-            report["payload"]["unloaded_open_median_s"] / report["reference"]["unloaded_open_median_s"], 4)
+            report["payload"]["unloaded_open_median_s"] / report["reference"]["unloaded_open_median_s"], 4
+        )
     return report
 
 
@@ -381,6 +444,11 @@ def bench_ray_tasks(calls: int = 200, runs: int = 3) -> dict:
             start = time.perf_counter()
             ray.get([actor.build.remote(job, settings) for _ in range(calls)])
             pipelined.append((time.perf_counter() - start) / calls)
-    return {"calls": calls, "runs": runs, "cluster_start_s": round(cluster_s, 2), "actor_start_s": round(actor_s, 3),
-            "round_trip_median_ms": round(1000 * statistics.median(latency), 3),
-            "pipelined_per_call_median_ms": round(1000 * statistics.median(pipelined), 3)}
+    return {
+        "calls": calls,
+        "runs": runs,
+        "cluster_start_s": round(cluster_s, 2),
+        "actor_start_s": round(actor_s, 3),
+        "round_trip_median_ms": round(1000 * statistics.median(latency), 3),
+        "pipelined_per_call_median_ms": round(1000 * statistics.median(pipelined), 3),
+    }

@@ -31,8 +31,8 @@ import numpy as np
 
 from bb_usd.layout import OPENINGS, Box, RuleLayout
 from bb_usd.metrics.faithfulness import faithfulness
-from bb_usd.model import defaults
 from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.model import defaults
 from bb_usd.prompt import PromptAttributes, parse_prompt
 from bb_usd.verifier import DROPPED_KINDS
 
@@ -50,16 +50,22 @@ def built_faithfulness(pairs: list[tuple[PromptAttributes, RuleLayout]]) -> dict
     """The box checks' shares over (stated, built layout) pairs, with `roof_kind_built` added:
     over the prompts stating a roof kind, the share whose roofs all carry that style family."""
     checks = faithfulness([(stated, _boxes(layout)) for stated, layout in pairs])["checks"]
-    roofs = [(stated.roof, [c.style.family if c.style else None for c in layout.components if c.category == "roof"])
-             for stated, layout in pairs if stated.roof is not None]
+    roofs = [
+        (stated.roof, [c.style.family if c.style else None for c in layout.components if c.category == "roof"])
+        for stated, layout in pairs
+        if stated.roof is not None
+    ]
     if roofs:
-        checks["roof_kind_built"] = {"share": sum(bool(fams) and all(f == kind for f in fams) for kind, fams in roofs)
-                                     / len(roofs), "prompts": len(roofs)}
+        checks["roof_kind_built"] = {
+            "share": sum(bool(fams) and all(f == kind for f in fams) for kind, fams in roofs) / len(roofs),
+            "prompts": len(roofs),
+        }
     return checks
 
 
-def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_combinations: int = 8,
-                   progress: bool = False) -> dict:
+def run_built_eval(
+    data: Path, count: int, out: Path, *, seed: int = 0, max_combinations: int = 8, progress: bool = False
+) -> dict:
     from bb_usd.dataset.build import load_split
     from bb_usd.files import write_atomically
     from bb_usd.model.evaluate import portable, test_prompts
@@ -68,11 +74,25 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
 
     reference = load_split(data, "test")[:count]
     prompts = [p for p, _ in test_prompts(reference)]
-    totals = {"buildings": 0, "openings_sampled": 0, "floating_openings": 0, "opening_warnings": 0,
-              "dropped_unattached": 0, "dropped_overlapping": 0, "dropped_duplicate": 0, "dropped_openings": 0,
-              "wall_payloads": 0,
-              "leaky_wall_payloads": 0, "errors": 0, "warnings": 0, "buildings_without_error": 0,
-              "wall_ends": 0, "wall_ends_met": 0, "roof_edge_points": 0, "roof_edge_points_walled": 0}
+    totals = {
+        "buildings": 0,
+        "openings_sampled": 0,
+        "floating_openings": 0,
+        "opening_warnings": 0,
+        "dropped_unattached": 0,
+        "dropped_overlapping": 0,
+        "dropped_duplicate": 0,
+        "dropped_openings": 0,
+        "wall_payloads": 0,
+        "leaky_wall_payloads": 0,
+        "errors": 0,
+        "warnings": 0,
+        "buildings_without_error": 0,
+        "wall_ends": 0,
+        "wall_ends_met": 0,
+        "roof_edge_points": 0,
+        "roof_edge_points_walled": 0,
+    }
     built: list[list[Box]] = []
     stated_and_built: list[tuple[PromptAttributes, RuleLayout]] = []
     seconds = []
@@ -91,8 +111,11 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
             openings = sum(c.category in OPENINGS for c in layout.components)
             dropped_openings = sum(d.category in OPENINGS for d in layout.dropped)
             wall_ids = {c.id for c in layout.components if c.category == "wall"}
-            leaky = {issue.path.split("/")[1] for issue in report.issues
-                     if issue.rule == "bb:geom:watertight" and issue.path.split("/")[1] in wall_ids}
+            leaky = {
+                issue.path.split("/")[1]
+                for issue in report.issues
+                if issue.rule == "bb:geom:watertight" and issue.path.split("/")[1] in wall_ids
+            }
             totals["buildings"] += 1
             totals["openings_sampled"] += openings + dropped_openings
             totals["floating_openings"] += sum(c.floating and c.category in OPENINGS for c in layout.components)
@@ -100,7 +123,9 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
             totals["dropped_unattached"] += sum(d.kind == "unattached" for d in layout.dropped)
             totals["dropped_overlapping"] += sum(d.kind == "overlapping" for d in layout.dropped)
             totals["dropped_duplicate"] += sum(d.kind == "duplicate" for d in layout.dropped)
-            totals["dropped_openings"] += sum(d.category in OPENINGS and d.kind in DROPPED_KINDS for d in layout.dropped)
+            totals["dropped_openings"] += sum(
+                d.category in OPENINGS and d.kind in DROPPED_KINDS for d in layout.dropped
+            )
             totals["wall_payloads"] += sum(1 for p in (folder / "geometry").glob("Wall_*/*.usdc"))
             totals["leaky_wall_payloads"] += len(leaky)
             totals["errors"] += report.error_count
@@ -114,10 +139,13 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
                 print(f"{i + 1}/{len(prompts)}: {report.error_count} errors, {len(layout.dropped)} dropped", flush=True)
     grammar_cover = _roof_cover([[b.to_box() for b in r.boxes] for r in reference])
     summary = {
-        "protocol": {"prompts": f"the first {len(prompts)} test prompts of {portable(data)} (the eval's rule)",
-                     "seed": seed, "generate": f"defaults (energy guidance, best of {defaults.CANDIDATES}, {defaults.PASSES} passes, "
-                                 "attachment step)",
-                     "validate_max_combinations": max_combinations},
+        "protocol": {
+            "prompts": f"the first {len(prompts)} test prompts of {portable(data)} (the eval's rule)",
+            "seed": seed,
+            "generate": f"defaults (energy guidance, best of {defaults.CANDIDATES}, {defaults.PASSES} passes, "
+            "attachment step)",
+            "validate_max_combinations": max_combinations,
+        },
         "totals": totals,
         "floating_openings": totals["floating_openings"],
         "dropped_per_building": totals["dropped_unattached"] / max(totals["buildings"], 1),
@@ -126,7 +154,8 @@ def run_built_eval(data: Path, count: int, out: Path, *, seed: int = 0, max_comb
         "dropped_openings_share": totals["dropped_openings"] / max(totals["openings_sampled"], 1),
         "watertight_wall_payloads": 1 - totals["leaky_wall_payloads"] / max(totals["wall_payloads"], 1),
         "wall_ends_meeting": totals["wall_ends_met"] / max(totals["wall_ends"], 1),
-        "roof_cover": _roof_cover(built), "grammar_roof_cover": grammar_cover,
+        "roof_cover": _roof_cover(built),
+        "grammar_roof_cover": grammar_cover,
         "roof_edges_walled": totals["roof_edge_points_walled"] / max(totals["roof_edge_points"], 1),
         "generate_median_s": float(np.median(seconds)) if seconds else None,
         "faithfulness": built_faithfulness(stated_and_built),
@@ -152,16 +181,32 @@ def built_markdown(summary: dict) -> str:
         ("openings dropped (unattached or overlapping) / sampled openings", f"{summary['dropped_openings_share']:.1%}"),
         ("watertight wall payloads", f"{summary['watertight_wall_payloads']:.1%} of {t['wall_payloads']}"),
         ("wall ends meeting another wall", f"{summary['wall_ends_meeting']:.1%}"),
-        ("roof cover (grammar's on the same prompts)",
-         f"{summary['roof_cover']:.1%} ({summary['grammar_roof_cover']:.1%}; ratio {summary['roof_cover_of_grammar']:.2f})"),
+        (
+            "roof cover (grammar's on the same prompts)",
+            f"{summary['roof_cover']:.1%} ({summary['grammar_roof_cover']:.1%}; "
+            f"ratio {summary['roof_cover_of_grammar']:.2f})",
+        ),
         ("roof edges over a wall (no open front under a roof)", f"{summary['roof_edges_walled']:.1%}"),
         ("generate, median seconds", f"{summary['generate_median_s']:.1f}"),
     ]
-    lines = ["## Built stages", "", f"{summary['protocol']['prompts']}, seed {summary['protocol']['seed']}, "
-             f"generate with its {summary['protocol']['generate']}, validate with --max-combinations "
-             f"{summary['protocol']['validate_max_combinations']}.", "", "| reading | value |", "|---|---|"]
+    lines = [
+        "## Built stages",
+        "",
+        f"{summary['protocol']['prompts']}, seed {summary['protocol']['seed']}, "
+        f"generate with its {summary['protocol']['generate']}, validate with --max-combinations "
+        f"{summary['protocol']['validate_max_combinations']}.",
+        "",
+        "| reading | value |",
+        "|---|---|",
+    ]
     lines += [f"| {name} | {value} |" for name, value in rows]
-    lines += ["", "**Faithfulness of the built stages** (share of the prompts stating the attribute that the "
-              "built building satisfies; n = prompts stating it)", "", "| check | share |", "|---|---|"]
+    lines += [
+        "",
+        "**Faithfulness of the built stages** (share of the prompts stating the attribute that the "
+        "built building satisfies; n = prompts stating it)",
+        "",
+        "| check | share |",
+        "|---|---|",
+    ]
     lines += [f"| {name} | {c['share']:.1%} (n={c['prompts']}) |" for name, c in summary["faithfulness"].items()]
     return "\n".join(lines) + "\n"

@@ -32,9 +32,17 @@ class Chosen:
     verdict: Verdict
 
 
-def best_layouts(model, prompts: list[str], *, candidates: int, seed: int, settings,
-                 height_m: float | None = None, storeys: int | None = None,
-                 passes: int = defaults.PASSES) -> list[Chosen]:
+def best_layouts(
+    model,
+    prompts: list[str],
+    *,
+    candidates: int,
+    seed: int,
+    settings,
+    height_m: float | None = None,
+    storeys: int | None = None,
+    passes: int = defaults.PASSES,
+) -> list[Chosen]:
     """The verifier's best of `candidates` samples for each prompt (`settings` are the model's
     SamplerSettings), and with `passes` 2 the two-pass sampler's second pass on each winner
     (seed + 1). Raises BBError when every candidate of a prompt is empty."""
@@ -53,21 +61,36 @@ def best_layouts(model, prompts: list[str], *, candidates: int, seed: int, setti
             if not unit.boxes:
                 continue
             sampled = recover_metres(unit, height_m, storeys or stated.storeys, stated.function)
-            pool.append((sampled, settle(sampled, storeys=storeys or stated.storeys),
-                         sum(b.category in OPENINGS for b in sampled)))
+            pool.append(
+                (
+                    sampled,
+                    settle(sampled, storeys=storeys or stated.storeys),
+                    sum(b.category in OPENINGS for b in sampled),
+                )
+            )
         if not pool:
             raise BBError(f"the model sampled only empty layouts for {prompt!r} with seed {seed}; try another --seed")
         index, verdict = choose([(settled, openings) for _, settled, openings in pool], stated)
         chosen = Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict)
         if passes == 2:
-            chosen = second_pass(model, chosen, prompt, candidates=candidates, seed=seed + 1, settings=settings,
-                                 storeys=storeys)
+            chosen = second_pass(
+                model, chosen, prompt, candidates=candidates, seed=seed + 1, settings=settings, storeys=storeys
+            )
         out.append(chosen)
     return out
 
 
-def best_completion(model, held: list[Box], prompt: str, *, candidates: int, seed: int, settings,
-                    exclude_new: frozenset[str] = frozenset(), storeys: int | None = None) -> Chosen:
+def best_completion(
+    model,
+    held: list[Box],
+    prompt: str,
+    *,
+    candidates: int,
+    seed: int,
+    settings,
+    exclude_new: frozenset[str] = frozenset(),
+    storeys: int | None = None,
+) -> Chosen:
     """The verifier's best of `candidates` completions of the boxes `held` (metres): the model
     samples everything else around them (inpainting, in the frame of the held boxes), new boxes
     of the categories in `exclude_new` are discarded, and the attachment step settles the rest
@@ -80,14 +103,17 @@ def best_completion(model, held: list[Box], prompt: str, *, candidates: int, see
     if not held:
         raise InputError("completion: give at least one box to complete around")
     unit = BoxLayout.from_metric(held)
-    completions = regenerate(model, unit, keep=list(range(len(held))), prompt=prompt, seed=seed,
-                             settings=settings, n=candidates)
+    completions = regenerate(
+        model, unit, keep=list(range(len(held))), prompt=prompt, seed=seed, settings=settings, n=candidates
+    )
     fixed = frozenset(range(len(held)))
     storeys = storeys or parse_prompt(prompt).storeys
     pool = []
     for completion in completions:
-        sampled = [*held, *(b for b in completion.to_metric()[len(held):] if b.category not in exclude_new)]
-        pool.append((sampled, settle(sampled, fixed, storeys), sum(b.category in OPENINGS for b in sampled[len(held):])))
+        sampled = [*held, *(b for b in completion.to_metric()[len(held) :] if b.category not in exclude_new)]
+        pool.append(
+            (sampled, settle(sampled, fixed, storeys), sum(b.category in OPENINGS for b in sampled[len(held) :]))
+        )
     index, verdict = choose([(settled, openings) for _, settled, openings in pool], parse_prompt(prompt))
     return Chosen(sampled=pool[index][0], settled=pool[index][1], verdict=verdict)
 
@@ -96,8 +122,9 @@ def best_completion(model, held: list[Box], prompt: str, *, candidates: int, see
 STRUCTURE = frozenset({"wall", "floor", "roof"})
 
 
-def second_pass(model, first: Chosen, prompt: str, *, candidates: int, seed: int, settings,
-                storeys: int | None = None) -> Chosen:
+def second_pass(
+    model, first: Chosen, prompt: str, *, candidates: int, seed: int, settings, storeys: int | None = None
+) -> Chosen:
     """The two-pass sampler's second pass: hold `first`'s settled walls, floors and roofs, and
     resample every other box (openings and what attaches to them; new structure is discarded)
     around them, best of
@@ -108,9 +135,11 @@ def second_pass(model, first: Chosen, prompt: str, *, candidates: int, seed: int
     held = [b for b in first.settled.boxes if b.category in STRUCTURE]
     if not held:
         return first
-    again = best_completion(model, held, prompt, candidates=candidates, seed=seed, settings=settings,
-                            exclude_new=STRUCTURE, storeys=storeys)
+    again = best_completion(
+        model, held, prompt, candidates=candidates, seed=seed, settings=settings, exclude_new=STRUCTURE, storeys=storeys
+    )
     if again.verdict.penalty >= first.verdict.penalty:
         return first
-    return Chosen(sampled=again.sampled, settled=again.settled,
-                  verdict=again.verdict.model_copy(update={"second_pass": True}))
+    return Chosen(
+        sampled=again.sampled, settled=again.settled, verdict=again.verdict.model_copy(update={"second_pass": True})
+    )

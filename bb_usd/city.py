@@ -44,22 +44,23 @@ import numpy as np
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, Vt
 from tqdm import tqdm
 
-from bb_usd.errors import BBError, InputError
+from bb_usd.errors import BBError, InputError, one_line
 from bb_usd.files import replacing
 from bb_usd.layout import RuleLayout
-from bb_usd.usd.schemas import BUILDING_TYPE, author_fallback_prim_types
+from bb_usd.usd.layers import create_stage
+from bb_usd.usd.schemas import BUILDING_TYPE
 
 CITY_FILE = "city.usda"
 BUILDINGS_DIR = "buildings"
 CITY_PRIM = "City"
-ARCS = ("reference", "payload")   # how city.usda brings in each building (write_city_stage)
-STREET_M = 12.0                  # the gap between plots: a street with its pavements
+ARCS = ("reference", "payload")  # how city.usda brings in each building (write_city_stage)
+STREET_M = 12.0  # the gap between plots: a street with its pavements
 MAX_PROMPT_CHARS = 2000
 EXECUTORS = ("local", "ray")
 RAY_INSTALL = "pip install 'bb-usd[ray]'"
 RAY_CONNECT_TIMEOUT_S = 5.0
 
-Result = tuple[str, float, str | None]          # building name, seconds, one-line error or None
+Result = tuple[str, float, str | None]  # building name, seconds, one-line error or None
 
 DEFAULT_MIX = (
     "a three-storey red brick townhouse with a gable roof and two balconies",
@@ -90,16 +91,21 @@ class BuildingJob:
 class CitySummary:
     root: Path
     built: list[str] = field(default_factory=list)
-    skipped: list[str] = field(default_factory=list)          # finished by an earlier run
-    failed: dict[str, str] = field(default_factory=dict)      # name -> one-line reason
-    seconds: dict[str, float] = field(default_factory=dict)   # name -> wall time of its build
+    skipped: list[str] = field(default_factory=list)  # finished by an earlier run
+    failed: dict[str, str] = field(default_factory=dict)  # name -> one-line reason
+    seconds: dict[str, float] = field(default_factory=dict)  # name -> wall time of its build
 
     def lines(self) -> list[str]:
         done = len(self.built) + len(self.skipped)
-        per = (f"{statistics.median(self.seconds.values()):.2f} s per building (median of {len(self.seconds)})"
-               if self.seconds else "no building built in this run")
-        out = [f"city: {done} buildings done ({len(self.built)} built now, {len(self.skipped)} already there), "
-               f"{len(self.failed)} failed; {per}; {self.root}"]
+        per = (
+            f"{statistics.median(self.seconds.values()):.2f} s per building (median of {len(self.seconds)})"
+            if self.seconds
+            else "no building built in this run"
+        )
+        out = [
+            f"city: {done} buildings done ({len(self.built)} built now, {len(self.skipped)} already there), "
+            f"{len(self.failed)} failed; {per}; {self.root}"
+        ]
         out += [f"failed {name}: {reason}" for name, reason in sorted(self.failed.items())]
         return out
 
@@ -128,6 +134,7 @@ def city_jobs(count: int, prompts: list[str] | tuple[str, ...], seed: int) -> li
 
 # --- the workers ---------------------------------------------------------------------------------
 
+
 def _load_models(layout_source: str, threads: int) -> None:
     """Worker initializer: load what every building needs once per process, and share the CPU
     (torch's default of one thread per core in every worker oversubscribes it)."""
@@ -149,18 +156,27 @@ def _build_one(job: BuildingJob, buildings: Path, layout_source: str, bake_all: 
 
     start = time.perf_counter()
     try:
-        generate(job.prompt, buildings / job.name, seed=job.seed, layout_source=layout_source,
-                 options=BuildOptions(bake_all=bake_all))
+        generate(
+            job.prompt,
+            buildings / job.name,
+            seed=job.seed,
+            layout_source=layout_source,
+            options=BuildOptions(bake_all=bake_all),
+        )
     except BBError as exc:
         return job.name, time.perf_counter() - start, str(exc)
     except Exception as exc:  # a bug in one building must not take the city down: report it
         where = traceback.extract_tb(exc.__traceback__)[-1]
-        return job.name, time.perf_counter() - start, f"internal error: {type(exc).__name__}: {exc} " \
-                                                      f"({Path(where.filename).name}:{where.lineno})"
+        return (
+            job.name,
+            time.perf_counter() - start,
+            f"internal error: {type(exc).__name__}: {exc} ({Path(where.filename).name}:{where.lineno})",
+        )
     return job.name, time.perf_counter() - start, None
 
 
 # --- the city stage --------------------------------------------------------------------------------
+
 
 def _footprint(folder: Path) -> tuple[np.ndarray, np.ndarray]:
     layout = RuleLayout.model_validate_json((folder / "layout.json").read_text(encoding="utf-8"))
@@ -169,8 +185,13 @@ def _footprint(folder: Path) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _define_attribute(spec: Sdf.PrimSpec, name: str, type_name: Sdf.ValueTypeName, value,
-                      variability: Sdf.Variability = Sdf.VariabilityVarying) -> None:
+def _define_attribute(
+    spec: Sdf.PrimSpec,
+    name: str,
+    type_name: Sdf.ValueTypeName,
+    value,
+    variability: Sdf.Variability = Sdf.VariabilityVarying,
+) -> None:
     Sdf.AttributeSpec(spec, name, type_name, variability).default = value
 
 
@@ -194,18 +215,14 @@ def write_city_stage(out_dir: Path, names: list[str], arc: str = "payload") -> P
     return target
 
 
-def _write_city_layer(path: Path, names: list[str], footprints: dict[str, tuple[np.ndarray, np.ndarray]],
-                      arc: str) -> None:
+def _write_city_layer(
+    path: Path, names: list[str], footprints: dict[str, tuple[np.ndarray, np.ndarray]], arc: str
+) -> None:
     plot = max((float(np.max(hi[:2] - lo[:2])) for lo, hi in footprints.values()), default=0.0) + STREET_M
     columns = max(1, math.ceil(math.sqrt(len(names))))
-    stage = Usd.Stage.CreateNew(str(path), Usd.Stage.LoadNone)
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
+    stage = create_stage(path, CITY_PRIM, fallback_prim_types=arc == "payload")
     city = UsdGeom.Xform.Define(stage, f"/{CITY_PRIM}").GetPrim()
-    stage.SetDefaultPrim(city)
     Usd.ModelAPI(city).SetKind(Kind.Tokens.assembly)
-    if arc == "payload":
-        author_fallback_prim_types(stage)
     layer = stage.GetRootLayer()
     city_spec = layer.GetPrimAtPath(city.GetPath())
     # Authored as specs in one change block: through the Usd API every prim would recompose the
@@ -214,26 +231,38 @@ def _write_city_layer(path: Path, names: list[str], footprints: dict[str, tuple[
         for slot, name in enumerate(names):
             lo, hi = footprints[name]
             row, column = divmod(slot, columns)
-            centre = np.array([column * plot, row * plot, 0.0]) - np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0])
+            centre = np.array([column * plot, row * plot, 0.0]) - np.array(
+                [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0]
+            )
             asset = f"./{BUILDINGS_DIR}/{name}/building.usda"
             if arc == "payload":
                 spec = Sdf.PrimSpec(city_spec, name, Sdf.SpecifierDef, BUILDING_TYPE)
                 spec.payloadList.Prepend(Sdf.Payload(asset))
                 spec.kind = Kind.Tokens.assembly
                 spec.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["GeomModelAPI"]))
-                _define_attribute(spec, UsdGeom.Tokens.extentsHint, Sdf.ValueTypeNames.Float3Array,
-                                  Vt.Vec3fArray([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())]))
+                _define_attribute(
+                    spec,
+                    UsdGeom.Tokens.extentsHint,
+                    Sdf.ValueTypeNames.Float3Array,
+                    Vt.Vec3fArray([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())]),
+                )
             else:
                 # Typeless here, so the prim keeps the BBBuilding type (and its fallback) it references.
                 spec = Sdf.PrimSpec(city_spec, name, Sdf.SpecifierDef)
                 spec.referenceList.Prepend(Sdf.Reference(asset))
             _define_attribute(spec, "xformOp:translate", Sdf.ValueTypeNames.Double3, Gf.Vec3d(*centre.tolist()))
-            _define_attribute(spec, UsdGeom.Tokens.xformOpOrder, Sdf.ValueTypeNames.TokenArray,
-                              Vt.TokenArray(["xformOp:translate"]), Sdf.VariabilityUniform)
+            _define_attribute(
+                spec,
+                UsdGeom.Tokens.xformOpOrder,
+                Sdf.ValueTypeNames.TokenArray,
+                Vt.TokenArray(["xformOp:translate"]),
+                Sdf.VariabilityUniform,
+            )
     stage.GetRootLayer().Save()
 
 
 # --- the run ----------------------------------------------------------------------------------
+
 
 def _finished(folder: Path) -> bool:
     return (folder / "building.usda").is_file() and (folder / "layout.json").is_file()
@@ -250,6 +279,7 @@ def _remove_leftovers(buildings: Path) -> None:
 class BuildSettings:
     """What every building of one run shares; `buildings` is absolute, since a Ray worker's
     working directory is not ours."""
+
     buildings: Path
     layout_source: str
     bake_all: bool
@@ -259,10 +289,15 @@ def _run_local(todo: list[BuildingJob], workers: int | None, settings: BuildSett
     cpus = os.cpu_count() or 1
     workers = min(workers or cpus, len(todo))
     # spawn, not fork: a forked worker would inherit this process's torch and pxr state
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_load_models,
-                             initargs=(settings.layout_source, max(1, cpus // workers))) as pool:
-        futures = [pool.submit(_build_one, job, settings.buildings, settings.layout_source, settings.bake_all)
-                   for job in todo]
+    with ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=get_context("spawn"),
+        initializer=_load_models,
+        initargs=(settings.layout_source, max(1, cpus // workers)),
+    ) as pool:
+        futures = [
+            pool.submit(_build_one, job, settings.buildings, settings.layout_source, settings.bake_all) for job in todo
+        ]
         for future in as_completed(futures):
             yield future.result()
 
@@ -294,7 +329,7 @@ def _probe_cluster(address: str) -> None:
     """Fail fast on a cluster that isn't there: Ray itself retries an unreachable address for minutes."""
     host, port = _host_port(address)
     if not port.isdigit():
-        return                      # not host:port (e.g. "auto"): Ray resolves it and reports its own error
+        return  # not host:port (e.g. "auto"): Ray resolves it and reports its own error
     try:
         socket.create_connection((host, int(port)), timeout=RAY_CONNECT_TIMEOUT_S).close()
     except OSError as exc:
@@ -332,7 +367,7 @@ def ray_session(address: str | None) -> Iterator[ModuleType]:
                 ray.init(logging_level=logging.WARNING, **options)
         except (ConnectionError, ValueError) as exc:
             what = "start a local cluster" if address is None else f"connect to {address}"
-            raise BBError(f"ray: cannot {what}: {_first_line(exc)}") from None
+            raise BBError(f"ray: cannot {what}: {one_line(exc)}") from None
         yield ray
     finally:
         ray.shutdown()
@@ -340,16 +375,13 @@ def ray_session(address: str | None) -> Iterator[ModuleType]:
             shutil.rmtree(scratch, ignore_errors=True)
 
 
-def _first_line(exc: BaseException) -> str:
-    return next((line for line in str(exc).splitlines() if line.strip()), type(exc).__name__)
-
-
 def _last_line(exc: BaseException) -> str:
     return next((line for line in reversed(str(exc).splitlines()) if line.strip()), type(exc).__name__)
 
 
-def _run_ray(todo: list[BuildingJob], workers: int | None, settings: BuildSettings,
-             address: str | None) -> Iterator[Result]:
+def _run_ray(
+    todo: list[BuildingJob], workers: int | None, settings: BuildSettings, address: str | None
+) -> Iterator[Result]:
     with ray_session(address) as ray:
         cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
         count = min(workers or cpus, len(todo))
@@ -365,9 +397,9 @@ def _run_ray(todo: list[BuildingJob], workers: int | None, settings: BuildSettin
             actor = calls.pop(done)
             try:
                 result = ray.get(done)
-            except ray.exceptions.RayError as exc:      # models that failed to load, a worker killed
+            except ray.exceptions.RayError as exc:  # models that failed to load, a worker killed
                 raise BBError(f"ray: a worker failed: {_last_line(exc)}") from None
-            if result is not None:                      # None: the actor's `ready`
+            if result is not None:  # None: the actor's `ready`
                 left -= 1
                 yield result
             job = next(waiting, None)
@@ -375,10 +407,20 @@ def _run_ray(todo: list[BuildingJob], workers: int | None, settings: BuildSettin
                 calls[actor.build.remote(job, settings)] = actor
 
 
-def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, ...] = DEFAULT_MIX, seed: int = 0,
-                  workers: int | None = None, layout_source: str = "model", bake_all: bool = True,
-                  executor: str = "local", ray_address: str | None = None, arc: str = "payload",
-                  progress: bool = False) -> CitySummary:
+def generate_city(
+    count: int,
+    out_dir: Path,
+    *,
+    prompts: list[str] | tuple[str, ...] = DEFAULT_MIX,
+    seed: int = 0,
+    workers: int | None = None,
+    layout_source: str = "model",
+    bake_all: bool = True,
+    executor: str = "local",
+    ray_address: str | None = None,
+    arc: str = "payload",
+    progress: bool = False,
+) -> CitySummary:
     """Generate `count` buildings into `out_dir` (resuming an earlier run there) and write
     city.usda over every finished one. Failures are collected, not raised. `executor="ray"`
     runs them on the Ray cluster at `ray_address`, or on a local one started for this call."""
@@ -406,10 +448,12 @@ def generate_city(count: int, out_dir: Path, *, prompts: list[str] | tuple[str, 
             todo.append(job)
     if todo:
         settings = BuildSettings(buildings.absolute(), layout_source, bake_all)
-        results = (_run_local(todo, workers, settings) if executor == "local"
-                   else _run_ray(todo, workers, settings, ray_address))
-        for name, seconds, error in tqdm(results, total=len(todo), desc="city", unit="building",
-                                         disable=not progress):
+        results = (
+            _run_local(todo, workers, settings)
+            if executor == "local"
+            else _run_ray(todo, workers, settings, ray_address)
+        )
+        for name, seconds, error in tqdm(results, total=len(todo), desc="city", unit="building", disable=not progress):
             summary.seconds[name] = seconds
             if error is None:
                 summary.built.append(name)

@@ -49,20 +49,36 @@ def _cmd_build(args: argparse.Namespace) -> int:
 def _options(args: argparse.Namespace):
     from bb_usd.pipeline import BuildOptions
 
-    sampling = {k: getattr(args, k) for k in ("sampler", "steps", "guidance", "checkpoint", "candidates", "passes")
-                if hasattr(args, k)}
+    sampling = {
+        k: getattr(args, k)
+        for k in ("sampler", "steps", "guidance", "checkpoint", "candidates", "passes")
+        if hasattr(args, k)
+    }
     if hasattr(args, "no_energy_guidance"):
         sampling["energy_guidance"] = not args.no_energy_guidance
-    return BuildOptions(planner=args.planner, llm_base_url=args.llm_base_url, llm_model=args.llm_model,
-                        bake_all=not args.no_bake, storeys=args.storeys,
-                        height_m=args.height, slots=args.slots, progress=sys.stderr.isatty(), **sampling)
+    return BuildOptions(
+        planner=args.planner,
+        llm_base_url=args.llm_base_url,
+        llm_model=args.llm_model,
+        bake_all=not args.no_bake,
+        storeys=args.storeys,
+        height_m=args.height,
+        slots=args.slots,
+        progress=sys.stderr.isatty(),
+        **sampling,
+    )
 
 
 def _regeneration_options(args: argparse.Namespace):
     from bb_usd.pipeline import BuildOptions
 
-    return BuildOptions(candidates=args.candidates, sampler=args.sampler, steps=args.steps, guidance=args.guidance,
-                        energy_guidance=not args.no_energy_guidance)
+    return BuildOptions(
+        candidates=args.candidates,
+        sampler=args.sampler,
+        steps=args.steps,
+        guidance=args.guidance,
+        energy_guidance=not args.no_energy_guidance,
+    )
 
 
 def _edit_ops(args: argparse.Namespace) -> list:
@@ -107,15 +123,17 @@ def _cmd_edit(args: argparse.Namespace) -> int:
             if reading.regenerate:
                 from bb_usd.pipeline import regeneration_ops
 
-                ops += regeneration_ops(args.dir, ",".join(reading.regenerate), seed=args.seed,
-                                        options=_regeneration_options(args))
+                ops += regeneration_ops(
+                    args.dir, ",".join(reading.regenerate), seed=args.seed, options=_regeneration_options(args)
+                )
             if not reading.ops and not reading.regenerate:
                 raise InputError(f"INSTRUCTION: nothing in {args.instruction!r} maps to an edit; nothing was written")
             ops += reading.ops
         if not ops:
             raise InputError("edit: give an INSTRUCTION, --set, --add, --remove, --move or --undo")
-        result = apply_edit_set(args.dir, EditSet(ops=ops, instruction=args.instruction or ""),
-                                bake_all=not args.no_bake)
+        result = apply_edit_set(
+            args.dir, EditSet(ops=ops, instruction=args.instruction or ""), bake_all=not args.no_bake
+        )
     for line in result.applied:
         print(line)
     print(f"rebuilt: {', '.join(result.rebuilt) or 'nothing'}")
@@ -125,8 +143,9 @@ def _cmd_edit(args: argparse.Namespace) -> int:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from bb_usd.pipeline import BuildOptions, replan
 
-    print(replan(args.dir, BuildOptions(planner=args.planner, llm_base_url=args.llm_base_url,
-                                        llm_model=args.llm_model)))
+    print(
+        replan(args.dir, BuildOptions(planner=args.planner, llm_base_url=args.llm_base_url, llm_model=args.llm_model))
+    )
     return 0
 
 
@@ -208,8 +227,11 @@ def _cmd_bench_render(args: argparse.Namespace) -> int:
 def _cmd_bench_generate(args: argparse.Namespace) -> int:
     from bb_usd.bench import bench_generate
 
-    print(json.dumps(bench_generate(args.prompt, runs=args.repeats, seed=args.seed,
-                                    layout_source=args.layout_source), indent=2))
+    print(
+        json.dumps(
+            bench_generate(args.prompt, runs=args.repeats, seed=args.seed, layout_source=args.layout_source), indent=2
+        )
+    )
     return 0
 
 
@@ -232,8 +254,9 @@ def _cmd_bench_city_open(args: argparse.Namespace) -> int:
 
     if not (Path(args.source) / "city.usda").is_file():
         raise InputError(f"--from: {args.source} holds no city.usda (write one with `bb-usd city`)")
-    print(json.dumps(bench_city_open(args.source, buildings=args.buildings, runs=args.repeats, arcs=args.arcs),
-                     indent=2))
+    print(
+        json.dumps(bench_city_open(args.source, buildings=args.buildings, runs=args.repeats, arcs=args.arcs), indent=2)
+    )
     return 0
 
 
@@ -255,10 +278,19 @@ def _cmd_city(args: argparse.Namespace) -> int:
         raise InputError("--ray-address goes with --executor ray")
     prompts = read_prompts(args.prompts) if args.prompts is not None else DEFAULT_MIX
     ray_address = args.ray_address or os.environ.get("RAY_ADDRESS") or None
-    summary = generate_city(args.n, args.out, prompts=prompts, seed=args.seed, workers=args.workers,
-                            layout_source=args.layout_source, bake_all=not args.no_bake,
-                            executor=args.executor, ray_address=ray_address, arc=args.arcs,
-                            progress=sys.stderr.isatty())
+    summary = generate_city(
+        args.n,
+        args.out,
+        prompts=prompts,
+        seed=args.seed,
+        workers=args.workers,
+        layout_source=args.layout_source,
+        bake_all=not args.no_bake,
+        executor=args.executor,
+        ray_address=ray_address,
+        arc=args.arcs,
+        progress=sys.stderr.isatty(),
+    )
     for line in summary.lines():
         print(line)
     return 0 if not summary.failed else 1
@@ -276,10 +308,21 @@ def _cmd_sample(args: argparse.Namespace) -> int:
     from bb_usd.model.sampling_io import write_samples
 
     prompts = [args.prompt] if args.prompt else None
-    count = write_samples(args.out, prompts=prompts, prompts_file=args.prompts, n=args.n, seed=args.seed,
-                          checkpoint=args.checkpoint, sampler=args.sampler, steps=args.steps,
-                          guidance=args.guidance, storeys=args.storeys, height_m=args.height,
-                          energy_guidance=not args.no_energy_guidance, candidates=args.candidates)
+    count = write_samples(
+        args.out,
+        prompts=prompts,
+        prompts_file=args.prompts,
+        n=args.n,
+        seed=args.seed,
+        checkpoint=args.checkpoint,
+        sampler=args.sampler,
+        steps=args.steps,
+        guidance=args.guidance,
+        storeys=args.storeys,
+        height_m=args.height,
+        energy_guidance=not args.no_energy_guidance,
+        candidates=args.candidates,
+    )
     print(f"wrote {count} layouts to {args.out}")
     return 0
 
@@ -299,12 +342,25 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     from bb_usd.model.evaluate import EvalSettings, parse_checkpoints, run_eval
 
     checkpoints = parse_checkpoints(args.model) if args.model else {"ours": shipped_checkpoint()}
-    run_eval(EvalSettings(data=args.data, checkpoints=checkpoints, out=args.out, seeds=tuple(args.seeds),
-                          quick=args.quick, steps=args.steps, guidance=args.guidance,
-                          inception_weights=args.inception_weights, split=args.split, speed=not args.no_speed,
-                          ddpm_set=True if args.ddpm_set else None, paraphrased=not args.no_paraphrased,
-                          energy_guidance=not args.no_energy_guidance, chain=args.chain,
-                          candidates=args.candidates))
+    run_eval(
+        EvalSettings(
+            data=args.data,
+            checkpoints=checkpoints,
+            out=args.out,
+            seeds=tuple(args.seeds),
+            quick=args.quick,
+            steps=args.steps,
+            guidance=args.guidance,
+            inception_weights=args.inception_weights,
+            split=args.split,
+            speed=not args.no_speed,
+            ddpm_set=True if args.ddpm_set else None,
+            paraphrased=not args.no_paraphrased,
+            energy_guidance=not args.no_energy_guidance,
+            chain=args.chain,
+            candidates=args.candidates,
+        )
+    )
     print((args.out / "eval.md").read_text(), end="")
     return 0
 
@@ -314,10 +370,22 @@ def _eval_planners(args: argparse.Namespace) -> int:
 
     if args.model:
         raise InputError("--planner: scores planners; leave out --model")
-    result = score_planners(args.data, args.planner, split=args.split, limit=args.limit,
-                            progress=sys.stderr.isatty(), llm_base_url=args.llm_base_url, llm_model=args.llm_model)
-    command = "bb-usd eval " + " ".join(f"--planner {p}" for p in args.planner) + f" --split {args.split}" + \
-        (f" --limit {args.limit}" if args.limit else "") + f" --data {args.data} --out {args.out}"
+    result = score_planners(
+        args.data,
+        args.planner,
+        split=args.split,
+        limit=args.limit,
+        progress=sys.stderr.isatty(),
+        llm_base_url=args.llm_base_url,
+        llm_model=args.llm_model,
+    )
+    command = (
+        "bb-usd eval "
+        + " ".join(f"--planner {p}" for p in args.planner)
+        + f" --split {args.split}"
+        + (f" --limit {args.limit}" if args.limit else "")
+        + f" --data {args.data} --out {args.out}"
+    )
     print(write_planner_report(result, args.out, command).read_text(), end="")
     return 0
 
@@ -333,16 +401,28 @@ def _cmd_card(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise InputError(f"{args.notes}: cannot read the notes file ({exc.strerror})") from None
     out = args.out or args.checkpoint.parent / "MODEL_CARD.md"
-    print(write_card(load_checkpoint(args.checkpoint), out, command=args.train_command,
-                     machine=args.machine, notes=notes, report=args.report, curves=args.curves))
+    print(
+        write_card(
+            load_checkpoint(args.checkpoint),
+            out,
+            command=args.train_command,
+            machine=args.machine,
+            notes=notes,
+            report=args.report,
+            curves=args.curves,
+        )
+    )
     return 0
 
 
 def _cmd_bench_sample(args: argparse.Namespace) -> int:
     from bb_usd.bench import bench_sample
 
-    print(json.dumps(bench_sample(batch=args.batch, steps=args.steps, repeats=args.repeats,
-                                  ddpm=not args.no_ddpm), indent=2))
+    print(
+        json.dumps(
+            bench_sample(batch=args.batch, steps=args.steps, repeats=args.repeats, ddpm=not args.no_ddpm), indent=2
+        )
+    )
     return 0
 
 
@@ -388,10 +468,14 @@ def _add_build_flags(p: argparse.ArgumentParser) -> None:
 def _add_planner_flags(p: argparse.ArgumentParser) -> None:
     from bb_usd.planners import DEFAULT_PLANNER, PLANNERS
 
-    p.add_argument("--planner", default=DEFAULT_PLANNER,
-                   help=f"style planner: {', '.join(PLANNERS)} (default: {DEFAULT_PLANNER})")
-    p.add_argument("--llm-base-url", help="openai planner: an OpenAI-compatible server, e.g. http://127.0.0.1:8080/v1 "
-                                          "(default: $BB_LLM_BASE_URL; the key comes only from $BB_LLM_API_KEY)")
+    p.add_argument(
+        "--planner", default=DEFAULT_PLANNER, help=f"style planner: {', '.join(PLANNERS)} (default: {DEFAULT_PLANNER})"
+    )
+    p.add_argument(
+        "--llm-base-url",
+        help="openai planner: an OpenAI-compatible server, e.g. http://127.0.0.1:8080/v1 "
+        "(default: $BB_LLM_BASE_URL; the key comes only from $BB_LLM_API_KEY)",
+    )
     p.add_argument("--llm-model", help="openai planner: the model name (default: $BB_LLM_MODEL)")
 
 
@@ -399,8 +483,9 @@ def _add_sampler_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sampler", choices=("ddim", "ddpm"), default=defaults.SAMPLER)
     p.add_argument("--steps", type=int, default=defaults.STEPS, help="DDIM steps (DDPM always takes 1000)")
     p.add_argument("--guidance", type=float, default=defaults.GUIDANCE, help="classifier-free guidance scale")
-    p.add_argument("--no-energy-guidance", action="store_true",
-                   help="sample without the attachment, support and overlap energies")
+    p.add_argument(
+        "--no-energy-guidance", action="store_true", help="sample without the attachment, support and overlap energies"
+    )
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -418,40 +503,71 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("generate", help="prompt -> layered USD building")
     p.add_argument("prompt")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--layout-source", default="model", choices=("model", "procedural"),
-                   help="the shipped diffusion model (default) or the procedural grammar")
+    p.add_argument(
+        "--layout-source",
+        default="model",
+        choices=("model", "procedural"),
+        help="the shipped diffusion model (default) or the procedural grammar",
+    )
     p.add_argument("--checkpoint", type=Path, help="a layout model other than the shipped one")
     _add_sampler_flags(p)
-    p.add_argument("--candidates", type=int, default=defaults.CANDIDATES,
-                   help=f"layouts sampled in one batch; the verifier keeps the best (default {defaults.CANDIDATES})")
-    p.add_argument("--passes", type=int, default=defaults.PASSES,
-                   help="2: hold the winner's settled walls, floors and roofs and resample the rest, best of K "
-                        f"again; 1: one pass (default {defaults.PASSES})")
+    p.add_argument(
+        "--candidates",
+        type=int,
+        default=defaults.CANDIDATES,
+        help=f"layouts sampled in one batch; the verifier keeps the best (default {defaults.CANDIDATES})",
+    )
+    p.add_argument(
+        "--passes",
+        type=int,
+        default=defaults.PASSES,
+        help="2: hold the winner's settled walls, floors and roofs and resample the rest, best of K "
+        f"again; 1: one pass (default {defaults.PASSES})",
+    )
     _add_build_flags(p)
     p.set_defaults(run=_cmd_generate)
 
     p = sub.add_parser("build", help="box layout or RuleLayout JSON -> layered USD building")
     p.add_argument("layout", type=Path)
-    p.add_argument("--complete", action="store_true",
-                   help="hold the layout's boxes fixed and let the model fill in the rest (its prompt conditions it)")
+    p.add_argument(
+        "--complete",
+        action="store_true",
+        help="hold the layout's boxes fixed and let the model fill in the rest (its prompt conditions it)",
+    )
     p.add_argument("--checkpoint", type=Path, help="--complete: a layout model other than the shipped one")
     _add_sampler_flags(p)
-    p.add_argument("--candidates", type=int, default=defaults.CANDIDATES,
-                   help=f"--complete: completions sampled; the verifier keeps the best (default {defaults.CANDIDATES})")
+    p.add_argument(
+        "--candidates",
+        type=int,
+        default=defaults.CANDIDATES,
+        help=f"--complete: completions sampled; the verifier keeps the best (default {defaults.CANDIDATES})",
+    )
     _add_build_flags(p)
     p.set_defaults(run=_cmd_build)
 
     p = sub.add_parser("edit", help="edit a building non-destructively: operations land in edits.usda")
     p.add_argument("dir", type=Path, help="a bb-usd output folder")
-    p.add_argument("--regenerate", metavar="CATEGORY[,CATEGORY...]",
-                   help="resample these categories (door, window, balcony, awning, pipe) with the rest held fixed")
+    p.add_argument(
+        "--regenerate",
+        metavar="CATEGORY[,CATEGORY...]",
+        help="resample these categories (door, window, balcony, awning, pipe) with the rest held fixed",
+    )
     p.add_argument("--seed", type=int, default=0, help="--regenerate: the sampling seed")
-    p.add_argument("--candidates", type=int, default=defaults.CANDIDATES,
-                   help=f"--regenerate: completions sampled; the verifier keeps the best (default {defaults.CANDIDATES})")
+    p.add_argument(
+        "--candidates",
+        type=int,
+        default=defaults.CANDIDATES,
+        help=f"--regenerate: completions sampled; the verifier keeps the best (default {defaults.CANDIDATES})",
+    )
     _add_sampler_flags(p)
     p.add_argument("instruction", nargs="?", help='in words, e.g. "switch the walls to red brick"')
-    p.add_argument("--set", action="append", default=[], metavar="ID.KEY=VALUE",
-                   help="a variant (style, material) or size: Wall_0003.material=stone, Window_0012.size=1.2,0,1.6")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="ID.KEY=VALUE",
+        help="a variant (style, material) or size: Wall_0003.material=stone, Window_0012.size=1.2,0,1.6",
+    )
     p.add_argument("--add", metavar="CATEGORY", help="add a component (with --on, --uv, --size)")
     p.add_argument("--on", metavar="ID", help="--add: the wall it goes on")
     p.add_argument("--uv", metavar="U,V", help="--add: its centre on the wall face, as fractions")
@@ -475,8 +591,12 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="run Pixar's and bb-usd's validators on a building folder")
     p.add_argument("dir", type=Path)
-    p.add_argument("--max-combinations", type=_positive_int, default=32,
-                   help="cap on the variant combinations checked (default 32)")
+    p.add_argument(
+        "--max-combinations",
+        type=_positive_int,
+        default=32,
+        help="cap on the variant combinations checked (default 32)",
+    )
     p.set_defaults(run=_cmd_validate)
 
     p = sub.add_parser("preview", help="render preview.png from a building (or city) folder's composed stage")
@@ -487,8 +607,12 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("export", help="export a building folder's composed stage as glTF (.glb), OBJ or USDZ")
     p.add_argument("dir", type=Path)
-    p.add_argument("--format", required=True, metavar="FORMAT",
-                   help="gltf (binary .glb, Y-up), obj (with its .mtl, Y-up) or usdz (Z-up, as the stage)")
+    p.add_argument(
+        "--format",
+        required=True,
+        metavar="FORMAT",
+        help="gltf (binary .glb, Y-up), obj (with its .mtl, Y-up) or usdz (Z-up, as the stage)",
+    )
     p.add_argument("--out", type=Path, help="the file to write (default: DIR/export/building.glb, .obj or .usdz)")
     p.set_defaults(run=_cmd_export)
 
@@ -498,21 +622,35 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--prompts", type=Path, help="a text file, one prompt per line, used in turn")
     p.add_argument("--mix", choices=("default",), help="the built-in mix of ten building types (the default)")
     p.add_argument("--seed", type=int, default=0, help="building i gets seed S + i")
-    p.add_argument("--workers", type=_positive_int,
-                   help="worker processes, or Ray actors (default: one per CPU, of the cluster with ray)")
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        help="worker processes, or Ray actors (default: one per CPU, of the cluster with ray)",
+    )
     p.add_argument("--layout-source", default="model", choices=("model", "procedural"))
     p.add_argument("--no-bake", action="store_true", help="bake only the selected style variants")
-    p.add_argument("--executor", choices=("local", "ray"), default="local",
-                   help="local: a process pool here (default); ray: Ray actors on the cluster at --ray-address, "
-                        "else on a throwaway one started on 127.0.0.1 whose files go in a new folder under "
-                        "$RAY_TMPDIR (else $TMPDIR, else /tmp), removed after (pip install 'bb-usd[ray]')")
-    p.add_argument("--arcs", choices=("reference", "payload"), default="payload",
-                   help="how city.usda brings in each building: payload (default: opens in milliseconds with "
-                        "payloads unloaded, each building typed and bounded; load buildings as needed), or "
-                        "reference (the whole city composes on open)")
-    p.add_argument("--ray-address", metavar="ADDR",
-                   help="host:port of a running Ray cluster (default: $RAY_ADDRESS); its workers must import "
-                        "this bb-usd (same machine, same Python)")
+    p.add_argument(
+        "--executor",
+        choices=("local", "ray"),
+        default="local",
+        help="local: a process pool here (default); ray: Ray actors on the cluster at --ray-address, "
+        "else on a throwaway one started on 127.0.0.1 whose files go in a new folder under "
+        "$RAY_TMPDIR (else $TMPDIR, else /tmp), removed after (pip install 'bb-usd[ray]')",
+    )
+    p.add_argument(
+        "--arcs",
+        choices=("reference", "payload"),
+        default="payload",
+        help="how city.usda brings in each building: payload (default: opens in milliseconds with "
+        "payloads unloaded, each building typed and bounded; load buildings as needed), or "
+        "reference (the whole city composes on open)",
+    )
+    p.add_argument(
+        "--ray-address",
+        metavar="ADDR",
+        help="host:port of a running Ray cluster (default: $RAY_ADDRESS); its workers must import "
+        "this bb-usd (same machine, same Python)",
+    )
     p.set_defaults(run=_cmd_city)
     p = sub.add_parser("schema", help="print the JSON Schema of RuleLayout (or of the box layout)")
     p.add_argument("--kind", choices=("rule", "boxes"), default="rule")
@@ -523,8 +661,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", type=Path, help="override the config's dataset folder")
     p.add_argument("--out", type=Path, help="override the config's run folder")
     p.add_argument("--steps", type=_positive_int, help="override the config's step count")
-    p.add_argument("--threads", type=_positive_int,
-                   help="override the config's torch thread count (a machine detail: it does not change the run)")
+    p.add_argument(
+        "--threads",
+        type=_positive_int,
+        help="override the config's torch thread count (a machine detail: it does not change the run)",
+    )
     p.set_defaults(run=_cmd_train)
 
     p = sub.add_parser("sample", help="sample box layouts (metres) from a trained model into JSONL")
@@ -535,8 +676,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--checkpoint", type=Path, help="default: the shipped model")
     _add_sampler_flags(p)
-    p.add_argument("--candidates", type=int,
-                   help="write the verifier's best of K settled candidates per layout (default: raw samples)")
+    p.add_argument(
+        "--candidates",
+        type=int,
+        help="write the verifier's best of K settled candidates per layout (default: raw samples)",
+    )
     p.add_argument("--storeys", type=int)
     p.add_argument("--height", type=float)
     p.set_defaults(run=_cmd_sample)
@@ -548,44 +692,88 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--notes", type=Path, help="Markdown for the card's Notes section")
     p.add_argument("--out", type=Path, help="default: MODEL_CARD.md beside the checkpoint")
     p.add_argument("--report", type=Path, help="the eval folder (eval.json, eval.md); default: beside the checkpoint")
-    p.add_argument("--curves", type=Path, metavar="TRAIN_JSONL",
-                   help="the run's train.jsonl: draws training_curves.png beside the card and shows it")
+    p.add_argument(
+        "--curves",
+        type=Path,
+        metavar="TRAIN_JSONL",
+        help="the run's train.jsonl: draws training_curves.png beside the card and shows it",
+    )
     p.set_defaults(run=_cmd_card)
 
     p = sub.add_parser("eval", help="score layout models on the test prompts (eval.json, eval.md)")
     p.add_argument("--data", type=Path, default=Path("data/blocks"), help="a built Blocks dataset")
-    p.add_argument("--model", action="append", metavar="NAME=CHECKPOINT",
-                   help="a model to score (repeatable); default: ours = the shipped model")
-    p.add_argument("--out", type=Path, default=Path("docs/eval/test"),
-                   help="folder for eval.json and eval.md (default docs/eval/test: reports live outside the package)")
+    p.add_argument(
+        "--model",
+        action="append",
+        metavar="NAME=CHECKPOINT",
+        help="a model to score (repeatable); default: ours = the shipped model",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("docs/eval/test"),
+        help="folder for eval.json and eval.md (default docs/eval/test: reports live outside the package)",
+    )
     p.add_argument("--quick", action="store_true", help="100 test prompts, no full DDPM-1000 set")
-    p.add_argument("--built", type=_positive_int, metavar="N",
-                   help="instead: the first N test prompts through generate and validate (bb_usd/built_eval.py)")
-    p.add_argument("--seeds", type=_seed_list, default=[0, 1, 2],
-                   help="sampling seeds, comma-separated (default 0,1,2): one row each, and their mean and spread")
+    p.add_argument(
+        "--built",
+        type=_positive_int,
+        metavar="N",
+        help="instead: the first N test prompts through generate and validate (bb_usd/built_eval.py)",
+    )
+    p.add_argument(
+        "--seeds",
+        type=_seed_list,
+        default=[0, 1, 2],
+        help="sampling seeds, comma-separated (default 0,1,2): one row each, and their mean and spread",
+    )
     p.add_argument("--no-paraphrased", action="store_true", help="skip the hand-written paraphrased prompts")
     p.add_argument("--steps", type=_positive_int, default=defaults.STEPS)
     p.add_argument("--guidance", type=float, default=defaults.GUIDANCE)
-    p.add_argument("--inception-weights", type=Path, default=None,
-                   help="a TorchScript Inception (pt_inception-2015-12-05) file: adds Inception FID/KID")
-    p.add_argument("--split", choices=("test", "val"), default="test",
-                   help="reference split; tune settings on val (its floor is then the train split)")
+    p.add_argument(
+        "--inception-weights",
+        type=Path,
+        default=None,
+        help="a TorchScript Inception (pt_inception-2015-12-05) file: adds Inception FID/KID",
+    )
+    p.add_argument(
+        "--split",
+        choices=("test", "val"),
+        default="test",
+        help="reference split; tune settings on val (its floor is then the train split)",
+    )
     p.add_argument("--no-speed", action="store_true", help="skip the layouts-per-second timings")
     p.add_argument("--no-energy-guidance", action="store_true", help="sample without the layout energies")
-    p.add_argument("--chain", action="store_true",
-                   help="one row per sampling stage: raw, + energy, + attachment, + best of K, + second pass")
-    p.add_argument("--candidates", type=_positive_int, default=defaults.CANDIDATES,
-                   help=f"K of the chain's best-of-K row (default {defaults.CANDIDATES})")
-    p.add_argument("--ddpm-set", action="store_true",
-                   help="also score a DDPM (full chain) sample of the set; a full run always does")
-    p.add_argument("--planner", action="append", metavar="NAME",
-                   help="score style planners (repeatable) against the ground-truth styles instead of models")
+    p.add_argument(
+        "--chain",
+        action="store_true",
+        help="one row per sampling stage: raw, + energy, + attachment, + best of K, + second pass",
+    )
+    p.add_argument(
+        "--candidates",
+        type=_positive_int,
+        default=defaults.CANDIDATES,
+        help=f"K of the chain's best-of-K row (default {defaults.CANDIDATES})",
+    )
+    p.add_argument(
+        "--ddpm-set",
+        action="store_true",
+        help="also score a DDPM (full chain) sample of the set; a full run always does",
+    )
+    p.add_argument(
+        "--planner",
+        action="append",
+        metavar="NAME",
+        help="score style planners (repeatable) against the ground-truth styles instead of models",
+    )
     p.add_argument("--limit", type=_positive_int, help="--planner: only the first N buildings of the split")
     p.add_argument("--llm-base-url", help="--planner openai: the server (default: $BB_LLM_BASE_URL)")
     p.add_argument("--llm-model", help="--planner openai: the model (default: $BB_LLM_MODEL)")
     p.set_defaults(run=_cmd_eval)
 
-    dataset = sub.add_parser("dataset", help="the Blocks dataset").add_subparsers(dest="action", required=True, metavar="ACTION")
+    dataset = sub.add_parser("dataset", help="the Blocks dataset").add_subparsers(
+        dest="action", required=True, metavar="ACTION"
+    )
     p = dataset.add_parser("build", help="generate the procedural Blocks dataset")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--buildings", type=_positive_int, default=2000)
@@ -626,8 +814,12 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--from", dest="source", type=Path, required=True, help="a folder `bb-usd city` wrote")
     p.add_argument("--buildings", type=_positive_int, default=1000)
     p.add_argument("--repeats", type=_positive_int, default=3)
-    p.add_argument("--arcs", type=_arc_list, default=("reference", "payload"),
-                   help="comma-separated: which city.usda arcs to time (default: reference,payload)")
+    p.add_argument(
+        "--arcs",
+        type=_arc_list,
+        default=("reference", "payload"),
+        help="comma-separated: which city.usda arcs to time (default: reference,payload)",
+    )
     p.set_defaults(run=_cmd_bench_city_open)
     p = bench.add_parser("ray-tasks", help="Ray's own cost per building call on a local cluster (start, round trip)")
     p.add_argument("--calls", type=_positive_int, default=200)
@@ -654,14 +846,15 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("bb-usd: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:            # e.g. `bb-usd ... | head`: the reader left, nothing to say
+    except BrokenPipeError:  # e.g. `bb-usd ... | head`: the reader left, nothing to say
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     except Exception as exc:  # a bug, not bad input: one line, the traceback only on request
         if os.environ.get("BB_DEBUG"):
             raise
-        print(f"bb-usd: internal error: {type(exc).__name__}: {exc} (set BB_DEBUG=1 for the traceback)",
-              file=sys.stderr)
+        print(
+            f"bb-usd: internal error: {type(exc).__name__}: {exc} (set BB_DEBUG=1 for the traceback)", file=sys.stderr
+        )
         return 70
 
 

@@ -46,7 +46,7 @@ class SetVariant(_Op):
 class Resize(_Op):
     op: Literal["resize"] = "resize"
     target: ComponentId
-    size: tuple[NonNegative, NonNegative, NonNegative]   # 0 keeps the current extent on that axis
+    size: tuple[NonNegative, NonNegative, NonNegative]  # 0 keeps the current extent on that axis
 
     def describe(self) -> str:
         return f"resize {self.target} to {','.join(f'{v:g}' for v in self.size)} m"
@@ -56,13 +56,14 @@ class Add(_Op):
     op: Literal["add"] = "add"
     category: str
     on: ComponentId
-    uv: tuple[Fraction, Fraction]                        # the new component's centre on the face
-    size: tuple[PositiveFloat, PositiveFloat]            # width along the face, height
+    uv: tuple[Fraction, Fraction]  # the new component's centre on the face
+    size: tuple[PositiveFloat, PositiveFloat]  # width along the face, height
 
     _known_category = field_validator("category", mode="before")(Box._known_category.__func__)
 
     def describe(self) -> str:
-        return f"add a {self.category} on {self.on} at uv {self.uv[0]:g},{self.uv[1]:g}, {self.size[0]:g} x {self.size[1]:g} m"
+        where = f"on {self.on} at uv {self.uv[0]:g},{self.uv[1]:g}"
+        return f"add a {self.category} {where}, {self.size[0]:g} x {self.size[1]:g} m"
 
 
 class Remove(_Op):
@@ -88,7 +89,7 @@ EDIT_OPS = TypeAdapter(list[EditOp])
 
 class EditSet(_Op):
     ops: list[EditOp] = Field(min_length=1)
-    instruction: str = ""      # the natural-language request, when there was one
+    instruction: str = ""  # the natural-language request, when there was one
 
 
 def _numbers(text: str, count: int, flag: str) -> tuple[float, ...]:
@@ -135,5 +136,6 @@ def parse_move(text: str) -> Move:
 def parse_add(category: str, on: str | None, uv: str | None, size: str | None) -> Add:
     if on is None or uv is None or size is None:
         raise InputError("--add: needs --on ID, --uv u,v and --size width,height")
-    return _validated(Add, "--add", category=category, on=on, uv=_numbers(uv, 2, "--uv"),
-                      size=_numbers(size, 2, "--size"))
+    return _validated(
+        Add, "--add", category=category, on=on, uv=_numbers(uv, 2, "--uv"), size=_numbers(size, 2, "--size")
+    )

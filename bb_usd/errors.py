@@ -19,3 +19,24 @@ class InputError(BBError):
     """The input (layout, JSON, flag value) is invalid. Exit code 2, like argparse."""
 
     exit_code = 2
+
+
+def one_line(exc: BaseException) -> str:
+    """Why `exc` was raised, on one line, for a message that quotes it. A pydantic validation
+    error gives its first error as "location: message"; a pxr Tf error the commentary of its
+    first error (its text is "Error in 'function' at line N in file F : 'commentary'"); anything
+    else the first non-blank line of its text, or its type's name."""
+    errors = getattr(exc, "errors", None)
+    if callable(errors) and not isinstance(exc, BBError):
+        try:
+            first = errors()[0]
+        except Exception:  # not pydantic's errors(): read the text like any other exception
+            first = None
+        if isinstance(first, dict) and "msg" in first:
+            where = ".".join(str(part) for part in first.get("loc", ()))
+            return f"{where}: {first['msg']}" if where else str(first["msg"])
+    text = str(exc)
+    for line in text.splitlines():
+        if " : '" in line:
+            return " ".join(line.split(" : '", 1)[1].rstrip().rstrip("'").split())
+    return next((" ".join(line.split()) for line in text.splitlines() if line.strip()), type(exc).__name__)

@@ -27,27 +27,58 @@ from bb_usd.errors import InputError
 
 # Stable order: these indices are used in tensors and must never change.
 CATEGORIES: tuple[str, ...] = (
-    "accessory", "awning", "balcony", "chimney", "door", "floor", "pillar",
-    "pipe", "railing", "roof", "stair", "wall", "window",
+    "accessory",
+    "awning",
+    "balcony",
+    "chimney",
+    "door",
+    "floor",
+    "pillar",
+    "pipe",
+    "railing",
+    "roof",
+    "stair",
+    "wall",
+    "window",
 )
 EMPTY = "empty"
-EMPTY_INDEX = len(CATEGORIES)          # 13, the padding class
-NUM_CLASSES = len(CATEGORIES) + 1      # 14 one-hot channels
-SLOT_DIM = 3 + 3 + NUM_CLASSES         # [l (3), s (3), c (14)]
+EMPTY_INDEX = len(CATEGORIES)  # 13, the padding class
+NUM_CLASSES = len(CATEGORIES) + 1  # 14 one-hot channels
+SLOT_DIM = 3 + 3 + NUM_CLASSES  # [l (3), s (3), c (14)]
 DEFAULT_SLOTS = 64
 MAX_SLOTS = 128
 OPENINGS = frozenset({"door", "window"})
 
 # Names used by other datasets (the paper's released boxes among them) for our categories.
 CATEGORY_ALIASES: dict[str, str] = {
-    "wallwithmanywindow": "wall", "wallwithwindow": "wall", "facade": "wall",
-    "column": "pillar", "columns": "pillar", "post": "pillar",
-    "stairs": "stair", "steps": "stair", "staircase": "stair",
-    "slab": "floor", "ground": "floor", "base": "floor", "platform": "floor",
-    "windows": "window", "doors": "door", "gate": "door",
-    "roofs": "roof", "chimneys": "chimney", "pipes": "pipe", "duct": "pipe",
-    "balconies": "balcony", "railings": "railing", "fence": "railing", "handrail": "railing",
-    "awnings": "awning", "canopy": "awning", "pillars": "pillar", "accessories": "accessory",
+    "wallwithmanywindow": "wall",
+    "wallwithwindow": "wall",
+    "facade": "wall",
+    "column": "pillar",
+    "columns": "pillar",
+    "post": "pillar",
+    "stairs": "stair",
+    "steps": "stair",
+    "staircase": "stair",
+    "slab": "floor",
+    "ground": "floor",
+    "base": "floor",
+    "platform": "floor",
+    "windows": "window",
+    "doors": "door",
+    "gate": "door",
+    "roofs": "roof",
+    "chimneys": "chimney",
+    "pipes": "pipe",
+    "duct": "pipe",
+    "balconies": "balcony",
+    "railings": "railing",
+    "fence": "railing",
+    "handrail": "railing",
+    "awnings": "awning",
+    "canopy": "awning",
+    "pillars": "pillar",
+    "accessories": "accessory",
 }
 
 # Decoded sizes never drop below this (unit-cube units, i.e. 1/1000 of the building's largest
@@ -139,9 +170,11 @@ class BoxLayout(_Strict):
         scale = float(np.max(hi - lo))
         centre = (lo + hi) / 2
         unit = [
-            Box(category=b.category,
+            Box(
+                category=b.category,
                 center=tuple(float(v) for v in (np.asarray(b.center) - centre) / scale + 0.5),
-                size=tuple(float(v) for v in np.asarray(b.size) / scale))
+                size=tuple(float(v) for v in np.asarray(b.size) / scale),
+            )
             for b in boxes
         ]
         return cls(boxes=unit, scale_m=scale, origin_m=tuple(float(v) for v in centre))
@@ -149,14 +182,20 @@ class BoxLayout(_Strict):
     def to_metric(self) -> list[Box]:
         origin = np.asarray(self.origin_m)
         return [
-            Box(category=b.category,
+            Box(
+                category=b.category,
                 center=tuple(float(v) for v in (np.asarray(b.center) - 0.5) * self.scale_m + origin),
-                size=tuple(float(v) * self.scale_m for v in b.size))
+                size=tuple(float(v) * self.scale_m for v in b.size),
+            )
             for b in self.boxes
         ]
 
-    def to_array(self, n_slots: int = DEFAULT_SLOTS, padding: Literal["real", "zero"] = "real",
-                 rng: np.random.Generator | None = None) -> np.ndarray:
+    def to_array(
+        self,
+        n_slots: int = DEFAULT_SLOTS,
+        padding: Literal["real", "zero"] = "real",
+        rng: np.random.Generator | None = None,
+    ) -> np.ndarray:
         """The network's view: float32 (n_slots, 20), l and s in [-1, 1], c in {-1, +1}.
 
         PadReal ("real") gives padding slots the class `empty` but l and s copied from real boxes
@@ -182,8 +221,9 @@ class BoxLayout(_Strict):
         return out
 
     @classmethod
-    def from_array(cls, array: np.ndarray, scale_m: float,
-                   origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> "BoxLayout":
+    def from_array(
+        cls, array: np.ndarray, scale_m: float, origin_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ) -> "BoxLayout":
         """Decode slots: a slot is empty when its class argmax is `empty`. Centres are clipped
         into the unit cube and sizes to at least MIN_DECODED_SIZE."""
         array = np.asarray(array, dtype=np.float64)
@@ -198,9 +238,13 @@ class BoxLayout(_Strict):
                 continue
             centre = np.clip((row[0:3] + 1) / 2, 0.0, 1.0)
             size = np.maximum((row[3:6] + 1) / 2, MIN_DECODED_SIZE)
-            boxes.append(Box(category=CATEGORIES[cls_index],
-                             center=tuple(float(v) for v in centre),
-                             size=tuple(float(v) for v in size)))
+            boxes.append(
+                Box(
+                    category=CATEGORIES[cls_index],
+                    center=tuple(float(v) for v in centre),
+                    size=tuple(float(v) for v in size),
+                )
+            )
         return cls(boxes=boxes, scale_m=scale_m, origin_m=origin_m)
 
     def augmented(self, k: int) -> "BoxLayout":
@@ -224,6 +268,7 @@ class BoxLayout(_Strict):
 
 
 # --- Rule layout -------------------------------------------------------------------------------
+
 
 class Attachment(_Strict):
     target: str
@@ -305,7 +350,7 @@ class Verdict(_Strict):
     penalty: float
     parts: dict[str, float]
     penalties: list[float]
-    second_pass: bool = False    # the two-pass sampler's second pass won (its candidates are these)
+    second_pass: bool = False  # the two-pass sampler's second pass won (its candidates are these)
 
 
 class RuleLayout(_Strict):
@@ -337,8 +382,9 @@ class RuleLayout(_Strict):
                     raise ValueError(f"component {comp.id}: parent: a component cannot be its own parent")
             if comp.attachment is not None:
                 if comp.attachment.target not in ids:
-                    raise ValueError(f"component {comp.id}: attachment.target: "
-                                     f"{comp.attachment.target!r} does not exist")
+                    raise ValueError(
+                        f"component {comp.id}: attachment.target: {comp.attachment.target!r} does not exist"
+                    )
                 if comp.attachment.target == comp.id:
                     raise ValueError(f"component {comp.id}: attachment.target: cannot attach to itself")
         for comp in self.components:
@@ -368,6 +414,7 @@ class RuleLayout(_Strict):
 
 
 # --- Reading user files -----------------------------------------------------------------------
+
 
 def _describe_location(loc: tuple, data: object) -> str:
     """Turn a pydantic error location into 'component Wall_0003: size_m[1]'."""

@@ -18,12 +18,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pxr import Usd
 
 from bb_usd.asset_library import load_library
 from bb_usd.errors import InputError
 from bb_usd.files import replacing
 from bb_usd.layout import (
-    DEFAULT_SLOTS, MAX_SLOTS, Box, BoxLayout, Generator, MetricLayout, RuleLayout, read_layout,
+    DEFAULT_SLOTS,
+    MAX_SLOTS,
+    Box,
+    BoxLayout,
+    Generator,
+    MetricLayout,
+    RuleLayout,
+    read_layout,
 )
 from bb_usd.model import defaults
 from bb_usd.pcg.build import build_geometry
@@ -31,11 +39,9 @@ from bb_usd.planners import DEFAULT_PLANNER, plan_layout
 from bb_usd.prompt import parse_prompt
 from bb_usd.render import save_layout_png
 from bb_usd.rules import build_rule_layout, rescale_metric
-from bb_usd.usd.preview import write_preview
-from pxr import Usd
-
 from bb_usd.usd.edits import rebuild_changed
 from bb_usd.usd.lock import serialised
+from bb_usd.usd.preview import write_preview
 from bb_usd.usd.read_stage import composed_layout, open_building
 from bb_usd.usd.stage import EDITS_FILE, LAYOUT_FILE, ROOT_FILE, STYLES_FILE, write_stage, write_styles_layer
 
@@ -46,8 +52,8 @@ MAX_CANDIDATES = 64
 @dataclass(frozen=True)
 class BuildOptions:
     planner: str = DEFAULT_PLANNER
-    llm_base_url: str | None = None         # the openai planner only; else BB_LLM_BASE_URL
-    llm_model: str | None = None            # the openai planner only; else BB_LLM_MODEL
+    llm_base_url: str | None = None  # the openai planner only; else BB_LLM_BASE_URL
+    llm_model: str | None = None  # the openai planner only; else BB_LLM_MODEL
     bake_all: bool = True
     storeys: int | None = None
     height_m: float | None = None
@@ -101,17 +107,16 @@ def write_building(layout: RuleLayout, out_dir: Path, options: BuildOptions) -> 
     out_dir = Path(out_dir)
     _check_out_dir(out_dir)
     library = load_library()
-    styled = plan_layout(options.planner, layout, llm_base_url=options.llm_base_url,
-                         llm_model=options.llm_model)
+    styled = plan_layout(options.planner, layout, llm_base_url=options.llm_base_url, llm_model=options.llm_model)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
     try:
-        kept_edits = (out_dir / EDITS_FILE).is_file()   # a user's edits survive a regeneration
+        kept_edits = (out_dir / EDITS_FILE).is_file()  # a user's edits survive a regeneration
         if kept_edits:
             shutil.copy2(out_dir / EDITS_FILE, tmp / EDITS_FILE)
         geometry = build_geometry(tmp, styled, library, bake_all=options.bake_all, progress=options.progress)
         write_stage(tmp, styled, library, geometry, name=out_dir.name or "building")
-        if kept_edits:   # rebuild what they change; a fresh building's payloads are all current
+        if kept_edits:  # rebuild what they change; a fresh building's payloads are all current
             rebuild_changed(open_building(tmp), bake_all=options.bake_all)
         (tmp / "layout.json").write_text(styled.to_json(), encoding="utf-8")
         if options.preview:
@@ -132,8 +137,9 @@ def replan(out_dir: Path, options: BuildOptions = BuildOptions()) -> Path:
     building = open_building(Path(out_dir))
     layout_stage = Usd.Stage.Open(str(building.folder / LAYOUT_FILE), Usd.Stage.LoadNone)
     generated, _ = composed_layout(layout_stage)
-    unstyled = generated.model_copy(update={"components": [c.model_copy(update={"style": None})
-                                                           for c in generated.components]})
+    unstyled = generated.model_copy(
+        update={"components": [c.model_copy(update={"style": None}) for c in generated.components]}
+    )
     styled = plan_layout(options.planner, unstyled, llm_base_url=options.llm_base_url, llm_model=options.llm_model)
     target = building.folder / STYLES_FILE
     with replacing(target) as tmp:
@@ -141,12 +147,20 @@ def replan(out_dir: Path, options: BuildOptions = BuildOptions()) -> Path:
     return target
 
 
-def _rule_layout_from_boxes(boxes: list[Box], *, prompt: str, seed: int | None, generator: Generator,
-                            options: BuildOptions, storeys: int | None = None,
-                            footprint: str | None = None) -> RuleLayout:
+def _rule_layout_from_boxes(
+    boxes: list[Box],
+    *,
+    prompt: str,
+    seed: int | None,
+    generator: Generator,
+    options: BuildOptions,
+    storeys: int | None = None,
+    footprint: str | None = None,
+) -> RuleLayout:
     boxes = rescale_metric(boxes, options.height_m, options.storeys, parse_prompt(prompt).function)
-    return build_rule_layout(boxes, prompt=prompt, seed=seed, generator=generator,
-                             storeys=options.storeys or storeys, footprint=footprint)
+    return build_rule_layout(
+        boxes, prompt=prompt, seed=seed, generator=generator, storeys=options.storeys or storeys, footprint=footprint
+    )
 
 
 def procedural_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
@@ -161,8 +175,14 @@ def procedural_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayo
     metric = building.to_metric_layout()
     metric.check_slots(options.slots, "procedural layout")
     return _rule_layout_from_boxes(
-        metric.boxes, prompt=prompt, seed=seed, generator=Generator(source="procedural", model="blocks-grammar"),
-        options=options, storeys=building.spec.storeys, footprint=building.spec.footprint)
+        metric.boxes,
+        prompt=prompt,
+        seed=seed,
+        generator=Generator(source="procedural", model="blocks-grammar"),
+        options=options,
+        storeys=building.spec.storeys,
+        footprint=building.spec.footprint,
+    )
 
 
 @functools.cache
@@ -177,9 +197,17 @@ def _chosen_layout(chosen, *, prompt: str, seed: int | None, generator: Generato
     """The rule layout of a verifier's winner (`bb_usd.candidates.Chosen`): its settled boxes,
     with the ids they had as sampled, what the attachment step dropped and added, and the verdict."""
     settled = chosen.settled
-    return build_rule_layout(settled.boxes, prompt=prompt, seed=seed, generator=generator, storeys=storeys,
-                             box_indices=settled.source_index, dropped=settled.dropped, added=settled.added,
-                             verdict=chosen.verdict)
+    return build_rule_layout(
+        settled.boxes,
+        prompt=prompt,
+        seed=seed,
+        generator=generator,
+        storeys=storeys,
+        box_indices=settled.source_index,
+        dropped=settled.dropped,
+        added=settled.added,
+        verdict=chosen.verdict,
+    )
 
 
 def model_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
@@ -190,18 +218,28 @@ def model_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
     from bb_usd.model.checkpoint import load_checkpoint
     from bb_usd.model.sample import SamplerSettings
 
-    settings = SamplerSettings(sampler=options.sampler, steps=options.steps, guidance=options.guidance,
-                               energy_guidance=options.energy_guidance)
+    settings = SamplerSettings(
+        sampler=options.sampler, steps=options.steps, guidance=options.guidance, energy_guidance=options.energy_guidance
+    )
     settings.check()
     model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
-    chosen = best_layouts(model, [prompt], candidates=options.candidates, seed=seed, settings=settings,
-                          height_m=options.height_m, storeys=options.storeys, passes=options.passes)[0]
+    chosen = best_layouts(
+        model,
+        [prompt],
+        candidates=options.candidates,
+        seed=seed,
+        settings=settings,
+        height_m=options.height_m,
+        storeys=options.storeys,
+        passes=options.passes,
+    )[0]
     generator = Generator(source="model", model=f"bb-usd-layout/{model.family}", checkpoint=model.sha256[:12])
     return _chosen_layout(chosen, prompt=prompt, seed=seed, generator=generator, storeys=options.storeys)
 
 
-def generate(prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = "model",
-             options: BuildOptions = BuildOptions()) -> Path:
+def generate(
+    prompt: str, out_dir: Path, *, seed: int = 0, layout_source: str = "model", options: BuildOptions = BuildOptions()
+) -> Path:
     """Text prompt -> a layered USD building in `out_dir`. Returns the root layer's path."""
     _check_options(options)
     if not prompt.strip():
@@ -224,14 +262,18 @@ def completed_layout(source: MetricLayout, options: BuildOptions) -> RuleLayout:
     from bb_usd.model.checkpoint import load_checkpoint
     from bb_usd.model.sample import SamplerSettings
 
-    settings = SamplerSettings(sampler=options.sampler, steps=options.steps, guidance=options.guidance,
-                               energy_guidance=options.energy_guidance)
+    settings = SamplerSettings(
+        sampler=options.sampler, steps=options.steps, guidance=options.guidance, energy_guidance=options.energy_guidance
+    )
     settings.check()
     model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
     held = rescale_metric(list(source.boxes), options.height_m, options.storeys, parse_prompt(source.prompt).function)
-    chosen = best_completion(model, held, source.prompt, candidates=options.candidates, seed=source.seed or 0,
-                             settings=settings)
-    generator = Generator(source="model", model=f"bb-usd-layout/{model.family}+completion", checkpoint=model.sha256[:12])
+    chosen = best_completion(
+        model, held, source.prompt, candidates=options.candidates, seed=source.seed or 0, settings=settings
+    )
+    generator = Generator(
+        source="model", model=f"bb-usd-layout/{model.family}+completion", checkpoint=model.sha256[:12]
+    )
     return _chosen_layout(chosen, prompt=source.prompt, seed=source.seed, generator=generator, storeys=options.storeys)
 
 
@@ -246,8 +288,9 @@ def regeneration_ops(folder: Path, categories: str, *, seed: int, options: Build
 
     chosen = parse_categories(categories)
     _check_options(options)
-    settings = SamplerSettings(sampler=options.sampler, steps=options.steps, guidance=options.guidance,
-                               energy_guidance=options.energy_guidance)
+    settings = SamplerSettings(
+        sampler=options.sampler, steps=options.steps, guidance=options.guidance, energy_guidance=options.energy_guidance
+    )
     settings.check()
     layout = open_building(Path(folder)).layout
     model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
@@ -265,17 +308,22 @@ def build(layout_path: Path, out_dir: Path, *, options: BuildOptions = BuildOpti
     source = read_layout(Path(layout_path))
     if complete:
         if not isinstance(source, MetricLayout):
-            raise InputError(f"{layout_path}: --complete needs a box layout ({{\"boxes\": [...]}}), not a RuleLayout")
+            raise InputError(f'{layout_path}: --complete needs a box layout ({{"boxes": [...]}}), not a RuleLayout')
         source.check_slots(options.slots, str(layout_path))
         layout = completed_layout(source, options)
     elif isinstance(source, MetricLayout):
         source.check_slots(options.slots, str(layout_path))
         layout = _rule_layout_from_boxes(
-            list(source.boxes), prompt=source.prompt, seed=source.seed,
-            generator=Generator(source="user"), options=options)
+            list(source.boxes),
+            prompt=source.prompt,
+            seed=source.seed,
+            generator=Generator(source="user"),
+            options=options,
+        )
     else:
         if len(source.components) > options.slots:
-            raise InputError(f"{layout_path}: components: {len(source.components)} components do not fit "
-                             f"in {options.slots} slots")
+            raise InputError(
+                f"{layout_path}: components: {len(source.components)} components do not fit in {options.slots} slots"
+            )
         layout = source
     return write_building(layout, Path(out_dir), options)

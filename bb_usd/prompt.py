@@ -21,14 +21,13 @@ from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
-Function = Literal["house", "villa", "townhouse", "apartment", "office", "shop", "warehouse",
-                   "church", "pavilion", "school"]
-Region = Literal["north_european", "mediterranean", "classical", "modern", "industrial",
-                 "victorian", "colonial"]
+Function = Literal[
+    "house", "villa", "townhouse", "apartment", "office", "shop", "warehouse", "church", "pavilion", "school"
+]
+Region = Literal["north_european", "mediterranean", "classical", "modern", "industrial", "victorian", "colonial"]
 Footprint = Literal["rect", "L", "U", "T", "courtyard", "setback"]
 RoofKind = Literal["flat", "gable", "hip", "shed", "pyramid", "mansard", "dome"]
-WallMaterial = Literal["brick_red", "brick_yellow", "stone", "concrete", "stucco", "timber",
-                       "glass", "metal_panel"]
+WallMaterial = Literal["brick_red", "brick_yellow", "stone", "concrete", "stucco", "timber", "glass", "metal_panel"]
 
 FUNCTIONS: tuple[str, ...] = get_args(Function)
 REGIONS: tuple[str, ...] = get_args(Region)
@@ -64,9 +63,26 @@ class PromptAttributes(BaseModel):
 # --- numbers ------------------------------------------------------------------------------------
 
 NUMBER_WORDS: dict[str, int] = {
-    "one": 1, "two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "seven": 7, "eight": 8,
-    "nine": 9, "ten": 10, "eleven": 11, "twelve": 12, "thirteen": 13, "fourteen": 14,
-    "fifteen": 15, "sixteen": 16, "seventeen": 17, "eighteen": 18, "nineteen": 19, "twenty": 20,
+    "one": 1,
+    "two": 2,
+    "three": 3,
+    "four": 4,
+    "five": 5,
+    "six": 6,
+    "seven": 7,
+    "eight": 8,
+    "nine": 9,
+    "ten": 10,
+    "eleven": 11,
+    "twelve": 12,
+    "thirteen": 13,
+    "fourteen": 14,
+    "fifteen": 15,
+    "sixteen": 16,
+    "seventeen": 17,
+    "eighteen": 18,
+    "nineteen": 19,
+    "twenty": 20,
 }
 # Longest first, so "seventeen" is not read as "seven".
 _NUMBER = r"(?:\d{1,3}|" + "|".join(sorted(NUMBER_WORDS, key=len, reverse=True)) + r")"
@@ -74,9 +90,10 @@ _STOREY_UNIT = r"(?:storeys|storey|stories|story|storied|storeyed|floors|floor|l
 
 # Words that end a run of adjectives between a count and its noun ("two small balconies" is
 # fine, "three storeys with balconies" must not read as three balconies).
-_STOP_WORDS = ("a|an|the|no|and|or|with|without|of|on|in|at|to|by|has|have|is|are|its|it|"
-               "single|pair|twin|any|" + _STOREY_UNIT[3:-1] + "|" +
-               "|".join(NUMBER_WORDS))
+_STOP_WORDS = (
+    "a|an|the|no|and|or|with|without|of|on|in|at|to|by|has|have|is|are|its|it|"
+    "single|pair|twin|any|" + _STOREY_UNIT[3:-1] + "|" + "|".join(NUMBER_WORDS)
+)
 _ADJECTIVE = rf"(?!(?:{_STOP_WORDS})\b)[a-z]+(?:-[a-z]+)*"
 
 
@@ -90,7 +107,8 @@ def _count_pattern(noun: str) -> re.Pattern[str]:
     count = rf"(?P<count>{_NUMBER}|a pair of|twin|single|an|a|no)"
     return re.compile(
         rf"\b(?:{count}|(?P<without>without)(?:\s+(?:a|an|any))?)\s+"
-        rf"(?:{_ADJECTIVE}\s+){{0,2}}(?:{noun})\b")
+        rf"(?:{_ADJECTIVE}\s+){{0,2}}(?:{noun})\b"
+    )
 
 
 def _count_value(match: re.Match[str]) -> int:
@@ -115,7 +133,8 @@ _CHIMNEYS = _count_pattern(r"chimneys|chimney")
 # as one per upper storey (the grammar puts none on the ground) they chose a five-storey block
 # with four balconies and an open front over sound ones with fewer. So no count is stated.
 _BALCONY_PER_STOREY = re.compile(
-    rf"\bbalcon(?:y|ies)\s+(?:on|at|to|for)\s+(?:each|every|all(?:\s+the)?)\s+(?:upper\s+)?{_STOREY_UNIT}\b")
+    rf"\bbalcon(?:y|ies)\s+(?:on|at|to|for)\s+(?:each|every|all(?:\s+the)?)\s+(?:upper\s+)?{_STOREY_UNIT}\b"
+)
 
 
 # A bungalow is one storey (the grammar names only its one-storey houses so); a count stated
@@ -127,7 +146,7 @@ def _parse_storeys(text: str) -> int | None:
     for match in _STOREYS.finditer(text):
         token = match.group("n")
         value = 1 if token == "single" else _number_value(token)
-        if value >= 1:          # "0 floors" states nothing usable
+        if value >= 1:  # "0 floors" states nothing usable
             return value
     return 1 if _BUNGALOW.search(text) else None
 
@@ -148,90 +167,111 @@ def _wants_balconies(text: str, balconies: int | None) -> bool | None:
 
 # --- keyword tables: (pattern, value), the earliest match in the text wins ------------------------
 
+
 def _table(entries: list[tuple[str, str]]) -> list[tuple[re.Pattern[str], str]]:
     return [(re.compile(pattern), value) for pattern, value in entries]
 
 
 # Compound names come first so that, at the same position, "apartment block" and "row house"
 # win over "house"; across positions the earliest mention is the building's function.
-_FUNCTION_TABLE = _table([
-    (r"\b(?:town[\s-]?houses?|row[\s-]?houses?|terrace[d]?[\s-]houses?)\b", "townhouse"),
-    (r"\bschool[\s-]?houses?\b", "school"),
-    (r"\b(?:apartments?|flats|tenements?|condominiums?|condos?)\b", "apartment"),
-    (r"\bresidential\s+(?:block|building|tower)s?\b", "apartment"),
-    (r"\b(?:offices?|skyscrapers?|headquarters)\b", "office"),
-    (r"\b(?:shops?|stores?|boutiques?|bakery|retail)\b", "shop"),
-    (r"\b(?:warehouses?|factory|factories|depots?|workshops?|mills?)\b", "warehouse"),
-    (r"\b(?:churche?s?|chapels?|temples?|cathedrals?|basilicas?|shrines?)\b", "church"),
-    (r"\b(?:pavilions?|gazebos?|kiosks?)\b", "pavilion"),
-    (r"\b(?:schools?|academy|college|kindergarten)\b", "school"),
-    (r"\b(?:villas?|mansions?)\b", "villa"),
-    (r"\b(?:houses?|homes?|cottages?|bungalows?|farmhouses?|cabins?|dwellings?)\b", "house"),
-])
+_FUNCTION_TABLE = _table(
+    [
+        (r"\b(?:town[\s-]?houses?|row[\s-]?houses?|terrace[d]?[\s-]houses?)\b", "townhouse"),
+        (r"\bschool[\s-]?houses?\b", "school"),
+        (r"\b(?:apartments?|flats|tenements?|condominiums?|condos?)\b", "apartment"),
+        (r"\bresidential\s+(?:block|building|tower)s?\b", "apartment"),
+        (r"\b(?:offices?|skyscrapers?|headquarters)\b", "office"),
+        (r"\b(?:shops?|stores?|boutiques?|bakery|retail)\b", "shop"),
+        (r"\b(?:warehouses?|factory|factories|depots?|workshops?|mills?)\b", "warehouse"),
+        (r"\b(?:churche?s?|chapels?|temples?|cathedrals?|basilicas?|shrines?)\b", "church"),
+        (r"\b(?:pavilions?|gazebos?|kiosks?)\b", "pavilion"),
+        (r"\b(?:schools?|academy|college|kindergarten)\b", "school"),
+        (r"\b(?:villas?|mansions?)\b", "villa"),
+        (r"\b(?:houses?|homes?|cottages?|bungalows?|farmhouses?|cabins?|dwellings?)\b", "house"),
+    ]
+)
 
-_REGION_TABLE = _table([
-    (r"\b(?:north(?:ern)?[\s-]+european|nordic|scandinavian)\b", "north_european"),
-    (r"\b(?:mediterranean|tuscan)\b", "mediterranean"),
-    (r"\b(?:neo-?classical|classical|greek[\s-]+revival)\b", "classical"),
-    (r"\b(?:modern|modernist|contemporary)\b", "modern"),
-    (r"\bindustrial\b", "industrial"),
-    (r"\bvictorian\b", "victorian"),
-    (r"\bcolonial\b", "colonial"),
-])
+_REGION_TABLE = _table(
+    [
+        (r"\b(?:north(?:ern)?[\s-]+european|nordic|scandinavian)\b", "north_european"),
+        (r"\b(?:mediterranean|tuscan)\b", "mediterranean"),
+        (r"\b(?:neo-?classical|classical|greek[\s-]+revival)\b", "classical"),
+        (r"\b(?:modern|modernist|contemporary)\b", "modern"),
+        (r"\bindustrial\b", "industrial"),
+        (r"\bvictorian\b", "victorian"),
+        (r"\bcolonial\b", "colonial"),
+    ]
+)
 
-_FOOTPRINT_TABLE = _table([
-    (r"\bl[\s-]?(?:shaped|plan)\b", "L"),
-    (r"\bu[\s-]?(?:shaped|plan)\b", "U"),
-    (r"\bt[\s-]?(?:shaped|plan)\b", "T"),
-    (r"\b(?:courtyard|quadrangle)\b", "courtyard"),
-    (r"\b(?:set-?backs?|tiered|wedding-cake)\b", "setback"),
-    (r"\bstepped\b(?![\s-]+(?:plinth|base|entrance|gable))", "setback"),
-    (r"\b(?:rectangular|oblong)\b", "rect"),
-])
+_FOOTPRINT_TABLE = _table(
+    [
+        (r"\bl[\s-]?(?:shaped|plan)\b", "L"),
+        (r"\bu[\s-]?(?:shaped|plan)\b", "U"),
+        (r"\bt[\s-]?(?:shaped|plan)\b", "T"),
+        (r"\b(?:courtyard|quadrangle)\b", "courtyard"),
+        (r"\b(?:set-?backs?|tiered|wedding-cake)\b", "setback"),
+        (r"\bstepped\b(?![\s-]+(?:plinth|base|entrance|gable))", "setback"),
+        (r"\b(?:rectangular|oblong)\b", "rect"),
+    ]
+)
 
-_ROOF_TABLE = _table([
-    (r"\bflat[\s-]+roof|\bflat-roofed\b", "flat"),
-    (r"\bgable[ds]?\b", "gable"),
-    (r"\bhip(?:ped)?[\s-]+roof|\bhip-roofed\b|\bhipped\b", "hip"),
-    (r"\bshed[\s-]+roof|\bshed-roofed\b|\bmono-?pitch(?:ed)?\b|\blean-to\b|\bskillion\b", "shed"),
-    (r"\bpyramid(?:al)?\b|\btent(?:ed)?[\s-]+roof", "pyramid"),
-    (r"\bmansard\b", "mansard"),
-    (r"\bdomed?\b|\bcupola\b", "dome"),
-])
-_PITCHED = re.compile(r"\bpitched\b")     # a generic pitched roof reads as gable
+_ROOF_TABLE = _table(
+    [
+        (r"\bflat[\s-]+roof|\bflat-roofed\b", "flat"),
+        (r"\bgable[ds]?\b", "gable"),
+        (r"\bhip(?:ped)?[\s-]+roof|\bhip-roofed\b|\bhipped\b", "hip"),
+        (r"\bshed[\s-]+roof|\bshed-roofed\b|\bmono-?pitch(?:ed)?\b|\blean-to\b|\bskillion\b", "shed"),
+        (r"\bpyramid(?:al)?\b|\btent(?:ed)?[\s-]+roof", "pyramid"),
+        (r"\bmansard\b", "mansard"),
+        (r"\bdomed?\b|\bcupola\b", "dome"),
+    ]
+)
+_PITCHED = re.compile(r"\bpitched\b")  # a generic pitched roof reads as gable
 
 # Ordered so that "yellow brick" wins over plain "brick" at the same position.
-_MATERIAL_TABLE = _table([
-    (r"\b(?:yellow|buff)[\s-]+brick(?:work|s)?\b", "brick_yellow"),
-    (r"\b(?:red[\s-]+)?brick(?:work|s|-built)?\b", "brick_red"),
-    (r"\b(?:stone|limestone|sandstone|granite)(?:-built)?\b", "stone"),
-    (r"\bconcrete\b", "concrete"),
-    (r"\b(?:stucco|rendered|plastered|whitewashed)\b", "stucco"),
-    # A colour of walls is render's: the library's white and cream walls are stucco, and so are
-    # a white house's ("a narrow white lighthouse keeper's cottage").
-    (r"\b(?:white|cream)(?:[\s-]+(?:painted|washed))?[\s-]+walls?\b|\b(?:white|cream)-walled\b"
-     r"|\b(?:white|cream)[\s-]+(?:[\w']+[\s-]+){0,3}?(?:house|cottage|villa|bungalow|farmhouse|townhouse|"
-     r"chapel|church|home)s?\b", "stucco"),
-    (r"\b(?:timber|wooden|wood)(?:-clad)?\b", "timber"),
-    (r"\bmetal[\s-]+(?:clad|panel|panels|panelled|sheet)\b|\bcorrugated\b|\b(?:steel|aluminium)-clad\b",
-     "metal_panel"),
-    (r"\b(?:glass|glazed|curtain[\s-]+wall(?:s|ed)?)\b", "glass"),
-    (r"\bmetal\b", "metal_panel"),
-])
+_MATERIAL_TABLE = _table(
+    [
+        (r"\b(?:yellow|buff)[\s-]+brick(?:work|s)?\b", "brick_yellow"),
+        (r"\b(?:red[\s-]+)?brick(?:work|s|-built)?\b", "brick_red"),
+        (r"\b(?:stone|limestone|sandstone|granite)(?:-built)?\b", "stone"),
+        (r"\bconcrete\b", "concrete"),
+        (r"\b(?:stucco|rendered|plastered|whitewashed)\b", "stucco"),
+        # A colour of walls is render's: the library's white and cream walls are stucco, and so are
+        # a white house's ("a narrow white lighthouse keeper's cottage").
+        (
+            r"\b(?:white|cream)(?:[\s-]+(?:painted|washed))?[\s-]+walls?\b|\b(?:white|cream)-walled\b"
+            r"|\b(?:white|cream)[\s-]+(?:[\w']+[\s-]+){0,3}?(?:house|cottage|villa|bungalow|farmhouse|townhouse|"
+            r"chapel|church|home)s?\b",
+            "stucco",
+        ),
+        (r"\b(?:timber|wooden|wood)(?:-clad)?\b", "timber"),
+        (
+            r"\bmetal[\s-]+(?:clad|panel|panels|panelled|sheet)\b|\bcorrugated\b|\b(?:steel|aluminium)-clad\b",
+            "metal_panel",
+        ),
+        (r"\b(?:glass|glazed|curtain[\s-]+wall(?:s|ed)?)\b", "glass"),
+        (r"\bmetal\b", "metal_panel"),
+    ]
+)
 # A material word followed closely by one of these nouns describes that component, not the walls
 # ("glass railings", "a copper dome", "stone steps", "two brick chimneys").
 _NOT_WALL = re.compile(
     r"(?:roofs?|roofed|doors?|doorway|windows?|frames?|framed|railings?|railed|balustrades?|"
     r"balcon(?:y|ies)|awnings?|canopy|canopies|steps|stairs?|staircase|stoop|plinth|base|"
     r"pillars?|columns?|colonnade|portico|porch|veranda|chimneys?|pipes?|domes?|domed|tiles?|"
-    r"tiled|signs?|lamps?|floors?|deck|terraces?|shutters?|fence|gates?|dormers?)\b")
+    r"tiled|signs?|lamps?|floors?|deck|terraces?|shutters?|fence|gates?|dormers?)\b"
+)
 
 _PORCH = re.compile(r"\b(?:porch|porches|portico|veranda|verandah)\b")
-_NO_PORCH = re.compile(rf"\b(?:no|without(?:\s+(?:a|an|any))?)\s+(?:{_ADJECTIVE}\s+){{0,2}}"
-                       r"(?:porch|porches|portico|veranda|verandah)\b")
+_NO_PORCH = re.compile(
+    rf"\b(?:no|without(?:\s+(?:a|an|any))?)\s+(?:{_ADJECTIVE}\s+){{0,2}}"
+    r"(?:porch|porches|portico|veranda|verandah)\b"
+)
 _STAIR = re.compile(r"\b(?:steps|stairs?|staircase|stoop)\b(?![\s-]+(?:back|up|down))")
-_NO_STAIR = re.compile(rf"\b(?:no|without(?:\s+(?:a|an|any))?)\s+(?:{_ADJECTIVE}\s+){{0,2}}"
-                       r"(?:steps|stairs?|staircase|stoop)\b")
+_NO_STAIR = re.compile(
+    rf"\b(?:no|without(?:\s+(?:a|an|any))?)\s+(?:{_ADJECTIVE}\s+){{0,2}}"
+    r"(?:steps|stairs?|staircase|stoop)\b"
+)
 
 
 def _earliest(table: list[tuple[re.Pattern[str], str]], text: str) -> str | None:
@@ -254,7 +294,7 @@ def _parse_wall_material(text: str) -> str | None:
     candidates: list[tuple[int, int, str]] = []
     for order, (pattern, value) in enumerate(_MATERIAL_TABLE):
         for match in pattern.finditer(text):
-            following = text[match.end():].split()[:2]
+            following = text[match.end() :].split()[:2]
             if any(_NOT_WALL.match(word.strip(",.;:!?")) for word in following):
                 continue
             candidates.append((match.start(), order, value))

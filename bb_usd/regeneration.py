@@ -73,8 +73,9 @@ def _grown(box: Box, margin: float) -> Box:
     return Box(category=box.category, center=box.center, size=tuple(v + 2 * margin for v in box.size))
 
 
-def regenerate_ops(layout: RuleLayout, categories: tuple[str, ...], model, *, seed: int, settings,
-                   candidates: int) -> tuple[list, list[DroppedBox]]:
+def regenerate_ops(
+    layout: RuleLayout, categories: tuple[str, ...], model, *, seed: int, settings, candidates: int
+) -> tuple[list, list[DroppedBox]]:
     """The remove and add operations that regenerate `categories`, and the new boxes left out."""
     from bb_usd.candidates import best_completion
 
@@ -84,10 +85,14 @@ def regenerate_ops(layout: RuleLayout, categories: tuple[str, ...], model, *, se
     walls = [c for c in held if c.category == "wall"]
     if not walls:
         raise InputError("--regenerate: the building has no wall to put new components on")
-    chosen = best_completion(model, [_box(c) for c in held], layout.prompt, candidates=candidates, seed=seed,
-                             settings=settings)
-    new = [(index, box) for index, box in zip(chosen.settled.source_index, chosen.settled.boxes)
-           if index >= len(held) and box.category in categories]
+    chosen = best_completion(
+        model, [_box(c) for c in held], layout.prompt, candidates=candidates, seed=seed, settings=settings
+    )
+    new = [
+        (index, box)
+        for index, box in zip(chosen.settled.source_index, chosen.settled.boxes)
+        if index >= len(held) and box.category in categories
+    ]
     kept_openings = [_box(c) for c in held if c.category in OPENINGS]
     adds, left_out = [], []
     for index, box in new:
@@ -96,8 +101,14 @@ def regenerate_ops(layout: RuleLayout, categories: tuple[str, ...], model, *, se
             # A little margin: the add is re-derived from rounded uv and size.
             clash = next((o for o in kept_openings if overlap_volume(o, _grown(authored, CLASH_MARGIN_M)) > 0), None)
             if clash is not None:
-                left_out.append(DroppedBox(id=f"new {box.category} {index - len(held)}", category=box.category,
-                                           kind="duplicate", reason=f"would overlap another opening on {op.on}"))
+                left_out.append(
+                    DroppedBox(
+                        id=f"new {box.category} {index - len(held)}",
+                        category=box.category,
+                        kind="duplicate",
+                        reason=f"would overlap another opening on {op.on}",
+                    )
+                )
                 continue
             kept_openings.append(authored)
         adds.append(op)

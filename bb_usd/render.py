@@ -47,35 +47,47 @@ from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, Box, BoxLayout
 
 __all__ = [
-    "ALPHA", "BACKGROUND", "CATEGORY_COLORS", "MARGIN_FRACTION", "OrthoCamera", "PreviewMesh",
-    "bench_render", "layout_camera", "mesh_camera", "random_layout", "render_layout",
-    "render_meshes", "save_layout_png", "save_preview_png", "top_view_pixel",
+    "ALPHA",
+    "BACKGROUND",
+    "CATEGORY_COLORS",
+    "MARGIN_FRACTION",
+    "OrthoCamera",
+    "PreviewMesh",
+    "bench_render",
+    "layout_camera",
+    "mesh_camera",
+    "random_layout",
+    "render_layout",
+    "render_meshes",
+    "save_layout_png",
+    "save_preview_png",
+    "top_view_pixel",
 ]
 
 View = Literal["top", "oblique"]
 
-ALPHA = 0.3                          # the paper's fill opacity
-BACKGROUND = (255, 255, 255)         # layouts: white
-MESH_BACKGROUND = (240, 240, 240)    # building previews: light grey
-MARGIN_FRACTION = 1 / 32             # per side: 8 px at 256 px
+ALPHA = 0.3  # the paper's fill opacity
+BACKGROUND = (255, 255, 255)  # layouts: white
+MESH_BACKGROUND = (240, 240, 240)  # building previews: light grey
+MARGIN_FRACTION = 1 / 32  # per side: 8 px at 256 px
 MIN_SIZE, MAX_SIZE = 16, 8192
 
 # One fixed, distinct, saturated colour per category (0..255), in CATEGORIES order. Saturated so
 # that they still read at alpha 0.3; the closest pair (floor, roof) is 67 apart in RGB.
 CATEGORY_COLORS: dict[str, tuple[int, int, int]] = {
-    "accessory": (188, 189, 34),     # olive
-    "awning": (120, 0, 120),         # plum
-    "balcony": (44, 160, 44),        # green
-    "chimney": (128, 0, 0),          # maroon
-    "door": (255, 127, 14),          # orange
-    "floor": (166, 86, 40),          # sienna
-    "pillar": (148, 103, 189),       # lavender
-    "pipe": (23, 190, 207),          # cyan
-    "railing": (227, 119, 194),      # pink
-    "roof": (214, 39, 40),           # red
-    "stair": (255, 215, 0),          # gold
-    "wall": (80, 80, 80),            # dark grey
-    "window": (31, 119, 180),        # blue
+    "accessory": (188, 189, 34),  # olive
+    "awning": (120, 0, 120),  # plum
+    "balcony": (44, 160, 44),  # green
+    "chimney": (128, 0, 0),  # maroon
+    "door": (255, 127, 14),  # orange
+    "floor": (166, 86, 40),  # sienna
+    "pillar": (148, 103, 189),  # lavender
+    "pipe": (23, 190, 207),  # cyan
+    "railing": (227, 119, 194),  # pink
+    "roof": (214, 39, 40),  # red
+    "stair": (255, 215, 0),  # gold
+    "wall": (80, 80, 80),  # dark grey
+    "window": (31, 119, 180),  # blue
 }
 assert tuple(CATEGORY_COLORS) == CATEGORIES
 _PALETTE = np.array([CATEGORY_COLORS[c] for c in CATEGORIES], dtype=np.float32)
@@ -105,6 +117,7 @@ def _margin_px(size: int) -> int:
 
 # --- Cameras ----------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class OrthoCamera:
     """An orthographic camera: world point p -> pixel (x right, y down) and depth.
@@ -120,8 +133,7 @@ class OrthoCamera:
     offset: tuple[float, float]
 
     @classmethod
-    def oblique(cls, azimuth_deg: float = AZIMUTH_DEG,
-                elevation_deg: float = ELEVATION_DEG) -> "OrthoCamera":
+    def oblique(cls, azimuth_deg: float = AZIMUTH_DEG, elevation_deg: float = ELEVATION_DEG) -> "OrthoCamera":
         """The fixed axonometric view, not yet fitted (scale 1, offset 0)."""
         az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
         toward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
@@ -141,8 +153,7 @@ class OrthoCamera:
     def project(self, points: np.ndarray) -> np.ndarray:
         """Pixel coordinates (n, 2): x right, y down, in the image this camera was fitted to."""
         uv = self.screen(points)
-        return np.stack([self.offset[0] + self.scale * uv[..., 0],
-                         self.offset[1] - self.scale * uv[..., 1]], axis=-1)
+        return np.stack([self.offset[0] + self.scale * uv[..., 0], self.offset[1] - self.scale * uv[..., 1]], axis=-1)
 
     def fitted(self, points: np.ndarray, size: int, margin_px: float) -> "OrthoCamera":
         """This view, scaled and centred so that `points` fill a size x size image less margin."""
@@ -172,6 +183,7 @@ def top_view_pixel(x: float, y: float, size: int = 256) -> tuple[float, float]:
 
 
 # --- Layouts ----------------------------------------------------------------------------------
+
 
 def _layout_arrays(layout: BoxLayout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(lo (n,3), hi (n,3), category index (n,)), sorted by the deterministic draw order."""
@@ -226,7 +238,7 @@ def _face_corners(axis: int, side: int) -> tuple[int, int, int, int]:
     return tuple(base | (i << a) | (j << b) for i, j in quad)  # type: ignore[return-value]
 
 
-_FACE_SHADE = {2: 1.0, 1: 0.82, 0: 0.64}   # top, front (y), side (x): fixed, reads as 3D
+_FACE_SHADE = {2: 1.0, 1: 0.82, 0: 0.64}  # top, front (y), side (x): fixed, reads as 3D
 
 
 def _render_oblique(lo: np.ndarray, hi: np.ndarray, cat: np.ndarray, size: int) -> Image.Image:
@@ -237,23 +249,23 @@ def _render_oblique(lo: np.ndarray, hi: np.ndarray, cat: np.ndarray, size: int) 
     cam = layout_camera(size)
     toward = np.asarray(cam.toward)
     bits = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)], dtype=bool)
-    corners = np.where(bits[None, :, :], hi[:, None, :], lo[:, None, :])          # (n, 8, 3)
+    corners = np.where(bits[None, :, :], hi[:, None, :], lo[:, None, :])  # (n, 8, 3)
     pix = cam.project(corners.reshape(-1, 3)).reshape(n, 8, 2)
 
-    faces = []   # (axis, corner indices) of the three faces that look toward the camera
+    faces = []  # (axis, corner indices) of the three faces that look toward the camera
     for axis in range(3):
         side = 1 if toward[axis] > 0 else 0
         faces.append((axis, _face_corners(axis, side)))
-    quads = np.stack([pix[:, list(idx), :] for _, idx in faces], axis=1)          # (n, 3, 4, 2)
+    quads = np.stack([pix[:, list(idx), :] for _, idx in faces], axis=1)  # (n, 3, 4, 2)
     centres = np.stack([corners[:, list(idx), :].mean(axis=1) for _, idx in faces], axis=1)
-    depth = cam.depth(centres.reshape(-1, 3))                                      # (n * 3,)
+    depth = cam.depth(centres.reshape(-1, 3))  # (n * 3,)
     # Painter's: farthest face first; ties fall back on the deterministic box order, then axis.
     flat = np.arange(n * 3)
     order = np.lexsort((flat % 3, flat // 3, depth))
 
     draw = ImageDraw.Draw(img, "RGBA")
     alpha = int(round(ALPHA * 255))
-    base = _PALETTE[cat]                                                           # (n, 3)
+    base = _PALETTE[cat]  # (n, 3)
     quads_flat = quads.reshape(n * 3, 4, 2)
     for f in order.tolist():
         box, k = divmod(f, 3)
@@ -286,8 +298,7 @@ def render_layout(layout: BoxLayout, view: View = "top", size: int = 256) -> Ima
     return _render_oblique(lo, hi, cat, size)
 
 
-def save_layout_png(layout: BoxLayout, path: str | Path, view: View = "top",
-                    size: int = 256) -> Path:
+def save_layout_png(layout: BoxLayout, path: str | Path, view: View = "top", size: int = 256) -> Path:
     """Render and write a PNG (deterministic bytes: no timestamps or metadata)."""
     path = Path(path)
     _save_png(render_layout(layout, view, size), path)
@@ -303,6 +314,7 @@ def _save_png(img: Image.Image, path: Path) -> None:
 
 
 # --- Meshes -----------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class PreviewMesh:
@@ -348,8 +360,9 @@ class PreviewMesh:
         return cls(np.asarray(mesh.vertices), np.asarray(mesh.faces), tuple(rgb), name)
 
     @classmethod
-    def box(cls, lo: Sequence[float], hi: Sequence[float], rgb: Sequence[float] = (0.8, 0.8, 0.8),
-            name: str = "") -> "PreviewMesh":
+    def box(
+        cls, lo: Sequence[float], hi: Sequence[float], rgb: Sequence[float] = (0.8, 0.8, 0.8), name: str = ""
+    ) -> "PreviewMesh":
         """An axis-aligned box, outward-wound (handy for tests and placeholders)."""
         lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
         bits = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)], dtype=bool)
@@ -387,8 +400,7 @@ def mesh_camera(meshes: Sequence[PreviewMesh], size: int = 512) -> OrthoCamera:
     return OrthoCamera.oblique().fitted(points, size, size * 0.04)
 
 
-def _zbuffer_ids(pix: np.ndarray, depth: np.ndarray, width: int, height: int,
-                 chunk: int = 1 << 20) -> np.ndarray:
+def _zbuffer_ids(pix: np.ndarray, depth: np.ndarray, width: int, height: int, chunk: int = 1 << 20) -> np.ndarray:
     """Rasterise triangles into a buffer of the nearest triangle's index (-1 where none).
 
     pix (m, 3, 2) pixel coordinates, depth (m, 3) with larger = nearer. A pixel belongs to a
@@ -457,7 +469,7 @@ def _zbuffer_ids(pix: np.ndarray, depth: np.ndarray, width: int, height: int,
     tri_bits = max(1, int(m).bit_length())
     depth_bits = 62 - tri_bits
     qscale = float((1 << depth_bits) - 1) / max(d_hi - d_lo, 1e-30)
-    tri_code = ((1 << tri_bits) - 1) - tri_index                  # lower index wins a tie
+    tri_code = ((1 << tri_bits) - 1) - tri_index  # lower index wins a tie
     keys = np.full(width * height, -1, dtype=np.int64)
     d_start = alpha[span_tri] * (c0 + 0.5) + beta[span_tri] * (span_row + 0.5) + gamma[span_tri]
     # Chunks of spans holding about `chunk` pixels each.
@@ -481,8 +493,7 @@ def _zbuffer_ids(pix: np.ndarray, depth: np.ndarray, width: int, height: int,
     return ids.reshape(height, width)
 
 
-def render_meshes(meshes: Sequence[PreviewMesh], size: int = 512, *,
-                  cull_backfaces: bool = False) -> Image.Image:
+def render_meshes(meshes: Sequence[PreviewMesh], size: int = 512, *, cull_backfaces: bool = False) -> Image.Image:
     """An opaque, Lambert-shaded oblique picture of the meshes on light grey.
 
     Visibility is exact per (supersampled) pixel: a vectorised z-buffer over all triangles of
@@ -503,7 +514,7 @@ def render_meshes(meshes: Sequence[PreviewMesh], size: int = 512, *,
     faces = np.concatenate([m.faces + o for m, o in zip(used, offsets)])
     colours = np.repeat(np.array([m.rgb for m in used]), [len(m.faces) for m in used], axis=0)
 
-    tri = vertices[faces]                                                   # (m, 3, 3)
+    tri = vertices[faces]  # (m, 3, 3)
     normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     length = np.linalg.norm(normal, axis=1)
     facing = normal @ np.asarray(cam.toward)
@@ -513,13 +524,14 @@ def render_meshes(meshes: Sequence[PreviewMesh], size: int = 512, *,
     tri, normal, length, colours, facing = (a[keep] for a in (tri, normal, length, colours, facing))
 
     normal = normal / np.maximum(length, 1e-300)[:, None]
-    normal *= np.where(facing < 0, -1.0, 1.0)[:, None]                      # two-sided
+    normal *= np.where(facing < 0, -1.0, 1.0)[:, None]  # two-sided
     light = np.asarray(LIGHT_DIR, dtype=np.float64)
     light /= np.linalg.norm(light)
     lambert = np.clip(normal @ light, 0.0, 1.0)
     rgb = np.clip(colours * (AMBIENT + DIFFUSE * lambert)[:, None], 0.0, 1.0)
-    table = np.vstack([np.rint(rgb * 255).astype(np.uint8),
-                       np.array([MESH_BACKGROUND], dtype=np.uint8)])        # id -1 -> background
+    table = np.vstack(
+        [np.rint(rgb * 255).astype(np.uint8), np.array([MESH_BACKGROUND], dtype=np.uint8)]
+    )  # id -1 -> background
 
     flat = tri.reshape(-1, 3)
     pix = cam.project(flat).reshape(-1, 3, 2)
@@ -537,18 +549,20 @@ def save_preview_png(meshes: Sequence[PreviewMesh], path: str | Path, size: int 
 
 # --- Benchmark --------------------------------------------------------------------------------
 
+
 def random_layout(rng: np.random.Generator, n_boxes: int = 40) -> BoxLayout:
     """A random building-sized layout (metres, then normalised): walls, slabs and small parts."""
     cats = rng.integers(0, len(CATEGORIES), size=n_boxes)
     centre = rng.uniform([0, 0, 0], [20, 14, 12], size=(n_boxes, 3))
     size = rng.uniform([0.1, 0.1, 0.1], [10, 8, 6], size=(n_boxes, 3))
-    boxes = [Box(category=CATEGORIES[int(c)], center=tuple(p.tolist()), size=tuple(s.tolist()))
-             for c, p, s in zip(cats, centre, size)]
+    boxes = [
+        Box(category=CATEGORIES[int(c)], center=tuple(p.tolist()), size=tuple(s.tolist()))
+        for c, p, s in zip(cats, centre, size)
+    ]
     return BoxLayout.from_metric(boxes)
 
 
-def bench_render(n: int = 200, repeats: int = 5, seed: int = 0, size: int = 256,
-                 n_boxes: int = 40) -> dict:
+def bench_render(n: int = 200, repeats: int = 5, seed: int = 0, size: int = 256, n_boxes: int = 40) -> dict:
     """Render n random ~40-box layouts `repeats` times per view; median layouts per second.
 
     Timings include everything `render_layout` does (reading the pydantic boxes, sorting,

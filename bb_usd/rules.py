@@ -32,7 +32,16 @@ import numpy as np
 
 from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import (
-    OPENINGS, AddedBox, Attachment, Box, BoxLayout, Component, DroppedBox, Generator, RuleLayout, Verdict,
+    OPENINGS,
+    AddedBox,
+    Attachment,
+    Box,
+    BoxLayout,
+    Component,
+    DroppedBox,
+    Generator,
+    RuleLayout,
+    Verdict,
     component_id,
 )
 
@@ -41,11 +50,19 @@ from bb_usd.layout import (
 # A flat 3.0 m a storey recovered 0.87x of the grammar's own scale on val (median; 0.44x at the
 # 10th percentile, tall halls), these 1.01x (0.92x to 1.12x from the 10th to 90th).
 STOREY_HEIGHTS_M: dict[str | None, tuple[float, float]] = {
-    "apartment": (3.76, 2.97), "church": (8.44, 0.0), "house": (3.58, 2.88), "office": (5.11, 3.61),
-    "pavilion": (4.07, 3.14), "school": (4.53, 3.87), "shop": (4.48, 3.02), "townhouse": (3.54, 2.99),
-    "villa": (3.63, 2.95), "warehouse": (7.19, 6.14), None: (4.33, 3.03),
+    "apartment": (3.76, 2.97),
+    "church": (8.44, 0.0),
+    "house": (3.58, 2.88),
+    "office": (5.11, 3.61),
+    "pavilion": (4.07, 3.14),
+    "school": (4.53, 3.87),
+    "shop": (4.48, 3.02),
+    "townhouse": (3.54, 2.99),
+    "villa": (3.63, 2.95),
+    "warehouse": (7.19, 6.14),
+    None: (4.33, 3.03),
 }
-DOOR_HEIGHT_M = 2.23    # the grammar's median door height (train split); 2.1 m recovered 0.93x
+DOOR_HEIGHT_M = 2.23  # the grammar's median door height (train split); 2.1 m recovered 0.93x
 # The grammar's median window height (train split). On the val buildings with their doors
 # removed it recovers the true scale within 15 % for 74 % of them (doors: 91 %); counting
 # window rows at their own implied scale managed 66 % (docs/eval/tuning/metric-scale/doorless.py).
@@ -59,7 +76,7 @@ ALIGN_TOLERANCE_M = 0.05
 ATTACH_TARGETS: dict[str, tuple[str, ...]] = {
     "balcony": ("wall",),
     "awning": ("wall",),
-    "pipe": ("wall", "roof"),        # downpipes on walls; the grammar's roof vents on roofs
+    "pipe": ("wall", "roof"),  # downpipes on walls; the grammar's roof vents on roofs
     "railing": ("balcony", "stair", "roof"),
     "chimney": ("roof",),
     "accessory": ("roof", "wall"),
@@ -67,6 +84,7 @@ ATTACH_TARGETS: dict[str, tuple[str, ...]] = {
 
 
 # --- Box geometry ------------------------------------------------------------------------------
+
 
 def _bounds(box: Box) -> tuple[np.ndarray, np.ndarray]:
     return box.min, box.max
@@ -90,8 +108,7 @@ def wall_normal_axis(wall: Box) -> int:
 
 
 def _box_from_bounds(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
-    return Box(category=category, center=tuple(float(v) for v in (lo + hi) / 2),
-               size=tuple(float(v) for v in hi - lo))
+    return Box(category=category, center=tuple(float(v) for v in (lo + hi) / 2), size=tuple(float(v) for v in hi - lo))
 
 
 def snap_to_grid(box: Box) -> Box:
@@ -101,6 +118,7 @@ def snap_to_grid(box: Box) -> Box:
 
 
 # --- Metric scale --------------------------------------------------------------------------------
+
 
 def _wall_height(boxes: list[Box]) -> float:
     walls = [b for b in boxes if b.category == "wall"] or boxes
@@ -113,8 +131,9 @@ def storeys_height_m(storeys: int, function: str | None = None) -> float:
     return ground + upper * (storeys - 1)
 
 
-def metric_scale(unit: BoxLayout, height_m: float | None = None, storeys: int | None = None,
-                 function: str | None = None) -> float:
+def metric_scale(
+    unit: BoxLayout, height_m: float | None = None, storeys: int | None = None, function: str | None = None
+) -> float:
     """Metres per unit of a normalised layout, by the rule in this module's docstring."""
     boxes = unit.boxes
     if height_m is not None:
@@ -130,21 +149,24 @@ def metric_scale(unit: BoxLayout, height_m: float | None = None, storeys: int | 
     return DEFAULT_EXTENT_M
 
 
-def recover_metres(unit: BoxLayout, height_m: float | None = None, storeys: int | None = None,
-                   function: str | None = None) -> list[Box]:
+def recover_metres(
+    unit: BoxLayout, height_m: float | None = None, storeys: int | None = None, function: str | None = None
+) -> list[Box]:
     """Boxes in metres with the ground at z = 0; `function` is the one the prompt states."""
     scale = metric_scale(unit, height_m, storeys, function)
     ground = min(b.min[2] for b in unit.boxes)
     out = []
     for b in unit.boxes:
         c = (np.asarray(b.center) - (0.5, 0.5, ground)) * scale
-        out.append(Box(category=b.category, center=tuple(float(v) for v in c),
-                       size=tuple(float(v) * scale for v in b.size)))
+        out.append(
+            Box(category=b.category, center=tuple(float(v) for v in c), size=tuple(float(v) * scale for v in b.size))
+        )
     return out
 
 
-def rescale_metric(boxes: list[Box], height_m: float | None = None, storeys: int | None = None,
-                   function: str | None = None) -> list[Box]:
+def rescale_metric(
+    boxes: list[Box], height_m: float | None = None, storeys: int | None = None, function: str | None = None
+) -> list[Box]:
     """Apply a --height or --storeys override to boxes that are already in metres."""
     if height_m is None and storeys is None:
         return boxes
@@ -158,6 +180,7 @@ def infer_storeys(boxes: list[Box]) -> int | None:
 
 
 # --- Attachment --------------------------------------------------------------------------------
+
 
 def _outer_sign(wall: Box, building_centre: np.ndarray) -> int:
     axis = wall_normal_axis(wall)
@@ -214,7 +237,8 @@ def _attach(box: Box, index: int, boxes: list[Box], building_centre: np.ndarray)
     # are rounded: two boxes that only touch overlap by float noise, 1e-17 m^3.)
     candidates = [
         (gap_distance(box, t), -round(overlap_volume(box, t), 9), -_run_along(box, t), preference.index(t.category), j)
-        for j, t in enumerate(boxes) if j != index and t.category in preference
+        for j, t in enumerate(boxes)
+        if j != index and t.category in preference
     ]
     candidates = [c for c in candidates if c[0] <= ATTACH_TOLERANCE_M]
     if not candidates:
@@ -230,6 +254,7 @@ def _attach(box: Box, index: int, boxes: list[Box], building_centre: np.ndarray)
 
 
 # --- Alignment ---------------------------------------------------------------------------------
+
 
 def clusters(items, tolerance: float, key=float) -> list[list]:
     """Group items, sorted by `key`, whose neighbours' keys lie within `tolerance` (single
@@ -278,10 +303,20 @@ def align_siblings(wall: Box, openings: list[Box]) -> list[Box]:
 
 # --- The rule layout -----------------------------------------------------------------------------
 
-def build_rule_layout(boxes: list[Box], *, prompt: str, seed: int | None, generator: Generator,
-                      storeys: int | None = None, footprint: str | None = None,
-                      box_indices: list[int] | None = None, dropped: list[DroppedBox] | None = None,
-                      added: list[AddedBox] | None = None, verdict: Verdict | None = None) -> RuleLayout:
+
+def build_rule_layout(
+    boxes: list[Box],
+    *,
+    prompt: str,
+    seed: int | None,
+    generator: Generator,
+    storeys: int | None = None,
+    footprint: str | None = None,
+    box_indices: list[int] | None = None,
+    dropped: list[DroppedBox] | None = None,
+    added: list[AddedBox] | None = None,
+    verdict: Verdict | None = None,
+) -> RuleLayout:
     """Apply the grid, attachment, hierarchy and alignment rules to boxes in metres.
 
     `box_indices` are the boxes' indices in the sampled layout, when the attachment step
@@ -299,12 +334,17 @@ def build_rule_layout(boxes: list[Box], *, prompt: str, seed: int | None, genera
     for wall_index, wall in enumerate(boxes):
         if wall.category != "wall":
             continue
-        members = [i for i, a in enumerate(attachments)
-                   if isinstance(a, Attachment) and a.target == str(wall_index) and boxes[i].category in OPENINGS]
+        members = [
+            i
+            for i, a in enumerate(attachments)
+            if isinstance(a, Attachment) and a.target == str(wall_index) and boxes[i].category in OPENINGS
+        ]
         for i, aligned in zip(members, align_siblings(wall, [boxes[i] for i in members])):
             boxes[i] = aligned
             a = attachments[i]
-            attachments[i] = Attachment(target=a.target, face=a.face, uv=face_uv(wall, a.face, np.asarray(aligned.center)))
+            attachments[i] = Attachment(
+                target=a.target, face=a.face, uv=face_uv(wall, a.face, np.asarray(aligned.center))
+            )
 
     components = []
     for i, (box, attachment) in enumerate(zip(boxes, attachments)):
@@ -312,11 +352,27 @@ def build_rule_layout(boxes: list[Box], *, prompt: str, seed: int | None, genera
         resolved = None
         if isinstance(attachment, Attachment):
             resolved = Attachment(target=ids[int(attachment.target)], face=attachment.face, uv=attachment.uv)
-        components.append(Component(
-            id=ids[i], category=box.category, center_m=box.center, size_m=box.size,
-            parent=resolved.target if resolved else None, attachment=resolved,
-            floating=floating, box_index=box_indices[i]))
+        components.append(
+            Component(
+                id=ids[i],
+                category=box.category,
+                center_m=box.center,
+                size_m=box.size,
+                parent=resolved.target if resolved else None,
+                attachment=resolved,
+                floating=floating,
+                box_index=box_indices[i],
+            )
+        )
     return RuleLayout(
-        prompt=prompt, seed=seed, scale_m=float(np.max(hi - lo)), generator=generator,
-        footprint=footprint, storeys=storeys if storeys is not None else infer_storeys(boxes),
-        components=components, dropped=dropped or [], added=added or [], verdict=verdict)
+        prompt=prompt,
+        seed=seed,
+        scale_m=float(np.max(hi - lo)),
+        generator=generator,
+        footprint=footprint,
+        storeys=storeys if storeys is not None else infer_storeys(boxes),
+        components=components,
+        dropped=dropped or [],
+        added=added or [],
+        verdict=verdict,
+    )

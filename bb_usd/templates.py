@@ -38,10 +38,10 @@ class Template:
     category: str
     styles: tuple[Value, ...]
     materials: tuple[Value, ...]
-    style_materials: dict[str, tuple[str, ...]]     # style -> the materials it may take
+    style_materials: dict[str, tuple[str, ...]]  # style -> the materials it may take
     style_default_material: dict[str, str]
-    subcomponents: dict[str, tuple[str, ...]]       # style -> its sub-component prims
-    style_mounts: dict[str, tuple[str, ...]]        # style -> the categories it stands on (empty: any)
+    subcomponents: dict[str, tuple[str, ...]]  # style -> its sub-component prims
+    style_mounts: dict[str, tuple[str, ...]]  # style -> the categories it stands on (empty: any)
 
     @property
     def style_names(self) -> tuple[str, ...]:
@@ -63,7 +63,7 @@ class Template:
         this category's) stands on its host."""
         fitting = tuple(v.name for v in self.styles_on(host, host_style))
         if style not in fitting:
-            on_category = style in (v.name for v in self.styles_on(host))    # then only the host's style is wrong
+            on_category = style in (v.name for v in self.styles_on(host))  # then only the host's style is wrong
             on = f"a {host_style + ' ' if on_category else ''}{host}" if host else "nothing"
             raise InputError(f"{where}: {style!r} does not stand on {on} (styles that do: {', '.join(fitting)})")
 

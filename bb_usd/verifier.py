@@ -68,8 +68,13 @@ def clear_pillars(boxes: list[Box]) -> int:
     walls = [b for b in boxes if b.category == "wall"]
 
     def buried(pillar: Box) -> bool:
-        return any(np.all(w.min[:2] <= pillar.center[:2]) and np.all(pillar.center[:2] <= w.max[:2])
-                   and pillar.min[2] < w.max[2] and pillar.max[2] > w.min[2] for w in walls)
+        return any(
+            np.all(w.min[:2] <= pillar.center[:2])
+            and np.all(pillar.center[:2] <= w.max[:2])
+            and pillar.min[2] < w.max[2]
+            and pillar.max[2] > w.min[2]
+            for w in walls
+        )
 
     return sum(b.category == "pillar" and not buried(b) for b in boxes)
 
@@ -82,9 +87,11 @@ def penalty_parts(settled: Settled, sampled_openings: int, stated: PromptAttribu
     walls = [b for b in boxes if b.category == "wall"]
     parts = {
         "dropped_openings": DROPPED_OPENINGS_WEIGHT * dropped / sampled_openings if sampled_openings else 0.0,
-        "open_wall_ends": OPEN_ENDS_WEIGHT * (1 - readings["wall_ends_met"] / readings["wall_ends"]
-                                              if readings["wall_ends"] else 1.0),
-        "stub_walls": STUB_WALLS_WEIGHT * float(np.mean([max(b.size[:2]) < STUB_WALL_M for b in walls])) if walls else 0.0,
+        "open_wall_ends": OPEN_ENDS_WEIGHT
+        * (1 - readings["wall_ends_met"] / readings["wall_ends"] if readings["wall_ends"] else 1.0),
+        "stub_walls": STUB_WALLS_WEIGHT * float(np.mean([max(b.size[:2]) < STUB_WALL_M for b in walls]))
+        if walls
+        else 0.0,
         "unsupported": float(1 - np.mean(supported_mask(boxes))) if boxes else 1.0,
         "roof_gap": 1 - readings["roof_cover"] if readings["roof_cover"] is not None else 1.0,
     }
@@ -120,5 +127,6 @@ def choose(candidates: list[tuple[Settled, int]], stated: PromptAttributes) -> t
     parts = [penalty_parts(settled, openings, stated) for settled, openings in candidates]
     penalties = [round(sum(p.values()), 6) for p in parts]
     best = int(np.argmin(penalties))
-    return best, Verdict(candidates=len(candidates), chosen=best, penalty=penalties[best], parts=parts[best],
-                         penalties=penalties)
+    return best, Verdict(
+        candidates=len(candidates), chosen=best, penalty=penalties[best], parts=parts[best], penalties=penalties
+    )

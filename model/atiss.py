@@ -35,13 +35,13 @@ from __future__ import annotations
 import math
 
 import torch
-from torch import nn
 import torch.nn.functional as F
+from torch import nn
 
 from bb_usd.layout import CATEGORIES, EMPTY_INDEX, NUM_CLASSES, SLOT_DIM
 from bb_usd.model.diffusion import Condition
 
-END = EMPTY_INDEX   # the END token reuses the `empty` class index, 13
+END = EMPTY_INDEX  # the END token reuses the `empty` class index, 13
 
 
 def fourier_features(v: torch.Tensor, frequencies: int) -> torch.Tensor:
@@ -75,11 +75,20 @@ class Block(nn.Module):
 class ATISSModel(nn.Module):
     """Autoregressive set transformer over boxes, conditioned on text tokens."""
 
-    def __init__(self, width: int = 256, depth: int = 4, heads: int = 8, bins: int = 128,
-                 frequencies: int = 16, text_dim: int = 384):
+    def __init__(
+        self,
+        width: int = 256,
+        depth: int = 4,
+        heads: int = 8,
+        bins: int = 128,
+        frequencies: int = 16,
+        text_dim: int = 384,
+    ):
         super().__init__()
         if width < 1 or depth < 1 or heads < 1 or width % heads:
-            raise ValueError(f"need width, depth, heads >= 1 and width divisible by heads, got {width}, {depth}, {heads}")
+            raise ValueError(
+                f"need width, depth, heads >= 1 and width divisible by heads, got {width}, {depth}, {heads}"
+            )
         if bins < 2:
             raise ValueError(f"bins must be >= 2, got {bins}")
         if frequencies < 1:
@@ -111,8 +120,9 @@ class ATISSModel(nn.Module):
             mask = torch.where(drop[:, None], first, mask)
         return self.text_proj(text), ~mask
 
-    def encode(self, boxes: torch.Tensor, placed: torch.Tensor, cond: Condition,
-               drop: torch.Tensor | None = None) -> torch.Tensor:
+    def encode(
+        self, boxes: torch.Tensor, placed: torch.Tensor, cond: Condition, drop: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """The query feature (B, width) from the placed boxes: boxes (B, K, 20) network-space
         slots, placed (B, K) True for boxes in the set (order and the rest are ignored)."""
         classes = boxes[..., 6:].argmax(-1).clamp(max=len(CATEGORIES) - 1)
@@ -139,8 +149,14 @@ class ATISSModel(nn.Module):
 
     # --- training ---------------------------------------------------------------------------
 
-    def loss(self, x0: torch.Tensor, cond: Condition, generator: torch.Generator | None = None,
-             lengths: torch.Tensor | None = None, cond_drop: float = 0.0) -> dict[str, torch.Tensor]:
+    def loss(
+        self,
+        x0: torch.Tensor,
+        cond: Condition,
+        generator: torch.Generator | None = None,
+        lengths: torch.Tensor | None = None,
+        cond_drop: float = 0.0,
+    ) -> dict[str, torch.Tensor]:
         """x0 (B, N, 20) network-space slots; a slot is real when its class argmax is not
         `empty` (or, when lengths (B,) is given, the first lengths[b] slots are). Real slots may
         come in any order. Returns class, centre and size cross-entropies (nats) and their sum."""
@@ -169,8 +185,9 @@ class ATISSModel(nn.Module):
         if bool(box.any()):
             fb, cb, tb = f[box], target_class[box], target[box]
             centre_loss = F.cross_entropy(self._centre_logits(fb, cb).flatten(0, 1), self.to_bins(tb[:, 0:3]).flatten())
-            size_loss = F.cross_entropy(self._size_logits(fb, cb, tb[:, 0:3]).flatten(0, 1),
-                                        self.to_bins(tb[:, 3:6]).flatten())
+            size_loss = F.cross_entropy(
+                self._size_logits(fb, cb, tb[:, 0:3]).flatten(0, 1), self.to_bins(tb[:, 3:6]).flatten()
+            )
         else:
             centre_loss = size_loss = f.sum() * 0
         # Per coordinate, so the three parts are on the same scale.
@@ -186,8 +203,9 @@ class ATISSModel(nn.Module):
         return torch.multinomial(flat, 1, generator=generator).view(probs.shape[:-1])
 
     @torch.no_grad()
-    def sample(self, cond: Condition, n_slots: int, generator: torch.Generator | None = None,
-               temperature: float = 1.0) -> torch.Tensor:
+    def sample(
+        self, cond: Condition, n_slots: int, generator: torch.Generator | None = None, temperature: float = 1.0
+    ) -> torch.Tensor:
         """Boxes one at a time until END or n_slots: (B, n_slots, 20) network-space slots, real
         boxes first; every later slot is empty (class `empty` +1, others -1, l and s zero).
         END is not allowed as the first token, so every layout has at least one box."""

@@ -24,17 +24,17 @@ from bb_usd.prompt import FOOTPRINTS, FUNCTIONS, ROOF_KINDS, PromptAttributes, p
 
 NOT_STATED = 0
 MAX_STOREYS = 16
-MAX_COUNT = 8      # balconies, chimneys
+MAX_COUNT = 8  # balconies, chimneys
 
 # name -> number of indices, "not stated" included.
 VOCAB: dict[str, int] = {
-    "storeys": 1 + MAX_STOREYS,           # 1..16
+    "storeys": 1 + MAX_STOREYS,  # 1..16
     "roof": 1 + len(ROOF_KINDS),
     "function": 1 + len(FUNCTIONS),
     "footprint": 1 + len(FOOTPRINTS),
-    "balconies": 2 + MAX_COUNT,           # 0..8: "no balconies" is stated, unlike None
+    "balconies": 2 + MAX_COUNT,  # 0..8: "no balconies" is stated, unlike None
     "chimneys": 2 + MAX_COUNT,
-    "has_porch": 3,                        # false, true
+    "has_porch": 3,  # false, true
     "has_stair": 3,
 }
 NAMES: tuple[str, ...] = tuple(VOCAB)

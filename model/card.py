@@ -17,13 +17,26 @@ from pathlib import Path
 from bb_usd.model.checkpoint import LoadedModel
 from bb_usd.model.evaluate import portable
 
+ATTRIBUTE_TOKENS = (
+    "; plus one token per prompt attribute the parser reads (storeys, roof, function, footprint, "
+    "balconies, chimneys, porch, stair), dropped for guidance"
+)
+
 
 def _count_parameters(model: LoadedModel) -> int:
     return sum(p.numel() for p in model.network.parameters())
 
 
-def model_card(model: LoadedModel, *, command: str, machine: str, eval_markdown: str | None,
-               notes: str = "", report_name: str = "eval.md", curves: str | None = None) -> str:
+def model_card(
+    model: LoadedModel,
+    *,
+    command: str,
+    machine: str,
+    eval_markdown: str | None,
+    notes: str = "",
+    report_name: str = "eval.md",
+    curves: str | None = None,
+) -> str:
     meta = model.meta
     config = meta.get("config", {})
     lines = [
@@ -36,10 +49,13 @@ def model_card(model: LoadedModel, *, command: str, machine: str, eval_markdown:
         f"classifier-free guidance with condition dropout {config.get('cond_drop')}",
         f"- **Slots:** {meta.get('n_slots')}, padding `{meta.get('padding')}` "
         "(PadReal: padding slots copy real boxes' l and s, class empty), "
-        + ("oriented (plan size as along and across plus an orientation channel, `model/slots.py`)"
-           if config.get("oriented") else "axis-aligned"),
+        + (
+            "oriented (plan size as along and across plus an orientation channel, `model/slots.py`)"
+            if config.get("oriented")
+            else "axis-aligned"
+        ),
         f"- **Text encoder:** {meta.get('text_encoder')}, token embeddings through cross-attention"
-        f"{'; plus one token per prompt attribute the parser reads (storeys, roof, function, footprint, balconies, chimneys, porch, stair), dropped for guidance' if config.get('network', {}).get('attributes') else ''}",
+        + (ATTRIBUTE_TOKENS if config.get("network", {}).get("attributes") else ""),
         f"- **Data:** the procedural Blocks dataset, train split only (`{portable(config.get('data', ''))}`), "
         "8-fold D4 augmentation",
         f"- **Training:** {meta.get('steps')} steps at batch {config.get('batch')}, lr {config.get('lr')} "
@@ -56,11 +72,22 @@ def model_card(model: LoadedModel, *, command: str, machine: str, eval_markdown:
     if eval_markdown is None:
         lines += ["## Metrics", "", "No eval report beside this checkpoint has scored it yet.", ""]
     else:
-        lines += ["## Metrics", "", f"The `bb-usd eval` report that scored this checkpoint (`{report_name}`; raw "
-                  "values, KID standard deviations and the full protocol in the `eval.json` beside it).", "",
-                  eval_markdown.replace("## Evaluation", "### Evaluation").strip(), ""]
+        lines += [
+            "## Metrics",
+            "",
+            f"The `bb-usd eval` report that scored this checkpoint (`{report_name}`; raw "
+            "values, KID standard deviations and the full protocol in the `eval.json` beside it).",
+            "",
+            eval_markdown.replace("## Evaluation", "### Evaluation").strip(),
+            "",
+        ]
     if curves:
-        lines += ["## Training curves", "", f"![training and val losses, and the structure of sampled val layouts]({curves})", ""]
+        lines += [
+            "## Training curves",
+            "",
+            f"![training and val losses, and the structure of sampled val layouts]({curves})",
+            "",
+        ]
     if notes:
         lines += ["## Notes", "", notes.strip(), ""]
     return "\n".join(lines)
@@ -75,19 +102,22 @@ def _matching_report(model: LoadedModel, folder: Path) -> str | None:
     return (folder / "eval.md").read_text(encoding="utf-8")
 
 
-def write_card(model: LoadedModel, path: Path, *, report: Path | None = None, curves: Path | None = None,
-               **kwargs) -> Path:
+def write_card(
+    model: LoadedModel, path: Path, *, report: Path | None = None, curves: Path | None = None, **kwargs
+) -> Path:
     """Write the card atomically: a failed write never leaves half a card."""
     folder = Path(report) if report is not None else model.path.parent
     picture = None
     if curves is not None:
         from bb_usd.model.curves import plot_training_curves
 
-        picture = plot_training_curves(curves, path.parent / "training_curves.png",
-                                       title=f"{model.family}, {model.step} steps").name
+        picture = plot_training_curves(
+            curves, path.parent / "training_curves.png", title=f"{model.family}, {model.step} steps"
+        ).name
     report_name = os.path.relpath(folder / "eval.md", path.parent)
-    text = model_card(model, eval_markdown=_matching_report(model, folder), report_name=report_name,
-                      curves=picture, **kwargs)
+    text = model_card(
+        model, eval_markdown=_matching_report(model, folder), report_name=report_name, curves=picture, **kwargs
+    )
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)

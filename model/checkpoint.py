@@ -33,8 +33,10 @@ def shipped_checkpoint() -> Path:
     """The checkpoint that ships in the package (model/layout_model.pt)."""
     path = Path(str(resources.files("bb_usd.model"))) / SHIPPED
     if not path.is_file():
-        raise BBError(f"no shipped layout model at {path}; train one with `bb-usd train --config "
-                      f"model/configs/transformer.toml` or pass --checkpoint")
+        raise BBError(
+            f"no shipped layout model at {path}; train one with `bb-usd train --config "
+            f"model/configs/transformer.toml` or pass --checkpoint"
+        )
     return path
 
 
@@ -58,7 +60,7 @@ def build_network(family: str, kwargs: dict) -> nn.Module:
 class LoadedModel:
     family: str
     network: nn.Module
-    diffusion: GaussianDiffusion | None     # None for the autoregressive ATISS baseline
+    diffusion: GaussianDiffusion | None  # None for the autoregressive ATISS baseline
     step: int
     meta: dict
     path: Path
@@ -74,13 +76,27 @@ def _storage(tensor: torch.Tensor) -> torch.Tensor:
     return tensor.half() if tensor.is_floating_point() else tensor
 
 
-def save_checkpoint(path: Path, *, family: str, network: nn.Module, model_kwargs: dict,
-                    diffusion_kwargs: dict | None, step: int, meta: dict) -> Path:
+def save_checkpoint(
+    path: Path,
+    *,
+    family: str,
+    network: nn.Module,
+    model_kwargs: dict,
+    diffusion_kwargs: dict | None,
+    step: int,
+    meta: dict,
+) -> Path:
     """Write atomically: a half-written checkpoint never replaces a good one."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"format": FORMAT, "family": family, "model": model_kwargs, "diffusion": diffusion_kwargs,
-               "state_dict": {k: _storage(v) for k, v in network.state_dict().items()},
-               "step": int(step), "meta": meta}
+    payload = {
+        "format": FORMAT,
+        "family": family,
+        "model": model_kwargs,
+        "diffusion": diffusion_kwargs,
+        "state_dict": {k: _storage(v) for k, v in network.state_dict().items()},
+        "step": int(step),
+        "meta": meta,
+    }
     with replacing(path) as tmp:
         torch.save(payload, tmp)
     return path
@@ -111,13 +127,21 @@ def load_checkpoint(path: Path, device: str = "cpu") -> LoadedModel:
         raise InputError(f"{path}: model config does not fit this code: {exc}") from None
     try:
         result = network.load_state_dict(payload["state_dict"], strict=False)
-    except RuntimeError as exc:                       # shapes that do not fit
-        raise InputError(f"{path}: weights do not match the model config ({str(exc).splitlines()[-1].strip()})") from None
+    except RuntimeError as exc:  # shapes that do not fit
+        raise InputError(
+            f"{path}: weights do not match the model config ({str(exc).splitlines()[-1].strip()})"
+        ) from None
     if result.missing_keys or result.unexpected_keys:
         detail = (result.missing_keys or result.unexpected_keys)[0]
         raise InputError(f"{path}: weights do not match the model config (e.g. {detail!r})")
     network.to(device).eval()
     diffusion = GaussianDiffusion(**payload["diffusion"]) if payload.get("diffusion") else None
-    return LoadedModel(family=payload["family"], network=network, diffusion=diffusion,
-                       step=int(payload["step"]), meta=dict(payload["meta"]), path=path,
-                       sha256=file_sha256(path))
+    return LoadedModel(
+        family=payload["family"],
+        network=network,
+        diffusion=diffusion,
+        step=int(payload["step"]),
+        meta=dict(payload["meta"]),
+        path=path,
+        sha256=file_sha256(path),
+    )

@@ -14,9 +14,13 @@ from pathlib import Path
 from bb_usd.errors import InputError
 
 LOSS_KEYS = ("total", "box", "class", "attach", "iou")
-STRUCTURE_KEYS = (("floating_openings", "openings floating"), ("openings_inside_slab", "openings inside a slab"),
-                  ("wall_ends_meeting", "wall ends meeting"), ("roof_cover", "roof cover"),
-                  ("storeys_pm1", "storeys ±1"))
+STRUCTURE_KEYS = (
+    ("floating_openings", "openings floating"),
+    ("openings_inside_slab", "openings inside a slab"),
+    ("wall_ends_meeting", "wall ends meeting"),
+    ("roof_cover", "roof cover"),
+    ("storeys_pm1", "storeys ±1"),
+)
 
 
 def read_log(path: Path) -> list[dict]:

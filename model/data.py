@@ -36,7 +36,7 @@ Padding = Literal["real", "zero"]
 
 @dataclass(frozen=True)
 class TrainingBuilding:
-    slots: tuple[np.ndarray, ...]     # 8 augmentations, each (n_real, 20) in network space
+    slots: tuple[np.ndarray, ...]  # 8 augmentations, each (n_real, 20) in network space
     texts: tuple[str, ...]
 
 
@@ -56,9 +56,18 @@ def prepare(records, n_slots: int) -> list[TrainingBuilding]:
 class LayoutBatches:
     """An endless stream of (x0, condition) batches, reproducible from `seed`."""
 
-    def __init__(self, buildings: list[TrainingBuilding], tokens: dict[str, torch.Tensor], *,
-                 n_slots: int, padding: Padding, seed: int, augment: bool = True,
-                 attribute_drop: float = 0.0, attributes_drop: float = 0.0):
+    def __init__(
+        self,
+        buildings: list[TrainingBuilding],
+        tokens: dict[str, torch.Tensor],
+        *,
+        n_slots: int,
+        padding: Padding,
+        seed: int,
+        augment: bool = True,
+        attribute_drop: float = 0.0,
+        attributes_drop: float = 0.0,
+    ):
         if not buildings:
             raise ValueError("no training buildings")
         self.buildings = buildings
@@ -100,8 +109,9 @@ class LayoutBatches:
             texts.append(text)
             attributes.append(self.dropped(self.attributes[text]))
         text_cond = pad_tokens([self.tokens[t] for t in texts])
-        return torch.from_numpy(np.stack(x0)), Condition(tokens=text_cond.tokens, mask=text_cond.mask,
-                                                         attributes=torch.from_numpy(np.stack(attributes)))
+        return torch.from_numpy(np.stack(x0)), Condition(
+            tokens=text_cond.tokens, mask=text_cond.mask, attributes=torch.from_numpy(np.stack(attributes))
+        )
 
     def state(self) -> dict:
         return self.rng.bit_generator.state

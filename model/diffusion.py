@@ -61,8 +61,14 @@ class Condition:
     drop: torch.Tensor | None = None
 
 
-def denoise(model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, drop: torch.Tensor | None,
-            previous: torch.Tensor | None = None) -> torch.Tensor:
+def denoise(
+    model,
+    x_t: torch.Tensor,
+    t: torch.Tensor,
+    cond: Condition,
+    drop: torch.Tensor | None,
+    previous: torch.Tensor | None = None,
+) -> torch.Tensor:
     """One network call; attributes, and the x̂0 of the step before, go only to a denoiser that
     takes them."""
     extra = {}
@@ -82,9 +88,12 @@ def chain_condition(model, cond: Condition, guidance: float) -> Condition:
     values, computed here once instead of at every step."""
     if guidance != 1.0:
         batch = cond.tokens.shape[0]
-        cond = Condition(tokens=torch.cat([cond.tokens, cond.tokens]), mask=torch.cat([cond.mask, cond.mask]),
-                         attributes=None if cond.attributes is None else torch.cat([cond.attributes] * 2),
-                         drop=torch.arange(2 * batch, device=cond.tokens.device) >= batch)
+        cond = Condition(
+            tokens=torch.cat([cond.tokens, cond.tokens]),
+            mask=torch.cat([cond.mask, cond.mask]),
+            attributes=None if cond.attributes is None else torch.cat([cond.attributes] * 2),
+            drop=torch.arange(2 * batch, device=cond.tokens.device) >= batch,
+        )
     if hasattr(model, "text_context"):
         attributes = cond.attributes if getattr(model, "takes_attributes", False) else None
         cond = replace(cond, context=model.text_context(cond.tokens, cond.mask, cond.drop, attributes))
@@ -128,7 +137,9 @@ def host_walls(classes: torch.Tensor, boxes: torch.Tensor) -> tuple[torch.Tensor
     """For each opening slot, the wall slot it overlaps most in `boxes` (B, N, 6).
     Returns (host index (B, N), has_host (B, N) bool: an opening that overlaps some wall)."""
     lo, hi = boxes[..., :3] - boxes[..., 3:] / 2, boxes[..., :3] + boxes[..., 3:] / 2
-    inter = (torch.minimum(hi[:, :, None], hi[:, None]) - torch.maximum(lo[:, :, None], lo[:, None])).clamp(min=0).prod(-1)
+    inter = (
+        (torch.minimum(hi[:, :, None], hi[:, None]) - torch.maximum(lo[:, :, None], lo[:, None])).clamp(min=0).prod(-1)
+    )
     opening = (classes[..., None] == torch.tensor(OPENING_INDICES, device=classes.device)).any(-1)
     inter = inter * (classes == WALL_INDEX)[:, None, :]
     best, host = inter.max(-1)
@@ -145,7 +156,7 @@ def attachment_error(x0_hat: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Tens
     wall, in x̂0 against the ground truth x0 (both network space). Returns (error (B, N),
     mask (B, N) of openings that have a host)."""
     classes = x0[..., 6:].argmax(-1)
-    host, has_host = host_walls(classes, (x0[..., :6] + 1) / 2)     # sizes are sizes in [0, 1] only
+    host, has_host = host_walls(classes, (x0[..., :6] + 1) / 2)  # sizes are sizes in [0, 1] only
     axis = normal_axis(x0[..., 3:6].gather(1, host[..., None].expand(-1, -1, 3)))
 
     def offset(x: torch.Tensor) -> torch.Tensor:
@@ -162,7 +173,7 @@ def opening_size_error(x0_hat: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Te
     classes = x0[..., 6:].argmax(-1)
     host, has_host = host_walls(classes, (x0[..., :6] + 1) / 2)
     across = normal_axis(x0[..., 3:6].gather(1, host[..., None].expand(-1, -1, 3)))
-    axes = torch.stack([across, 1 - across], dim=-1) + 3                     # size channels: across, along
+    axes = torch.stack([across, 1 - across], dim=-1) + 3  # size channels: across, along
     return x0_hat.gather(-1, axes) - x0.gather(-1, axes), has_host
 
 
@@ -177,8 +188,14 @@ def _opening_loss(error: torch.Tensor, has_host: torch.Tensor, abar: torch.Tenso
 
 
 class GaussianDiffusion:
-    def __init__(self, steps: int = 1000, beta_start: float = 1e-4, beta_end: float = 0.02,
-                 prediction: Prediction = "eps", oriented: bool = False):
+    def __init__(
+        self,
+        steps: int = 1000,
+        beta_start: float = 1e-4,
+        beta_end: float = 0.02,
+        prediction: Prediction = "eps",
+        oriented: bool = False,
+    ):
         if prediction not in ("eps", "v"):
             raise ValueError(f"prediction must be 'eps' or 'v', got {prediction!r}")
         self.steps = steps
@@ -230,11 +247,22 @@ class GaussianDiffusion:
 
     # --- training ---------------------------------------------------------------------------
 
-    def loss(self, model, x0: torch.Tensor, cond: Condition, *, box_weight: float = 1.0,
-             class_weight: float = 1.0, iou_weight: float = 0.1, attach_weight: float = 0.0,
-             opening_size_weight: float = 0.0,
-             cond_drop: float = 0.1, generator: torch.Generator | None = None,
-             t: torch.Tensor | None = None, noise: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+    def loss(
+        self,
+        model,
+        x0: torch.Tensor,
+        cond: Condition,
+        *,
+        box_weight: float = 1.0,
+        class_weight: float = 1.0,
+        iou_weight: float = 0.1,
+        attach_weight: float = 0.0,
+        opening_size_weight: float = 0.0,
+        cond_drop: float = 0.1,
+        generator: torch.Generator | None = None,
+        t: torch.Tensor | None = None,
+        noise: torch.Tensor | None = None,
+    ) -> dict[str, torch.Tensor]:
         """The training losses of one batch of axis-aligned slots `x0`. `t` and `noise` (shaped
         like the chain's slots) may be given to score a fixed val batch the same way every time;
         otherwise they are drawn."""
@@ -246,31 +274,38 @@ class GaussianDiffusion:
         if noise is None:
             noise = torch.randn(target_x0.shape, device=x0.device, generator=generator)
         x_t = self.q_sample(target_x0, t, noise)
-        drop = (torch.rand(batch, device=x0.device, generator=generator) < cond_drop if cond_drop > 0
-                else torch.zeros(batch, dtype=torch.bool, device=x0.device))
-        out = denoise(model, x_t, t, cond, drop, self._previous_estimate(model, x_t, t, cond, drop, fixed,
-                                                                          generator))
+        drop = (
+            torch.rand(batch, device=x0.device, generator=generator) < cond_drop
+            if cond_drop > 0
+            else torch.zeros(batch, dtype=torch.bool, device=x0.device)
+        )
+        out = denoise(model, x_t, t, cond, drop, self._previous_estimate(model, x_t, t, cond, drop, fixed, generator))
         err = (out.float() - self.target(target_x0, noise, t)) ** 2
-        box = torch.cat([err[..., :6], err[..., SLOT_DIM:]], dim=-1).mean()    # the orientation is box
+        box = torch.cat([err[..., :6], err[..., SLOT_DIM:]], dim=-1).mean()  # the orientation is box
         cls = err[..., 6:SLOT_DIM].mean()
         losses = {"box": box, "class": cls}
         total = box_weight * box + class_weight * cls
         # Both x̂0 terms are weighted by ᾱ_t: x̂0 is only meaningful at low noise.
         abar = self.alphas_cumprod.to(x0.device)[t]
-        x0_hat = (self.axis_slots(self.x0_and_eps(x_t, t, out.float())[0], hard=False)
-                  if iou_weight > 0 or attach_weight > 0 or opening_size_weight > 0 else None)
+        x0_hat = (
+            self.axis_slots(self.x0_and_eps(x_t, t, out.float())[0], hard=False)
+            if iou_weight > 0 or attach_weight > 0 or opening_size_weight > 0
+            else None
+        )
         if iou_weight > 0:
             boxes = (x0_hat[..., :6].clamp(-1, 1) + 1) / 2
             mask = iou_pair_mask(x0[..., 6:].argmax(-1), (x0[..., :6] + 1) / 2)
             iou = box_iou(boxes, boxes)
             per_sample = (iou * mask).sum((1, 2)) / mask.sum((1, 2)).clamp(min=1)
-            iou_loss = (iou_weight * abar * per_sample).mean()       # iou_weight = 0.1 is the paper's
+            iou_loss = (iou_weight * abar * per_sample).mean()  # iou_weight = 0.1 is the paper's
             losses["iou"] = iou_loss
             total = total + iou_loss
         # The opening terms: the centre across the host wall, and the plan size across and along
         # it (a denoiser unsure which way the wall runs otherwise averages the two).
-        for name, weight, error_of in (("attach", attach_weight, attachment_error),
-                                       ("opening_size", opening_size_weight, opening_size_error)):
+        for name, weight, error_of in (
+            ("attach", attach_weight, attachment_error),
+            ("opening_size", opening_size_weight, opening_size_error),
+        ):
             if weight > 0:
                 error, has_host = error_of(x0_hat, x0)
                 losses[name] = weight * _opening_loss(error, has_host, abar)
@@ -278,8 +313,16 @@ class GaussianDiffusion:
         losses["total"] = total
         return losses
 
-    def _previous_estimate(self, model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition,
-                           drop: torch.Tensor, fixed: bool, generator: torch.Generator | None) -> torch.Tensor | None:
+    def _previous_estimate(
+        self,
+        model,
+        x_t: torch.Tensor,
+        t: torch.Tensor,
+        cond: Condition,
+        drop: torch.Tensor,
+        fixed: bool,
+        generator: torch.Generator | None,
+    ) -> torch.Tensor | None:
         """Self-conditioning's `previous` for a training batch: the network's clamped x̂0 on
         every row of a fixed batch, else on a random half and zero on the rest; None for a
         denoiser that does not take it."""
@@ -294,8 +337,9 @@ class GaussianDiffusion:
 
     # --- sampling ---------------------------------------------------------------------------
 
-    def _predict(self, model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, guidance: float,
-                 previous: torch.Tensor | None) -> torch.Tensor:
+    def _predict(
+        self, model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, guidance: float, previous: torch.Tensor | None
+    ) -> torch.Tensor:
         """The network output for `cond` from `chain_condition`, with classifier-free guidance
         when guidance != 1; `previous` is the step before's x̂0 (None at the first step), for a
         self-conditioning denoiser."""
@@ -303,13 +347,20 @@ class GaussianDiffusion:
         t_batch = torch.full((batch,), int(t), device=x_t.device, dtype=torch.long)
         if guidance == 1.0:
             return denoise(model, x_t, t_batch, cond, None, previous).float()
-        both = denoise(model, torch.cat([x_t, x_t]), torch.cat([t_batch, t_batch]), cond, cond.drop,
-                       None if previous is None else torch.cat([previous, previous])).float()
+        both = denoise(
+            model,
+            torch.cat([x_t, x_t]),
+            torch.cat([t_batch, t_batch]),
+            cond,
+            cond.drop,
+            None if previous is None else torch.cat([previous, previous]),
+        ).float()
         conditional, unconditional = both[:batch], both[batch:]
         return unconditional + guidance * (conditional - unconditional)
 
-    def _impose(self, x: torch.Tensor, inpaint: Inpaint | None, t: int | None,
-                generator: torch.Generator | None) -> torch.Tensor:
+    def _impose(
+        self, x: torch.Tensor, inpaint: Inpaint | None, t: int | None, generator: torch.Generator | None
+    ) -> torch.Tensor:
         """RePaint: overwrite the known slots with the known x0 noised to step t (exact at None)."""
         if inpaint is None:
             return x
@@ -319,7 +370,9 @@ class GaussianDiffusion:
             known = self.q_sample(known, torch.full((x.shape[0],), t, device=x.device, dtype=torch.long), noise)
         return torch.where(inpaint.known[..., None], known, x)
 
-    def _guide(self, x0: torch.Tensor, step: int, energy: EnergyGuidance | None, inpaint: Inpaint | None) -> torch.Tensor:
+    def _guide(
+        self, x0: torch.Tensor, step: int, energy: EnergyGuidance | None, inpaint: Inpaint | None
+    ) -> torch.Tensor:
         """x̂0 moved down the layout energies, over the guidance's span of the schedule."""
         if energy is None or not energy.active(step, self.steps):
             return x0
@@ -329,9 +382,18 @@ class GaussianDiffusion:
         return reoriented(energy.correct(self.axis_slots(x0, hard=True), known), x0)
 
     @torch.no_grad()
-    def sample_ddpm(self, model, shape: tuple[int, int, int], cond: Condition, *, guidance: float = 1.0,
-                    energy: EnergyGuidance | None = None, inpaint: Inpaint | None = None,
-                    generator: torch.Generator | None = None, device: torch.device | str = "cpu") -> torch.Tensor:
+    def sample_ddpm(
+        self,
+        model,
+        shape: tuple[int, int, int],
+        cond: Condition,
+        *,
+        guidance: float = 1.0,
+        energy: EnergyGuidance | None = None,
+        inpaint: Inpaint | None = None,
+        generator: torch.Generator | None = None,
+        device: torch.device | str = "cpu",
+    ) -> torch.Tensor:
         """Axis-aligned slots `shape` (B, N, 20) by ancestral sampling."""
         shape = (*shape[:-1], self.slot_dim)
         x = torch.randn(shape, device=device, generator=generator)
@@ -341,7 +403,7 @@ class GaussianDiffusion:
             x = self._impose(x, inpaint, step, generator)
             t = torch.full((shape[0],), step, device=device, dtype=torch.long)
             x0, _ = self.x0_and_eps(x, t, self._predict(model, x, step, cond, guidance, previous))
-            previous = x0 = x0.clamp(-1, 1)       # self-conditioning reads x̂0 as trained: before the energies
+            previous = x0 = x0.clamp(-1, 1)  # self-conditioning reads x̂0 as trained: before the energies
             x0 = self._guide(x0, step, energy, inpaint)
             mean = self._at(self.posterior_mean_x0, t) * x0 + self._at(self.posterior_mean_xt, t) * x
             if step > 0:
@@ -354,14 +416,27 @@ class GaussianDiffusion:
     def ddim_timesteps(self, steps: int) -> list[int]:
         if not 1 <= steps <= self.steps:
             raise ValueError(f"steps must be in 1..{self.steps}, got {steps}")
-        return sorted({round(i * (self.steps - 1) / max(steps - 1, 1)) for i in range(steps)}, reverse=True) \
-            if steps > 1 else [self.steps - 1]
+        return (
+            sorted({round(i * (self.steps - 1) / max(steps - 1, 1)) for i in range(steps)}, reverse=True)
+            if steps > 1
+            else [self.steps - 1]
+        )
 
     @torch.no_grad()
-    def sample_ddim(self, model, shape: tuple[int, int, int], cond: Condition, *, steps: int = 50,
-                    guidance: float = 1.0, energy: EnergyGuidance | None = None, eta: float = 0.0,
-                    inpaint: Inpaint | None = None, generator: torch.Generator | None = None,
-                    device: torch.device | str = "cpu") -> torch.Tensor:
+    def sample_ddim(
+        self,
+        model,
+        shape: tuple[int, int, int],
+        cond: Condition,
+        *,
+        steps: int = 50,
+        guidance: float = 1.0,
+        energy: EnergyGuidance | None = None,
+        eta: float = 0.0,
+        inpaint: Inpaint | None = None,
+        generator: torch.Generator | None = None,
+        device: torch.device | str = "cpu",
+    ) -> torch.Tensor:
         """Axis-aligned slots `shape` (B, N, 20) by DDIM over `steps` of the schedule."""
         schedule = self.ddim_timesteps(steps)
         shape = (*shape[:-1], self.slot_dim)
@@ -381,7 +456,7 @@ class GaussianDiffusion:
             eps = (x - a.sqrt() * x0) / (1 - a).sqrt()
             x0 = self._guide(x0, step, energy, inpaint)
             sigma = eta * ((1 - a_prev) / (1 - a) * (1 - a / a_prev)).clamp(min=0).sqrt()
-            direction = (1 - a_prev - sigma ** 2).clamp(min=0).sqrt() * eps
+            direction = (1 - a_prev - sigma**2).clamp(min=0).sqrt() * eps
             x = a_prev.sqrt() * x0 + direction
             if eta > 0 and i + 1 < len(schedule):
                 x = x + sigma * torch.randn(shape, device=device, generator=generator)

@@ -48,10 +48,17 @@ FALLBACK_EXTENT_M = 12.0
 TOLERANCE_M = 0.02
 # Category pairs (besides walls, which openings live in) that interpenetrate by more than
 # TOLERANCE_M somewhere in the grammar's training buildings.
-ALLOWED_OVERLAPS: frozenset[frozenset[str]] = frozenset(frozenset(p) for p in (
-    ("accessory", "roof"), ("chimney", "roof"), ("pipe", "roof"), ("roof", "roof"), ("floor", "pipe"),
-    ("window", "window"),
-))
+ALLOWED_OVERLAPS: frozenset[frozenset[str]] = frozenset(
+    frozenset(p)
+    for p in (
+        ("accessory", "roof"),
+        ("chimney", "roof"),
+        ("pipe", "roof"),
+        ("roof", "roof"),
+        ("floor", "pipe"),
+        ("window", "window"),
+    )
+)
 ENERGY_NAMES = ("attachment", "support", "overlap")
 
 
@@ -96,13 +103,13 @@ def layout_energies(centre: torch.Tensor, size: torch.Tensor, classes: torch.Ten
     big = torch.finfo(centre.dtype).max / 4
 
     # attachment: opening i against wall j; the normal is the wall's thinner horizontal axis.
-    normal_is_y = (size[..., 1] < size[..., 0])[:, None, :]                        # (B, 1, N) per wall
-    offset = (centre[:, :, None, :] - centre[:, None, :, :]).abs()                  # (B, I, J, 3)
+    normal_is_y = (size[..., 1] < size[..., 0])[:, None, :]  # (B, 1, N) per wall
+    offset = (centre[:, :, None, :] - centre[:, None, :, :]).abs()  # (B, I, J, 3)
     half = size[:, None, :, :] / 2
-    outside = _hinge(offset - half)                                                 # per axis, beyond the wall
+    outside = _hinge(offset - half)  # per axis, beyond the wall
     normal = torch.where(normal_is_y, outside[..., 1], outside[..., 0])
     along = torch.where(normal_is_y, outside[..., 0], outside[..., 1])
-    attach_d2 = normal ** 2 + along ** 2 + outside[..., 2] ** 2
+    attach_d2 = normal**2 + along**2 + outside[..., 2] ** 2
     attach_d2 = attach_d2.masked_fill(~wall[:, None, :], big)
     nearest = attach_d2.min(-1).values
     attachment = torch.where(opening & wall.any(-1, keepdim=True), nearest, torch.zeros_like(nearest)).sum(-1)
@@ -110,8 +117,9 @@ def layout_energies(centre: torch.Tensor, size: torch.Tensor, classes: torch.Ten
     # support: bottom to the ground, or into the height of a box touching it in plan.
     bottom = lo[..., 2]
     ground = bottom.masked_fill(~real, big).min(-1, keepdim=True).values
-    plan_gap = (torch.maximum(lo[:, :, None, :2], lo[:, None, :, :2])
-                - torch.minimum(hi[:, :, None, :2], hi[:, None, :, :2])).clamp(min=0)  # (B, I, J, 2)
+    plan_gap = (
+        torch.maximum(lo[:, :, None, :2], lo[:, None, :, :2]) - torch.minimum(hi[:, :, None, :2], hi[:, None, :, :2])
+    ).clamp(min=0)  # (B, I, J, 2)
     drop = (lo[:, None, :, 2] - bottom[:, :, None]).clamp(min=0) + (bottom[:, :, None] - hi[:, None, :, 2]).clamp(min=0)
     via = (_hinge(plan_gap) ** 2).sum(-1) + _hinge(drop) ** 2
     eye = torch.eye(classes.shape[1], dtype=torch.bool, device=classes.device)[None]
@@ -123,7 +131,7 @@ def layout_energies(centre: torch.Tensor, size: torch.Tensor, classes: torch.Ten
     depth = (torch.minimum(hi[:, :, None], hi[:, None]) - torch.maximum(lo[:, :, None], lo[:, None])).clamp(min=0)
     penetration = _hinge(depth.min(-1).values)
     banned = ~_ALLOWED.to(classes.device)[classes[:, :, None], classes[:, None, :]] & ~eye
-    overlap = (penetration ** 2 * banned).sum((1, 2)) / 2
+    overlap = (penetration**2 * banned).sum((1, 2)) / 2
     return {"attachment": attachment, "support": support, "overlap": overlap}
 
 
@@ -155,7 +163,7 @@ class EnergyGuidance:
             with torch.enable_grad():
                 energies = layout_energies(metres[..., :3], metres[..., 3:6], classes)
                 total = sum(self.weights.get(name, 0.0) * energies[name].sum() for name in ENERGY_NAMES)
-                grad, = torch.autograd.grad(total, metres) if total.requires_grad else (torch.zeros_like(metres),)
+                (grad,) = torch.autograd.grad(total, metres) if total.requires_grad else (torch.zeros_like(metres),)
             # Half the gradient of a squared violation is the violation itself: a weight-w step
             # removes the fraction w of a lone violation.
             boxes = ((metres.detach() - grad / 2) / scale[:, None, None] * 2 - 1).clamp(-1, 1)

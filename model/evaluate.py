@@ -57,17 +57,20 @@ class EvalSettings:
     speed: bool = True
     seeds: tuple[int, ...] = (0, 1, 2)
     paraphrased: bool = True
-    ddpm_set: bool | None = None        # sample the set with DDPM too; default: only in a full run
+    ddpm_set: bool | None = None  # sample the set with DDPM too; default: only in a full run
     energy_guidance: bool = defaults.ENERGY_GUIDANCE
-    chain: bool = False                 # one row per stage of the sampling chain (CHAIN_STAGES)
+    chain: bool = False  # one row per stage of the sampling chain (CHAIN_STAGES)
     candidates: int = defaults.CANDIDATES
 
 
 # The sampling chain, stage by stage: (row suffix, energy guidance, settled, best of K, passes).
-CHAIN_STAGES = (("raw", False, False, False, 1), ("+ energy", True, False, False, 1),
-                ("+ energy + attachment", True, True, False, 1),
-                ("+ energy + attachment + best of {K}", True, True, True, 1),
-                ("+ energy + attachment + best of {K} + second pass", True, True, True, 2))
+CHAIN_STAGES = (
+    ("raw", False, False, False, 1),
+    ("+ energy", True, False, False, 1),
+    ("+ energy + attachment", True, True, False, 1),
+    ("+ energy + attachment + best of {K}", True, True, True, 1),
+    ("+ energy + attachment + best of {K} + second pass", True, True, True, 2),
+)
 
 
 def shipped_layout_encoder() -> Path:
@@ -117,8 +120,16 @@ def sample_set(model: LoadedModel, prompts: list[str], seed: int, settings: Samp
     return _metric(layouts), time.perf_counter() - started
 
 
-def chain_set(model: LoadedModel, prompts: list[str], seed: int, settings: SamplerSettings, *,
-              settled: bool, candidates: int, passes: int = 1) -> list:
+def chain_set(
+    model: LoadedModel,
+    prompts: list[str],
+    seed: int,
+    settings: SamplerSettings,
+    *,
+    settled: bool,
+    candidates: int,
+    passes: int = 1,
+) -> list:
     """One chain stage's layouts in metres, scaled as `generate` scales them (a storey count the
     prompt states sets the scale): raw samples, or the verifier's best of `candidates` settled,
     after `passes` passes of the two-pass sampler."""
@@ -126,8 +137,10 @@ def chain_set(model: LoadedModel, prompts: list[str], seed: int, settings: Sampl
     from bb_usd.prompt import parse_prompt
 
     if settled:
-        return [c.settled.boxes for c in best_layouts(model, prompts, candidates=candidates, seed=seed,
-                                                       settings=settings, passes=passes)]
+        return [
+            c.settled.boxes
+            for c in best_layouts(model, prompts, candidates=candidates, seed=seed, settings=settings, passes=passes)
+        ]
     layouts = [group[0] for group in sample_layouts(model, prompts, seed=seed, settings=settings)]
     stated = [parse_prompt(p) for p in prompts]
     return [recover_metres(unit, None, s.storeys, s.function) if unit.boxes else [] for unit, s in zip(layouts, stated)]
@@ -142,14 +155,19 @@ def stage_sets(model: LoadedModel, name: str, settings: EvalSettings, ddim: Samp
     for suffix, energy, settled, best, passes in CHAIN_STAGES:
         stage = replace(ddim, energy_guidance=energy)
         k = settings.candidates if best else 1
-        rows.append((f"{name} {suffix.format(K=settings.candidates)}",
-                     lambda prompts, seed, stage=stage, settled=settled, k=k, passes=passes:
-                         chain_set(model, prompts, seed, stage, settled=settled, candidates=k, passes=passes)))
+        rows.append(
+            (
+                f"{name} {suffix.format(K=settings.candidates)}",
+                lambda prompts, seed, stage=stage, settled=settled, k=k, passes=passes: chain_set(
+                    model, prompts, seed, stage, settled=settled, candidates=k, passes=passes
+                ),
+            )
+        )
     return rows
 
 
 def layouts_per_second(model: LoadedModel, prompt: str, settings: SamplerSettings, seed: int) -> float:
-    sample_layouts(model, [prompt] * 2, seed=seed, settings=settings)               # warm-up
+    sample_layouts(model, [prompt] * 2, seed=seed, settings=settings)  # warm-up
     started = time.perf_counter()
     sample_layouts(model, [prompt] * SPEED_BATCH, seed=seed, settings=settings)
     return SPEED_BATCH / (time.perf_counter() - started)
@@ -158,8 +176,13 @@ def layouts_per_second(model: LoadedModel, prompt: str, settings: SamplerSetting
 def run_eval(settings: EvalSettings) -> dict:
     from bb_usd.dataset.build import load_split
     from bb_usd.metrics.layout_encoder import load_layout_encoder
-    from bb_usd.metrics.report import (evaluate, markdown_paraphrase_table, markdown_seed_table, markdown_table,
-                                       seed_summary)
+    from bb_usd.metrics.report import (
+        evaluate,
+        markdown_paraphrase_table,
+        markdown_seed_table,
+        markdown_table,
+        seed_summary,
+    )
 
     if settings.inception_weights is not None and not settings.inception_weights.is_file():
         raise InputError(f"{settings.inception_weights}: --inception-weights file not found")
@@ -175,8 +198,9 @@ def run_eval(settings: EvalSettings) -> dict:
     pairs = test_prompts(reference)
     prompts = [p for p, _ in pairs]
     stated = [s for _, s in pairs]
-    ddim = SamplerSettings(sampler="ddim", steps=settings.steps, guidance=settings.guidance,
-                           energy_guidance=settings.energy_guidance)
+    ddim = SamplerSettings(
+        sampler="ddim", steps=settings.steps, guidance=settings.guidance, energy_guidance=settings.energy_guidance
+    )
     ddpm = SamplerSettings(sampler="ddpm", guidance=settings.guidance, energy_guidance=settings.energy_guidance)
     ddpm_set = not settings.quick if settings.ddpm_set is None else settings.ddpm_set
 
@@ -184,8 +208,11 @@ def run_eval(settings: EvalSettings) -> dict:
     # The floor carries its own descriptions' stated attributes (by the same rule as the prompts),
     # so its faithfulness row is the ceiling a check can reach on real data: for the
     # encoder-judged checks, the encoder's own accuracy.
-    named: dict[str, list] = {floor_name: [(stated_attrs, [b.to_box() for b in r.boxes])
-                                           for (_, stated_attrs), r in zip(test_prompts(floor), floor)]}
+    named: dict[str, list] = {
+        floor_name: [
+            (stated_attrs, [b.to_box() for b in r.boxes]) for (_, stated_attrs), r in zip(test_prompts(floor), floor)
+        ]
+    }
     speed: dict[str, dict] = {}
     seeds = tuple(settings.seeds)
     if not seeds:
@@ -208,35 +235,59 @@ def run_eval(settings: EvalSettings) -> dict:
                     paraphrased.setdefault(row, []).append(list(zip([s for _, s in paraphrase], layouts)))
             speed[row] = {"eval_set_seconds": round(seconds, 1)}
         if settings.speed:
-            speed.setdefault(name, {})["ddim_%d_layouts_per_s" % settings.steps] = round(layouts_per_second(model, prompts[0], ddim, seeds[0]), 3)
+            speed.setdefault(name, {})["ddim_%d_layouts_per_s" % settings.steps] = round(
+                layouts_per_second(model, prompts[0], ddim, seeds[0]), 3
+            )
             if model.diffusion is not None:
-                speed[name][f"ddpm_{model.diffusion.steps}_layouts_per_s"] = round(layouts_per_second(model, prompts[0], ddpm, seeds[0]), 3)
+                speed[name][f"ddpm_{model.diffusion.steps}_layouts_per_s"] = round(
+                    layouts_per_second(model, prompts[0], ddpm, seeds[0]), 3
+                )
         if model.diffusion is not None and ddpm_set:
             ddpm_boxes, _ = sample_set(model, prompts, seeds[0], ddpm)
             named[f"{name} (ddpm-{model.diffusion.steps})"] = list(zip(stated, ddpm_boxes))
     encoder = load_layout_encoder(shipped_layout_encoder())
     protocol = {
-        "reference": f"Blocks {settings.split} split of {portable(settings.data)} ({count} buildings{', first 100' if settings.quick else ''})",
+        "reference": f"Blocks {settings.split} split of {portable(settings.data)} "
+        f"({count} buildings{', first 100' if settings.quick else ''})",
         "prompts": f"{settings.split} building i -> its description i mod n, in id order",
-        "samples_per_prompt": 1, "seeds": list(seeds),
+        "samples_per_prompt": 1,
+        "seeds": list(seeds),
         "paraphrased_prompts": len(paraphrase),
         "sampler": f"ddim-{settings.steps}, guidance {settings.guidance}",
         "energy_guidance": settings.energy_guidance,
-        "chain": (f"rows {', '.join(s.format(K=settings.candidates) for s, *_ in CHAIN_STAGES)}, scaled by the "
-                  "prompt's stated storeys as generate scales") if settings.chain else None,
-        "floor": f"{floor_split} split, same count", "image_size": 224, "image_features": "EfficientNet-Lite0 (ImageNet)",
-        "checkpoints": {name: {"path": portable(m.path), "sha256": m.sha256, "steps": m.step} for name, m in models.items()},
-        "quick": settings.quick, "torch_threads": torch.get_num_threads(),
+        "chain": (
+            f"rows {', '.join(s.format(K=settings.candidates) for s, *_ in CHAIN_STAGES)}, scaled by the "
+            "prompt's stated storeys as generate scales"
+        )
+        if settings.chain
+        else None,
+        "floor": f"{floor_split} split, same count",
+        "image_size": 224,
+        "image_features": "EfficientNet-Lite0 (ImageNet)",
+        "checkpoints": {
+            name: {"path": portable(m.path), "sha256": m.sha256, "steps": m.step} for name, m in models.items()
+        },
+        "quick": settings.quick,
+        "torch_threads": torch.get_num_threads(),
     }
-    report = evaluate(named, [[b.to_box() for b in r.boxes] for r in reference], encoder, protocol,
-                      inception_weights=str(settings.inception_weights) if settings.inception_weights else None)
+    report = evaluate(
+        named,
+        [[b.to_box() for b in r.boxes] for r in reference],
+        encoder,
+        protocol,
+        inception_weights=str(settings.inception_weights) if settings.inception_weights else None,
+    )
     if report["method"].get("layout_features"):
         report["method"]["layout_features"]["path"] = portable(report["method"]["layout_features"]["path"])
     report["speed"] = speed
     report["seed_summary"] = seed_summary(report, groups, floor_name)
     report["paraphrased"] = score_paraphrased(paraphrased, encoder, len(paraphrase)) if paraphrase else None
-    sections = [markdown_table(report), markdown_seed_table(report["seed_summary"]),
-                markdown_paraphrase_table(report["paraphrased"]), speed_table(speed) if settings.speed else ""]
+    sections = [
+        markdown_table(report),
+        markdown_seed_table(report["seed_summary"]),
+        markdown_paraphrase_table(report["paraphrased"]),
+        speed_table(speed) if settings.speed else "",
+    ]
     settings.out.mkdir(parents=True, exist_ok=True)
     write_atomically(settings.out / "eval.json", json.dumps(report, indent=2, sort_keys=True) + "\n")
     write_atomically(settings.out / "eval.md", "\n\n".join(s.strip() for s in sections if s) + "\n")
@@ -254,18 +305,24 @@ def score_paraphrased(per_model: dict[str, list], encoder, prompts: int) -> dict
         models[name] = {}
         for check in checks:
             shares = [r[check]["share"] for r in results if check in r]
-            models[name][check] = {"mean": float(np.mean(shares)),
-                                   "std": float(np.std(shares, ddof=1)) if len(shares) > 1 else 0.0,
-                                   "prompts": next(r[check]["prompts"] for r in results if check in r)}
+            models[name][check] = {
+                "mean": float(np.mean(shares)),
+                "std": float(np.std(shares, ddof=1)) if len(shares) > 1 else 0.0,
+                "prompts": next(r[check]["prompts"] for r in results if check in r),
+            }
     return {"prompts": prompts, "models": models}
 
 
 def speed_table(speed: dict[str, dict]) -> str:
     """Markdown rows of the speed section: one row per model, one column per timing."""
     columns = sorted({key for timings in speed.values() for key in timings})
-    lines = [f"**Speed** (this run, batch {SPEED_BATCH}, {torch.get_num_threads()} torch threads; "
-             "ATISS is autoregressive, so its row has no DDPM)", "",
-             "| model | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
+    lines = [
+        f"**Speed** (this run, batch {SPEED_BATCH}, {torch.get_num_threads()} torch threads; "
+        "ATISS is autoregressive, so its row has no DDPM)",
+        "",
+        "| model | " + " | ".join(columns) + " |",
+        "|---" * (len(columns) + 1) + "|",
+    ]
     for name, timings in speed.items():
         lines.append(f"| {name} | " + " | ".join(str(timings.get(c, "—")) for c in columns) + " |")
     return "\n".join(lines)

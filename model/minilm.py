@@ -27,7 +27,11 @@ class EncoderLayer(nn.Module):
         self.heads = heads
         self.query, self.key, self.value = nn.Linear(dim, dim), nn.Linear(dim, dim), nn.Linear(dim, dim)
         self.attn_out, self.attn_norm = nn.Linear(dim, dim), nn.LayerNorm(dim, eps=eps)
-        self.ff_in, self.ff_out, self.ff_norm = nn.Linear(dim, hidden), nn.Linear(hidden, dim), nn.LayerNorm(dim, eps=eps)
+        self.ff_in, self.ff_out, self.ff_norm = (
+            nn.Linear(dim, hidden),
+            nn.Linear(hidden, dim),
+            nn.LayerNorm(dim, eps=eps),
+        )
 
     def forward(self, x: torch.Tensor, attend: torch.Tensor) -> torch.Tensor:
         """x (B, L, D); attend (B, 1, 1, L), True where a key is a real token."""
@@ -36,8 +40,9 @@ class EncoderLayer(nn.Module):
         def heads(t: torch.Tensor) -> torch.Tensor:
             return t.view(b, length, self.heads, dim // self.heads).transpose(1, 2)
 
-        mixed = F.scaled_dot_product_attention(heads(self.query(x)), heads(self.key(x)), heads(self.value(x)),
-                                               attn_mask=attend)
+        mixed = F.scaled_dot_product_attention(
+            heads(self.query(x)), heads(self.key(x)), heads(self.value(x)), attn_mask=attend
+        )
         x = self.attn_norm(x + self.attn_out(mixed.transpose(1, 2).reshape(b, length, dim)))
         return self.ff_norm(x + self.ff_out(F.gelu(self.ff_in(x))))
 
@@ -52,7 +57,8 @@ class MiniLM(nn.Module):
         self.embed_norm = nn.LayerNorm(dim, eps=eps)
         self.layers = nn.ModuleList(
             EncoderLayer(dim, config["num_attention_heads"], config["intermediate_size"], eps)
-            for _ in range(config["num_hidden_layers"]))
+            for _ in range(config["num_hidden_layers"])
+        )
 
     def forward(self, ids: torch.Tensor, type_ids: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """(B, L) token ids, token-type ids and a True-for-real mask -> (B, L, D) token embeddings."""
@@ -66,11 +72,17 @@ class MiniLM(nn.Module):
 
 # The wheel's weights are named as Hugging Face's BertModel names them; the pooler is unused.
 _RENAMES = (
-    ("embeddings.word_embeddings.", "word."), ("embeddings.position_embeddings.", "position."),
-    ("embeddings.token_type_embeddings.", "token_type."), ("embeddings.LayerNorm.", "embed_norm."),
-    ("encoder.layer.", "layers."), (".attention.self.", "."), (".attention.output.dense.", ".attn_out."),
-    (".attention.output.LayerNorm.", ".attn_norm."), (".intermediate.dense.", ".ff_in."),
-    (".output.dense.", ".ff_out."), (".output.LayerNorm.", ".ff_norm."),
+    ("embeddings.word_embeddings.", "word."),
+    ("embeddings.position_embeddings.", "position."),
+    ("embeddings.token_type_embeddings.", "token_type."),
+    ("embeddings.LayerNorm.", "embed_norm."),
+    ("encoder.layer.", "layers."),
+    (".attention.self.", "."),
+    (".attention.output.dense.", ".attn_out."),
+    (".attention.output.LayerNorm.", ".attn_norm."),
+    (".intermediate.dense.", ".ff_in."),
+    (".output.dense.", ".ff_out."),
+    (".output.LayerNorm.", ".ff_norm."),
 )
 _UNUSED = ("pooler.", "embeddings.position_ids")
 

@@ -30,13 +30,14 @@ class SamplerSettings:
     steps: int = defaults.STEPS
     guidance: float = defaults.GUIDANCE
     energy_guidance: bool = defaults.ENERGY_GUIDANCE
-    temperature: float = 1.0       # ATISS only
+    temperature: float = 1.0  # ATISS only
 
     def energy(self) -> EnergyGuidance | None:
         if not self.energy_guidance:
             return None
-        return EnergyGuidance(weights=dict(defaults.ENERGY_WEIGHTS), span=defaults.ENERGY_SPAN,
-                              iterations=defaults.ENERGY_ITERATIONS)
+        return EnergyGuidance(
+            weights=dict(defaults.ENERGY_WEIGHTS), span=defaults.ENERGY_SPAN, iterations=defaults.ENERGY_ITERATIONS
+        )
 
     def check(self) -> None:
         if self.sampler not in ("ddpm", "ddim"):
@@ -56,39 +57,74 @@ def prompt_condition(model: LoadedModel, prompts: list[str]) -> Condition:
     return Condition(tokens=text.tokens, mask=text.mask, attributes=prompt_attribute_indices(prompts))
 
 
-def run_sampler(model: LoadedModel, cond: Condition, settings: SamplerSettings, generator: torch.Generator,
-         inpaint: Inpaint | None = None) -> torch.Tensor:
+def run_sampler(
+    model: LoadedModel,
+    cond: Condition,
+    settings: SamplerSettings,
+    generator: torch.Generator,
+    inpaint: Inpaint | None = None,
+) -> torch.Tensor:
     shape = (cond.tokens.shape[0], model.n_slots, 20)
     if model.diffusion is None:
         if inpaint is not None:
             raise InputError("inpainting needs a diffusion model, not the autoregressive baseline")
         return model.network.sample(cond, model.n_slots, generator=generator, temperature=settings.temperature)
     if settings.sampler == "ddpm":
-        return model.diffusion.sample_ddpm(model.network, shape, cond, guidance=settings.guidance,
-                                           energy=settings.energy(), inpaint=inpaint, generator=generator)
-    return model.diffusion.sample_ddim(model.network, shape, cond, steps=settings.steps, guidance=settings.guidance,
-                                       energy=settings.energy(), inpaint=inpaint, generator=generator)
+        return model.diffusion.sample_ddpm(
+            model.network,
+            shape,
+            cond,
+            guidance=settings.guidance,
+            energy=settings.energy(),
+            inpaint=inpaint,
+            generator=generator,
+        )
+    return model.diffusion.sample_ddim(
+        model.network,
+        shape,
+        cond,
+        steps=settings.steps,
+        guidance=settings.guidance,
+        energy=settings.energy(),
+        inpaint=inpaint,
+        generator=generator,
+    )
 
 
 def decode(slots: torch.Tensor) -> list[BoxLayout]:
     return [BoxLayout.from_array(row.float().numpy(), scale_m=1.0, origin_m=(0.5, 0.5, 0.5)) for row in slots]
 
 
-def sample_layouts(model: LoadedModel, prompts: list[str], *, n_per_prompt: int = 1, seed: int = 0,
-                   settings: SamplerSettings = SamplerSettings(), batch_size: int = 64) -> list[list[BoxLayout]]:
+def sample_layouts(
+    model: LoadedModel,
+    prompts: list[str],
+    *,
+    n_per_prompt: int = 1,
+    seed: int = 0,
+    settings: SamplerSettings = SamplerSettings(),
+    batch_size: int = 64,
+) -> list[list[BoxLayout]]:
     """`n_per_prompt` layouts for every prompt, batched across prompts."""
     settings.check()
     generator = torch.Generator().manual_seed(seed)
     flat = [p for p in prompts for _ in range(n_per_prompt)]
     layouts: list[BoxLayout] = []
     for start in range(0, len(flat), batch_size):
-        chunk = flat[start:start + batch_size]
+        chunk = flat[start : start + batch_size]
         layouts.extend(decode(run_sampler(model, prompt_condition(model, chunk), settings, generator)))
-    return [layouts[i * n_per_prompt:(i + 1) * n_per_prompt] for i in range(len(prompts))]
+    return [layouts[i * n_per_prompt : (i + 1) * n_per_prompt] for i in range(len(prompts))]
 
 
-def regenerate(model: LoadedModel, layout: BoxLayout, keep: list[int], prompt: str, *, seed: int = 0,
-               settings: SamplerSettings = SamplerSettings(), n: int = 1) -> list[BoxLayout]:
+def regenerate(
+    model: LoadedModel,
+    layout: BoxLayout,
+    keep: list[int],
+    prompt: str,
+    *,
+    seed: int = 0,
+    settings: SamplerSettings = SamplerSettings(),
+    n: int = 1,
+) -> list[BoxLayout]:
     """Inpainting: hold the boxes at indices `keep` fixed and sample everything else, `n` times
     in one batch, in the layout's own normalised frame (completion, "regenerate the windows").
     The held boxes come first in each result, in the order of `keep`."""
@@ -100,8 +136,10 @@ def regenerate(model: LoadedModel, layout: BoxLayout, keep: list[int], prompt: s
             raise InputError(f"keep: box index {index} is out of range 0..{len(layout.boxes) - 1}")
     held = BoxLayout(boxes=[layout.boxes[i] for i in keep], scale_m=layout.scale_m, origin_m=layout.origin_m)
     known = torch.zeros(n, model.n_slots, dtype=torch.bool)
-    known[:, :len(keep)] = True
+    known[:, : len(keep)] = True
     x0 = torch.from_numpy(held.to_array(model.n_slots, padding="zero"))[None].expand(n, -1, -1).contiguous()
     generator = torch.Generator().manual_seed(seed)
     slots = run_sampler(model, prompt_condition(model, [prompt] * n), settings, generator, Inpaint(x0=x0, known=known))
-    return [BoxLayout(boxes=decoded.boxes, scale_m=layout.scale_m, origin_m=layout.origin_m) for decoded in decode(slots)]
+    return [
+        BoxLayout(boxes=decoded.boxes, scale_m=layout.scale_m, origin_m=layout.origin_m) for decoded in decode(slots)
+    ]

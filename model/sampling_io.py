@@ -33,10 +33,22 @@ def read_prompts(path: Path) -> list[str]:
     return prompts
 
 
-def write_samples(out: Path, *, prompts: list[str] | None, prompts_file: Path | None, n: int, seed: int,
-                  checkpoint: Path | None, sampler: str, steps: int, guidance: float,
-                  storeys: int | None = None, height_m: float | None = None, energy_guidance: bool = True,
-                  candidates: int | None = None) -> int:
+def write_samples(
+    out: Path,
+    *,
+    prompts: list[str] | None,
+    prompts_file: Path | None,
+    n: int,
+    seed: int,
+    checkpoint: Path | None,
+    sampler: str,
+    steps: int,
+    guidance: float,
+    storeys: int | None = None,
+    height_m: float | None = None,
+    energy_guidance: bool = True,
+    candidates: int | None = None,
+) -> int:
     if (prompts is None) == (prompts_file is None):
         raise InputError("give either a PROMPT or --prompts FILE")
     prompts = prompts if prompts is not None else read_prompts(prompts_file)
@@ -46,14 +58,23 @@ def write_samples(out: Path, *, prompts: list[str] | None, prompts_file: Path | 
         raise InputError(f"--candidates: must be at least 1, got {candidates}")
     model = load_checkpoint(checkpoint or shipped_checkpoint())
     if candidates is None:
-        rows = [[_row(unit, height_m, storeys) for unit in group]
-                for group in sample_layouts(model, prompts, n_per_prompt=n, seed=seed, settings=settings)]
+        rows = [
+            [_row(unit, height_m, storeys) for unit in group]
+            for group in sample_layouts(model, prompts, n_per_prompt=n, seed=seed, settings=settings)
+        ]
     else:
         from bb_usd.candidates import best_layouts
 
-        chosen = best_layouts(model, [p for p in prompts for _ in range(n)], candidates=candidates, seed=seed,
-                              settings=settings, height_m=height_m, storeys=storeys)
-        rows = [[(_boxes(c.settled.boxes), None) for c in chosen[i * n:(i + 1) * n]] for i in range(len(prompts))]
+        chosen = best_layouts(
+            model,
+            [p for p in prompts for _ in range(n)],
+            candidates=candidates,
+            seed=seed,
+            settings=settings,
+            height_m=height_m,
+            storeys=storeys,
+        )
+        rows = [[(_boxes(c.settled.boxes), None) for c in chosen[i * n : (i + 1) * n]] for i in range(len(prompts))]
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
@@ -68,8 +89,10 @@ def write_samples(out: Path, *, prompts: list[str] | None, prompts_file: Path | 
 
 
 def _boxes(boxes) -> list[dict]:
-    return [{"category": b.category, "center": [round(v, 4) for v in b.center],
-             "size": [round(v, 4) for v in b.size]} for b in boxes]
+    return [
+        {"category": b.category, "center": [round(v, 4) for v in b.center], "size": [round(v, 4) for v in b.size]}
+        for b in boxes
+    ]
 
 
 def _row(unit, height_m: float | None, storeys: int | None) -> tuple[list[dict], float | None]:

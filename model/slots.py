@@ -11,9 +11,10 @@ data's, depth across it 1.97x, 40 % deeper than wide).
 An oriented slot (21 channels) holds the plan size as (along = the larger extent, across = the
 smaller) and appends one orientation channel, +1 where the box runs along x and -1 along y.
 Doubt about direction then lands in that one channel, whose sign decides. Measured at 2000
-steps it fixed the walls but not the windows (the model card), so no shipped config uses it. A diffusion over oriented slots (`GaussianDiffusion(oriented=True)`)
-converts at its boundary: data and known slots in, axis-aligned slots out; its losses and
-energies read the axis-aligned view.
+steps it fixed the walls but not the windows (the model card), so no shipped config uses it. A
+diffusion over oriented slots (`GaussianDiffusion(oriented=True)`) converts at its boundary:
+data and known slots in, axis-aligned slots out; its losses and energies read the axis-aligned
+view.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import torch
 from bb_usd.layout import SLOT_DIM
 
 ORIENTED_DIM = SLOT_DIM + 1
-ORIENTATION = SLOT_DIM           # the appended channel
+ORIENTATION = SLOT_DIM  # the appended channel
 
 
 def oriented(x: torch.Tensor) -> torch.Tensor:
@@ -31,8 +32,16 @@ def oriented(x: torch.Tensor) -> torch.Tensor:
     sx, sy = x[..., 3], x[..., 4]
     along_x = sx >= sy
     direction = torch.where(along_x, 1.0, -1.0).to(x.dtype)
-    return torch.cat([x[..., :3], torch.maximum(sx, sy)[..., None], torch.minimum(sx, sy)[..., None],
-                      x[..., 5:], direction[..., None]], dim=-1)
+    return torch.cat(
+        [
+            x[..., :3],
+            torch.maximum(sx, sy)[..., None],
+            torch.minimum(sx, sy)[..., None],
+            x[..., 5:],
+            direction[..., None],
+        ],
+        dim=-1,
+    )
 
 
 def axis_aligned(x: torch.Tensor, *, hard: bool) -> torch.Tensor:

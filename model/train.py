@@ -51,8 +51,8 @@ from bb_usd.model.attributes import attribute_indices
 from bb_usd.model.checkpoint import LoadedModel, build_network, save_checkpoint
 from bb_usd.model.data import LayoutBatches, prepare
 from bb_usd.model.diffusion import Condition, GaussianDiffusion
-from bb_usd.model.slots import ORIENTED_DIM
 from bb_usd.model.sample import SamplerSettings, decode, run_sampler
+from bb_usd.model.slots import ORIENTED_DIM
 from bb_usd.model.text import ENCODER_ID, TEXT_DIM, cached_token_embeddings, pad_tokens
 from bb_usd.prompt import parse_prompt
 
@@ -64,7 +64,7 @@ STRUCTURE_PROMPTS = 24
 # what training does to floating openings. The text-only run's probes up to step 5,500 were
 # sampled with them, so its log reads about 0 % floating where the shipped run's reads 34 %.
 STRUCTURE_SAMPLER = SamplerSettings(sampler="ddim", steps=25, guidance=1.0, energy_guidance=False)
-BF16_MIN_SPEEDUP = 1.2       # bf16 must beat fp32 by this much to be worth its rounding
+BF16_MIN_SPEEDUP = 1.2  # bf16 must beat fp32 by this much to be worth its rounding
 
 
 class TrainConfig(BaseModel):
@@ -73,9 +73,9 @@ class TrainConfig(BaseModel):
     data: Path
     out: Path
     family: Literal["transformer", "diffuscene", "atiss"] = "transformer"
-    network: dict = Field(default_factory=dict)          # constructor kwargs of the family
+    network: dict = Field(default_factory=dict)  # constructor kwargs of the family
     prediction: Literal["eps", "v"] = "eps"
-    oriented: bool = False                               # bb_usd.model.slots; transformer only
+    oriented: bool = False  # bb_usd.model.slots; transformer only
     padding: Literal["real", "zero"] = "real"
     n_slots: int = Field(DEFAULT_SLOTS, ge=8, le=MAX_SLOTS)
     steps: int = Field(6000, ge=1)
@@ -85,8 +85,8 @@ class TrainConfig(BaseModel):
     ema: float = Field(0.999, ge=0, lt=1)
     precision: Literal["auto", "fp32", "bf16"] = "auto"
     cond_drop: float = Field(0.1, ge=0, le=1)
-    attribute_drop: float = Field(0.15, ge=0, le=1)     # each attribute on its own
-    attributes_drop: float = Field(0.1, ge=0, le=1)     # all attributes together (text kept)
+    attribute_drop: float = Field(0.15, ge=0, le=1)  # each attribute on its own
+    attributes_drop: float = Field(0.1, ge=0, le=1)  # all attributes together (text kept)
     box_weight: float = 1.0
     class_weight: float = 1.0
     iou_weight: float = 0.1
@@ -94,8 +94,8 @@ class TrainConfig(BaseModel):
     opening_size_weight: float = Field(0.0, ge=0)
     seed: int = 0
     log_every: int = Field(25, ge=1)
-    val_every: int = Field(250, ge=0)                    # 0: no val loss
-    structure_every: int = Field(2000, ge=0)             # 0: no sampled val structure
+    val_every: int = Field(250, ge=0)  # 0: no val loss
+    structure_every: int = Field(2000, ge=0)  # 0: no sampled val structure
     checkpoint_every: int = Field(250, ge=1)
     threads: int | None = None
 
@@ -115,7 +115,7 @@ def load_config(path: Path, **overrides) -> TrainConfig:
         raise InputError(f"{path}: config not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: malformed TOML: {exc}") from None
-    for key in ("data", "out"):                       # relative paths are relative to the config
+    for key in ("data", "out"):  # relative paths are relative to the config
         if key in raw and not Path(raw[key]).is_absolute():
             raw[key] = str((path.parent / raw[key]).resolve())
     raw.update({k: str(v) if isinstance(v, Path) else v for k, v in overrides.items() if v is not None})
@@ -136,21 +136,38 @@ class Objective(nn.Module):
         self.network = network
         self.diffusion = diffusion
 
-    def forward(self, x0: torch.Tensor, tokens: torch.Tensor, mask: torch.Tensor,
-                attributes: torch.Tensor | None = None, t: torch.Tensor | None = None,
-                noise: torch.Tensor | None = None, cond_drop: float | None = None) -> dict[str, torch.Tensor]:
+    def forward(
+        self,
+        x0: torch.Tensor,
+        tokens: torch.Tensor,
+        mask: torch.Tensor,
+        attributes: torch.Tensor | None = None,
+        t: torch.Tensor | None = None,
+        noise: torch.Tensor | None = None,
+        cond_drop: float | None = None,
+    ) -> dict[str, torch.Tensor]:
         cond = Condition(tokens=tokens, mask=mask, attributes=attributes)
         if self.diffusion is None:
             return self.network.loss(x0, cond)
         c = self.config
-        return self.diffusion.loss(self.network, x0, cond, box_weight=c.box_weight, class_weight=c.class_weight,
-                                   iou_weight=c.iou_weight, attach_weight=c.attach_weight,
-                                   opening_size_weight=c.opening_size_weight,
-                                   cond_drop=c.cond_drop if cond_drop is None else cond_drop, t=t, noise=noise)
+        return self.diffusion.loss(
+            self.network,
+            x0,
+            cond,
+            box_weight=c.box_weight,
+            class_weight=c.class_weight,
+            iou_weight=c.iou_weight,
+            attach_weight=c.attach_weight,
+            opening_size_weight=c.opening_size_weight,
+            cond_drop=c.cond_drop if cond_drop is None else cond_drop,
+            t=t,
+            noise=noise,
+        )
 
 
-def choose_precision(config: TrainConfig, network: nn.Module, objective: nn.Module, batches: LayoutBatches,
-                     device: str) -> tuple[bool, str]:
+def choose_precision(
+    config: TrainConfig, network: nn.Module, objective: nn.Module, batches: LayoutBatches, device: str
+) -> tuple[bool, str]:
     """(use bf16 autocast, why). "auto" times one forward and backward of a small batch each
     way, best of 3 after a warm-up, on this run's own network."""
     if config.precision != "auto":
@@ -158,15 +175,19 @@ def choose_precision(config: TrainConfig, network: nn.Module, objective: nn.Modu
     state = copy.deepcopy(network.state_dict())
     rng = copy.deepcopy(batches.rng.bit_generator.state)
     x0, cond = batches.next(8)
-    batches.rng.bit_generator.state = rng                 # probing must not change the run's data
+    batches.rng.bit_generator.state = rng  # probing must not change the run's data
 
     def seconds(bf16: bool) -> float:
         best = math.inf
         for attempt in range(4):
             started = time.perf_counter()
             with torch.autocast(device_type=device, dtype=torch.bfloat16, enabled=bf16):
-                losses = objective(x0.to(device), cond.tokens.to(device), cond.mask.to(device),
-                                   None if cond.attributes is None else cond.attributes.to(device))
+                losses = objective(
+                    x0.to(device),
+                    cond.tokens.to(device),
+                    cond.mask.to(device),
+                    None if cond.attributes is None else cond.attributes.to(device),
+                )
             losses["total"].float().backward()
             if attempt:
                 best = min(best, time.perf_counter() - started)
@@ -178,9 +199,15 @@ def choose_precision(config: TrainConfig, network: nn.Module, objective: nn.Modu
     network.load_state_dict(state)
     ratio = fp32 / bf16
     if ratio >= BF16_MIN_SPEEDUP:
-        return True, f"bf16 autocast measured {ratio:.2f}x faster than fp32 here ({bf16:.3f} s against {fp32:.3f} s a probe step)"
-    return False, (f"bf16 autocast measured {1 / ratio:.2f}x the time of fp32 here ({bf16:.3f} s against "
-                   f"{fp32:.3f} s a probe step; bf16 needs >= {BF16_MIN_SPEEDUP}x to be used)")
+        return (
+            True,
+            f"bf16 autocast measured {ratio:.2f}x faster than fp32 here "
+            f"({bf16:.3f} s against {fp32:.3f} s a probe step)",
+        )
+    return False, (
+        f"bf16 autocast measured {1 / ratio:.2f}x the time of fp32 here ({bf16:.3f} s against "
+        f"{fp32:.3f} s a probe step; bf16 needs >= {BF16_MIN_SPEEDUP}x to be used)"
+    )
 
 
 def learning_rate(config: TrainConfig, step: int) -> float:
@@ -220,8 +247,11 @@ def _resumable(config: dict | None) -> dict | None:
     run saved before a field existed reads as that field's default."""
     if config is None:
         return None
-    defaults = {name: field.get_default(call_default_factory=True)
-                for name, field in TrainConfig.model_fields.items() if not field.is_required()}
+    defaults = {
+        name: field.get_default(call_default_factory=True)
+        for name, field in TrainConfig.model_fields.items()
+        if not field.is_required()
+    }
     return {k: v for k, v in {**defaults, **config}.items() if k not in ("steps", "threads", "out")}
 
 
@@ -238,7 +268,7 @@ class ValProbe:
         self.x0, self.cond = fixed.next(VAL_BATCH)
         g = torch.Generator().manual_seed(54321)
         self.t = torch.linspace(0, 999, VAL_BATCH).round().long()
-        chain_dim = ORIENTED_DIM if config.oriented else self.x0.shape[-1]      # the noise is the chain's
+        chain_dim = ORIENTED_DIM if config.oriented else self.x0.shape[-1]  # the noise is the chain's
         self.noise = torch.randn((*self.x0.shape[:-1], chain_dim), generator=g)
         pairs = test_prompts(records[:STRUCTURE_PROMPTS])
         self.prompts = [text for text, _ in pairs]
@@ -250,10 +280,16 @@ class ValProbe:
     @torch.no_grad()
     def losses(self, objective: "Objective", device: str) -> dict[str, float]:
         cond = self.cond
-        with torch.random.fork_rng(devices=[]):       # probing must not move the run's RNG
-            values = objective(self.x0.to(device), cond.tokens.to(device), cond.mask.to(device),
-                               cond.attributes.to(device), t=self.t.to(device), noise=self.noise.to(device),
-                               cond_drop=0.0)
+        with torch.random.fork_rng(devices=[]):  # probing must not move the run's RNG
+            values = objective(
+                self.x0.to(device),
+                cond.tokens.to(device),
+                cond.mask.to(device),
+                cond.attributes.to(device),
+                t=self.t.to(device),
+                noise=self.noise.to(device),
+                cond_drop=0.0,
+            )
         return {f"val_{k}": round(float(v), 5) for k, v in values.items()}
 
     @torch.no_grad()
@@ -270,12 +306,17 @@ class ValProbe:
         layouts = [recover_metres(unit) if unit.boxes else [] for unit in decode(slots.cpu())]
         structure = set_structure(layouts)
         faith = faithfulness(list(zip(self.stated, layouts)), None)
-        keys = ("floating_openings", "openings_inside_slab", "opening_gap_median_m", "wall_ends_meeting",
-                "roof_cover", "mean_boxes")
+        keys = (
+            "floating_openings",
+            "openings_inside_slab",
+            "opening_gap_median_m",
+            "wall_ends_meeting",
+            "roof_cover",
+            "mean_boxes",
+        )
         out = {k: None if structure[k] is None else round(structure[k], 4) for k in keys}
         out["storeys_pm1"] = (faith.get("checks") or {}).get("storeys", {}).get("share")
         return out
-
 
 
 def save_resume_state(out: Path, state: dict) -> None:
@@ -288,10 +329,14 @@ def save_resume_state(out: Path, state: dict) -> None:
     parts = []
     for index, start in enumerate(range(0, len(data), STATE_PART_BYTES)):
         name = f"last-{state['step']:06d}.part{index}"
-        (out / name).write_bytes(data[start:start + STATE_PART_BYTES])
+        (out / name).write_bytes(data[start : start + STATE_PART_BYTES])
         parts.append(name)
-    manifest = {"format": STATE_FORMAT, "step": state["step"], "parts": parts,
-                "sha256": hashlib.sha256(data).hexdigest()}
+    manifest = {
+        "format": STATE_FORMAT,
+        "step": state["step"],
+        "parts": parts,
+        "sha256": hashlib.sha256(data).hexdigest(),
+    }
     tmp = out / ".last.json.tmp"
     tmp.write_text(json.dumps(manifest, indent=1) + "\n")
     os.replace(tmp, out / "last.json")
@@ -313,8 +358,10 @@ def load_resume_state(out: Path, device: str) -> dict | None:
     except (ValueError, KeyError, TypeError):
         raise InputError(f"{manifest_path}: not a bb-usd resume state") from None
     if manifest.get("format") != STATE_FORMAT:
-        raise InputError(f"{manifest_path}: resume state format {manifest.get('format')!r}, "
-                         f"this version reads {STATE_FORMAT!r}; use another `out`")
+        raise InputError(
+            f"{manifest_path}: resume state format {manifest.get('format')!r}, "
+            f"this version reads {STATE_FORMAT!r}; use another `out`"
+        )
     missing = [p for p in parts if not p.is_file()]
     if missing:
         raise InputError(f"{missing[0]}: part of the resume state is missing")
@@ -322,6 +369,7 @@ def load_resume_state(out: Path, device: str) -> dict | None:
     if hashlib.sha256(data).hexdigest() != expected:
         raise InputError(f"{manifest_path}: its parts do not match its sha256 (truncated, or a Git LFS pointer?)")
     return torch.load(io.BytesIO(data), map_location=device, weights_only=False)
+
 
 def train(config: TrainConfig, progress: bool = True) -> Path:
     from bb_usd.dataset.build import load_split
@@ -347,9 +395,15 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
         if rank != 0:
             tokens = cached_token_embeddings(texts, out / "text_tokens.pt")
             val_tokens = {}
-    batches = LayoutBatches(buildings, tokens, n_slots=config.n_slots, padding=config.padding,
-                            seed=config.seed * 1000 + rank, attribute_drop=config.attribute_drop,
-                            attributes_drop=config.attributes_drop)
+    batches = LayoutBatches(
+        buildings,
+        tokens,
+        n_slots=config.n_slots,
+        padding=config.padding,
+        seed=config.seed * 1000 + rank,
+        attribute_drop=config.attribute_drop,
+        attributes_drop=config.attributes_drop,
+    )
     probe = ValProbe(config, val_records, val_tokens) if rank == 0 and val_records else None
 
     kwargs = model_kwargs(config)
@@ -359,10 +413,16 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
     diffusion = GaussianDiffusion(**d_kwargs) if d_kwargs else None
     objective = Objective(config, network, diffusion)
     ema_objective = Objective(config, ema, diffusion)
-    ema_model = LoadedModel(family=config.family, network=ema, diffusion=diffusion, step=0,
-                            meta={"n_slots": config.n_slots}, path=out, sha256="")
-    trained = (nn.parallel.DistributedDataParallel(objective, find_unused_parameters=True)
-               if world > 1 else objective)
+    ema_model = LoadedModel(
+        family=config.family,
+        network=ema,
+        diffusion=diffusion,
+        step=0,
+        meta={"n_slots": config.n_slots},
+        path=out,
+        sha256="",
+    )
+    trained = nn.parallel.DistributedDataParallel(objective, find_unused_parameters=True) if world > 1 else objective
     optimizer = torch.optim.AdamW(network.parameters(), lr=config.lr, weight_decay=0.0)
 
     step, elapsed = 0, 0.0
@@ -384,10 +444,19 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
         else:
             gathered = [batches.state()]
         if rank == 0:
-            save_resume_state(out, {"config": config.model_dump(mode="json"),
-                                    "network": network.state_dict(), "ema": ema.state_dict(),
-                                    "optimizer": optimizer.state_dict(), "batches": gathered,
-                                    "torch_rng": torch.get_rng_state(), "step": step, "elapsed_s": elapsed})
+            save_resume_state(
+                out,
+                {
+                    "config": config.model_dump(mode="json"),
+                    "network": network.state_dict(),
+                    "ema": ema.state_dict(),
+                    "optimizer": optimizer.state_dict(),
+                    "batches": gathered,
+                    "torch_rng": torch.get_rng_state(),
+                    "step": step,
+                    "elapsed_s": elapsed,
+                },
+            )
 
     bf16, why = choose_precision(config, network, objective, batches, device)
     log = (out / "train.jsonl").open("a") if rank == 0 else None
@@ -402,8 +471,9 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
     write({"step": step, "precision": "bf16" if bf16 else "fp32", "precision_reason": why})
     if probe is not None and config.structure_every:
         write({"step": step, "val_structure": probe.structure(ema_model)})
-    bar = tqdm(total=config.steps, initial=step, desc=f"train {config.family}", unit="step",
-               disable=not progress or rank != 0)
+    bar = tqdm(
+        total=config.steps, initial=step, desc=f"train {config.family}", unit="step", disable=not progress or rank != 0
+    )
     autocast = torch.autocast(device_type=device, dtype=torch.bfloat16, enabled=bf16)
     window: dict[str, float] = {}
     while step < config.steps:
@@ -429,8 +499,12 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
             window[name] = window.get(name, 0.0) + float(value.detach())
         bar.update(1)
         if step % config.log_every == 0 and rank == 0:
-            entry = {"step": step, "lr": learning_rate(config, step - 1), "elapsed_s": round(elapsed, 1),
-                     **{k: round(v / config.log_every, 5) for k, v in window.items()}}
+            entry = {
+                "step": step,
+                "lr": learning_rate(config, step - 1),
+                "elapsed_s": round(elapsed, 1),
+                **{k: round(v / config.log_every, 5) for k, v in window.items()},
+            }
             if probe is not None and config.val_every and step % config.val_every == 0:
                 with autocast:
                     entry.update(probe.losses(ema_objective, device))
@@ -444,12 +518,27 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
     bar.close()
     final = out / "model.pt"
     if rank == 0:
-        meta = {"n_slots": config.n_slots, "padding": config.padding, "text_encoder": ENCODER_ID,
-                "steps": step, "wall_time_s": round(elapsed, 1), "world_size": world,
-                "device": device, "precision": "bf16" if bf16 else "fp32", "precision_reason": why,
-                "config": config.model_dump(mode="json")}
-        save_checkpoint(final, family=config.family, network=ema, model_kwargs=kwargs,
-                        diffusion_kwargs=d_kwargs, step=step, meta=meta)
+        meta = {
+            "n_slots": config.n_slots,
+            "padding": config.padding,
+            "text_encoder": ENCODER_ID,
+            "steps": step,
+            "wall_time_s": round(elapsed, 1),
+            "world_size": world,
+            "device": device,
+            "precision": "bf16" if bf16 else "fp32",
+            "precision_reason": why,
+            "config": config.model_dump(mode="json"),
+        }
+        save_checkpoint(
+            final,
+            family=config.family,
+            network=ema,
+            model_kwargs=kwargs,
+            diffusion_kwargs=d_kwargs,
+            step=step,
+            meta=meta,
+        )
         log.close()
     if world > 1:
         dist.barrier()

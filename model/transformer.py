@@ -34,8 +34,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from bb_usd.layout import SLOT_DIM
-from bb_usd.model.slots import ORIENTED_DIM, axis_aligned
 from bb_usd.model.attributes import NOT_STATED, VOCAB
+from bb_usd.model.slots import ORIENTED_DIM, axis_aligned
 
 
 def timestep_embedding(t: torch.Tensor, dim: int, max_period: float = 10_000.0) -> torch.Tensor:
@@ -107,12 +107,14 @@ class Block(nn.Module):
     def text_keys_values(self, tokens: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The cross-attention's keys and values of text tokens (B, L, W), each (B, heads, L, D)."""
         width = tokens.shape[-1]
-        keys, values = F.linear(tokens, self.cross_attn.in_proj_weight[width:],
-                                self.cross_attn.in_proj_bias[width:]).chunk(2, dim=-1)
+        keys, values = F.linear(
+            tokens, self.cross_attn.in_proj_weight[width:], self.cross_attn.in_proj_bias[width:]
+        ).chunk(2, dim=-1)
         return split_heads(keys, self.heads), split_heads(values, self.heads)
 
-    def forward(self, x: torch.Tensor, c: torch.Tensor, keys: torch.Tensor, values: torch.Tensor,
-                text_mask: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, x: torch.Tensor, c: torch.Tensor, keys: torch.Tensor, values: torch.Tensor, text_mask: torch.Tensor
+    ) -> torch.Tensor:
         (s1, sc1, g1, s2, sc2, g2, s3, sc3, g3) = self.modulation(c)[:, None].chunk(9, dim=-1)
         h = modulate(self.norm1(x), s1, sc1)
         q, k, v = F.linear(h, self.self_attn.in_proj_weight, self.self_attn.in_proj_bias).chunk(3, dim=-1)
@@ -130,22 +132,34 @@ class Block(nn.Module):
 class LayoutDenoiser(nn.Module):
     """Permutation-equivariant Transformer denoiser for box layouts."""
 
-    def __init__(self, width: int = 256, depth: int = 8, heads: int = 8, text_dim: int = 384,
-                 spatial_encoding: bool = True, attributes: bool = False, oriented: bool = False,
-                 self_condition: bool = False):
+    def __init__(
+        self,
+        width: int = 256,
+        depth: int = 8,
+        heads: int = 8,
+        text_dim: int = 384,
+        spatial_encoding: bool = True,
+        attributes: bool = False,
+        oriented: bool = False,
+        self_condition: bool = False,
+    ):
         super().__init__()
         # Oriented slots (bb_usd.model.slots) carry one more channel; the spatial encoding reads
         # their axis-aligned view, so it sees the same corners either way.
         self.oriented = oriented
         slot_dim = self.slot_dim = ORIENTED_DIM if oriented else SLOT_DIM
         self.takes_attributes = attributes
-        self.attribute_embeds = (nn.ModuleList([nn.Embedding(size, width) for size in VOCAB.values()])
-                                 if attributes else None)
+        self.attribute_embeds = (
+            nn.ModuleList([nn.Embedding(size, width) for size in VOCAB.values()]) if attributes else None
+        )
         self.input_proj = nn.Linear(slot_dim, width)
         self.takes_self_condition = self_condition
         self.previous_proj = nn.Linear(slot_dim, width) if self_condition else None
-        self.spatial = (nn.Sequential(nn.Linear(6, width), nn.GELU(approximate="tanh"), nn.Linear(width, width))
-                        if spatial_encoding else None)
+        self.spatial = (
+            nn.Sequential(nn.Linear(6, width), nn.GELU(approximate="tanh"), nn.Linear(width, width))
+            if spatial_encoding
+            else None
+        )
         self.time_embed = nn.Sequential(nn.Linear(width, width), nn.SiLU(), nn.Linear(width, width))
         self.text_proj = nn.Linear(text_dim, width)
         # Classifier-free guidance: a dropped condition is this one learned token instead of text.
@@ -176,10 +190,17 @@ class LayoutDenoiser(nn.Module):
             nn.init.zeros_(layer.weight)
             nn.init.zeros_(layer.bias)
 
-    def forward(self, x_t: torch.Tensor, t: torch.Tensor, text: torch.Tensor,
-                text_mask: torch.Tensor, drop_text: torch.Tensor | None = None,
-                attributes: torch.Tensor | None = None, previous: torch.Tensor | None = None,
-                context: TextContext | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        x_t: torch.Tensor,
+        t: torch.Tensor,
+        text: torch.Tensor,
+        text_mask: torch.Tensor,
+        drop_text: torch.Tensor | None = None,
+        attributes: torch.Tensor | None = None,
+        previous: torch.Tensor | None = None,
+        context: TextContext | None = None,
+    ) -> torch.Tensor:
         """x_t (B, N, 20), or 21 oriented; t (B,); text (B, L, text_dim); text_mask (B, L) True for real tokens;
         drop_text (B,) bool: use the null condition for these rows (CFG training and sampling);
         attributes (B, A) indices, None meaning none stated (only with `attributes=True`);
@@ -199,8 +220,13 @@ class LayoutDenoiser(nn.Module):
         shift, scale = self.final_modulation(c)[:, None].chunk(2, dim=-1)
         return self.output_proj(modulate(self.final_norm(h), shift, scale))
 
-    def text_context(self, text: torch.Tensor, text_mask: torch.Tensor, drop_text: torch.Tensor | None = None,
-                     attributes: torch.Tensor | None = None) -> TextContext:
+    def text_context(
+        self,
+        text: torch.Tensor,
+        text_mask: torch.Tensor,
+        drop_text: torch.Tensor | None = None,
+        attributes: torch.Tensor | None = None,
+    ) -> TextContext:
         """Every block's cross-attention keys and values of the condition (`forward`'s arguments
         of the same names)."""
         if drop_text is not None and bool(drop_text.any()):
@@ -217,14 +243,18 @@ class LayoutDenoiser(nn.Module):
         keys, values = zip(*(block.text_keys_values(tokens) for block in self.blocks))
         return TextContext(keys=keys, values=values, mask=text_mask[:, None, None, :])
 
-    def _with_attribute_tokens(self, tokens: torch.Tensor, mask: torch.Tensor, attributes: torch.Tensor | None,
-                               drop_text: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+    def _with_attribute_tokens(
+        self, tokens: torch.Tensor, mask: torch.Tensor, attributes: torch.Tensor | None, drop_text: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         batch = tokens.shape[0]
         if attributes is None:
-            attributes = torch.full((batch, len(self.attribute_embeds)), NOT_STATED, dtype=torch.long,
-                                    device=tokens.device)
+            attributes = torch.full(
+                (batch, len(self.attribute_embeds)), NOT_STATED, dtype=torch.long, device=tokens.device
+            )
         if drop_text is not None:
             attributes = torch.where(drop_text[:, None], torch.full_like(attributes, NOT_STATED), attributes)
         extra = torch.stack([embed(attributes[:, i]) for i, embed in enumerate(self.attribute_embeds)], dim=1)
-        return (torch.cat([tokens, extra.to(tokens.dtype)], dim=1),
-                torch.cat([mask, torch.ones(batch, extra.shape[1], dtype=torch.bool, device=mask.device)], dim=1))
+        return (
+            torch.cat([tokens, extra.to(tokens.dtype)], dim=1),
+            torch.cat([mask, torch.ones(batch, extra.shape[1], dtype=torch.bool, device=mask.device)], dim=1),
+        )

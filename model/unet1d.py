@@ -67,7 +67,7 @@ class LinearAttention(nn.Module):
 
     def __init__(self, channels: int, heads: int, dim_head: int):
         super().__init__()
-        self.heads, self.scale = heads, dim_head ** -0.5
+        self.heads, self.scale = heads, dim_head**-0.5
         hidden = heads * dim_head
         self.norm = nn.GroupNorm(1, channels)
         self.to_qkv = conv1x1(channels, 3 * hidden, bias=False)
@@ -76,8 +76,8 @@ class LinearAttention(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, _, n = x.shape
         q, k, v = (part.reshape(b, self.heads, -1, n) for part in self.to_qkv(self.norm(x)).chunk(3, dim=1))
-        q = q.softmax(dim=-2) * self.scale         # over features
-        k = k.softmax(dim=-1)                      # over slots
+        q = q.softmax(dim=-2) * self.scale  # over features
+        k = k.softmax(dim=-1)  # over slots
         context = torch.einsum("bhdn,bhen->bhde", k, v)
         out = torch.einsum("bhde,bhdn->bhen", context, q).reshape(b, -1, n)
         return x + self.to_out(out)
@@ -92,8 +92,9 @@ class Attention(nn.Module):
         self.norm = nn.GroupNorm(1, channels)
         self.attn = nn.MultiheadAttention(channels, heads, batch_first=True, kdim=context_dim, vdim=context_dim)
 
-    def forward(self, x: torch.Tensor, context: torch.Tensor | None = None,
-                context_pad: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self, x: torch.Tensor, context: torch.Tensor | None = None, context_pad: torch.Tensor | None = None
+    ) -> torch.Tensor:
         h = self.norm(x).transpose(1, 2)
         kv = h if context is None else context
         out = self.attn(h, kv, kv, key_padding_mask=context_pad, need_weights=False)[0]
@@ -103,8 +104,7 @@ class Attention(nn.Module):
 class Level(nn.Module):
     """One U-Net level: ResNet block, cross-attention to text, ResNet block, linear attention."""
 
-    def __init__(self, c_in: int, c_out: int, time_dim: int, text_width: int, heads: int,
-                 dim_head: int, groups: int):
+    def __init__(self, c_in: int, c_out: int, time_dim: int, text_width: int, heads: int, dim_head: int, groups: int):
         super().__init__()
         self.res1 = ResnetBlock(c_in, c_out, time_dim, groups)
         self.cross = Attention(c_out, heads, context_dim=text_width)
@@ -120,9 +120,18 @@ class Level(nn.Module):
 class DiffuSceneDenoiser(nn.Module):
     """1×1-conv 1D U-Net denoiser with a per-slot instance embedding (not permutation-equivariant)."""
 
-    def __init__(self, n_slots: int = DEFAULT_SLOTS, width: int = 128,
-                 channel_mults: tuple[int, ...] = (1, 2, 2), heads: int = 4, dim_head: int = 32,
-                 groups: int = 8, text_dim: int = 384, text_width: int = 256, slot_dim: int = SLOT_DIM):
+    def __init__(
+        self,
+        n_slots: int = DEFAULT_SLOTS,
+        width: int = 128,
+        channel_mults: tuple[int, ...] = (1, 2, 2),
+        heads: int = 4,
+        dim_head: int = 32,
+        groups: int = 8,
+        text_dim: int = 384,
+        text_width: int = 256,
+        slot_dim: int = SLOT_DIM,
+    ):
         super().__init__()
         if n_slots < 1:
             raise ValueError(f"n_slots must be >= 1, got {n_slots}")
@@ -135,7 +144,7 @@ class DiffuSceneDenoiser(nn.Module):
         time_dim = 4 * width
 
         self.input_conv = conv1x1(slot_dim, width)
-        self.instance_embed = nn.Embedding(n_slots, width)   # N(0, 1), DiffuScene's randn
+        self.instance_embed = nn.Embedding(n_slots, width)  # N(0, 1), DiffuScene's randn
         self.time_embed = nn.Sequential(nn.Linear(width, time_dim), nn.GELU(), nn.Linear(time_dim, time_dim))
         self.text_proj = nn.Linear(text_dim, text_width)
         self.text_pool = nn.Sequential(nn.Linear(text_dim, time_dim), nn.GELU(), nn.Linear(time_dim, time_dim))
@@ -160,8 +169,14 @@ class DiffuSceneDenoiser(nn.Module):
         nn.init.zeros_(self.output_conv.weight)
         nn.init.zeros_(self.output_conv.bias)
 
-    def forward(self, x_t: torch.Tensor, t: torch.Tensor, text: torch.Tensor,
-                text_mask: torch.Tensor, drop_text: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        x_t: torch.Tensor,
+        t: torch.Tensor,
+        text: torch.Tensor,
+        text_mask: torch.Tensor,
+        drop_text: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """x_t (B, N, 20) with N <= n_slots; t (B,); text (B, L, text_dim); text_mask (B, L) True
         for real tokens; drop_text (B,) bool: use the null condition for these rows."""
         n = x_t.shape[1]

@@ -19,8 +19,9 @@ def bb_usd(tmp_path_factory):
     cwd = tmp_path_factory.mktemp("cwd")
 
     def run(*args, check: bool = False) -> subprocess.CompletedProcess:
-        return subprocess.run([str(BB_USD_SCRIPT), *map(str, args)], capture_output=True, text=True,
-                              cwd=cwd, check=check)
+        return subprocess.run(
+            [str(BB_USD_SCRIPT), *map(str, args)], capture_output=True, text=True, cwd=cwd, check=check
+        )
 
     return run
 

@@ -23,8 +23,11 @@ def copy_building(source: Path, target: Path) -> Path:
 
 def file_hashes(folder: Path) -> dict[str, str]:
     """Every file under `folder` -> its sha256, the edit history included."""
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def flattened(folder: Path) -> str:

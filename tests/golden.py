@@ -19,14 +19,17 @@ PROMPTS = {
 
 
 def building_hashes(folder: Path) -> dict[str, str]:
-    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def generate_building(name: str, parent: Path) -> Path:
     from bb_usd.pipeline import generate
 
-    out = parent / name       # the folder name is the asset name in assetInfo
+    out = parent / name  # the folder name is the asset name in assetInfo
     generate(PROMPTS[name], out, seed=0, layout_source="procedural")
     return out
 

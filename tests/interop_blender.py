@@ -24,8 +24,9 @@ def _python311() -> str:
 @builder("bpy")
 def create(folder: Path) -> None:
     subprocess.run([_python311(), "-m", "venv", str(folder / "venv")], check=True)
-    subprocess.run([str(folder / "venv" / "bin" / "python"), "-m", "pip", "install", "-q",
-                    "bpy==5.0.1", "numpy<2"], check=True)
+    subprocess.run(
+        [str(folder / "venv" / "bin" / "python"), "-m", "pip", "install", "-q", "bpy==5.0.1", "numpy<2"], check=True
+    )
 
 
 def blender_import(usda: Path, env: dict[str, str] | None = None) -> dict:
@@ -35,8 +36,14 @@ def blender_import(usda: Path, env: dict[str, str] | None = None) -> dict:
     python = cached_env("bpy") / "venv" / "bin" / "python"
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "scene.json"
-        run = subprocess.run([str(python), str(PROBE), str(usda), str(out)], check=False,
-                             capture_output=True, text=True, env=env, timeout=600)
+        run = subprocess.run(
+            [str(python), str(PROBE), str(usda), str(out)],
+            check=False,
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=600,
+        )
         if run.returncode != 0 or not out.is_file():
             raise RuntimeError(f"blender probe failed ({run.returncode}):\n{run.stdout}\n{run.stderr}")
         return json.loads(out.read_text())

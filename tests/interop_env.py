@@ -27,9 +27,11 @@ BUILDERS: dict[str, Callable[[Path], None]] = {}
 
 def builder(name: str):
     """Register `create(folder)` as the way to build environment `name`."""
+
     def register(create: Callable[[Path], None]) -> Callable[[Path], None]:
         BUILDERS[name] = create
         return create
+
     return register
 
 

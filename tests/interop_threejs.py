@@ -16,14 +16,20 @@ PROBE = Path(__file__).parent / "interop" / "threejs_probe.mjs"
 
 @builder("threejs")
 def create(folder: Path) -> None:
-    subprocess.run(["npm", "install", "--prefix", str(folder), f"three@{THREE_VERSION}", "--no-audit",
-                    "--no-fund"], check=True)
+    subprocess.run(
+        ["npm", "install", "--prefix", str(folder), f"three@{THREE_VERSION}", "--no-audit", "--no-fund"], check=True
+    )
 
 
 def threejs_load(usdz: Path) -> dict:
     """What three.js makes of `usdz`: the probe's JSON (see interop/threejs_probe.mjs)."""
-    run = subprocess.run(["node", str(PROBE), str(cached_env("threejs")), str(usdz)], check=False,
-                         capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        ["node", str(PROBE), str(cached_env("threejs")), str(usdz)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     if run.returncode != 0:
         raise RuntimeError(f"three.js probe failed ({run.returncode}):\n{run.stdout}\n{run.stderr}")
     return json.loads(run.stdout)

@@ -14,7 +14,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-HOOK = '''
+HOOK = """
 import sys
 
 def _record(event, args):
@@ -26,10 +26,19 @@ def _record(event, args):
             log.write(f"{{event}} {{seen!r}}\\n")
 
 sys.addaudithook(_record)
-'''
+"""
 # Variables that would configure a network peer or paper over one: not inherited.
-STRIPPED = ("BB_LLM_BASE_URL", "BB_LLM_MODEL", "BB_LLM_API_KEY", "HF_HUB_OFFLINE", "TRANSFORMERS_OFFLINE",
-            "HTTP_PROXY", "HTTPS_PROXY", "http_proxy", "https_proxy")
+STRIPPED = (
+    "BB_LLM_BASE_URL",
+    "BB_LLM_MODEL",
+    "BB_LLM_API_KEY",
+    "HF_HUB_OFFLINE",
+    "TRANSFORMERS_OFFLINE",
+    "HTTP_PROXY",
+    "HTTPS_PROXY",
+    "http_proxy",
+    "https_proxy",
+)
 
 
 def run_offline(argv: list[str], workdir: Path) -> tuple[subprocess.CompletedProcess, list[str]]:

@@ -10,14 +10,25 @@ from bb_usd.rules import build_rule_layout
 
 SMALL_HOUSE = Path(__file__).parent / "data" / "small_house_boxes.json"
 # A local server needs no proxy in between, and no LLM settings may leak in from the environment.
-LOCAL_ONLY_UNSET = ("http_proxy", "HTTP_PROXY", "https_proxy", "HTTPS_PROXY", "all_proxy", "ALL_PROXY",
-                    "BB_LLM_BASE_URL", "BB_LLM_MODEL", "BB_LLM_API_KEY", "BB_LLM_TIMEOUT_S")
+LOCAL_ONLY_UNSET = (
+    "http_proxy",
+    "HTTP_PROXY",
+    "https_proxy",
+    "HTTPS_PROXY",
+    "all_proxy",
+    "ALL_PROXY",
+    "BB_LLM_BASE_URL",
+    "BB_LLM_MODEL",
+    "BB_LLM_API_KEY",
+    "BB_LLM_TIMEOUT_S",
+)
 
 
 def small_house() -> RuleLayout:
     data = json.loads(SMALL_HOUSE.read_text())
-    return build_rule_layout([Box(**b) for b in data["boxes"]], prompt=data["prompt"], seed=data["seed"],
-                             generator=Generator(source="user"))
+    return build_rule_layout(
+        [Box(**b) for b in data["boxes"]], prompt=data["prompt"], seed=data["seed"], generator=Generator(source="user")
+    )
 
 
 def unset_llm_environment(monkeypatch) -> None:
@@ -27,9 +38,11 @@ def unset_llm_environment(monkeypatch) -> None:
 
 # --- A fake OpenAI-compatible server, for the failure paths ------------------------------------
 
+
 def chat(content: str):
-    return 200, {"choices": [{"index": 0, "message": {"role": "assistant", "content": content},
-                              "finish_reason": "stop"}]}
+    return 200, {
+        "choices": [{"index": 0, "message": {"role": "assistant", "content": content}, "finish_reason": "stop"}]
+    }
 
 
 class FakeServer:
@@ -38,7 +51,7 @@ class FakeServer:
     def __init__(self):
         self.requests: list[dict] = []
         self.reply = lambda request: chat("{}")
-        self.release = threading.Event()   # ends a deliberately slow reply at teardown
+        self.release = threading.Event()  # ends a deliberately slow reply at teardown
         fake = self
 
         class Handler(BaseHTTPRequestHandler):
@@ -54,7 +67,7 @@ class FakeServer:
                     self.send_header("Content-Length", str(len(data)))
                     self.end_headers()
                     self.wfile.write(data)
-                except OSError:      # the client gave up on a slow reply
+                except OSError:  # the client gave up on a slow reply
                     pass
 
             def log_message(self, *args):
@@ -74,9 +87,19 @@ class FakeServer:
 
 def accessorised_layout() -> RuleLayout:
     """A wall and a roof, each with an accessory of the same box (so size cannot choose)."""
-    parts = [{"id": "Wall_0000", "category": "wall", "center_m": (0, 0, 1.5), "size_m": (8, 0.3, 3)},
-             {"id": "Roof_0001", "category": "roof", "center_m": (0, 2, 4), "size_m": (8, 4.3, 2)}]
+    parts = [
+        {"id": "Wall_0000", "category": "wall", "center_m": (0, 0, 1.5), "size_m": (8, 0.3, 3)},
+        {"id": "Roof_0001", "category": "roof", "center_m": (0, 2, 4), "size_m": (8, 4.3, 2)},
+    ]
     for i, host, face in ((2, "Wall_0000", "+y"), (3, "Roof_0001", "top")):
-        parts.append({"id": f"Accessory_000{i}", "category": "accessory", "center_m": (0, 0.5, 2), "size_m": (1.5, 1.5, 1.5),
-                      "parent": host, "attachment": {"target": host, "face": face, "uv": (0.5, 0.5)}})
+        parts.append(
+            {
+                "id": f"Accessory_000{i}",
+                "category": "accessory",
+                "center_m": (0, 0.5, 2),
+                "size_m": (1.5, 1.5, 1.5),
+                "parent": host,
+                "attachment": {"target": host, "face": face, "uv": (0.5, 0.5)},
+            }
+        )
     return RuleLayout(scale_m=8, generator=Generator(source="user"), components=parts)

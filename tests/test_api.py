@@ -11,7 +11,7 @@ import pytest
 import bb_usd
 from bb_usd import api
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 README = Path(__file__).parents[1] / "README.md"
 
@@ -25,7 +25,7 @@ def test_the_readme_example_runs_as_written(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     exec(compile(readme_example(), "README.md", "exec"), {})
     printed = capsys.readouterr().out
-    assert "rebuilt: []" in printed                     # the rebuild after undo found nothing stale
+    assert "rebuilt: []" in printed  # the rebuild after undo found nothing stale
     glb = tmp_path / "out" / "townhouse" / "export" / "building.glb"
     assert glb.is_file() and str(glb.relative_to(tmp_path)) in printed
 
@@ -41,8 +41,7 @@ def test_every_name_of_the_api_is_on_the_package():
 def test_importing_the_package_loads_neither_the_api_nor_torch(tmp_path):
     probe = "import sys, bb_usd; print('bb_usd.api' in sys.modules, 'torch' in sys.modules)"
     # from an empty folder: in the repository root, the source tree's bb_usd/ would be imported
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True,
-                         cwd=tmp_path).stdout
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True, cwd=tmp_path).stdout
     assert out.split() == ["False", "False"]
 
 

@@ -36,14 +36,17 @@ def test_every_citation_names_a_section_that_exists():
     known = sections(DOC.read_text(encoding="utf-8"))
     assert known == set(range(1, len(known) + 1))
     texts = {path.relative_to(ROOT).as_posix(): text for path, text in _tree_texts().items()}
-    assert len({name for name, _ in citations(texts)}) >= 10      # the scan sees the code that cites it
+    assert len({name for name, _ in citations(texts)}) >= 10  # the scan sees the code that cites it
     missing = unresolved(texts, known)
     assert not missing, f"citations of sections ARCHITECTURE.md does not have: {missing}"
 
 
 def test_nothing_cites_a_design_document_outside_the_repository():
-    stale = sorted(path.relative_to(ROOT).as_posix() for path, text in _tree_texts().items()
-                   if path.name != Path(__file__).name and re.search(r"DESIGN(\.md| §|'s)", text))
+    stale = sorted(
+        path.relative_to(ROOT).as_posix()
+        for path, text in _tree_texts().items()
+        if path.name != Path(__file__).name and re.search(r"DESIGN(\.md| §|'s)", text)
+    )
     assert not stale, f"cite docs/ARCHITECTURE.md instead: {stale}"
 
 

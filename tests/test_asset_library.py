@@ -37,14 +37,14 @@ def test_every_asset_is_a_browsable_usd_file_with_its_metadata_and_sub_component
             assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0 and UsdGeom.GetStageUpAxis(stage) == "Z"
             assert style.description and style.tags and all(s > 0 for s in style.size_ratio)
             assert set(style.stretch.values()) <= set(STRETCH_RULES)
-            for name in style.subcomponents:        # tiles too: built at the natural size
+            for name in style.subcomponents:  # tiles too: built at the natural size
                 mesh = UsdGeom.Mesh(root.GetChild(name))
                 assert mesh and len(mesh.GetPointsAttr().Get()) > 0, f"{style.path}: {name}"
             variants = root.GetVariantSets().GetVariantSet("material")
             assert tuple(variants.GetVariantNames()) == tuple(sorted(style.materials))
             assert variants.GetVariantSelection() == style.default_material
-            stage.SetEditTarget(stage.GetSessionLayer())    # selections below stay out of the file
-            for material in style.materials:        # each look binds and resolves to a UsdPreviewSurface
+            stage.SetEditTarget(stage.GetSessionLayer())  # selections below stay out of the file
+            for material in style.materials:  # each look binds and resolves to a UsdPreviewSurface
                 variants.SetVariantSelection(material)
                 for name in style.subcomponents:
                     bound, _ = UsdShade.MaterialBindingAPI(root.GetChild(name)).ComputeBoundMaterial()
@@ -52,10 +52,17 @@ def test_every_asset_is_a_browsable_usd_file_with_its_metadata_and_sub_component
                     assert bound and bound.GetPrim().GetName() == want and bound.ComputeSurfaceSource()[0]
 
 
-@pytest.mark.parametrize("category,parts", [
-    ("window", {"frame", "glass", "muntins"}), ("door", {"frame"}), ("pillar", {"base", "shaft", "capital"}),
-    ("stair", {"steps"}), ("railing", set()), ("roof", set()),
-])
+@pytest.mark.parametrize(
+    "category,parts",
+    [
+        ("window", {"frame", "glass", "muntins"}),
+        ("door", {"frame"}),
+        ("pillar", {"base", "shaft", "capital"}),
+        ("stair", {"steps"}),
+        ("railing", set()),
+        ("roof", set()),
+    ],
+)
 def test_structured_categories_have_their_sub_components(category, parts):
     for style in load_library().styles(category):
         assert parts <= set(style.subcomponents), style.name
@@ -109,8 +116,10 @@ def test_an_asset_without_its_metadata_names_the_file_and_the_key(library_copy):
 
 
 def test_an_unknown_stretch_rule_names_the_file_and_the_part(library_copy):
-    edit_metadata(library_copy / "roof" / "gable.usda",
-                  lambda data: data.update(stretch={**dict(data["stretch"]), "ridge": "melt"}))
+    edit_metadata(
+        library_copy / "roof" / "gable.usda",
+        lambda data: data.update(stretch={**dict(data["stretch"]), "ridge": "melt"}),
+    )
     with pytest.raises(InputError, match=r"roof/gable\.usda: sub-component 'ridge' has unknown stretch rule 'melt'"):
         AssetLibrary(library_copy)
 

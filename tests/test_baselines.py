@@ -9,9 +9,10 @@ from bb_usd.layout import EMPTY_INDEX, SLOT_DIM
 from bb_usd.model.atiss import END, ATISSModel
 from bb_usd.model.diffusion import Condition, GaussianDiffusion
 from bb_usd.model.unet1d import DiffuSceneDenoiser
+
 from model_helpers import randomised, text_condition
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 TINY_UNET = dict(width=32, channel_mults=(1, 2), heads=2, dim_head=16, groups=4, text_width=32)
 TINY_ATISS = dict(width=64, depth=2, heads=4, bins=32, frequencies=4)
@@ -53,13 +54,14 @@ def _check_slots(out: torch.Tensor) -> torch.Tensor:
 
 # --- DiffuScene-style U-Net ---------------------------------------------------------------------
 
+
 def test_unet_shapes_and_zero_init():
     net = DiffuSceneDenoiser(n_slots=16, **TINY_UNET)
     cond = text_condition(2)
     x = torch.randn(2, 16, SLOT_DIM)
     out = net(x, torch.tensor([10, 900]), cond.tokens, cond.mask)
     assert out.shape == x.shape
-    assert torch.count_nonzero(out) == 0      # zero-initialised output convolution
+    assert torch.count_nonzero(out) == 0  # zero-initialised output convolution
     # Fewer slots than built for works (the first instance embeddings are used).
     assert net(x[:, :9], torch.tensor([1, 2]), cond.tokens, cond.mask).shape == (2, 9, SLOT_DIM)
 
@@ -104,9 +106,16 @@ def test_unet_overfits_one_batch():
 
     def fixed_loss() -> float:
         with torch.no_grad():
-            return float(diffusion.loss(net, x0.repeat(8, 1, 1), Condition(cond.tokens.repeat(8, 1, 1),
-                         cond.mask.repeat(8, 1)), iou_weight=0, cond_drop=0,
-                         generator=torch.Generator().manual_seed(123))["total"])
+            return float(
+                diffusion.loss(
+                    net,
+                    x0.repeat(8, 1, 1),
+                    Condition(cond.tokens.repeat(8, 1, 1), cond.mask.repeat(8, 1)),
+                    iou_weight=0,
+                    cond_drop=0,
+                    generator=torch.Generator().manual_seed(123),
+                )["total"]
+            )
 
     before = fixed_loss()
     batch = Condition(cond.tokens.repeat(4, 1, 1), cond.mask.repeat(4, 1))
@@ -116,12 +125,21 @@ def test_unet_overfits_one_batch():
         loss.backward()
         opt.step()
     after = fixed_loss()
-    assert before == pytest.approx(2.0, abs=0.3)     # zero prediction: box + class ε MSE, each E[ε²] = 1
+    assert before == pytest.approx(2.0, abs=0.3)  # zero prediction: box + class ε MSE, each E[ε²] = 1
     assert after < before / 3
 
 
-@pytest.mark.parametrize("kwargs", [dict(n_slots=0), dict(channel_mults=()), dict(channel_mults=(1, 0)),
-                                    dict(width=30), dict(heads=5), dict(channel_mults=(1.5,))])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(n_slots=0),
+        dict(channel_mults=()),
+        dict(channel_mults=(1, 0)),
+        dict(width=30),
+        dict(heads=5),
+        dict(channel_mults=(1.5,)),
+    ],
+)
 def test_unet_bad_constructor_args_raise(kwargs):
     with pytest.raises(ValueError):
         DiffuSceneDenoiser(**kwargs)
@@ -135,6 +153,7 @@ def test_unet_too_many_slots_raise():
 
 
 # --- ATISS-style autoregressive set transformer ------------------------------------------------
+
 
 def test_atiss_default_size():
     params = sum(p.numel() for p in ATISSModel().parameters())
@@ -156,7 +175,7 @@ def test_atiss_set_encoder_is_permutation_invariant():
 
 def test_atiss_loss_parts_and_edge_cases():
     net = ATISSModel(**TINY_ATISS)
-    x0, cond = _layouts([0, 1, 8, 3], 8), text_condition(4)     # an empty building and a full one
+    x0, cond = _layouts([0, 1, 8, 3], 8), text_condition(4)  # an empty building and a full one
     g = torch.Generator().manual_seed(0)
     losses = net.loss(x0, cond, generator=g)
     assert set(losses) == {"class", "centre", "size", "total"}
@@ -210,12 +229,12 @@ def test_atiss_sample_stops_at_end():
     with torch.no_grad():
         net.class_head.weight.zero_()
         net.class_head.bias.fill_(-30.0)
-        net.class_head.bias[END] = 30.0          # END always, except where it is forbidden
+        net.class_head.bias[END] = 30.0  # END always, except where it is forbidden
     out = net.sample(cond, n_slots=5, generator=torch.Generator().manual_seed(0))
-    assert torch.equal(_check_slots(out), torch.tensor([1, 1]))   # the first box, then END
+    assert torch.equal(_check_slots(out), torch.tensor([1, 1]))  # the first box, then END
     with torch.no_grad():
         net.class_head.bias.zero_()
-        net.class_head.bias[END] = -30.0         # END never: fills every slot and stops there
+        net.class_head.bias[END] = -30.0  # END never: fills every slot and stops there
     out = net.sample(cond, n_slots=5, generator=torch.Generator().manual_seed(0))
     assert torch.equal(_check_slots(out), torch.tensor([5, 5]))
 
@@ -238,7 +257,11 @@ def test_bench_sample_times_every_family_against_ours():
     from bb_usd.bench import bench_sample
 
     report = bench_sample(batch=2, steps=2, repeats=1, ddpm=False)
-    assert set(report["results"]) == {"transformer ddim-2", "transformer ddim-2 + energy", "diffuscene ddim-2",
-                                      "atiss autoregressive"}
+    assert set(report["results"]) == {
+        "transformer ddim-2",
+        "transformer ddim-2 + energy",
+        "diffuscene ddim-2",
+        "atiss autoregressive",
+    }
     assert report["results"]["transformer ddim-2"]["ratio_to_ours_ddim"] == 1.0
     assert all(entry["layouts_per_s"] > 0 for entry in report["results"].values())

@@ -9,7 +9,7 @@ from pxr import Sdf
 from bb_usd.attachment import settle
 from bb_usd.layout import Box
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 PROMPT = "a narrow four-storey canal house with a steep gable roof"
 
@@ -43,7 +43,8 @@ def test_every_dropped_box_is_named_on_stderr(canal_house):
     assert not kept & {d["id"] for d in dropped}
     added = json.loads((out / "layout.json").read_text())["added"]
     assert [line for line in result.stderr.splitlines() if line.startswith("added ")] == [
-        f"added {a['id']}: {a['reason']}" for a in added]
+        f"added {a['id']}: {a['reason']}" for a in added
+    ]
     assert {a["id"] for a in added} <= kept
 
 
@@ -61,8 +62,9 @@ def test_the_built_stage_has_no_floating_opening(canal_house, bb_usd):
 
 def test_sample_with_candidates_writes_settled_layouts(bb_usd, tmp_path):
     out = tmp_path / "samples.jsonl"
-    result = bb_usd("sample", "a two-storey villa with a hip roof", "--n", "2", "--candidates", "2", "--out", out,
-                    "--steps", "10")
+    result = bb_usd(
+        "sample", "a two-storey villa with a hip roof", "--n", "2", "--candidates", "2", "--out", out, "--steps", "10"
+    )
     assert result.returncode == 0, result.stderr
     for line in out.read_text().splitlines():
         boxes = [Box(**b) for b in json.loads(line)["boxes"]]

@@ -30,11 +30,24 @@ def house(tmp_path_factory) -> Path:
 
 
 def test_the_file_set(house):
-    for name in ("building.usda", "layout.usda", "styles.usda", "edits.usda", "layout.json",
-                 "preview.png", "layout.png"):
+    for name in (
+        "building.usda",
+        "layout.usda",
+        "styles.usda",
+        "edits.usda",
+        "layout.json",
+        "preview.png",
+        "layout.png",
+    ):
         assert (house / name).is_file(), name
     assert sorted(p.name for p in (house / "geometry" / "Window_0005").iterdir()) == [
-        "arched.usdc", "casement.usdc", "curtain.usdc", "double_hung.usdc", "round.usdc", "sliding.usdc"]
+        "arched.usdc",
+        "casement.usdc",
+        "curtain.usdc",
+        "double_hung.usdc",
+        "round.usdc",
+        "sliding.usdc",
+    ]
     assert not [p for p in house.parent.iterdir() if p.name.startswith(".")], "temporary folders left behind"
 
 
@@ -44,8 +57,9 @@ def test_root_layer_sublayers_strongest_first(house):
     assert root.defaultPrim == "Building"
 
 
-@pytest.mark.parametrize("name", ["building.usda", "layout.usda", "styles.usda", "edits.usda",
-                                  "geometry/Wall_0000/plain.usdc"])
+@pytest.mark.parametrize(
+    "name", ["building.usda", "layout.usda", "styles.usda", "edits.usda", "geometry/Wall_0000/plain.usdc"]
+)
 def test_every_layer_has_units_up_axis_and_default_prim(house, name):
     stage = Usd.Stage.Open(str(house / name), Usd.Stage.LoadNone)
     assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0
@@ -75,8 +89,11 @@ def test_hierarchy_is_assembly_group_component(house):
 
 def test_every_opening_is_under_its_wall_and_targets_it(house):
     stage = Usd.Stage.Open(str(house / "building.usda"))
-    openings = [p for p in stage.Traverse() if p.GetTypeName() == S.COMPONENT_TYPE
-                and p.GetAttribute(S.ATTR_CATEGORY).Get() in ("window", "door")]
+    openings = [
+        p
+        for p in stage.Traverse()
+        if p.GetTypeName() == S.COMPONENT_TYPE and p.GetAttribute(S.ATTR_CATEGORY).Get() in ("window", "door")
+    ]
     assert len(openings) == 5
     for prim in openings:
         parent = prim.GetParent()
@@ -138,7 +155,7 @@ def test_planner_choices_live_in_styles_usda(house):
     styles = Sdf.Layer.FindOrOpen(str(house / "styles.usda"))
     spec = styles.GetPrimAtPath("/Building/Wall_0000")
     assert spec.specifier == Sdf.SpecifierOver
-    assert spec.variantSelections["material"] == "brick_red"     # "red brick" in the prompt
+    assert spec.variantSelections["material"] == "brick_red"  # "red brick" in the prompt
     layout_layer = Sdf.Layer.FindOrOpen(str(house / "layout.usda"))
     assert layout_layer.GetPrimAtPath("/Building/Wall_0000").variantSelections["style"]
 
@@ -155,13 +172,17 @@ def test_wall_is_carved_through_by_its_openings(house):
     assert wall.is_watertight
     boxes = json.loads(DATA.read_text())["boxes"]
     slab = np.prod(boxes[0]["size"])
-    holes = sum(np.prod(b["size"][:1] + b["size"][2:]) * 0.3 for b in boxes
-                if b["category"] in ("door", "window") and abs(b["center"][1] + 4) < 0.01)
+    holes = sum(
+        np.prod(b["size"][:1] + b["size"][2:]) * 0.3
+        for b in boxes
+        if b["category"] in ("door", "window") and abs(b["center"][1] + 4) < 0.01
+    )
     assert wall.volume == pytest.approx(slab - holes, rel=1e-3)
     # A thin rod pushed through the middle of the door meets no wall material (the mesh is in
     # the wall's local frame, centred on (0, -4, 3)).
-    solid = Manifold(Mesh(vert_properties=np.asarray(wall.vertices, np.float32),
-                          tri_verts=np.asarray(wall.faces, np.uint32)))
+    solid = Manifold(
+        Mesh(vert_properties=np.asarray(wall.vertices, np.float32), tri_verts=np.asarray(wall.faces, np.uint32))
+    )
     rod = Manifold.cube((0.05, 2.0, 0.05), True).translate((0.0, 0.0, -2.0))
     assert (solid ^ rod).volume() == pytest.approx(0.0, abs=1e-9)
     beside = Manifold.cube((0.05, 2.0, 0.05), True).translate((1.5, 0.0, -2.0))
@@ -174,7 +195,7 @@ def test_window_frame_keeps_its_border_and_glass_fills_it(house):
     assert frame.is_watertight and glass.is_watertight
     fx = frame.bounds[1] - frame.bounds[0]
     gx = glass.bounds[1] - glass.bounds[0]
-    assert fx[0] - gx[0] == pytest.approx(0.12, abs=1e-4)   # two 6 cm borders
+    assert fx[0] - gx[0] == pytest.approx(0.12, abs=1e-4)  # two 6 cm borders
 
 
 def test_rebuilding_replaces_the_folder(house, tmp_path):
@@ -198,7 +219,7 @@ def test_no_bake_builds_only_selected_and_default_variants_and_a_rebuild_bakes_a
     files = sorted((out / "geometry" / "Window_0005").iterdir())
     baked = [p for p in files if not is_placeholder(Sdf.Layer.FindOrOpen(str(p)))]
     assert 1 <= len(baked) <= 2 and len(files) == len(load_library().styles("window"))
-    report = validate_building(out, max_combinations=8)       # every arc resolves; the rest is "not baked"
+    report = validate_building(out, max_combinations=8)  # every arc resolves; the rest is "not baked"
     assert report.error_count == 0, [i.line() for i in report.issues]
     assert any("is not baked (built with --no-bake)" in i.message for i in report.issues)
 
@@ -213,8 +234,13 @@ def test_a_rule_layout_keeps_its_given_styles(house, tmp_path):
     layout = json.loads((house / "layout.json").read_text())
     for comp in layout["components"]:
         if comp["category"] == "wall":
-            comp["style"] = {"family": "timber_frame", "material": "timber", "params": {},
-                             "source": "user", "rationale": "mine"}
+            comp["style"] = {
+                "family": "timber_frame",
+                "material": "timber",
+                "params": {},
+                "source": "user",
+                "rationale": "mine",
+            }
         elif comp["category"] == "roof":
             comp["style"] = None
     path = tmp_path / "styled.json"
@@ -232,8 +258,9 @@ def test_what_the_attachment_step_changed_is_recorded_in_the_stage(house, tmp_pa
     layout = json.loads((house / "layout.json").read_text())
     wall = next(c["id"] for c in layout["components"] if c["category"] == "wall")
     layout["added"] = [{"id": wall, "category": "wall", "reason": "the side wall closing an open end"}]
-    layout["dropped"] = [{"id": "Window_0099", "category": "window", "kind": "unattached",
-                          "reason": "4.6 m from the nearest wall"}]
+    layout["dropped"] = [
+        {"id": "Window_0099", "category": "window", "kind": "unattached", "reason": "4.6 m from the nearest wall"}
+    ]
     path = tmp_path / "settled.json"
     path.write_text(json.dumps(layout))
     out = tmp_path / "out"
@@ -243,10 +270,13 @@ def test_what_the_attachment_step_changed_is_recorded_in_the_stage(house, tmp_pa
     assert list(data["bb:dropped"]) == ["Window_0099: 4.6 m from the nearest wall"]
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("family", "gothic", "component Wall_0000: style.family: 'gothic' is not a wall style"),
-    ("material", "cheese", "component Wall_0000: style.material: 'cheese' is not a wall material"),
-])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("family", "gothic", "component Wall_0000: style.family: 'gothic' is not a wall style"),
+        ("material", "cheese", "component Wall_0000: style.material: 'cheese' is not a wall material"),
+    ],
+)
 def test_a_given_style_outside_the_library_is_refused(house, tmp_path, field, value, message):
     layout = json.loads((house / "layout.json").read_text())
     layout["components"][0]["style"][field] = value

@@ -11,14 +11,19 @@ from bb_usd.prompt import PromptAttributes
 
 
 def chosen(boxes):
-    return Chosen(sampled=boxes, settled=settle(boxes),
-                  verdict=Verdict(candidates=1, chosen=0, penalty=0.0, parts={}, penalties=[0.0]))
+    return Chosen(
+        sampled=boxes,
+        settled=settle(boxes),
+        verdict=Verdict(candidates=1, chosen=0, penalty=0.0, parts={}, penalties=[0.0]),
+    )
 
 
 def test_a_window_far_from_every_wall_is_read_as_dropped_and_the_house_as_closed_and_roofed():
     sound = house(storeys=2)
     stray = sound + [box("window", (20, 20, 1.5), (1.2, 0.3, 1.4))]
-    readings = chosen_readings([PromptAttributes(storeys=2), PromptAttributes(storeys=3)], [chosen(sound), chosen(stray)])
+    readings = chosen_readings(
+        [PromptAttributes(storeys=2), PromptAttributes(storeys=3)], [chosen(sound), chosen(stray)]
+    )
     assert readings["sampled_openings"] == 5
     assert readings["dropped_openings_share"] == pytest.approx(1 / 5)
     assert readings["wall_ends_met"] == 1.0

@@ -14,9 +14,10 @@ from pxr import Usd, UsdGeom
 from bb_usd.city import BUILDINGS_DIR, CITY_FILE, city_jobs, read_prompts, write_city_stage
 from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
+
 from conftest import BB_USD_SCRIPT
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 PROMPTS = ["a small stucco cottage with a clay tile roof", "an industrial warehouse with a shed roof"]
 
@@ -40,23 +41,38 @@ def test_bad_prompt_files_are_one_line_errors(tmp_path):
 
 
 def hashes(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_path):
     prompts = tmp_path / "prompts.txt"
     prompts.write_text("\n".join(PROMPTS) + "\n")
     out = tmp_path / "city"
-    args = [str(BB_USD_SCRIPT), "city", "3", "--out", str(out), "--prompts", str(prompts), "--workers", "1",
-            "--layout-source", "procedural", "--no-bake"]
+    args = [
+        str(BB_USD_SCRIPT),
+        "city",
+        "3",
+        "--out",
+        str(out),
+        "--prompts",
+        str(prompts),
+        "--workers",
+        "1",
+        "--layout-source",
+        "procedural",
+        "--no-bake",
+    ]
     run = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, cwd=tmp_path)
     first = out / BUILDINGS_DIR / "B_0000" / "building.usda"
     deadline = time.monotonic() + 240
     while not first.is_file() and run.poll() is None and time.monotonic() < deadline:
         time.sleep(0.2)
     assert first.is_file(), run.stderr.read().decode() if run.poll() is not None else "timed out"
-    os.killpg(run.pid, signal.SIGKILL)          # the command and its worker, mid-run
+    os.killpg(run.pid, signal.SIGKILL)  # the command and its worker, mid-run
     run.wait()
 
     buildings = out / BUILDINGS_DIR
@@ -67,40 +83,47 @@ def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_p
     again = subprocess.run(args, capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert again.returncode == 0, again.stderr
     assert f"{len(placed)} already there" in again.stdout and "0 failed" in again.stdout
-    assert sorted(p.name for p in buildings.iterdir()) == ["B_0000", "B_0001", "B_0002"]   # no leftovers
+    assert sorted(p.name for p in buildings.iterdir()) == ["B_0000", "B_0001", "B_0002"]  # no leftovers
     for name, files in kept.items():
-        assert hashes(buildings / name) == files                                       # not redone
+        assert hashes(buildings / name) == files  # not redone
 
     # The default city: every building a payload, typed and bounded while unloaded.
     stage = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
-    children = stage.GetDefaultPrim().GetAllChildren()        # GetChildren() skips unloaded prims
+    children = stage.GetDefaultPrim().GetAllChildren()  # GetChildren() skips unloaded prims
     assert [p.GetName() for p in children] == ["B_0000", "B_0001", "B_0002"]
-    assert all(p.GetTypeName() == "BBBuilding" and p.HasAuthoredPayloads() and not p.IsLoaded() and
-               not p.GetAllChildren() and Usd.ModelAPI(p).GetKind() == "assembly" for p in children)
+    assert all(
+        p.GetTypeName() == "BBBuilding"
+        and p.HasAuthoredPayloads()
+        and not p.IsLoaded()
+        and not p.GetAllChildren()
+        and Usd.ModelAPI(p).GetKind() == "assembly"
+        for p in children
+    )
     assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0 and UsdGeom.GetStageUpAxis(stage) == "Z"
     origins = [UsdGeom.Xformable(p).ComputeLocalToWorldTransform(0).ExtractTranslation() for p in children]
-    assert len({(round(o[0]), round(o[1])) for o in origins}) == 3                      # one plot each
+    assert len({(round(o[0]), round(o[1])) for o in origins}) == 3  # one plot each
     bounds = UsdGeom.BBoxCache(0, ["default"], useExtentsHint=True).ComputeWorldBound(children[1]).ComputeAlignedRange()
     assert not bounds.IsEmpty() and bounds.GetSize()[2] > 2
     placed_at = UsdGeom.Xformable(children[1]).ComputeLocalToWorldTransform(0)
     stage.Load("/City/B_0001")
     loaded = stage.GetPrimAtPath("/City/B_0001")
     assert loaded.GetTypeName() == "BBBuilding" and loaded.GetChild("Looks")
-    assert [p.GetName() for p in stage.GetPrimAtPath("/City").GetChildren()] == ["B_0001"]   # only it loaded
+    assert [p.GetName() for p in stage.GetPrimAtPath("/City").GetChildren()] == ["B_0001"]  # only it loaded
     assert UsdGeom.Xformable(loaded).ComputeLocalToWorldTransform(0) == placed_at
 
-    assert cli_main(["preview", str(out), "--size", "96"]) == 0                          # a city folder previews
+    assert cli_main(["preview", str(out), "--size", "96"]) == 0  # a city folder previews
     with Image.open(out / "preview.png") as picture:
         assert picture.size == (96, 96) and len(picture.getcolors(maxcolors=96 * 96)) > 2
 
     # The same buildings referenced: the whole city composes on open.
-    del stage, children, loaded                      # let go of the city.usda layer
+    del stage, children, loaded  # let go of the city.usda layer
     write_city_stage(out, ["B_0000", "B_0001", "B_0002"], arc="reference")
     eager = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
     referenced = eager.GetDefaultPrim().GetChildren()
     assert [p.GetName() for p in referenced] == ["B_0000", "B_0001", "B_0002"]
-    assert all(p.GetTypeName() == "BBBuilding" and p.GetChild("Looks") and not p.HasAuthoredPayloads()
-               for p in referenced)
+    assert all(
+        p.GetTypeName() == "BBBuilding" and p.GetChild("Looks") and not p.HasAuthoredPayloads() for p in referenced
+    )
     assert UsdGeom.Xformable(referenced[1]).ComputeLocalToWorldTransform(0) == placed_at
 
 
@@ -123,6 +146,6 @@ def test_a_ten_thousand_building_city_is_written_and_opens_unloaded(small_house_
     assert stage.GetRootLayer().pseudoRoot.GetInfo("fallbackPrimTypes")["BBBuilding"] == ["Xform"]
     cache = UsdGeom.BBoxCache(0, ["default"], useExtentsHint=True)
     first, final = (cache.ComputeWorldBound(p).ComputeAlignedRange() for p in (children[0], last))
-    assert not final.IsEmpty() and (final.GetMin() - first.GetMin()).GetLength() > 100    # far down the grid
+    assert not final.IsEmpty() and (final.GetMin() - first.GetMin()).GetLength() > 100  # far down the grid
     stage.Load(last.GetPath())
-    assert stage.GetPrimAtPath(last.GetPath()).GetChild("Looks")                  # the building composes
+    assert stage.GetPrimAtPath(last.GetPath()).GetChild("Looks")  # the building composes

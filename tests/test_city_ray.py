@@ -14,12 +14,13 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import BB_USD_SCRIPT
 from pxr import Usd
 
 from bb_usd.city import BUILDINGS_DIR, CITY_FILE
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+from conftest import BB_USD_SCRIPT
+
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 RAY_SCRIPT = BB_USD_SCRIPT.parent / "ray"
 PROMPT = "a small stucco cottage with a clay tile roof"
@@ -34,7 +35,7 @@ def processes_with(marker: str) -> list[int]:
             if proc.name.isdigit() and marker.encode() in (proc / "environ").read_bytes():
                 pids.append(int(proc.name))
         except OSError:
-            continue                # gone, or not ours to read
+            continue  # gone, or not ours to read
     return pids
 
 
@@ -70,16 +71,39 @@ def cluster(tmp_path, short_tmp):
     (else Ray keeps it in ~/.ray): (address, environment)."""
     home = tmp_path / "cluster-home"
     home.mkdir()
-    env = {**os.environ, "HOME": str(home), "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0",
-           "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+    env = {
+        **os.environ,
+        "HOME": str(home),
+        "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0",
+        "RAY_AUTH_TOKEN": secrets.token_hex(32),
+    }
     env.pop("RAY_ADDRESS", None)
     port = free_port()
     log = tmp_path / "ray-start.log"
     with log.open("w") as sink:
-        head = subprocess.Popen([str(RAY_SCRIPT), "start", "--head", "--block", "--node-ip-address", "127.0.0.1",
-                                 "--port", str(port), "--num-cpus", "2", "--include-dashboard", "false",
-                                 "--disable-usage-stats", "--temp-dir", str(short_tmp / "ray")],
-                                env=env, stdout=sink, stderr=subprocess.STDOUT, start_new_session=True)
+        head = subprocess.Popen(
+            [
+                str(RAY_SCRIPT),
+                "start",
+                "--head",
+                "--block",
+                "--node-ip-address",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--num-cpus",
+                "2",
+                "--include-dashboard",
+                "false",
+                "--disable-usage-stats",
+                "--temp-dir",
+                str(short_tmp / "ray"),
+            ],
+            env=env,
+            stdout=sink,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
     started = short_tmp / "ray" / "ray_current_cluster"
     deadline = time.monotonic() + 60
     while not started.is_file() and head.poll() is None and time.monotonic() < deadline:
@@ -98,9 +122,29 @@ def cluster(tmp_path, short_tmp):
 def city(count: int, out: Path, *args: str, env: dict, cwd: Path) -> subprocess.CompletedProcess:
     prompts = out.parent / "prompts.txt"
     prompts.write_text(PROMPT + "\n")
-    return subprocess.run([str(BB_USD_SCRIPT), "city", str(count), "--out", str(out), "--prompts", str(prompts),
-                           "--executor", "ray", "--layout-source", "procedural", "--no-bake", *args],
-                          check=False, capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
+    return subprocess.run(
+        [
+            str(BB_USD_SCRIPT),
+            "city",
+            str(count),
+            "--out",
+            str(out),
+            "--prompts",
+            str(prompts),
+            "--executor",
+            "ray",
+            "--layout-source",
+            "procedural",
+            "--no-bake",
+            *args,
+        ],
+        check=False,
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=cwd,
+        timeout=300,
+    )
 
 
 def test_a_city_on_a_running_ray_cluster_then_its_rerun(tmp_path, cluster, bb_usd):
@@ -114,7 +158,7 @@ def test_a_city_on_a_running_ray_cluster_then_its_rerun(tmp_path, cluster, bb_us
     assert all((p / "building.usda").is_file() and (p / "layout.json").is_file() for p in buildings.iterdir())
     assert bb_usd("validate", "--max-combinations", "1", buildings / "B_0001").returncode == 0
     stage = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
-    children = stage.GetDefaultPrim().GetAllChildren()         # unloaded payloads, so not GetChildren()
+    children = stage.GetDefaultPrim().GetAllChildren()  # unloaded payloads, so not GetChildren()
     assert [p.GetName() for p in children] == ["B_0000", "B_0001", "B_0002"]
     assert all(p.GetTypeName() == "BBBuilding" and p.HasAuthoredPayloads() for p in children)
 
@@ -143,11 +187,19 @@ def test_without_ray_installed_it_says_how_to_install_it(tmp_path):
     # sys.modules["ray"] = None is how Python marks a module that can't be imported
     (tmp_path / "sitecustomize.py").write_text("import sys\nsys.modules['ray'] = None\n")
     env = {**os.environ, "PYTHONPATH": str(tmp_path)}
-    run = subprocess.run([str(BB_USD_SCRIPT), "city", "1", "--out", str(tmp_path / "city"), "--executor", "ray"],
-                         check=False, capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    run = subprocess.run(
+        [str(BB_USD_SCRIPT), "city", "1", "--out", str(tmp_path / "city"), "--executor", "ray"],
+        check=False,
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert run.returncode == 2
-    assert run.stderr.splitlines() == [("bb-usd: error: --executor ray: ray is not installed; "
-                                        "pip install 'bb-usd[ray]'")]
+    assert run.stderr.splitlines() == [
+        ("bb-usd: error: --executor ray: ray is not installed; pip install 'bb-usd[ray]'")
+    ]
 
 
 def test_a_cluster_that_is_not_there_is_a_one_line_error(tmp_path):

@@ -19,11 +19,18 @@ def _boxes() -> dict:
 
 def _rule_layout() -> dict:
     return {
-        "scale_m": 10.0, "generator": {"source": "user"},
+        "scale_m": 10.0,
+        "generator": {"source": "user"},
         "components": [
             {"id": "Wall_0000", "category": "wall", "center_m": [0, 0, 3], "size_m": [10, 0.3, 6]},
-            {"id": "Window_0001", "category": "window", "center_m": [2, 0, 1.5], "size_m": [1.2, 0.3, 1.4],
-             "parent": "Wall_0000", "attachment": {"target": "Wall_0000", "face": "-y", "uv": [0.7, 0.25]}},
+            {
+                "id": "Window_0001",
+                "category": "window",
+                "center_m": [2, 0, 1.5],
+                "size_m": [1.2, 0.3, 1.4],
+                "parent": "Wall_0000",
+                "attachment": {"target": "Wall_0000", "face": "-y", "uv": [0.7, 0.25]},
+            },
         ],
     }
 
@@ -45,13 +52,20 @@ CASES = {
     "inf": (_with_box("size", [1.2, float("inf"), 1.4]), "box 5 (window): size[1]: Input should be a finite number"),
     "zero size": (_with_box("size", [1.2, 0, 1.4]), "box 5 (window): size[1]: Input should be greater than 0"),
     "negative size": (_with_box("size", [-1.2, 0.3, 1.4]), "box 5 (window): size[0]: Input should be greater than 0"),
-    "unknown category": (_with_box("category", "spaceship"), "box 5 (spaceship): category: unknown category 'spaceship'"),
-    "too many boxes": (json.dumps({"boxes": [{"category": "wall", "center": [i, 0, 1], "size": [1, 1, 2]}
-                                             for i in range(65)]}), "boxes: 65 boxes do not fit in 64 slots"),
+    "unknown category": (
+        _with_box("category", "spaceship"),
+        "box 5 (spaceship): category: unknown category 'spaceship'",
+    ),
+    "too many boxes": (
+        json.dumps({"boxes": [{"category": "wall", "center": [i, 0, 1], "size": [1, 1, 2]} for i in range(65)]}),
+        "boxes: 65 boxes do not fit in 64 slots",
+    ),
     "malformed json": ('{"boxes": [{"category": "wall",]}', "malformed JSON at line 1 column 32"),
     "duplicate ids": (_with_component("id", "Wall_0000"), "component Wall_0000: id: duplicate id"),
-    "missing target": (_with_component("attachment", {"target": "Wall_0042", "face": "-y", "uv": [0.5, 0.5]}),
-                       "component Window_0001: attachment.target: 'Wall_0042' does not exist"),
+    "missing target": (
+        _with_component("attachment", {"target": "Wall_0042", "face": "-y", "uv": [0.5, 0.5]}),
+        "component Window_0001: attachment.target: 'Wall_0042' does not exist",
+    ),
     "neither boxes nor components": ('{"walls": []}', "expected a JSON object with 'boxes' or 'components'"),
 }
 
@@ -78,12 +92,15 @@ def test_missing_layout_file(tmp_path, run):
     assert result.stderr.strip() == f"bb-usd: error: {tmp_path / 'nope.json'}: file not found"
 
 
-@pytest.mark.parametrize("flags, message", [
-    (["--storeys", "0"], "--storeys: must be between 1 and 200, got 0"),
-    (["--height", "-3"], "--height: must be a positive number of metres, got -3.0"),
-    (["--height", "nan"], "--height: must be a positive number of metres, got nan"),
-    (["--planner", "oracle"], "--planner: unknown planner 'oracle'"),
-])
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--storeys", "0"], "--storeys: must be between 1 and 200, got 0"),
+        (["--height", "-3"], "--height: must be a positive number of metres, got -3.0"),
+        (["--height", "nan"], "--height: must be a positive number of metres, got nan"),
+        (["--planner", "oracle"], "--planner: unknown planner 'oracle'"),
+    ],
+)
 def test_bad_flags_are_named(flags, message, tmp_path, run):
     result = run("build", str(DATA), "--out", str(tmp_path / "out"), *flags)
     assert result.returncode == 2
@@ -125,20 +142,30 @@ def test_schema_prints_valid_json(run):
 
 def test_eval_with_a_missing_inception_file_fails_before_any_work(tmp_path, run):
     weights = tmp_path / "inception.pt"
-    result = run("eval", "--data", str(tmp_path / "no_data"), "--out", str(tmp_path / "report"),
-                 "--inception-weights", str(weights))
+    result = run(
+        "eval",
+        "--data",
+        str(tmp_path / "no_data"),
+        "--out",
+        str(tmp_path / "report"),
+        "--inception-weights",
+        str(weights),
+    )
     assert result.returncode == 2
     assert result.stderr.strip() == f"bb-usd: error: {weights}: --inception-weights file not found"
     assert not (tmp_path / "report").exists()
 
 
-@pytest.mark.parametrize("argv, names", [
-    (["city", "0", "--out", "x"], "argument N: must be a positive integer, got 0"),
-    (["city", "many", "--out", "x"], "argument N: must be a positive integer, got 'many'"),
-    (["generate"], "the following arguments are required: prompt, --out"),
-    (["no-such-command"], "invalid choice: 'no-such-command'"),
-    (["edit", "x", "--set"], "argument --set: expected one argument"),
-])
+@pytest.mark.parametrize(
+    "argv, names",
+    [
+        (["city", "0", "--out", "x"], "argument N: must be a positive integer, got 0"),
+        (["city", "many", "--out", "x"], "argument N: must be a positive integer, got 'many'"),
+        (["generate"], "the following arguments are required: prompt, --out"),
+        (["no-such-command"], "invalid choice: 'no-such-command'"),
+        (["edit", "x", "--set"], "argument --set: expected one argument"),
+    ],
+)
 def test_a_usage_error_is_one_line_naming_the_argument(capsys, argv, names):
     from bb_usd.cli import main
 

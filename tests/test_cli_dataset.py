@@ -15,8 +15,7 @@ def test_build_then_stats(tmp_path, run):
     result = run("dataset", "build", "--out", str(out), "--buildings", "20", "--seed", "3")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["buildings"] == 20
-    assert {p.name for p in out.iterdir()} == {"train.jsonl", "val.jsonl", "test.jsonl", "stats.json",
-                                               "categories.png"}
+    assert {p.name for p in out.iterdir()} == {"train.jsonl", "val.jsonl", "test.jsonl", "stats.json", "categories.png"}
     stats = run("dataset", "stats", str(out))
     assert stats.returncode == 0
     assert json.loads(stats.stdout)["buildings"] == 20
@@ -32,10 +31,12 @@ def test_build_refuses_a_non_empty_folder(tmp_path, run):
 def _paper_style_folder(tmp_path):
     src = tmp_path / "src"
     src.mkdir()
-    boxes = [{"center": [0, 0, 3], "size": [10, 0.3, 6], "label": "wallWithManyWindow"},
-             {"center": [2, 0, 1.5], "size": [1.2, 0.3, 1.4], "label": "window"},
-             {"center": [0, 0, 7], "size": [10, 8, 2], "label": "roof"},
-             {"center": [4, 0, 1], "size": [1, 1, 2], "label": "spaceship"}]
+    boxes = [
+        {"center": [0, 0, 3], "size": [10, 0.3, 6], "label": "wallWithManyWindow"},
+        {"center": [2, 0, 1.5], "size": [1.2, 0.3, 1.4], "label": "window"},
+        {"center": [0, 0, 7], "size": [10, 8, 2], "label": "roof"},
+        {"center": [4, 0, 1], "size": [1, 1, 2], "label": "spaceship"},
+    ]
     for i in range(10):
         (src / f"b{i:02d}.json").write_text(json.dumps({"boxes": boxes, "description": "a small house"}))
     return src

@@ -7,14 +7,19 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
-WALLS = {"prompt": "a two-storey brick house with a gable roof and a chimney", "seed": 0, "boxes": [
-    {"category": "wall", "center": [0, -4, 3], "size": [10.3, 0.3, 6]},
-    {"category": "wall", "center": [0, 4, 3], "size": [10.3, 0.3, 6]},
-    {"category": "wall", "center": [-5, 0, 3], "size": [0.3, 8.3, 6]},
-    {"category": "wall", "center": [5, 0, 3], "size": [0.3, 8.3, 6]},
-    {"category": "roof", "center": [0, 0, 7.25], "size": [10.9, 8.9, 2.5]}]}
+WALLS = {
+    "prompt": "a two-storey brick house with a gable roof and a chimney",
+    "seed": 0,
+    "boxes": [
+        {"category": "wall", "center": [0, -4, 3], "size": [10.3, 0.3, 6]},
+        {"category": "wall", "center": [0, 4, 3], "size": [10.3, 0.3, 6]},
+        {"category": "wall", "center": [-5, 0, 3], "size": [0.3, 8.3, 6]},
+        {"category": "wall", "center": [5, 0, 3], "size": [0.3, 8.3, 6]},
+        {"category": "roof", "center": [0, 0, 7.25], "size": [10.9, 8.9, 2.5]},
+    ],
+}
 FAST = ("--steps", "10", "--candidates", "2", "--no-bake")
 
 
@@ -40,8 +45,11 @@ def test_completion_keeps_every_drawn_box_where_it_was(completed):
 
 
 def _digests(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 def test_regenerate_then_undo_restores_every_file(completed, bb_usd, tmp_path):
@@ -50,24 +58,28 @@ def test_regenerate_then_undo_restores_every_file(completed, bb_usd, tmp_path):
     house = tmp_path / "house"
     shutil.copytree(completed, house)
     before = _digests(house)
-    old_windows = {c["id"] for c in json.loads((house / "layout.json").read_text())["components"]
-                   if c["category"] == "window"}
+    old_windows = {
+        c["id"] for c in json.loads((house / "layout.json").read_text())["components"] if c["category"] == "window"
+    }
     done = bb_usd("edit", house, "--regenerate", "windows", *FAST)
     assert done.returncode == 0, done.stderr
     removed = {line.split()[1] for line in done.stdout.splitlines() if line.startswith("remove ")}
     assert removed == old_windows
     assert any(line.startswith("add a window on Wall_") for line in done.stdout.splitlines())
     rebuilt = done.stdout.splitlines()[-1]
-    assert "Roof_0004" not in rebuilt          # only payloads the windows touch are rebuilt
+    assert "Roof_0004" not in rebuilt  # only payloads the windows touch are rebuilt
     undone = bb_usd("edit", house, "--undo", "--no-bake")
     assert undone.returncode == 0, undone.stderr
     assert _digests(house) == before
 
 
-@pytest.mark.parametrize("args, message", [
-    (["edit", "{house}", "--regenerate", "roof"], "--regenerate: cannot regenerate 'roof'"),
-    (["edit", "{house}", "--regenerate", "window", "--candidates", "0"], "--candidates: must be between 1"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["edit", "{house}", "--regenerate", "roof"], "--regenerate: cannot regenerate 'roof'"),
+        (["edit", "{house}", "--regenerate", "window", "--candidates", "0"], "--candidates: must be between 1"),
+    ],
+)
 def test_bad_regenerate_requests_are_one_line_and_change_nothing(args, message, completed, bb_usd):
     before = _digests(completed)
     result = bb_usd(*[a.format(house=completed) for a in args])

@@ -24,7 +24,7 @@ def dataset(tmp_path_factory):
 def test_writes_the_file_set(dataset):
     out, stats = dataset
     assert sorted(p.name for p in out.iterdir()) == list(FILES)
-    assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]     # no staging left
+    assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]  # no staging left
     assert json.loads((out / "stats.json").read_text()) == stats
     with Image.open(out / "categories.png") as image:
         assert image.format == "PNG" and image.size[0] >= 600
@@ -120,7 +120,7 @@ def test_no_half_written_output(tmp_path, monkeypatch):
     def failing(record):
         calls["n"] += 1
         if calls["n"] > 5:
-            raise KeyboardInterrupt      # an interrupted build
+            raise KeyboardInterrupt  # an interrupted build
         return real(record)
 
     monkeypatch.setattr(build_module, "record_line", failing)

@@ -9,16 +9,14 @@ import pytest
 from bb_usd.dataset import grammar
 from bb_usd.dataset.boxes import LabelledBox
 from bb_usd.dataset.functions import FUNCTION_RULES
-from bb_usd.dataset.grammar import (STYLE_VOCABULARY, GrammarBuilding, generate_building, minimum_boxes,
-                                    sample_spec)
+from bb_usd.dataset.grammar import STYLE_VOCABULARY, GrammarBuilding, generate_building, minimum_boxes, sample_spec
 from bb_usd.dataset.measure import measure_attributes, storeys_from_floors, storeys_from_windows
 from bb_usd.dataset.spec import BuildingSpec
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, DEFAULT_SLOTS, BoxLayout
-from bb_usd.prompt import (FOOTPRINTS, FUNCTIONS, REGIONS, ROOF_KINDS, WALL_MATERIALS, PromptAttributes,
-                           parse_prompt)
+from bb_usd.prompt import FOOTPRINTS, FUNCTIONS, REGIONS, ROOF_KINDS, WALL_MATERIALS, PromptAttributes, parse_prompt
 
-TOL = 2e-4     # boxes are rounded to 0.1 mm
+TOL = 2e-4  # boxes are rounded to 0.1 mm
 
 
 def _build(seed: int, i: int, constraints: PromptAttributes | None = None) -> GrammarBuilding:
@@ -61,9 +59,11 @@ def test_every_level_of_diversity_occurs(buildings):
 
 def test_function_signatures(buildings):
     """Shops have awnings, factories pipes, temples and pavilions pillars."""
+
     def share(function, category):
         of = [b for b in buildings if b.spec.function == function]
         return sum(any(x.category == category for x in b.boxes) for b in of) / len(of)
+
     assert share("shop", "awning") > 0.9
     assert share("warehouse", "pipe") > 0.9
     assert share("pavilion", "pillar") == 1.0
@@ -88,7 +88,7 @@ def test_walls_are_facade_slabs(buildings):
     for b in buildings:
         for w in (x for x in b.boxes if x.category == "wall"):
             thin = int(np.argmin(w.size))
-            assert thin in (0, 1), w                    # x-facing walls thin in x, y-facing in y
+            assert thin in (0, 1), w  # x-facing walls thin in x, y-facing in y
             assert 0.15 - TOL <= w.size[thin] <= 0.45 + TOL
             assert w.size[1 - thin] >= 1.0 and w.size[2] >= 2.0
 
@@ -99,8 +99,9 @@ def test_openings_lie_inside_their_wall(buildings):
     for b in buildings:
         walls = [x for x in b.boxes if x.category == "wall"]
         for o in (x for x in b.boxes if x.category in ("door", "window")):
-            overlaps = [np.prod(np.clip(np.minimum(_hi(o), _hi(w)) - np.maximum(_lo(o), _lo(w)), 0, None))
-                        for w in walls]
+            overlaps = [
+                np.prod(np.clip(np.minimum(_hi(o), _hi(w)) - np.maximum(_lo(o), _lo(w)), 0, None)) for w in walls
+            ]
             wall = walls[int(np.argmax(overlaps))]
             assert max(overlaps) > 0, o
             normal = int(np.argmin(wall.size))
@@ -114,7 +115,7 @@ def test_openings_lie_inside_their_wall(buildings):
 def test_dimensions_follow_the_table(buildings):
     for b in buildings:
         for x in b.boxes:
-            assert LabelledBox.model_validate(x.model_dump()) == x     # finite, sizes > 0
+            assert LabelledBox.model_validate(x.model_dump()) == x  # finite, sizes > 0
             sx, sy, sz = x.size
             plan = sorted((sx, sy))
             if x.category == "door" and x.style != "roller":
@@ -163,8 +164,10 @@ def test_every_balcony_has_a_railing(buildings):
         railings = [x for x in b.boxes if x.category == "railing"]
         assert len(balconies) == len(railings) == b.spec.balconies
         for r in railings:
-            assert any(abs(_lo(r)[2] - _hi(s)[2]) < TOL and np.allclose(r.center[:2], s.center[:2], atol=TOL)
-                       for s in balconies)
+            assert any(
+                abs(_lo(r)[2] - _hi(s)[2]) < TOL and np.allclose(r.center[:2], s.center[:2], atol=TOL)
+                for s in balconies
+            )
 
 
 def test_labels_use_the_style_vocabulary(buildings):
@@ -219,18 +222,21 @@ def test_descriptions_vary_and_state_what_the_boxes_show(buildings):
     assert storey_words["digit"] > 50 and storey_words["word"] > 50
 
 
-@pytest.mark.parametrize("prompt", [
-    "a three-storey red brick townhouse with a gable roof and two balconies",
-    "a five-storey concrete apartment block with a flat roof, six balconies and no chimneys",
-    "a one-storey stone church with a dome and a portico",
-    "a two-storey timber house with a hipped roof, three chimneys and a porch",
-    "an eight-storey glass office with stepped setbacks",
-    "a single-storey metal-clad factory with a shed roof and two chimneys",
-    "a U-shaped yellow brick school of three storeys with a mansard roof",
-    "a pyramid-roofed stucco pavilion",
-    "a 12-storey office tower",
-    "a courtyard villa with four balconies and no front steps",
-])
+@pytest.mark.parametrize(
+    "prompt",
+    [
+        "a three-storey red brick townhouse with a gable roof and two balconies",
+        "a five-storey concrete apartment block with a flat roof, six balconies and no chimneys",
+        "a one-storey stone church with a dome and a portico",
+        "a two-storey timber house with a hipped roof, three chimneys and a porch",
+        "an eight-storey glass office with stepped setbacks",
+        "a single-storey metal-clad factory with a shed roof and two chimneys",
+        "a U-shaped yellow brick school of three storeys with a mansard roof",
+        "a pyramid-roofed stucco pavilion",
+        "a 12-storey office tower",
+        "a courtyard villa with four balconies and no front steps",
+    ],
+)
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_prompts_are_honoured(prompt, seed):
     attrs = parse_prompt(prompt)
@@ -250,15 +256,18 @@ def test_random_constraints_are_honoured_or_refused():
     for i in range(400):
         pick = lambda values: values[int(rng.integers(len(values)))]  # noqa: E731
         kw = {}
-        for key, draw, p in (("function", lambda: pick(FUNCTIONS), 0.5), ("region", lambda: pick(REGIONS), 0.3),
-                             ("footprint", lambda: pick(FOOTPRINTS), 0.3),
-                             ("storeys", lambda: int(rng.integers(1, 13)), 0.5),
-                             ("roof", lambda: pick(ROOF_KINDS), 0.5),
-                             ("wall_material", lambda: pick(WALL_MATERIALS), 0.5),
-                             ("balconies", lambda: int(rng.integers(0, 13)), 0.5),
-                             ("chimneys", lambda: int(rng.integers(0, 7)), 0.5),
-                             ("has_porch", lambda: bool(rng.random() < 0.5), 0.3),
-                             ("has_stair", lambda: bool(rng.random() < 0.5), 0.3)):
+        for key, draw, p in (
+            ("function", lambda: pick(FUNCTIONS), 0.5),
+            ("region", lambda: pick(REGIONS), 0.3),
+            ("footprint", lambda: pick(FOOTPRINTS), 0.3),
+            ("storeys", lambda: int(rng.integers(1, 13)), 0.5),
+            ("roof", lambda: pick(ROOF_KINDS), 0.5),
+            ("wall_material", lambda: pick(WALL_MATERIALS), 0.5),
+            ("balconies", lambda: int(rng.integers(0, 13)), 0.5),
+            ("chimneys", lambda: int(rng.integers(0, 7)), 0.5),
+            ("has_porch", lambda: bool(rng.random() < 0.5), 0.3),
+            ("has_stair", lambda: bool(rng.random() < 0.5), 0.3),
+        ):
             if rng.random() < p:
                 kw[key] = draw()
         attrs = PromptAttributes(**kw)
@@ -281,14 +290,17 @@ def test_random_constraints_are_honoured_or_refused():
     assert built > 300 and refused > 0
 
 
-@pytest.mark.parametrize("attrs, message", [
-    (dict(storeys=13), "storeys: 13"),
-    (dict(balconies=13), "balconies: 13"),
-    (dict(chimneys=7), "chimneys: 7"),
-    (dict(storeys=2, balconies=8), "need at least 3 storeys"),
-    (dict(storeys=6, footprint="courtyard"), "courtyard footprint takes 1 to 4 storeys"),
-    (dict(function="pavilion", has_porch=False), "always has a porch"),
-])
+@pytest.mark.parametrize(
+    "attrs, message",
+    [
+        (dict(storeys=13), "storeys: 13"),
+        (dict(balconies=13), "balconies: 13"),
+        (dict(chimneys=7), "chimneys: 7"),
+        (dict(storeys=2, balconies=8), "need at least 3 storeys"),
+        (dict(storeys=6, footprint="courtyard"), "courtyard footprint takes 1 to 4 storeys"),
+        (dict(function="pavilion", has_porch=False), "always has a porch"),
+    ],
+)
 def test_impossible_constraints_fail_with_one_line(attrs, message):
     with pytest.raises(InputError, match=message):
         sample_spec(np.random.default_rng(0), PromptAttributes(**attrs))
@@ -300,8 +312,9 @@ def test_wall_topology_per_footprint(footprint, walls):
     function = "office" if footprint in ("setback",) else "school"
     storeys = 3
     for seed in range(5):
-        spec = sample_spec(np.random.default_rng(seed), PromptAttributes(
-            function=function, footprint=footprint, storeys=storeys))
+        spec = sample_spec(
+            np.random.default_rng(seed), PromptAttributes(function=function, footprint=footprint, storeys=storeys)
+        )
         b = generate_building(spec, np.random.default_rng(seed))
         assert sum(x.category == "wall" for x in b.boxes) == walls
 
@@ -327,6 +340,16 @@ def test_metric_layout_fits_the_model():
 
 def test_spec_validation():
     with pytest.raises(ValueError):
-        BuildingSpec(function="house", region="modern", footprint="rect", storeys=0, roof="flat",
-                     wall_material="stone", balconies=0, chimneys=0, has_porch=False, has_stair=False)
+        BuildingSpec(
+            function="house",
+            region="modern",
+            footprint="rect",
+            storeys=0,
+            roof="flat",
+            wall_material="stone",
+            balconies=0,
+            chimneys=0,
+            has_porch=False,
+            has_stair=False,
+        )
     assert set(FUNCTION_RULES) == set(FUNCTIONS)

@@ -24,14 +24,33 @@ def _box(label, center=(0, 0, 1), size=(4, 0.3, 2), **keys):
 @pytest.fixture
 def src(tmp_path):
     folder = tmp_path / "src"
-    _write(folder, "a.json", {"boxes": [_box("wallWithManyWindow"), _box("window", size=(1, 0.3, 1.2)),
-                                        _box("foo")],
-                              "description": "a two-storey red brick house"})
-    _write(folder, "sub/b.json", [{"centre": [0, 0, 1], "scale": [4, 0.3, 2], "class": "column"},
-                                  {"location": [0, 0, 3], "size": [4, 4, 0.2], "category": "Slab"},
-                                  _box("foo"), _box("foo"), _box("bar")])
-    _write(folder, "c.json", {"boxes": [_box("roof", style="gable", material="slate")],
-                              "descriptions": ["a gabled shed", {"text": "roof only"}]})
+    _write(
+        folder,
+        "a.json",
+        {
+            "boxes": [_box("wallWithManyWindow"), _box("window", size=(1, 0.3, 1.2)), _box("foo")],
+            "description": "a two-storey red brick house",
+        },
+    )
+    _write(
+        folder,
+        "sub/b.json",
+        [
+            {"centre": [0, 0, 1], "scale": [4, 0.3, 2], "class": "column"},
+            {"location": [0, 0, 3], "size": [4, 4, 0.2], "category": "Slab"},
+            _box("foo"),
+            _box("foo"),
+            _box("bar"),
+        ],
+    )
+    _write(
+        folder,
+        "c.json",
+        {
+            "boxes": [_box("roof", style="gable", material="slate")],
+            "descriptions": ["a gabled shed", {"text": "roof only"}],
+        },
+    )
     return folder
 
 
@@ -39,8 +58,9 @@ def test_unknown_labels_fail_by_default_with_a_report(src, tmp_path):
     with pytest.raises(InputError) as info:
         import_layouts(src, tmp_path / "out")
     message = str(info.value)
-    assert message == ("unknown labels: foo (3 boxes in 2 files), bar (1 box in 1 file); "
-                       "pass --skip-unknown to drop them")
+    assert message == (
+        "unknown labels: foo (3 boxes in 2 files), bar (1 box in 1 file); pass --skip-unknown to drop them"
+    )
     assert not (tmp_path / "out").exists()
 
 
@@ -83,24 +103,45 @@ def test_deterministic(src, tmp_path):
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
 
 
-@pytest.mark.parametrize("content, message", [
-    ('{"boxes": [', r"bad\.json: malformed JSON at line 1"),
-    ('{"objects": []}', r"bad\.json: expected a list of boxes or an object with a 'boxes' list"),
-    ('{"boxes": []}', r"bad\.json: no boxes"),
-    ('[{"center": [0, 0, NaN], "size": [1, 1, 1], "label": "wall"}]', r"bad\.json: box 0 \(wall\): center\[2\] must be finite"),
-    ('[{"center": [0, 0, 0], "size": [1, 0, 1], "label": "wall"}]', r"bad\.json: box 0 \(wall\): size\[1\] must be > 0, got 0"),
-    ('[{"center": [0, 0, 0], "size": [1, -2, 1], "label": "wall"}]', r"box 0 \(wall\): size\[1\] must be > 0, got -2"),
-    ('[{"center": [0, 0, 0], "size": [1, 1, Infinity], "label": "wall"}]', r"size\[2\] must be finite"),
-    ('[{"center": [0, 0], "size": [1, 1, 1], "label": "wall"}]', r"box 0 \(wall\): center must be a list of 3 numbers"),
-    ('[{"center": [0, 0, "1"], "size": [1, 1, 1], "label": "wall"}]', r"center must be a list of 3 numbers"),
-    ('[{"size": [1, 1, 1], "label": "wall"}]', r"box 0 \(wall\): missing centre \(one of center, centre, location\)"),
-    ('[{"center": [0, 0, 0], "label": "wall"}]', r"missing size \(one of size, scale\)"),
-    ('[{"center": [0, 0, 0], "size": [1, 1, 1]}]', r"box 0: missing label \(one of label, category, class\)"),
-    ('[{"center": [0, 0, 0], "centre": [0, 0, 0], "size": [1, 1, 1], "label": "wall"}]', r"both 'center' and 'centre'"),
-    ('[{"center": [0, 0, 0], "size": [1, 1, 1], "label": 3}]', r"label must be a non-empty string"),
-    ('[{"center": [0, 0, 0], "size": [1, 1, 1], "label": "wall", "rotation": 0.3}]', r"rotation must be zero"),
-    ('[7]', r"box 0: must be an object"),
-])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ('{"boxes": [', r"bad\.json: malformed JSON at line 1"),
+        ('{"objects": []}', r"bad\.json: expected a list of boxes or an object with a 'boxes' list"),
+        ('{"boxes": []}', r"bad\.json: no boxes"),
+        (
+            '[{"center": [0, 0, NaN], "size": [1, 1, 1], "label": "wall"}]',
+            r"bad\.json: box 0 \(wall\): center\[2\] must be finite",
+        ),
+        (
+            '[{"center": [0, 0, 0], "size": [1, 0, 1], "label": "wall"}]',
+            r"bad\.json: box 0 \(wall\): size\[1\] must be > 0, got 0",
+        ),
+        (
+            '[{"center": [0, 0, 0], "size": [1, -2, 1], "label": "wall"}]',
+            r"box 0 \(wall\): size\[1\] must be > 0, got -2",
+        ),
+        ('[{"center": [0, 0, 0], "size": [1, 1, Infinity], "label": "wall"}]', r"size\[2\] must be finite"),
+        (
+            '[{"center": [0, 0], "size": [1, 1, 1], "label": "wall"}]',
+            r"box 0 \(wall\): center must be a list of 3 numbers",
+        ),
+        ('[{"center": [0, 0, "1"], "size": [1, 1, 1], "label": "wall"}]', r"center must be a list of 3 numbers"),
+        (
+            '[{"size": [1, 1, 1], "label": "wall"}]',
+            r"box 0 \(wall\): missing centre \(one of center, centre, location\)",
+        ),
+        ('[{"center": [0, 0, 0], "label": "wall"}]', r"missing size \(one of size, scale\)"),
+        ('[{"center": [0, 0, 0], "size": [1, 1, 1]}]', r"box 0: missing label \(one of label, category, class\)"),
+        (
+            '[{"center": [0, 0, 0], "centre": [0, 0, 0], "size": [1, 1, 1], "label": "wall"}]',
+            r"both 'center' and 'centre'",
+        ),
+        ('[{"center": [0, 0, 0], "size": [1, 1, 1], "label": 3}]', r"label must be a non-empty string"),
+        ('[{"center": [0, 0, 0], "size": [1, 1, 1], "label": "wall", "rotation": 0.3}]', r"rotation must be zero"),
+        ("[7]", r"box 0: must be an object"),
+    ],
+)
 def test_malformed_input_names_file_and_box(tmp_path, content, message):
     folder = tmp_path / "src"
     _write(folder, "ok.json", [_box("wall")])

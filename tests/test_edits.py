@@ -13,18 +13,19 @@ from bb_usd.cli import main as cli_main
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.layout import Box
-from bb_usd.rules import wall_normal_axis
 from bb_usd.pcg.build import geometry_path
+from bb_usd.planners.openai_chat import palette_keys
+from bb_usd.rules import wall_normal_axis
+from bb_usd.templates import templates
 from bb_usd.usd.edits import apply_edit_set, rebuild, undo_last_edit_set
 from bb_usd.usd.lock import building_lock
 from bb_usd.usd.read_stage import open_building
-from bb_usd.planners.openai_chat import palette_keys
-from bb_usd.templates import templates
+
 from conftest import BB_USD_SCRIPT
 from edit_helpers import copy_building, file_hashes, flattened, generate_office
 from planner_helpers import FakeServer, chat, unset_llm_environment
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +35,7 @@ def generated(tmp_path_factory):
 
 @pytest.fixture
 def office(generated, tmp_path, monkeypatch):
-    unset_llm_environment(monkeypatch)    # the fake server is local: no proxy, no LLM settings
+    unset_llm_environment(monkeypatch)  # the fake server is local: no proxy, no LLM settings
     return copy_building(generated, tmp_path / "office")
 
 
@@ -45,8 +46,11 @@ def changed_files(before: dict, after: dict) -> set[str]:
 def wall_materials(folder) -> list[str]:
     """The selected material variant of every active wall of the composed stage."""
     stage = Usd.Stage.Open(str(folder / "building.usda"), Usd.Stage.LoadNone)
-    return [p.GetVariantSets().GetVariantSelection("material") for p in stage.Traverse()
-            if p.GetTypeName() == "BBComponent" and p.GetAttribute("bb:category").Get() == "wall"]
+    return [
+        p.GetVariantSets().GetVariantSelection("material")
+        for p in stage.Traverse()
+        if p.GetTypeName() == "BBComponent" and p.GetAttribute("bb:category").Get() == "wall"
+    ]
 
 
 def test_words_switch_every_wall_to_red_brick_in_edits_usda_only_and_undo_restores_exactly(bb_usd, office):
@@ -63,14 +67,16 @@ def test_words_switch_every_wall_to_red_brick_in_edits_usda_only_and_undo_restor
     undone = bb_usd("edit", str(office), "--undo")
     assert undone.returncode == 0, undone.stderr
     assert flattened(office) == before_stage
-    assert file_hashes(office) == before_files      # the history is gone too
+    assert file_hashes(office) == before_files  # the history is gone too
 
 
 def test_adding_a_window_builds_it_and_recarves_only_its_wall(bb_usd, office):
     wall_payload = office / geometry_path("Wall_0003", "curtain")
     wall_before = wall_payload.read_bytes()
     layout_before = (office / "layout.usda").read_bytes()
-    result = apply_edit_set(office, EditSet(ops=[Add(category="window", on="Wall_0003", uv=(0.3, 0.5), size=(1.0, 1.4))]))
+    result = apply_edit_set(
+        office, EditSet(ops=[Add(category="window", on="Wall_0003", uv=(0.3, 0.5), size=(1.0, 1.4))])
+    )
 
     (applied,) = result.applied
     new_id = applied.rsplit(": ", 1)[1]
@@ -81,7 +87,7 @@ def test_adding_a_window_builds_it_and_recarves_only_its_wall(bb_usd, office):
     wall = building.layout.component("Wall_0003")
     along = 1 - wall_normal_axis(Box(category="wall", center=wall.center_m, size=wall.size_m))
     assert window.size_m[along] == pytest.approx(1.0) and window.size_m[2] == pytest.approx(1.4)
-    assert window.size_m[1 - along] == pytest.approx(wall.size_m[1 - along])   # as deep as the wall
+    assert window.size_m[1 - along] == pytest.approx(wall.size_m[1 - along])  # as deep as the wall
     assert (office / geometry_path(new_id, window.style.family)).is_file()
     assert wall_payload.read_bytes() != wall_before
     assert (office / "layout.usda").read_bytes() == layout_before
@@ -95,11 +101,16 @@ def test_adding_a_window_builds_it_and_recarves_only_its_wall(bb_usd, office):
 def test_remove_resize_and_move_in_one_set(office):
     building = open_building(office)
     window = building.layout.component("Window_0035")
-    apply_edit_set(office, EditSet(ops=[
-        Remove(target="Roof_0029"),
-        Resize(target="Window_0035", size=(1.2, 0, 1.6)),
-        Move(target="Window_0035", by=(0.1, 0, 0)),
-    ]))
+    apply_edit_set(
+        office,
+        EditSet(
+            ops=[
+                Remove(target="Roof_0029"),
+                Resize(target="Window_0035", size=(1.2, 0, 1.6)),
+                Move(target="Window_0035", by=(0.1, 0, 0)),
+            ]
+        ),
+    )
     after = open_building(office)
     assert "Roof_0029" not in after.paths
     assert not after.stage.GetPrimAtPath(building.paths["Roof_0029"]).IsActive()
@@ -110,28 +121,42 @@ def test_remove_resize_and_move_in_one_set(office):
     assert rebuild(office) == []
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--set", "Wall_0099.style=plain"], "set: Wall_0099 is not a component of "),
-    (["--set", "Wall_0003.style=red_brick"], "set: Wall_0003.style: 'red_brick' is not a wall style (allowed: "),
-    (["--set", "Wall_0003.material=gold"], "'gold' is not a wall material"),
-    (["--set", "Accessory_0044.style=dormer"],
-     "set: Accessory_0044.style: 'dormer' does not stand on a wall (styles that do: lamp, sign)"),
-    (["--set", "Roof_0028.style=flat", "--set", "Accessory_0046.style=dormer"],
-     "edit 2 (set): Accessory_0046.style: 'dormer' does not stand on a flat roof (styles that do: antenna, rooftop_unit)"),
-    (["--set", "Wall_0003.colour=red"], "--set: 'colour' is not an editable attribute"),
-    (["--set", "Wall_0003"], "--set: expected ID.key=value"),
-    (["--set", "Window_0035.size=1,2"], "--set size: expected 3 comma-separated numbers"),
-    (["--set", "Window_0035.size=-1,0,1"], "--set: size.0: Input should be greater than or equal to 0"),
-    (["--move", "Window_0035=100,0,0"], "move: the window would reach outside Wall_0000 (width)"),
-    (["--add", "window", "--on", "Wall_0000", "--uv", "1.5,0.5", "--size", "1,1"], "--add: uv.0:"),
-    (["--add", "window", "--on", "Window_0035", "--uv", "0.5,0.5", "--size", "1,1"], "a window cannot go on Window_0035"),
-    (["--add", "gazebo", "--on", "Wall_0000", "--uv", "0.5,0.5", "--size", "1,1"], "--add: category: unknown category 'gazebo'"),
-    (["--add", "window", "--on", "Wall_0000"], "--add: needs --on ID, --uv u,v and --size width,height"),
-    (["--remove", "Roof_0029", "--remove", "Roof_0029"], "edit 2 (remove): Roof_0029 was removed"),
-    (["make it prettier"], "INSTRUCTION: nothing in 'make it prettier' maps to an edit"),
-    (["--undo"], "nothing to undo"),
-    (["--undo", "--remove", "Roof_0029"], "--undo: takes no other edit"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--set", "Wall_0099.style=plain"], "set: Wall_0099 is not a component of "),
+        (["--set", "Wall_0003.style=red_brick"], "set: Wall_0003.style: 'red_brick' is not a wall style (allowed: "),
+        (["--set", "Wall_0003.material=gold"], "'gold' is not a wall material"),
+        (
+            ["--set", "Accessory_0044.style=dormer"],
+            "set: Accessory_0044.style: 'dormer' does not stand on a wall (styles that do: lamp, sign)",
+        ),
+        (
+            ["--set", "Roof_0028.style=flat", "--set", "Accessory_0046.style=dormer"],
+            "edit 2 (set): Accessory_0046.style: 'dormer' does not stand on a flat roof "
+            "(styles that do: antenna, rooftop_unit)",
+        ),
+        (["--set", "Wall_0003.colour=red"], "--set: 'colour' is not an editable attribute"),
+        (["--set", "Wall_0003"], "--set: expected ID.key=value"),
+        (["--set", "Window_0035.size=1,2"], "--set size: expected 3 comma-separated numbers"),
+        (["--set", "Window_0035.size=-1,0,1"], "--set: size.0: Input should be greater than or equal to 0"),
+        (["--move", "Window_0035=100,0,0"], "move: the window would reach outside Wall_0000 (width)"),
+        (["--add", "window", "--on", "Wall_0000", "--uv", "1.5,0.5", "--size", "1,1"], "--add: uv.0:"),
+        (
+            ["--add", "window", "--on", "Window_0035", "--uv", "0.5,0.5", "--size", "1,1"],
+            "a window cannot go on Window_0035",
+        ),
+        (
+            ["--add", "gazebo", "--on", "Wall_0000", "--uv", "0.5,0.5", "--size", "1,1"],
+            "--add: category: unknown category 'gazebo'",
+        ),
+        (["--add", "window", "--on", "Wall_0000"], "--add: needs --on ID, --uv u,v and --size width,height"),
+        (["--remove", "Roof_0029", "--remove", "Roof_0029"], "edit 2 (remove): Roof_0029 was removed"),
+        (["make it prettier"], "INSTRUCTION: nothing in 'make it prettier' maps to an edit"),
+        (["--undo"], "nothing to undo"),
+        (["--undo", "--remove", "Roof_0029"], "--undo: takes no other edit"),
+    ],
+)
 def test_a_bad_edit_is_one_line_exit_2_and_nothing_is_written(office, args, message, capsys):
     """In-process through the CLI's own entry point (a process per case costs seconds each);
     the subprocess tests in this file cover the process boundary."""
@@ -227,16 +252,23 @@ def test_replanning_with_another_planner_rewrites_styles_usda_only(office, caplo
     apply_edit_set(office, EditSet(ops=[SetVariant(target="Wall_0000", key="material", value="stone")]))
     before = file_hashes(office)
     assert cli_main(["plan", str(office)]) == 0
-    assert changed_files(before, file_hashes(office)) == set()   # the same planner: byte-identical
+    assert changed_files(before, file_hashes(office)) == set()  # the same planner: byte-identical
 
     keys = palette_keys(open_building(office).layout, templates())
-    answer = {key: {"family": styles[-1].name, "material": templates()[category].style_materials[styles[-1].name][-1],
-                    "rationale": "the fake model's pick"} for key, (category, styles) in keys.items()}
+    answer = {
+        key: {
+            "family": styles[-1].name,
+            "material": templates()[category].style_materials[styles[-1].name][-1],
+            "rationale": "the fake model's pick",
+        }
+        for key, (category, styles) in keys.items()
+    }
     server = FakeServer()
     server.reply = lambda request: chat(json.dumps(answer))
     try:
-        code = cli_main(["plan", str(office), "--planner", "openai", "--llm-base-url", server.base_url,
-                         "--llm-model", "fake"])
+        code = cli_main(
+            ["plan", str(office), "--planner", "openai", "--llm-base-url", server.base_url, "--llm-model", "fake"]
+        )
     finally:
         server.close()
     assert code == 0 and not any("falling back" in r.getMessage() for r in caplog.records)
@@ -246,7 +278,9 @@ def test_replanning_with_another_planner_rewrites_styles_usda_only(office, caplo
 
 
 def test_regenerating_keeps_edits_usda_and_rebuilds_what_it_changes(office):
-    result = apply_edit_set(office, EditSet(ops=[Add(category="window", on="Wall_0003", uv=(0.3, 0.5), size=(1.0, 1.4))]))
+    result = apply_edit_set(
+        office, EditSet(ops=[Add(category="window", on="Wall_0003", uv=(0.3, 0.5), size=(1.0, 1.4))])
+    )
     new_id = result.applied[0].rsplit(": ", 1)[1]
     edits_before = (office / "edits.usda").read_bytes()
     layout_before = (office / "layout.usda").read_bytes()
@@ -264,18 +298,22 @@ def test_a_window_resized_by_another_tool_rebuilds_exactly_its_and_its_walls_pay
     layer = Sdf.Layer.FindOrOpen(str(office / "edits.usda"))
     stage.SetEditTarget(layer)
     stage.GetPrimAtPath(building.paths["Window_0036"]).GetAttribute("bb:size").Set(
-        Gf.Vec3f(window.size_m[0] * 0.8, window.size_m[1], window.size_m[2] * 0.8))
+        Gf.Vec3f(window.size_m[0] * 0.8, window.size_m[1], window.size_m[2] * 0.8)
+    )
     layer.Save()
     before = file_hashes(office)
 
     assert cli_main(["rebuild", str(office)]) == 0
     printed = capsys.readouterr().out.strip()
-    assert printed.startswith("rebuilt: ") and set(printed[len("rebuilt: "):].split(", ")) == {"Window_0036", window.parent}
+    assert printed.startswith("rebuilt: ") and set(printed[len("rebuilt: ") :].split(", ")) == {
+        "Window_0036",
+        window.parent,
+    }
     changed = changed_files(before, file_hashes(office))
     rebuilt_folders = {f"geometry/{window.parent}", "geometry/Window_0036"}
     assert changed and {name.rsplit("/", 1)[0] for name in changed} == rebuilt_folders
     baked = {p for p in before if p.rsplit("/", 1)[0] in rebuilt_folders}
-    assert changed == baked                      # every baked style of both, and nothing else
+    assert changed == baked  # every baked style of both, and nothing else
 
 
 def test_an_edit_waits_while_another_process_holds_the_buildings_lock(office):
@@ -284,7 +322,7 @@ def test_an_edit_waits_while_another_process_holds_the_buildings_lock(office):
     with building_lock(office):
         waiting = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(4)
-        assert waiting.poll() is None                    # it waits for the holder
+        assert waiting.poll() is None  # it waits for the holder
     out, err = waiting.communicate(timeout=180)
     assert waiting.returncode == 0, err
     assert wall_materials(office).count("stone") >= 1
@@ -292,9 +330,15 @@ def test_an_edit_waits_while_another_process_holds_the_buildings_lock(office):
 
 def test_two_edits_at_once_both_land_one_after_the_other(office):
     walls = [c.id for c in open_building(office).layout.components if c.category == "wall"][:2]
-    runs = [subprocess.Popen([str(BB_USD_SCRIPT), "edit", str(office), "--set", f"{wall}.material={material}"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-            for wall, material in zip(walls, ["stone", "timber"])]
+    runs = [
+        subprocess.Popen(
+            [str(BB_USD_SCRIPT), "edit", str(office), "--set", f"{wall}.material={material}"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for wall, material in zip(walls, ["stone", "timber"])
+    ]
     for run in runs:
         _, err = run.communicate(timeout=180)
         assert run.returncode == 0, err
@@ -302,13 +346,13 @@ def test_two_edits_at_once_both_land_one_after_the_other(office):
     assert {layout.component(w).style.material for w in walls} == {"stone", "timber"}
     assert len(list((office / ".bb-usd" / "edits").glob("*.json"))) == 2
     undo_last_edit_set(office)
-    undo_last_edit_set(office)                           # each set undoes cleanly: neither clobbered the other
+    undo_last_edit_set(office)  # each set undoes cleanly: neither clobbered the other
 
 
 def test_a_lock_held_too_long_is_a_one_line_error_and_nothing_is_written(office, monkeypatch, capsys):
     monkeypatch.setenv("BB_LOCK_TIMEOUT_S", "0.3")
     before = file_hashes(office)
-    with building_lock(office):                          # another descriptor: flock conflicts even in-process
+    with building_lock(office):  # another descriptor: flock conflicts even in-process
         assert cli_main(["rebuild", str(office)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "another bb-usd process is editing or rebuilding this building" in err

@@ -5,7 +5,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from edit_helpers import file_hashes
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 
 from bb_usd.asset_library import load_library
@@ -13,6 +12,8 @@ from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
 from bb_usd.usd.edits import rebuild
 from bb_usd.usd.export import export_building
+
+from edit_helpers import file_hashes
 
 MM = 1e-3
 
@@ -28,8 +29,11 @@ def mesh_prims(stage: Usd.Stage) -> list[Usd.Prim]:
 
 
 def world_range(stage: Usd.Stage) -> tuple[np.ndarray, np.ndarray]:
-    bound = UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_]).ComputeWorldBound(
-        stage.GetPseudoRoot()).ComputeAlignedRange()
+    bound = (
+        UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_])
+        .ComputeWorldBound(stage.GetPseudoRoot())
+        .ComputeAlignedRange()
+    )
     return np.array(bound.GetMin()), np.array(bound.GetMax())
 
 
@@ -77,7 +81,7 @@ def stage_materials(folder: Path) -> dict[str, str]:
 def test_glb_holds_every_active_mesh_upright_with_its_material(small_house_lean, tmp_path):
     out = export_building(small_house_lean, "gltf", tmp_path / "house.glb")
     assert out == tmp_path / "house.glb"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["house.glb"]    # no temporary file left
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["house.glb"]  # no temporary file left
     scene = trimesh.load(out)
     assert isinstance(scene, trimesh.Scene)
     stage = composed(small_house_lean)
@@ -85,18 +89,18 @@ def test_glb_holds_every_active_mesh_upright_with_its_material(small_house_lean,
     assert len(scene.geometry) == len(prims)
     assert set(scene.geometry) == {str(p.GetPath()) for p in prims}
     np.testing.assert_allclose(scene.bounds, y_up(*world_range(stage)), atol=MM)
-    assert scene.bounds[1][1] - scene.bounds[0][1] == pytest.approx(9.75, abs=MM)   # the height is +Y
+    assert scene.bounds[1][1] - scene.bounds[0][1] == pytest.approx(9.75, abs=MM)  # the height is +Y
 
     for prim in prims:
         material = scene.geometry[str(prim.GetPath())].visual.material
         inputs = surface_inputs(prim)
         rgba = np.array([*inputs["diffuseColor"], inputs["opacity"]])
-        np.testing.assert_allclose(material.baseColorFactor / 255.0, rgba, atol=1 / 255)   # stored as 8 bits
+        np.testing.assert_allclose(material.baseColorFactor / 255.0, rgba, atol=1 / 255)  # stored as 8 bits
         assert material.roughnessFactor == pytest.approx(inputs["roughness"])
         assert material.metallicFactor == pytest.approx(inputs["metallic"])
         assert material.alphaMode == ("BLEND" if inputs["opacity"] < 1 else "OPAQUE")
         assert material.name == material_name(prim)
-    assert any(surface_inputs(p)["opacity"] < 1 for p in prims)          # the glass: BLEND is checked
+    assert any(surface_inputs(p)["opacity"] < 1 for p in prims)  # the glass: BLEND is checked
 
 
 def test_obj_and_its_mtl_load_with_the_diffuse_colours(small_house_lean, tmp_path):
@@ -112,7 +116,7 @@ def test_obj_and_its_mtl_load_with_the_diffuse_colours(small_house_lean, tmp_pat
     triangles = sum(n - 2 for p in prims for n in UsdGeom.Mesh(p).GetFaceVertexCountsAttr().Get())
     assert sum(len(g.faces) for g in scene.geometry.values()) == triangles
 
-    kd = {}                                             # material name -> its Kd in the .mtl
+    kd = {}  # material name -> its Kd in the .mtl
     for line in (tmp_path / "house.mtl").read_text().splitlines():
         if line.startswith("newmtl "):
             name = line.split()[1]
@@ -121,7 +125,7 @@ def test_obj_and_its_mtl_load_with_the_diffuse_colours(small_house_lean, tmp_pat
     diffuse = {material_name(p): surface_inputs(p)["diffuseColor"] for p in prims}
     assert kd.keys() == diffuse.keys()
     for name, rgb in diffuse.items():
-        np.testing.assert_allclose(kd[name], rgb, atol=1 / 255, err_msg=name)      # stored as 8 bits
+        np.testing.assert_allclose(kd[name], rgb, atol=1 / 255, err_msg=name)  # stored as 8 bits
 
 
 def test_usdz_opens_with_the_meshes_and_the_stage_metadata(small_house_lean, tmp_path):
@@ -133,7 +137,7 @@ def test_usdz_opens_with_the_meshes_and_the_stage_metadata(small_house_lean, tmp
     assert UsdGeom.GetStageMetersPerUnit(package) == 1.0
     assert UsdGeom.GetStageUpAxis(package) == UsdGeom.Tokens.z
     assert package.GetDefaultPrim().GetPath() == Sdf.Path("/Building")
-    assert not package.GetRootLayer().subLayerPaths                     # flattened: one layer
+    assert not package.GetRootLayer().subLayerPaths  # flattened: one layer
     assert not [p for p in package.Traverse() if p.HasAuthoredPayloads() or p.GetVariantSets().GetNames()]
     np.testing.assert_allclose(np.array(world_range(package)), np.array(world_range(stage)), atol=MM)
 
@@ -143,8 +147,12 @@ def test_usdz_leaves_out_only_the_provenance_subsets(small_house_lean, tmp_path)
     package = Usd.Stage.Open(str(export_building(small_house_lean, "usdz", tmp_path / "house.usdz")))
 
     def subsets(stage: Usd.Stage) -> dict[str, set[str]]:
-        return {str(p.GetPath()): {s.GetFamilyNameAttr().Get() for s in UsdGeom.Subset.GetAllGeomSubsets(UsdGeom.Imageable(p))}
-                for p in mesh_prims(stage)}
+        return {
+            str(p.GetPath()): {
+                s.GetFamilyNameAttr().Get() for s in UsdGeom.Subset.GetAllGeomSubsets(UsdGeom.Imageable(p))
+            }
+            for p in mesh_prims(stage)
+        }
 
     composed_subsets = subsets(composed(small_house_lean))
     assert any("bb:provenance" in families for families in composed_subsets.values())
@@ -157,7 +165,7 @@ def test_a_material_switched_in_edits_usda_changes_the_export(lean_house, fmt):
     wall, body = Sdf.Path("/Building/Wall_0000"), "/Building/Wall_0000/Geom/body"
     before = exported_materials(export_building(lean_house, fmt))
     assert before == stage_materials(lean_house)
-    stage = composed(lean_house)                 # held: a prim expires with its stage
+    stage = composed(lean_house)  # held: a prim expires with its stage
     material = stage.GetPrimAtPath(wall).GetVariantSet("material")
     other = next(name for name in material.GetVariantNames() if name != material.GetVariantSelection())
 
@@ -172,7 +180,7 @@ def test_a_material_switched_in_edits_usda_changes_the_export(lean_house, fmt):
 
 def test_a_style_switched_in_edits_usda_swaps_the_payload(lean_house, tmp_path):
     wall = Sdf.Path("/Building/Wall_0000")
-    stage = composed(lean_house)                 # held: a prim expires with its stage
+    stage = composed(lean_house)  # held: a prim expires with its stage
     selected = stage.GetPrimAtPath(wall).GetVariantSet("style").GetVariantSelection()
     library = load_library()
     parts = set(library.style("wall", selected).subcomponents)
@@ -185,8 +193,10 @@ def test_a_style_switched_in_edits_usda_swaps_the_payload(lean_house, tmp_path):
     edits = Sdf.Layer.FindOrOpen(str(lean_house / "edits.usda"))
     Sdf.CreatePrimInLayer(edits, wall).variantSelections["style"] = other
     assert edits.Save()
-    rebuild(lean_house, bake_all=False)          # the fixture baked only the selected styles
-    assert wall_meshes(export_building(lean_house, "gltf", tmp_path / "after.glb")) == set(library.style("wall", other).subcomponents)
+    rebuild(lean_house, bake_all=False)  # the fixture baked only the selected styles
+    assert wall_meshes(export_building(lean_house, "gltf", tmp_path / "after.glb")) == set(
+        library.style("wall", other).subcomponents
+    )
 
 
 @pytest.mark.parametrize("fmt", ["gltf", "obj", "usdz"])
@@ -236,12 +246,15 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(small_house_lean, t
     assert sorted(p.name for p in tmp_path.iterdir()) == ["house.usdz"]
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--format", "fbx"], "--format: 'fbx' is not an export format (one of gltf, obj, usdz)"),
-    (["--format", "gltf", "--out", "{tmp}/missing/house.glb"], "--out: {tmp}/missing is not an existing folder"),
-    (["--format", "gltf", "--out", "{tmp}"], "--out: {tmp} is a folder; give a file name"),
-    (["--format", "usdz", "--out", "{tmp}/house.glb"], "--out: a usdz export is a .usdz file, got 'house.glb'"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--format", "fbx"], "--format: 'fbx' is not an export format (one of gltf, obj, usdz)"),
+        (["--format", "gltf", "--out", "{tmp}/missing/house.glb"], "--out: {tmp}/missing is not an existing folder"),
+        (["--format", "gltf", "--out", "{tmp}"], "--out: {tmp} is a folder; give a file name"),
+        (["--format", "usdz", "--out", "{tmp}/house.glb"], "--out: a usdz export is a .usdz file, got 'house.glb'"),
+    ],
+)
 def test_a_bad_flag_is_one_line_exit_2_and_nothing_is_written(small_house_lean, tmp_path, capsys, args, message):
     before = file_hashes(small_house_lean)
     code = cli_main(["export", str(small_house_lean), *[a.format(tmp=tmp_path) for a in args]])
@@ -257,6 +270,8 @@ def test_a_folder_that_is_not_a_building_is_named(tmp_path, capsys, folder):
     code = cli_main(["export", str(tmp_path / folder), "--format", "obj"])
     err = capsys.readouterr().err
     assert code == 2, err
-    assert err.strip() == f"bb-usd: error: {tmp_path / folder}: no building.usda in this folder " \
-                          f"(is it a bb-usd output folder?)"
+    assert (
+        err.strip() == f"bb-usd: error: {tmp_path / folder}: no building.usda in this folder "
+        f"(is it a bb-usd output folder?)"
+    )
     assert [p.name for p in tmp_path.iterdir()] == ["empty"] and not list((tmp_path / "empty").iterdir())

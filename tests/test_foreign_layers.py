@@ -10,7 +10,6 @@ import shutil
 from pathlib import Path
 
 import pytest
-from edit_helpers import copy_building, file_hashes
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -20,11 +19,16 @@ from bb_usd.usd.edits import rebuild
 from bb_usd.usd.read_stage import open_building
 from bb_usd.usd.stage import geometry_path
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+from edit_helpers import copy_building, file_hashes
+
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 WALL = "Wall_0000"
-COMMANDS = (("edit", "{dir}", "--set", f"{WALL}.material=stone"), ("rebuild", "{dir}"),
-            ("export", "{dir}", "--format", "obj"))
+COMMANDS = (
+    ("edit", "{dir}", "--set", f"{WALL}.material=stone"),
+    ("rebuild", "{dir}"),
+    ("export", "{dir}", "--format", "obj"),
+)
 
 
 def append_to_edits(folder: Path, text: str) -> None:
@@ -39,8 +43,9 @@ def over_wall(body: str, metadata: str = "") -> str:
 def add_sublayer(folder: Path, layer: str, sublayer: str) -> None:
     path = folder / layer
     text = path.read_text(encoding="utf-8")
-    path.write_text(text.replace('upAxis = "Z"', f'upAxis = "Z"\n    subLayers = [@./{sublayer}@]', 1),
-                    encoding="utf-8")
+    path.write_text(
+        text.replace('upAxis = "Z"', f'upAxis = "Z"\n    subLayers = [@./{sublayer}@]', 1), encoding="utf-8"
+    )
 
 
 def run(capfd, *args) -> tuple[int, str, str]:
@@ -58,17 +63,30 @@ def selected_style(folder: Path, component: str) -> str:
 
 BREAKAGES = {
     # case: (how another tool broke the folder, the file the error must name, what it must say)
-    "wrong-type size": (lambda d: append_to_edits(d, over_wall('string bb:size = "big"')),
-                        "edits.usda", "bb:size is authored as string"),
-    "wrong-type category": (lambda d: append_to_edits(d, over_wall("int bb:category = 3")),
-                            "edits.usda", "bb:category is authored as int"),
-    "unknown variant": (lambda d: append_to_edits(d, over_wall("", ' (\n        variants = {\n            string style '
-                                                                  '= "nonexistent"\n        }\n    )')),
-                        "edits.usda", "style variant 'nonexistent'"),
+    "wrong-type size": (
+        lambda d: append_to_edits(d, over_wall('string bb:size = "big"')),
+        "edits.usda",
+        "bb:size is authored as string",
+    ),
+    "wrong-type category": (
+        lambda d: append_to_edits(d, over_wall("int bb:category = 3")),
+        "edits.usda",
+        "bb:category is authored as int",
+    ),
+    "unknown variant": (
+        lambda d: append_to_edits(
+            d, over_wall("", ' (\n        variants = {\n            string style = "nonexistent"\n        }\n    )')
+        ),
+        "edits.usda",
+        "style variant 'nonexistent'",
+    ),
     "unparseable edits": (lambda d: append_to_edits(d, "this is not usda {{{\n"), "edits.usda", "cannot be read"),
     "emptied edits": (lambda d: (d / "edits.usda").write_text(""), "edits.usda", "not a valid usda layer"),
-    "binary garbage layout": (lambda d: (d / "layout.usda").write_bytes(bytes(range(256)) * 8),
-                              "layout.usda", "cannot be read"),
+    "binary garbage layout": (
+        lambda d: (d / "layout.usda").write_bytes(bytes(range(256)) * 8),
+        "layout.usda",
+        "cannot be read",
+    ),
     "missing sublayer": (lambda d: (d / "styles.usda").unlink(), "styles.usda", "missing"),
     "sublayer cycle": (lambda d: add_sublayer(d, "edits.usda", "building.usda"), "edits.usda", "cycle"),
 }
@@ -96,9 +114,12 @@ def test_validate_reports_a_broken_layer_rather_than_failing(capfd, lean_house, 
 
 
 def test_another_tools_prims_and_attributes_survive_an_edit(capfd, lean_house):
-    append_to_edits(lean_house, '\ndef "Building"\n{\n    def HoudiniCrowd "Crowd"\n    {\n        custom int crowd:agents = 12\n'
-                           f'    }}\n    over "{WALL}"\n    {{\n        def SomeUnknownType "Extra"\n        {{\n        }}\n'
-                           '        custom string studio:note = "keep me"\n    }\n}\n')
+    append_to_edits(
+        lean_house,
+        '\ndef "Building"\n{\n    def HoudiniCrowd "Crowd"\n    {\n        custom int crowd:agents = 12\n'
+        f'    }}\n    over "{WALL}"\n    {{\n        def SomeUnknownType "Extra"\n        {{\n        }}\n'
+        '        custom string studio:note = "keep me"\n    }\n}\n',
+    )
     assert run(capfd, "validate", lean_house)[0] == 0
     code, _, err = run(capfd, "edit", lean_house, "--set", f"{WALL}.material=stone")
     assert code == 0, err
@@ -125,7 +146,9 @@ def test_a_missing_payload_file_fails_the_export_and_a_rebuild_restores_it(capfd
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cut=st.floats(0, 1), junk=st.text(max_size=40))
-def test_an_edits_layer_cut_short_or_spliced_opens_or_is_refused_in_one_line(small_house_lean, tmp_path_factory, cut, junk):
+def test_an_edits_layer_cut_short_or_spliced_opens_or_is_refused_in_one_line(
+    small_house_lean, tmp_path_factory, cut, junk
+):
     """Another tool that crashed mid-write leaves a truncated or spliced edits.usda."""
     folder = copy_building(small_house_lean, tmp_path_factory.mktemp("cut") / "house")
     edits = folder / "edits.usda"

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 PROMPT = "a three-storey red brick townhouse with a gable roof and two balconies"
 
@@ -24,8 +24,15 @@ def townhouse(tmp_path_factory, bb_usd) -> Path:
 
 
 def test_generate_writes_the_file_set(townhouse):
-    for name in ("building.usda", "layout.usda", "styles.usda", "edits.usda", "layout.json",
-                 "preview.png", "layout.png"):
+    for name in (
+        "building.usda",
+        "layout.usda",
+        "styles.usda",
+        "edits.usda",
+        "layout.json",
+        "preview.png",
+        "layout.png",
+    ):
         assert (townhouse / name).is_file(), name
     payloads = list((townhouse / "geometry").glob("*/*.usdc"))
     layout = json.loads((townhouse / "layout.json").read_text())
@@ -52,7 +59,7 @@ def test_the_prompt_is_honoured(townhouse):
 
 
 def test_same_seed_same_files(townhouse, tmp_path, bb_usd):
-    again = tmp_path / "out"   # same folder name: it is the asset name in assetInfo
+    again = tmp_path / "out"  # same folder name: it is the asset name in assetInfo
     bb_usd("generate", PROMPT, "--out", again, "--seed", "0", "--layout-source", "procedural", check=True)
     for name in ("layout.json", "layout.usda", "styles.usda", "building.usda", "geometry/Wall_0000/plain.usdc"):
         assert (again / name).read_bytes() == (townhouse / name).read_bytes(), name
@@ -88,8 +95,12 @@ PLAIN_USD_CHECK = textwrap.dedent("""
 
 
 def test_plain_usd_core_sees_the_hierarchy_and_attachments(townhouse):
-    result = subprocess.run([sys.executable, "-c", PLAIN_USD_CHECK, str(townhouse / "building.usda")],
-                            capture_output=True, text=True, cwd=townhouse)
+    result = subprocess.run(
+        [sys.executable, "-c", PLAIN_USD_CHECK, str(townhouse / "building.usda")],
+        capture_output=True,
+        text=True,
+        cwd=townhouse,
+    )
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert report["bad"] == []

@@ -7,7 +7,7 @@ import pytest
 
 from golden import GOLDEN, PROMPTS, building_hashes, generate_building
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 
 @pytest.mark.parametrize("name", sorted(PROMPTS))

@@ -16,8 +16,23 @@ from bb_usd.usd.stage import prim_paths
 
 HOSTILE_TEXT = st.one_of(
     st.text(max_size=200),
-    st.sampled_from(["../../etc/passwd", "/abs/path", "a\x00b", "\u202eevil", "Wall_0000/../x", "Wall_0000.style=",
-                     "..", ".", "", " ", "\n", "Wall_0000.size=nan,1,1", "Wall_0000=1e309,0,0"]),
+    st.sampled_from(
+        [
+            "../../etc/passwd",
+            "/abs/path",
+            "a\x00b",
+            "\u202eevil",
+            "Wall_0000/../x",
+            "Wall_0000.style=",
+            "..",
+            ".",
+            "",
+            " ",
+            "\n",
+            "Wall_0000.size=nan,1,1",
+            "Wall_0000=1e309,0,0",
+        ]
+    ),
 )
 JSON = st.recursive(
     st.none() | st.booleans() | st.floats(allow_nan=True) | st.integers() | HOSTILE_TEXT,
@@ -57,16 +72,24 @@ def component(**overrides) -> dict:
 
 
 @settings(max_examples=300, deadline=None)
-@given(data=st.one_of(JSON, st.fixed_dictionaries({"components": JSON}), st.fixed_dictionaries({"boxes": JSON}),
-                      st.builds(lambda c: {"scale_m": 6, "generator": {"source": "user"}, "components": [c]},
-                                st.dictionaries(st.sampled_from(list(component())), JSON).map(lambda d: component(**d)))))
+@given(
+    data=st.one_of(
+        JSON,
+        st.fixed_dictionaries({"components": JSON}),
+        st.fixed_dictionaries({"boxes": JSON}),
+        st.builds(
+            lambda c: {"scale_m": 6, "generator": {"source": "user"}, "components": [c]},
+            st.dictionaries(st.sampled_from(list(component())), JSON).map(lambda d: component(**d)),
+        ),
+    )
+)
 def test_layout_json_validates_or_refuses_in_one_line(data):
     try:
         layout = parse_layout(data, "fuzz.json")
     except InputError as exc:
         assert one_line(exc) and str(exc).startswith("fuzz.json")
     else:
-        if isinstance(layout, RuleLayout):       # every id that got through is one path element
+        if isinstance(layout, RuleLayout):  # every id that got through is one path element
             for path in prim_paths(layout).values():
                 assert all(element.isidentifier() for element in path.pathString.strip("/").split("/"))
 
@@ -83,8 +106,14 @@ def test_a_component_name_that_would_escape_the_folder_is_refused_and_nothing_is
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(prompt=st.one_of(st.text(max_size=500), st.just("x" * 100_000), st.just("\x00\x01\x02\x1b[31m"),
-                        st.just("\u05d1\u05d9\u05ea \u05d0\u05d3\u05d5\u05dd \u202e3 storeys")))
+@given(
+    prompt=st.one_of(
+        st.text(max_size=500),
+        st.just("x" * 100_000),
+        st.just("\x00\x01\x02\x1b[31m"),
+        st.just("\u05d1\u05d9\u05ea \u05d0\u05d3\u05d5\u05dd \u202e3 storeys"),
+    )
+)
 def test_prompt_parsing_takes_any_text(prompt):
     attrs = parse_prompt(prompt)
     assert attrs.storeys is None or 1 <= attrs.storeys <= 200

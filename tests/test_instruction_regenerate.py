@@ -2,17 +2,21 @@
 "give it new windows" to a regeneration, and keeps "add a new window" an addition."""
 
 import pytest
-from planner_helpers import small_house
 
 from bb_usd.planners.instructions import parse_instruction
 
+from planner_helpers import small_house
 
-@pytest.mark.parametrize("text, categories", [
-    ("regenerate the windows", ["window"]),
-    ("give it new windows", ["window"]),
-    ("redo the doors and windows", ["door", "window"]),
-    ("resample the doors", ["door"]),
-])
+
+@pytest.mark.parametrize(
+    "text, categories",
+    [
+        ("regenerate the windows", ["window"]),
+        ("give it new windows", ["window"]),
+        ("redo the doors and windows", ["door", "window"]),
+        ("resample the doors", ["door"]),
+    ],
+)
 def test_regeneration_in_words(text, categories):
     reading = parse_instruction(text, small_house())
     assert reading.regenerate == categories

@@ -37,8 +37,9 @@ def usd_meshes(usda, styles: dict[str, str] | None = None) -> dict[str, dict]:
         meshes[str(prim.GetPath())] = {
             "vertices": len(points),
             "bbox": [world.min(axis=0), world.max(axis=0)],
-            "materials": sorted({UsdShade.MaterialBindingAPI(p).ComputeBoundMaterial()[0].GetPath().name
-                                 for p in bound}),
+            "materials": sorted(
+                {UsdShade.MaterialBindingAPI(p).ComputeBoundMaterial()[0].GetPath().name for p in bound}
+            ),
         }
     return meshes
 
@@ -46,14 +47,16 @@ def usd_meshes(usda, styles: dict[str, str] | None = None) -> dict[str, dict]:
 def diffuse_colours(usda) -> dict[str, tuple]:
     stage = Usd.Stage.Open(str(usda), Usd.Stage.LoadNone)
     looks = stage.GetDefaultPrim().GetChild("Looks")
-    return {m.GetName(): tuple(UsdShade.Material(m).ComputeSurfaceSource()[0].GetInput("diffuseColor").Get())
-            for m in looks.GetChildren()}
+    return {
+        m.GetName(): tuple(UsdShade.Material(m).ComputeSurfaceSource()[0].GetInput("diffuseColor").Get())
+        for m in looks.GetChildren()
+    }
 
 
 def signature(meshes: dict, component: str) -> list[tuple[str, int]]:
     """A component's own geometry: its Geom's meshes, by name, with their vertex counts."""
     geom = f"{component}/Geom/"
-    return sorted((path[len(geom):], m["vertices"]) for path, m in meshes.items() if path.startswith(geom))
+    return sorted((path[len(geom) :], m["vertices"]) for path, m in meshes.items() if path.startswith(geom))
 
 
 def blender_meshes(scene) -> dict[str, dict]:
@@ -71,13 +74,19 @@ def building(generated_house):
 def switch(building):
     """(component, selected style, another style whose geometry differs): the first window."""
     stage = Usd.Stage.Open(str(building / "building.usda"), Usd.Stage.LoadNone)
-    window = next(p for p in stage.Traverse()
-                  if p.GetTypeName() == "BBComponent" and p.GetAttribute("bb:category").Get() == "window")
+    window = next(
+        p
+        for p in stage.Traverse()
+        if p.GetTypeName() == "BBComponent" and p.GetAttribute("bb:category").Get() == "window"
+    )
     path, styles = str(window.GetPath()), window.GetVariantSet("style")
     selected = styles.GetVariantSelection()
     shown = signature(usd_meshes(building / "building.usda"), path)
-    other = next(s for s in styles.GetVariantNames()
-                 if signature(usd_meshes(building / "building.usda", {path: s}), path) != shown)
+    other = next(
+        s
+        for s in styles.GetVariantNames()
+        if signature(usd_meshes(building / "building.usda", {path: s}), path) != shown
+    )
     return path, selected, other
 
 
@@ -145,8 +154,9 @@ def test_a_style_switched_in_edits_usda_is_shown(building, edited, edited_scene,
     assert edits.GetPrimAtPath(component).variantSelections["style"] == other
     ours = usd_meshes(edited / "building.usda")
     theirs = blender_meshes(edited_scene)
-    assert signature(theirs, component) == signature(usd_meshes(building / "building.usda", {component: other}),
-                                                     component)
+    assert signature(theirs, component) == signature(
+        usd_meshes(building / "building.usda", {component: other}), component
+    )
     assert {p: m["vertices"] for p, m in theirs.items()} == {p: m["vertices"] for p, m in ours.items()}
     assert max(np.abs(np.array(theirs[p]["bbox"]) - np.array(m["bbox"])).max() for p, m in ours.items()) < MM
 

@@ -89,10 +89,13 @@ def test_materials_carry_the_preview_surface_values(meshes, three_meshes):
             assert material["transparent"] == (inputs["opacity"] < 1), path
             assert material["roughness"] == pytest.approx(inputs["roughness"]), path
             assert material["metalness"] == pytest.approx(inputs["metallic"]), path
-    assert any(surface(m)["opacity"] < 1 for m in meshes.values())       # the glass: transparency is checked
+    assert any(surface(m)["opacity"] < 1 for m in meshes.values())  # the glass: transparency is checked
 
 
 def test_three_draws_every_face(meshes, three_meshes):
-    undrawn = {p: m["triangles"] - m["drawn_triangles"] for p, m in three_meshes.items()
-               if m["drawn_triangles"] != m["triangles"]}
+    undrawn = {
+        p: m["triangles"] - m["drawn_triangles"]
+        for p, m in three_meshes.items()
+        if m["drawn_triangles"] != m["triangles"]
+    }
     assert undrawn == {}

@@ -4,26 +4,55 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import bb_usd  # noqa: F401
 from bb_usd.errors import InputError
 from bb_usd.layout import (
-    CATEGORIES, EMPTY_INDEX, NUM_CLASSES, SLOT_DIM, Box, BoxLayout, MetricLayout, RuleLayout,
-    canonical_category, parse_layout, read_layout,
+    CATEGORIES,
+    EMPTY_INDEX,
+    NUM_CLASSES,
+    SLOT_DIM,
+    Box,
+    BoxLayout,
+    MetricLayout,
+    RuleLayout,
+    canonical_category,
+    parse_layout,
+    read_layout,
 )
 
 
 def test_thirteen_categories_in_the_papers_order():
-    assert CATEGORIES == ("accessory", "awning", "balcony", "chimney", "door", "floor", "pillar",
-                          "pipe", "railing", "roof", "stair", "wall", "window")
+    assert CATEGORIES == (
+        "accessory",
+        "awning",
+        "balcony",
+        "chimney",
+        "door",
+        "floor",
+        "pillar",
+        "pipe",
+        "railing",
+        "roof",
+        "stair",
+        "wall",
+        "window",
+    )
     assert EMPTY_INDEX == 13 and NUM_CLASSES == 14 and SLOT_DIM == 20
 
 
-@pytest.mark.parametrize("alias, category", [
-    ("wallWithManyWindow", "wall"), ("column", "pillar"), ("stairs", "stair"), ("slab", "floor"),
-    ("Window", "window"),
-])
+@pytest.mark.parametrize(
+    "alias, category",
+    [
+        ("wallWithManyWindow", "wall"),
+        ("column", "pillar"),
+        ("stairs", "stair"),
+        ("slab", "floor"),
+        ("Window", "window"),
+    ],
+)
 def test_aliases_map_onto_categories(alias, category):
     assert canonical_category(alias) == category
 
@@ -76,7 +105,7 @@ def test_padreal_copies_real_boxes_and_redraws():
     real = {tuple(np.round(row[:6], 6)) for row in first[:3]}
     for row in first[3:]:
         assert tuple(np.round(row[:6], 6)) in real
-        assert row[6 + EMPTY_INDEX] == 1 and row[6:6 + EMPTY_INDEX].max() == -1
+        assert row[6 + EMPTY_INDEX] == 1 and row[6 : 6 + EMPTY_INDEX].max() == -1
     second = unit.to_array(16, padding="real", rng=np.random.default_rng(1))
     assert not np.array_equal(first, second)
     assert np.array_equal(first[:3], second[:3])
@@ -89,7 +118,7 @@ def test_too_many_boxes_for_the_slots():
 
 def test_decoding_clamps_sizes_positive():
     row = np.full((1, SLOT_DIM), -1.0, dtype=np.float32)
-    row[0, 3:6] = -1.5            # size below zero in unit space
+    row[0, 3:6] = -1.5  # size below zero in unit space
     row[0, 6 + CATEGORIES.index("door")] = 1
     decoded = BoxLayout.from_array(row, 10.0)
     assert all(s > 0 for s in decoded.boxes[0].size)
@@ -110,10 +139,16 @@ def test_eight_augmentations_are_distinct_and_invertible():
 
 
 @settings(max_examples=50, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from(CATEGORIES),
-                          st.tuples(*[st.floats(-50, 50)] * 3),
-                          st.tuples(*[st.floats(0.05, 20)] * 3)), min_size=1, max_size=20),
-       st.integers(0, 7))
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from(CATEGORIES), st.tuples(*[st.floats(-50, 50)] * 3), st.tuples(*[st.floats(0.05, 20)] * 3)
+        ),
+        min_size=1,
+        max_size=20,
+    ),
+    st.integers(0, 7),
+)
 def test_augmentations_stay_in_the_unit_cube(raw, k):
     boxes = [Box(category=c, center=ctr, size=s) for c, ctr, s in raw]
     augmented = BoxLayout.from_metric(boxes).augmented(k)
@@ -123,13 +158,23 @@ def test_augmentations_stay_in_the_unit_cube(raw, k):
 
 # --- Rule layouts and bad input --------------------------------------------------------------------
 
+
 def _rule(**override) -> dict:
     data = {
-        "prompt": "a house", "seed": 0, "scale_m": 10.0, "generator": {"source": "user"},
+        "prompt": "a house",
+        "seed": 0,
+        "scale_m": 10.0,
+        "generator": {"source": "user"},
         "components": [
             {"id": "Wall_0000", "category": "wall", "center_m": [0, 0, 3], "size_m": [10, 0.3, 6]},
-            {"id": "Window_0001", "category": "window", "center_m": [2, 0, 1.5], "size_m": [1.2, 0.3, 1.4],
-             "parent": "Wall_0000", "attachment": {"target": "Wall_0000", "face": "-y", "uv": [0.7, 0.25]}},
+            {
+                "id": "Window_0001",
+                "category": "window",
+                "center_m": [2, 0, 1.5],
+                "size_m": [1.2, 0.3, 1.4],
+                "parent": "Wall_0000",
+                "attachment": {"target": "Wall_0000", "face": "-y", "uv": [0.7, 0.25]},
+            },
         ],
     }
     data.update(override)
@@ -155,18 +200,29 @@ def _bad_component(field: str, value) -> dict:
     return data
 
 
-@pytest.mark.parametrize("data, message", [
-    (_bad_component("size_m", [1.2, 0.0, 1.4]), "component Window_0001: size_m[1]: Input should be greater than 0"),
-    (_bad_component("size_m", [1.2, -1, 1.4]), "component Window_0001: size_m[1]: Input should be greater than 0"),
-    (_bad_component("center_m", [float("nan"), 0, 1]), "component Window_0001: center_m[0]: Input should be a finite number"),
-    (_bad_component("center_m", [0, float("inf"), 1]), "component Window_0001: center_m[1]: Input should be a finite number"),
-    (_bad_component("category", "spaceship"), "component Window_0001: category: unknown category 'spaceship'"),
-    (_bad_component("id", "Wall_0000"), "component Wall_0000: id: duplicate id"),
-    (_bad_component("attachment", {"target": "Wall_9999", "face": "-y", "uv": [0, 0]}),
-     "component Window_0001: attachment.target: 'Wall_9999' does not exist"),
-    (_bad_component("parent", "Roof_0007"), "component Window_0001: parent: 'Roof_0007' does not exist"),
-    (_bad_component("id", "../../etc/passwd"), "component ../../etc/passwd: id: String should match pattern"),
-])
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        (_bad_component("size_m", [1.2, 0.0, 1.4]), "component Window_0001: size_m[1]: Input should be greater than 0"),
+        (_bad_component("size_m", [1.2, -1, 1.4]), "component Window_0001: size_m[1]: Input should be greater than 0"),
+        (
+            _bad_component("center_m", [float("nan"), 0, 1]),
+            "component Window_0001: center_m[0]: Input should be a finite number",
+        ),
+        (
+            _bad_component("center_m", [0, float("inf"), 1]),
+            "component Window_0001: center_m[1]: Input should be a finite number",
+        ),
+        (_bad_component("category", "spaceship"), "component Window_0001: category: unknown category 'spaceship'"),
+        (_bad_component("id", "Wall_0000"), "component Wall_0000: id: duplicate id"),
+        (
+            _bad_component("attachment", {"target": "Wall_9999", "face": "-y", "uv": [0, 0]}),
+            "component Window_0001: attachment.target: 'Wall_9999' does not exist",
+        ),
+        (_bad_component("parent", "Roof_0007"), "component Window_0001: parent: 'Roof_0007' does not exist"),
+        (_bad_component("id", "../../etc/passwd"), "component ../../etc/passwd: id: String should match pattern"),
+    ],
+)
 def test_bad_rule_layouts_name_component_and_field(data, message):
     with pytest.raises(InputError) as info:
         parse_layout(data, "layout.json")
@@ -174,11 +230,20 @@ def test_bad_rule_layouts_name_component_and_field(data, message):
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("boxes, message", [
-    ([{"category": "wall", "center": [0, 0, 0], "size": [1, 0, 1]}], "box 0 (wall): size[1]: Input should be greater than 0"),
-    ([{"category": "blob", "center": [0, 0, 0], "size": [1, 1, 1]}], "box 0 (blob): category: unknown category 'blob'"),
-    ([{"category": "wall", "center": [0, 0], "size": [1, 1, 1]}], "box 0 (wall): center[2]: Field required"),
-])
+@pytest.mark.parametrize(
+    "boxes, message",
+    [
+        (
+            [{"category": "wall", "center": [0, 0, 0], "size": [1, 0, 1]}],
+            "box 0 (wall): size[1]: Input should be greater than 0",
+        ),
+        (
+            [{"category": "blob", "center": [0, 0, 0], "size": [1, 1, 1]}],
+            "box 0 (blob): category: unknown category 'blob'",
+        ),
+        ([{"category": "wall", "center": [0, 0], "size": [1, 1, 1]}], "box 0 (wall): center[2]: Field required"),
+    ],
+)
 def test_bad_box_layouts_name_box_and_field(boxes, message):
     with pytest.raises(InputError) as info:
         parse_layout({"boxes": boxes}, "boxes.json")
@@ -200,7 +265,10 @@ def test_malformed_json_names_file_and_position(tmp_path):
 
 def test_nan_in_json_text_is_rejected(tmp_path):
     path = tmp_path / "nan.json"
-    path.write_text(json.dumps({"boxes": [{"category": "wall", "center": [0, 0, 0], "size": [1, 1, 1]}]})
-                    .replace("[0, 0, 0]", "[NaN, 0, 0]"))
+    path.write_text(
+        json.dumps({"boxes": [{"category": "wall", "center": [0, 0, 0], "size": [1, 1, 1]}]}).replace(
+            "[0, 0, 0]", "[NaN, 0, 0]"
+        )
+    )
     with pytest.raises(InputError, match="box 0 \\(wall\\): center\\[0\\]: Input should be a finite number"):
         read_layout(path)

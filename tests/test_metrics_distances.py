@@ -4,8 +4,13 @@ import numpy as np
 import pytest
 
 from bb_usd.errors import InputError
-from bb_usd.metrics.distances import (frechet_distance, frechet_from_stats, kernel_inception_distance,
-                                      mmd2_unbiased, trace_sqrt_product)
+from bb_usd.metrics.distances import (
+    frechet_distance,
+    frechet_from_stats,
+    kernel_inception_distance,
+    mmd2_unbiased,
+    trace_sqrt_product,
+)
 
 
 def _random_spd(rng, d):
@@ -26,11 +31,12 @@ def test_fd_rank_deficient_covariance_itself_is_zero():
 
 def test_fd_few_samples_path_matches_the_covariance_path():
     from bb_usd.metrics.distances import gaussian_stats
+
     rng = np.random.default_rng(7)
     a = rng.normal(size=(30, 80)) * rng.uniform(0.2, 2.0, 80)
     b = rng.normal(size=(45, 80)) + 0.3
     via_cov = frechet_from_stats(*gaussian_stats(a), *gaussian_stats(b))
-    assert frechet_distance(a, b) == pytest.approx(via_cov, rel=1e-6)   # the d x d path adds sqrt(round-off)
+    assert frechet_distance(a, b) == pytest.approx(via_cov, rel=1e-6)  # the d x d path adds sqrt(round-off)
     assert frechet_distance(b, a) == pytest.approx(via_cov, rel=1e-6)
 
 
@@ -39,7 +45,7 @@ def test_fd_closed_form_diagonal_gaussians():
     mu_a, mu_b = np.array([0.0, 1.0, -2.0]), np.array([1.0, 1.0, 0.0])
     sa, sb = np.array([1.0, 2.0, 0.5]), np.array([2.0, 1.0, 0.5])
     expected = np.sum((mu_a - mu_b) ** 2) + np.sum((sa - sb) ** 2)
-    assert frechet_from_stats(mu_a, np.diag(sa ** 2), mu_b, np.diag(sb ** 2)) == pytest.approx(expected)
+    assert frechet_from_stats(mu_a, np.diag(sa**2), mu_b, np.diag(sb**2)) == pytest.approx(expected)
 
 
 def test_fd_closed_form_non_commuting_covariances():
@@ -95,6 +101,7 @@ def test_kid_is_seeded_and_subset_size_is_capped():
 
 def test_kid_cached_kernels_match_per_subset_computation(monkeypatch):
     from bb_usd.metrics import distances
+
     rng = np.random.default_rng(8)
     x, y = rng.normal(size=(60, 10)), rng.normal(size=(50, 10)) + 0.2
     cached = kernel_inception_distance(x, y, subsets=7, subset_size=30, seed=2)

@@ -2,8 +2,8 @@
 
 import pytest
 
-from bb_usd.layout import Box
 from bb_usd.dataset.measure import measured_storeys
+from bb_usd.layout import Box
 from bb_usd.metrics.faithfulness import check_layout, faithfulness
 from bb_usd.prompt import PromptAttributes
 
@@ -42,11 +42,23 @@ def test_right_and_wrong_storey_counts():
 def test_balconies_chimneys_roof_porch_stair():
     stated = PromptAttributes(balconies=2, chimneys=1, roof="gable", has_porch=True, has_stair=False)
     good = check_layout(stated, building(2, chimneys=1, balconies=2, pillars=2))
-    assert good == {"roof_present": True, "balcony_presence": True, "balconies_exact": True,
-                    "chimney_count": True, "has_porch": True, "has_stair": True}
+    assert good == {
+        "roof_present": True,
+        "balcony_presence": True,
+        "balconies_exact": True,
+        "chimney_count": True,
+        "has_porch": True,
+        "has_stair": True,
+    }
     bad = check_layout(stated, building(2, chimneys=2, balconies=0, roof=False, stair=True))
-    assert bad == {"roof_present": False, "balcony_presence": False, "balconies_exact": False,
-                   "chimney_count": False, "has_porch": False, "has_stair": False}
+    assert bad == {
+        "roof_present": False,
+        "balcony_presence": False,
+        "balconies_exact": False,
+        "chimney_count": False,
+        "has_porch": False,
+        "has_stair": False,
+    }
     # "no balconies" is satisfied by a layout without balcony boxes
     assert check_layout(PromptAttributes(balconies=0), building(2))["balcony_presence"] is True
 
@@ -58,10 +70,10 @@ def test_unstated_attributes_are_not_checked():
 
 def test_set_shares():
     pairs = [
-        (PromptAttributes(storeys=3, chimneys=1), building(3, chimneys=1)),   # both right
-        (PromptAttributes(storeys=3, chimneys=1), building(6, chimneys=0)),   # both wrong
-        (PromptAttributes(storeys=2), building(3)),                           # within +-1
-        (PromptAttributes(), building(3)),                                    # nothing to check
+        (PromptAttributes(storeys=3, chimneys=1), building(3, chimneys=1)),  # both right
+        (PromptAttributes(storeys=3, chimneys=1), building(6, chimneys=0)),  # both wrong
+        (PromptAttributes(storeys=2), building(3)),  # within +-1
+        (PromptAttributes(), building(3)),  # nothing to check
     ]
     report = faithfulness(pairs)
     assert report["checks"]["storeys"] == {"share": pytest.approx(2 / 3), "prompts": 3}
@@ -75,6 +87,7 @@ def test_set_shares():
 def test_dataset_layouts_satisfy_their_own_descriptions(tmp_path):
     """The grammar's own buildings satisfy (nearly) every box-measurable claim of their texts."""
     from bb_usd.dataset.build import blocks_record
+
     pairs = []
     for i in range(40):
         record = blocks_record(7, i)

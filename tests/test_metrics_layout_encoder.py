@@ -8,8 +8,15 @@ from bb_usd.dataset.build import assign_splits, blocks_record
 from bb_usd.errors import InputError
 from bb_usd.layout import BoxLayout
 from bb_usd.metrics.distances import frechet_distance
-from bb_usd.metrics.layout_encoder import (SetEncoder, check_disjoint, d4_augment, layout_features,
-                                           layouts_to_slots, load_layout_encoder, train_layout_encoder)
+from bb_usd.metrics.layout_encoder import (
+    SetEncoder,
+    check_disjoint,
+    d4_augment,
+    layout_features,
+    layouts_to_slots,
+    load_layout_encoder,
+    train_layout_encoder,
+)
 from bb_usd.metrics.perturb import corrupt_boxes
 
 
@@ -44,7 +51,7 @@ def test_features_are_invariant_to_box_order(splits):
 def test_padding_count_does_not_change_the_feature(splits, encoder):
     boxes = boxes_of(splits["test"][1])
     small = layout_features(encoder, [boxes])
-    padded = layout_features(encoder, [boxes, boxes_of(splits["test"][2]) * 2])[0:1]   # longer batch
+    padded = layout_features(encoder, [boxes, boxes_of(splits["test"][2]) * 2])[0:1]  # longer batch
     assert np.allclose(small, padded, atol=1e-5)
 
 
@@ -65,6 +72,7 @@ def test_features_are_standardised_on_the_training_split(splits, encoder):
 def test_checkpoint_is_small_and_round_trips(splits, encoder, tmp_path):
     path = encoder.info["path"]
     import os
+
     assert os.path.getsize(path) < 2_000_000
     again = load_layout_encoder(path)
     layouts = [boxes_of(r) for r in splits["test"][:5]]
@@ -108,7 +116,7 @@ def test_bad_checkpoints_name_the_file(tmp_path, encoder):
 
 
 def test_check_disjoint(splits, encoder):
-    check_disjoint(encoder, splits["test"], "test split")            # never trained on test
+    check_disjoint(encoder, splits["test"], "test split")  # never trained on test
     with pytest.raises(InputError, match="trained on"):
         check_disjoint(encoder, splits["train"][:3], "test split")
 

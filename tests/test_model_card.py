@@ -10,15 +10,27 @@ import bb_usd  # noqa: F401
 from bb_usd.model.checkpoint import file_sha256, save_checkpoint
 from bb_usd.model.transformer import LayoutDenoiser
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 
 def _checkpoint(folder):
     kwargs = {"width": 32, "depth": 1, "heads": 4}
-    meta = {"n_slots": 64, "padding": "real", "steps": 3, "wall_time_s": 90.0,
-            "config": {"network": kwargs, "batch": 4, "lr": 5e-4, "data": "data/blocks"}}
-    return save_checkpoint(folder / "m.pt", family="transformer", network=LayoutDenoiser(**kwargs),
-                           model_kwargs=kwargs, diffusion_kwargs={"steps": 1000}, step=3, meta=meta)
+    meta = {
+        "n_slots": 64,
+        "padding": "real",
+        "steps": 3,
+        "wall_time_s": 90.0,
+        "config": {"network": kwargs, "batch": 4, "lr": 5e-4, "data": "data/blocks"},
+    }
+    return save_checkpoint(
+        folder / "m.pt",
+        family="transformer",
+        network=LayoutDenoiser(**kwargs),
+        model_kwargs=kwargs,
+        diffusion_kwargs={"steps": 1000},
+        step=3,
+        meta=meta,
+    )
 
 
 def _report(folder, sha256):
@@ -31,8 +43,9 @@ def test_card_states_training_facts_and_the_matching_report(bb_usd, tmp_path):
     _report(tmp_path, file_sha256(path))
     notes = tmp_path / "notes.md"
     notes.write_text("Trained twice; this is the second run.\n")
-    result = bb_usd("card", path, "--train-command", "bb-usd train --config x.toml", "--machine", "a laptop",
-                    "--notes", notes)
+    result = bb_usd(
+        "card", path, "--train-command", "bb-usd train --config x.toml", "--machine", "a laptop", "--notes", notes
+    )
     assert result.returncode == 0, result.stderr
     card = (tmp_path / "MODEL_CARD.md").read_text()
     assert file_sha256(path)[:16] in card
@@ -72,7 +85,7 @@ def test_the_card_shows_the_runs_training_curves(bb_usd, tmp_path):
     assert "![training and val losses" in out.read_text() and "(training_curves.png)" in out.read_text()
     with Image.open(out.parent / "training_curves.png") as picture:
         assert picture.size == (1600, 450)
-        assert len(picture.getcolors(1 << 16) or []) > 10          # lines drawn, not a blank canvas
+        assert len(picture.getcolors(1 << 16) or []) > 10  # lines drawn, not a blank canvas
     log.write_text("not json\n")
     result = bb_usd("card", checkpoint, "--train-command", "x", "--machine", "y", "--out", out, "--curves", log)
     assert result.returncode == 2 and "train.jsonl: not a train.jsonl log" in result.stderr

@@ -18,17 +18,22 @@ def _slots(boxes: list[Box]) -> tuple[torch.Tensor, torch.Tensor]:
 
 def _grammar(i: int) -> list[Box]:
     rng = np.random.default_rng([11, i])
-    return [Box(category=b.category, center=b.center, size=b.size)
-            for b in generate_building(sample_spec(rng, None), rng).boxes]
+    return [
+        Box(category=b.category, center=b.center, size=b.size)
+        for b in generate_building(sample_spec(rng, None), rng).boxes
+    ]
 
 
 def _house(*extra: Box) -> list[Box]:
-    return [Box(category="wall", center=(0, -4, 3), size=(10, 0.3, 6)),
-            Box(category="wall", center=(0, 4, 3), size=(10, 0.3, 6)),
-            Box(category="wall", center=(-5, 0, 3), size=(0.3, 8, 6)),
-            Box(category="wall", center=(5, 0, 3), size=(0.3, 8, 6)),
-            Box(category="roof", center=(0, 0, 6.2), size=(10.4, 8.4, 0.4)),
-            Box(category="door", center=(-2, -4, 1.05), size=(1.0, 0.3, 2.1)), *extra]
+    return [
+        Box(category="wall", center=(0, -4, 3), size=(10, 0.3, 6)),
+        Box(category="wall", center=(0, 4, 3), size=(10, 0.3, 6)),
+        Box(category="wall", center=(-5, 0, 3), size=(0.3, 8, 6)),
+        Box(category="wall", center=(5, 0, 3), size=(0.3, 8, 6)),
+        Box(category="roof", center=(0, 0, 6.2), size=(10.4, 8.4, 0.4)),
+        Box(category="door", center=(-2, -4, 1.05), size=(1.0, 0.3, 2.1)),
+        *extra,
+    ]
 
 
 @pytest.mark.parametrize("i", range(40))
@@ -82,10 +87,10 @@ def test_the_correction_step_lowers_every_energy_and_keeps_known_slots():
 
 @pytest.mark.parametrize("sampler", ["ddim", "ddpm"])
 def test_guided_sampling_lowers_the_energies_and_keeps_inpainted_slots(sampler):
-    from model_helpers import randomised, text_condition
-
     from bb_usd.model.diffusion import GaussianDiffusion, Inpaint
     from bb_usd.model.transformer import LayoutDenoiser
+
+    from model_helpers import randomised, text_condition
 
     net = randomised(LayoutDenoiser(width=32, depth=1, heads=4))
     diffusion = GaussianDiffusion(steps=50) if sampler == "ddpm" else GaussianDiffusion()
@@ -96,7 +101,11 @@ def test_guided_sampling_lowers_the_energies_and_keeps_inpainted_slots(sampler):
     energy = EnergyGuidance(span=0.5, iterations=3)
 
     def run(guide):
-        kwargs = {"inpaint": Inpaint(x0=x0, known=known), "energy": guide, "generator": torch.Generator().manual_seed(3)}
+        kwargs = {
+            "inpaint": Inpaint(x0=x0, known=known),
+            "energy": guide,
+            "generator": torch.Generator().manual_seed(3),
+        }
         if sampler == "ddpm":
             return diffusion.sample_ddpm(net, (4, 16, 20), text_condition(4), **kwargs)
         return diffusion.sample_ddim(net, (4, 16, 20), text_condition(4), steps=20, **kwargs)

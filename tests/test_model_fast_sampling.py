@@ -11,6 +11,7 @@ from torch import nn
 from bb_usd.model.attributes import VOCAB
 from bb_usd.model.diffusion import Condition, GaussianDiffusion, chain_condition
 from bb_usd.model.transformer import LayoutDenoiser, box_corners, modulate, timestep_embedding
+
 from model_helpers import randomised, text_condition
 
 TOLERANCE = dict(rtol=1e-4, atol=1e-5)

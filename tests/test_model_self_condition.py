@@ -6,6 +6,7 @@ import torch
 import bb_usd  # noqa: F401
 from bb_usd.model.diffusion import GaussianDiffusion
 from bb_usd.model.transformer import LayoutDenoiser
+
 from model_helpers import randomised, text_condition
 
 
@@ -32,9 +33,13 @@ def test_no_previous_estimate_reads_as_an_all_zero_one_and_another_moves_the_out
 def test_the_loss_trains_the_previous_estimate_path():
     net = randomised(LayoutDenoiser(width=32, depth=2, heads=4, self_condition=True)).train()
     # A fixed batch (t given) self-conditions every row, as the sampler does after its first step.
-    losses = GaussianDiffusion(prediction="v").loss(net, _slots(batch=4), text_condition(4),
-                                                     t=torch.tensor([10, 200, 500, 900]),
-                                                     generator=torch.Generator().manual_seed(0))
+    losses = GaussianDiffusion(prediction="v").loss(
+        net,
+        _slots(batch=4),
+        text_condition(4),
+        t=torch.tensor([10, 200, 500, 900]),
+        generator=torch.Generator().manual_seed(0),
+    )
     losses["total"].backward()
     assert net.previous_proj.weight.grad.abs().sum() > 0
 

@@ -11,25 +11,29 @@ from bb_usd.model.diffusion import GaussianDiffusion, Inpaint
 from bb_usd.model.energies import EnergyGuidance
 from bb_usd.model.slots import ORIENTATION, axis_aligned, oriented, reoriented
 from bb_usd.model.transformer import LayoutDenoiser
+
 from model_helpers import randomised, text_condition
 
 # A wall along x with a window in it, and the same turned a quarter: a wall along y.
-HOUSE = [Box(category="wall", center=(0, 0, 3), size=(10, 0.3, 6)),
-         Box(category="window", center=(2, 0, 1.5), size=(1.2, 0.3, 1.4)),
-         Box(category="roof", center=(0, 3, 7), size=(10, 6, 2))]
+HOUSE = [
+    Box(category="wall", center=(0, 0, 3), size=(10, 0.3, 6)),
+    Box(category="window", center=(2, 0, 1.5), size=(1.2, 0.3, 1.4)),
+    Box(category="roof", center=(0, 3, 7), size=(10, 6, 2)),
+]
 
 
 def house_slots(n: int = 8) -> torch.Tensor:
     unit = BoxLayout.from_metric(HOUSE)
-    return torch.from_numpy(np.stack([unit.augmented(k).to_array(n, padding="real", rng=np.random.default_rng(k))
-                                      for k in range(8)]))
+    return torch.from_numpy(
+        np.stack([unit.augmented(k).to_array(n, padding="real", rng=np.random.default_rng(k)) for k in range(8)])
+    )
 
 
 def test_a_box_keeps_its_width_along_its_wall_whichever_way_the_wall_runs():
     x = oriented(house_slots())
     window = x[:, 1]
     assert torch.allclose(window[:, 3], window[0, 3]) and torch.allclose(window[:, 4], window[0, 4])
-    assert window[0, 3] > window[0, 4]                       # along: the width, across: the depth
+    assert window[0, 3] > window[0, 4]  # along: the width, across: the depth
     assert set(window[:, ORIENTATION].tolist()) == {1.0, -1.0}
 
 
@@ -64,8 +68,11 @@ def test_an_oriented_chain_samples_axis_aligned_slots_and_keeps_known_ones_exact
     inpaint = Inpaint(x0=x0, known=known)
     energy = EnergyGuidance(span=1.0)
     kwargs = {"inpaint": inpaint, "energy": energy, "generator": torch.Generator().manual_seed(0)}
-    out = (diffusion.sample_ddpm(net, (1, 8, 20), text_condition(1), **kwargs) if sampler == "ddpm"
-           else diffusion.sample_ddim(net, (1, 8, 20), text_condition(1), steps=5, **kwargs))
+    out = (
+        diffusion.sample_ddpm(net, (1, 8, 20), text_condition(1), **kwargs)
+        if sampler == "ddpm"
+        else diffusion.sample_ddim(net, (1, 8, 20), text_condition(1), steps=5, **kwargs)
+    )
     assert out.shape == (1, 8, 20) and torch.isfinite(out).all()
     assert torch.equal(out[known], x0[known])
 
@@ -84,12 +91,14 @@ def test_the_opening_size_term_reads_a_window_turned_across_its_wall():
 
     x0 = house_slots()
     error, has_host = opening_size_error(x0, x0)
-    assert has_host[:, 1].all() and not has_host[:, 0].any()          # the window has a host, the wall none
+    assert has_host[:, 1].all() and not has_host[:, 0].any()  # the window has a host, the wall none
     assert torch.equal(error, torch.zeros_like(error))
     turned = x0.clone()
-    turned[:, 1, 3], turned[:, 1, 4] = x0[:, 1, 4], x0[:, 1, 3]        # its width and depth swapped
+    turned[:, 1, 3], turned[:, 1, 4] = x0[:, 1, 4], x0[:, 1, 3]  # its width and depth swapped
     error, _ = opening_size_error(turned, x0)
-    assert (error[:, 1, 0] > 0).all() and (error[:, 1, 1] < 0).all()    # deeper across, narrower along
+    assert (error[:, 1, 0] > 0).all() and (error[:, 1, 1] < 0).all()  # deeper across, narrower along
     net, diffusion = oriented_pair()
-    losses = diffusion.loss(net, x0, text_condition(8), opening_size_weight=0.02, generator=torch.Generator().manual_seed(0))
+    losses = diffusion.loss(
+        net, x0, text_condition(8), opening_size_weight=0.02, generator=torch.Generator().manual_seed(0)
+    )
     assert losses["opening_size"] > 0

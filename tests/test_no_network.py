@@ -10,8 +10,10 @@ from offline import run_offline
 
 
 def test_the_harness_records_and_blocks_a_network_call(tmp_path):
-    probe = "import urllib.request\ntry:\n    urllib.request.urlopen('http://example.com', timeout=5)\n" \
-            "except OSError as exc:\n    print(type(exc).__name__)\nelse:\n    print('reached')\n"
+    probe = (
+        "import urllib.request\ntry:\n    urllib.request.urlopen('http://example.com', timeout=5)\n"
+        "except OSError as exc:\n    print(type(exc).__name__)\nelse:\n    print('reached')\n"
+    )
     result, attempts = run_offline([sys.executable, "-c", probe], tmp_path)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() != "reached"
@@ -21,5 +23,5 @@ def test_the_harness_records_and_blocks_a_network_call(tmp_path):
 def test_the_harness_sees_a_connect_by_address(tmp_path):
     probe = "import socket\ns = socket.socket()\nprint(s.connect_ex(('203.0.113.7', 80)))\n"
     result, attempts = run_offline([sys.executable, "-c", probe], tmp_path)
-    assert result.stdout.strip() not in ("", "0"), result.stderr      # unreachable: no interface
+    assert result.stdout.strip() not in ("", "0"), result.stderr  # unreachable: no interface
     assert any("203.0.113.7" in attempt for attempt in attempts), attempts

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 REPO = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
@@ -33,8 +33,11 @@ def test_every_package_folder_is_listed_for_install():
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> zipfile.ZipFile:
     out = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-                    "-w", str(out), str(REPO)], check=True, capture_output=True)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(REPO)],
+        check=True,
+        capture_output=True,
+    )
     return zipfile.ZipFile(next(out.glob("*.whl")))
 
 
@@ -42,10 +45,18 @@ def test_the_wheel_has_one_import_root_and_its_resources(wheel):
     names = wheel.namelist()
     roots = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert roots == {"bb_usd"}
-    for needed in ("bb_usd/schemas_usd/plugInfo.json", "bb_usd/schemas_usd/generatedSchema.usda",
-                   "bb_usd/asset_prims/materials.usda", "bb_usd/asset_prims/window/casement.usda",
-                   "bb_usd/model/__init__.py", "bb_usd/model/layout_model.pt", "bb_usd/model/MODEL_CARD.md",
-                   "bb_usd/metrics/paraphrased_prompts.jsonl", "bb_usd/model/baselines/diffuscene.pt", "bb_usd/model/baselines/atiss.pt"):
+    for needed in (
+        "bb_usd/schemas_usd/plugInfo.json",
+        "bb_usd/schemas_usd/generatedSchema.usda",
+        "bb_usd/asset_prims/materials.usda",
+        "bb_usd/asset_prims/window/casement.usda",
+        "bb_usd/model/__init__.py",
+        "bb_usd/model/layout_model.pt",
+        "bb_usd/model/MODEL_CARD.md",
+        "bb_usd/metrics/paraphrased_prompts.jsonl",
+        "bb_usd/model/baselines/diffuscene.pt",
+        "bb_usd/model/baselines/atiss.pt",
+    ):
         assert needed in names, needed
 
 

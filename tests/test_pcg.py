@@ -10,8 +10,15 @@ from hypothesis import strategies as st
 from bb_usd.asset_library import load_library
 from bb_usd.layout import CATEGORIES, Attachment, Component, Generator, RuleLayout
 from bb_usd.pcg.build import all_inputs
-from bb_usd.pcg.parts import REVEALS, box, build_parts, to_manifold
-from bb_usd.pcg.parts import FLAT_ROOF_MOST_M, RAILING_RUN_DEEPEST_M, ROOF_MIN_PITCH_SHARE
+from bb_usd.pcg.parts import (
+    FLAT_ROOF_MOST_M,
+    RAILING_RUN_DEEPEST_M,
+    REVEALS,
+    ROOF_MIN_PITCH_SHARE,
+    box,
+    build_parts,
+    to_manifold,
+)
 from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ROOF_OVERHANG_M, ComponentInputs
 from bb_usd.pcg.stretch import Border, slice_map, stretch_vertices
 from bb_usd.pcg.tiles import ASPECT_RANGE, TileSpec, build_tiles, pane_counts, step_count
@@ -34,13 +41,14 @@ def extent(part) -> tuple[np.ndarray, np.ndarray]:
 
 # --- stretch rules ---------------------------------------------------------------------------------
 
+
 @given(natural=st.floats(0.5, 5), target=st.floats(0.05, 20), low=st.floats(0, 0.2), high=st.floats(0, 0.2))
 def test_the_slice_map_is_monotone_fills_the_target_and_keeps_the_borders(natural, target, low, high):
     xs = np.linspace(-natural / 2, natural / 2, 101)
     ys = slice_map(xs, natural, target, low, high)
     assert np.all(np.diff(ys) >= -1e-12)
     assert ys[0] == pytest.approx(-target / 2) and ys[-1] == pytest.approx(target / 2)
-    if low + high <= target:      # the border slabs keep their width exactly
+    if low + high <= target:  # the border slabs keep their width exactly
         edge = slice_map(np.array([-natural / 2 + low, natural / 2 - high]), natural, target, low, high)
         assert edge[0] == pytest.approx(-target / 2 + low) and edge[1] == pytest.approx(target / 2 - high)
 
@@ -53,7 +61,7 @@ def test_a_fixed_border_frame_keeps_its_bar_thickness_and_the_glass_fills_it(wid
     assert frame_hi[0] - frame_lo[0] == pytest.approx(width, abs=1e-6)
     assert frame_hi[2] - frame_lo[2] == pytest.approx(height, abs=1e-6)
     bar = LIBRARY.style("window", "casement").border.margins[0][0]
-    assert glass_lo[0] - frame_lo[0] == pytest.approx(bar, abs=1e-6)      # the bar: same at every size
+    assert glass_lo[0] - frame_lo[0] == pytest.approx(bar, abs=1e-6)  # the bar: same at every size
     assert frame_hi[2] - glass_hi[2] == pytest.approx(bar, abs=1e-6)
     assert parts["frame"].material is None and parts["glass"].material == "glass"
 
@@ -63,9 +71,9 @@ def test_scale_maps_bounds_linearly_and_fixed_border_moves_vertex_by_vertex():
     border = Border(((0.1, 0.1), (0, 0), (0, 0)))
     points = np.array([[-0.5, 0, 0], [-0.45, 0, 0], [0.5, 0, 0]])
     fixed = stretch_vertices(points, "fixed-border", natural, target, border)
-    assert fixed[:, 0] == pytest.approx([-1.5, -1.45, 1.5])                 # 5 cm into the border stays 5 cm
+    assert fixed[:, 0] == pytest.approx([-1.5, -1.45, 1.5])  # 5 cm into the border stays 5 cm
     scaled = stretch_vertices(points, "scale", natural, target, border)
-    assert scaled[:, 0] == pytest.approx([-1.5, -1.5 + 0.05 * 3, 1.5])    # its bounds fill, linearly
+    assert scaled[:, 0] == pytest.approx([-1.5, -1.5 + 0.05 * 3, 1.5])  # its bounds fill, linearly
 
 
 def test_an_opening_keeps_its_frame_depth_whatever_the_wall_thickness():
@@ -74,13 +82,23 @@ def test_an_opening_keeps_its_frame_depth_whatever_the_wall_thickness():
     assert hi[1] - lo[1] == pytest.approx(LIBRARY.style("window", "casement").size_ratio[1], abs=1e-6)
     thin = parts_of("window", "casement", (1.0, 0.08, 1.4))
     lo, hi = extent(thin["frame"])
-    assert hi[1] - lo[1] == pytest.approx(0.08, abs=1e-6)                   # but never more than the wall
+    assert hi[1] - lo[1] == pytest.approx(0.08, abs=1e-6)  # but never more than the wall
 
 
 # --- tiles and muntins -----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("size,counts", [((0.3, 0.3), (1, 1)), ((1.2, 1.5), (2, 2)), ((0.8, 1.4), (1, 2)),
-                                         ((3.0, 1.2), (3, 2)), ((2.0, 0.5), (2, 1)), ((2.5, 0.9), (3, 1))])
+
+@pytest.mark.parametrize(
+    "size,counts",
+    [
+        ((0.3, 0.3), (1, 1)),
+        ((1.2, 1.5), (2, 2)),
+        ((0.8, 1.4), (1, 2)),
+        ((3.0, 1.2), (3, 2)),
+        ((2.0, 0.5), (2, 1)),
+        ((2.5, 0.9), (3, 1)),
+    ],
+)
 def test_pane_counts_follow_the_size(size, counts):
     assert pane_counts(*size) == counts
 
@@ -89,9 +107,12 @@ def test_pane_counts_follow_the_size(size, counts):
 def test_panes_are_0_4_to_1_m_and_their_aspect_stays_between_0_5_and_2_where_possible(width, height):
     nx, nz = pane_counts(width, height)
     assert 0.4 - 1e-9 <= width / nx <= 1.0 + 1e-9 and 0.4 - 1e-9 <= height / nz <= 1.0 + 1e-9
-    feasible = any(ASPECT_RANGE[0] <= (width / a) / (height / b) <= ASPECT_RANGE[1]
-                   for a in range(1, 30) for b in range(1, 30)
-                   if 0.4 <= width / a <= 1.0 and 0.4 <= height / b <= 1.0)
+    feasible = any(
+        ASPECT_RANGE[0] <= (width / a) / (height / b) <= ASPECT_RANGE[1]
+        for a in range(1, 30)
+        for b in range(1, 30)
+        if 0.4 <= width / a <= 1.0 and 0.4 <= height / b <= 1.0
+    )
     if feasible:
         assert ASPECT_RANGE[0] <= (width / nx) / (height / nz) <= ASPECT_RANGE[1]
 
@@ -119,7 +140,7 @@ def test_a_box_smaller_than_its_tile_margins_gets_no_tiles_and_no_error():
 
 def test_tiles_repeat_instead_of_scaling():
     spec = TileSpec("posts", pitch=(1.0, 1.8), bar=(0.05, 0.05))
-    for length, posts in [(1.0, 2), (3.0, 3), (9.0, 6)]:   # at most 1.8 m apart
+    for length, posts in [(1.0, 2), (3.0, 3), (9.0, 6)]:  # at most 1.8 m apart
         solid = build_tiles(spec, (length, 0.05, 1.0))
         assert len(solid.decompose()) == posts
         widths = {round(p.bounding_box()[3] - p.bounding_box()[0], 6) for p in solid.decompose()}
@@ -132,7 +153,7 @@ def test_stairs_count_steps_from_their_height(height):
     n = step_count(height)
     assert n == max(1, round(height / 0.18))
     heights = np.unique(np.round(steps.vertices[:, 2], 6))
-    assert len(heights) == n + 1                  # the ground and one tread per step
+    assert len(heights) == n + 1  # the ground and one tread per step
     assert heights.max() - heights.min() == pytest.approx(height, abs=1e-6)
 
 
@@ -159,17 +180,26 @@ def test_every_style_builds_closed_meshes_inside_its_box_at_any_size(category, s
         for part in parts:
             assert open_edges(part.triangles) == 0, f"{category}/{style}/{part.name} at {size}"
             if len(part.vertices):
-                slack = 0.03 + (0.11 if category == "wall" else 0)     # wall cladding stands on the face
+                slack = 0.03 + (0.11 if category == "wall" else 0)  # wall cladding stands on the face
                 assert np.all(np.abs(part.vertices) <= size / 2 + slack), f"{category}/{style}/{part.name}"
 
 
 # --- walls, openings and roofs in a layout -----------------------------------------------------------
 
+
 def wall_with_windows(window_depth: float = 0.3, window_y: float = 0.0, thickness: float = 0.3) -> RuleLayout:
     wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(6, thickness, 3))
-    windows = [Component(id=f"Window_000{i}", category="window", center_m=(x, window_y, 1.5), size_m=(1.0, window_depth, 1.2),
-                         parent="Wall_0000", attachment=Attachment(target="Wall_0000", face="-y", uv=(0.5, 0.5)))
-               for i, x in ((1, -1.5), (2, 1.5))]
+    windows = [
+        Component(
+            id=f"Window_000{i}",
+            category="window",
+            center_m=(x, window_y, 1.5),
+            size_m=(1.0, window_depth, 1.2),
+            parent="Wall_0000",
+            attachment=Attachment(target="Wall_0000", face="-y", uv=(0.5, 0.5)),
+        )
+        for i, x in ((1, -1.5), (2, 1.5))
+    ]
     return RuleLayout(scale_m=6, generator=Generator(source="user"), components=[wall, *windows])
 
 
@@ -192,8 +222,14 @@ def test_a_wall_is_its_box_less_its_openings_cut_through_with_reveals_kept():
 def test_an_opening_in_a_corner_the_wall_ceded_leaves_no_empty_reveal_subset():
     big = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(6, 0.3, 3))
     small = Component(id="Wall_0001", category="wall", center_m=(2.85, 1, 1.5), size_m=(0.3, 2.3, 3))
-    window = Component(id="Window_0002", category="window", center_m=(2.85, 0.0, 1.5), size_m=(0.3, 0.2, 1.0),
-                       parent="Wall_0001", attachment=Attachment(target="Wall_0001", face="+x", uv=(0.0, 0.5)))
+    window = Component(
+        id="Window_0002",
+        category="window",
+        center_m=(2.85, 0.0, 1.5),
+        size_m=(0.3, 0.2, 1.0),
+        parent="Wall_0001",
+        attachment=Attachment(target="Wall_0001", face="+x", uv=(0.0, 0.5)),
+    )
     layout = RuleLayout(scale_m=6, generator=Generator(source="user"), components=[big, small, window])
     inputs = all_inputs(layout)["Wall_0001"]
     assert inputs.cutters and inputs.ceded
@@ -203,7 +239,7 @@ def test_an_opening_in_a_corner_the_wall_ceded_leaves_no_empty_reveal_subset():
 
 def test_every_wall_style_is_carved_cladding_and_all():
     inputs = all_inputs(wall_with_windows())["Wall_0000"]
-    hole = box((-1.99, -1.0, -0.59), (-1.01, 1.0, 0.59))          # wall-local, just inside the first window
+    hole = box((-1.99, -1.0, -0.59), (-1.01, 1.0, 0.59))  # wall-local, just inside the first window
     for style in LIBRARY.styles("wall"):
         for part in build_parts(style, inputs):
             solid = to_manifold(part.vertices, part.triangles, part.name)
@@ -211,7 +247,7 @@ def test_every_wall_style_is_carved_cladding_and_all():
             assert (solid ^ hole).volume() == pytest.approx(0.0, abs=1e-9), f"{style.name}/{part.name} covers the hole"
 
 
-@pytest.mark.parametrize("thickness", [0.3, 0.06, 0.02])     # the last two thinner than muntins or a door
+@pytest.mark.parametrize("thickness", [0.3, 0.06, 0.02])  # the last two thinner than muntins or a door
 def test_an_opening_deeper_than_its_wall_is_fitted_inside_it(thickness):
     layout = wall_with_windows(window_depth=0.7, window_y=0.25, thickness=thickness)
     inputs = all_inputs(layout)
@@ -229,22 +265,34 @@ def test_overlapping_walls_merge_into_their_union_without_doubled_volume():
     b = Component(id="Wall_0001", category="wall", center_m=(2.85, 2, 1.5), size_m=(0.3, 4.3, 3))
     layout = RuleLayout(scale_m=6, generator=Generator(source="user"), components=[a, b])
     inputs = all_inputs(layout)
-    volumes = {cid: mesh_volume(*(lambda p: (p.vertices, p.triangles))(build_parts(LIBRARY.style("wall", "plain"), inputs[cid])[0]))
-               for cid in inputs}
+    volumes = {
+        cid: mesh_volume(
+            *(lambda p: (p.vertices, p.triangles))(build_parts(LIBRARY.style("wall", "plain"), inputs[cid])[0])
+        )
+        for cid in inputs
+    }
     union = 6 * 0.3 * 3 + 0.3 * 4.3 * 3 - 0.3 * 0.3 * 3
     assert sum(volumes.values()) == pytest.approx(union, rel=1e-6)
-    assert volumes["Wall_0000"] == pytest.approx(6 * 0.3 * 3, rel=1e-6)     # the larger wall keeps the corner
+    assert volumes["Wall_0000"] == pytest.approx(6 * 0.3 * 3, rel=1e-6)  # the larger wall keeps the corner
 
 
 def test_a_roof_sits_on_its_walls_and_overhangs_their_footprint():
-    walls = [Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)
-             for i, (c, s) in enumerate([((0, -3.85, 1.5), (8, 0.3, 3)), ((0, 3.85, 1.5), (8, 0.3, 3)),
-                                         ((-3.85, 0, 1.5), (0.3, 8, 3)), ((3.85, 0, 1.5), (0.3, 8, 3))])]
+    walls = [
+        Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)
+        for i, (c, s) in enumerate(
+            [
+                ((0, -3.85, 1.5), (8, 0.3, 3)),
+                ((0, 3.85, 1.5), (8, 0.3, 3)),
+                ((-3.85, 0, 1.5), (0.3, 8, 3)),
+                ((3.85, 0, 1.5), (0.3, 8, 3)),
+            ]
+        )
+    ]
     roof = Component(id="Roof_0004", category="roof", center_m=(0, 0, 3.5), size_m=(7.5, 7.0, 2.0))
     layout = RuleLayout(scale_m=8, generator=Generator(source="user"), components=[*walls, roof])
     parts = build_parts(LIBRARY.style("roof", "gable"), all_inputs(layout)["Roof_0004"])
     points = np.concatenate([p.vertices for p in parts]) + np.asarray(roof.center_m)
-    assert points[:, 2].min() == pytest.approx(3.0, abs=1e-6)               # seated on the walls' top
+    assert points[:, 2].min() == pytest.approx(3.0, abs=1e-6)  # seated on the walls' top
     assert points[:, 0].min() == pytest.approx(-4 - ROOF_OVERHANG_M, abs=1e-6)
     assert points[:, 1].max() == pytest.approx(4 + ROOF_OVERHANG_M, abs=1e-6)
     # at least ROOF_MIN_PITCH_SHARE of the gable's own pitch (3.5 over 8) high, so the pitch reads
@@ -256,48 +304,79 @@ def test_a_roof_sits_on_its_walls_and_overhangs_their_footprint():
 def roof_heights(roof_z: float, roof_height: float) -> dict[str, np.ndarray]:
     """The z of every vertex of a flat and a gable roof built on a 10 x 10 m ring of 8 m walls,
     from one roof box centred at `roof_z`, `roof_height` tall."""
-    walls = [Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)
-             for i, (c, s) in enumerate([((0, -4.85, 4), (10, 0.3, 8)), ((0, 4.85, 4), (10, 0.3, 8)),
-                                         ((-4.85, 0, 4), (0.3, 10, 8)), ((4.85, 0, 4), (0.3, 10, 8))])]
+    walls = [
+        Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)
+        for i, (c, s) in enumerate(
+            [
+                ((0, -4.85, 4), (10, 0.3, 8)),
+                ((0, 4.85, 4), (10, 0.3, 8)),
+                ((-4.85, 0, 4), (0.3, 10, 8)),
+                ((4.85, 0, 4), (0.3, 10, 8)),
+            ]
+        )
+    ]
     roof = Component(id="Roof_0004", category="roof", center_m=(0, 0, roof_z), size_m=(10, 10, roof_height))
     layout = RuleLayout(scale_m=10, generator=Generator(source="user"), components=[*walls, roof])
     inputs = all_inputs(layout)["Roof_0004"]
-    return {family: (np.concatenate([p.vertices for p in build_parts(LIBRARY.style("roof", family), inputs)])
-                     + np.asarray(roof.center_m))[:, 2] for family in ("flat", "gable")}
+    return {
+        family: (
+            np.concatenate([p.vertices for p in build_parts(LIBRARY.style("roof", family), inputs)])
+            + np.asarray(roof.center_m)
+        )[:, 2]
+        for family in ("flat", "gable")
+    }
 
 
 def test_a_flat_roof_keeps_its_boxs_height_where_a_gable_is_raised():
     tops = {family: z.max() for family, z in roof_heights(8.45, 0.9).items()}
-    assert tops["flat"] == pytest.approx(8.9, abs=1e-5)          # the parapet as tall as the box
+    assert tops["flat"] == pytest.approx(8.9, abs=1e-5)  # the parapet as tall as the box
     assert tops["gable"] == pytest.approx(8 + ROOF_MIN_PITCH_SHARE * 3.5 / 8 * (10 + 2 * ROOF_OVERHANG_M), abs=1e-5)
 
 
 def test_a_flat_roof_drawn_as_tall_as_a_pitched_one_keeps_a_parapets_height():
     tops = roof_heights(9.5, 3.0)
-    assert tops["flat"].min() == pytest.approx(8.0, abs=1e-5)                   # seated on the walls
+    assert tops["flat"].min() == pytest.approx(8.0, abs=1e-5)  # seated on the walls
     assert tops["flat"].max() == pytest.approx(8.0 + FLAT_ROOF_MOST_M, abs=1e-5)
-    assert tops["gable"].max() == pytest.approx(11.0, abs=1e-5)                 # a pitched one keeps it
+    assert tops["gable"].max() == pytest.approx(11.0, abs=1e-5)  # a pitched one keeps it
 
 
 def test_a_component_faces_away_from_the_wall_it_is_attached_to():
     wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(0.3, 6, 3))
-    stair = Component(id="Stair_0001", category="stair", center_m=(0.9, 0, 0.3), size_m=(1.5, 2.0, 0.6),
-                      parent="Wall_0000", attachment=Attachment(target="Wall_0000", face="+x", uv=(0.5, 0.1)))
+    stair = Component(
+        id="Stair_0001",
+        category="stair",
+        center_m=(0.9, 0, 0.3),
+        size_m=(1.5, 2.0, 0.6),
+        parent="Wall_0000",
+        attachment=Attachment(target="Wall_0000", face="+x", uv=(0.5, 0.1)),
+    )
     layout = RuleLayout(scale_m=6, generator=Generator(source="user"), components=[wall, stair])
     steps = build_parts(LIBRARY.style("stair", "straight"), all_inputs(layout)["Stair_0001"])[0]
     top = steps.vertices[np.isclose(steps.vertices[:, 2], steps.vertices[:, 2].max())]
     low = steps.vertices[np.isclose(steps.vertices[:, 2], steps.vertices[:, 2].min())]
-    assert top[:, 0].mean() < low[:, 0].mean()       # the top step is at the wall, the flight runs out (+x)
+    assert top[:, 0].mean() < low[:, 0].mean()  # the top step is at the wall, the flight runs out (+x)
 
 
 def balcony_with_railing(face: str) -> RuleLayout:
     """A 3 m wall along y at x = 0, a 2 x 1.5 m balcony out on its `face` side, its railing on top."""
     sign = 1 if face[0] == "+" else -1
     wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 3), size_m=(0.3, 6, 6))
-    balcony = Component(id="Balcony_0001", category="balcony", center_m=(sign * 0.9, 0, 3.1), size_m=(1.5, 2.0, 0.2),
-                        parent="Wall_0000", attachment=Attachment(target="Wall_0000", face=face, uv=(0.5, 0.5)))
-    railing = Component(id="Railing_0002", category="railing", center_m=(sign * 0.9, 0, 3.7), size_m=(1.5, 2.0, 1.0),
-                        parent="Balcony_0001", attachment=Attachment(target="Balcony_0001", face="top", uv=(0.5, 0.5)))
+    balcony = Component(
+        id="Balcony_0001",
+        category="balcony",
+        center_m=(sign * 0.9, 0, 3.1),
+        size_m=(1.5, 2.0, 0.2),
+        parent="Wall_0000",
+        attachment=Attachment(target="Wall_0000", face=face, uv=(0.5, 0.5)),
+    )
+    railing = Component(
+        id="Railing_0002",
+        category="railing",
+        center_m=(sign * 0.9, 0, 3.7),
+        size_m=(1.5, 2.0, 1.0),
+        parent="Balcony_0001",
+        attachment=Attachment(target="Balcony_0001", face="top", uv=(0.5, 0.5)),
+    )
     return RuleLayout(scale_m=6, generator=Generator(source="user"), components=[wall, balcony, railing])
 
 
@@ -305,20 +384,20 @@ def balcony_with_railing(face: str) -> RuleLayout:
 def test_a_railing_on_a_balcony_runs_round_its_three_open_edges_and_leaves_the_walls_side_open(face):
     sign = 1 if face[0] == "+" else -1
     inputs = all_inputs(balcony_with_railing(face))["Railing_0002"]
-    assert inputs.size[1] > RAILING_RUN_DEEPEST_M           # as deep as its balcony: an enclosure
+    assert inputs.size[1] > RAILING_RUN_DEEPEST_M  # as deep as its balcony: an enclosure
     parts = build_parts(LIBRARY.style("railing", "solid"), inputs)
     body = to_manifold(parts[0].vertices, parts[0].triangles, "railing body")
     lo, hi = extent(parts[0])
     assert lo[:2] == pytest.approx([-0.75, -1.0], abs=1e-6) and hi[:2] == pytest.approx([0.75, 1.0], abs=1e-6)
-    assert body.volume() < 0.3 * 1.5 * 2.0 * 1.0                   # runs, not a plate filling the box
+    assert body.volume() < 0.3 * 1.5 * 2.0 * 1.0  # runs, not a plate filling the box
 
-    def solid_at(x, y):     # is there railing in a 10 cm column at (x, y), component-local?
+    def solid_at(x, y):  # is there railing in a 10 cm column at (x, y), component-local?
         return not (body ^ box((x - 0.05, y - 0.05, -0.3), (x + 0.05, y + 0.05, 0.3))).is_empty()
 
-    assert solid_at(sign * 0.7, 0.0)                      # the front, away from the wall
-    assert solid_at(0.0, 0.95) and solid_at(0.0, -0.95)   # both sides
-    assert not solid_at(-sign * 0.7, 0.0)                 # the wall's side is open
-    assert not solid_at(0.0, 0.0)                         # and the balcony's middle free
+    assert solid_at(sign * 0.7, 0.0)  # the front, away from the wall
+    assert solid_at(0.0, 0.95) and solid_at(0.0, -0.95)  # both sides
+    assert not solid_at(-sign * 0.7, 0.0)  # the wall's side is open
+    assert not solid_at(0.0, 0.0)  # and the balcony's middle free
     for part in parts:
         assert open_edges(part.triangles) == 0
 
@@ -336,17 +415,26 @@ def test_openings_outline_is_rectangular_so_one_hole_fits_every_style():
         assert hi[0] - lo[0] == pytest.approx(1.0, abs=1e-6) and hi[2] - lo[2] == pytest.approx(1.2, abs=1e-6)
 
 
-
 @settings(max_examples=25, deadline=None)
-@given(cells=st.sets(st.tuples(st.integers(0, 9), st.integers(0, 3)), min_size=1, max_size=40),
-       thickness_mm=st.integers(50, 300), inset_mm=st.integers(50, 300))
+@given(
+    cells=st.sets(st.tuples(st.integers(0, 9), st.integers(0, 3)), min_size=1, max_size=40),
+    thickness_mm=st.integers(50, 300),
+    inset_mm=st.integers(50, 300),
+)
 def test_a_wall_with_many_openings_stays_closed_and_keeps_the_volume_identity(cells, thickness_mm, inset_mm):
-    thickness, inset = 2 * thickness_mm / 1000, inset_mm / 1000      # corners on the 1 mm grid, as rules put them
+    thickness, inset = 2 * thickness_mm / 1000, inset_mm / 1000  # corners on the 1 mm grid, as rules put them
     wall = Component(id="Wall_0000", category="wall", center_m=(0, 0, 3), size_m=(10, thickness, 6))
-    openings = [Component(id=f"Window_{i + 1:04d}", category="window", size_m=(1 - 2 * inset, 0.4, 1.5 - 2 * inset),
-                          center_m=(-4.5 + cx, 0, 0.75 + 1.5 * cz), parent="Wall_0000",
-                          attachment=Attachment(target="Wall_0000", face="+y", uv=(0.5, 0.5)))
-                for i, (cx, cz) in enumerate(sorted(cells))]
+    openings = [
+        Component(
+            id=f"Window_{i + 1:04d}",
+            category="window",
+            size_m=(1 - 2 * inset, 0.4, 1.5 - 2 * inset),
+            center_m=(-4.5 + cx, 0, 0.75 + 1.5 * cz),
+            parent="Wall_0000",
+            attachment=Attachment(target="Wall_0000", face="+y", uv=(0.5, 0.5)),
+        )
+        for i, (cx, cz) in enumerate(sorted(cells))
+    ]
     layout = RuleLayout(scale_m=10, generator=Generator(source="user"), components=[wall, *openings])
     inputs = all_inputs(layout)["Wall_0000"]
     want = 10 * wall.size_m[1] * 6 - len(openings) * (1 - 2 * inset) * (1.5 - 2 * inset) * wall.size_m[1]

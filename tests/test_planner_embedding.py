@@ -2,12 +2,11 @@
 
 import pytest
 
-from bb_usd.layout import Generator, RuleLayout
+from bb_usd.layout import Box, Generator, RuleLayout
 from bb_usd.pipeline import BuildOptions, procedural_layout
 from bb_usd.planners import check_styles, get_planner
 from bb_usd.planners.phrases import has_content, split_phrases
 from bb_usd.rules import build_rule_layout
-from bb_usd.layout import Box
 
 OFFICE = "a modern glass office tower with metal window frames"
 
@@ -83,12 +82,20 @@ def test_a_named_value_is_taken_as_said(planner):
     assert roof.style.material == "slate" and "named in" in roof.style.rationale
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("a modern glass office tower with metal window frames",
-     [("a modern glass office tower", set(), None), ("metal window frames", {"window"}, None)]),
-    ("glass ground floor, brick above", [("glass ground floor", set(), "ground"), ("brick above", set(), "upper")]),
-    ("Villa | 2 floors | hipped roof", [("Villa", set(), None), ("2 floors", set(), None), ("hipped roof", {"roof"}, None)]),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        (
+            "a modern glass office tower with metal window frames",
+            [("a modern glass office tower", set(), None), ("metal window frames", {"window"}, None)],
+        ),
+        ("glass ground floor, brick above", [("glass ground floor", set(), "ground"), ("brick above", set(), "upper")]),
+        (
+            "Villa | 2 floors | hipped roof",
+            [("Villa", set(), None), ("2 floors", set(), None), ("hipped roof", {"roof"}, None)],
+        ),
+    ],
+)
 def test_phrases_name_their_categories_and_storey(text, expected):
     assert [(p.text, set(p.categories), p.zone) for p in split_phrases(text)] == expected
 
@@ -99,6 +106,7 @@ def test_a_phrase_that_only_names_a_category_has_no_content():
 
 
 # --- Edit instructions in words --------------------------------------------------------------------
+
 
 def three_storeys() -> RuleLayout:
     """Front (-y) and back (+y) walls over three 3 m storeys, a window per storey on the front,
@@ -137,8 +145,8 @@ def test_adding_a_window_in_words_finds_a_free_spot_on_the_named_side(planner):
     layout = three_storeys()
     (op,) = planner.instruct("add a window to the back wall", layout).ops
     assert op.op == "add" and op.category == "window" and op.on == "Wall_0001"
-    assert 0 <= op.uv[0] <= 1 and op.uv[1] < 1 / 3          # on the ground storey
-    assert op.uv[0] != pytest.approx(0.75)                     # not on top of Window_0005
+    assert 0 <= op.uv[0] <= 1 and op.uv[1] < 1 / 3  # on the ground storey
+    assert op.uv[0] != pytest.approx(0.75)  # not on top of Window_0005
 
 
 def test_what_cannot_be_mapped_is_said(planner):

@@ -18,11 +18,12 @@ from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout
 from bb_usd.planners import check_styles, get_planner
 from bb_usd.planners.embedding import EmbeddingPlanner
-from bb_usd.templates import templates
 from bb_usd.planners.openai_chat import OpenAIPlanner
+from bb_usd.templates import templates
+
 from planner_helpers import SMALL_HOUSE, FakeServer, accessorised_layout, chat, small_house, unset_llm_environment
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 DATA = SMALL_HOUSE
 KEY = "sk-test-DO-NOT-LEAK-7f3a9c1e5b"
@@ -49,8 +50,11 @@ def unusual_answer(layout: RuleLayout) -> dict:
     answer = {}
     for category in categories_of(layout):
         style = library.styles(category)[-1]
-        answer[category] = {"family": style.name, "material": style.materials[-1],
-                            "rationale": f"{category} chosen by the fake model"}
+        answer[category] = {
+            "family": style.name,
+            "material": style.materials[-1],
+            "rationale": f"{category} chosen by the fake model",
+        }
     return answer
 
 
@@ -69,11 +73,13 @@ def closed_port_url() -> str:
 
 
 def planner(base_url: str, **kwargs) -> OpenAIPlanner:
-    return OpenAIPlanner(base_url=base_url, model="fake-model", api_key=KEY,
-                         **{"timeout_s": 2.0, "retries": 2, **kwargs})
+    return OpenAIPlanner(
+        base_url=base_url, model="fake-model", api_key=KEY, **{"timeout_s": 2.0, "retries": 2, **kwargs}
+    )
 
 
 # --- Good answers --------------------------------------------------------------------------------
+
 
 def test_a_good_answer_becomes_the_styles(server, house, caplog):
     answer = unusual_answer(house)
@@ -148,6 +154,7 @@ def test_a_key_echoed_into_a_rationale_is_redacted(server, house):
 
 # --- Failure paths: one warning, then the offline planner ----------------------------------------
 
+
 def echo_key(request) -> str:
     """What a careless server might do: echo the credentials it was sent."""
     return request["headers"].get("Authorization", "")
@@ -159,7 +166,9 @@ def answer_with(category: str, field: str, value: str):
             answer = unusual_answer(house)
             answer[category][field] = f"{value} {echo_key(request)}"
             return chat(json.dumps(answer))
+
         return reply
+
     return make
 
 
@@ -168,6 +177,7 @@ def answer_without(category: str):
         answer = unusual_answer(house)
         del answer[category]
         return lambda request: chat(json.dumps(answer))
+
     return make
 
 
@@ -187,15 +197,16 @@ def slower_than_the_timeout(fake, house):
     def reply(request):
         fake.release.wait(5)
         return chat("{}")
+
     return reply
 
 
 FAILURES = [  # (reply, requests the server should see, what the warning says)
     pytest.param(content("{not json "), 3, ("Invalid JSON",), id="malformed_json"),
-    pytest.param(answer_with("wall", "family", "gothic_revival"), 3, ("wall.family", "[redacted]"),
-                 id="family_outside_enum"),
-    pytest.param(answer_with("roof", "material", "unobtainium"), 3, ("roof.material",),
-                 id="material_outside_enum"),
+    pytest.param(
+        answer_with("wall", "family", "gothic_revival"), 3, ("wall.family", "[redacted]"), id="family_outside_enum"
+    ),
+    pytest.param(answer_with("roof", "material", "unobtainium"), 3, ("roof.material",), id="material_outside_enum"),
     pytest.param(answer_without("roof"), 3, ("roof: missing",), id="missing_category"),
     pytest.param(not_a_chat_completion, 3, ("not a chat completion",), id="not_a_chat_completion"),
     pytest.param(http_error(500, "boom for"), 3, ("HTTP 500", "[redacted]", "attempt 3 of 3"), id="http_500"),
@@ -206,7 +217,7 @@ FAILURES = [  # (reply, requests the server should see, what the warning says)
 
 def assert_fell_back(styled, house, caplog, *reasons: str):
     assert styled == EmbeddingPlanner().plan(house.prompt, house)
-    warnings = [r for r in caplog.records if r.levelname == "WARNING"]   # from any logger
+    warnings = [r for r in caplog.records if r.levelname == "WARNING"]  # from any logger
     assert len(warnings) == 1, [r.getMessage() for r in warnings]
     message = warnings[0].getMessage()
     assert "\n" not in message
@@ -217,8 +228,9 @@ def assert_fell_back(styled, house, caplog, *reasons: str):
 
 
 @pytest.mark.parametrize("make_reply, expected_requests, reasons", FAILURES)
-def test_failures_fall_back_after_one_warning_within_bounded_retries(make_reply, expected_requests, reasons,
-                                                                     server, house, caplog, capfd):
+def test_failures_fall_back_after_one_warning_within_bounded_retries(
+    make_reply, expected_requests, reasons, server, house, caplog, capfd
+):
     server.reply = make_reply(server, house)
     timeout_s = 0.3 if make_reply is slower_than_the_timeout else 2.0
     styled = planner(server.base_url, timeout_s=timeout_s).plan(house.prompt, house)
@@ -276,8 +288,9 @@ def test_the_warning_is_one_line_on_stderr_without_logging_set_up(tmp_path):
         print(planner.plan(layout.prompt, layout).components[0].style.source)
     """)
     env = {"BB_LLM_API_KEY": KEY, "PATH": "/usr/bin:/bin"}
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path,
-                          env=env, timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path, env=env, timeout=60
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "embedding"
     lines = done.stderr.splitlines()
@@ -286,6 +299,7 @@ def test_the_warning_is_one_line_on_stderr_without_logging_set_up(tmp_path):
 
 
 # --- Configuration -------------------------------------------------------------------------------
+
 
 def test_settings_come_from_the_environment(server, house, monkeypatch):
     monkeypatch.setenv("BB_LLM_BASE_URL", server.base_url + "/")
@@ -309,14 +323,17 @@ def test_the_timeout_comes_from_the_environment_when_not_given(monkeypatch):
         OpenAIPlanner(base_url="http://127.0.0.1:1/v1", model="m")
 
 
-@pytest.mark.parametrize("settings, field", [
-    ({"model": "m"}, "BB_LLM_BASE_URL"),
-    ({"base_url": "http://127.0.0.1:1/v1"}, "BB_LLM_MODEL"),
-    ({"base_url": "127.0.0.1:8080/v1", "model": "m"}, "BB_LLM_BASE_URL"),
-    ({"base_url": "http://127.0.0.1:1/v1", "model": "m", "timeout_s": 0}, "timeout_s"),
-    ({"base_url": "http://127.0.0.1:1/v1", "model": "m", "retries": -1}, "retries"),
-    ({"base_url": "http://127.0.0.1:1/v1", "model": "m", "api_key": KEY + "\r\nX-Injected: 1"}, "BB_LLM_API_KEY"),
-])
+@pytest.mark.parametrize(
+    "settings, field",
+    [
+        ({"model": "m"}, "BB_LLM_BASE_URL"),
+        ({"base_url": "http://127.0.0.1:1/v1"}, "BB_LLM_MODEL"),
+        ({"base_url": "127.0.0.1:8080/v1", "model": "m"}, "BB_LLM_BASE_URL"),
+        ({"base_url": "http://127.0.0.1:1/v1", "model": "m", "timeout_s": 0}, "timeout_s"),
+        ({"base_url": "http://127.0.0.1:1/v1", "model": "m", "retries": -1}, "retries"),
+        ({"base_url": "http://127.0.0.1:1/v1", "model": "m", "api_key": KEY + "\r\nX-Injected: 1"}, "BB_LLM_API_KEY"),
+    ],
+)
 def test_bad_settings_are_one_line_errors_naming_the_field(settings, field):
     with pytest.raises(InputError) as caught:
         OpenAIPlanner(**{"api_key": KEY, **settings})
@@ -332,11 +349,12 @@ def test_unknown_planner_lists_the_available_ones():
 
 # --- Edit instructions ---------------------------------------------------------------------------
 
+
 def test_an_instruction_becomes_the_models_operations(server, house, caplog):
     wall = next(c for c in house.components if c.category == "wall")
     answered = [
         {"op": "set", "target": wall.id, "key": "material", "value": "stone", "numbers": []},
-        {"op": "set", "target": wall.id, "key": "material", "value": "stone", "numbers": []},   # said twice
+        {"op": "set", "target": wall.id, "key": "material", "value": "stone", "numbers": []},  # said twice
         {"op": "move", "target": "Window_0005", "key": "-", "value": "-", "numbers": [0.5, 0, 0]},
         {"op": "add", "target": wall.id, "key": "-", "value": "door", "numbers": [0.5, 0.2, 1.0, 2.1]},
     ]
@@ -361,8 +379,12 @@ def flat(op: str, target: str, key: str = "-", value: str = "-", numbers: list |
 
 
 def test_a_regenerate_answer_names_the_categories_to_resample(server, house, caplog):
-    answered = [flat("regenerate", "-", value="window"), flat("regenerate", "-", value="window"),
-                flat("regenerate", "-", value="door"), flat("remove", "Window_0005")]
+    answered = [
+        flat("regenerate", "-", value="window"),
+        flat("regenerate", "-", value="window"),
+        flat("regenerate", "-", value="door"),
+        flat("remove", "Window_0005"),
+    ]
     server.reply = lambda request: chat(json.dumps({"ops": answered}))
     reading = planner(server.base_url).instruct("give it new windows and doors, and lose that one", house)
 
@@ -371,15 +393,21 @@ def test_a_regenerate_answer_names_the_categories_to_resample(server, house, cap
     assert not caplog.records
 
 
-@pytest.mark.parametrize("ops, reason", [
-    ([flat("regenerate", "-", value="wall")], "only door, window, balcony, awning, pipe can be regenerated, not 'wall'"),
-    ([flat("remove", "-")], "'-' is not a component of this building"),
-    ([flat("remove", "Chimney_9999")], "'Chimney_9999' is not a component of this building"),
-    ([flat("set", "Wall_0000", "material", "slate")], "'slate' is not a wall material"),
-    ([flat("add", "Wall_0000", value="arched", numbers=[0.5, 0.5, 1, 1])], "unknown category 'arched'"),
-    ([flat("move", "Wall_0000", numbers=[1, 2])], "move needs 3 numbers, got 2"),
-    ([], "no operations"),
-])
+@pytest.mark.parametrize(
+    "ops, reason",
+    [
+        (
+            [flat("regenerate", "-", value="wall")],
+            "only door, window, balcony, awning, pipe can be regenerated, not 'wall'",
+        ),
+        ([flat("remove", "-")], "'-' is not a component of this building"),
+        ([flat("remove", "Chimney_9999")], "'Chimney_9999' is not a component of this building"),
+        ([flat("set", "Wall_0000", "material", "slate")], "'slate' is not a wall material"),
+        ([flat("add", "Wall_0000", value="arched", numbers=[0.5, 0.5, 1, 1])], "unknown category 'arched'"),
+        ([flat("move", "Wall_0000", numbers=[1, 2])], "move needs 3 numbers, got 2"),
+        ([], "no operations"),
+    ],
+)
 def test_a_bad_instruction_answer_falls_back_to_the_embedding_reading(server, house, caplog, ops, reason):
     server.reply = lambda request: chat(json.dumps({"ops": ops}))
     reading = planner(server.base_url).instruct("remove the chimney", house)
@@ -392,21 +420,26 @@ def test_a_bad_instruction_answer_falls_back_to_the_embedding_reading(server, ho
 
 def test_accessories_get_one_choice_per_host_each_from_the_styles_that_stand_there(server):
     layout = accessorised_layout()
-    answer = {"wall": {"family": "plain", "material": "stucco"}, "roof": {"family": "gable", "material": "slate"},
-              "accessory on wall": {"family": "sign", "material": "timber"},
-              "accessory on roof": {"family": "antenna", "material": "steel"}}
+    answer = {
+        "wall": {"family": "plain", "material": "stucco"},
+        "roof": {"family": "gable", "material": "slate"},
+        "accessory on wall": {"family": "sign", "material": "timber"},
+        "accessory on roof": {"family": "antenna", "material": "steel"},
+    }
     server.reply = lambda request: chat(json.dumps({k: {**v, "rationale": "fake"} for k, v in answer.items()}))
     styled = {c.id: c.style.family for c in planner(server.base_url).plan("a cottage", layout).components}
     assert (styled["Accessory_0002"], styled["Accessory_0003"]) == ("sign", "antenna")
     assert "accessory on wall:\n  - lamp:" in server.requests[0]["body"]["messages"][1]["content"]
 
 
-
 def test_a_roof_style_chosen_for_an_accessory_on_a_wall_is_a_bad_answer(server, caplog):
     layout = accessorised_layout()
-    answer = {"wall": {"family": "plain", "material": "stucco"}, "roof": {"family": "gable", "material": "slate"},
-              "accessory on wall": {"family": "dormer", "material": "timber"},      # dormers stand on roofs
-              "accessory on roof": {"family": "antenna", "material": "steel"}}
+    answer = {
+        "wall": {"family": "plain", "material": "stucco"},
+        "roof": {"family": "gable", "material": "slate"},
+        "accessory on wall": {"family": "dormer", "material": "timber"},  # dormers stand on roofs
+        "accessory on roof": {"family": "antenna", "material": "steel"},
+    }
     server.reply = lambda request: chat(json.dumps({k: {**v, "rationale": "fake"} for k, v in answer.items()}))
     styled = planner(server.base_url).plan(layout.prompt, layout)
     assert_fell_back(styled, layout, caplog, "accessory on wall.family: 'dormer' is not one of its styles (lamp, sign)")
@@ -414,14 +447,18 @@ def test_a_roof_style_chosen_for_an_accessory_on_a_wall_is_a_bad_answer(server, 
 
 def test_a_dormer_on_the_flat_roof_the_same_answer_chose_is_retried_with_the_reason(server, caplog):
     layout = accessorised_layout()
-    answer = {"wall": {"family": "plain", "material": "stucco"}, "roof": {"family": "flat", "material": "bitumen"},
-              "accessory on wall": {"family": "sign", "material": "timber"},
-              "accessory on roof": {"family": "dormer", "material": "timber"}}
+    answer = {
+        "wall": {"family": "plain", "material": "stucco"},
+        "roof": {"family": "flat", "material": "bitumen"},
+        "accessory on wall": {"family": "sign", "material": "timber"},
+        "accessory on roof": {"family": "dormer", "material": "timber"},
+    }
     fixed = {**answer, "accessory on roof": {"family": "antenna", "material": "steel"}}
     replies = iter([chat(json.dumps({k: {**v, "rationale": "fake"} for k, v in a.items()})) for a in (answer, fixed)])
     server.reply = lambda request: next(replies)
     styled = {c.id: c.style.family for c in planner(server.base_url).plan("a cottage", layout).components}
     assert (styled["Roof_0001"], styled["Accessory_0003"]) == ("flat", "antenna") and not caplog.records
     retry = server.requests[1]["body"]["messages"][-1]["content"]
-    assert ("accessory on roof.family: 'dormer' does not stand on a flat roof "
-            "(styles that do: antenna, rooftop_unit)") in retry
+    assert (
+        "accessory on roof.family: 'dormer' does not stand on a flat roof (styles that do: antenna, rooftop_unit)"
+    ) in retry

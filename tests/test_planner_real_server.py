@@ -18,11 +18,12 @@ from bb_usd.asset_library import load_library
 from bb_usd.layout import RuleLayout
 from bb_usd.planners import check_styles
 from bb_usd.planners.openai_chat import OpenAIPlanner
-from planner_helpers import small_house, unset_llm_environment
-from bb_usd.usd.stage import MATERIAL_SET, STYLE_SET, prim_paths, write_styles_layer
 from bb_usd.usd import schemas as S
+from bb_usd.usd.stage import MATERIAL_SET, STYLE_SET, prim_paths, write_styles_layer
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+from planner_helpers import small_house, unset_llm_environment
+
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 # Generous: one answer takes ~10-60 s on two shared cores, and a retry may follow.
 TIMEOUT_S = 600.0
@@ -41,8 +42,12 @@ def no_proxy_no_env(monkeypatch):
 
 def chat(base_url: str, body: dict) -> dict:
     opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
-    request = urllib.request.Request(f"{base_url}/chat/completions", data=json.dumps(body).encode(),
-                                     headers={"Content-Type": "application/json"}, method="POST")
+    request = urllib.request.Request(
+        f"{base_url}/chat/completions",
+        data=json.dumps(body).encode(),
+        headers={"Content-Type": "application/json"},
+        method="POST",
+    )
     with opener.open(request, timeout=TIMEOUT_S) as response:
         return json.loads(response.read())
 
@@ -52,15 +57,28 @@ def test_the_server_honours_a_json_schema(real_llm):
     model answers such a question by echoing it, not with JSON)."""
     base_url, model = real_llm
     colours = ["red", "green", "blue"]
-    schema = {"type": "object", "properties": {"colour": {"type": "string", "enum": colours}},
-              "required": ["colour"], "additionalProperties": False}
-    reply = chat(base_url, {
-        "model": model, "temperature": 0, "max_tokens": 64,
-        "messages": [{"role": "system", "content": "Answer with JSON only."},
-                     {"role": "user", "content": "Which colour is a fire engine?"}],
-        "response_format": {"type": "json_schema",
-                            "json_schema": {"name": "colour", "strict": True, "schema": schema}},
-    })
+    schema = {
+        "type": "object",
+        "properties": {"colour": {"type": "string", "enum": colours}},
+        "required": ["colour"],
+        "additionalProperties": False,
+    }
+    reply = chat(
+        base_url,
+        {
+            "model": model,
+            "temperature": 0,
+            "max_tokens": 64,
+            "messages": [
+                {"role": "system", "content": "Answer with JSON only."},
+                {"role": "user", "content": "Which colour is a fire engine?"},
+            ],
+            "response_format": {
+                "type": "json_schema",
+                "json_schema": {"name": "colour", "strict": True, "schema": schema},
+            },
+        },
+    )
     content = reply["choices"][0]["message"]["content"]
     assert json.loads(content)["colour"] in colours, content
 
@@ -118,11 +136,16 @@ def test_an_edit_instruction_through_the_real_server(real_llm, caplog):
     from bb_usd.rules import build_rule_layout
 
     # Three components: the answer's bound (two operations each) keeps a looping answer short.
-    layout = build_rule_layout([
-        Box(category="wall", center=(0, 0, 1.5), size=(8, 0.3, 3)),
-        Box(category="roof", center=(0, 2, 3.5), size=(8, 4, 1)),
-        Box(category="chimney", center=(2, 2, 4.5), size=(0.7, 0.7, 1.2)),
-    ], prompt="a small house", seed=0, generator=Generator(source="user"))
+    layout = build_rule_layout(
+        [
+            Box(category="wall", center=(0, 0, 1.5), size=(8, 0.3, 3)),
+            Box(category="roof", center=(0, 2, 3.5), size=(8, 4, 1)),
+            Box(category="chimney", center=(2, 2, 4.5), size=(0.7, 0.7, 1.2)),
+        ],
+        prompt="a small house",
+        seed=0,
+        generator=Generator(source="user"),
+    )
     base_url, model = real_llm
     planner = OpenAIPlanner(base_url=base_url, model=model, timeout_s=TIMEOUT_S, retries=0)
     answers = []
@@ -131,7 +154,7 @@ def test_an_edit_instruction_through_the_real_server(real_llm, caplog):
     with caplog.at_level(logging.WARNING):
         reading = planner.instruct("remove the chimney", layout)
 
-    assert len(answers) == 1 and answers[0].lstrip().startswith("{"), answers   # the server answered
+    assert len(answers) == 1 and answers[0].lstrip().startswith("{"), answers  # the server answered
     warnings = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
     ids = {c.id for c in layout.components}
     if warnings:

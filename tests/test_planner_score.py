@@ -5,8 +5,8 @@ import socket
 import pytest
 
 from bb_usd.dataset.build import build_dataset, load_split
-from bb_usd.metrics.planner_score import LIBRARY_DEFAULT, _layout, _Tally, score_planners, write_planner_report
 from bb_usd.layout import Style
+from bb_usd.metrics.planner_score import LIBRARY_DEFAULT, _layout, _Tally, score_planners, write_planner_report
 
 
 @pytest.fixture(scope="module")
@@ -20,10 +20,20 @@ def test_the_ground_truth_itself_scores_one(dataset):
     record = load_split(dataset, "test")[0]
     prompt = record.descriptions[0].text
     layout = _layout(record, prompt)
-    truth = layout.model_copy(update={"components": [
-        c.model_copy(update={"style": Style(family=record.boxes[c.box_index].style,
-                                            material=record.boxes[c.box_index].material)})
-        for c in layout.components]})
+    truth = layout.model_copy(
+        update={
+            "components": [
+                c.model_copy(
+                    update={
+                        "style": Style(
+                            family=record.boxes[c.box_index].style, material=record.boxes[c.box_index].material
+                        )
+                    }
+                )
+                for c in layout.components
+            ]
+        }
+    )
     tally = _Tally()
     tally.add(record, prompt, truth)
     report = tally.report()
@@ -42,9 +52,11 @@ def test_scores_for_the_library_default_and_the_embedding_planner(dataset, tmp_p
         assert all(0.0 <= v <= 1.0 for v in row["accuracy"].values())
     coherence = result["planners"]["embedding"]["wall_material_coherence"]
     if coherence["descriptions_naming_a_wall_material"]:
-        assert coherence["one_wall_material"] == 1.0       # one palette per building
-    assert result["planners"]["embedding"]["accuracy"]["wall.material"] > \
-        result["planners"][LIBRARY_DEFAULT]["accuracy"]["wall.material"]
+        assert coherence["one_wall_material"] == 1.0  # one palette per building
+    assert (
+        result["planners"]["embedding"]["accuracy"]["wall.material"]
+        > result["planners"][LIBRARY_DEFAULT]["accuracy"]["wall.material"]
+    )
 
     assert result["planners"]["embedding"]["fallbacks"] == 0
     assert result["planners"]["embedding"]["plans"] == result["descriptions"]
@@ -58,7 +70,7 @@ def test_an_llm_row_that_fell_back_says_so(dataset, monkeypatch):
     from planner_helpers import unset_llm_environment
 
     unset_llm_environment(monkeypatch)
-    with socket.socket() as s:          # a port nobody listens on
+    with socket.socket() as s:  # a port nobody listens on
         s.bind(("127.0.0.1", 0))
         url = f"http://127.0.0.1:{s.getsockname()[1]}/v1"
     result = score_planners(dataset, ["openai"], split="test", limit=1, llm_base_url=url, llm_model="m")

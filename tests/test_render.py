@@ -37,6 +37,7 @@ def _box_rect(lo, hi, size):
 
 # --- colours ----------------------------------------------------------------------------------
 
+
 def test_category_colours_cover_all_categories_and_are_distinct():
     assert tuple(R.CATEGORY_COLORS) == CATEGORIES
     colours = np.array(list(R.CATEGORY_COLORS.values()), dtype=float)
@@ -51,6 +52,7 @@ def test_category_colours_cover_all_categories_and_are_distinct():
 
 # --- top view ---------------------------------------------------------------------------------
 
+
 def test_single_box_lands_in_its_rectangle_with_the_blended_colour():
     size = 256
     img = R.render_layout(_layout(("window", (0.3, 0.7, 0.5), (0.2, 0.2, 0.2))), "top", size)
@@ -63,7 +65,7 @@ def test_single_box_lands_in_its_rectangle_with_the_blended_colour():
     assert rows.stop < size / 2 and cols.stop < size / 2
     # Everything outside the rectangle (one pixel of slack) stays white.
     mask = np.ones((size, size), dtype=bool)
-    mask[rows.start - 2:rows.stop + 2, cols.start - 2:cols.stop + 2] = False
+    mask[rows.start - 2 : rows.stop + 2, cols.start - 2 : cols.stop + 2] = False
     assert np.all(px[mask] == 255)
     # The rectangle spans 0.2 of the unit square: about 0.2 * (size - 2 margins) pixels.
     covered = np.any(px != 255, axis=2)
@@ -77,15 +79,17 @@ def test_unit_square_maps_to_the_image_less_the_margin():
     img = R.render_layout(_layout(("floor", (0.5, 0.5, 0.5), (1.0, 1.0, 0.1))), "top", size)
     covered = np.any(_pixels(img) != 255, axis=2)
     m = R._margin_px(size)
-    assert covered[m:size - m, m:size - m].all()
-    assert not covered[:m].any() and not covered[size - m:].any()
-    assert not covered[:, :m].any() and not covered[:, size - m:].any()
+    assert covered[m : size - m, m : size - m].all()
+    assert not covered[:m].any() and not covered[size - m :].any()
+    assert not covered[:, :m].any() and not covered[:, size - m :].any()
 
 
 def test_overlapping_boxes_blend_in_top_z_order():
     size = 200
-    layout = _layout(("wall", (0.4, 0.5, 0.3), (0.6, 0.4, 0.6)),      # top z 0.6
-                     ("roof", (0.6, 0.5, 0.8), (0.6, 0.4, 0.2)))      # top z 0.9: drawn last
+    layout = _layout(
+        ("wall", (0.4, 0.5, 0.3), (0.6, 0.4, 0.6)),  # top z 0.6
+        ("roof", (0.6, 0.5, 0.8), (0.6, 0.4, 0.2)),
+    )  # top z 0.9: drawn last
     px = _pixels(R.render_layout(layout, "top", size))
     only_wall = _box_rect((0.1, 0.3), (0.3, 0.7), size)
     both = _box_rect((0.3, 0.3), (0.7, 0.7), size)
@@ -123,8 +127,7 @@ def test_box_order_does_not_change_the_picture(view):
     rng = np.random.default_rng(7)
     layout = R.random_layout(rng, 40)
     # A duplicated box and equal top z values exercise the tie-breaks.
-    boxes = list(layout.boxes) + [layout.boxes[0], Box(category="wall", center=(0.5, 0.5, 0.5),
-                                                        size=(0.3, 0.3, 0.2))]
+    boxes = list(layout.boxes) + [layout.boxes[0], Box(category="wall", center=(0.5, 0.5, 0.5), size=(0.3, 0.3, 0.2))]
     ref = R.render_layout(BoxLayout(boxes=boxes, scale_m=layout.scale_m), view, 128).tobytes()
     for _ in range(5):
         perm = [boxes[i] for i in rng.permutation(len(boxes))]
@@ -152,13 +155,15 @@ def test_bad_view_and_size_are_input_errors():
 
 # --- oblique view -----------------------------------------------------------------------------
 
+
 def test_oblique_box_is_drawn_inside_its_projection():
     size = 256
     lo, hi = np.array([0.3, 0.35, 0.2]), np.array([0.7, 0.65, 0.8])
     layout = _layout(("balcony", tuple((lo + hi) / 2), tuple(hi - lo)))
     px = _pixels(R.render_layout(layout, "oblique", size))
-    corners = np.array([[hi[0] if i & 1 else lo[0], hi[1] if i & 2 else lo[1], hi[2] if i & 4 else lo[2]]
-                        for i in range(8)])
+    corners = np.array(
+        [[hi[0] if i & 1 else lo[0], hi[1] if i & 2 else lo[1], hi[2] if i & 4 else lo[2]] for i in range(8)]
+    )
     proj = R.layout_camera(size).project(corners)
     (x0, y0), (x1, y1) = proj.min(axis=0), proj.max(axis=0)
     drawn = np.argwhere(np.any(px != 255, axis=2))
@@ -187,8 +192,7 @@ BG = np.array(R.MESH_BACKGROUND)
 
 def _wall_with_window(rgb=(0.8, 0.7, 0.6)) -> list[R.PreviewMesh]:
     """A 6 x 0.3 x 4 m wall (facing -y) with a 2 x 2 m through-hole, as four outward-wound boxes."""
-    pieces = [((0, 0, 0), (2, 0.3, 4)), ((4, 0, 0), (6, 0.3, 4)),
-              ((2, 0, 0), (4, 0.3, 1)), ((2, 0, 3), (4, 0.3, 4))]
+    pieces = [((0, 0, 0), (2, 0.3, 4)), ((4, 0, 0), (6, 0.3, 4)), ((2, 0, 0), (4, 0.3, 1)), ((2, 0, 3), (4, 0.3, 4))]
     return [R.PreviewMesh.box(lo, hi, rgb, f"piece{i}") for i, (lo, hi) in enumerate(pieces)]
 
 
@@ -209,7 +213,7 @@ def test_box_mesh_is_drawn_inside_its_projection():
     faces = cam.project(np.array([[4, 1.5, 1], [2, 0, 1], [2, 1.5, 2]]))
     shades = {tuple(px[int(round(y)), int(round(x))]) for x, y in faces}
     assert len(shades) == 3
-    for colour in shades:     # blue-dominant: the mesh's own colour, Lambert-scaled
+    for colour in shades:  # blue-dominant: the mesh's own colour, Lambert-scaled
         assert colour[2] > colour[0] and colour[2] > colour[1]
 
 
@@ -226,7 +230,7 @@ def test_through_hole_shows_background_and_what_lies_behind():
     # A red box behind the wall, around where the ray through the hole centre lands, shows
     # through the hole.
     away = -np.asarray(R.mesh_camera(wall, size).toward)
-    hit = hole_centre[0] + away * (3.0 - 0.15) / away[1]            # where the ray meets y = 3
+    hit = hole_centre[0] + away * (3.0 - 0.15) / away[1]  # where the ray meets y = 3
     behind = R.PreviewMesh.box(hit - (1.0, 0.0, 1.0), hit + (1.0, 1.0, 1.0), (0.9, 0.1, 0.1), "behind")
     scene = wall + [behind]
     px = _pixels(R.render_meshes(scene, size))
@@ -249,8 +253,10 @@ def test_geometry_hidden_behind_a_wall_never_bleeds_through():
 
 def test_mesh_render_is_deterministic_and_order_independent(tmp_path):
     rng = np.random.default_rng(5)
-    meshes = [R.PreviewMesh.box(lo, lo + rng.uniform(0.3, 2, 3), tuple(rng.uniform(0.2, 1, 3)))
-              for lo in rng.uniform(0, 8, (60, 3))]
+    meshes = [
+        R.PreviewMesh.box(lo, lo + rng.uniform(0.3, 2, 3), tuple(rng.uniform(0.2, 1, 3)))
+        for lo in rng.uniform(0, 8, (60, 3))
+    ]
     a = R.save_preview_png(meshes, tmp_path / "a.png", 128)
     b = R.save_preview_png(meshes, tmp_path / "b.png", 128)
     assert a.read_bytes() == b.read_bytes()

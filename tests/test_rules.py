@@ -7,7 +7,13 @@ import bb_usd  # noqa: F401
 from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import Box, BoxLayout, Generator
 from bb_usd.rules import (
-    DOOR_HEIGHT_M, WINDOW_HEIGHT_M, build_rule_layout, infer_storeys, metric_scale, recover_metres, snap_to_grid,
+    DOOR_HEIGHT_M,
+    WINDOW_HEIGHT_M,
+    build_rule_layout,
+    infer_storeys,
+    metric_scale,
+    recover_metres,
+    snap_to_grid,
     storeys_height_m,
 )
 
@@ -23,8 +29,11 @@ def rule(boxes):
 
 
 def test_window_attaches_to_the_wall_it_overlaps_most_on_its_outer_face():
-    boxes = [wall(0, -4, 10, 0.3), wall(0, 4, 10, 0.3),
-             Box(category="window", center=(2, -4, 1.5), size=(1.2, 0.3, 1.4))]
+    boxes = [
+        wall(0, -4, 10, 0.3),
+        wall(0, 4, 10, 0.3),
+        Box(category="window", center=(2, -4, 1.5), size=(1.2, 0.3, 1.4)),
+    ]
     layout = rule(boxes)
     window = layout.component("Window_0002")
     assert window.parent == "Wall_0000"
@@ -35,8 +44,11 @@ def test_window_attaches_to_the_wall_it_overlaps_most_on_its_outer_face():
 
 def test_opening_spanning_two_walls_goes_to_the_larger_overlap():
     # A corner window: 0.7 m of it in the -y wall, 0.3 m in the +x wall's slab.
-    boxes = [wall(0, -4, 10, 0.3), wall(5, 0, 0.3, 8),
-             Box(category="window", center=(4.6, -4, 1.5), size=(1.0, 0.3, 1.4))]
+    boxes = [
+        wall(0, -4, 10, 0.3),
+        wall(5, 0, 0.3, 8),
+        Box(category="window", center=(4.6, -4, 1.5), size=(1.0, 0.3, 1.4)),
+    ]
     assert rule(boxes).component("Window_0002").parent == "Wall_0000"
     boxes[2] = Box(category="window", center=(5.0, -3.4, 1.5), size=(0.3, 1.6, 1.4))
     assert rule(boxes).component("Window_0002").parent == "Wall_0001"
@@ -55,9 +67,11 @@ def test_wall_with_no_openings_stands_alone():
 
 
 def test_nested_attachment_railing_to_balcony_to_wall():
-    boxes = [wall(0, -4, 10, 0.3),
-             Box(category="balcony", center=(0, -4.9, 3.1), size=(3, 1.5, 0.2)),
-             Box(category="railing", center=(0, -5.6, 3.7), size=(3, 0.05, 1.05))]
+    boxes = [
+        wall(0, -4, 10, 0.3),
+        Box(category="balcony", center=(0, -4.9, 3.1), size=(3, 1.5, 0.2)),
+        Box(category="railing", center=(0, -5.6, 3.7), size=(3, 0.05, 1.05)),
+    ]
     layout = rule(boxes)
     balcony, railing = layout.component("Balcony_0001"), layout.component("Railing_0002")
     assert balcony.parent == "Wall_0000" and balcony.attachment.face == "-y"
@@ -67,8 +81,11 @@ def test_nested_attachment_railing_to_balcony_to_wall():
 def test_a_balcony_at_a_corner_hangs_on_the_wall_it_runs_along_not_the_one_whose_end_it_touches():
     # The side wall (x = 5) ends where the front runs; the balcony hangs on the side wall's outer
     # face, its back corner touching the front's end: the front comes first, at an equal gap.
-    boxes = [wall(0, -4, 10.3, 0.3), wall(5, 0, 0.3, 8.3),
-             Box(category="balcony", center=(5.9, -2.9, 3.1), size=(1.5, 2.0, 0.2))]
+    boxes = [
+        wall(0, -4, 10.3, 0.3),
+        wall(5, 0, 0.3, 8.3),
+        Box(category="balcony", center=(5.9, -2.9, 3.1), size=(1.5, 2.0, 0.2)),
+    ]
     balcony = rule(boxes).component("Balcony_0002")
     assert balcony.parent == "Wall_0001" and balcony.attachment.face == "+x"
 
@@ -86,22 +103,26 @@ def test_far_away_balcony_is_floating():
 
 
 def test_siblings_snap_sills_heads_and_centres():
-    boxes = [wall(0, -4, 10, 0.3, h=6),
-             Box(category="window", center=(-3.00, -4, 1.50), size=(1.2, 0.3, 1.4)),
-             Box(category="window", center=(3.00, -4, 1.53), size=(1.2, 0.3, 1.4)),
-             Box(category="window", center=(-2.98, -4, 4.50), size=(1.2, 0.3, 1.4))]
+    boxes = [
+        wall(0, -4, 10, 0.3, h=6),
+        Box(category="window", center=(-3.00, -4, 1.50), size=(1.2, 0.3, 1.4)),
+        Box(category="window", center=(3.00, -4, 1.53), size=(1.2, 0.3, 1.4)),
+        Box(category="window", center=(-2.98, -4, 4.50), size=(1.2, 0.3, 1.4)),
+    ]
     layout = rule(boxes)
     w1, w2, w3 = (layout.component(f"Window_000{i}") for i in (1, 2, 3))
     sill = lambda c: c.center_m[2] - c.size_m[2] / 2  # noqa: E731
     assert sill(w1) == pytest.approx(sill(w2))
     assert w1.center_m[0] == pytest.approx(w3.center_m[0])
-    assert sill(w3) != pytest.approx(sill(w1))            # another storey stays apart
+    assert sill(w3) != pytest.approx(sill(w1))  # another storey stays apart
 
 
 def test_alignment_beyond_tolerance_is_left_alone():
-    boxes = [wall(0, -4, 10, 0.3),
-             Box(category="window", center=(-3, -4, 1.5), size=(1.2, 0.3, 1.4)),
-             Box(category="window", center=(3, -4, 1.8), size=(1.2, 0.3, 1.4))]
+    boxes = [
+        wall(0, -4, 10, 0.3),
+        Box(category="window", center=(-3, -4, 1.5), size=(1.2, 0.3, 1.4)),
+        Box(category="window", center=(3, -4, 1.8), size=(1.2, 0.3, 1.4)),
+    ]
     layout = rule(boxes)
     assert layout.component("Window_0002").center_m[2] == pytest.approx(1.8)
 
@@ -119,10 +140,13 @@ def test_ids_are_category_and_box_index():
 
 
 def _unit_house():
-    metric = [wall(0, -4, 10, 0.3), wall(0, 4, 10, 0.3),
-              Box(category="door", center=(0, -4, 1.05), size=(1, 0.3, 2.1)),
-              Box(category="window", center=(3, -4, 1.6), size=(1.2, 0.3, 1.4)),
-              Box(category="window", center=(3, -4, 4.6), size=(1.2, 0.3, 1.4))]
+    metric = [
+        wall(0, -4, 10, 0.3),
+        wall(0, 4, 10, 0.3),
+        Box(category="door", center=(0, -4, 1.05), size=(1, 0.3, 2.1)),
+        Box(category="window", center=(3, -4, 1.6), size=(1.2, 0.3, 1.4)),
+        Box(category="window", center=(3, -4, 4.6), size=(1.2, 0.3, 1.4)),
+    ]
     return BoxLayout.from_metric(metric)
 
 
@@ -131,7 +155,9 @@ def test_metric_scale_priority_height_then_storeys_then_doors():
     height = max(b.max[2] for b in unit.boxes) - min(b.min[2] for b in unit.boxes)
     assert metric_scale(unit, height_m=12.0) == pytest.approx(12.0 / height)
     assert metric_scale(unit, storeys=4) == pytest.approx(storeys_height_m(4) / height)
-    assert metric_scale(unit, storeys=4, function="warehouse") == pytest.approx(storeys_height_m(4, "warehouse") / height)
+    assert metric_scale(unit, storeys=4, function="warehouse") == pytest.approx(
+        storeys_height_m(4, "warehouse") / height
+    )
     door = next(b for b in unit.boxes if b.category == "door")
     assert metric_scale(unit) == pytest.approx(DOOR_HEIGHT_M / door.size[2])
     # Without a door the windows set the scale; counting their rows in unit coordinates would
@@ -154,7 +180,9 @@ def test_storey_heights_recover_the_grammars_own_scale_better_than_three_metres_
         unit = BoxLayout.from_metric(boxes)
         spec = building.spec
         fitted.append(metric_scale(unit, storeys=spec.storeys, function=spec.function) / unit.scale_m)
-        wall_height = max(b.max[2] for b in unit.boxes if b.category == "wall") - min(b.min[2] for b in unit.boxes if b.category == "wall")
+        wall_height = max(b.max[2] for b in unit.boxes if b.category == "wall") - min(
+            b.min[2] for b in unit.boxes if b.category == "wall"
+        )
         flat.append(3.0 * spec.storeys / wall_height / unit.scale_m)
     fitted_error, flat_error = np.mean(np.abs(np.log(fitted))), np.mean(np.abs(np.log(flat)))
     assert fitted_error < 0.12 and fitted_error < flat_error / 2, (fitted_error, flat_error)
@@ -175,6 +203,9 @@ def test_windows_whose_sills_spread_within_a_storey_count_one_storey_as_the_veri
     # Sampled windows of one storey start up to about a metre apart; layout.json's storeys must
     # agree with the verifier's and the eval's reading (4 here), not count a row per sill.
     boxes = [Box(category="wall", center=(5.0, 0.0, 6.0), size=(10.0, 0.3, 12.0))]
-    boxes += [Box(category="window", center=(1.0 + 3 * i, 0.0, 3.0 * storey + sill + 0.6), size=(1.0, 0.2, 1.2))
-              for storey in range(4) for i, sill in enumerate((0.9, 1.5, 1.8))]
+    boxes += [
+        Box(category="window", center=(1.0 + 3 * i, 0.0, 3.0 * storey + sill + 0.6), size=(1.0, 0.2, 1.2))
+        for storey in range(4)
+        for i, sill in enumerate((0.9, 1.5, 1.8))
+    ]
     assert infer_storeys(boxes) == measured_storeys(boxes) == 4

@@ -1,9 +1,9 @@
 """BBAttachmentAPI: a single-apply API schema attaching a component to a face of another."""
 
-import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 import pytest
 from pxr import Gf, Sdf, Tf, Usd
 
+import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 from bb_usd.usd import schemas as S
 
 FACES = ["+x", "-x", "+y", "-y", "top", "bottom"]
@@ -34,14 +34,20 @@ def test_tftype_is_single_apply():
 
 
 def test_definition(definition):
-    assert set(definition.GetPropertyNames()) == set(S.SCHEMA_PROPERTIES[S.ATTACHMENT_API]) \
+    assert (
+        set(definition.GetPropertyNames())
+        == set(S.SCHEMA_PROPERTIES[S.ATTACHMENT_API])
         == {S.REL_ATTACHMENT_TARGET, S.ATTR_ATTACHMENT_FACE, S.ATTR_ATTACHMENT_UV}
+    )
     assert definition.GetRelationshipDefinition(S.REL_ATTACHMENT_TARGET)
     assert not definition.GetAttributeDefinition(S.REL_ATTACHMENT_TARGET)
     face = definition.GetAttributeDefinition(S.ATTR_ATTACHMENT_FACE)
     assert face.GetTypeName() == Sdf.ValueTypeNames.Token
-    assert list(definition.GetPropertyMetadata(S.ATTR_ATTACHMENT_FACE, "allowedTokens")) \
-        == FACES == list(S.ATTACHMENT_FACES)
+    assert (
+        list(definition.GetPropertyMetadata(S.ATTR_ATTACHMENT_FACE, "allowedTokens"))
+        == FACES
+        == list(S.ATTACHMENT_FACES)
+    )
     uv = definition.GetAttributeDefinition(S.ATTR_ATTACHMENT_UV)
     assert uv.GetTypeName() == Sdf.ValueTypeNames.Float2
     assert definition.GetAttributeFallbackValue(S.ATTR_ATTACHMENT_UV) == Gf.Vec2f(0, 0)
@@ -79,7 +85,6 @@ def test_attachment_round_trips(stage):
     back_stage = Usd.Stage.Open(layer)
     back = back_stage.GetPrimAtPath(window.GetPath())
     assert back.HasAPI(S.ATTACHMENT_API)
-    assert back.GetRelationship(S.REL_ATTACHMENT_TARGET).GetTargets() == \
-        [Sdf.Path("/Building/Wall_0000")]
+    assert back.GetRelationship(S.REL_ATTACHMENT_TARGET).GetTargets() == [Sdf.Path("/Building/Wall_0000")]
     assert back.GetAttribute(S.ATTR_ATTACHMENT_FACE).Get() == "+y"
     assert back.GetAttribute(S.ATTR_ATTACHMENT_UV).Get() == Gf.Vec2f(0.25, 0.5)

@@ -1,9 +1,9 @@
 """BBBuilding: a concrete typed schema deriving from UsdGeomXform."""
 
-import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 import pytest
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom
 
+import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 from bb_usd.usd import schemas as S
 
 EXPECTED = {
@@ -68,10 +68,11 @@ def test_inherits_xform_properties_with_their_fallbacks(definition):
         assert ours.GetVariability() == theirs.GetVariability(), name
         assert ours.IsAttribute() == theirs.IsAttribute(), name
         if theirs.IsAttribute():
-            assert definition.GetAttributeDefinition(name).GetTypeName() == \
-                xform.GetAttributeDefinition(name).GetTypeName(), name
-            assert definition.GetAttributeFallbackValue(name) == \
-                xform.GetAttributeFallbackValue(name), name
+            assert (
+                definition.GetAttributeDefinition(name).GetTypeName()
+                == xform.GetAttributeDefinition(name).GetTypeName()
+            ), name
+            assert definition.GetAttributeFallbackValue(name) == xform.GetAttributeFallbackValue(name), name
     assert definition.GetAttributeFallbackValue("visibility") == UsdGeom.Tokens.inherited
     assert definition.GetAttributeFallbackValue("purpose") == UsdGeom.Tokens.default_
 

@@ -1,14 +1,25 @@
 """BBComponent: a concrete typed schema deriving from UsdGeomXform, with a category token."""
 
-import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 import pytest
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom
 
+import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 from bb_usd.usd import schemas as S
 
 THE_13 = [
-    "accessory", "awning", "balcony", "chimney", "door", "floor", "pillar", "pipe", "railing",
-    "roof", "stair", "wall", "window",
+    "accessory",
+    "awning",
+    "balcony",
+    "chimney",
+    "door",
+    "floor",
+    "pillar",
+    "pipe",
+    "railing",
+    "roof",
+    "stair",
+    "wall",
+    "window",
 ]
 EXPECTED = {
     S.ATTR_CATEGORY: (Sdf.ValueTypeNames.Token, None),

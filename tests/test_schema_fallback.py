@@ -4,8 +4,6 @@ The stage is written here (bb_usd imported, plugin registered); it is read in a 
 subprocess that imports only pxr, with no plugin path that could find schemas_usd/.
 """
 
-import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
-
 import json
 import os
 import subprocess
@@ -15,6 +13,7 @@ import textwrap
 import pytest
 from pxr import Gf, Sdf, Usd, UsdGeom
 
+import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 from bb_usd.usd import schemas as S
 
 PATHS = ["/Building", "/Building/Wall_0000", "/Building/Wall_0000/Window_0000"]
@@ -47,7 +46,12 @@ def _read_without_plugin(path) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith("PXR_")}
     run = subprocess.run(
         [sys.executable, "-c", _CLIENT, str(path), json.dumps(PATHS), S.COMPONENT_TFTYPE],
-        capture_output=True, text=True, env=env, cwd=path.parent, timeout=120)
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=path.parent,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stderr
     out = json.loads(run.stdout.strip().splitlines()[-1])
     assert out["plugin_known"] is False, "the client subprocess must not see our plugin"
@@ -66,13 +70,15 @@ def _write_building(stage: Usd.Stage) -> dict:
     window.ApplyAPI(S.ATTACHMENT_API)
     window.GetRelationship(S.REL_ATTACHMENT_TARGET).SetTargets(["/Building/Wall_0000"])
     UsdGeom.Xformable(window).AddTransformOp().Set(
-        Gf.Matrix4d().SetRotate(Gf.Rotation(Gf.Vec3d(1, 0, 0), 90)) *
-        Gf.Matrix4d().SetTranslate(Gf.Vec3d(0.1, -0.5, 0.3)))
+        Gf.Matrix4d().SetRotate(Gf.Rotation(Gf.Vec3d(1, 0, 0), 90))
+        * Gf.Matrix4d().SetTranslate(Gf.Vec3d(0.1, -0.5, 0.3))
+    )
     stage.SetDefaultPrim(stage.GetPrimAtPath("/Building"))
     for p in PATHS:
         assert stage.GetPrimAtPath(p).IsA(UsdGeom.Xformable)
-    return {p: UsdGeom.Xformable(stage.GetPrimAtPath(p))
-            .ComputeLocalToWorldTransform(Usd.TimeCode.Default()) for p in PATHS}
+    return {
+        p: UsdGeom.Xformable(stage.GetPrimAtPath(p)).ComputeLocalToWorldTransform(Usd.TimeCode.Default()) for p in PATHS
+    }
 
 
 def _assert_same_transforms(seen: dict, expected: dict) -> None:

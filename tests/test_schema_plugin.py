@@ -1,7 +1,5 @@
 """The bb-usd schema plugin: registration, names, sources agree, fallbackPrimTypes."""
 
-import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
-
 import importlib.util
 import json
 import os
@@ -13,6 +11,7 @@ from pathlib import Path
 import pytest
 from pxr import Plug, Sdf, Tf, Usd, UsdGeom, Vt
 
+import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 from bb_usd.usd import schemagen
 from bb_usd.usd import schemas as S
 
@@ -27,6 +26,7 @@ def _plug_info() -> dict:
 
 
 # --- registration ---------------------------------------------------------------------------
+
 
 def test_plugin_is_registered_from_the_package_folder():
     plugin = Plug.Registry().GetPluginWithName("bbSchemas")
@@ -79,19 +79,18 @@ def test_constants_name_what_is_registered():
 
 # --- schema.usda and generatedSchema.usda agree ---------------------------------------------
 
+
 def test_generated_files_are_what_schemagen_writes(tmp_path):
     written = schemagen.write(SCHEMA_DIR, tmp_path)
     assert {p.name for p in written} == {schemagen.GENERATED_NAME, schemagen.PLUGINFO_NAME, schemagen.REFERENCE_NAME}
     for path in written:
         checked_in = (SCHEMA_DIR / path.name).read_text()
-        assert path.read_text() == checked_in, (
-            f"{path.name} is stale: run `python -m bb_usd.usd.schemagen`")
+        assert path.read_text() == checked_in, f"{path.name} is stale: run `python -m bb_usd.usd.schemagen`"
     assert schemagen.main(["--check", "--schema-dir", str(SCHEMA_DIR)]) == 0
 
 
 def test_schemagen_is_deterministic():
-    assert schemagen.render(SCHEMA_DIR / "schema.usda") == \
-        schemagen.render(SCHEMA_DIR / "schema.usda")
+    assert schemagen.render(SCHEMA_DIR / "schema.usda") == schemagen.render(SCHEMA_DIR / "schema.usda")
 
 
 def test_the_agreement_check_catches_an_edit(tmp_path):
@@ -122,41 +121,43 @@ def test_generated_schema_is_flat():
     assert {p.name for p in layer.rootPrims} == set(S.TFTYPE_BY_SCHEMA)
 
 
-@pytest.mark.skipif(importlib.util.find_spec("jinja2") is None,
-                    reason="Pixar's usdGenSchema needs jinja2")
+@pytest.mark.skipif(importlib.util.find_spec("jinja2") is None, reason="Pixar's usdGenSchema needs jinja2")
 def test_agrees_with_pixar_usdgenschema(tmp_path):
     """What Pixar's own generator makes of schema.usda, docs aside, is what we ship."""
     env = {k: v for k, v in os.environ.items() if k != "PXR_PLUGINPATH_NAME"}
     run = subprocess.run(
-        [sys.executable, "-m", "pxr.Usd.usdGenSchema", str(SCHEMA_DIR / "schema.usda"),
-         str(tmp_path)], capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
+        [sys.executable, "-m", "pxr.Usd.usdGenSchema", str(SCHEMA_DIR / "schema.usda"), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stdout + run.stderr
 
-    theirs = json.loads("\n".join(
-        line for line in (tmp_path / "plugInfo.json").read_text().splitlines()
-        if not line.startswith("#")))
+    theirs = json.loads(
+        "\n".join(line for line in (tmp_path / "plugInfo.json").read_text().splitlines() if not line.startswith("#"))
+    )
     assert theirs["Plugins"][0]["Info"] == _plug_info()["Plugins"][0]["Info"]
 
     def summary(path):
         layer = Sdf.Layer.OpenAsAnonymous(str(path))
-        out = {"fallbackPrimTypes": {k: list(v) for k, v in
-                                     layer.pseudoRoot.GetInfo("fallbackPrimTypes").items()}}
+        out = {"fallbackPrimTypes": {k: list(v) for k, v in layer.pseudoRoot.GetInfo("fallbackPrimTypes").items()}}
         for spec in layer.rootPrims:
             props = {}
             for p in spec.properties:
                 fields = {"variability": p.variability, "custom": p.custom}
                 if isinstance(p, Sdf.AttributeSpec):
-                    fields.update(type=str(p.typeName), default=p.default,
-                                  allowed=list(p.allowedTokens or []))
+                    fields.update(type=str(p.typeName), default=p.default, allowed=list(p.allowedTokens or []))
                 props[p.name] = fields
             out[spec.name] = (spec.specifier, spec.typeName, props)
         return out
 
-    assert summary(tmp_path / "generatedSchema.usda") == \
-        summary(SCHEMA_DIR / schemagen.GENERATED_NAME)
+    assert summary(tmp_path / "generatedSchema.usda") == summary(SCHEMA_DIR / schemagen.GENERATED_NAME)
 
 
 # --- fallbackPrimTypes ----------------------------------------------------------------------
+
 
 def test_registry_knows_the_fallbacks():
     fallbacks = Usd.SchemaRegistry().GetFallbackPrimTypes()
@@ -185,6 +186,5 @@ def test_author_fallback_prim_types_on_a_layer_keeps_other_entries():
     layer.pseudoRoot.SetInfo("fallbackPrimTypes", {"SomeoneElse": Vt.TokenArray(["Scope"])})
     S.author_fallback_prim_types(layer)
     written = layer.pseudoRoot.GetInfo("fallbackPrimTypes")
-    assert {k: list(v) for k, v in written.items()} == {"SomeoneElse": ["Scope"],
-                                                       **S.FALLBACK_PRIM_TYPES}
+    assert {k: list(v) for k, v in written.items()} == {"SomeoneElse": ["Scope"], **S.FALLBACK_PRIM_TYPES}
     assert "fallbackPrimTypes" in layer.ExportToString()

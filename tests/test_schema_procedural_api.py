@@ -1,9 +1,9 @@
 """BBProceduralAPI: a single-apply API schema recording how geometry was built (PCG)."""
 
-import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 import pytest
 from pxr import Sdf, Tf, Usd
 
+import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 from bb_usd.usd import schemas as S
 
 EXPECTED = {
@@ -40,8 +40,7 @@ def test_tftype_is_single_apply():
 
 
 def test_definition_carries_exactly_its_properties(definition):
-    assert set(definition.GetPropertyNames()) == set(S.SCHEMA_PROPERTIES[S.PROCEDURAL_API]) \
-        == set(EXPECTED)
+    assert set(definition.GetPropertyNames()) == set(S.SCHEMA_PROPERTIES[S.PROCEDURAL_API]) == set(EXPECTED)
     for name, (type_name, fallback) in EXPECTED.items():
         assert definition.GetAttributeDefinition(name).GetTypeName() == type_name, name
         assert definition.GetAttributeFallbackValue(name) == fallback, name

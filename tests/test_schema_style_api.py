@@ -1,9 +1,9 @@
 """BBStyleAPI: a single-apply API schema for a component's chosen style."""
 
-import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 import pytest
 from pxr import Sdf, Tf, Usd
 
+import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
 from bb_usd.usd import schemas as S
 
 EXPECTED = {
@@ -43,8 +43,7 @@ def test_tftype_is_single_apply():
 
 
 def test_definition_carries_exactly_its_properties(definition):
-    assert set(definition.GetPropertyNames()) == set(S.SCHEMA_PROPERTIES[S.STYLE_API]) \
-        == set(EXPECTED)
+    assert set(definition.GetPropertyNames()) == set(S.SCHEMA_PROPERTIES[S.STYLE_API]) == set(EXPECTED)
     for name, (type_name, fallback) in EXPECTED.items():
         assert definition.GetAttributeDefinition(name).GetTypeName() == type_name, name
         assert definition.GetAttributeFallbackValue(name) == fallback, name

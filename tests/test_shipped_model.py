@@ -6,15 +6,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import BB_USD_SCRIPT
-from offline import run_offline
 
 import bb_usd  # noqa: F401
 from bb_usd.layout import Box, BoxLayout
 from bb_usd.model.checkpoint import load_checkpoint, shipped_checkpoint
 from bb_usd.model.sample import SamplerSettings, regenerate
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+from conftest import BB_USD_SCRIPT
+from offline import run_offline
+
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 MODEL_DIR = Path(str(resources.files("bb_usd.model")))
 REPORTS = Path(__file__).resolve().parent.parent / "docs" / "eval"
@@ -26,8 +27,9 @@ def reports_scoring(sha256: str, split: str) -> list[dict]:
     for path in sorted(REPORTS.rglob("eval.json")):
         report = json.loads(path.read_text())
         protocol = report.get("protocol", {})
-        if (protocol.get("reference", "").startswith(f"Blocks {split} split")
-                and sha256 in {c["sha256"] for c in protocol.get("checkpoints", {}).values()}):
+        if protocol.get("reference", "").startswith(f"Blocks {split} split") and sha256 in {
+            c["sha256"] for c in protocol.get("checkpoints", {}).values()
+        }:
             found.append(report)
     return found
 
@@ -60,8 +62,10 @@ def test_sample_writes_layouts_in_metres(bb_usd, tmp_path):
     assert result.returncode == 0, result.stderr
     lines = [json.loads(line) for line in out.read_text().splitlines()]
     assert len(lines) == 4
-    assert [line["prompt"] for line in lines][::2] == ["a five-storey office building with a flat roof",
-                                                      "a small house with a gable roof"]
+    assert [line["prompt"] for line in lines][::2] == [
+        "a five-storey office building with a flat roof",
+        "a small house with a gable roof",
+    ]
     for line in lines:
         assert set(line) == {"boxes", "scale_m", "prompt", "seed"}
         assert line["boxes"], "the model sampled an empty layout"
@@ -82,8 +86,20 @@ def test_a_sampled_layout_builds_with_bring_your_own_layout(bb_usd, tmp_path):
 def test_generate_uses_the_shipped_model_and_validates_with_the_network_blocked(bb_usd, tmp_path, shipped):
     """Offline, no LLM endpoint configured: not one network call (tests/offline.py)."""
     out = tmp_path / "office"
-    result, attempts = run_offline([BB_USD_SCRIPT, "generate", "a five-storey office building with a flat roof",
-                                    "--out", out, "--seed", "0", "--passes", "1"], tmp_path)
+    result, attempts = run_offline(
+        [
+            BB_USD_SCRIPT,
+            "generate",
+            "a five-storey office building with a flat roof",
+            "--out",
+            out,
+            "--seed",
+            "0",
+            "--passes",
+            "1",
+        ],
+        tmp_path,
+    )
     assert result.returncode == 0, result.stderr
     assert attempts == []
     layout = json.loads((out / "layout.json").read_text())
@@ -95,12 +111,15 @@ def test_generate_uses_the_shipped_model_and_validates_with_the_network_blocked(
 
 
 def test_inpainting_with_the_shipped_model_keeps_the_held_boxes(shipped):
-    boxes = [Box(category="wall", center=(0, -4, 3), size=(10, 0.3, 6)),
-             Box(category="wall", center=(0, 4, 3), size=(10, 0.3, 6)),
-             Box(category="roof", center=(0, 0, 7), size=(10.6, 8.6, 2))]
+    boxes = [
+        Box(category="wall", center=(0, -4, 3), size=(10, 0.3, 6)),
+        Box(category="wall", center=(0, 4, 3), size=(10, 0.3, 6)),
+        Box(category="roof", center=(0, 0, 7), size=(10.6, 8.6, 2)),
+    ]
     unit = BoxLayout.from_metric(boxes)
-    result = regenerate(shipped, unit, keep=[0, 1], prompt="a two-storey house with a gable roof",
-                        settings=SamplerSettings(steps=10))[0]
+    result = regenerate(
+        shipped, unit, keep=[0, 1], prompt="a two-storey house with a gable roof", settings=SamplerSettings(steps=10)
+    )[0]
     kept = {(b.category, tuple(np.round(b.center, 5)), tuple(np.round(b.size, 5))) for b in unit.boxes[:2]}
     got = {(b.category, tuple(np.round(b.center, 5)), tuple(np.round(b.size, 5))) for b in result.boxes}
     assert kept <= got
@@ -115,8 +134,10 @@ def test_the_baselines_ship_trained_on_the_same_data_and_budget(shipped, family)
         assert baseline.meta["config"][key] == shipped.meta["config"][key], key
     assert report_on_test_split(baseline.sha256)
     if baseline.step != shipped.step:
-        pytest.xfail(f"the {family} baseline still has its {baseline.step}-step budget; retraining it at the "
-                     f"shipped model's {shipped.step} steps under the same protocol is pending")
+        pytest.xfail(
+            f"the {family} baseline still has its {baseline.step}-step budget; retraining it at the "
+            f"shipped model's {shipped.step} steps under the same protocol is pending"
+        )
     assert baseline.meta["config"]["steps"] == shipped.meta["config"]["steps"]
 
 
@@ -126,8 +147,9 @@ def test_the_default_guidance_is_the_one_tuned_on_val(shipped):
     tuning = [r for r in reports_scoring(shipped.sha256, "val") if not r["protocol"].get("chain")]
     guidance = {float(r["protocol"]["sampler"].split("guidance ")[1]): r for r in tuning}
     assert len(guidance) >= 3
-    layout_fd = {g: next(e["layout_fd"] for name, e in r["sets"].items() if "floor" not in name)
-                 for g, r in guidance.items()}
+    layout_fd = {
+        g: next(e["layout_fd"] for name, e in r["sets"].items() if "floor" not in name) for g, r in guidance.items()
+    }
     assert defaults.GUIDANCE == min(layout_fd, key=layout_fd.get)
     assert report_on_test_split(shipped.sha256)["protocol"]["sampler"].endswith(f"guidance {defaults.GUIDANCE}")
 

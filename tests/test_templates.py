@@ -13,6 +13,7 @@ from bb_usd.layout import CATEGORIES, Generator, RuleLayout
 from bb_usd.planners.embedding import EmbeddingPlanner
 from bb_usd.planners.openai_chat import palette_keys, style_schema
 from bb_usd.templates import build_template, templates
+
 from planner_helpers import accessorised_layout
 
 
@@ -31,7 +32,11 @@ def test_every_category_has_a_template_from_the_library():
 
 
 def test_a_value_outside_the_template_is_a_one_line_error_listing_the_allowed():
-    with pytest.raises(InputError, match=r"^Wall_0001\.style: 'gothic' is not a wall style \(allowed: curtain, industrial, panelled, plain, rusticated, timber_frame\)$"):
+    with pytest.raises(
+        InputError,
+        match=r"^Wall_0001\.style: 'gothic' is not a wall style "
+        r"\(allowed: curtain, industrial, panelled, plain, rusticated, timber_frame\)$",
+    ):
         templates()["wall"].check("style", "gothic", "Wall_0001.style")
     with pytest.raises(InputError, match=r"'colour' is not a wall attribute \(attributes: style, material\)"):
         templates()["wall"].allowed("colour")
@@ -42,8 +47,13 @@ def extended_library(tmp_path_factory) -> AssetLibrary:
     """The shipped library plus one wall style written by the asset generator."""
     folder = tmp_path_factory.mktemp("assets") / "asset_prims"
     shutil.copytree(Path(str(resources.files("bb_usd.asset_prims"))), folder)
-    write_style_asset(folder, "wall", ("glass", "concrete"), "glass", StyleEntry(
-        "glass_block", "a wall of translucent glass blocks laid like bricks", ("modern",), (6.0, 0.2, 3.0)))
+    write_style_asset(
+        folder,
+        "wall",
+        ("glass", "concrete"),
+        "glass",
+        StyleEntry("glass_block", "a wall of translucent glass blocks laid like bricks", ("modern",), (6.0, 0.2, 3.0)),
+    )
     return AssetLibrary(folder)
 
 
@@ -67,7 +77,7 @@ def test_an_accessory_takes_a_style_that_stands_on_what_it_is_attached_to():
     assert [v.name for v in accessory.styles_on("roof", "flat")] == ["antenna", "rooftop_unit"]
     assert templates()["window"].styles_on("wall") == templates()["window"].styles
     library = load_library()
-    assert library.retrieve("accessory", None, (1.5, 1.5, 1.5)).name == "dormer"      # the nearest ratio
+    assert library.retrieve("accessory", None, (1.5, 1.5, 1.5)).name == "dormer"  # the nearest ratio
     assert library.retrieve("accessory", None, (1.5, 1.5, 1.5), "wall").name in ("lamp", "sign")
 
     layout = accessorised_layout()
@@ -78,13 +88,20 @@ def test_an_accessory_takes_a_style_that_stands_on_what_it_is_attached_to():
     assert list(keys) == ["wall", "roof", "accessory on wall", "accessory on roof"]
     schema = style_schema(keys, templates())
     assert schema["properties"]["accessory on wall"]["properties"]["family"]["enum"] == ["lamp", "sign"]
-    assert schema["properties"]["accessory on roof"]["properties"]["family"]["enum"] == ["antenna", "dormer", "rooftop_unit"]
+    assert schema["properties"]["accessory on roof"]["properties"]["family"]["enum"] == [
+        "antenna",
+        "dormer",
+        "rooftop_unit",
+    ]
 
 
-@pytest.mark.parametrize("prompt, roof, accessory", [
-    ("a cottage with dormers and a gable roof", "gable", "dormer"),
-    ("a cottage with dormers and a flat roof", "flat", ("antenna", "rooftop_unit")),
-])
+@pytest.mark.parametrize(
+    "prompt, roof, accessory",
+    [
+        ("a cottage with dormers and a gable roof", "gable", "dormer"),
+        ("a cottage with dormers and a flat roof", "flat", ("antenna", "rooftop_unit")),
+    ],
+)
 def test_a_dormer_stands_only_on_a_pitched_roof(prompt, roof, accessory):
     styled = {c.id: c.style.family for c in EmbeddingPlanner().plan(prompt, accessorised_layout()).components}
     assert styled["Roof_0001"] == roof

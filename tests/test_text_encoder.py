@@ -6,8 +6,15 @@ import torch
 
 from bb_usd.model.text import MAX_TOKENS, TEXT_DIM, text_encoder
 
-TEXTS = ["a three-storey red brick townhouse with a gable roof and two balconies", "", "  surrounded by spaces  ",
-         "window " * 100, "Ünïcödé façade — 東京 ✓", "a", "\u202eright-to-left\u202c and \x07 control"]
+TEXTS = [
+    "a three-storey red brick townhouse with a gable roof and two balconies",
+    "",
+    "  surrounded by spaces  ",
+    "window " * 100,
+    "Ünïcödé façade — 東京 ✓",
+    "a",
+    "\u202eright-to-left\u202c and \x07 control",
+]
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +29,7 @@ def reference():
 
 
 def test_token_embeddings_equal_sentence_transformers(reference):
-    ours = text_encoder().token_embeddings(TEXTS, batch_size=3)      # batches of mixed lengths
+    ours = text_encoder().token_embeddings(TEXTS, batch_size=3)  # batches of mixed lengths
     for text, mine, theirs in zip(TEXTS, ours, reference[0]):
         assert mine.shape == theirs.shape and mine.shape[1] == TEXT_DIM, text
         assert mine.shape[0] <= MAX_TOKENS

@@ -18,12 +18,12 @@ import bb_usd  # noqa: F401
 from bb_usd.dataset.build import build_dataset, load_split
 from bb_usd.errors import InputError
 from bb_usd.model import data as data_module
+from bb_usd.model import train as train_module
 from bb_usd.model.checkpoint import load_checkpoint
 from bb_usd.model.text import TEXT_DIM, token_cache_key
-from bb_usd.model import train as train_module
 from bb_usd.model.train import load_config, load_resume_state, train
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 BB_USD = Path(sys.executable).parent / "bb-usd"
 
@@ -47,9 +47,19 @@ def _write_token_cache(blocks: Path, out: Path) -> None:
 def _config(tmp_path: Path, blocks: Path, family: str = "transformer", **extra) -> Path:
     tmp_path.mkdir(parents=True, exist_ok=True)
     network = {"transformer": "{ width = 32, depth = 1, heads = 4, attributes = true }"}[family]
-    values = {"data": json.dumps(str(blocks)), "out": json.dumps(str(tmp_path / "run")),
-              "family": json.dumps(family), "network": network, "steps": 12, "batch": 4, "n_slots": 64,
-              "log_every": 2, "checkpoint_every": 4, "precision": "\"fp32\"", "threads": 1}
+    values = {
+        "data": json.dumps(str(blocks)),
+        "out": json.dumps(str(tmp_path / "run")),
+        "family": json.dumps(family),
+        "network": network,
+        "steps": 12,
+        "batch": 4,
+        "n_slots": 64,
+        "log_every": 2,
+        "checkpoint_every": 4,
+        "precision": '"fp32"',
+        "threads": 1,
+    }
     values.update({k: json.dumps(v) for k, v in extra.items()})
     lines = [f"{k} = {v}" for k, v in values.items()]
     path = tmp_path / "config.toml"
@@ -73,14 +83,13 @@ def test_training_resumes_after_a_crash(tmp_path, blocks, monkeypatch):
     with pytest.raises(RuntimeError, match="simulated crash"):
         train(config, progress=False)
     state = load_resume_state(config.out, "cpu")
-    assert state["step"] == 4                       # the last checkpoint before the crash
+    assert state["step"] == 4  # the last checkpoint before the crash
     monkeypatch.setattr(data_module.LayoutBatches, "next", real_next)
     final = train(config, progress=False)
     model = load_checkpoint(final)
     assert model.step == 12 and model.meta["steps"] == 12
     logged = [json.loads(line)["step"] for line in (config.out / "train.jsonl").read_text().splitlines()]
     assert logged[-1] == 12 and 6 in logged
-
 
 
 def test_the_resume_state_is_written_in_parts_that_each_fit_under_the_tracked_file_limit(tmp_path, blocks, monkeypatch):
@@ -90,7 +99,7 @@ def test_the_resume_state_is_written_in_parts_that_each_fit_under_the_tracked_fi
     manifest = json.loads((config.out / "last.json").read_text())
     parts = sorted(config.out.glob("last-*.part*"))
     assert manifest["step"] == 8 and len(manifest["parts"]) > 1
-    assert [p.name for p in parts] == sorted(manifest["parts"])     # the step-4 state's parts are gone
+    assert [p.name for p in parts] == sorted(manifest["parts"])  # the step-4 state's parts are gone
     assert all(p.stat().st_size <= 64 * 1024 for p in parts)
     assert load_resume_state(config.out, "cpu")["step"] == 8
 
@@ -106,6 +115,7 @@ def test_a_damaged_resume_state_is_one_error_naming_its_file(tmp_path, blocks):
     part.unlink()
     with pytest.raises(InputError, match=f"{part.name}: part of the resume state is missing"):
         train(config, progress=False)
+
 
 def _losses(folder: Path) -> list[dict]:
     lines = [json.loads(line) for line in (folder / "train.jsonl").read_text().splitlines()]
@@ -141,10 +151,14 @@ def test_a_resumed_run_continues_its_loss_curve(tmp_path, blocks, monkeypatch):
         for key in ("box", "class", "iou", "attach", "total"):
             assert x[key] == pytest.approx(y[key], rel=1e-4, abs=1e-6), (x["step"], key)
     assert "val_total" in a[1] and a[1]["val_total"] == pytest.approx(b[1]["val_total"], rel=1e-4)
-    structure = lambda folder: [json.loads(line) for line in (folder / "train.jsonl").read_text().splitlines()  # noqa: E731
-                                if "val_structure" in line]
+
+    def structure(folder):
+        return [
+            json.loads(line) for line in (folder / "train.jsonl").read_text().splitlines() if "val_structure" in line
+        ]
+
     assert [e["step"] for e in structure(straight.out)] == [0, 8]
-    assert [e["step"] for e in structure(resumed.out)] == [0, 4, 8]      # and once at each sitting's start
+    assert [e["step"] for e in structure(resumed.out)] == [0, 4, 8]  # and once at each sitting's start
     assert structure(straight.out)[1] == structure(resumed.out)[2]
 
 
@@ -179,8 +193,11 @@ def test_a_moved_run_folder_still_resumes(tmp_path, blocks):
 def test_an_oriented_run_trains_loads_and_samples_axis_aligned_layouts(tmp_path, blocks):
     from bb_usd.model.sample import SamplerSettings, sample_layouts
 
-    config = load_config(_config(tmp_path, blocks, steps=4, oriented=True, prediction="v", attach_weight=0.05,
-                                 val_every=2, structure_every=4))
+    config = load_config(
+        _config(
+            tmp_path, blocks, steps=4, oriented=True, prediction="v", attach_weight=0.05, val_every=2, structure_every=4
+        )
+    )
     model = load_checkpoint(train(config, progress=False))
     assert model.diffusion.oriented and model.network.oriented
     (layouts,) = sample_layouts(model, ["a small house"], settings=SamplerSettings(steps=3))
@@ -191,16 +208,23 @@ def test_a_run_saved_before_a_config_field_existed_still_resumes(tmp_path, block
     config = load_config(_config(tmp_path, blocks, steps=4))
     train(config, progress=False)
     state = load_resume_state(config.out, "cpu")
-    assert train_module._resumable({k: v for k, v in state["config"].items() if k != "oriented"}) \
-        == train_module._resumable(config.model_dump(mode="json"))
+    assert train_module._resumable(
+        {k: v for k, v in state["config"].items() if k != "oriented"}
+    ) == train_module._resumable(config.model_dump(mode="json"))
 
 
-@pytest.mark.parametrize("text, message", [
-    ("steps = 0\n", "steps: Input should be greater than or equal to 1"),
-    ("family = 'diffuscene'\noriented = true\n", "oriented: Value error, only the transformer family samples oriented"),
-    ("family = 'gan'\n", "family: Input should be"),
-    ("data = [\n", "malformed TOML"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("steps = 0\n", "steps: Input should be greater than or equal to 1"),
+        (
+            "family = 'diffuscene'\noriented = true\n",
+            "oriented: Value error, only the transformer family samples oriented",
+        ),
+        ("family = 'gan'\n", "family: Input should be"),
+        ("data = [\n", "malformed TOML"),
+    ],
+)
 def test_bad_configs_are_one_line_errors(tmp_path, text, message):
     path = tmp_path / "bad.toml"
     path.write_text('data = "x"\nout = "y"\n' + text if "data" not in text else text)
@@ -212,9 +236,24 @@ def test_two_process_ddp_run_on_cpu(tmp_path, blocks):
     config = _config(tmp_path, blocks, steps=4)
     env = {k: v for k, v in os.environ.items() if k not in ("WORLD_SIZE", "RANK", "LOCAL_RANK")}
     result = subprocess.run(
-        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2",
-         str(BB_USD), "train", "--config", str(config)],
-        capture_output=True, text=True, cwd=tmp_path, env=env, timeout=240)
+        [
+            sys.executable,
+            "-m",
+            "torch.distributed.run",
+            "--standalone",
+            "--nproc-per-node",
+            "2",
+            str(BB_USD),
+            "train",
+            "--config",
+            str(config),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+        timeout=240,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     model = load_checkpoint(tmp_path / "run" / "model.pt")
     assert model.meta["world_size"] == 2 and model.step == 4

@@ -38,16 +38,16 @@ def test_shuffled_slots_keep_each_buildings_boxes(buildings, padding):
         slots = batches.slots(building, 3)
         classes = slots[:, 6:].argmax(-1)
         real = slots[classes != EMPTY_INDEX]
-        assert _rows(real) == _rows(building.slots[3])        # the same boxes, nothing lost or made up
+        assert _rows(real) == _rows(building.slots[3])  # the same boxes, nothing lost or made up
         padded = slots[classes == EMPTY_INDEX]
         assert len(padded) == 64 - len(building.slots[3])
         if padding == "zero":
             assert np.all(padded[:, :6] == 0)
-        else:                                                # PadReal: l and s copied from real boxes
+        else:  # PadReal: l and s copied from real boxes
             donors = {tuple(np.round(r[:6], 6)) for r in building.slots[3]}
             assert all(tuple(np.round(r[:6], 6)) in donors for r in padded)
         orders.add(tuple(classes))
-    assert len(orders) == 5                                  # and the order is redrawn every time
+    assert len(orders) == 5  # and the order is redrawn every time
 
 
 def test_the_first_slots_are_no_longer_the_walls(buildings):

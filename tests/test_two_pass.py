@@ -9,7 +9,7 @@ from bb_usd.errors import InputError
 from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
 
-pytestmark = pytest.mark.slow     # out of `make test-fast`: see the README
+pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 PROMPT = "a three-storey brick house with two chimneys and a gable roof"
 FAST = SamplerSettings(steps=10)
@@ -28,11 +28,11 @@ def test_the_second_pass_keeps_the_structure_and_never_scores_worse(first):
         return
     assert chosen.verdict.second_pass and chosen.verdict.penalty < first.verdict.penalty
     held = [b for b in first.settled.boxes if b.category in STRUCTURE]
-    got = chosen.settled.boxes[:len(held)]
+    got = chosen.settled.boxes[: len(held)]
     assert [b.category for b in got] == [b.category for b in held]
     assert all(np.array_equal(a.min, b.min) and np.array_equal(a.max, b.max) for a, b in zip(got, held))
-    new = chosen.settled.boxes[len(held):]
-    assert not [b for b in new if b.category in ("floor", "roof")]       # structure is never resampled
+    new = chosen.settled.boxes[len(held) :]
+    assert not [b for b in new if b.category in ("floor", "roof")]  # structure is never resampled
 
 
 def test_best_layouts_with_two_passes_is_the_second_pass_of_the_first(first):

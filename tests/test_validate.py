@@ -23,7 +23,6 @@ from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES
 from bb_usd.usd.validate import validate_building
 
 
-
 @pytest.fixture(scope="module")
 def house(small_house) -> Path:
     return small_house
@@ -33,14 +32,14 @@ def house(small_house) -> Path:
 class Facts:
     """Prims and variants of the built house, read from its stage (not hard-coded)."""
 
-    wall: Sdf.Path           # a wall with a window under it
+    wall: Sdf.Path  # a wall with a window under it
     window: Sdf.Path
     other_window: Sdf.Path
     roof: Sdf.Path
-    wall_style: str          # the wall's selected style
-    window_alt_style: str    # the first window style no window selects
-    wall_alt_material: str   # a wall material no wall selects
-    wall_mesh: Sdf.Path      # a Mesh under the wall's Geom bound through Geom's binding
+    wall_style: str  # the wall's selected style
+    window_alt_style: str  # the first window style no window selects
+    wall_alt_material: str  # a wall material no wall selects
+    wall_mesh: Sdf.Path  # a Mesh under the wall's Geom bound through Geom's binding
 
 
 @pytest.fixture(scope="module")
@@ -61,14 +60,19 @@ def facts(house) -> Facts:
     all_windows = [p for p in comps if cat[p.GetPath()] == "window"]
     walls = [p for p in comps if cat[p.GetPath()] == "wall"]
     geom = wall.GetChild("Geom")
-    bound_via_geom = [m for m in Usd.PrimRange(geom) if m.IsA(UsdGeom.Mesh)
-                      and not m.GetRelationship("material:binding").GetTargets()]
+    bound_via_geom = [
+        m for m in Usd.PrimRange(geom) if m.IsA(UsdGeom.Mesh) and not m.GetRelationship("material:binding").GetTargets()
+    ]
     return Facts(
-        wall=wall.GetPath(), window=windows[0].GetPath(), other_window=windows[1].GetPath(),
-        roof=roof.GetPath(), wall_style=wall.GetVariantSets().GetVariantSelection("style"),
+        wall=wall.GetPath(),
+        window=windows[0].GetPath(),
+        other_window=windows[1].GetPath(),
+        roof=roof.GetPath(),
+        wall_style=wall.GetVariantSets().GetVariantSelection("style"),
         window_alt_style=alternatives(windows[0], "style", selected(all_windows, "style"))[0],
         wall_alt_material=alternatives(wall, "material", selected(walls, "material"))[0],
-        wall_mesh=bound_via_geom[0].GetPath())
+        wall_mesh=bound_via_geom[0].GetPath(),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -97,8 +101,11 @@ def _attr(layer, path, name, type_name, value) -> None:
 
 
 def _issues(report, rule: str, path: str | None = None, severity: str | None = None):
-    return [i for i in report.issues if i.rule == rule and (path is None or i.path == str(path))
-            and (severity is None or i.severity == severity)]
+    return [
+        i
+        for i in report.issues
+        if i.rule == rule and (path is None or i.path == str(path)) and (severity is None or i.severity == severity)
+    ]
 
 
 def _lines(report) -> str:
@@ -107,6 +114,7 @@ def _lines(report) -> str:
 
 # --- a generated building -----------------------------------------------------------------------
 
+
 def test_a_generated_building_has_zero_errors_in_every_combination(fresh_report):
     assert fresh_report.error_count == 0, _lines(fresh_report)
     assert fresh_report.warning_count == 0, _lines(fresh_report)
@@ -114,20 +122,29 @@ def test_a_generated_building_has_zero_errors_in_every_combination(fresh_report)
 
 
 def test_every_registered_usd_validator_and_every_bb_rule_ran(fresh_report):
-    registered = {m.name for m in UsdValidation.ValidationRegistry().GetAllValidatorMetadata()
-                  if not m.isSuite and not m.name.startswith("bbtest:")}
-    ours_outside_usd = set(GEOMETRY_RULE_NAMES)      # the geometry section checks payload files directly
+    registered = {
+        m.name
+        for m in UsdValidation.ValidationRegistry().GetAllValidatorMetadata()
+        if not m.isSuite and not m.name.startswith("bbtest:")
+    }
+    ours_outside_usd = set(GEOMETRY_RULE_NAMES)  # the geometry section checks payload files directly
     assert {n for n in fresh_report.validators if not n.startswith("bbtest:")} == registered | ours_outside_usd
     assert set(V.RULE_NAMES) <= set(fresh_report.validators)
-    assert {"usdValidation:CompositionErrorTest", "usdGeomValidators:StageMetadataChecker",
-            "usdUtilsValidators:MissingReferenceValidator"} <= set(fresh_report.usd_validators)
+    assert {
+        "usdValidation:CompositionErrorTest",
+        "usdGeomValidators:StageMetadataChecker",
+        "usdUtilsValidators:MissingReferenceValidator",
+    } <= set(fresh_report.usd_validators)
     assert not (set(V.RULE_NAMES) | ours_outside_usd) & set(fresh_report.usd_validators)
 
 
 def test_validation_writes_nothing(house):
     def snapshot():
-        return {str(p.relative_to(house)): (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
-                for p in sorted(house.rglob("*")) if p.is_file()}
+        return {
+            str(p.relative_to(house)): (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+            for p in sorted(house.rglob("*"))
+            if p.is_file()
+        }
 
     before = snapshot()
     validate_building(house, max_combinations=4)
@@ -137,16 +154,24 @@ def test_validation_writes_nothing(house):
 def test_summary_and_line_format(house):
     report = validate_building(house, max_combinations=3)
     payloads = len(list((house / "geometry").rglob("*.usdc")))
-    assert report.summary().startswith(f"validated 3 variant combinations and the geometry of {payloads} payload "
-                                       f"files of {house / 'building.usda'}: 0 errors, 0 warnings")
-    issue = V.Issue("error", "/Building/Wall_0000/Window_0005", "bb:openingAttached",
-                    "window is not attached to a wall")
-    assert issue.line() == "error  /Building/Wall_0000/Window_0005  bb:openingAttached  window is not attached to a wall"
-    assert V.Issue("warning", "/B", "r", "m", combination="wall style=plain").line() == \
-        "warning  /B  r  m [with wall style=plain]"
+    assert report.summary().startswith(
+        f"validated 3 variant combinations and the geometry of {payloads} payload "
+        f"files of {house / 'building.usda'}: 0 errors, 0 warnings"
+    )
+    issue = V.Issue(
+        "error", "/Building/Wall_0000/Window_0005", "bb:openingAttached", "window is not attached to a wall"
+    )
+    assert (
+        issue.line() == "error  /Building/Wall_0000/Window_0005  bb:openingAttached  window is not attached to a wall"
+    )
+    assert (
+        V.Issue("warning", "/B", "r", "m", combination="wall style=plain").line()
+        == "warning  /B  r  m [with wall style=plain]"
+    )
 
 
 # --- variant combinations -----------------------------------------------------------------------
+
 
 def test_combinations_are_capped_deduplicated_and_round_robin(house, fresh_report):
     assert validate_building(house, max_combinations=1).combinations == [V.DEFAULT_COMBINATION]
@@ -155,18 +180,23 @@ def test_combinations_are_capped_deduplicated_and_round_robin(house, fresh_repor
     assert "more not checked" in capped.summary()
     labels = fresh_report.combinations
     assert labels[0] == V.DEFAULT_COMBINATION and len(set(labels)) == len(labels)
-    groups = {label.split("=")[0] for label in labels[1:]}      # e.g. "wall style"
+    groups = {label.split("=")[0] for label in labels[1:]}  # e.g. "wall style"
     assert {"wall style", "wall material", "window style", "door style", "roof style"} <= groups
     # round-robin: the first len(groups) alternatives cover every group once
-    assert {label.split("=")[0] for label in labels[1:1 + len(groups)]} == groups
+    assert {label.split("=")[0] for label in labels[1 : 1 + len(groups)]} == groups
 
 
 def test_a_defect_in_one_material_variant_is_found_in_that_combination_only(house, facts, tmp_path):
     broken = _copy(house, tmp_path)
-    variant_geom = Sdf.Path(str(facts.wall)).AppendVariantSelection("material", facts.wall_alt_material) \
-        .AppendChild("Geom")
-    _edit(broken, lambda layer: Sdf.RelationshipSpec(_over(layer, variant_geom), "material:binding",
-                                                     custom=False).targetPathList.ClearEditsAndMakeExplicit())
+    variant_geom = (
+        Sdf.Path(str(facts.wall)).AppendVariantSelection("material", facts.wall_alt_material).AppendChild("Geom")
+    )
+    _edit(
+        broken,
+        lambda layer: Sdf.RelationshipSpec(
+            _over(layer, variant_geom), "material:binding", custom=False
+        ).targetPathList.ClearEditsAndMakeExplicit(),
+    )
     assert validate_building(broken, max_combinations=1).error_count == 0
     report = validate_building(broken)
     found = _issues(report, "bb:materialBound", facts.wall_mesh, "error")
@@ -175,6 +205,7 @@ def test_a_defect_in_one_material_variant_is_found_in_that_combination_only(hous
 
 
 # --- each rule catches its defect ---------------------------------------------------------------
+
 
 def test_missing_selected_payload(house, facts, tmp_path):
     broken = _copy(house, tmp_path)
@@ -190,7 +221,7 @@ def test_missing_unselected_payload_is_found_without_and_with_switching(house, f
     (broken / "geometry" / facts.window.name / f"{facts.window_alt_style}.usdc").unlink()
     report = validate_building(broken)
     ours = _issues(report, "bb:payloadResolves", facts.window, "error")
-    assert ours and ours[0].combination is None, _lines(report)      # all variants, as authored
+    assert ours and ours[0].combination is None, _lines(report)  # all variants, as authored
     assert facts.window_alt_style in ours[0].message
     pixar = _issues(report, "usdValidation:CompositionErrorTest", facts.window.AppendChild("Geom"))
     assert pixar and pixar[0].combination == f"window style={facts.window_alt_style}", _lines(report)
@@ -201,8 +232,9 @@ def test_payload_layer_without_a_default_prim(house, facts, tmp_path):
     name = f"geometry/{facts.window.name}/{facts.window_alt_style}.usdc"
     _edit(broken, lambda layer: setattr(layer, "defaultPrim", ""), name)
     report = validate_building(broken, max_combinations=1)
-    assert any("no defaultPrim" in i.message for i in _issues(report, "bb:payloadResolves", facts.window)), \
-        _lines(report)
+    assert any("no defaultPrim" in i.message for i in _issues(report, "bb:payloadResolves", facts.window)), _lines(
+        report
+    )
     assert _issues(report, "bb:stageMetadata", name, "error")
 
 
@@ -215,8 +247,10 @@ def test_negative_size(house, facts, tmp_path):
 
 def test_infinite_size(house, facts, tmp_path):
     broken = _copy(house, tmp_path)
-    _edit(broken, lambda layer: _attr(layer, facts.roof, S.ATTR_SIZE, Sdf.ValueTypeNames.Float3,
-                                      Gf.Vec3f(1, float("inf"), 3)))
+    _edit(
+        broken,
+        lambda layer: _attr(layer, facts.roof, S.ATTR_SIZE, Sdf.ValueTypeNames.Float3, Gf.Vec3f(1, float("inf"), 3)),
+    )
     report = validate_building(broken, max_combinations=1)
     assert _issues(report, "bb:positiveSize", facts.roof, "error"), _lines(report)
 
@@ -232,7 +266,7 @@ def test_window_attached_to_a_roof(house, facts, tmp_path):
     report = validate_building(broken, max_combinations=1)
     found = _issues(report, "bb:openingAttached", facts.window, "error")
     assert found and "not attached to a wall" in found[0].message, _lines(report)
-    assert not _issues(report, "bb:attachmentTarget")      # the roof is a valid target prim
+    assert not _issues(report, "bb:attachmentTarget")  # the roof is a valid target prim
 
 
 def test_attachment_removed_is_an_error_or_a_warning_when_floating(house, facts, tmp_path):
@@ -260,8 +294,9 @@ def test_attachment_target_missing_or_not_a_component(house, facts, tmp_path):
     _edit(broken, edit)
     report = validate_building(broken, max_combinations=1)
     assert any("does not exist" in i.message for i in _issues(report, "bb:attachmentTarget", facts.window, "error"))
-    assert any("not a BBComponent" in i.message
-               for i in _issues(report, "bb:attachmentTarget", facts.other_window, "error")), _lines(report)
+    assert any(
+        "not a BBComponent" in i.message for i in _issues(report, "bb:attachmentTarget", facts.other_window, "error")
+    ), _lines(report)
 
 
 @pytest.mark.parametrize("layer_name", ["building.usda", "layout.usda"])
@@ -270,8 +305,9 @@ def test_fallback_prim_types_stripped(house, tmp_path, layer_name):
     _edit(broken, lambda layer: layer.pseudoRoot.ClearInfo("fallbackPrimTypes"), layer_name)
     report = validate_building(broken, max_combinations=1)
     found = _issues(report, "bb:stageMetadata", layer_name, "error")
-    assert {S.BUILDING_TYPE, S.COMPONENT_TYPE} <= {t for i in found for t in S.FALLBACK_PRIM_TYPES
-                                                   if t in i.message}, _lines(report)
+    assert {S.BUILDING_TYPE, S.COMPONENT_TYPE} <= {t for i in found for t in S.FALLBACK_PRIM_TYPES if t in i.message}, (
+        _lines(report)
+    )
 
 
 def test_up_axis_of_an_unselected_payload_layer(house, facts, tmp_path):
@@ -287,7 +323,7 @@ def test_wrong_kind_breaks_the_model_hierarchy(house, facts, tmp_path):
     _edit(broken, lambda layer: setattr(_over(layer, facts.wall), "kind", "component"))
     report = validate_building(broken, max_combinations=1)
     assert _issues(report, "bb:modelHierarchy", facts.wall, "error"), _lines(report)
-    assert _issues(report, "bb:modelHierarchy", facts.window, "error")       # its parent is no group now
+    assert _issues(report, "bb:modelHierarchy", facts.window, "error")  # its parent is no group now
 
 
 def test_geom_that_is_not_a_component(house, facts, tmp_path):
@@ -295,8 +331,9 @@ def test_geom_that_is_not_a_component(house, facts, tmp_path):
     _edit(broken, lambda layer: setattr(_over(layer, facts.roof.AppendChild("Geom")), "kind", "subcomponent"))
     report = validate_building(broken, max_combinations=1)
     found = _issues(report, "bb:modelHierarchy", facts.roof.AppendChild("Geom"), "error")
-    assert any("payload" in i.message for i in found) and any("expected component" in i.message for i in found), \
-        _lines(report)
+    assert any("payload" in i.message for i in found) and any("expected component" in i.message for i in found), _lines(
+        report
+    )
 
 
 def test_nested_payload(house, facts, tmp_path):
@@ -310,14 +347,17 @@ def test_nested_payload(house, facts, tmp_path):
 
     _edit(broken, edit)
     report = validate_building(broken, max_combinations=1)
-    assert any("nested below" in i.message for i in _issues(report, "bb:modelHierarchy", mesh, "error")), \
-        _lines(report)
+    assert any("nested below" in i.message for i in _issues(report, "bb:modelHierarchy", mesh, "error")), _lines(report)
 
 
 def test_material_binding_removed(house, facts, tmp_path):
     broken = _copy(house, tmp_path)
-    _edit(broken, lambda layer: Sdf.RelationshipSpec(_over(layer, facts.wall.AppendChild("Geom")), "material:binding",
-                                                     custom=False).targetPathList.ClearEditsAndMakeExplicit())
+    _edit(
+        broken,
+        lambda layer: Sdf.RelationshipSpec(
+            _over(layer, facts.wall.AppendChild("Geom")), "material:binding", custom=False
+        ).targetPathList.ClearEditsAndMakeExplicit(),
+    )
     report = validate_building(broken, max_combinations=1)
     assert _issues(report, "bb:materialBound", facts.wall_mesh, "error"), _lines(report)
 
@@ -326,8 +366,9 @@ def test_semantics_label_removed_or_wrong(house, facts, tmp_path):
     broken = _copy(house, tmp_path)
 
     def edit(layer):
-        _over(layer, facts.wall).SetInfo("apiSchemas", Sdf.TokenListOp.Create(
-            deletedItems=[f"SemanticsLabelsAPI:{V.SEMANTIC_TAXONOMY}"]))
+        _over(layer, facts.wall).SetInfo(
+            "apiSchemas", Sdf.TokenListOp.Create(deletedItems=[f"SemanticsLabelsAPI:{V.SEMANTIC_TAXONOMY}"])
+        )
         _attr(layer, facts.roof, f"semantics:labels:{V.SEMANTIC_TAXONOMY}", Sdf.ValueTypeNames.TokenArray, ["wall"])
 
     _edit(broken, edit)
@@ -341,8 +382,13 @@ def test_extents_hint_blocked_or_inverted(house, facts, tmp_path):
 
     def edit(layer):
         _attr(layer, facts.wall, "extentsHint", Sdf.ValueTypeNames.Float3Array, Sdf.ValueBlock())
-        _attr(layer, facts.roof.AppendChild("Geom"), "extentsHint", Sdf.ValueTypeNames.Float3Array,
-              [Gf.Vec3f(1, 1, 1), Gf.Vec3f(0, 0, 0)])
+        _attr(
+            layer,
+            facts.roof.AppendChild("Geom"),
+            "extentsHint",
+            Sdf.ValueTypeNames.Float3Array,
+            [Gf.Vec3f(1, 1, 1), Gf.Vec3f(0, 0, 0)],
+        )
 
     _edit(broken, edit)
     report = validate_building(broken, max_combinations=1)
@@ -359,13 +405,16 @@ def test_corrupt_sublayer_is_reported_not_a_crash(house, tmp_path):
 
 # --- our validators are UsdValidation validators -------------------------------------------------
 
+
 def test_bb_rules_run_inside_a_validation_context(house, facts, tmp_path):
     broken = _copy(house, tmp_path)
     _edit(broken, lambda layer: _attr(layer, facts.wall, S.ATTR_SIZE, Sdf.ValueTypeNames.Float3, Gf.Vec3f(0, 1, 1)))
     V.register_validators()
     stage = Usd.Stage.Open(str(broken / "building.usda"))
-    for context in (UsdValidation.ValidationContext(keywords=[V.KEYWORD]),
-                    UsdValidation.ValidationContext([Tf.Type.FindByName(S.COMPONENT_TFTYPE)])):
+    for context in (
+        UsdValidation.ValidationContext(keywords=[V.KEYWORD]),
+        UsdValidation.ValidationContext([Tf.Type.FindByName(S.COMPONENT_TFTYPE)]),
+    ):
         errors = context.Validate(stage)
         names = {(e.GetValidator().GetMetadata().name, str(e.GetSites()[0].GetPrim().GetPath())) for e in errors}
         assert ("bb:positiveSize", str(facts.wall)) in names
@@ -377,8 +426,10 @@ def test_bb_rules_name_tftypes_in_schema_types():
         assert metadata.name in V.RULE_NAMES and V.KEYWORD in metadata.GetKeywords()
         for type_name in metadata.GetSchemaTypes():
             assert Tf.Type.FindByName(type_name), type_name
-    assert S.COMPONENT_TFTYPE in UsdValidation.ValidationRegistry().GetOrLoadValidatorByName(
-        "bb:positiveSize").GetMetadata().GetSchemaTypes()
+    assert (
+        S.COMPONENT_TFTYPE
+        in UsdValidation.ValidationRegistry().GetOrLoadValidatorByName("bb:positiveSize").GetMetadata().GetSchemaTypes()
+    )
 
 
 def test_the_alias_trap_is_real_and_registration_refuses_it(house, monkeypatch):
@@ -386,8 +437,10 @@ def test_the_alias_trap_is_real_and_registration_refuses_it(house, monkeypatch):
     registry = UsdValidation.ValidationRegistry()
     ran = []
     if not registry.HasValidator("bbtest:alias"):
-        registry.RegisterPrimValidator(UsdValidation.ValidatorMetadata(
-            name="bbtest:alias", schemaTypes=[S.COMPONENT_TYPE]), lambda prim, t: ran.append(prim) or [])
+        registry.RegisterPrimValidator(
+            UsdValidation.ValidatorMetadata(name="bbtest:alias", schemaTypes=[S.COMPONENT_TYPE]),
+            lambda prim, t: ran.append(prim) or [],
+        )
     stage = Usd.Stage.Open(str(house / "building.usda"))
     UsdValidation.ValidationContext([registry.GetOrLoadValidatorByName("bbtest:alias")]).Validate(stage)
     assert ran == []
@@ -414,6 +467,7 @@ def test_a_bug_in_a_rule_is_raised_not_swallowed(house, monkeypatch):
 
 
 # --- bad input and the CLI ----------------------------------------------------------------------
+
 
 def test_missing_folder_or_root_layer_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="no such folder"):

@@ -13,7 +13,6 @@ from bb_usd.usd.read_stage import open_building
 from bb_usd.usd.validate import validate_building
 
 
-
 @pytest.fixture(scope="module")
 def built(small_house) -> Path:
     return small_house
@@ -58,8 +57,9 @@ def test_a_hole_in_a_wall_mesh_fails_watertight(house):
         mesh.GetFaceVertexCountsAttr().Set([3] * (len(indices) // 3 - 2))
 
     edit_mesh(path, "body", drop_faces)
-    assert any(i.rule == "bb:geom:watertight" and i.path.endswith(path.name) and wall in i.path
-               for i in geometry_issues(house))
+    assert any(
+        i.rule == "bb:geom:watertight" and i.path.endswith(path.name) and wall in i.path for i in geometry_issues(house)
+    )
 
 
 def test_a_wall_thinner_than_its_box_fails_the_volume_identity(house):
@@ -68,7 +68,7 @@ def test_a_wall_thinner_than_its_box_fails_the_volume_identity(house):
 
     def thin(mesh):
         points = np.array(mesh.GetPointsAttr().Get(), dtype=np.float64)
-        points[:, :2] *= 0.9        # still closed, 10 % less volume
+        points[:, :2] *= 0.9  # still closed, 10 % less volume
         mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
 
     edit_mesh(path, "body", thin)
@@ -123,5 +123,6 @@ def test_extents_hints_bound_the_baked_geometry_of_every_component(built):
             continue
         hint = UsdGeom.ModelAPI(prim).GetExtentsHint()
         actual = cache.ComputeUntransformedBound(prim).ComputeAlignedRange()
-        assert all(hint[0][a] <= actual.GetMin()[a] + 1e-5 and actual.GetMax()[a] <= hint[1][a] + 1e-5
-                   for a in range(3)), prim.GetPath()
+        assert all(
+            hint[0][a] <= actual.GetMin()[a] + 1e-5 and actual.GetMax()[a] <= hint[1][a] + 1e-5 for a in range(3)
+        ), prim.GetPath()

@@ -23,8 +23,11 @@ class AccessoryRules:
             length = (roof.x1 - roof.x0) if along_x else (roof.y1 - roof.y0)
             short = (roof.y1 - roof.y0) if along_x else (roof.x1 - roof.x0)
             cols = max(1, int((length - 2.0) // 1.4))
-            rows = [0.0] if short < 3.0 else ([-0.2 * short, 0.2 * short] if short < 4.5
-                                              else [-0.25 * short, 0.0, 0.25 * short])
+            rows = (
+                [0.0]
+                if short < 3.0
+                else ([-0.2 * short, 0.2 * short] if short < 4.5 else [-0.25 * short, 0.0, 0.25 * short])
+            )
             # Ends first, then the middle: chimneys sit at gable ends before they crowd the ridge.
             col_order = sorted(range(cols), key=lambda k: (min(k, cols - 1 - k), k))
             for k in col_order:
@@ -36,10 +39,13 @@ class AccessoryRules:
         for roof, cx, cy in candidates:
             if placed == wanted:
                 break
-            above = self.u(3.0, 6.0) if tall else (self.u(1.0, 2.0) if self.spec.roof == "flat"
-                                                   else self.u(0.6, 1.0))
-            part = self.part("chimney", "chimney", (cx - size / 2, cy - size / 2, roof.eaves),
-                             (cx + size / 2, cy + size / 2, roof.top + above))
+            above = self.u(3.0, 6.0) if tall else (self.u(1.0, 2.0) if self.spec.roof == "flat" else self.u(0.6, 1.0))
+            part = self.part(
+                "chimney",
+                "chimney",
+                (cx - size / 2, cy - size / 2, roof.eaves),
+                (cx + size / 2, cy + size / 2, roof.top + above),
+            )
             if self.add_if_free(part, ignore=("wall", "floor", "roof")):
                 placed += 1
         if placed < wanted:
@@ -58,8 +64,11 @@ class AccessoryRules:
             self.industrial_pipes()
         if function in ("office", "school"):
             self.sign(main, main_door)
-        if function in ("apartment", "office", "school", "house", "villa", "townhouse") \
-                and not self.spec.has_porch and self.rng.random() < 0.5:
+        if (
+            function in ("apartment", "office", "school", "house", "villa", "townhouse")
+            and not self.spec.has_porch
+            and self.rng.random() < 0.5
+        ):
             self.door_awning(main, main_door)
         if self.rng.random() < 0.6:
             self.lamp(main, main_door)
@@ -82,16 +91,18 @@ class AccessoryRules:
 
     def door_awning(self, f: Facade, door: Door) -> None:
         z0 = max(self.levels[0] + 2.4, door.z1 + 0.2)
-        part = self.facade_part("awning", "awning", f, door.u0 - 0.4, door.u1 + 0.4, z0,
-                                z0 + self.u(0.2, 0.4), 0.0, self.u(1.0, 1.5))
+        part = self.facade_part(
+            "awning", "awning", f, door.u0 - 0.4, door.u1 + 0.4, z0, z0 + self.u(0.2, 0.4), 0.0, self.u(1.0, 1.5)
+        )
         self.add_if_free(part, extra=True)
 
     def sign(self, f: Facade, door: Door) -> None:
         z0 = max(self.levels[0] + 2.9, getattr(self, "awning_top", 0.0) + 0.1, door.z1 + 0.3)
         w = self.u(1.0, 2.0)
         c = (door.u0 + door.u1) / 2 if self.spec.function != "shop" else (f.ua + f.ub) / 2
-        part = self.facade_part("accessory", "sign", f, c - w / 2, c + w / 2, z0, z0 + self.u(0.4, 0.8),
-                                0.0, self.u(0.1, 0.2))
+        part = self.facade_part(
+            "accessory", "sign", f, c - w / 2, c + w / 2, z0, z0 + self.u(0.4, 0.8), 0.0, self.u(0.1, 0.2)
+        )
         self.add_if_free(part, extra=True)
 
     def lamp(self, f: Facade, door: Door) -> None:
@@ -110,8 +121,7 @@ class AccessoryRules:
             mass = self.masses[f.mass]
             d = self.u(0.1, 0.2)
             u = f.ua + 0.05 if k % 2 == 0 else f.ub - 0.05 - d
-            part = self.facade_part("pipe", "downpipe", f, u, u + d, self.base(mass),
-                                    self.levels[mass.s1], 0.0, d)
+            part = self.facade_part("pipe", "downpipe", f, u, u + d, self.base(mass), self.levels[mass.s1], 0.0, d)
             self.add_if_free(part, extra=True)
 
     def industrial_pipes(self) -> None:
@@ -121,15 +131,20 @@ class AccessoryRules:
             f = sides[k % len(sides)]
             d = self.u(0.15, 0.2)
             u = f.ua + (f.ub - f.ua) * self.u(0.2, 0.8)
-            part = self.facade_part("pipe", "duct", f, u, u + d, self.u(0.3, 0.8),
-                                    self.levels[-1] + self.u(0.5, 1.5), 0.0, d)
+            part = self.facade_part(
+                "pipe", "duct", f, u, u + d, self.u(0.3, 0.8), self.levels[-1] + self.u(0.5, 1.5), 0.0, d
+            )
             self.add_if_free(part, extra=True, ignore=("wall", "floor", "roof"))
         roof = self.roofs[0]
         for _ in range(int(self.rng.integers(1, 4))):
             d = self.u(0.1, 0.2)
             cx, cy = self.u(roof.x0 + 1, roof.x1 - 1), self.u(roof.y0 + 1, roof.y1 - 1)
-            part = self.part("pipe", "vent", (cx - d / 2, cy - d / 2, roof.top - 0.2),
-                             (cx + d / 2, cy + d / 2, roof.top + self.u(0.6, 1.2)))
+            part = self.part(
+                "pipe",
+                "vent",
+                (cx - d / 2, cy - d / 2, roof.top - 0.2),
+                (cx + d / 2, cy + d / 2, roof.top + self.u(0.6, 1.2)),
+            )
             self.add_if_free(part, extra=True, ignore=("wall", "floor", "roof"))
 
     def roof_accessories(self) -> None:
@@ -142,17 +157,31 @@ class AccessoryRules:
                     break
                 cx = self.u(roof.x0 + 1.2 + w / 2, roof.x1 - 1.2 - w / 2)
                 cy = self.u(roof.y0 + 1.2 + d / 2, roof.y1 - 1.2 - d / 2)
-                part = self.part("accessory", "rooftop_unit", (cx - w / 2, cy - d / 2, roof.top),
-                                 (cx + w / 2, cy + d / 2, roof.top + h))
+                part = self.part(
+                    "accessory",
+                    "rooftop_unit",
+                    (cx - w / 2, cy - d / 2, roof.top),
+                    (cx + w / 2, cy + d / 2, roof.top + h),
+                )
                 self.add_if_free(part, extra=True, ignore=("wall", "floor", "roof"))
-        if kind in ("gable", "hip", "mansard") and function in ("house", "villa", "townhouse",
-                                                                 "apartment", "school", "shop"):
+        if kind in ("gable", "hip", "mansard") and function in (
+            "house",
+            "villa",
+            "townhouse",
+            "apartment",
+            "school",
+            "shop",
+        ):
             self.dormers()
         if self.rng.random() < 0.3:
             d = self.u(0.1, 0.3)
             cx, cy = (roof.x0 + roof.x1) / 2 + self.u(-1, 1), (roof.y0 + roof.y1) / 2
-            part = self.part("accessory", "antenna", (cx - d / 2, cy - d / 2, roof.top - 0.1),
-                             (cx + d / 2, cy + d / 2, roof.top + self.u(1.0, 2.0)))
+            part = self.part(
+                "accessory",
+                "antenna",
+                (cx - d / 2, cy - d / 2, roof.top - 0.1),
+                (cx + d / 2, cy + d / 2, roof.top + self.u(1.0, 2.0)),
+            )
             self.add_if_free(part, extra=True, ignore=("wall", "floor", "roof"))
 
     def dormers(self) -> None:
@@ -177,6 +206,7 @@ class AccessoryRules:
             for k in picks:
                 c = centres[int(k)]
                 z0 = roof.eaves + 0.2
-                part = self.part("accessory", "dormer", (c - w / 2, mass.y0 + 0.4, z0),
-                                 (c + w / 2, mass.y0 + 0.4 + d, z0 + h))
+                part = self.part(
+                    "accessory", "dormer", (c - w / 2, mass.y0 + 0.4, z0), (c + w / 2, mass.y0 + 0.4 + d, z0 + h)
+                )
                 self.add_if_free(part, extra=True, ignore=("wall", "floor", "roof"))

@@ -35,15 +35,21 @@ from bb_usd.dataset.spec import BuildingSpec
 
 __all__ = ["Assembler", "Infeasible", "Part", "assemble"]
 
-SOFT_TARGET = (30, 60)   # per-building box target range (see fit_budget)
-KEEP_EXTRAS = 3          # extras that survive until facades start losing their glazing
+SOFT_TARGET = (30, 60)  # per-building box target range (see fit_budget)
+KEEP_EXTRAS = 3  # extras that survive until facades start losing their glazing
 
 
 class Assembler(EntranceRules, FacadeRules, AccessoryRules):
     """One derivation: call run() once; the rule methods come from the mixins."""
 
-    def __init__(self, spec: BuildingSpec, rule: FunctionRule, palette: dict[str, tuple[str, str]],
-                 rng: np.random.Generator, budget: int):
+    def __init__(
+        self,
+        spec: BuildingSpec,
+        rule: FunctionRule,
+        palette: dict[str, tuple[str, str]],
+        rng: np.random.Generator,
+        budget: int,
+    ):
         self.spec, self.rule, self.palette, self.rng, self.budget = spec, rule, palette, rng, budget
         self.parts: list[Part] = []
         self.extras: list[Part] = []
@@ -59,8 +65,9 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
         style, material = self.palette[role]
         return Part(category, tuple(float(v) for v in lo), tuple(float(v) for v in hi), style, material)
 
-    def facade_part(self, category: str, role: str, f: Facade, u0: float, u1: float,
-                    z0: float, z1: float, n0: float, n1: float) -> Part:
+    def facade_part(
+        self, category: str, role: str, f: Facade, u0: float, u1: float, z0: float, z1: float, n0: float, n1: float
+    ) -> Part:
         """A box on facade f: along-facade [u0, u1], height [z0, z1], and [n0, n1] measured
         outward from the outer face (negative values lie inside the wall)."""
         if f.side in ("-y", "-x"):
@@ -72,11 +79,9 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
         return self.part(category, role, (c0, u0, z0), (c1, u1, z1))
 
     def free(self, candidate: Part, ignore: tuple[str, ...] = ("wall", "floor")) -> bool:
-        return not any(overlap(candidate, p) for p in self.parts + self.extras
-                       if p.category not in ignore)
+        return not any(overlap(candidate, p) for p in self.parts + self.extras if p.category not in ignore)
 
-    def add_if_free(self, candidate: Part, extra: bool = False,
-                    ignore: tuple[str, ...] = ("wall", "floor")) -> bool:
+    def add_if_free(self, candidate: Part, extra: bool = False, ignore: tuple[str, ...] = ("wall", "floor")) -> bool:
         if not self.free(candidate, ignore):
             return False
         (self.extras if extra else self.parts).append(candidate)
@@ -114,14 +119,21 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
         if spec.footprint == "courtyard":
             self.depth = min(max(self.depth, 6.0), 10.0)
         if spec.function == "pavilion" and spec.roof in ("dome", "pyramid"):
-            self.depth = self.width           # a centred roof wants a square platform
+            self.depth = self.width  # a centred roof wants a square platform
         n = spec.storeys
         ground = self.u(*rule.ground_height)
         upper = self.u(*rule.upper_height)
         self.heights = [ground] + [upper] * (n - 1)
-        self.t = {"brick_red": (0.3, 0.45), "brick_yellow": (0.3, 0.45), "stone": (0.35, 0.45),
-                  "concrete": (0.25, 0.35), "stucco": (0.3, 0.4), "timber": (0.2, 0.25),
-                  "glass": (0.15, 0.15), "metal_panel": (0.2, 0.25)}[spec.wall_material]
+        self.t = {
+            "brick_red": (0.3, 0.45),
+            "brick_yellow": (0.3, 0.45),
+            "stone": (0.35, 0.45),
+            "concrete": (0.25, 0.35),
+            "stucco": (0.3, 0.4),
+            "timber": (0.2, 0.25),
+            "glass": (0.15, 0.15),
+            "metal_panel": (0.2, 0.25),
+        }[spec.wall_material]
         self.t = self.u(*self.t) if self.t[0] < self.t[1] else self.t[0]
         self.portico = spec.has_porch and spec.function == "church"
         if spec.has_stair:
@@ -176,9 +188,8 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
             mass = self.masses[f.mass]
             top = self.levels[mass.s1]
             if ((flat and mass.roofed) or not mass.roofed) and self.platform is None:
-                top += self.parapet      # a parapet rises around flat roofs and terraces
-            self.parts.append(self.facade_part("wall", "wall", f, f.a, f.b, self.base(mass), top,
-                                               -self.t, 0.0))
+                top += self.parapet  # a parapet rises around flat roofs and terraces
+            self.parts.append(self.facade_part("wall", "wall", f, f.a, f.b, self.base(mass), top, -self.t, 0.0))
 
     def floors(self) -> None:
         t, slab = self.t, self.slab_t
@@ -187,17 +198,20 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
             self.parts.append(self.part("floor", "plinth", (x0, y0, 0.0), (x1, y1, self.plinth)))
         for mass in self.masses:
             if mass.s0 == 0 and self.platform is None:
-                self.parts.append(self.part("floor", "plinth", (mass.x0, mass.y0, 0.0),
-                                            (mass.x1, mass.y1, self.plinth)))
+                self.parts.append(
+                    self.part("floor", "plinth", (mass.x0, mass.y0, 0.0), (mass.x1, mass.y1, self.plinth))
+                )
             # A tier's first storey stands on the terrace of the tier below: no slab of its own.
             for s in range(mass.s0 + 1, mass.s1):
                 z = self.levels[s]
-                self.parts.append(self.part("floor", "slab", (mass.x0 + t, mass.y0 + t, z - slab),
-                                            (mass.x1 - t, mass.y1 - t, z)))
+                self.parts.append(
+                    self.part("floor", "slab", (mass.x0 + t, mass.y0 + t, z - slab), (mass.x1 - t, mass.y1 - t, z))
+                )
             if not mass.roofed:
                 z = self.levels[mass.s1]
-                self.parts.append(self.part("floor", "terrace", (mass.x0 + t, mass.y0 + t, z - slab),
-                                            (mass.x1 - t, mass.y1 - t, z)))
+                self.parts.append(
+                    self.part("floor", "terrace", (mass.x0 + t, mass.y0 + t, z - slab), (mass.x1 - t, mass.y1 - t, z))
+                )
 
     def roof_height(self, kind: str, short: float) -> float:
         if kind == "mansard":
@@ -210,15 +224,18 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
 
     def roof(self) -> None:
         kind = self.spec.roof
-        plans = [self.platform] if self.platform is not None else \
-            [(m.x0, m.x1, m.y0, m.y1) for m in self.masses if m.roofed]
+        plans = (
+            [self.platform]
+            if self.platform is not None
+            else [(m.x0, m.x1, m.y0, m.y1) for m in self.masses if m.roofed]
+        )
         eaves = self.levels[-1]
         overhang = self.u(0.3, 0.6)
         height = None
         for x0, x1, y0, y1 in plans:
             short = min(x1 - x0, y1 - y0)
             if height is None:
-                height = self.roof_height(kind, short)    # one pitch for the whole building
+                height = self.roof_height(kind, short)  # one pitch for the whole building
             if kind == "flat":
                 t = 0.0 if self.platform is not None else self.t
                 lo, hi = (x0 + t, y0 + t, eaves), (x1 - t, y1 - t, eaves + self.u(0.25, 0.4))
@@ -236,15 +253,16 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
 
     def fit_budget(self) -> None:
         plans = self.plans
-        for s in range(self.spec.storeys):     # every storey keeps windows somewhere
+        for s in range(self.spec.storeys):  # every storey keeps windows somewhere
             if not any(p.included and s in p.storeys() for p in plans):
                 for p in plans:
                     if s in p.storeys():
                         p.included = True
                         break
-        order = sorted(range(len(plans)), key=lambda i: (i not in self.front.values(),
-                                                         not self.facades[i].along_x,
-                                                         -self.facades[i].length))
+        order = sorted(
+            range(len(plans)),
+            key=lambda i: (i not in self.front.values(), not self.facades[i].along_x, -self.facades[i].length),
+        )
 
         def total() -> int:
             return len(self.parts) + len(self.extras) + sum(p.count() for p in plans if p.included)
@@ -264,8 +282,14 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
             plans[victim].included = False
         # Pass 2, the hard budget: bands before losing facades, then extras down to none.
         while total() > self.budget:
-            banding = [p for p in plans if p.included and p.mode == "bays"
-                       and p.count("bays") > p.count("band") and p.storeys("bays") <= p.storeys("band")]
+            banding = [
+                p
+                for p in plans
+                if p.included
+                and p.mode == "bays"
+                and p.count("bays") > p.count("band")
+                and p.storeys("bays") <= p.storeys("band")
+            ]
             if banding:
                 max(banding, key=lambda p: p.count("bays") - p.count("band")).mode = "band"
                 continue
@@ -282,12 +306,21 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
             raise Infeasible(f"{total()} boxes do not fit in {self.budget}")
 
 
-def assemble(spec: BuildingSpec, rule: FunctionRule, palette: dict[str, tuple[str, str]],
-             rng: np.random.Generator, budget: int) -> list[Part]:
+def assemble(
+    spec: BuildingSpec, rule: FunctionRule, palette: dict[str, tuple[str, str]], rng: np.random.Generator, budget: int
+) -> list[Part]:
     parts = Assembler(spec, rule, palette, rng, budget).run()
     # Centre the building on the origin in plan; the ground stays at z = 0.
     lo = np.min([p.lo for p in parts], axis=0)
     hi = np.max([p.hi for p in parts], axis=0)
     cx, cy = float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2
-    return [Part(p.category, (p.lo[0] - cx, p.lo[1] - cy, p.lo[2]), (p.hi[0] - cx, p.hi[1] - cy, p.hi[2]),
-                 p.style, p.material) for p in parts]
+    return [
+        Part(
+            p.category,
+            (p.lo[0] - cx, p.lo[1] - cy, p.lo[2]),
+            (p.hi[0] - cx, p.hi[1] - cy, p.hi[2]),
+            p.style,
+            p.material,
+        )
+        for p in parts
+    ]

@@ -10,7 +10,7 @@ from collections.abc import Iterable
 
 from bb_usd.layout import Box, MetricLayout
 
-DECIMALS = 4    # 0.1 mm: fine enough for any building, short and stable in JSON
+DECIMALS = 4  # 0.1 mm: fine enough for any building, short and stable in JSON
 
 
 class LabelledBox(Box):
@@ -32,12 +32,14 @@ class LabelledBox(Box):
 
     def to_json(self) -> dict:
         # "+ 0.0" turns -0.0 into 0.0, so mirrored buildings do not differ by a sign bit.
-        return {"category": self.category,
-                "center": [round(v, DECIMALS) + 0.0 for v in self.center],
-                "size": [round(v, DECIMALS) + 0.0 for v in self.size],
-                "style": self.style, "material": self.material}
+        return {
+            "category": self.category,
+            "center": [round(v, DECIMALS) + 0.0 for v in self.center],
+            "size": [round(v, DECIMALS) + 0.0 for v in self.size],
+            "style": self.style,
+            "material": self.material,
+        }
 
 
-def to_metric_layout(boxes: Iterable[LabelledBox], prompt: str = "",
-                     seed: int | None = None) -> MetricLayout:
+def to_metric_layout(boxes: Iterable[LabelledBox], prompt: str = "", seed: int | None = None) -> MetricLayout:
     return MetricLayout(boxes=[b.to_box() for b in boxes], prompt=prompt, seed=seed)

@@ -26,21 +26,25 @@ from tqdm import tqdm
 
 from bb_usd.dataset.grammar import generate_building, sample_spec
 from bb_usd.dataset.plot import save_category_chart
-from bb_usd.dataset.records import (SPLITS, BuildingRecord, compute_stats, record_line, split_sizes,
-                                    stats_text)
+from bb_usd.dataset.records import SPLITS, BuildingRecord, compute_stats, record_line, split_sizes, stats_text
 from bb_usd.errors import InputError
 from bb_usd.layout import read_json
 
-MIN_BUILDINGS = 10            # one building in each of val and test at 80/10/10
-_SPLIT_STREAM = 0x5B117       # a second stream of the seed, for the split permutation
+MIN_BUILDINGS = 10  # one building in each of val and test at 80/10/10
+_SPLIT_STREAM = 0x5B117  # a second stream of the seed, for the split permutation
 
 
 def blocks_record(seed: int, index: int) -> BuildingRecord:
     rng = np.random.default_rng([seed, index])
     building = generate_building(sample_spec(rng), rng)
-    return BuildingRecord.model_construct(id=f"blocks_{index:06d}", source="blocks", units="m",
-                                          spec=building.spec, descriptions=building.descriptions,
-                                          boxes=building.boxes)
+    return BuildingRecord.model_construct(
+        id=f"blocks_{index:06d}",
+        source="blocks",
+        units="m",
+        spec=building.spec,
+        descriptions=building.descriptions,
+        boxes=building.boxes,
+    )
 
 
 def assign_splits(records: list[BuildingRecord], seed: int) -> dict[str, list[BuildingRecord]]:
@@ -49,7 +53,7 @@ def assign_splits(records: list[BuildingRecord], seed: int) -> dict[str, list[Bu
     order = np.random.default_rng([seed, _SPLIT_STREAM]).permutation(len(records))
     splits, start = {}, 0
     for name in SPLITS:
-        chosen = [records[int(i)] for i in order[start:start + sizes[name]]]
+        chosen = [records[int(i)] for i in order[start : start + sizes[name]]]
         splits[name] = sorted(chosen, key=lambda r: r.id)
         start += sizes[name]
     return splits
@@ -75,9 +79,9 @@ def write_dataset(out_dir: Path, splits: dict[str, list[BuildingRecord]], stats:
                     handle.write(record_line(record) + "\n")
         (staging / "stats.json").write_text(stats_text(stats), encoding="utf-8", newline="\n")
         save_category_chart(stats["categories"], title, staging / "categories.png")
-        os.chmod(staging, 0o755)          # mkdtemp makes it private; a dataset is not
+        os.chmod(staging, 0o755)  # mkdtemp makes it private; a dataset is not
         if out_dir.is_dir():
-            out_dir.rmdir()               # empty (checked above): make room for the rename
+            out_dir.rmdir()  # empty (checked above): make room for the rename
         os.replace(staging, out_dir)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
@@ -88,17 +92,18 @@ def build_dataset(out_dir: Path, buildings: int, seed: int, progress: bool = Tru
     """Generate `buildings` grammar buildings into out_dir; returns the stats written."""
     out_dir = Path(out_dir)
     if buildings < MIN_BUILDINGS:
-        raise InputError(f"--buildings: need at least {MIN_BUILDINGS} buildings "
-                         f"(80/10/10 splits), got {buildings}")
+        raise InputError(f"--buildings: need at least {MIN_BUILDINGS} buildings (80/10/10 splits), got {buildings}")
     if seed < 0:
         raise InputError(f"--seed: must be a non-negative integer, got {seed}")
-    check_output_folder(out_dir)          # fail before the work, not after it
-    records = [blocks_record(seed, i)
-               for i in tqdm(range(buildings), desc="blocks", unit="building", disable=not progress)]
+    check_output_folder(out_dir)  # fail before the work, not after it
+    records = [
+        blocks_record(seed, i) for i in tqdm(range(buildings), desc="blocks", unit="building", disable=not progress)
+    ]
     splits = assign_splits(records, seed)
     stats = compute_stats(splits, seed=seed, source="blocks")
-    write_dataset(out_dir, splits, stats,
-                  f"Blocks (seed {seed}): {stats['boxes']} boxes in {stats['buildings']} buildings")
+    write_dataset(
+        out_dir, splits, stats, f"Blocks (seed {seed}): {stats['boxes']} boxes in {stats['buildings']} buildings"
+    )
     return stats
 
 
@@ -142,9 +147,10 @@ def dataset_stats(folder: Path) -> dict:
     splits = {name: load_split(folder, name) for name in SPLITS}
     stored = read_json(folder / "stats.json") if (folder / "stats.json").is_file() else {}
     stored = stored if isinstance(stored, dict) else {}
-    source = stored.get("source") or ("blocks" if all(r.source == "blocks" for s in splits.values()
-                                                       for r in s) else "import")
+    source = stored.get("source") or (
+        "blocks" if all(r.source == "blocks" for s in splits.values() for r in s) else "import"
+    )
     stats = compute_stats(splits, seed=stored.get("seed"), source=source)
-    if "import" in stored:                # what an import dropped is not in the split files
+    if "import" in stored:  # what an import dropped is not in the split files
         stats["import"] = stored["import"]
     return stats

@@ -98,19 +98,31 @@ _MATERIAL_NOUNS: dict[str, list[str]] = {
 }
 
 _ROOF_ADJECTIVES: dict[str, list[str]] = {
-    "flat": ["flat"], "gable": ["gable", "gabled", "pitched", "steep gabled"],
-    "hip": ["hip", "hipped"], "shed": ["shed", "mono-pitch", "lean-to", "skillion"],
-    "pyramid": ["pyramid", "pyramidal", "tented"], "mansard": ["mansard"], "dome": ["domed"],
+    "flat": ["flat"],
+    "gable": ["gable", "gabled", "pitched", "steep gabled"],
+    "hip": ["hip", "hipped"],
+    "shed": ["shed", "mono-pitch", "lean-to", "skillion"],
+    "pyramid": ["pyramid", "pyramidal", "tented"],
+    "mansard": ["mansard"],
+    "dome": ["domed"],
 }
 _ROOFED: dict[str, list[str]] = {
-    "flat": ["flat-roofed"], "gable": ["gable-roofed", "gabled"], "hip": ["hip-roofed", "hipped"],
-    "shed": ["shed-roofed"], "pyramid": ["pyramid-roofed"], "mansard": ["mansard-roofed"],
+    "flat": ["flat-roofed"],
+    "gable": ["gable-roofed", "gabled"],
+    "hip": ["hip-roofed", "hipped"],
+    "shed": ["shed-roofed"],
+    "pyramid": ["pyramid-roofed"],
+    "mansard": ["mansard-roofed"],
     "dome": ["domed"],
 }
 
 _FOOTPRINT_ADJECTIVES: dict[str, list[str]] = {
-    "rect": ["rectangular"], "L": ["L-shaped"], "U": ["U-shaped"], "T": ["T-shaped"],
-    "courtyard": ["courtyard"], "setback": ["stepped", "tiered"],
+    "rect": ["rectangular"],
+    "L": ["L-shaped"],
+    "U": ["U-shaped"],
+    "T": ["T-shaped"],
+    "courtyard": ["courtyard"],
+    "setback": ["stepped", "tiered"],
 }
 _FOOTPRINT_CLAUSES: dict[str, list[str]] = {
     "rect": ["on a rectangular plan", "on a simple rectangular footprint"],
@@ -125,6 +137,7 @@ _CHIMNEY_ADJECTIVES = {"brick_red": "brick", "stone": "stone", "metal": "metal",
 
 
 # --- phrases, each returning (text, {attribute: value}) -------------------------------------------
+
 
 class _Phrases:
     def __init__(self, spec: BuildingSpec, rng: np.random.Generator, chimney_material: str):
@@ -170,8 +183,16 @@ class _Phrases:
         if n == 1:
             text = self.pick(["of a single storey", "with one floor", "of one storey", "on a single level"])
         else:
-            text = self.pick([f"of {num} storeys", f"with {num} floors", f"rising {num} storeys",
-                              f"{num} stories tall", f"over {num} levels", f"{num} floors high"])
+            text = self.pick(
+                [
+                    f"of {num} storeys",
+                    f"with {num} floors",
+                    f"rising {num} storeys",
+                    f"{num} stories tall",
+                    f"over {num} levels",
+                    f"{num} floors high",
+                ]
+            )
         return text, {"storeys": n}
 
     def material_adjective(self) -> tuple[str, dict]:
@@ -181,8 +202,9 @@ class _Phrases:
     def material_clause(self) -> tuple[str, dict]:
         m = self.spec.wall_material
         noun = self.pick(_MATERIAL_NOUNS[m])
-        text = self.pick([f"with {noun} walls", f"clad in {noun}", f"built of {noun}",
-                          f"with walls of {noun}", f"faced in {noun}"])
+        text = self.pick(
+            [f"with {noun} walls", f"clad in {noun}", f"built of {noun}", f"with walls of {noun}", f"faced in {noun}"]
+        )
         if m == "glass" and text.endswith("walling walls"):
             text = "with glass curtain walls"
         return text, {"wall_material": m}
@@ -216,8 +238,11 @@ class _Phrases:
         elif n == 1:
             text = self.pick(["a balcony", "one balcony", "a single balcony", "a small balcony"])
         else:
-            options = [f"{_number(self.rng, n)} balconies", f"{_number(self.rng, n)} small balconies",
-                       f"{_number(self.rng, n)} projecting balconies"]
+            options = [
+                f"{_number(self.rng, n)} balconies",
+                f"{_number(self.rng, n)} small balconies",
+                f"{_number(self.rng, n)} projecting balconies",
+            ]
             if n == 2:
                 options += ["a pair of balconies", "twin balconies"]
             text = self.pick(options)
@@ -231,8 +256,11 @@ class _Phrases:
         elif n == 1:
             text = self.pick(["a chimney", "one chimney", f"a {adjective} chimney", "a single chimney"])
         else:
-            options = [f"{_number(self.rng, n)} chimneys", f"{_number(self.rng, n)} {adjective} chimneys",
-                       f"{_number(self.rng, n)} tall chimneys"]
+            options = [
+                f"{_number(self.rng, n)} chimneys",
+                f"{_number(self.rng, n)} {adjective} chimneys",
+                f"{_number(self.rng, n)} tall chimneys",
+            ]
             if n == 2:
                 options.append("twin chimneys")
             text = self.pick(options)
@@ -241,10 +269,13 @@ class _Phrases:
     def porch(self) -> tuple[str, dict] | None:
         spec = self.spec
         if spec.function == "pavilion":
-            return None                         # its colonnade is its porch; nothing to say
+            return None  # its colonnade is its porch; nothing to say
         if spec.has_porch:
-            options = ["a portico", "a columned portico"] if spec.function == "church" else \
-                ["a porch", "a front porch", "a columned porch", "an entrance porch"]
+            options = (
+                ["a portico", "a columned portico"]
+                if spec.function == "church"
+                else ["a porch", "a front porch", "a columned porch", "an entrance porch"]
+            )
             return self.pick(options), {"has_porch": True}
         return self.pick(["no porch"]), {"has_porch": False}
 
@@ -266,12 +297,20 @@ class _Phrases:
         """A random subset of with-clauses (roof, balconies, chimneys, porch, steps)."""
         spec = self.spec
         # Absences ("no balconies") are stated now and then, not for every warehouse and church.
-        absent = {"balconies": spec.balconies == 0, "chimneys": spec.chimneys == 0,
-                  "porch": not spec.has_porch, "stair": not spec.has_stair}
+        absent = {
+            "balconies": spec.balconies == 0,
+            "chimneys": spec.chimneys == 0,
+            "porch": not spec.has_porch,
+            "stair": not spec.has_stair,
+        }
         texts, stated = [], {}
-        for name, maker, p in (("roof", self.roof, 0.9), ("balconies", self.balconies, 0.6),
-                               ("chimneys", self.chimneys, 0.5), ("porch", self.porch, 0.3),
-                               ("stair", self.stair, 0.2)):
+        for name, maker, p in (
+            ("roof", self.roof, 0.9),
+            ("balconies", self.balconies, 0.6),
+            ("chimneys", self.chimneys, 0.5),
+            ("porch", self.porch, 0.3),
+            ("stair", self.stair, 0.2),
+        ):
             if absent.get(name):
                 p *= 0.35
             if name not in skip and self.rng.random() < p * chance:
@@ -296,12 +335,14 @@ def _words(*parts: str) -> str:
 
 
 def _noun_phrase(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
-    """"a three-storey Victorian red brick townhouse with a gable roof and two balconies"."""
+    """ "a three-storey Victorian red brick townhouse with a gable roof and two balconies"."""
     stated: dict = {}
-    head = _words(_maybe(rng, 0.8, ph.storeys_adjective(), stated),
-                  _maybe(rng, 0.35, ph.region(), stated),
-                  _maybe(rng, 0.6, ph.material_adjective(), stated),
-                  _maybe(rng, 0.15, ph.footprint_adjective(), stated) if ph.spec.footprint != "courtyard" else "")
+    head = _words(
+        _maybe(rng, 0.8, ph.storeys_adjective(), stated),
+        _maybe(rng, 0.35, ph.region(), stated),
+        _maybe(rng, 0.6, ph.material_adjective(), stated),
+        _maybe(rng, 0.15, ph.footprint_adjective(), stated) if ph.spec.footprint != "courtyard" else "",
+    )
     noun = _maybe(rng, 0.95, ph.function(), stated) or "building"
     features, more = ph.features(1.0)
     stated.update(more)
@@ -313,15 +354,21 @@ def _noun_phrase(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
 
 
 def _sentence(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
-    """"A villa of two storeys, clad in stone, under a hipped roof, with a porch."."""
+    """ "A villa of two storeys, clad in stone, under a hipped roof, with a porch."."""
     stated: dict = {}
     noun = _maybe(rng, 0.9, ph.function(), stated) or "building"
     region = _maybe(rng, 0.3, ph.region(), stated)
     head = _words(region, noun)
-    clauses = [c for c in (_maybe(rng, 0.8, ph.storeys_predicate(), stated),
-                           _maybe(rng, 0.6, ph.material_clause(), stated),
-                           _maybe(rng, 0.8, ph.roof_clause(), stated),
-                           _maybe(rng, 0.2, ph.footprint_clause(), stated)) if c]
+    clauses = [
+        c
+        for c in (
+            _maybe(rng, 0.8, ph.storeys_predicate(), stated),
+            _maybe(rng, 0.6, ph.material_clause(), stated),
+            _maybe(rng, 0.8, ph.roof_clause(), stated),
+            _maybe(rng, 0.2, ph.footprint_clause(), stated),
+        )
+        if c
+    ]
     order = rng.permutation(len(clauses))
     text = f"{_article(head)} {head}"
     if clauses:
@@ -334,7 +381,7 @@ def _sentence(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
 
 
 def _this_has(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
-    """"This modern office building rises five storeys. Its walls are glass. It has ..."."""
+    """ "This modern office building rises five storeys. Its walls are glass. It has ..."."""
     stated: dict = {}
     head = _words(_maybe(rng, 0.4, ph.region(), stated), _maybe(rng, 0.95, ph.function(), stated) or "building")
     text = f"This {head}"
@@ -342,9 +389,22 @@ def _this_has(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
     if rng.random() < 0.85:
         num = _number(rng, n)
         stated["storeys"] = n
-        text += " " + (ph.pick(["has a single storey", "has one floor", "is one storey high"]) if n == 1
-                       else ph.pick([f"rises {num} storeys", f"has {num} floors", f"is {num} storeys high",
-                                     f"stands {num} stories tall"])) + "."
+        text += (
+            " "
+            + (
+                ph.pick(["has a single storey", "has one floor", "is one storey high"])
+                if n == 1
+                else ph.pick(
+                    [
+                        f"rises {num} storeys",
+                        f"has {num} floors",
+                        f"is {num} storeys high",
+                        f"stands {num} stories tall",
+                    ]
+                )
+            )
+            + "."
+        )
     else:
         text += " stands on its own plot."
     if rng.random() < 0.6:
@@ -359,7 +419,7 @@ def _this_has(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
 
 
 def _keywords(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
-    """"office; 8 storeys; flat roof; glass; no balconies" (how people type prompts)."""
+    """ "office; 8 storeys; flat roof; glass; no balconies" (how people type prompts)."""
     stated: dict = {}
     items = [_maybe(rng, 0.9, ph.function(), stated)]
     n = ph.spec.storeys
@@ -370,12 +430,14 @@ def _keywords(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
         kind = ph.spec.roof
         stated["roof"] = kind
         items.append("dome" if kind == "dome" else f"{ph.pick(_ROOF_ADJECTIVES[kind])} roof")
-    items += [_maybe(rng, 0.5, ph.material_adjective(), stated),
-              _maybe(rng, 0.5, ph.balconies(), stated),
-              _maybe(rng, 0.4, ph.chimneys(), stated),
-              _maybe(rng, 0.3, ph.region(), stated)]
+    items += [
+        _maybe(rng, 0.5, ph.material_adjective(), stated),
+        _maybe(rng, 0.5, ph.balconies(), stated),
+        _maybe(rng, 0.4, ph.chimneys(), stated),
+        _maybe(rng, 0.3, ph.region(), stated),
+    ]
     items = [i for i in items if i]
-    if not items:                           # a keyword prompt always names something
+    if not items:  # a keyword prompt always names something
         noun, more = ph.function()
         items, stated = [noun], more
     sep = ph.pick(["; ", ", ", " | "])
@@ -383,7 +445,7 @@ def _keywords(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
 
 
 def _caption(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
-    """"Flat-roofed concrete apartment block" (a short caption)."""
+    """ "Flat-roofed concrete apartment block" (a short caption)."""
     stated: dict = {}
     roofed = ph.roofed()[0]
     material = _maybe(rng, 0.7, ph.material_adjective(), stated)
@@ -395,14 +457,16 @@ def _caption(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
 
 
 def _inverted(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
-    """"A hipped roof tops this two-storey stone villa, which has a porch and one chimney."."""
+    """ "A hipped roof tops this two-storey stone villa, which has a porch and one chimney."."""
     stated: dict = {}
     roof, more = ph.roof()
     stated.update(more)
     verb = ph.pick(["tops", "covers", "crowns", "sits on"])
-    head = _words(_maybe(rng, 0.7, ph.storeys_adjective(), stated),
-                  _maybe(rng, 0.5, ph.material_adjective(), stated),
-                  _maybe(rng, 0.9, ph.function(), stated) or "building")
+    head = _words(
+        _maybe(rng, 0.7, ph.storeys_adjective(), stated),
+        _maybe(rng, 0.5, ph.material_adjective(), stated),
+        _maybe(rng, 0.9, ph.function(), stated) or "building",
+    )
     text = f"{roof} {verb} this {head}"
     features, more = ph.features(0.8, skip=("roof",))
     if features:
@@ -414,8 +478,9 @@ def _inverted(ph: _Phrases, rng: np.random.Generator) -> tuple[str, dict]:
 _TEMPLATES = (_noun_phrase, _sentence, _this_has, _keywords, _caption, _inverted)
 
 
-def describe(spec: BuildingSpec, rng: np.random.Generator, chimney_material: str = "",
-             count: int | None = None) -> list[Description]:
+def describe(
+    spec: BuildingSpec, rng: np.random.Generator, chimney_material: str = "", count: int | None = None
+) -> list[Description]:
     """3 to 5 descriptions of one building, each from a different template."""
     count = count if count is not None else int(rng.integers(3, 6))
     phrases = _Phrases(spec, rng, chimney_material)

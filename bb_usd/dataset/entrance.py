@@ -30,7 +30,7 @@ class EntranceRules:
 
     def entrances(self) -> None:
         spec, rule = self.spec, self.rule
-        for unit, (mass_index, fi) in enumerate(sorted(self.front.items())):
+        for unit, (_mass, fi) in enumerate(sorted(self.front.items())):
             f = self.facades[fi]
             centres = self.bays(f)
             step = self.bay_step(f)
@@ -44,8 +44,9 @@ class EntranceRules:
             if rule.door == "roller":
                 # A factory front: roller doors, and a personnel door in another bay.
                 self.roller_doors(fi, centres, k, room)
-                door = self.add_door(fi, centres[(k + 1) % len(centres)], min(self.u(0.9, 1.0), room),
-                                     2.1, "service_door")
+                door = self.add_door(
+                    fi, centres[(k + 1) % len(centres)], min(self.u(0.9, 1.0), room), 2.1, "service_door"
+                )
             else:
                 door = self.standard_door(fi, centres, k, room)
             if spec.has_stair:
@@ -89,21 +90,22 @@ class EntranceRules:
         steps = max(2, round(self.plinth / self.u(0.15, 0.18)))
         self.stair_depth = steps * self.u(0.28, 0.30)
         if self.portico:
-            self.stair_span = (f.ua, f.ub)     # a stepped plinth across the whole portico
-            return                             # built with the portico, which sets its depth
+            self.stair_span = (f.ua, f.ub)  # a stepped plinth across the whole portico
+            return  # built with the portico, which sets its depth
         c = (door.u0 + door.u1) / 2
         w = min(door.u1 - door.u0 + self.u(0.4, 1.2), f.ub - f.ua)
         c = float(np.clip(c, f.ua + w / 2, f.ub - w / 2))
         self.stair_span = (c - w / 2, c + w / 2)
         n0 = 0.0
-        if self.platform is not None:          # a pavilion's steps climb to its platform edge
+        if self.platform is not None:  # a pavilion's steps climb to its platform edge
             n0 = f.plane - self.platform[2]
-        self.parts.append(self.facade_part("stair", "stair", f, c - w / 2, c + w / 2, 0.0, self.plinth,
-                                           n0, n0 + self.stair_depth))
+        self.parts.append(
+            self.facade_part("stair", "stair", f, c - w / 2, c + w / 2, 0.0, self.plinth, n0, n0 + self.stair_depth)
+        )
 
     def porch(self, f: Facade, door: Door) -> None:
         if self.platform is not None:
-            return                             # a pavilion's colonnade is its porch (pillars())
+            return  # a pavilion's colonnade is its porch (pillars())
         if self.portico:
             return self.portico_front(f)
         size = self.u(0.3, 0.5)
@@ -116,13 +118,15 @@ class EntranceRules:
         z_roof = self.levels[0] + max(self.u(2.6, 3.0), door.z1 - self.levels[0] + 0.4)
         z_roof = min(z_roof, self.levels[1] - 0.3) if len(self.levels) > 2 else z_roof
         roof_h = self.u(0.25, 0.35) if self.spec.roof == "flat" else self.u(0.6, 1.2)
-        self.parts.append(self.facade_part("roof", "roof", f, c - width / 2, c + width / 2,
-                                           z_roof, z_roof + roof_h, 0.0, depth))
+        self.parts.append(
+            self.facade_part("roof", "roof", f, c - width / 2, c + width / 2, z_roof, z_roof + roof_h, 0.0, depth)
+        )
         count = 2 if width < 4.0 else 4
         for k in range(count):
             u = c - width / 2 + size / 2 + k * (width - size) / (count - 1)
-            self.parts.append(self.facade_part("pillar", "pillar", f, u - size / 2, u + size / 2,
-                                               0.0, z_roof, depth - size, depth))
+            self.parts.append(
+                self.facade_part("pillar", "pillar", f, u - size / 2, u + size / 2, 0.0, z_roof, depth - size, depth)
+            )
 
     def portico_front(self, f: Facade) -> None:
         """A temple front: a colonnade across the facade carrying a pediment at the eaves."""
@@ -130,20 +134,22 @@ class EntranceRules:
         depth = self.u(2.5, 4.0)
         u0, u1 = f.ua + 0.2, f.ub - 0.2
         count = int(np.clip(round((u1 - u0) / self.u(2.0, 3.5)) + 1, 4, 8))
-        count -= count % 2                     # an even count leaves a central opening
+        count -= count % 2  # an even count leaves a central opening
         eaves = self.levels[-1]
         bottom = 0.0
         if self.spec.has_stair:
             # The stepped plinth carries the columns, and runs on in front of them as steps.
-            self.parts.append(self.facade_part("stair", "stair", f, u0, u1, 0.0, self.plinth,
-                                               0.0, depth + self.stair_depth))
+            self.parts.append(
+                self.facade_part("stair", "stair", f, u0, u1, 0.0, self.plinth, 0.0, depth + self.stair_depth)
+            )
             bottom = self.plinth
         roof_h = min(self.roof_height("gable", u1 - u0), 3.0)
         self.parts.append(self.facade_part("roof", "roof", f, u0, u1, eaves, eaves + roof_h, 0.0, depth))
         for k in range(count):
             u = u0 + size / 2 + k * (u1 - u0 - size) / (count - 1)
-            self.parts.append(self.facade_part("pillar", "pillar", f, u - size / 2, u + size / 2,
-                                               bottom, eaves, depth - size, depth))
+            self.parts.append(
+                self.facade_part("pillar", "pillar", f, u - size / 2, u + size / 2, bottom, eaves, depth - size, depth)
+            )
 
     def colonnade(self) -> None:
         """A pavilion's pillars around its platform edge, 2-3.5 m apart, carrying the roof."""
@@ -159,5 +165,11 @@ class EntranceRules:
         for i, j in sorted(points):
             cx = x0 + size / 2 + 0.1 + i * (x1 - x0 - size - 0.2) / kx
             cy = y0 + size / 2 + 0.1 + j * (y1 - y0 - size - 0.2) / ky
-            self.parts.append(self.part("pillar", "pillar", (cx - size / 2, cy - size / 2, self.plinth),
-                                        (cx + size / 2, cy + size / 2, self.levels[-1])))
+            self.parts.append(
+                self.part(
+                    "pillar",
+                    "pillar",
+                    (cx - size / 2, cy - size / 2, self.plinth),
+                    (cx + size / 2, cy + size / 2, self.levels[-1]),
+                )
+            )

@@ -37,8 +37,11 @@ class FacadeRules:
                 wh = min(self.window_h, h - sill - 0.4)
                 z0, z1 = floor_z + sill, floor_z + sill + wh
                 blocked = [(d.u0 - 0.2, d.u1 + 0.2) for d in doors if d.z0 < z1 and d.z1 > z0]
-                plan.bays[s] = [(c - ww / 2, c + ww / 2) for c in centres
-                                if not any(b0 < c + ww / 2 and b1 > c - ww / 2 for b0, b1 in blocked)]
+                plan.bays[s] = [
+                    (c - ww / 2, c + ww / 2)
+                    for c in centres
+                    if not any(b0 < c + ww / 2 and b1 > c - ww / 2 for b0, b1 in blocked)
+                ]
                 plan.bay_z[s] = (z0, z1)
                 if glass:
                     bz0, bz1 = floor_z + 0.1, ceiling - 0.35
@@ -83,14 +86,15 @@ class FacadeRules:
         if wanted == 0:
             return
         depth = self.u(1.2, 2.0)
-        if self.platform is not None:          # stay inside a pavilion's colonnade
+        if self.platform is not None:  # stay inside a pavilion's colonnade
             gap = min(self.masses[0].x0 - self.platform[0], self.masses[0].y0 - self.platform[2])
             depth = min(depth, gap - self.pillar_size - 0.2)
         rail = self.u(1.0, 1.1)
         columns = []
-        order = sorted(range(len(self.facades)),
-                       key=lambda i: (i not in self.front.values(), not self.facades[i].along_x,
-                                      -self.facades[i].length))
+        order = sorted(
+            range(len(self.facades)),
+            key=lambda i: (i not in self.front.values(), not self.facades[i].along_x, -self.facades[i].length),
+        )
         for fi in order:
             f = self.facades[fi]
             mass = self.masses[f.mass]
@@ -100,7 +104,7 @@ class FacadeRules:
             step = self.bay_step(f)
             width = float(np.clip(step - 0.3, 2.0, 4.0))
             centres = self.bays(f)
-            if step < width + 0.2:             # bays too narrow: space balconies on their own
+            if step < width + 0.2:  # bays too narrow: space balconies on their own
                 n = max(1, int((f.length - 0.4) // (width + 0.3)))
                 room = (f.length - 0.4) / n
                 centres = [f.ua + 0.2 + (k + 0.5) * room for k in range(n)]
@@ -117,17 +121,18 @@ class FacadeRules:
             offsets = [int(self.rng.integers(len(col[3]))) for col in columns]
             rounds = max(len(col[3]) for col in columns) if columns else 0
             for r in range(rounds):
-                queue += [(col, col[3][(r + off) % len(col[3])])
-                          for col, off in zip(columns, offsets) if r < len(col[3])]
+                queue += [
+                    (col, col[3][(r + off) % len(col[3])]) for col, off in zip(columns, offsets) if r < len(col[3])
+                ]
         placed = 0
         for (f, c, width, _), s in queue:
             if placed == wanted:
                 break
             z = self.levels[s]
-            slab = self.facade_part("balcony", "balcony", f, c - width / 2, c + width / 2,
-                                    z - self.u(0.15, 0.25), z, 0.0, depth)
-            railing = self.facade_part("railing", "railing", f, c - width / 2, c + width / 2,
-                                       z, z + rail, 0.0, depth)
+            slab = self.facade_part(
+                "balcony", "balcony", f, c - width / 2, c + width / 2, z - self.u(0.15, 0.25), z, 0.0, depth
+            )
+            railing = self.facade_part("railing", "railing", f, c - width / 2, c + width / 2, z, z + rail, 0.0, depth)
             if self.free(slab) and self.free(railing):
                 self.parts += [slab, railing]
                 placed += 1

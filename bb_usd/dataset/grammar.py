@@ -28,8 +28,7 @@ from pydantic import BaseModel, ConfigDict
 from bb_usd.dataset.assembly import Infeasible, assemble
 from bb_usd.dataset.boxes import DECIMALS, LabelledBox, to_metric_layout
 from bb_usd.dataset.descriptions import Description, describe
-from bb_usd.dataset.functions import (FOOTPRINT_STOREYS, FUNCTION_RULES, REGION_MATERIALS,
-                                      REGION_ROOF_BIAS)
+from bb_usd.dataset.functions import FOOTPRINT_STOREYS, FUNCTION_RULES, REGION_MATERIALS, REGION_ROOF_BIAS
 from bb_usd.dataset.palettes import choose_palette, pick
 from bb_usd.dataset.spec import MAX_BALCONIES, MAX_CHIMNEYS, MAX_STOREYS, BuildingSpec
 from bb_usd.errors import InputError
@@ -37,32 +36,54 @@ from bb_usd.layout import DEFAULT_SLOTS, MetricLayout
 from bb_usd.prompt import FUNCTIONS, PromptAttributes
 
 STYLE_VOCABULARY: dict[str, dict[str, list[str]]] = {
-    "wall": {"styles": ["plain", "panelled", "curtain", "rusticated", "timber_frame", "industrial"],
-             "materials": ["brick_red", "brick_yellow", "stone", "concrete", "stucco", "timber", "glass",
-                           "metal_panel"]},
-    "window": {"styles": ["casement", "sliding", "double_hung", "arched", "round", "curtain"],
-               "materials": ["timber", "aluminium", "steel", "pvc"]},
-    "door": {"styles": ["panel", "glazed", "double", "roller", "arched", "revolving"],
-             "materials": ["timber", "aluminium", "steel", "glass"]},
-    "roof": {"styles": ["flat", "gable", "hip", "shed", "pyramid", "mansard", "dome"],
-             "materials": ["clay_tile", "slate", "metal", "concrete", "copper", "bitumen"]},
+    "wall": {
+        "styles": ["plain", "panelled", "curtain", "rusticated", "timber_frame", "industrial"],
+        "materials": ["brick_red", "brick_yellow", "stone", "concrete", "stucco", "timber", "glass", "metal_panel"],
+    },
+    "window": {
+        "styles": ["casement", "sliding", "double_hung", "arched", "round", "curtain"],
+        "materials": ["timber", "aluminium", "steel", "pvc"],
+    },
+    "door": {
+        "styles": ["panel", "glazed", "double", "roller", "arched", "revolving"],
+        "materials": ["timber", "aluminium", "steel", "glass"],
+    },
+    "roof": {
+        "styles": ["flat", "gable", "hip", "shed", "pyramid", "mansard", "dome"],
+        "materials": ["clay_tile", "slate", "metal", "concrete", "copper", "bitumen"],
+    },
     "floor": {"styles": ["slab", "plinth", "terrace"], "materials": ["concrete", "stone", "timber"]},
     "balcony": {"styles": ["slab", "cantilever", "loggia"], "materials": ["concrete", "steel", "timber", "stone"]},
     "railing": {"styles": ["bars", "glass", "solid"], "materials": ["steel", "wrought_iron", "glass", "timber"]},
-    "stair": {"styles": ["straight", "flared", "stepped_plinth"], "materials": ["concrete", "stone", "timber", "steel"]},
+    "stair": {
+        "styles": ["straight", "flared", "stepped_plinth"],
+        "materials": ["concrete", "stone", "timber", "steel"],
+    },
     "pillar": {"styles": ["doric", "ionic", "square"], "materials": ["stone", "concrete", "marble", "timber"]},
-    "chimney": {"styles": ["brick_stack", "metal_flue", "stone_stack"],
-                "materials": ["brick_red", "stone", "metal", "stucco"]},
+    "chimney": {
+        "styles": ["brick_stack", "metal_flue", "stone_stack"],
+        "materials": ["brick_red", "stone", "metal", "stucco"],
+    },
     "awning": {"styles": ["fabric", "glass", "metal"], "materials": ["canvas", "glass", "metal"]},
     "pipe": {"styles": ["downpipe", "duct", "vent"], "materials": ["zinc", "copper", "pvc", "steel"]},
-    "accessory": {"styles": ["rooftop_unit", "antenna", "dormer", "sign", "lamp"],
-                  "materials": ["metal", "timber", "plastic"]},
+    "accessory": {
+        "styles": ["rooftop_unit", "antenna", "dormer", "sign", "lamp"],
+        "materials": ["metal", "timber", "plastic"],
+    },
 }
 
 # Sampling weights of functions over the dataset.
 FUNCTION_WEIGHTS: dict[str, float] = {
-    "house": 1.2, "villa": 1.0, "townhouse": 1.0, "apartment": 1.2, "office": 1.2, "shop": 1.0,
-    "warehouse": 0.8, "church": 0.7, "pavilion": 0.6, "school": 0.8,
+    "house": 1.2,
+    "villa": 1.0,
+    "townhouse": 1.0,
+    "apartment": 1.2,
+    "office": 1.2,
+    "shop": 1.0,
+    "warehouse": 0.8,
+    "church": 0.7,
+    "pavilion": 0.6,
+    "school": 0.8,
 }
 assert set(FUNCTION_WEIGHTS) == set(FUNCTIONS) == set(FUNCTION_RULES)
 
@@ -94,8 +115,13 @@ def minimum_boxes(spec: BuildingSpec) -> int:
     balconies with their railings, and chimneys. The grammar fits the rest around it."""
     units = spec.units if spec.footprint == "rect" else 1
     pavilion = spec.function == "pavilion"
-    walls = 4 if pavilion else (_WALLS["rect"] if units == 1 else 2 * units + 2) if spec.footprint == "rect" \
+    walls = (
+        4
+        if pavilion
+        else (_WALLS["rect"] if units == 1 else 2 * units + 2)
+        if spec.footprint == "rect"
         else _WALLS[spec.footprint]
+    )
     masses = 1 if pavilion else (units if spec.footprint == "rect" else _MASSES[spec.footprint])
     floors = spec.storeys * (1 if spec.footprint == "setback" else masses)
     doors = units + (2 if spec.function == "warehouse" else 0)
@@ -133,16 +159,17 @@ def _check_constraints(c: PromptAttributes) -> None:
     if c.storeys is not None and c.footprint is not None:
         lo, hi = FOOTPRINT_STOREYS[c.footprint]
         if not lo <= c.storeys <= hi:
-            raise InputError(f"storeys: a {c.footprint} footprint takes {lo} to {hi} storeys, "
-                             f"not {c.storeys}")
+            raise InputError(f"storeys: a {c.footprint} footprint takes {lo} to {hi} storeys, not {c.storeys}")
     if c.function == "pavilion" and c.footprint not in (None, "rect"):
         raise InputError(f"footprint: a pavilion stands on a rectangular platform, not {c.footprint}")
     if c.function == "pavilion" and c.has_porch is False:
         raise InputError("has_porch: a pavilion is a roof on a colonnade, so it always has a porch")
     if c.storeys is not None and c.storeys < balcony_storeys(c.balconies or 0, c.footprint):
-        raise InputError(f"balconies: {c.balconies} balconies need at least "
-                         f"{balcony_storeys(c.balconies or 0, c.footprint)} storeys "
-                         f"(up to 4 per upper storey), not {c.storeys}")
+        raise InputError(
+            f"balconies: {c.balconies} balconies need at least "
+            f"{balcony_storeys(c.balconies or 0, c.footprint)} storeys "
+            f"(up to 4 per upper storey), not {c.storeys}"
+        )
 
 
 def _sample_count(rng: np.random.Generator, rule: tuple[float, int, int]) -> int:
@@ -162,10 +189,16 @@ def sample_spec(rng: np.random.Generator, constraints: PromptAttributes | None =
     elif function == "pavilion":
         footprint = "rect"
     else:
-        fits = {k: w for k, w in rule.footprints.items()
-                if (c.storeys is None and _storey_range(function, k)[1] >= balcony_storeys(c.balconies, k))
-                or (c.storeys is not None and FOOTPRINT_STOREYS[k][0] <= c.storeys <= FOOTPRINT_STOREYS[k][1]
-                    and c.storeys >= balcony_storeys(c.balconies, k))}
+        fits = {
+            k: w
+            for k, w in rule.footprints.items()
+            if (c.storeys is None and _storey_range(function, k)[1] >= balcony_storeys(c.balconies, k))
+            or (
+                c.storeys is not None
+                and FOOTPRINT_STOREYS[k][0] <= c.storeys <= FOOTPRINT_STOREYS[k][1]
+                and c.storeys >= balcony_storeys(c.balconies, k)
+            )
+        }
         footprint = pick(rng, fits) if fits else "rect"
 
     need = balcony_storeys(c.balconies or 0, footprint)
@@ -178,8 +211,7 @@ def sample_spec(rng: np.random.Generator, constraints: PromptAttributes | None =
         hi = min(max(hi, lo), fhi)
         storeys = int(rng.integers(lo, hi + 1))
     if storeys < need:
-        raise InputError(f"balconies: {c.balconies} balconies need at least {need} storeys "
-                         f"(up to 4 per upper storey)")
+        raise InputError(f"balconies: {c.balconies} balconies need at least {need} storeys (up to 4 per upper storey)")
 
     if c.region is not None:
         region = c.region
@@ -214,9 +246,19 @@ def sample_spec(rng: np.random.Generator, constraints: PromptAttributes | None =
         has_stair = bool(rng.random() < rule.stair * (0.5 if region == "modern" else 1.0))
     units = int(rng.integers(1, 4)) if function == "townhouse" and footprint == "rect" else 1
 
-    spec = BuildingSpec(function=function, region=region, footprint=footprint, storeys=storeys,
-                        roof=roof, wall_material=material, balconies=balconies, chimneys=chimneys,
-                        has_porch=has_porch, has_stair=has_stair, units=units)
+    spec = BuildingSpec(
+        function=function,
+        region=region,
+        footprint=footprint,
+        storeys=storeys,
+        roof=roof,
+        wall_material=material,
+        balconies=balconies,
+        chimneys=chimneys,
+        has_porch=has_porch,
+        has_stair=has_stair,
+        units=units,
+    )
     return _fit(spec, c)
 
 
@@ -228,13 +270,21 @@ def _fit(spec: BuildingSpec, c: PromptAttributes) -> BuildingSpec:
         ("units", lambda s: s.units > 1, lambda s: {"units": s.units - 1}),
         ("balconies", lambda s: c.balconies is None and s.balconies > 0, lambda s: {"balconies": s.balconies - 1}),
         ("chimneys", lambda s: c.chimneys is None and s.chimneys > 0, lambda s: {"chimneys": s.chimneys - 1}),
-        ("has_porch", lambda s: c.has_porch is None and s.has_porch and s.function != "pavilion",
-         lambda s: {"has_porch": False}),
+        (
+            "has_porch",
+            lambda s: c.has_porch is None and s.has_porch and s.function != "pavilion",
+            lambda s: {"has_porch": False},
+        ),
         ("has_stair", lambda s: c.has_stair is None and s.has_stair, lambda s: {"has_stair": False}),
         ("footprint", lambda s: c.footprint is None and s.footprint != "rect", lambda s: {"footprint": "rect"}),
-        ("storeys", lambda s: c.storeys is None and s.storeys > max(FOOTPRINT_STOREYS[s.footprint][0],
-                                                                   balcony_storeys(s.balconies, s.footprint)),
-         lambda s: {"storeys": s.storeys - 1}),
+        (
+            "storeys",
+            lambda s: (
+                c.storeys is None
+                and s.storeys > max(FOOTPRINT_STOREYS[s.footprint][0], balcony_storeys(s.balconies, s.footprint))
+            ),
+            lambda s: {"storeys": s.storeys - 1},
+        ),
     ]
     while minimum_boxes(spec) > DEFAULT_SLOTS:
         for _, applies, change in reducible:
@@ -243,8 +293,9 @@ def _fit(spec: BuildingSpec, c: PromptAttributes) -> BuildingSpec:
                 break
         else:
             stated = ", ".join(f"{k}={v}" for k, v in c.stated().items())
-            raise InputError(f"prompt: {stated} need more than {DEFAULT_SLOTS} boxes; "
-                             f"ask for fewer storeys, balconies or chimneys")
+            raise InputError(
+                f"prompt: {stated} need more than {DEFAULT_SLOTS} boxes; ask for fewer storeys, balconies or chimneys"
+            )
     return spec
 
 
@@ -255,12 +306,18 @@ def generate_building(spec: BuildingSpec, rng: np.random.Generator) -> GrammarBu
     try:
         parts = assemble(spec, FUNCTION_RULES[spec.function], palette, rng, DEFAULT_SLOTS)
     except Infeasible as exc:
-        raise InputError(f"spec: cannot build a {spec.storeys}-storey {spec.function} "
-                         f"({spec.footprint}): {exc}") from None
-    boxes = [LabelledBox.model_construct(
-        category=p.category,
-        center=tuple(round((a + b) / 2, DECIMALS) for a, b in zip(p.lo, p.hi)),
-        size=tuple(round(b - a, DECIMALS) for a, b in zip(p.lo, p.hi)),
-        style=p.style, material=p.material) for p in parts]
+        raise InputError(
+            f"spec: cannot build a {spec.storeys}-storey {spec.function} ({spec.footprint}): {exc}"
+        ) from None
+    boxes = [
+        LabelledBox.model_construct(
+            category=p.category,
+            center=tuple(round((a + b) / 2, DECIMALS) for a, b in zip(p.lo, p.hi)),
+            size=tuple(round(b - a, DECIMALS) for a, b in zip(p.lo, p.hi)),
+            style=p.style,
+            material=p.material,
+        )
+        for p in parts
+    ]
     descriptions = describe(spec, rng, chimney_material=palette["chimney"][1])
     return GrammarBuilding.model_construct(spec=spec, boxes=boxes, descriptions=descriptions)

@@ -45,7 +45,7 @@ CENTRE_KEYS = ("center", "centre", "location")
 SIZE_KEYS = ("size", "scale")
 LABEL_KEYS = ("label", "category", "class")
 ROTATION_KEYS = ("rotation", "angle", "yaw")
-MAX_LISTED = 10                  # unknown labels named in the one-line error
+MAX_LISTED = 10  # unknown labels named in the one-line error
 
 
 class ImportReport(BaseModel):
@@ -57,16 +57,15 @@ class ImportReport(BaseModel):
     buildings: int
     boxes: int
     splits: dict[str, int]
-    unknown_labels: dict[str, dict[str, int]]        # label -> {"boxes": n, "files": m}
-    unknown_by_file: dict[str, dict[str, int]]       # file -> {label: boxes}
+    unknown_labels: dict[str, dict[str, int]]  # label -> {"boxes": n, "files": m}
+    unknown_by_file: dict[str, dict[str, int]]  # file -> {label: boxes}
     dropped_boxes: int
-    skipped_files: list[str]                         # no box left after dropping unknown labels
-    over_slots: list[str]                            # ids with more boxes than the model's slots
-    aliases: dict[str, str]                          # source label -> category, where renamed
+    skipped_files: list[str]  # no box left after dropping unknown labels
+    over_slots: list[str]  # ids with more boxes than the model's slots
+    aliases: dict[str, str]  # source label -> category, where renamed
 
     def summary(self) -> str:
-        line = (f"imported {self.buildings} buildings ({self.boxes} boxes) from {self.files} files "
-                f"into {self.out_dir}")
+        line = f"imported {self.buildings} buildings ({self.boxes} boxes) from {self.files} files into {self.out_dir}"
         if self.dropped_boxes:
             line += f"; dropped {self.dropped_boxes} boxes with unknown labels"
         if self.over_slots:
@@ -84,8 +83,11 @@ def _one_key(box: dict, keys: tuple[str, ...], what: str, where: str) -> object:
 
 
 def _vector(value: object, what: str, where: str, positive: bool) -> tuple[float, float, float]:
-    if not isinstance(value, list) or len(value) != 3 or \
-            not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+    if (
+        not isinstance(value, list)
+        or len(value) != 3
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+    ):
         raise InputError(f"{where}: {what} must be a list of 3 numbers, got {value!r}")
     for i, v in enumerate(value):
         if not math.isfinite(v):
@@ -106,7 +108,7 @@ def _descriptions(data: object, source: str) -> list[Description]:
         for i, item in enumerate(items):
             text = item.get("text") if isinstance(item, dict) else item
             if not isinstance(text, str):
-                raise InputError(f"{source}: descriptions[{i}] must be a string or {{\"text\": ...}}")
+                raise InputError(f'{source}: descriptions[{i}] must be a string or {{"text": ...}}')
             texts.append(text)
     for key in ("description", "prompt", "text"):
         if isinstance(data.get(key), str):
@@ -178,7 +180,7 @@ def import_layouts(src_dir: Path, out_dir: Path, skip_unknown: bool = False, see
         raise InputError(f"{src_dir}: no .json files found")
 
     parsed = []
-    unknown: dict[str, Counter] = defaultdict(Counter)      # label -> {file: boxes}
+    unknown: dict[str, Counter] = defaultdict(Counter)  # label -> {file: boxes}
     aliases: dict[str, str] = {}
     for path in files:
         data = read_json(path)
@@ -191,8 +193,7 @@ def import_layouts(src_dir: Path, out_dir: Path, skip_unknown: bool = False, see
                 continue
             if label.lower() != category:
                 aliases[label] = category
-            boxes.append(LabelledBox(category=category, center=centre, size=size, style=style,
-                                     material=material))
+            boxes.append(LabelledBox(category=category, center=centre, size=size, style=style, material=material))
         parsed.append((path, boxes, _descriptions(data, str(path))))
     if unknown and not skip_unknown:
         raise _unknown_error(unknown)
@@ -203,8 +204,9 @@ def import_layouts(src_dir: Path, out_dir: Path, skip_unknown: bool = False, see
         if not boxes:
             skipped.append(str(relative))
             continue
-        records.append(BuildingRecord(id=_record_id(relative, taken), source="import",
-                                      descriptions=descriptions, boxes=boxes))
+        records.append(
+            BuildingRecord(id=_record_id(relative, taken), source="import", descriptions=descriptions, boxes=boxes)
+        )
     if not records:
         raise InputError(f"{src_dir}: no building has a box with a known label")
 
@@ -214,8 +216,12 @@ def import_layouts(src_dir: Path, out_dir: Path, skip_unknown: bool = False, see
         for name, n in per_file.items():
             by_file[name][label] = n
     report = ImportReport(
-        source=str(src_dir), out_dir=str(out_dir), files=len(files), buildings=len(records),
-        boxes=sum(len(r.boxes) for r in records), splits={k: len(v) for k, v in splits.items()},
+        source=str(src_dir),
+        out_dir=str(out_dir),
+        files=len(files),
+        buildings=len(records),
+        boxes=sum(len(r.boxes) for r in records),
+        splits={k: len(v) for k, v in splits.items()},
         unknown_labels={label: {"boxes": sum(c.values()), "files": len(c)} for label, c in sorted(unknown.items())},
         unknown_by_file={k: dict(sorted(v.items())) for k, v in sorted(by_file.items())},
         dropped_boxes=sum(sum(c.values()) for c in unknown.values()),
@@ -224,9 +230,10 @@ def import_layouts(src_dir: Path, out_dir: Path, skip_unknown: bool = False, see
         aliases=dict(sorted(aliases.items())),
     )
     stats = compute_stats(splits, seed=seed, source="import")
-    stats["import"] = {k: v for k, v in report.model_dump().items()
-                       if k in ("files", "unknown_labels", "dropped_boxes", "skipped_files", "over_slots",
-                                "aliases")}
-    write_dataset(out_dir, splits, stats,
-                  f"Imported: {stats['boxes']} boxes in {stats['buildings']} buildings")
+    stats["import"] = {
+        k: v
+        for k, v in report.model_dump().items()
+        if k in ("files", "unknown_labels", "dropped_boxes", "skipped_files", "over_slots", "aliases")
+    }
+    write_dataset(out_dir, splits, stats, f"Imported: {stats['boxes']} boxes in {stats['buildings']} buildings")
     return report

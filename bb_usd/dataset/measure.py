@@ -18,8 +18,8 @@ from collections.abc import Iterable, Sequence
 from bb_usd.dataset.boxes import LabelledBox
 from bb_usd.prompt import PromptAttributes
 
-WINDOW_GAP = 1.25     # metres between window-bottom clusters that start a new storey
-FLOOR_GAP = 0.5       # metres between slab tops that count as different levels
+WINDOW_GAP = 1.25  # metres between window-bottom clusters that start a new storey
+FLOOR_GAP = 0.5  # metres between slab tops that count as different levels
 
 
 def _clusters(values: Iterable[float], gap: float) -> int:

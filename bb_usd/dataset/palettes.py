@@ -89,29 +89,42 @@ _REGION: dict[str, dict[str, Options]] = {
 }
 
 _WALL_STYLE: dict[str, Options] = {
-    "brick_red": {("plain", "brick_red"): 1}, "brick_yellow": {("plain", "brick_yellow"): 1},
+    "brick_red": {("plain", "brick_red"): 1},
+    "brick_yellow": {("plain", "brick_yellow"): 1},
     "stone": {("plain", "stone"): 1, ("rusticated", "stone"): 1},
     "concrete": {("plain", "concrete"): 1, ("panelled", "concrete"): 1},
-    "stucco": {("plain", "stucco"): 1}, "timber": {("timber_frame", "timber"): 1, ("panelled", "timber"): 1},
-    "glass": {("curtain", "glass"): 1}, "metal_panel": {("panelled", "metal_panel"): 1, ("industrial", "metal_panel"): 1},
+    "stucco": {("plain", "stucco"): 1},
+    "timber": {("timber_frame", "timber"): 1, ("panelled", "timber"): 1},
+    "glass": {("curtain", "glass"): 1},
+    "metal_panel": {("panelled", "metal_panel"): 1, ("industrial", "metal_panel"): 1},
 }
 
 _ROOF_MATERIAL: dict[str, dict[str, float]] = {
-    "flat": {"bitumen": 3, "concrete": 2}, "gable": {"clay_tile": 2, "slate": 2, "metal": 1},
-    "hip": {"clay_tile": 3, "slate": 2}, "shed": {"metal": 3, "bitumen": 1},
-    "pyramid": {"slate": 2, "clay_tile": 1, "copper": 1}, "mansard": {"slate": 3, "metal": 1, "copper": 1},
+    "flat": {"bitumen": 3, "concrete": 2},
+    "gable": {"clay_tile": 2, "slate": 2, "metal": 1},
+    "hip": {"clay_tile": 3, "slate": 2},
+    "shed": {"metal": 3, "bitumen": 1},
+    "pyramid": {"slate": 2, "clay_tile": 1, "copper": 1},
+    "mansard": {"slate": 3, "metal": 1, "copper": 1},
     "dome": {"copper": 3, "metal": 1, "concrete": 1},
 }
 _ROOF_MATERIAL_BIAS: dict[str, dict[str, float]] = {
-    "mediterranean": {"clay_tile": 4}, "north_european": {"slate": 1.5, "clay_tile": 1.5},
-    "victorian": {"slate": 3}, "industrial": {"metal": 3}, "modern": {"metal": 2, "concrete": 2},
+    "mediterranean": {"clay_tile": 4},
+    "north_european": {"slate": 1.5, "clay_tile": 1.5},
+    "victorian": {"slate": 3},
+    "industrial": {"metal": 3},
+    "modern": {"metal": 2, "concrete": 2},
 }
 
 _CHIMNEY: dict[str, Choice] = {
-    "brick_red": ("brick_stack", "brick_red"), "brick_yellow": ("brick_stack", "brick_red"),
-    "stone": ("stone_stack", "stone"), "stucco": ("brick_stack", "stucco"),
-    "timber": ("brick_stack", "brick_red"), "concrete": ("metal_flue", "metal"),
-    "glass": ("metal_flue", "metal"), "metal_panel": ("metal_flue", "metal"),
+    "brick_red": ("brick_stack", "brick_red"),
+    "brick_yellow": ("brick_stack", "brick_red"),
+    "stone": ("stone_stack", "stone"),
+    "stucco": ("brick_stack", "stucco"),
+    "timber": ("brick_stack", "brick_red"),
+    "concrete": ("metal_flue", "metal"),
+    "glass": ("metal_flue", "metal"),
+    "metal_panel": ("metal_flue", "metal"),
 }
 
 
@@ -141,8 +154,11 @@ def choose_palette(spec: BuildingSpec, rng: np.random.Generator) -> dict[str, Ch
     if function == "church" and rng.random() < 0.5:
         door = ("arched", "timber")
     if function == "office":
-        door = pick(rng, {("revolving", "glass"): 2, ("glazed", "aluminium"): 2, ("double", "glass"): 1}) \
-            if region != "classical" else ("double", "timber")
+        door = (
+            pick(rng, {("revolving", "glass"): 2, ("glazed", "aluminium"): 2, ("double", "glass"): 1})
+            if region != "classical"
+            else ("double", "timber")
+        )
     if function == "shop":
         door = ("glazed", pick(rng, {"timber": 1, "aluminium": 1}))
     palette["door"] = door
@@ -151,8 +167,10 @@ def choose_palette(spec: BuildingSpec, rng: np.random.Generator) -> dict[str, Ch
 
     masonry = wall in ("stone", "brick_red", "brick_yellow", "stucco")
     palette["plinth"] = ("plinth", "stone" if masonry or region == "classical" else "concrete")
-    palette["slab"] = ("slab", "timber" if function in ("house", "townhouse") and region in
-                       ("north_european", "colonial") else "concrete")
+    palette["slab"] = (
+        "slab",
+        "timber" if function in ("house", "townhouse") and region in ("north_european", "colonial") else "concrete",
+    )
     palette["terrace"] = ("terrace", pick(rng, {"concrete": 2, "stone": 1, "timber": 1}))
 
     roof_materials = dict(_ROOF_MATERIAL[spec.roof])
@@ -169,8 +187,11 @@ def choose_palette(spec: BuildingSpec, rng: np.random.Generator) -> dict[str, Ch
     palette["chimney"] = _CHIMNEY[wall]
     if function == "warehouse":
         palette["chimney"] = pick(rng, {("metal_flue", "metal"): 2, ("brick_stack", "brick_red"): 1})
-    palette["awning"] = pick(rng, {("fabric", "canvas"): 3, ("metal", "metal"): 1, ("glass", "glass"): 1}) \
-        if region != "modern" else pick(rng, {("glass", "glass"): 2, ("metal", "metal"): 2, ("fabric", "canvas"): 1})
+    palette["awning"] = (
+        pick(rng, {("fabric", "canvas"): 3, ("metal", "metal"): 1, ("glass", "glass"): 1})
+        if region != "modern"
+        else pick(rng, {("glass", "glass"): 2, ("metal", "metal"): 2, ("fabric", "canvas"): 1})
+    )
     palette["downpipe"] = ("downpipe", pick(rng, {"zinc": 3, "copper": 1, "pvc": 1}))
     palette["duct"] = ("duct", "steel")
     palette["vent"] = ("vent", pick(rng, {"steel": 2, "pvc": 1}))

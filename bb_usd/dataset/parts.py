@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-GAP = 1e-3               # clearance between parts that must not touch
+GAP = 1e-3  # clearance between parts that must not touch
 
 
 class Infeasible(Exception):
@@ -44,12 +44,13 @@ class Door:
 @dataclass
 class GlazingPlan:
     """Per facade, per storey: the u-ranges and z-range of its windows in both modes."""
+
     bays: dict[int, list[tuple[float, float]]] = field(default_factory=dict)
     bay_z: dict[int, tuple[float, float]] = field(default_factory=dict)
     band: dict[int, list[tuple[float, float]]] = field(default_factory=dict)
     band_z: dict[int, tuple[float, float]] = field(default_factory=dict)
     band_role: dict[int, str] = field(default_factory=dict)
-    bay_role: dict[int, str] = field(default_factory=dict)      # where not a plain "window"
+    bay_role: dict[int, str] = field(default_factory=dict)  # where not a plain "window"
     mode: str = "bays"
     included: bool = True
 
@@ -66,8 +67,9 @@ def overlap(p: Part, q: Part) -> bool:
     return all(p.lo[i] < q.hi[i] - GAP and q.lo[i] < p.hi[i] - GAP for i in range(3))
 
 
-def subtract(span: tuple[float, float], holes: list[tuple[float, float]],
-             keep: float = 0.0) -> list[tuple[float, float]]:
+def subtract(
+    span: tuple[float, float], holes: list[tuple[float, float]], keep: float = 0.0
+) -> list[tuple[float, float]]:
     """The pieces of `span` outside every hole, keeping those longer than `keep`."""
     pieces = [span]
     for h0, h1 in holes:

@@ -20,7 +20,7 @@ WIDTH, ROW, TOP, LEFT, RIGHT = 760, 30, 64, 110, 150
 def _font(size: int) -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
     try:
         return ImageFont.load_default(size=size)
-    except (TypeError, OSError):          # a Pillow without FreeType: the bitmap font
+    except (TypeError, OSError):  # a Pillow without FreeType: the bitmap font
         return ImageFont.load_default()
 
 
@@ -38,10 +38,12 @@ def category_chart(counts: dict[str, int], title: str) -> Image.Image:
         n = counts.get(category, 0)
         draw.text((LEFT - 10, y + ROW / 2), category, fill=(0, 0, 0), font=small, anchor="rm")
         length = round(span * n / peak)
-        draw.rectangle((LEFT, y + 5, LEFT + max(length, 1), y + ROW - 5),
-                       fill=CATEGORY_COLORS[category], outline=(60, 60, 60))
-        draw.text((LEFT + length + 8, y + ROW / 2), f"{n}  ({100 * n / total:.1f}%)",
-                  fill=(0, 0, 0), font=small, anchor="lm")
+        draw.rectangle(
+            (LEFT, y + 5, LEFT + max(length, 1), y + ROW - 5), fill=CATEGORY_COLORS[category], outline=(60, 60, 60)
+        )
+        draw.text(
+            (LEFT + length + 8, y + ROW / 2), f"{n}  ({100 * n / total:.1f}%)", fill=(0, 0, 0), font=small, anchor="lm"
+        )
     axis_y = TOP + ROW * len(CATEGORIES) + 4
     draw.line((LEFT, TOP, LEFT, axis_y), fill=(0, 0, 0))
     draw.text((LEFT, axis_y + 8), "boxes per category", fill=(80, 80, 80), font=small)

@@ -61,7 +61,9 @@ class BuildingRecord(BaseModel):
 def record_line(record: BuildingRecord) -> str:
     """The record as one deterministic JSON line (sorted keys, no spaces, fixed rounding)."""
     data = {
-        "id": record.id, "source": record.source, "units": record.units,
+        "id": record.id,
+        "source": record.source,
+        "units": record.units,
         "spec": record.spec.model_dump(mode="json") if record.spec else None,
         "descriptions": [{"text": d.text, "stated": d.stated.stated()} for d in record.descriptions],
         "boxes": [b.to_json() for b in record.boxes],
@@ -88,8 +90,7 @@ def _summary(values: Sequence[int]) -> dict[str, float]:
     return {"min": min(values), "mean": round(sum(values) / len(values), DECIMALS), "max": max(values)}
 
 
-def compute_stats(splits: dict[str, list[BuildingRecord]], seed: int | None,
-                  source: str) -> dict:
+def compute_stats(splits: dict[str, list[BuildingRecord]], seed: int | None, source: str) -> dict:
     """Statistics of a dataset, in a fixed key order (so stats.json is byte-stable)."""
     records = [r for name in SPLITS for r in splits.get(name, [])]
     boxes = [b for r in records for b in r.boxes]
@@ -108,24 +109,29 @@ def compute_stats(splits: dict[str, list[BuildingRecord]], seed: int | None,
         "boxes": len(boxes),
         "splits": {name: len(splits.get(name, [])) for name in SPLITS},
         "categories": _histogram((b.category for b in boxes), CATEGORIES),
-        "boxes_per_building": {**_summary(per_building),
-                               "histogram": _histogram((f"{8 * (n // 8)}-{8 * (n // 8) + 7}" for n in per_building),
-                                                       [f"{k}-{k + 7}" for k in
-                                                        range(0, max(per_building, default=0) + 1, 8)])},
+        "boxes_per_building": {
+            **_summary(per_building),
+            "histogram": _histogram(
+                (f"{8 * (n // 8)}-{8 * (n // 8) + 7}" for n in per_building),
+                [f"{k}-{k + 7}" for k in range(0, max(per_building, default=0) + 1, 8)],
+            ),
+        },
         "over_slots": sum(1 for n in per_building if n > DEFAULT_SLOTS),
         "descriptions_per_building": _summary([len(r.descriptions) for r in records]),
     }
     if specs:
-        stats.update({
-            "functions": _histogram((s.function for s in specs), FUNCTIONS),
-            "regions": _histogram((s.region for s in specs), REGIONS),
-            "footprints": _histogram((s.footprint for s in specs), FOOTPRINTS),
-            "roofs": _histogram((s.roof for s in specs), ROOF_KINDS),
-            "wall_materials": _histogram((s.wall_material for s in specs), WALL_MATERIALS),
-            "storeys": _histogram((s.storeys for s in specs), range(1, max(s.storeys for s in specs) + 1)),
-            "balconies": _histogram(s.balconies for s in specs),
-            "chimneys": _histogram(s.chimneys for s in specs),
-        })
+        stats.update(
+            {
+                "functions": _histogram((s.function for s in specs), FUNCTIONS),
+                "regions": _histogram((s.region for s in specs), REGIONS),
+                "footprints": _histogram((s.footprint for s in specs), FOOTPRINTS),
+                "roofs": _histogram((s.roof for s in specs), ROOF_KINDS),
+                "wall_materials": _histogram((s.wall_material for s in specs), WALL_MATERIALS),
+                "storeys": _histogram((s.storeys for s in specs), range(1, max(s.storeys for s in specs) + 1)),
+                "balconies": _histogram(s.balconies for s in specs),
+                "chimneys": _histogram(s.chimneys for s in specs),
+            }
+        )
     stats["styles"] = styles
     stats["materials"] = materials
     return stats

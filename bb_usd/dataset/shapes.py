@@ -14,7 +14,7 @@ import numpy as np
 from bb_usd.dataset.parts import subtract
 
 EPS = 1e-6
-MIN_FACADE = 1.0      # shorter exposed strips (slivers at flush corners) get no wall box
+MIN_FACADE = 1.0  # shorter exposed strips (slivers at flush corners) get no wall box
 
 
 @dataclass
@@ -25,8 +25,8 @@ class Mass:
     y1: float
     s0: int
     s1: int
-    roofed: bool = True     # False: the top is a terrace under the next tier (setback)
-    door: bool = False      # carries an entrance on its front (-y) facade
+    roofed: bool = True  # False: the top is a terrace under the next tier (setback)
+    door: bool = False  # carries an entrance on its front (-y) facade
 
     @property
     def width(self) -> float:
@@ -39,12 +39,12 @@ class Mass:
 
 @dataclass
 class Facade:
-    mass: int               # index into the masses
-    side: str               # "-y" (front), "+y", "-x", "+x": the outward normal
-    plane: float            # coordinate of the outer face on the normal axis
-    a: float                # wall extent along the facade, corners closed
+    mass: int  # index into the masses
+    side: str  # "-y" (front), "+y", "-x", "+x": the outward normal
+    plane: float  # coordinate of the outer face on the normal axis
+    a: float  # wall extent along the facade, corners closed
     b: float
-    ua: float               # exposed extent, where openings may go
+    ua: float  # exposed extent, where openings may go
     ub: float
 
     @property
@@ -60,45 +60,50 @@ def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
     return float(rng.uniform(lo, hi))
 
 
-def split_footprint(kind: str, width: float, depth: float, storeys: int, units: int,
-                    rng: np.random.Generator) -> list[Mass]:
+def split_footprint(
+    kind: str, width: float, depth: float, storeys: int, units: int, rng: np.random.Generator
+) -> list[Mass]:
     """The masses of a footprint kind. The first mass is the main bar, entrance at its front."""
     n = storeys
     if kind == "rect":
-        if units > 1:       # a townhouse row: one mass per house, each with its own entrance
+        if units > 1:  # a townhouse row: one mass per house, each with its own entrance
             return [Mass(i * width, (i + 1) * width, 0.0, depth, 0, n, door=True) for i in range(units)]
         return [Mass(0.0, width, 0.0, depth, 0, n, door=True)]
     if kind == "L":
         wing_w = min(max(_u(rng, 0.3, 0.5) * width, 4.5), width - 3.0)
         wing_l = max(_u(rng, 0.5, 1.2) * depth, 3.0)
         x0 = 0.0 if rng.random() < 0.5 else width - wing_w
-        return [Mass(0.0, width, 0.0, depth, 0, n, door=True),
-                Mass(x0, x0 + wing_w, depth, depth + wing_l, 0, n)]
+        return [Mass(0.0, width, 0.0, depth, 0, n, door=True), Mass(x0, x0 + wing_w, depth, depth + wing_l, 0, n)]
     if kind == "T":
         wing_w = min(max(_u(rng, 0.25, 0.45) * width, 4.5), width - 5.2)
         wing_l = max(_u(rng, 0.5, 1.0) * depth, 3.0)
         x0 = (width - wing_w) / 2
-        return [Mass(0.0, width, 0.0, depth, 0, n, door=True),
-                Mass(x0, x0 + wing_w, depth, depth + wing_l, 0, n)]
+        return [Mass(0.0, width, 0.0, depth, 0, n, door=True), Mass(x0, x0 + wing_w, depth, depth + wing_l, 0, n)]
     if kind == "U":
         wing_w = min(max(_u(rng, 0.2, 0.33) * width, 4.5), (width - 3.0) / 2)
         wing_l = max(_u(rng, 0.6, 1.2) * depth, 4.0)
-        return [Mass(0.0, width, 0.0, depth, 0, n, door=True),
-                Mass(0.0, wing_w, depth, depth + wing_l, 0, n),
-                Mass(width - wing_w, width, depth, depth + wing_l, 0, n)]
+        return [
+            Mass(0.0, width, 0.0, depth, 0, n, door=True),
+            Mass(0.0, wing_w, depth, depth + wing_l, 0, n),
+            Mass(width - wing_w, width, depth, depth + wing_l, 0, n),
+        ]
     if kind == "courtyard":
         bar = min(depth, (width - 4.0) / 2)
         outer = max(width * _u(rng, 0.8, 1.3), 2 * bar + 4.0)
-        return [Mass(0.0, width, 0.0, bar, 0, n, door=True),                 # front bar
-                Mass(0.0, width, outer - bar, outer, 0, n),                  # back bar
-                Mass(0.0, bar, bar, outer - bar, 0, n),                      # left bar
-                Mass(width - bar, width, bar, outer - bar, 0, n)]            # right bar
+        return [
+            Mass(0.0, width, 0.0, bar, 0, n, door=True),  # front bar
+            Mass(0.0, width, outer - bar, outer, 0, n),  # back bar
+            Mass(0.0, bar, bar, outer - bar, 0, n),  # left bar
+            Mass(width - bar, width, bar, outer - bar, 0, n),
+        ]  # right bar
     if kind == "setback":
         podium = int(np.clip(round(n * _u(rng, 0.25, 0.5)), 1, n - 1))
         inset_x = min(_u(rng, 1.5, 4.0), (width - 5.0) / 2)
         inset_y = min(_u(rng, 1.5, 3.0), (depth - 5.0) / 2)
-        return [Mass(0.0, width, 0.0, depth, 0, podium, roofed=False, door=True),
-                Mass(inset_x, width - inset_x, inset_y, depth - inset_y, podium, n)]
+        return [
+            Mass(0.0, width, 0.0, depth, 0, podium, roofed=False, door=True),
+            Mass(inset_x, width - inset_x, inset_y, depth - inset_y, podium, n),
+        ]
     raise ValueError(f"unknown footprint {kind!r}")
 
 
@@ -123,8 +128,9 @@ def find_facades(masses: list[Mass], thickness: float) -> list[Facade]:
         for side in ("-y", "+y", "-x", "+x"):
             span = (mass.x0, mass.x1) if side in ("-y", "+y") else (mass.y0, mass.y1)
             plane = {"-y": mass.y0, "+y": mass.y1, "-x": mass.x0, "+x": mass.x1}[side]
-            holes = [c for j, other in enumerate(masses) if j != index
-                     if (c := _covered(mass, side, other)) is not None]
+            holes = [
+                c for j, other in enumerate(masses) if j != index if (c := _covered(mass, side, other)) is not None
+            ]
             for ua, ub in subtract(span, sorted(holes)):
                 if ub - ua < MIN_FACADE:
                     continue

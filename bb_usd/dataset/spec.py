@@ -21,13 +21,13 @@ class BuildingSpec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     function: Function
-    region: Region                      # the second style tier: region / era
+    region: Region  # the second style tier: region / era
     footprint: Footprint
     storeys: int = Field(ge=1, le=MAX_STOREYS)
     roof: RoofKind
     wall_material: WallMaterial
     balconies: int = Field(ge=0, le=MAX_BALCONIES)
     chimneys: int = Field(ge=0, le=MAX_CHIMNEYS)
-    has_porch: bool                     # pillars carrying a roof over the entrance
-    has_stair: bool                     # entrance steps up to a raised ground floor
-    units: int = Field(default=1, ge=1, le=MAX_UNITS)   # houses in a townhouse row (rect only)
+    has_porch: bool  # pillars carrying a roof over the entrance
+    has_stair: bool  # entrance steps up to a raised ground floor
+    units: int = Field(default=1, ge=1, le=MAX_UNITS)  # houses in a townhouse row (rect only)

@@ -15,14 +15,23 @@ import torch, and no network is loaded until features are asked for.
 from importlib import import_module
 
 _EXPORTS = {
-    "frechet_distance": "distances", "kernel_inception_distance": "distances",
-    "check_layout": "faithfulness", "faithfulness": "faithfulness",
-    "efficientnet_features": "image", "inception_features": "image", "load_efficientnet": "image",
-    "LayoutEncoder": "layout_encoder", "check_disjoint": "layout_encoder",
-    "layout_features": "layout_encoder", "load_layout_encoder": "layout_encoder",
+    "frechet_distance": "distances",
+    "kernel_inception_distance": "distances",
+    "check_layout": "faithfulness",
+    "faithfulness": "faithfulness",
+    "efficientnet_features": "image",
+    "inception_features": "image",
+    "load_efficientnet": "image",
+    "LayoutEncoder": "layout_encoder",
+    "check_disjoint": "layout_encoder",
+    "layout_features": "layout_encoder",
+    "load_layout_encoder": "layout_encoder",
     "train_layout_encoder": "layout_encoder",
-    "evaluate": "report", "markdown_table": "report",
-    "histogram_distances": "structure", "layout_structure": "structure", "set_structure": "structure",
+    "evaluate": "report",
+    "markdown_table": "report",
+    "histogram_distances": "structure",
+    "layout_structure": "structure",
+    "set_structure": "structure",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -50,14 +50,18 @@ def chosen_readings(stated: Sequence[PromptAttributes], chosen: Sequence[Chosen]
     windows = [glazing(c.settled.boxes) for c in chosen]
     widths = [w for ws, _ in windows for w in ws]
     checks = faithfulness([(s, c.settled.boxes) for s, c in zip(stated, chosen)])["checks"]
-    return {"dropped_openings_share": dropped / sampled if sampled else 0.0, "sampled_openings": sampled,
-            "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
-            "roof_cover": float(np.mean(covers)) if covers else None,
-            "roof_edges_walled": (sum(r["roof_edge_points_walled"] for r in readings)
-                                  / max(1, sum(r["roof_edge_points"] for r in readings))),
-            "window_width_median_m": float(np.median(widths)) if widths else None,
-            "glazed_share": float(np.mean([share for _, share in windows])),
-            "checks": {k: {"share": v["share"], "prompts": v["prompts"]} for k, v in checks.items()}}
+    return {
+        "dropped_openings_share": dropped / sampled if sampled else 0.0,
+        "sampled_openings": sampled,
+        "wall_ends_met": sum(r["wall_ends_met"] for r in readings) / max(1, sum(r["wall_ends"] for r in readings)),
+        "roof_cover": float(np.mean(covers)) if covers else None,
+        "roof_edges_walled": (
+            sum(r["roof_edge_points_walled"] for r in readings) / max(1, sum(r["roof_edge_points"] for r in readings))
+        ),
+        "window_width_median_m": float(np.median(widths)) if widths else None,
+        "glazed_share": float(np.mean([share for _, share in windows])),
+        "checks": {k: {"share": v["share"], "prompts": v["prompts"]} for k, v in checks.items()},
+    }
 
 
 def sweep_row(model, pairs: Sequence[tuple[str, PromptAttributes]], defects=None) -> tuple[list[Chosen], dict]:
@@ -69,24 +73,38 @@ def sweep_row(model, pairs: Sequence[tuple[str, PromptAttributes]], defects=None
     from bb_usd.model.sample import SamplerSettings
 
     prompts = [prompt for prompt, _ in pairs]
-    chosen = [c for i in range(0, len(prompts), 5)
-              for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0, settings=SamplerSettings())]
+    chosen = [
+        c
+        for i in range(0, len(prompts), 5)
+        for c in best_layouts(model, prompts[i : i + 5], candidates=8, seed=0, settings=SamplerSettings())
+    ]
     found = [defects(c.settled.boxes) for c in chosen] if defects else []
     readings = chosen_readings([stated for _, stated in pairs], chosen)
-    return chosen, {**{f"layouts_with_{k}": sum(f[k] > 0 for f in found) / len(found) for k in (found[0] if found else {})},
-                    **{k: v for k, v in readings.items() if k != "checks"},
-                    **{k: v["share"] for k, v in readings["checks"].items()}}
+    return chosen, {
+        **{f"layouts_with_{k}": sum(f[k] > 0 for f in found) / len(found) for k in (found[0] if found else {})},
+        **{k: v for k, v in readings.items() if k != "checks"},
+        **{k: v["share"] for k, v in readings["checks"].items()},
+    }
 
 
 def setting(module, name: str, value) -> Callable[[], None]:
     """A sweep row's setup: `module.name = value` (a rule swapped for the row's variant)."""
+
     def setup() -> None:
         setattr(module, name, value)
+
     return setup
 
 
-def run_sweep(model, report: Path, rows: dict[str, Callable[[], None]], argv: Sequence[str], *,
-              readings: Callable[[list, list], dict] | None = None, defects=None) -> None:
+def run_sweep(
+    model,
+    report: Path,
+    rows: dict[str, Callable[[], None]],
+    argv: Sequence[str],
+    *,
+    readings: Callable[[list, list], dict] | None = None,
+    defects=None,
+) -> None:
     """A val sweep's command line. `argv` is N (the first N val prompts, default 40), then the
     numbers of the rows to run (all when none). For each row its setup is called, then
     `sweep_row` on `model` at one thread; `readings(chosen, val records)` adds keys of the

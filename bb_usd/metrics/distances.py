@@ -31,8 +31,7 @@ import numpy as np
 
 from bb_usd.errors import InputError
 
-
-_FULL_KERNEL_ENTRIES = 16_000_000     # 4000 x 4000 float64 = 128 MB per kernel matrix
+_FULL_KERNEL_ENTRIES = 16_000_000  # 4000 x 4000 float64 = 128 MB per kernel matrix
 
 
 def _as_features(feats: object, name: str) -> np.ndarray:
@@ -124,12 +123,12 @@ def mmd2_unbiased(x: np.ndarray, y: np.ndarray) -> float:
     m = len(x)
     kxx, kyy, kxy = polynomial_kernel(x, x), polynomial_kernel(y, y), polynomial_kernel(x, y)
     off = m * (m - 1)
-    return float((kxx.sum() - np.trace(kxx)) / off + (kyy.sum() - np.trace(kyy)) / off
-                 - 2.0 * kxy.mean())
+    return float((kxx.sum() - np.trace(kxx)) / off + (kyy.sum() - np.trace(kyy)) / off - 2.0 * kxy.mean())
 
 
-def kernel_inception_distance(a: object, b: object, subsets: int = 100, subset_size: int = 1000,
-                              seed: int = 0) -> tuple[float, float]:
+def kernel_inception_distance(
+    a: object, b: object, subsets: int = 100, subset_size: int = 1000, seed: int = 0
+) -> tuple[float, float]:
     """KID between two feature sets: (mean, std) of the unbiased MMD^2 over random subsets.
 
     The subset size is min(subset_size, len(a), len(b)); each subset draws that many rows of
@@ -145,8 +144,11 @@ def kernel_inception_distance(a: object, b: object, subsets: int = 100, subset_s
     rng = np.random.default_rng(seed)
     values = np.empty(subsets)
     # Small enough sets: the kernel matrices are computed once and each subset indexes them.
-    full = len(x) * len(y) <= _FULL_KERNEL_ENTRIES and len(x) ** 2 <= _FULL_KERNEL_ENTRIES \
+    full = (
+        len(x) * len(y) <= _FULL_KERNEL_ENTRIES
+        and len(x) ** 2 <= _FULL_KERNEL_ENTRIES
         and len(y) ** 2 <= _FULL_KERNEL_ENTRIES
+    )
     if full:
         kxx, kyy, kxy = polynomial_kernel(x, x), polynomial_kernel(y, y), polynomial_kernel(x, y)
     off = m * (m - 1)
@@ -155,8 +157,9 @@ def kernel_inception_distance(a: object, b: object, subsets: int = 100, subset_s
         iy = rng.choice(len(y), m, replace=False)
         if full:
             sxx, syy = kxx[np.ix_(ix, ix)], kyy[np.ix_(iy, iy)]
-            values[i] = ((sxx.sum() - np.trace(sxx)) / off + (syy.sum() - np.trace(syy)) / off
-                         - 2.0 * kxy[np.ix_(ix, iy)].mean())
+            values[i] = (
+                (sxx.sum() - np.trace(sxx)) / off + (syy.sum() - np.trace(syy)) / off - 2.0 * kxy[np.ix_(ix, iy)].mean()
+            )
         else:
             values[i] = mmd2_unbiased(x[ix], y[iy])
     return float(values.mean()), float(values.std())

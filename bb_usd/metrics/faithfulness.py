@@ -40,15 +40,23 @@ from bb_usd.metrics.common import LayoutLike, as_metric_boxes
 from bb_usd.prompt import PromptAttributes
 
 STOREY_TOLERANCE = 1
-BOX_CHECKS = ("storeys", "storeys_exact", "roof_present", "balcony_presence", "balconies_exact",
-              "chimney_count", "has_porch", "has_stair")
+BOX_CHECKS = (
+    "storeys",
+    "storeys_exact",
+    "roof_present",
+    "balcony_presence",
+    "balconies_exact",
+    "chimney_count",
+    "has_porch",
+    "has_stair",
+)
 ENCODER_CHECKS = ("function_by_encoder", "roof_kind_by_encoder", "footprint_by_encoder")
-PRIMARY_CHECKS = ("storeys", "roof_present", "balcony_presence", "chimney_count", "has_porch",
-                  "has_stair")
+PRIMARY_CHECKS = ("storeys", "roof_present", "balcony_presence", "chimney_count", "has_porch", "has_stair")
 
 
-def check_layout(stated: PromptAttributes, layout: LayoutLike,
-                 predicted: dict[str, object] | None = None) -> dict[str, bool]:
+def check_layout(
+    stated: PromptAttributes, layout: LayoutLike, predicted: dict[str, object] | None = None
+) -> dict[str, bool]:
     """check name -> satisfied, for the checks this prompt's stated attributes allow.
 
     `predicted` holds an encoder's head predictions for this layout ("function", "roof",
@@ -72,8 +80,11 @@ def check_layout(stated: PromptAttributes, layout: LayoutLike,
     if stated.has_stair is not None:
         out["has_stair"] = (counts["stair"] > 0) == stated.has_stair
     if predicted is not None:
-        for attr, check in (("function", "function_by_encoder"), ("roof", "roof_kind_by_encoder"),
-                            ("footprint", "footprint_by_encoder")):
+        for attr, check in (
+            ("function", "function_by_encoder"),
+            ("roof", "roof_kind_by_encoder"),
+            ("footprint", "footprint_by_encoder"),
+        ):
             value = getattr(stated, attr)
             if value is not None and attr in predicted:
                 out[check] = predicted[attr] == value
@@ -104,8 +115,7 @@ def faithfulness(pairs: Sequence[tuple[PromptAttributes, LayoutLike]], encoder=N
             with_checks += 1
             all_ok += int(all(scored.values()))
     order = [c for c in BOX_CHECKS + ENCODER_CHECKS if c in tallies]
-    checks = {name: {"share": tallies[name][0] / tallies[name][1], "prompts": tallies[name][1]}
-              for name in order}
+    checks = {name: {"share": tallies[name][0] / tallies[name][1], "prompts": tallies[name][1]} for name in order}
 
     def pooled(names: Sequence[str]) -> float | None:
         total = sum(tallies[n][1] for n in names if n in tallies)

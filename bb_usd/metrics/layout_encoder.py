@@ -56,28 +56,39 @@ VERSION = 1
 FEATURE_DIM = 128
 INPUT_DIM = SLOT_DIM + 6
 MAX_STOREYS = 12
-BALCONY_BINS = 5          # 0, 1, 2, 3, 4+
-CHIMNEY_BINS = 4          # 0, 1, 2, 3+
+BALCONY_BINS = 5  # 0, 1, 2, 3, 4+
+CHIMNEY_BINS = 4  # 0, 1, 2, 3+
 TEMPERATURE = 0.2
-CENTRE_JITTER = 0.02      # network space ([-1, 1]), i.e. 0.01 of the building's largest extent
+CENTRE_JITTER = 0.02  # network space ([-1, 1]), i.e. 0.01 of the building's largest extent
 SIZE_LOG_JITTER = 0.03
 DEFAULT_STEPS = 600
-FEATURE_THREADS = 1         # small ops: one intra-op thread (see train_layout_encoder)
+FEATURE_THREADS = 1  # small ops: one intra-op thread (see train_layout_encoder)
 
 # head name -> number of classes
 HEADS: dict[str, int] = {
-    "function": len(FUNCTIONS), "roof": len(ROOF_KINDS), "footprint": len(FOOTPRINTS),
-    "storeys": MAX_STOREYS, "has_porch": 2, "has_stair": 2,
-    "balconies": BALCONY_BINS, "chimneys": CHIMNEY_BINS,
+    "function": len(FUNCTIONS),
+    "roof": len(ROOF_KINDS),
+    "footprint": len(FOOTPRINTS),
+    "storeys": MAX_STOREYS,
+    "has_porch": 2,
+    "has_stair": 2,
+    "balconies": BALCONY_BINS,
+    "chimneys": CHIMNEY_BINS,
 }
 HEAD_LABELS: dict[str, tuple] = {
-    "function": FUNCTIONS, "roof": ROOF_KINDS, "footprint": FOOTPRINTS,
-    "storeys": tuple(range(1, MAX_STOREYS + 1)), "has_porch": (False, True),
-    "has_stair": (False, True), "balconies": (0, 1, 2, 3, "4+"), "chimneys": (0, 1, 2, "3+"),
+    "function": FUNCTIONS,
+    "roof": ROOF_KINDS,
+    "footprint": FOOTPRINTS,
+    "storeys": tuple(range(1, MAX_STOREYS + 1)),
+    "has_porch": (False, True),
+    "has_stair": (False, True),
+    "balconies": (0, 1, 2, 3, "4+"),
+    "chimneys": (0, 1, 2, "3+"),
 }
 
 
 # --- Network ------------------------------------------------------------------------------------
+
 
 class _Block(nn.Module):
     def __init__(self, width: int, heads: int):
@@ -130,6 +141,7 @@ class SetEncoder(nn.Module):
 
 # --- Slots ---------------------------------------------------------------------------------------
 
+
 def layouts_to_slots(layouts: Sequence[LayoutLike]) -> tuple[np.ndarray, np.ndarray]:
     """(slots (b, n, 20) float32, mask (b, n) bool) with zero padding, n = max box count (>= 1).
 
@@ -137,8 +149,11 @@ def layouts_to_slots(layouts: Sequence[LayoutLike]) -> tuple[np.ndarray, np.ndar
     """
     units = [as_box_layout(layout) for layout in layouts]
     n = max([len(u.boxes) for u in units] + [1])
-    slots = np.stack([u.to_array(n, padding="zero") for u in units]) if units else \
-        np.zeros((0, n, SLOT_DIM), dtype=np.float32)
+    slots = (
+        np.stack([u.to_array(n, padding="zero") for u in units])
+        if units
+        else np.zeros((0, n, SLOT_DIM), dtype=np.float32)
+    )
     mask = slots[..., 6 + EMPTY_INDEX] < 0
     mask[~mask.any(axis=1), 0] = True
     return slots.astype(np.float32), mask
@@ -172,6 +187,7 @@ def _jitter(slots: torch.Tensor, mask: torch.Tensor, gen: torch.Generator) -> to
 
 # --- Labels --------------------------------------------------------------------------------------
 
+
 def _labels(records: Sequence) -> dict[str, np.ndarray]:
     """Per head, the class index of each record (-1 where the record has no spec)."""
     out = {name: np.full(len(records), -1, dtype=np.int64) for name in HEADS}
@@ -200,6 +216,7 @@ def _nt_xent(z1: torch.Tensor, z2: torch.Tensor, temperature: float = TEMPERATUR
 
 
 # --- The encoder object, training, checkpoints ---------------------------------------------------
+
 
 @dataclass
 class LayoutEncoder:
@@ -232,7 +249,7 @@ def _feature_batches(encoder: LayoutEncoder, layouts: Sequence[LayoutLike], batc
     net = encoder.network.eval()
     layouts = list(layouts)
     for start in range(0, len(layouts), batch_size):
-        slots, mask = layouts_to_slots(layouts[start:start + batch_size])
+        slots, mask = layouts_to_slots(layouts[start : start + batch_size])
         with torch.no_grad(), torch_threads(FEATURE_THREADS):
             feats = net(torch.from_numpy(slots), torch.from_numpy(mask))
         yield feats
@@ -242,15 +259,28 @@ def layout_features(encoder: LayoutEncoder, layouts: Sequence[LayoutLike], batch
     """(n, FEATURE_DIM) float64 features, standardised per dimension with the training split's
     feature mean and std; layouts are BoxLayouts or boxes in metres."""
     net = encoder.network
-    chunks = [((f - net.feature_mean) / net.feature_std).double().numpy()
-              for f in _feature_batches(encoder, layouts, batch_size)]
+    chunks = [
+        ((f - net.feature_mean) / net.feature_std).double().numpy()
+        for f in _feature_batches(encoder, layouts, batch_size)
+    ]
     return np.concatenate(chunks) if chunks else np.zeros((0, encoder.config["feature_dim"]))
 
 
-def train_layout_encoder(train_records: Sequence, out_path: str | Path, steps: int = DEFAULT_STEPS,
-                         seed: int = 0, *, batch_size: int = 64, lr: float = 2e-3, head_weight: float = 1.0,
-                         width: int = 64, layers: int = 2, heads: int = 4, threads: int | None = 1,
-                         progress: Callable[[int, float], None] | None = None) -> Path:
+def train_layout_encoder(
+    train_records: Sequence,
+    out_path: str | Path,
+    steps: int = DEFAULT_STEPS,
+    seed: int = 0,
+    *,
+    batch_size: int = 64,
+    lr: float = 2e-3,
+    head_weight: float = 1.0,
+    width: int = 64,
+    layers: int = 2,
+    heads: int = 4,
+    threads: int | None = 1,
+    progress: Callable[[int, float], None] | None = None,
+) -> Path:
     """Train on the *training split's* records (BuildingRecord: .boxes in metres, .spec, .id)
     and write the checkpoint to out_path. Returns out_path.
 
@@ -262,12 +292,10 @@ def train_layout_encoder(train_records: Sequence, out_path: str | Path, steps: i
     3.5 s (threads waiting on each other). None keeps torch's setting.
     """
     with torch_threads(threads):
-        return _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, width,
-                      layers, heads, progress)
+        return _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, width, layers, heads, progress)
 
 
-def _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, width, layers, heads,
-           progress) -> Path:
+def _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, width, layers, heads, progress) -> Path:
     records = list(train_records)
     if len(records) < 2:
         raise InputError(f"layout encoder: need at least 2 training layouts, got {len(records)}")
@@ -279,8 +307,9 @@ def _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, wi
     rng = np.random.default_rng(seed)
     start_time = time.perf_counter()
 
-    slots_np, mask_np = layouts_to_slots([[b.to_box() if hasattr(b, "to_box") else b for b in r.boxes]
-                                          for r in records])
+    slots_np, mask_np = layouts_to_slots(
+        [[b.to_box() if hasattr(b, "to_box") else b for b in r.boxes] for r in records]
+    )
     slots_all, mask_all = torch.from_numpy(slots_np), torch.from_numpy(mask_np)
     labels = {k: torch.from_numpy(v) for k, v in _labels(records).items()}
     config = {"width": width, "layers": layers, "heads": heads, "feature_dim": FEATURE_DIM}
@@ -288,7 +317,8 @@ def _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, wi
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-4)
     warmup = max(1, min(100, steps // 10))
     sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda s: min(1.0, (s + 1) / warmup) * 0.5 * (1 + math.cos(math.pi * min(s, steps) / steps)))
+        opt, lambda s: min(1.0, (s + 1) / warmup) * 0.5 * (1 + math.cos(math.pi * min(s, steps) / steps))
+    )
     batch = min(batch_size, len(records))
     net.train()
     last = {}
@@ -305,29 +335,40 @@ def _train(train_records, out_path, steps, seed, batch_size, lr, head_weight, wi
         for name, head in net.heads.items():
             y = labels[name][idx]
             if (y >= 0).any():
-                loss_head = loss_head + 0.5 * (F.cross_entropy(head(f1), y, ignore_index=-1)
-                                               + F.cross_entropy(head(f2), y, ignore_index=-1))
+                loss_head = loss_head + 0.5 * (
+                    F.cross_entropy(head(f1), y, ignore_index=-1) + F.cross_entropy(head(f2), y, ignore_index=-1)
+                )
         loss = loss_con + head_weight * loss_head / len(HEADS)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
         sched.step()
-        last = {"loss": round(loss.item(), 4), "contrastive": round(loss_con.item(), 4),
-                "heads": round(loss_head.item() / len(HEADS), 4)}
+        last = {
+            "loss": round(loss.item(), 4),
+            "contrastive": round(loss_con.item(), 4),
+            "heads": round(loss_head.item() / len(HEADS), 4),
+        }
         if progress is not None:
             progress(step, last["loss"])
 
     ids = sorted(str(getattr(r, "id", "")) for r in records)
     info = {
-        "trained_on": "train split", "records": len(records),
-        "train_ids": ids, "train_ids_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
-        "steps": steps, "seed": seed, "batch_size": batch, "lr": lr, "head_weight": head_weight,
-        "wall_s": round(time.perf_counter() - start_time, 2), "final_losses": last,
+        "trained_on": "train split",
+        "records": len(records),
+        "train_ids": ids,
+        "train_ids_sha256": hashlib.sha256("\n".join(ids).encode()).hexdigest(),
+        "steps": steps,
+        "seed": seed,
+        "batch_size": batch,
+        "lr": lr,
+        "head_weight": head_weight,
+        "wall_s": round(time.perf_counter() - start_time, 2),
+        "final_losses": last,
         "objective": "NT-Xent between D4+jitter views + spec-label heads",
     }
     net.eval()
     with torch.no_grad():
-        raw = torch.cat([net(slots_all[i:i + 256], mask_all[i:i + 256]) for i in range(0, len(records), 256)])
+        raw = torch.cat([net(slots_all[i : i + 256], mask_all[i : i + 256]) for i in range(0, len(records), 256)])
         net.feature_mean.copy_(raw.mean(0))
         net.feature_std.copy_(raw.std(0).clamp_min(1e-6))
     state = {k: v.detach().clone().contiguous() for k, v in net.state_dict().items()}
@@ -355,8 +396,7 @@ def load_layout_encoder(path: str | Path) -> LayoutEncoder:
         raise InputError(f"{path}: layout encoder checkpoint version {data.get('version')!r}, expected {VERSION}")
     config = data.get("config") or {}
     try:
-        net = SetEncoder(int(config["width"]), int(config["layers"]), int(config["heads"]),
-                         int(config["feature_dim"]))
+        net = SetEncoder(int(config["width"]), int(config["layers"]), int(config["heads"]), int(config["feature_dim"]))
         net.load_state_dict(data["state_dict"], strict=True)
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         first = " ".join(str(exc).split())[:160]
@@ -373,6 +413,8 @@ def check_disjoint(encoder: LayoutEncoder, records: Sequence, what: str = "refer
     seen = set(encoder.info.get("train_ids") or [])
     overlap = sorted({str(getattr(r, "id", "")) for r in records} & seen)
     if overlap:
-        raise InputError(f"layout encoder {encoder.info.get('path', '')}: was trained on "
-                         f"{len(overlap)} buildings of the {what} (e.g. {overlap[0]}); "
-                         "train it on the training split only")
+        raise InputError(
+            f"layout encoder {encoder.info.get('path', '')}: was trained on "
+            f"{len(overlap)} buildings of the {what} (e.g. {overlap[0]}); "
+            "train it on the training split only"
+        )

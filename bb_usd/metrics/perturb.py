@@ -10,9 +10,14 @@ import numpy as np
 from bb_usd.layout import Box
 
 
-def corrupt_boxes(boxes: Sequence[Box], rng: np.random.Generator, jitter: float = 0.0,
-                  size_jitter: float = 0.0, shuffle_categories: bool = False,
-                  drop: float = 0.0) -> list[Box]:
+def corrupt_boxes(
+    boxes: Sequence[Box],
+    rng: np.random.Generator,
+    jitter: float = 0.0,
+    size_jitter: float = 0.0,
+    shuffle_categories: bool = False,
+    drop: float = 0.0,
+) -> list[Box]:
     """A corrupted copy of boxes in metres.
 
     jitter: centres move by N(0, jitter x the layout's largest extent) per axis;
@@ -33,8 +38,7 @@ def corrupt_boxes(boxes: Sequence[Box], rng: np.random.Generator, jitter: float 
     for b, cat in zip(boxes, cats):
         centre = np.asarray(b.center) + rng.normal(0.0, jitter * extent, 3) if jitter else np.asarray(b.center)
         size = np.asarray(b.size) * np.exp(rng.normal(0.0, size_jitter, 3)) if size_jitter else np.asarray(b.size)
-        out.append(Box(category=cat, center=tuple(float(v) for v in centre),
-                       size=tuple(float(v) for v in size)))
+        out.append(Box(category=cat, center=tuple(float(v) for v in centre), size=tuple(float(v) for v in size)))
     if drop:
         keep = rng.random(len(out)) >= drop
         if not keep.any():

@@ -42,13 +42,19 @@ def _library_default(layout: RuleLayout) -> RuleLayout:
         chosen = library.retrieve(comp.category, None, comp.size_m, layout.host_category(comp))
         return Style(family=chosen.name, material=chosen.default_material, source="layout")
 
-    return layout.model_copy(update={"components": [c.model_copy(update={"style": style(c)}) for c in layout.components]})
+    return layout.model_copy(
+        update={"components": [c.model_copy(update={"style": style(c)}) for c in layout.components]}
+    )
 
 
 def _layout(record: BuildingRecord, prompt: str) -> RuleLayout:
-    return build_rule_layout([b.to_box() for b in record.boxes], prompt=prompt, seed=0,
-                             generator=Generator(source="user"),
-                             storeys=record.spec.storeys if record.spec else None)
+    return build_rule_layout(
+        [b.to_box() for b in record.boxes],
+        prompt=prompt,
+        seed=0,
+        generator=Generator(source="user"),
+        storeys=record.spec.storeys if record.spec else None,
+    )
 
 
 class _Tally(logging.Handler):
@@ -69,7 +75,10 @@ class _Tally(logging.Handler):
         by_index = {c.box_index: c for c in styled.components}
         for index, truth in enumerate(record.boxes):
             chosen = by_index[index].style
-            for key, want, got in (("style", truth.style, chosen.family), ("material", truth.material, chosen.material)):
+            for key, want, got in (
+                ("style", truth.style, chosen.family),
+                ("material", truth.material, chosen.material),
+            ):
                 if want is None:
                     continue
                 for name in (f"{truth.category}.{key}", f"all.{key}"):
@@ -85,19 +94,27 @@ class _Tally(logging.Handler):
     def report(self) -> dict:
         accuracy = {name: round(self.hits[name] / n, 4) for name, n in sorted(self.counts.items()) if n}
         return {
-            "accuracy": accuracy, "components": dict(sorted(self.counts.items())),
+            "accuracy": accuracy,
+            "components": dict(sorted(self.counts.items())),
             "wall_material_coherence": {
                 "descriptions_naming_a_wall_material": self.named,
                 "one_wall_material": round(self.coherent / self.named, 4) if self.named else None,
                 "the_named_wall_material": round(self.as_named / self.named, 4) if self.named else None,
             },
-            "plans": len(self.seconds), "fallbacks": self.fallbacks,
+            "plans": len(self.seconds),
+            "fallbacks": self.fallbacks,
             "median_plan_ms": round(1000 * sorted(self.seconds)[len(self.seconds) // 2], 1) if self.seconds else None,
         }
 
 
-def score_planners(data: Path, planners: list[str], split: str = "test", limit: int | None = None,
-                   progress: bool = False, **planner_settings) -> dict:
+def score_planners(
+    data: Path,
+    planners: list[str],
+    split: str = "test",
+    limit: int | None = None,
+    progress: bool = False,
+    **planner_settings,
+) -> dict:
     records = load_split(Path(data), split)[:limit]
     rows: dict[str, dict] = {}
     for name in [LIBRARY_DEFAULT, *planners]:
@@ -115,8 +132,13 @@ def score_planners(data: Path, planners: list[str], split: str = "test", limit: 
         finally:
             logging.getLogger("bb_usd").removeHandler(tally)
         rows[name] = tally.report()
-    return {"split": split, "buildings": len(records), "descriptions": sum(len(r.descriptions) for r in records),
-            "data": str(data), "planners": rows}
+    return {
+        "split": split,
+        "buildings": len(records),
+        "descriptions": sum(len(r.descriptions) for r in records),
+        "data": str(data),
+        "planners": rows,
+    }
 
 
 def write_planner_report(result: dict, out: Path, command: str) -> Path:
@@ -137,7 +159,8 @@ def write_planner_report(result: dict, out: Path, command: str) -> Path:
     ]
     first = result["planners"][names[0]]
     keys = [f"all.{k}" for k in ("style", "material")] + [
-        f"{c}.{k}" for c in CATEGORIES for k in ("style", "material") if f"{c}.{k}" in first["accuracy"]]
+        f"{c}.{k}" for c in CATEGORIES for k in ("style", "material") if f"{c}.{k}" in first["accuracy"]
+    ]
     for key in keys:
         cells = [f"{result['planners'][n]['accuracy'].get(key, float('nan')):.3f}" for n in names]
         lines.append(f"| {key} | {first['components'][key]} | " + " | ".join(cells) + " |")
@@ -150,10 +173,13 @@ def write_planner_report(result: dict, out: Path, command: str) -> Path:
         "| | " + " | ".join(names) + " |",
         "|---|" + "---|" * len(names),
         "| walls share one material | " + " | ".join(f"{c['one_wall_material']:.3f}" for c in coherence) + " |",
-        "| walls all take the named material | " + " | ".join(f"{c['the_named_wall_material']:.3f}" for c in coherence) + " |",
-        "| median plan time (ms) | " + " | ".join(str(result['planners'][n]['median_plan_ms']) for n in names) + " |",
-        "| plans that fell back to `embedding` | " + " | ".join(
-            f"{result['planners'][n]['fallbacks']} of {result['planners'][n]['plans']}" for n in names) + " |",
+        "| walls all take the named material | "
+        + " | ".join(f"{c['the_named_wall_material']:.3f}" for c in coherence)
+        + " |",
+        "| median plan time (ms) | " + " | ".join(str(result["planners"][n]["median_plan_ms"]) for n in names) + " |",
+        "| plans that fell back to `embedding` | "
+        + " | ".join(f"{result['planners'][n]['fallbacks']} of {result['planners'][n]['plans']}" for n in names)
+        + " |",
         "",
     ]
     path = out / "planner_eval.md"

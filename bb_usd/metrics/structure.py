@@ -142,17 +142,17 @@ def opening_precision(boxes: Sequence[Box]) -> dict:
     if n == 0:
         return {"openings": 0, "inside_slab": 0, "gaps_m": []}
     if not wall.any():
-        return {"openings": n, "inside_slab": 0, "gaps_m": []}     # no wall to measure a gap to
+        return {"openings": n, "inside_slab": 0, "gaps_m": []}  # no wall to measure a gap to
     o_lo, o_hi, w_lo, w_hi = lo[opening], hi[opening], lo[wall], hi[wall]
     centre = (o_lo + o_hi) / 2
-    normal = _normal_axes(w_lo, w_hi)                                   # (m,)
-    along = 1 - normal                                                   # the wall's length axis
+    normal = _normal_axes(w_lo, w_hi)  # (m,)
+    along = 1 - normal  # the wall's length axis
     cols = np.arange(len(w_lo))
-    c_n = centre[:, normal]                                              # (n, m)
+    c_n = centre[:, normal]  # (n, m)
     in_thickness = (w_lo[cols, normal][None] <= c_n) & (c_n <= w_hi[cols, normal][None])
-    overlaps_face = ((np.minimum(o_hi[:, along], w_hi[cols, along][None]) >
-                      np.maximum(o_lo[:, along], w_lo[cols, along][None])) &
-                     (np.minimum(o_hi[:, 2:3], w_hi[None, :, 2]) > np.maximum(o_lo[:, 2:3], w_lo[None, :, 2])))
+    overlaps_face = (
+        np.minimum(o_hi[:, along], w_hi[cols, along][None]) > np.maximum(o_lo[:, along], w_lo[cols, along][None])
+    ) & (np.minimum(o_hi[:, 2:3], w_hi[None, :, 2]) > np.maximum(o_lo[:, 2:3], w_lo[None, :, 2]))
     inside = (in_thickness & overlaps_face).any(axis=1)
     gaps = box_gaps(o_lo, o_hi, w_lo, w_hi).min(axis=1)
     return {"openings": n, "inside_slab": int(inside.sum()), "gaps_m": [float(g) for g in gaps]}
@@ -160,8 +160,11 @@ def opening_precision(boxes: Sequence[Box]) -> dict:
 
 def _plan_cover(target_lo: np.ndarray, target_hi: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     """The share of the plan rectangle target_lo..target_hi (2,) covered by rectangles lo..hi (k, 2)."""
-    axes = [np.linspace(target_lo[i], target_hi[i], COVER_CELLS, endpoint=False) + (target_hi[i] - target_lo[i]) / (2 * COVER_CELLS)
-            for i in range(2)]
+    axes = [
+        np.linspace(target_lo[i], target_hi[i], COVER_CELLS, endpoint=False)
+        + (target_hi[i] - target_lo[i]) / (2 * COVER_CELLS)
+        for i in range(2)
+    ]
     x, y = np.meshgrid(*axes, indexing="ij")
     covered = np.zeros(x.shape, dtype=bool)
     for a, b in zip(lo, hi):
@@ -189,13 +192,25 @@ def _roof_edges(lo: np.ndarray, hi: np.ndarray, cats: np.ndarray) -> tuple[int, 
     for r in roofs:
         points = _edge_points(lo[r, :2], hi[r, :2])
         others = roofs[roofs != r]
-        seam = ((points[:, None] >= lo[None, others, :2] - EDGE_SEAM_M)
-                & (points[:, None] <= hi[None, others, :2] + EDGE_SEAM_M)).all(-1).any(-1)
+        seam = (
+            (
+                (points[:, None] >= lo[None, others, :2] - EDGE_SEAM_M)
+                & (points[:, None] <= hi[None, others, :2] + EDGE_SEAM_M)
+            )
+            .all(-1)
+            .any(-1)
+        )
         points = points[~seam]
         carriers = np.flatnonzero(~np.isnan(reach) & (lo[:, 2] < lo[r, 2]))
         grow = reach[carriers, None]
-        inside = ((points[:, None] >= lo[None, carriers, :2] - grow[None])
-                  & (points[:, None] <= hi[None, carriers, :2] + grow[None])).all(-1).any(-1)
+        inside = (
+            (
+                (points[:, None] >= lo[None, carriers, :2] - grow[None])
+                & (points[:, None] <= hi[None, carriers, :2] + grow[None])
+            )
+            .all(-1)
+            .any(-1)
+        )
         total += len(points)
         walled += int(inside.sum())
     return total, walled
@@ -207,8 +222,16 @@ def wall_roof_readings(boxes: Sequence[Box]) -> dict:
     cats_arr = np.array(cats)
     wall_idx = np.flatnonzero(cats_arr == "wall") if len(cats) else np.zeros(0, dtype=int)
     roof_idx = np.flatnonzero(cats_arr == "roof") if len(cats) else np.zeros(0, dtype=int)
-    out = {"wall_ends": 0, "wall_ends_met": 0, "roof_cover": None, "roofs": len(roof_idx), "roofs_on_walls": 0,
-           "duplicates": 0, "roof_edge_points": 0, "roof_edge_points_walled": 0}
+    out = {
+        "wall_ends": 0,
+        "wall_ends_met": 0,
+        "roof_cover": None,
+        "roofs": len(roof_idx),
+        "roofs_on_walls": 0,
+        "duplicates": 0,
+        "roof_edge_points": 0,
+        "roof_edge_points_walled": 0,
+    }
     if len(roof_idx):
         out["roof_edge_points"], out["roof_edge_points_walled"] = _roof_edges(lo, hi, cats_arr)
     if len(wall_idx):
@@ -225,9 +248,11 @@ def wall_roof_readings(boxes: Sequence[Box]) -> dict:
             out["wall_ends_met"] += int((gap.min(axis=1) <= CORNER_TOLERANCE_M).sum()) if len(wall_idx) > 1 else 0
         plan_lo, plan_hi = w_lo[:, :2].min(axis=0), w_hi[:, :2].max(axis=0)
         if np.all(plan_hi > plan_lo):
-            out["roof_cover"] = _plan_cover(plan_lo, plan_hi, lo[roof_idx, :2], hi[roof_idx, :2]) if len(roof_idx) else 0.0
+            out["roof_cover"] = (
+                _plan_cover(plan_lo, plan_hi, lo[roof_idx, :2], hi[roof_idx, :2]) if len(roof_idx) else 0.0
+            )
         for r in roof_idx:
-            in_plan = ((np.minimum(hi[r, :2], w_hi[:, :2]) > np.maximum(lo[r, :2], w_lo[:, :2])).all(axis=1))
+            in_plan = (np.minimum(hi[r, :2], w_hi[:, :2]) > np.maximum(lo[r, :2], w_lo[:, :2])).all(axis=1)
             seated = np.abs(lo[r, 2] - w_hi[:, 2]) <= ROOF_SEAT_TOLERANCE_M
             out["roofs_on_walls"] += int((in_plan & seated).any())
     if len(cats) > 1:
@@ -247,9 +272,12 @@ def layout_structure(layout: LayoutLike) -> dict:
     return {
         "boxes": len(boxes),
         **floating_counts(boxes),
-        "overlap_iou": mean_iou, "overlap_pairs": pairs, "overlap_pairs_over": over,
+        "overlap_iou": mean_iou,
+        "overlap_pairs": pairs,
+        "overlap_pairs_over": over,
         "supported": int(support.sum()),
-        "openings_inside_slab": precision["inside_slab"], "opening_gaps_m": precision["gaps_m"],
+        "openings_inside_slab": precision["inside_slab"],
+        "opening_gaps_m": precision["gaps_m"],
         **wall_roof_readings(boxes),
     }
 
@@ -286,6 +314,7 @@ def set_structure(layouts: Sequence[LayoutLike]) -> dict:
 
 
 # --- Histograms ----------------------------------------------------------------------------------
+
 
 def count_histogram(layouts: Sequence[LayoutLike]) -> np.ndarray:
     """Box counts per layout in bins of COUNT_BIN over 0..MAX_SLOTS (last bin open), normalised."""
@@ -328,6 +357,8 @@ def histogram_distances(layouts: Sequence[LayoutLike], reference: Sequence[Layou
     cp, cq = count_histogram(layouts), count_histogram(reference)
     kp, kq = category_histogram(layouts), category_histogram(reference)
     return {
-        "box_count_tv": total_variation(cp, cq), "box_count_js": jensen_shannon(cp, cq),
-        "category_tv": total_variation(kp, kq), "category_js": jensen_shannon(kp, kq),
+        "box_count_tv": total_variation(cp, cq),
+        "box_count_js": jensen_shannon(cp, cq),
+        "category_tv": total_variation(kp, kq),
+        "category_js": jensen_shannon(kp, kq),
     }

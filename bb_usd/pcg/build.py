@@ -54,7 +54,7 @@ def inputs_hash(inputs: ComponentInputs, library: AssetLibrary) -> str:
 
 
 def all_inputs(layout: RuleLayout) -> dict[str, ComponentInputs]:
-    if not layout.components:      # every component removed: a site has no extent to measure
+    if not layout.components:  # every component removed: a site has no extent to measure
         return {}
     site = Site.of(layout)
     return {c.id: component_inputs(c, layout, site) for c in layout.components}
@@ -71,8 +71,15 @@ def styles_to_bake(comp: Component, default_style: str, library: AssetLibrary, b
     return list(dict.fromkeys(chosen))
 
 
-def build_geometry(out_dir: Path, layout: RuleLayout, library: AssetLibrary, *, bake_all: bool = True,
-                   only: Iterable[str] | None = None, progress: bool = False) -> dict[str, ComponentGeometry]:
+def build_geometry(
+    out_dir: Path,
+    layout: RuleLayout,
+    library: AssetLibrary,
+    *,
+    bake_all: bool = True,
+    only: Iterable[str] | None = None,
+    progress: bool = False,
+) -> dict[str, ComponentGeometry]:
     """Write geometry/<id>/<style>.usdc for the components (all, or those in `only`)."""
     wanted = set(only) if only is not None else None
     inputs = all_inputs(layout)

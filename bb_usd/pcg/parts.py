@@ -48,8 +48,8 @@ class PartMesh:
     material variant, else the fixed material it always takes. `subsets` names face groups."""
 
     name: str
-    vertices: np.ndarray     # (n, 3) float64, metres, component-local
-    triangles: np.ndarray    # (m, 3) int32
+    vertices: np.ndarray  # (n, 3) float64, metres, component-local
+    triangles: np.ndarray  # (m, 3) int32
     material: str | None
     subsets: dict[str, np.ndarray] = field(default_factory=dict)
 
@@ -60,8 +60,12 @@ def box(lo, hi) -> Manifold:
 
 
 def to_manifold(vertices: np.ndarray, triangles: np.ndarray, where: str) -> Manifold:
-    solid = Manifold(Mesh(vert_properties=np.ascontiguousarray(vertices, dtype=np.float32),
-                          tri_verts=np.ascontiguousarray(triangles, dtype=np.uint32)))
+    solid = Manifold(
+        Mesh(
+            vert_properties=np.ascontiguousarray(vertices, dtype=np.float32),
+            tri_verts=np.ascontiguousarray(triangles, dtype=np.uint32),
+        )
+    )
     if solid.status().name != "NoError":
         raise InputError(f"{where}: not a closed manifold mesh ({solid.status().name})")
     return solid
@@ -98,8 +102,11 @@ def carve(solid: Manifold, inputs: ComponentInputs) -> tuple[Manifold, set[int]]
 
 def _arrays(solid: Manifold) -> tuple[np.ndarray, np.ndarray, Manifold]:
     mesh = solid.to_mesh()
-    return (np.asarray(mesh.vert_properties[:, :3], dtype=np.float64),
-            np.asarray(mesh.tri_verts, dtype=np.int32).reshape(-1, 3), mesh)
+    return (
+        np.asarray(mesh.vert_properties[:, :3], dtype=np.float64),
+        np.asarray(mesh.tri_verts, dtype=np.int32).reshape(-1, 3),
+        mesh,
+    )
 
 
 def _faces_from(mesh, original_ids: set[int]) -> np.ndarray:
@@ -137,12 +144,19 @@ def railing_runs(inputs: ComponentInputs, style: AssetStyle) -> list[ComponentIn
     ox, oy, oz = inputs.offset
 
     def run(turn: int, length: float, x: float, y: float) -> ComponentInputs:
-        return replace(inputs, turns=(inputs.turns + turn) % 4, size=(length, thick, height),
-                       offset=(ox + a * x + b * y, oy + c * x + d * y, oz))
+        return replace(
+            inputs,
+            turns=(inputs.turns + turn) % 4,
+            size=(length, thick, height),
+            offset=(ox + a * x + b * y, oy + c * x + d * y, oz),
+        )
 
     # A quarter turn takes a run's outward +y to -x (turn 1) or +x (turn 3).
-    return [run(0, width, 0.0, (depth - thick) / 2),
-            run(1, depth, -(width - thick) / 2, 0.0), run(3, depth, (width - thick) / 2, 0.0)]
+    return [
+        run(0, width, 0.0, (depth - thick) / 2),
+        run(1, depth, -(width - thick) / 2, 0.0),
+        run(3, depth, (width - thick) / 2, 0.0),
+    ]
 
 
 def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
@@ -160,6 +174,13 @@ def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
         # A cutter that ends up cutting nothing (it lies in a corner the wall ceded) leaves no
         # reveal, and an empty subset family is invalid USD: author the subset only with faces.
         subsets = {REVEALS: reveals} if len(reveals) else {}
-        parts.append(PartMesh(name=name, vertices=vertices, triangles=triangles,
-                              material=style.fixed_materials.get(name), subsets=subsets))
+        parts.append(
+            PartMesh(
+                name=name,
+                vertices=vertices,
+                triangles=triangles,
+                material=style.fixed_materials.get(name),
+                subsets=subsets,
+            )
+        )
     return parts

@@ -20,6 +20,7 @@ from pxr import Gf, Sdf, UsdGeom, Vt
 
 from bb_usd.files import replacing
 from bb_usd.pcg.parts import PartMesh
+from bb_usd.usd.layers import set_layer_metadata
 
 GEOM_PRIM = "Geom"
 
@@ -48,20 +49,41 @@ def _define_mesh(geom: Sdf.PrimSpec, part: PartMesh) -> None:
     mesh.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"]))
     vertices = part.vertices.astype(np.float32)
     lo, hi = (vertices.min(axis=0), vertices.max(axis=0)) if len(vertices) else (np.zeros(3), np.zeros(3))
-    _attribute(mesh, "extent", Sdf.ValueTypeNames.Float3Array,
-               Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]))
-    _attribute(mesh, "faceVertexCounts", Sdf.ValueTypeNames.IntArray,
-               Vt.IntArray.FromNumpy(np.full(len(part.triangles), 3, np.int32)))
-    _attribute(mesh, "faceVertexIndices", Sdf.ValueTypeNames.IntArray,
-               Vt.IntArray.FromNumpy(part.triangles.reshape(-1).astype(np.int32)))
-    normals = _attribute(mesh, "normals", Sdf.ValueTypeNames.Normal3fArray,
-                         Vt.Vec3fArray.FromNumpy(face_normals(part.vertices, part.triangles).astype(np.float32)))
+    _attribute(
+        mesh,
+        "extent",
+        Sdf.ValueTypeNames.Float3Array,
+        Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]),
+    )
+    _attribute(
+        mesh,
+        "faceVertexCounts",
+        Sdf.ValueTypeNames.IntArray,
+        Vt.IntArray.FromNumpy(np.full(len(part.triangles), 3, np.int32)),
+    )
+    _attribute(
+        mesh,
+        "faceVertexIndices",
+        Sdf.ValueTypeNames.IntArray,
+        Vt.IntArray.FromNumpy(part.triangles.reshape(-1).astype(np.int32)),
+    )
+    normals = _attribute(
+        mesh,
+        "normals",
+        Sdf.ValueTypeNames.Normal3fArray,
+        Vt.Vec3fArray.FromNumpy(face_normals(part.vertices, part.triangles).astype(np.float32)),
+    )
     normals.SetInfo("interpolation", UsdGeom.Tokens.uniform)
     _attribute(mesh, "points", Sdf.ValueTypeNames.Point3fArray, Vt.Vec3fArray.FromNumpy(vertices))
     _attribute(mesh, "subdivisionScheme", Sdf.ValueTypeNames.Token, UsdGeom.Tokens.none, uniform=True)
     for name, faces in part.subsets.items():
-        _attribute(mesh, f"subsetFamily:{PROVENANCE_FAMILY}:familyType", Sdf.ValueTypeNames.Token,
-                   UsdGeom.Tokens.nonOverlapping, uniform=True)
+        _attribute(
+            mesh,
+            f"subsetFamily:{PROVENANCE_FAMILY}:familyType",
+            Sdf.ValueTypeNames.Token,
+            UsdGeom.Tokens.nonOverlapping,
+            uniform=True,
+        )
         subset = Sdf.PrimSpec(mesh, name, Sdf.SpecifierDef, "GeomSubset")
         _attribute(subset, "elementType", Sdf.ValueTypeNames.Token, UsdGeom.Tokens.face, uniform=True)
         _attribute(subset, "familyName", Sdf.ValueTypeNames.Token, PROVENANCE_FAMILY, uniform=True)
@@ -75,9 +97,7 @@ def _payload_layer(path: Path, custom: dict) -> Iterator[Sdf.PrimSpec]:
     path.parent.mkdir(parents=True, exist_ok=True)
     with replacing(path) as tmp:
         layer = Sdf.Layer.CreateNew(str(tmp))
-        layer.pseudoRoot.SetInfo("metersPerUnit", 1.0)
-        layer.pseudoRoot.SetInfo("upAxis", UsdGeom.Tokens.z)
-        layer.defaultPrim = GEOM_PRIM
+        set_layer_metadata(layer, GEOM_PRIM)
         layer.customLayerData = custom
         yield Sdf.PrimSpec(layer, GEOM_PRIM, Sdf.SpecifierDef, "Xform")
         layer.Save()

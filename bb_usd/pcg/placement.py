@@ -25,19 +25,19 @@ import numpy as np
 
 from bb_usd.layout import OPENINGS, Component, RuleLayout
 
-SNAP_DECIMALS = 3            # 1 mm: the grid box bounds snap to before any boolean
+SNAP_DECIMALS = 3  # 1 mm: the grid box bounds snap to before any boolean
 # Cutters overshoot both wall faces (a flush or inset cutter leaves a membrane) by enough to
 # clear the cladding on a wall's outer face too.
 CUTTER_OVERSHOOT_M = 0.2
 ROOF_OVERHANG_M = 0.3
-ROOF_SEAT_M = 1.5            # walls whose top is this close to a roof's bottom carry it
-ROOF_REACH_M = 1.0           # a roof spans the walls below at most this far beyond its own box
-ROOF_MIN_M = 0.1             # a roof box below its walls' top still rises this far above them
+ROOF_SEAT_M = 1.5  # walls whose top is this close to a roof's bottom carry it
+ROOF_REACH_M = 1.0  # a roof spans the walls below at most this far beyond its own box
+ROOF_MIN_M = 0.1  # a roof box below its walls' top still rises this far above them
 MIN_OPENING_M = 0.05
 
 
 def snapped(values) -> np.ndarray:
-    return np.round(np.asarray(values, dtype=np.float64), SNAP_DECIMALS) + 0.0   # + 0.0: no -0.0
+    return np.round(np.asarray(values, dtype=np.float64), SNAP_DECIMALS) + 0.0  # + 0.0: no -0.0
 
 
 def bounds(comp: Component) -> tuple[np.ndarray, np.ndarray]:
@@ -95,8 +95,14 @@ class ComponentInputs:
     ceded: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = field(default=())
 
     def to_json(self) -> dict:
-        return {"category": self.category, "turns": self.turns, "size": self.size, "offset": self.offset,
-                "cutters": self.cutters, "ceded": self.ceded}
+        return {
+            "category": self.category,
+            "turns": self.turns,
+            "size": self.size,
+            "offset": self.offset,
+            "cutters": self.cutters,
+            "ceded": self.ceded,
+        }
 
 
 def quarter_turns(normal_axis: int, outward: int) -> int:
@@ -138,7 +144,7 @@ def fitted_opening(opening: Component, wall: Component) -> tuple[np.ndarray, np.
     normal = thin_axis(wall)
     for axis in (1 - normal, 2):
         lo[axis], hi[axis] = np.clip(lo[axis], wlo[axis], whi[axis]), np.clip(hi[axis], wlo[axis], whi[axis])
-        if hi[axis] - lo[axis] < MIN_OPENING_M:   # an opening that only grazes its wall keeps a sliver
+        if hi[axis] - lo[axis] < MIN_OPENING_M:  # an opening that only grazes its wall keeps a sliver
             mid = np.clip((lo[axis] + hi[axis]) / 2, wlo[axis] + MIN_OPENING_M / 2, whi[axis] - MIN_OPENING_M / 2)
             lo[axis], hi[axis] = mid - MIN_OPENING_M / 2, mid + MIN_OPENING_M / 2
     lo[normal], hi[normal] = wlo[normal], whi[normal]
@@ -158,7 +164,7 @@ def ceded_walls(wall: Component, site: Site) -> list[Component]:
     lying wholly inside another keeps its box: ceding would leave nothing of it."""
     box = bounds(wall)
     volume = float(np.prod(box[1] - box[0]))
-    rank = lambda c: (-float(np.prod(size_of(c))), site.walls.index(c))   # noqa: E731
+    rank = lambda c: (-float(np.prod(size_of(c))), site.walls.index(c))  # noqa: E731
     owners = []
     for other in site.walls:
         if other is wall or rank(other) > rank(wall):
@@ -187,15 +193,25 @@ def _wall_inputs(wall: Component, layout: RuleLayout, site: Site) -> ComponentIn
         hi[normal] += CUTTER_OVERSHOOT_M
         cutters.append(_relative((lo, hi), centre))
     ceded = [_relative(bounds(w), centre) for w in ceded_walls(wall, site)]
-    return ComponentInputs("wall", quarter_turns(normal, outward), _canonical(size_of(wall), normal),
-                           (0.0, 0.0, 0.0), tuple(cutters), tuple(ceded))
+    return ComponentInputs(
+        "wall",
+        quarter_turns(normal, outward),
+        _canonical(size_of(wall), normal),
+        (0.0, 0.0, 0.0),
+        tuple(cutters),
+        tuple(ceded),
+    )
 
 
 def _opening_inputs(comp: Component, wall: Component, site: Site) -> ComponentInputs:
     normal, outward = _frame(comp, site, wall)
     lo, hi = fitted_opening(comp, wall)
-    return ComponentInputs(comp.category, quarter_turns(normal, outward), _canonical(hi - lo, normal),
-                           _floats((lo + hi) / 2 - centre_of(comp)))
+    return ComponentInputs(
+        comp.category,
+        quarter_turns(normal, outward),
+        _canonical(hi - lo, normal),
+        _floats((lo + hi) / 2 - centre_of(comp)),
+    )
 
 
 def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
@@ -214,8 +230,10 @@ def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
         lo = np.array([plan_lo[0], plan_lo[1], seat])
         hi = np.array([plan_hi[0], plan_hi[1], seat + rise])
     size = hi - lo
-    normal = 1 if size[0] >= size[1] else 0          # the ridge runs along the longer side
-    return ComponentInputs("roof", quarter_turns(normal, 1), _canonical(size, normal), _floats((lo + hi) / 2 - centre_of(roof)))
+    normal = 1 if size[0] >= size[1] else 0  # the ridge runs along the longer side
+    return ComponentInputs(
+        "roof", quarter_turns(normal, 1), _canonical(size, normal), _floats((lo + hi) / 2 - centre_of(roof))
+    )
 
 
 def component_inputs(comp: Component, layout: RuleLayout, site: Site) -> ComponentInputs:
@@ -229,5 +247,6 @@ def component_inputs(comp: Component, layout: RuleLayout, site: Site) -> Compone
     parent = layout.component(comp.parent) if comp.parent else None
     on_balcony = comp.category == "railing" and parent is not None and parent.category == "balcony"
     normal, outward = _frame(parent if on_balcony else comp, site, None)
-    return ComponentInputs(comp.category, quarter_turns(normal, outward), _canonical(size_of(comp), normal),
-                           (0.0, 0.0, 0.0))
+    return ComponentInputs(
+        comp.category, quarter_turns(normal, outward), _canonical(size_of(comp), normal), (0.0, 0.0, 0.0)
+    )

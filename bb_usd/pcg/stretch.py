@@ -9,8 +9,9 @@ plane and 27-slice in 3D.
 - `scale` parts have their bounds moved through the slice map and fill the new bounds
   linearly: glass that fills a frame's inside fills it at any size.
 Axes outside the asset's `stretch_axes` keep their natural size, or shrink to the box when it
-is smaller (an opening keeps its frame depth in a thick wall and fits a thin one). When the box is smaller than both borders together the
-borders shrink in proportion: the part still fits its box.
+is smaller (an opening keeps its frame depth in a thick wall and fits a thin one). When the box
+is smaller than both borders together the borders shrink in proportion: the part still fits its
+box.
 All of this is in the canonical asset frame (x along the face, y outward, z up, centred).
 """
 
@@ -41,8 +42,9 @@ class Border:
 def target_size(natural: np.ndarray, wanted: np.ndarray, stretch_axes: str) -> np.ndarray:
     """The size the asset takes: the wanted size on stretching axes, elsewhere the natural size
     where the wanted one has room for it."""
-    return np.array([wanted[i] if AXES[i] in stretch_axes else min(natural[i], wanted[i]) for i in range(3)],
-                    dtype=np.float64)
+    return np.array(
+        [wanted[i] if AXES[i] in stretch_axes else min(natural[i], wanted[i]) for i in range(3)], dtype=np.float64
+    )
 
 
 def slice_map(values: np.ndarray, natural: float, target: float, low: float, high: float) -> np.ndarray:
@@ -57,8 +59,11 @@ def slice_map(values: np.ndarray, natural: float, target: float, low: float, hig
     t_lo, t_hi = -target / 2 + low, target / 2 - high
     inner = n_hi - n_lo
     scale = (t_hi - t_lo) / inner if inner > 1e-12 else 0.0
-    return np.where(values <= n_lo, t_lo - (n_lo - values) * rigid,
-                    np.where(values >= n_hi, t_hi + (values - n_hi) * rigid, t_lo + (values - n_lo) * scale))
+    return np.where(
+        values <= n_lo,
+        t_lo - (n_lo - values) * rigid,
+        np.where(values >= n_hi, t_hi + (values - n_hi) * rigid, t_lo + (values - n_lo) * scale),
+    )
 
 
 def map_points(points: np.ndarray, natural: np.ndarray, target: np.ndarray, border: Border) -> np.ndarray:
@@ -69,8 +74,9 @@ def map_points(points: np.ndarray, natural: np.ndarray, target: np.ndarray, bord
     return out
 
 
-def stretch_vertices(vertices: np.ndarray, rule: str, natural: np.ndarray, target: np.ndarray,
-                     border: Border) -> np.ndarray:
+def stretch_vertices(
+    vertices: np.ndarray, rule: str, natural: np.ndarray, target: np.ndarray, border: Border
+) -> np.ndarray:
     """A `fixed-border` or `scale` part's vertices at `target` size (see the module docstring)."""
     if rule == "fixed-border":
         return map_points(vertices, natural, target, border)

@@ -33,26 +33,42 @@ EMBED_M = 0.002
 
 @dataclass(frozen=True)
 class TileSpec:
-    mode: str                                          # grid | posts | panels | steps
-    axes: str = "xz"                                   # grid and panels: x, z or xz
-    pitch: tuple[float, float] = (0.4, 1.0)           # metres per pane or between posts
-    bar: tuple[float, float] = (0.03, 0.04)           # element width (in the face) and depth (y)
-    margins: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)   # x lo, x hi, z lo, z hi
-    y: float = 0.0                                     # the elements' centre on y
-    outer: bool = False                                # on the box's +y face instead (wall decor)
-    rise: float = 0.18                                 # steps only
-    clip: str = ""                                     # a sibling part whose outline bounds the tiles
+    mode: str  # grid | posts | panels | steps
+    axes: str = "xz"  # grid and panels: x, z or xz
+    pitch: tuple[float, float] = (0.4, 1.0)  # metres per pane or between posts
+    bar: tuple[float, float] = (0.03, 0.04)  # element width (in the face) and depth (y)
+    margins: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # x lo, x hi, z lo, z hi
+    y: float = 0.0  # the elements' centre on y
+    outer: bool = False  # on the box's +y face instead (wall decor)
+    rise: float = 0.18  # steps only
+    clip: str = ""  # a sibling part whose outline bounds the tiles
 
     def to_custom_data(self) -> dict:
-        return {"mode": self.mode, "axes": self.axes, "pitch": list(self.pitch), "bar": list(self.bar),
-                "margins": list(self.margins), "y": self.y, "outer": self.outer, "rise": self.rise, "clip": self.clip}
+        return {
+            "mode": self.mode,
+            "axes": self.axes,
+            "pitch": list(self.pitch),
+            "bar": list(self.bar),
+            "margins": list(self.margins),
+            "y": self.y,
+            "outer": self.outer,
+            "rise": self.rise,
+            "clip": self.clip,
+        }
 
     @classmethod
     def from_custom_data(cls, data: dict) -> "TileSpec":
-        return cls(mode=str(data["mode"]), axes=str(data["axes"]),
-                   pitch=tuple(float(v) for v in data["pitch"]), bar=tuple(float(v) for v in data["bar"]),
-                   margins=tuple(float(v) for v in data["margins"]), y=float(data["y"]), outer=bool(data["outer"]),
-                   rise=float(data["rise"]), clip=str(data["clip"]))
+        return cls(
+            mode=str(data["mode"]),
+            axes=str(data["axes"]),
+            pitch=tuple(float(v) for v in data["pitch"]),
+            bar=tuple(float(v) for v in data["bar"]),
+            margins=tuple(float(v) for v in data["margins"]),
+            y=float(data["y"]),
+            outer=bool(data["outer"]),
+            rise=float(data["rise"]),
+            clip=str(data["clip"]),
+        )
 
 
 def _count_range(length: float, pitch: tuple[float, float]) -> range:
@@ -61,8 +77,9 @@ def _count_range(length: float, pitch: tuple[float, float]) -> range:
     return range(low, high + 1)
 
 
-def pane_counts(width: float, height: float, pitch: tuple[float, float] = (0.4, 1.0),
-                axes: str = "xz") -> tuple[int, int]:
+def pane_counts(
+    width: float, height: float, pitch: tuple[float, float] = (0.4, 1.0), axes: str = "xz"
+) -> tuple[int, int]:
     """Panes across and up: the fewest panes at most `pitch[1]` (and where the size allows, at
     least `pitch[0]`) metres each whose aspect (width / height) stays in ASPECT_RANGE; where no
     count keeps it there, the squarest. Among equally few, the squarest."""
@@ -119,8 +136,9 @@ def _posts(spec: TileSpec, size) -> list[Manifold]:
     bar_d, y = _depth(spec, size)
     span = max(x1 - x0 - bar_w, 0.0)
     count = max(2, math.ceil(span / spec.pitch[1] - 1e-9) + 1)
-    return [_box((bar_w, bar_d, z1 - z0), (x0 + bar_w / 2 + i * span / (count - 1), y, (z0 + z1) / 2))
-            for i in range(count)]
+    return [
+        _box((bar_w, bar_d, z1 - z0), (x0 + bar_w / 2 + i * span / (count - 1), y, (z0 + z1) / 2)) for i in range(count)
+    ]
 
 
 def _panels(spec: TileSpec, size) -> list[Manifold]:
@@ -129,9 +147,11 @@ def _panels(spec: TileSpec, size) -> list[Manifold]:
     cell_w, cell_h = (x1 - x0) / nx, (z1 - z0) / nz
     gap = min(PANEL_GAP_M, cell_w / 4, cell_h / 4)
     depth, y = _depth(spec, size)
-    return [_box((cell_w - 2 * gap, depth, cell_h - 2 * gap),
-                 (x0 + (i + 0.5) * cell_w, y, z0 + (j + 0.5) * cell_h))
-            for i in range(nx) for j in range(nz)]
+    return [
+        _box((cell_w - 2 * gap, depth, cell_h - 2 * gap), (x0 + (i + 0.5) * cell_w, y, z0 + (j + 0.5) * cell_h))
+        for i in range(nx)
+        for j in range(nz)
+    ]
 
 
 def step_count(height: float, rise: float = 0.18) -> int:

@@ -1,8 +1,8 @@
 """Style planners: `plan(prompt, rule_layout) -> styled rule_layout`, every choice with a rationale.
 
 All planners take their allowed values from the category templates (bb_usd.templates, built from
-the asset library), so a new asset style extends every planner. `get_planner(name)` is the one place that maps a name to an
-implementation.
+the asset library), so a new asset style extends every planner. `get_planner(name)` is the one
+place that maps a name to an implementation.
 """
 
 from __future__ import annotations
@@ -32,8 +32,9 @@ PLANNERS = ("embedding", "openai")
 DEFAULT_PLANNER = "embedding"
 
 
-def get_planner(name: str = DEFAULT_PLANNER, *, llm_base_url: str | None = None,
-                llm_model: str | None = None) -> Planner:
+def get_planner(
+    name: str = DEFAULT_PLANNER, *, llm_base_url: str | None = None, llm_model: str | None = None
+) -> Planner:
     """The planner called `name`. The llm_* settings reach only the `openai` planner, which
     otherwise reads BB_LLM_BASE_URL / BB_LLM_MODEL (and BB_LLM_API_KEY, which has no flag so it
     never lands in shell history)."""

@@ -24,11 +24,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from bb_usd.layout import Component, RuleLayout, Style
+from bb_usd.planners.instructions import Instruction, parse_instruction
 from bb_usd.planners.phrases import (
-    Phrase, Side, Zone, component_side, footprint_centre, has_content, named_value, split_phrases, storey_height, storey_zone,
+    Phrase,
+    Side,
+    Zone,
+    component_side,
+    footprint_centre,
+    has_content,
+    named_value,
+    split_phrases,
+    storey_height,
+    storey_zone,
 )
 from bb_usd.prompt import parse_prompt
-from bb_usd.planners.instructions import Instruction, parse_instruction
 from bb_usd.templates import Template, Value, templates
 
 # A material the text does not name or clearly describe is the chosen style's own default: the
@@ -51,7 +60,7 @@ _VECTORS: dict[str, np.ndarray] = {}
 
 @dataclass(frozen=True)
 class _Query:
-    phrase: Phrase | None      # None: the building-wide text
+    phrase: Phrase | None  # None: the building-wide text
     text: str
 
 
@@ -111,18 +120,21 @@ class EmbeddingPlanner:
             host_style = host.style.family if host else None
             key = (comp.category, query.text, host_category, host_style)
             if key not in choices:
-                choices[key] = self._choose(template, template.styles_on(host_category, host_style), query,
-                                            general, stated, wall_materials)
+                choices[key] = self._choose(
+                    template, template.styles_on(host_category, host_style), query, general, stated, wall_materials
+                )
                 if comp.category == "wall":
                     wall_materials.append(choices[key].material)
             style = choices[key]
-            styled[comp.id] = comp.model_copy(update={
-                "style": style, "subcomponents": list(template.subcomponents[style.family])})
+            styled[comp.id] = comp.model_copy(
+                update={"style": style, "subcomponents": list(template.subcomponents[style.family])}
+            )
         return layout.model_copy(update={"components": [styled[c.id] for c in layout.components]})
 
     def instruct(self, instruction: str, layout: RuleLayout) -> Instruction:
         """An edit instruction as operations (bb_usd.planners.instructions), with MiniLM as the
         fallback for a value the clause does not name outright."""
+
         def nearest(query: str, values: tuple[Value, ...]) -> tuple[str, float]:
             scores = self._similarities(query, [v.text for v in values])
             best = int(np.argmax(scores))
@@ -130,8 +142,15 @@ class EmbeddingPlanner:
 
         return parse_instruction(instruction, layout, nearest)
 
-    def _choose(self, template: Template, styles: tuple[Value, ...], query: _Query, general: str, stated,
-                wall_materials: list[str]) -> Style:
+    def _choose(
+        self,
+        template: Template,
+        styles: tuple[Value, ...],
+        query: _Query,
+        general: str,
+        stated,
+        wall_materials: list[str],
+    ) -> Style:
         """The style (of `styles`, those that stand on the component's host) and material."""
         category = template.category
         about = f"'{query.text}'"
@@ -152,18 +171,27 @@ class EmbeddingPlanner:
         if named_material:
             material, why_material = named_material, f"named in {about}"
         elif category == "wall" and stated.wall_material in allowed and not (query.phrase and query.phrase.zone):
-            material, why_material = stated.wall_material, f"the prompt states {stated.wall_material.replace('_', ' ')} walls"
+            material, why_material = (
+                stated.wall_material,
+                f"the prompt states {stated.wall_material.replace('_', ' ')} walls",
+            )
         else:
             texts = [self._material_description(template, m) for m in allowed]
             scores = self._score(query, general, texts)
-            scores = scores + MATERIAL_DEFAULT_BONUS * np.array([m == template.style_default_material[family] for m in allowed])
+            scores = scores + MATERIAL_DEFAULT_BONUS * np.array(
+                [m == template.style_default_material[family] for m in allowed]
+            )
             palette = wall_materials[0] if wall_materials and category != "wall" else None
             scores = scores + PALETTE_BONUS * np.array([m == palette for m in allowed])
             best = int(np.argmax(scores))
             material = allowed[best]
             why_material = f"nearest to {about} (score {scores[best]:.2f})"
-        return Style(family=family, material=material, source=self.name,
-                     rationale=f"{family}: {why_family}; {material}: {why_material}")
+        return Style(
+            family=family,
+            material=material,
+            source=self.name,
+            rationale=f"{family}: {why_family}; {material}: {why_material}",
+        )
 
     @staticmethod
     def _material_description(template: Template, material: str) -> str:
@@ -175,8 +203,14 @@ def _query_for(category: str, zone: Zone | None, side: Side | None, phrases: lis
     storey or side speaks about that part's facade ("a glass ground floor": its walls, windows
     and doors); else the building-wide text. A phrase that only names the category ("a chimney")
     says nothing about its style, so it is passed over."""
-    covering = [p for p in phrases if (p.categories or category in FACADE) and (p.categories or p.zone or p.side)
-                and p.covers(category, zone, side) and has_content(p)]
+    covering = [
+        p
+        for p in phrases
+        if (p.categories or category in FACADE)
+        and (p.categories or p.zone or p.side)
+        and p.covers(category, zone, side)
+        and has_content(p)
+    ]
     if not covering:
         return _Query(None, general)
     best = max(covering, key=lambda p: (p.specificity, -phrases.index(p)))

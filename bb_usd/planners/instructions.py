@@ -32,7 +32,14 @@ from bb_usd.asset_library import load_library
 from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Remove, SetVariant
 from bb_usd.layout import OPENINGS, Box, Component, RuleLayout
 from bb_usd.planners.phrases import (
-    FILLER, SIDE_WORDS, category_words, component_side, footprint_centre, named_value, read_phrase, storey_height,
+    FILLER,
+    SIDE_WORDS,
+    category_words,
+    component_side,
+    footprint_centre,
+    named_value,
+    read_phrase,
+    storey_height,
     storey_zone,
 )
 from bb_usd.rules import overlap_volume, wall_normal_axis
@@ -45,7 +52,8 @@ REGENERATE = re.compile(r"\b(?:regenerate|resample|re-sample|redo|re-do|reroll|r
 ADD_VERB = re.compile(r"\b(?:add|put|place|insert)\b", re.IGNORECASE)
 INSTRUCTION_WORDS = frozenset(
     "make switch change turn set use give paint clad cover replace all every them it be should please to into "
-    "in with on for as ground floor floors storey storeys story stories upper top above level levels".split())
+    "in with on for as ground floor floors storey storeys story stories upper top above level levels".split()
+)
 SIMILARITY_FLOOR = 0.5
 FREE_SPOTS = (0.5, 0.3, 0.7, 0.15, 0.85)
 
@@ -56,7 +64,7 @@ Nearest = Callable[[str, tuple[Value, ...]], tuple[str, float]]
 @dataclass
 class Instruction:
     ops: list[EditOp] = field(default_factory=list)
-    unmapped: list[str] = field(default_factory=list)    # "'clause': why"
+    unmapped: list[str] = field(default_factory=list)  # "'clause': why"
     regenerate: list[str] = field(default_factory=list)  # categories to resample with the layout model
 
 
@@ -64,9 +72,13 @@ def _matching(layout: RuleLayout, clause: str) -> tuple[list[str], list[Componen
     phrase = read_phrase(clause)
     categories = sorted(phrase.categories) or (["wall"] if phrase.zone or phrase.side else [])
     storey_m, centre = storey_height(layout), footprint_centre(layout)
-    chosen = [c for c in layout.components if c.category in categories
-              and (phrase.zone is None or storey_zone(c, storey_m) == phrase.zone)
-              and (phrase.side is None or component_side(c, centre) == phrase.side)]
+    chosen = [
+        c
+        for c in layout.components
+        if c.category in categories
+        and (phrase.zone is None or storey_zone(c, storey_m) == phrase.zone)
+        and (phrase.side is None or component_side(c, centre) == phrase.side)
+    ]
     return categories, chosen
 
 
@@ -95,18 +107,24 @@ def _value_words(clause: str) -> str:
     """What the clause says about the look, with the verbs and the words naming which
     components left out: "switch the upper windows to dark metal" -> "dark metal"."""
     named = {w for w, _ in category_words(clause)}
-    words = [w for w in re.findall(r"[a-z]+", clause.lower())
-             if w not in FILLER and w not in INSTRUCTION_WORDS and w not in named and w not in SIDE_WORDS]
+    words = [
+        w
+        for w in re.findall(r"[a-z]+", clause.lower())
+        if w not in FILLER and w not in INSTRUCTION_WORDS and w not in named and w not in SIDE_WORDS
+    ]
     return " ".join(words)
 
 
 def _walls_on_side(layout: RuleLayout, clause: str) -> list[Component]:
     side, centre = read_phrase(clause).side, footprint_centre(layout)
-    return [c for c in layout.components if c.category == "wall" and (side is None or component_side(c, centre) == side)]
+    return [
+        c for c in layout.components if c.category == "wall" and (side is None or component_side(c, centre) == side)
+    ]
 
 
-def _free_spot(wall: Component, size: tuple[float, float], category: str, layout: RuleLayout,
-               v: float) -> tuple[float, float] | None:
+def _free_spot(
+    wall: Component, size: tuple[float, float], category: str, layout: RuleLayout, v: float
+) -> tuple[float, float] | None:
     along = 1 - wall_normal_axis(Box(category="wall", center=wall.center_m, size=wall.size_m))
     lo = wall.center_m[along] - wall.size_m[along] / 2
     for u in FREE_SPOTS:
@@ -127,8 +145,9 @@ def _add_op(clause: str, category: str, walls: list[Component], layout: RuleLayo
         return "no wall matches it"
     template = templates()[category]
     same = [c.style.family for c in layout.components if c.category == category and c.style]
-    family = named_value(template.style_names, clause) or (max(sorted(set(same)), key=same.count) if same
-                                                         else template.style_names[0])
+    family = named_value(template.style_names, clause) or (
+        max(sorted(set(same)), key=same.count) if same else template.style_names[0]
+    )
     width, _, height = load_library().style(category, family).size_ratio
     wall = max(walls, key=lambda w: (max(w.size_m[:2]), w.id))
     storey_m = storey_height(layout)
@@ -188,8 +207,9 @@ def parse_instruction(text: str, layout: RuleLayout, nearest: Nearest | None = N
             continue
         before = len(result.ops)
         for category in categories:
-            result.ops.extend(_set_ops(clause, [c for c in components if c.category == category],
-                                       templates()[category], nearest))
+            result.ops.extend(
+                _set_ops(clause, [c for c in components if c.category == category], templates()[category], nearest)
+            )
         if len(result.ops) == before:
             result.unmapped.append(f"'{clause}': names no {' or '.join(categories)} style or material")
     return result

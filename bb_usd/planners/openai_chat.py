@@ -31,9 +31,9 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
 
+from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.layout import Component, RuleLayout, Style
-from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Move, Remove, Resize, SetVariant
 from bb_usd.planners import get_planner
 from bb_usd.planners.instructions import Instruction
 from bb_usd.planners.phrases import component_side, footprint_centre, storey_height, storey_zone
@@ -45,11 +45,11 @@ SCHEMA_NAME = "bb_usd_styles"
 # Transient server states worth another try; any other 4xx (bad key, unknown model, a schema the
 # server rejects) fails the same way every time, so it goes straight to the fallback.
 RETRYABLE_HTTP = frozenset({408, 409, 429, 500, 502, 503, 504})
-DEFAULT_TIMEOUT_S = 120.0   # for all attempts together; BB_LLM_TIMEOUT_S overrides it
-RETRY_PAUSE_S = 0.5          # after a transport failure only: a bad answer is retried at once
-RATIONALE_CHARS = 240        # a rationale lands in a USD attribute; a rambling model is clipped
+DEFAULT_TIMEOUT_S = 120.0  # for all attempts together; BB_LLM_TIMEOUT_S overrides it
+RETRY_PAUSE_S = 0.5  # after a transport failure only: a bad answer is retried at once
+RATIONALE_CHARS = 240  # a rationale lands in a USD attribute; a rambling model is clipped
 REASON_CHARS = 200
-TOKENS_PER_CATEGORY = 96     # bounds the answer, so a model that rambles in a rationale stops
+TOKENS_PER_CATEGORY = 96  # bounds the answer, so a model that rambles in a rationale stops
 
 SYSTEM_PROMPT = (
     "You are an architect choosing the style and material of every component category of a "
@@ -78,10 +78,10 @@ EDIT_SYSTEM_PROMPT = (
     "metres, 0 keeps an axis), move (numbers: offset x, y, z in metres) and add (value window or "
     "door, target the wall, numbers: u, v of its centre on the wall face as fractions, width, "
     "height in metres) and regenerate (value the category whose boxes the layout model samples "
-    "anew, target \"-\"). Unused fields are \"-\" or []. Use only the listed component ids and "
+    'anew, target "-"). Unused fields are "-" or []. Use only the listed component ids and '
     "allowed values. Answer with compact JSON only."
 )
-OP_TOKENS = 64      # one operation, pretty-printed, with room to close the array
+OP_TOKENS = 64  # one operation, pretty-printed, with room to close the array
 MAX_OPS = 64
 UNUSED = "-"
 
@@ -202,6 +202,7 @@ def style_schema(keys: Palette, vocabulary: dict[str, Template]) -> dict:
     Only keywords every listed server accepts in strict mode are used (no maxLength or
     per-family anyOf), so the family/material pairing is checked after the answer arrives.
     """
+
     def choice(category: str, styles: tuple[Value, ...]) -> dict:
         return {
             "type": "object",
@@ -230,27 +231,37 @@ def describe_options(keys: Palette, vocabulary: dict[str, Template]) -> str:
         lines.append(f"{key}:")
         for style in styles:
             materials = ", ".join(template.style_materials[style.name])
-            lines.append(f"  - {style.name}: {style.description.rstrip('.')}. Materials: {materials} "
-                         f"(default {template.style_default_material[style.name]}).")
+            lines.append(
+                f"  - {style.name}: {style.description.rstrip('.')}. Materials: {materials} "
+                f"(default {template.style_default_material[style.name]})."
+            )
     return "\n".join(lines)
 
 
 class OpenAIPlanner:
     name = "openai"
 
-    def __init__(self, base_url: str | None = None, model: str | None = None, api_key: str | None = None,
-                 timeout_s: float | None = None, retries: int = 2):
+    def __init__(
+        self,
+        base_url: str | None = None,
+        model: str | None = None,
+        api_key: str | None = None,
+        timeout_s: float | None = None,
+        retries: int = 2,
+    ):
         base_url = base_url or os.environ.get("BB_LLM_BASE_URL", "")
         model = model or os.environ.get("BB_LLM_MODEL", "")
-        if timeout_s is None:   # a slow local model may need more than the default
+        if timeout_s is None:  # a slow local model may need more than the default
             text = os.environ.get("BB_LLM_TIMEOUT_S", "") or str(DEFAULT_TIMEOUT_S)
             try:
                 timeout_s = float(text)
             except ValueError:
                 raise InputError(f"BB_LLM_TIMEOUT_S: expected seconds, got {text!r}") from None
         if not base_url:
-            raise InputError("BB_LLM_BASE_URL: not set; the openai planner needs the server's base URL "
-                             "(e.g. http://127.0.0.1:8080/v1)")
+            raise InputError(
+                "BB_LLM_BASE_URL: not set; the openai planner needs the server's base URL "
+                "(e.g. http://127.0.0.1:8080/v1)"
+            )
         if not base_url.startswith(("http://", "https://")):
             raise InputError(f"BB_LLM_BASE_URL: expected an http:// or https:// URL, got {base_url!r}")
         if not model:
@@ -276,23 +287,33 @@ class OpenAIPlanner:
     def plan(self, prompt: str, layout: RuleLayout) -> RuleLayout:
         keys = palette_keys(layout, self.templates)
         try:
-            answer = self._ask(*self._style_request(prompt, layout, keys),
-                               check=lambda content: self._check(content, keys, layout))
+            answer = self._ask(
+                *self._style_request(prompt, layout, keys), check=lambda content: self._check(content, keys, layout)
+            )
         except AttemptFailed as exc:
-            fallback = get_planner()   # the offline default, `embedding`
-            log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner",
-                        exc, fallback.name)
+            fallback = get_planner()  # the offline default, `embedding`
+            log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner", exc, fallback.name)
             return fallback.plan(prompt, layout)
         palette = {
-            key: Style(family=choice.family, material=choice.material, source=self.name,
-                       rationale=self._redact(choice.rationale, RATIONALE_CHARS) or "no reason given")
+            key: Style(
+                family=choice.family,
+                material=choice.material,
+                source=self.name,
+                rationale=self._redact(choice.rationale, RATIONALE_CHARS) or "no reason given",
+            )
             for key, choice in answer.items()
         }
         components = []
         for c in layout.components:
             style = palette[component_key(layout, c, self.templates)]
-            components.append(c.model_copy(update={
-                "style": style, "subcomponents": list(self.templates[c.category].subcomponents[style.family])}))
+            components.append(
+                c.model_copy(
+                    update={
+                        "style": style,
+                        "subcomponents": list(self.templates[c.category].subcomponents[style.family]),
+                    }
+                )
+            )
         return layout.model_copy(update={"components": components})
 
     def instruct(self, instruction: str, layout: RuleLayout) -> Instruction:
@@ -300,23 +321,31 @@ class OpenAIPlanner:
         are this building's component ids and its templates' values; on failure, the embedding
         planner's reading of it, after one warning line."""
         try:
-            return self._ask(*self._instruction_request(instruction, layout),
-                             check=lambda content: self._check_ops(content, layout))
+            return self._ask(
+                *self._instruction_request(instruction, layout), check=lambda content: self._check_ops(content, layout)
+            )
         except AttemptFailed as exc:
             fallback = get_planner()
-            log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner",
-                        exc, fallback.name)
+            log.warning("bb-usd: warning: LLM planner failed (%s); falling back to the %s planner", exc, fallback.name)
             return fallback.instruct(instruction, layout)
 
     def _instruction_request(self, instruction: str, layout: RuleLayout) -> tuple[list[dict], dict, int]:
         storey_m, centre = storey_height(layout), footprint_centre(layout)
-        lines = [f"- {c.id}: {c.category}, storey {storey_zone(c, storey_m) or 'all'}, side "
-                 f"{component_side(c, centre) or '-'}, style {c.style.family if c.style else '-'}, "
-                 f"material {c.style.material if c.style else '-'}" for c in layout.components]
+        lines = [
+            f"- {c.id}: {c.category}, storey {storey_zone(c, storey_m) or 'all'}, side "
+            f"{component_side(c, centre) or '-'}, style {c.style.family if c.style else '-'}, "
+            f"material {c.style.material if c.style else '-'}"
+            for c in layout.components
+        ]
         categories = list(dict.fromkeys(c.category for c in layout.components))
-        user = "\n".join([f"Instruction: {instruction}", "Components:", *lines,
-                          "Allowed choices:\n" + describe_options(whole_categories(categories, self.templates),
-                                                                   self.templates)])
+        user = "\n".join(
+            [
+                f"Instruction: {instruction}",
+                "Components:",
+                *lines,
+                "Allowed choices:\n" + describe_options(whole_categories(categories, self.templates), self.templates),
+            ]
+        )
         messages = [{"role": "system", "content": EDIT_SYSTEM_PROMPT}, {"role": "user", "content": user}]
         return messages, ops_schema(layout, self.templates), OP_TOKENS * max_ops(layout) + 64
 
@@ -330,11 +359,12 @@ class OpenAIPlanner:
             raise AttemptFailed("answer: no operations")
         reading = Instruction()
         ids = {c.id: c for c in layout.components}
-        for number, answer in enumerate(dict.fromkeys(answered)):   # the same operation twice means it once
+        for number, answer in enumerate(dict.fromkeys(answered)):  # the same operation twice means it once
             if answer.op == "regenerate":
                 if answer.value not in REGENERABLE:
-                    raise AttemptFailed(f"answer: ops.{number}: only {', '.join(REGENERABLE)} can be "
-                                        f"regenerated, not {answer.value!r}")
+                    raise AttemptFailed(
+                        f"answer: ops.{number}: only {', '.join(REGENERABLE)} can be regenerated, not {answer.value!r}"
+                    )
                 if answer.value not in reading.regenerate:
                     reading.regenerate.append(answer.value)
                 continue
@@ -353,12 +383,17 @@ class OpenAIPlanner:
 
     def _style_request(self, prompt: str, layout: RuleLayout, keys: Palette) -> tuple[list[dict], dict, int]:
         counts = Counter(component_key(layout, c, self.templates) for c in layout.components)
-        building = "\n".join(filter(None, [
-            f"Building description: {prompt or '(none)'}",
-            f"Storeys: {layout.storeys}" if layout.storeys else "",
-            "Components: " + ", ".join(f"{counts[key]} {key}" for key in keys),
-            "Allowed choices:\n" + describe_options(keys, self.templates),
-        ]))
+        building = "\n".join(
+            filter(
+                None,
+                [
+                    f"Building description: {prompt or '(none)'}",
+                    f"Storeys: {layout.storeys}" if layout.storeys else "",
+                    "Components: " + ", ".join(f"{counts[key]} {key}" for key in keys),
+                    "Allowed choices:\n" + describe_options(keys, self.templates),
+                ],
+            )
+        )
         messages = [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": building}]
         return messages, style_schema(keys, self.templates), TOKENS_PER_CATEGORY * len(keys) + 64
 
@@ -371,8 +406,10 @@ class OpenAIPlanner:
             "messages": messages,
             "temperature": 0,
             "max_tokens": max_tokens,
-            "response_format": {"type": "json_schema", "json_schema": {
-                "name": SCHEMA_NAME, "strict": True, "schema": schema}},
+            "response_format": {
+                "type": "json_schema",
+                "json_schema": {"name": SCHEMA_NAME, "strict": True, "schema": schema},
+            },
         }
         deadline = time.monotonic() + self.timeout_s
         attempts = 1 + self.retries
@@ -394,9 +431,16 @@ class OpenAIPlanner:
                 if content is None:
                     time.sleep(pause)
                 else:  # show the model its mistake: at temperature 0 a bare retry repeats it
-                    messages.extend([{"role": "assistant", "content": content},
-                                     {"role": "user", "content": f"That answer was invalid ({reason}). "
-                                                                 "Answer again with JSON matching the schema."}])
+                    messages.extend(
+                        [
+                            {"role": "assistant", "content": content},
+                            {
+                                "role": "user",
+                                "content": f"That answer was invalid ({reason}). "
+                                "Answer again with JSON matching the schema.",
+                            },
+                        ]
+                    )
 
     def _post(self, body: dict, timeout_s: float) -> str:
         """One chat-completion request; the answer's message content.
@@ -414,8 +458,10 @@ class OpenAIPlanner:
                 raw = response.read()
         except urllib.error.HTTPError as exc:
             detail = _error_message(exc.read())
-            raise AttemptFailed(f"HTTP {exc.code} from {self.url}" + (f": {detail}" if detail else ""),
-                                retryable=exc.code in RETRYABLE_HTTP) from None
+            raise AttemptFailed(
+                f"HTTP {exc.code} from {self.url}" + (f": {detail}" if detail else ""),
+                retryable=exc.code in RETRYABLE_HTTP,
+            ) from None
         except urllib.error.URLError as exc:  # connecting failed, timeouts while connecting included
             if isinstance(exc.reason, TimeoutError):
                 raise AttemptFailed(f"no answer from {self.url} within {timeout_s:.1f} s") from None
@@ -450,11 +496,14 @@ class OpenAIPlanner:
             category, styles = keys[key]
             template = self.templates[category]
             if choice.family not in [v.name for v in styles]:
-                raise AttemptFailed(f"answer: {key}.family: {choice.family!r} is not one of its styles "
-                                    f"({', '.join(v.name for v in styles)})")
+                raise AttemptFailed(
+                    f"answer: {key}.family: {choice.family!r} is not one of its styles "
+                    f"({', '.join(v.name for v in styles)})"
+                )
             if choice.material not in template.style_materials[choice.family]:
-                raise AttemptFailed(f"answer: {key}.material: {choice.material!r} is not a material "
-                                    f"of {category} style {choice.family}")
+                raise AttemptFailed(
+                    f"answer: {key}.material: {choice.material!r} is not a material of {category} style {choice.family}"
+                )
         for comp in layout.components:
             if comp.attachment is None:
                 continue
@@ -462,8 +511,10 @@ class OpenAIPlanner:
             family, host_family = answer[key].family, answer[component_key(layout, host, self.templates)].family
             fitting = [v.name for v in self.templates[comp.category].styles_on(host.category, host_family)]
             if family not in fitting:
-                raise AttemptFailed(f"answer: {key}.family: {family!r} does not stand on a {host_family} "
-                                    f"{host.category} (styles that do: {', '.join(fitting)})")
+                raise AttemptFailed(
+                    f"answer: {key}.family: {family!r} does not stand on a {host_family} "
+                    f"{host.category} (styles that do: {', '.join(fitting)})"
+                )
         return answer
 
     def _redact(self, text: str, limit: int) -> str:
@@ -471,7 +522,7 @@ class OpenAIPlanner:
         if self._api_key:
             text = text.replace(self._api_key, "[redacted]")
         text = " ".join(text.split())
-        return text if len(text) <= limit else text[:limit - 1] + "…"
+        return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def _error_message(body: bytes) -> str:

@@ -16,28 +16,56 @@ import numpy as np
 from bb_usd.layout import CATEGORIES, Box, Component, RuleLayout, canonical_category
 from bb_usd.rules import wall_normal_axis
 
-Zone = str   # "ground" | "upper"
-Side = str   # "+x" | "-x" | "+y" | "-y"
+Zone = str  # "ground" | "upper"
+Side = str  # "+x" | "-x" | "+y" | "-y"
 
 SPLIT = re.compile(r"[,;.|:!?]|\b(?:and|with|but|while|whereas|then)\b", re.IGNORECASE)
 ZONE_PATTERNS: dict[Zone, re.Pattern[str]] = {
-    "ground": re.compile(r"\bground[- ]?(?:floor|storey|story|level)s?\b|\bstreet[- ]level\b|"
-                         r"\bshop[- ]?fronts?\b|\bat the base\b|\bdownstairs\b", re.IGNORECASE),
-    "upper": re.compile(r"\babove\b|\bupper (?:floors?|storeys?|stories|levels?)\b|\bupstairs\b|"
-                        r"\btop (?:floors?|storeys?)\b|\bhigher (?:floors?|storeys?)\b", re.IGNORECASE),
+    "ground": re.compile(
+        r"\bground[- ]?(?:floor|storey|story|level)s?\b|\bstreet[- ]level\b|"
+        r"\bshop[- ]?fronts?\b|\bat the base\b|\bdownstairs\b",
+        re.IGNORECASE,
+    ),
+    "upper": re.compile(
+        r"\babove\b|\bupper (?:floors?|storeys?|stories|levels?)\b|\bupstairs\b|"
+        r"\btop (?:floors?|storeys?)\b|\bhigher (?:floors?|storeys?)\b",
+        re.IGNORECASE,
+    ),
 }
 # Sides in the building's frame: +y is the front (the grammar puts the entrance there).
 SIDE_WORDS: dict[str, Side] = {
-    "east": "+x", "west": "-x", "north": "+y", "south": "-y",
-    "right": "+x", "left": "-x", "back": "+y", "rear": "+y", "front": "-y", "street": "-y",
+    "east": "+x",
+    "west": "-x",
+    "north": "+y",
+    "south": "-y",
+    "right": "+x",
+    "left": "-x",
+    "back": "+y",
+    "rear": "+y",
+    "front": "-y",
+    "street": "-y",
 }
 # Words naming a category that canonical_category does not know; "floor" is left out because
 # "ground floor" and "two floors" almost always mean storeys, not slabs.
 EXTRA_NOUNS: dict[str, str] = {
-    "facades": "wall", "cladding": "wall", "walls": "wall", "entrance": "door", "entrances": "door",
-    "doorway": "door", "doorways": "door", "glazing": "window", "roofing": "roof", "columns": "pillar",
-    "colonnade": "pillar", "steps": "stair", "canopies": "awning", "gutters": "pipe", "downpipes": "pipe",
-    "balustrade": "railing", "balustrades": "railing", "oculus": "window",
+    "facades": "wall",
+    "cladding": "wall",
+    "walls": "wall",
+    "entrance": "door",
+    "entrances": "door",
+    "doorway": "door",
+    "doorways": "door",
+    "glazing": "window",
+    "roofing": "roof",
+    "columns": "pillar",
+    "colonnade": "pillar",
+    "steps": "stair",
+    "canopies": "awning",
+    "gutters": "pipe",
+    "downpipes": "pipe",
+    "balustrade": "railing",
+    "balustrades": "railing",
+    "oculus": "window",
 }
 NOT_CATEGORY_WORDS = frozenset({"floor", "floors", "ground", "base", "platform", "slab"})
 
@@ -91,8 +119,10 @@ def split_phrases(text: str) -> list[Phrase]:
     return [read_phrase(part) for part in SPLIT.split(text) if part and part.strip()]
 
 
-FILLER = frozenset("a an the of its their some one two three four five six many several small large big "
-                   "little few is are has have".split())
+FILLER = frozenset(
+    "a an the of its their some one two three four five six many several small large big "
+    "little few is are has have".split()
+)
 
 
 def has_content(phrase: Phrase) -> bool:
@@ -112,6 +142,7 @@ def named_value(names: tuple[str, ...], text: str) -> str | None:
 
 
 # --- Where a component is ----------------------------------------------------------------------
+
 
 def storey_zone(comp: Component, storey_m: float) -> Zone | None:
     """'ground' for a component within the ground storey, 'upper' above it, None if it spans."""

@@ -48,8 +48,8 @@ EDIT_SOURCE = S.STYLE_SOURCE_USER
 
 @dataclass
 class EditResult:
-    applied: list[str] = field(default_factory=list)     # one line per operation
-    rebuilt: list[str] = field(default_factory=list)     # component ids whose geometry was rebuilt
+    applied: list[str] = field(default_factory=list)  # one line per operation
+    rebuilt: list[str] = field(default_factory=list)  # component ids whose geometry was rebuilt
 
 
 def _sha256(data: bytes) -> str:
@@ -75,8 +75,11 @@ def _check_on_wall(box: Box, wall: Component, where: str, siblings: list[Compone
 def _component(building: Building, component: str, where: str) -> Component:
     if component not in building.paths:
         removed = component in all_component_names(building.stage)
-        raise InputError(f"{where}: {component} was removed" if removed else
-                         f"{where}: {component} is not a component of {building.folder / ROOT_FILE}")
+        raise InputError(
+            f"{where}: {component} was removed"
+            if removed
+            else f"{where}: {component} is not a component of {building.folder / ROOT_FILE}"
+        )
     return building.layout.component(component)
 
 
@@ -109,9 +112,11 @@ def _author_choice(prim: Usd.Prim, key: str, value: str, rationale: str) -> None
 def _author_box(building: Building, comp: Component, centre: np.ndarray, size: np.ndarray, where: str) -> None:
     """Author a component's new box: size, translate (relative to its parent) and extents."""
     prim = building.prim(comp.id)
-    translate = next((op for op in UsdGeom.Xformable(prim).GetOrderedXformOps()
-                      if op.GetOpType() == UsdGeom.XformOp.TypeTranslate), None)
-    if translate is None:   # another tool replaced the transform: moving it would guess
+    translate = next(
+        (op for op in UsdGeom.Xformable(prim).GetOrderedXformOps() if op.GetOpType() == UsdGeom.XformOp.TypeTranslate),
+        None,
+    )
+    if translate is None:  # another tool replaced the transform: moving it would guess
         raise InputError(f"{where}: {comp.id} has no translate op (its transform was authored elsewhere)")
     prim.GetAttribute(S.ATTR_SIZE).Set(Gf.Vec3f(*map(float, size)))
     parent_centre = np.asarray(building.layout.component(comp.parent).center_m) if comp.parent else np.zeros(3)
@@ -153,6 +158,7 @@ def _remove(building: Building, op: Remove, where: str) -> None:
 def _palette_style(layout: RuleLayout, category: str, wall: Component) -> Style:
     """A new component takes the style its siblings on that wall have, else the building's most
     common one for its category, else the library's pick for its size."""
+
     def most_common(comps: list[Component]) -> Style | None:
         styles = [(c.style.family, c.style.material) for c in comps if c.style is not None]
         if not styles:
@@ -165,8 +171,12 @@ def _palette_style(layout: RuleLayout, category: str, wall: Component) -> Style:
     if chosen is None:
         template = templates()[category]
         family = template.style_names[0]
-        chosen = Style(family=family, material=template.style_default_material[family], source=EDIT_SOURCE,
-                       rationale="edit: no other component of its category to match")
+        chosen = Style(
+            family=family,
+            material=template.style_default_material[family],
+            source=EDIT_SOURCE,
+            rationale="edit: no other component of its category to match",
+        )
     return chosen
 
 
@@ -174,8 +184,10 @@ def _add(building: Building, op: Add, where: str) -> str:
     wall = _component(building, op.on, where)
     allowed = ("wall",) if op.category in OPENINGS else ATTACH_TARGETS.get(op.category, ())
     if wall.category not in allowed:
-        raise InputError(f"{where}: a {op.category} cannot go on {wall.id}, a {wall.category} "
-                         f"(it goes on: {', '.join(allowed) or 'nothing'})")
+        raise InputError(
+            f"{where}: a {op.category} cannot go on {wall.id}, a {wall.category} "
+            f"(it goes on: {', '.join(allowed) or 'nothing'})"
+        )
     wall_box = _box(wall)
     normal = wall_normal_axis(wall_box)
     along = 1 - normal
@@ -186,28 +198,42 @@ def _add(building: Building, op: Add, where: str) -> str:
     size[along], size[2] = op.size
     siblings = building.layout.children(wall.id)
     face = next((c.attachment.face for c in siblings if c.attachment is not None), None)
-    if face is None:   # no opening to copy from: the face away from the building's centre
+    if face is None:  # no opening to copy from: the face away from the building's centre
         middle = np.mean([c.center_m for c in building.layout.components if c.category == "wall"], axis=0)
         face = ("+" if centre[normal] >= middle[normal] else "-") + "xy"[normal]
-    if op.category not in OPENINGS:   # attached outside the face, not in the slab
+    if op.category not in OPENINGS:  # attached outside the face, not in the slab
         sign = 1 if face.startswith("+") else -1
         size[normal] = min(1.5, max(op.size) / 2)
         centre[normal] = wall.center_m[normal] + sign * (wall.size_m[normal] + size[normal]) / 2
-    box = Box(category=op.category, center=tuple(map(float, np.round(centre, 3))), size=tuple(map(float, np.round(size, 3))))
+    box = Box(
+        category=op.category, center=tuple(map(float, np.round(centre, 3))), size=tuple(map(float, np.round(size, 3)))
+    )
     if op.category in OPENINGS:
         _check_on_wall(box, wall, where, siblings)
     # Ids continue after the highest index in use, removed components included, so a new id never collides.
-    index = 1 + max((int(m.group(1)) for name in all_component_names(building.stage)
-                     if (m := re.search(r"_(\d+)$", name))), default=-1)
-    new = Component(id=component_id(op.category, index), category=op.category, center_m=box.center, size_m=box.size,
-                    parent=wall.id, attachment=Attachment(target=wall.id, face=face, uv=face_uv(wall_box, face, np.asarray(box.center))),
-                    style=_palette_style(building.layout, op.category, wall))
+    index = 1 + max(
+        (int(m.group(1)) for name in all_component_names(building.stage) if (m := re.search(r"_(\d+)$", name))),
+        default=-1,
+    )
+    new = Component(
+        id=component_id(op.category, index),
+        category=op.category,
+        center_m=box.center,
+        size_m=box.size,
+        parent=wall.id,
+        attachment=Attachment(target=wall.id, face=face, uv=face_uv(wall_box, face, np.asarray(box.center))),
+        style=_palette_style(building.layout, op.category, wall),
+    )
     layout = building.layout.model_copy(update={"components": [*building.layout.components, new]})
     library = load_library()
     style = library.style(op.category, new.style.family)
     new = new.model_copy(update={"subcomponents": list(style.subcomponents)})
     paths = {**building.paths, new.id: building.paths[wall.id].AppendChild(new.id)}
-    geometry = ComponentGeometry(inputs_hash(all_inputs(layout)[new.id], library), PCG_VERSION, library.retrieve(new.category, None, new.size_m, "wall").name)
+    geometry = ComponentGeometry(
+        inputs_hash(all_inputs(layout)[new.id], library),
+        PCG_VERSION,
+        library.retrieve(new.category, None, new.size_m, "wall").name,
+    )
     define_component(building.stage, new, paths[new.id], layout, library, geometry, paths)
     prim = building.stage.GetPrimAtPath(paths[new.id])
     _author_choice(prim, "style", new.style.family, new.style.rationale)
@@ -272,11 +298,11 @@ def apply_edit_set(folder: Path, edit_set: EditSet, *, bake_all: bool = True) ->
         where = f"edit {number} ({op.op})" if len(edit_set.ops) > 1 else op.op
         result.applied.append(_apply(building, op, where))
         building.refresh()
-    if any(isinstance(op, Add) for op in edit_set.ops):   # edits.usda now defines a typed prim
+    if any(isinstance(op, Add) for op in edit_set.ops):  # edits.usda now defines a typed prim
         S.author_fallback_prim_types(building.edits)
     result.rebuilt = rebuild_changed(building, bake_all=bake_all)
 
-    with replacing(edits_path) as tmp_layer:          # its rename at the end is the commit point
+    with replacing(edits_path) as tmp_layer:  # its rename at the end is the commit point
         if not building.edits.Export(str(tmp_layer)):
             raise InputError(f"{edits_path}: cannot write")
         # The snapshot and the record land before the new layer: undo finds them whenever it is needed.
@@ -285,8 +311,12 @@ def apply_edit_set(folder: Path, edit_set: EditSet, *, bake_all: bool = True) ->
         entries = _entries(building.folder)
         stem = f"{int(entries[-1].stem) + 1 if entries else 1:04d}"
         (history / f"{stem}.usda").write_bytes(before)
-        record = {"edit_set": edit_set.model_dump(mode="json"), "applied": result.applied,
-                  "before_sha256": _sha256(before), "after_sha256": _sha256(tmp_layer.read_bytes())}
+        record = {
+            "edit_set": edit_set.model_dump(mode="json"),
+            "applied": result.applied,
+            "before_sha256": _sha256(before),
+            "after_sha256": _sha256(tmp_layer.read_bytes()),
+        }
         write_atomically(history / f"{stem}.json", json.dumps(record, indent=2) + "\n")
     return result
 
@@ -303,13 +333,15 @@ def undo_last_edit_set(folder: Path, *, bake_all: bool = True) -> EditResult:
     edits_path = folder / EDITS_FILE
     current = _sha256(edits_path.read_bytes()) if edits_path.is_file() else None
     snapshot = entry.with_suffix(".usda")
-    if current == record["before_sha256"]:     # the set was recorded but never landed
+    if current == record["before_sha256"]:  # the set was recorded but never landed
         entry.unlink()
         snapshot.unlink(missing_ok=True)
         return EditResult(applied=[f"dropped an edit set that never landed: {'; '.join(record['applied'])}"])
     if current != record["after_sha256"]:
-        raise InputError(f"{edits_path}: changed by another tool since the last edit set; undo would "
-                         f"discard those changes, so nothing was undone")
+        raise InputError(
+            f"{edits_path}: changed by another tool since the last edit set; undo would "
+            f"discard those changes, so nothing was undone"
+        )
     with replacing(edits_path) as tmp:
         shutil.copyfile(snapshot, tmp)
     entry.unlink()

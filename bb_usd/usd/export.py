@@ -60,8 +60,10 @@ def export_building(folder: Path, fmt: str, out_path: Path | None = None) -> Pat
     errors = stage.GetCompositionErrors()
     if errors:
         more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-        raise InputError(f"{folder}: {' '.join(str(errors[0]).split())}{more}; `bb-usd rebuild {folder}` "
-                         "rebuilds missing payload files")
+        raise InputError(
+            f"{folder}: {' '.join(str(errors[0]).split())}{more}; `bb-usd rebuild {folder}` "
+            "rebuilds missing payload files"
+        )
     if out_path is None:
         out_path = Path(folder) / EXPORT_DIR / f"{EXPORT_STEM}{SUFFIXES[fmt]}"
     {"gltf": write_glb, "obj": write_obj, "usdz": write_usdz}[fmt](stage, Path(out_path))
@@ -86,8 +88,12 @@ def y_up_scene(stage: Usd.Stage) -> trimesh.Scene:
     for mesh, surface in meshes:
         if surface not in materials:
             materials[surface] = pbr_material(surface)
-        geometry = trimesh.Trimesh(vertices=mesh.vertices @ Z_UP_TO_Y_UP, faces=mesh.faces, process=False,
-                                   visual=trimesh.visual.TextureVisuals(material=materials[surface]))
+        geometry = trimesh.Trimesh(
+            vertices=mesh.vertices @ Z_UP_TO_Y_UP,
+            faces=mesh.faces,
+            process=False,
+            visual=trimesh.visual.TextureVisuals(material=materials[surface]),
+        )
         scene.add_geometry(geometry, node_name=mesh.name, geom_name=mesh.name)
     return scene
 
@@ -95,9 +101,12 @@ def y_up_scene(stage: Usd.Stage) -> trimesh.Scene:
 def pbr_material(surface: Surface) -> trimesh.visual.material.PBRMaterial:
     # UsdPreviewSurface's diffuseColor and glTF's baseColorFactor are both linear: no conversion.
     return trimesh.visual.material.PBRMaterial(
-        name=surface.name, baseColorFactor=[*surface.diffuse, surface.opacity],
-        roughnessFactor=surface.roughness, metallicFactor=surface.metallic,
-        alphaMode="BLEND" if surface.opacity < 1.0 else "OPAQUE")
+        name=surface.name,
+        baseColorFactor=[*surface.diffuse, surface.opacity],
+        roughnessFactor=surface.roughness,
+        metallicFactor=surface.metallic,
+        alphaMode="BLEND" if surface.opacity < 1.0 else "OPAQUE",
+    )
 
 
 def write_glb(stage: Usd.Stage, target: Path) -> None:
@@ -108,8 +117,14 @@ def write_glb(stage: Usd.Stage, target: Path) -> None:
 def write_obj(stage: Usd.Stage, target: Path) -> None:
     mtl = target.with_suffix(".mtl")
     text, files = trimesh.exchange.obj.export_obj(
-        y_up_scene(stage), include_normals=False, include_color=False, include_texture=True,
-        return_texture=True, write_texture=False, mtl_name=mtl.name)
+        y_up_scene(stage),
+        include_normals=False,
+        include_color=False,
+        include_texture=True,
+        return_texture=True,
+        write_texture=False,
+        mtl_name=mtl.name,
+    )
     # The .mtl lands first, so the .obj never names a library that is not there yet.
     write_export(mtl, lambda tmp: tmp.write_bytes(files[mtl.name]))
     write_export(target, lambda tmp: tmp.write_text(text, encoding="utf-8"))

@@ -25,8 +25,8 @@ from bb_usd.pcg.build import all_inputs, geometry_path, inputs_hash
 from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder, payload_inputs_hash
 from bb_usd.pcg.placement import ComponentInputs, bounds, centre_of, size_of, thin_axis
 
-VOLUME_TOLERANCE = 0.01       # wall volume identity, relative
-PIERCE_TOLERANCE_M = 0.01     # how far an opening's part may stand out of its wall's face
+VOLUME_TOLERANCE = 0.01  # wall volume identity, relative
+PIERCE_TOLERANCE_M = 0.01  # how far an opening's part may stand out of its wall's face
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class Payload:
     style: AssetStyle
     inputs: ComponentInputs
     wall: Component | None
-    meshes: dict[str, tuple[np.ndarray, np.ndarray]]     # sub-component -> (points, triangles)
+    meshes: dict[str, tuple[np.ndarray, np.ndarray]]  # sub-component -> (points, triangles)
 
 
 @dataclass(frozen=True)
@@ -85,8 +85,10 @@ def union_volume(boxes: list[tuple[np.ndarray, np.ndarray]]) -> float:
 def expected_wall_volume(inputs: ComponentInputs, size) -> float:
     """The wall's box less its openings and the overlaps it cedes (all in the wall's frame)."""
     half = np.asarray(size, dtype=np.float64) / 2
-    clipped = [(np.maximum(np.asarray(lo), -half), np.minimum(np.asarray(hi), half))
-               for lo, hi in (*inputs.cutters, *inputs.ceded)]
+    clipped = [
+        (np.maximum(np.asarray(lo), -half), np.minimum(np.asarray(hi), half))
+        for lo, hi in (*inputs.cutters, *inputs.ceded)
+    ]
     return float(np.prod(2 * half)) - union_volume(clipped)
 
 
@@ -115,14 +117,15 @@ class WatertightRule(GeometryRule):
 
     def check(self, payload):
         for name, (_, triangles) in payload.meshes.items():
-            if (n := open_edges(triangles)):
+            if n := open_edges(triangles):
                 yield f"{name}: {n} open or non-manifold edges"
 
 
 class WallVolumeRule(GeometryRule):
     name = "bb:geom:wallVolume"
-    description = (f"A wall body's volume is its box less its openings and ceded overlaps, "
-                   f"within {VOLUME_TOLERANCE:.0%}.")
+    description = (
+        f"A wall body's volume is its box less its openings and ceded overlaps, within {VOLUME_TOLERANCE:.0%}."
+    )
 
     def check(self, payload):
         if payload.component.category != "wall" or "body" not in payload.meshes:
@@ -136,8 +139,9 @@ class WallVolumeRule(GeometryRule):
 
 class OpeningInsideWallRule(GeometryRule):
     name = "bb:geom:openingInsideWall"
-    description = (f"No sub-component of an opening stands out of its wall's faces by more than "
-                   f"{PIERCE_TOLERANCE_M * 100:.0f} cm.")
+    description = (
+        f"No sub-component of an opening stands out of its wall's faces by more than {PIERCE_TOLERANCE_M * 100:.0f} cm."
+    )
 
     def check(self, payload):
         if payload.component.category not in OPENINGS or payload.wall is None:
@@ -153,8 +157,12 @@ class OpeningInsideWallRule(GeometryRule):
                 yield f"{name} stands {out * 100:.1f} cm out of its wall's face"
 
 
-GEOMETRY_RULES: tuple[GeometryRule, ...] = (SubComponentsRule(), WatertightRule(), WallVolumeRule(),
-                                           OpeningInsideWallRule())
+GEOMETRY_RULES: tuple[GeometryRule, ...] = (
+    SubComponentsRule(),
+    WatertightRule(),
+    WallVolumeRule(),
+    OpeningInsideWallRule(),
+)
 GEOMETRY_RULE_NAMES = tuple(r.name for r in GEOMETRY_RULES)
 STALE_RULE = "bb:geom:current"
 
@@ -181,13 +189,23 @@ def baked_payloads(folder: Path, layout: RuleLayout, library: AssetLibrary) -> I
             relative = geometry_path(comp.id, style.name)
             path = folder / relative
             if not path.is_file() or is_placeholder(Sdf.Layer.OpenAsAnonymous(str(path), metadataOnly=True)):
-                continue          # missing or not baked (--no-bake): bb:payloadResolves reports it
+                continue  # missing or not baked (--no-bake): bb:payloadResolves reports it
             if payload_inputs_hash(path) != want:
-                yield GeometryFinding(relative, STALE_RULE, "payload was built from other inputs than the stage "
-                                                            "says; run `bb-usd rebuild`")
+                yield GeometryFinding(
+                    relative,
+                    STALE_RULE,
+                    "payload was built from other inputs than the stage says; run `bb-usd rebuild`",
+                )
                 continue
-            yield Payload(path, relative, comp, style, inputs[comp.id],
-                          wall if wall is not None and wall.category == "wall" else None, read_payload_meshes(path))
+            yield Payload(
+                path,
+                relative,
+                comp,
+                style,
+                inputs[comp.id],
+                wall if wall is not None and wall.category == "wall" else None,
+                read_payload_meshes(path),
+            )
 
 
 def check_geometry(folder: Path, layout: RuleLayout) -> tuple[int, list[GeometryFinding]]:
@@ -198,6 +216,9 @@ def check_geometry(folder: Path, layout: RuleLayout) -> tuple[int, list[Geometry
             findings.append(item)
             continue
         checked += 1
-        findings += [GeometryFinding(item.relative, rule.name, message)
-                     for rule in GEOMETRY_RULES for message in rule.check(item)]
+        findings += [
+            GeometryFinding(item.relative, rule.name, message)
+            for rule in GEOMETRY_RULES
+            for message in rule.check(item)
+        ]
     return checked, findings

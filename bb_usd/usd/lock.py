@@ -47,19 +47,23 @@ def building_lock(folder: Path) -> Iterator[None]:
                 break
             except BlockingIOError:
                 if time.monotonic() >= deadline:
-                    raise InputError(f"{folder}: another bb-usd process is editing or rebuilding this building "
-                                     f"(waited {timeout:g} s; BB_LOCK_TIMEOUT_S sets how long)") from None
+                    raise InputError(
+                        f"{folder}: another bb-usd process is editing or rebuilding this building "
+                        f"(waited {timeout:g} s; BB_LOCK_TIMEOUT_S sets how long)"
+                    ) from None
                 time.sleep(POLL_S)
         yield
     finally:
-        os.close(fd)          # closing the descriptor releases the lock
+        os.close(fd)  # closing the descriptor releases the lock
 
 
 def serialised(function):
     """Run `function(folder, ...)` holding `folder`'s lock. Only entry points take it: a
     second flock on the same file from the same process would wait for itself."""
+
     @functools.wraps(function)
     def locked(folder, *args, **kwargs):
         with building_lock(Path(folder)):
             return function(folder, *args, **kwargs)
+
     return locked

@@ -18,7 +18,7 @@ from bb_usd.render import PreviewMesh, save_preview_png
 class Surface:
     """The UsdPreviewSurface inputs a mesh's bound material gives it (linear colour, 0..1)."""
 
-    name: str                                   # the Material prim's name
+    name: str  # the Material prim's name
     diffuse: tuple[float, float, float]
     roughness: float
     metallic: float
@@ -40,17 +40,19 @@ def bound_surface(prim: Usd.Prim) -> Surface:
         value = shader_input.Get() if shader_input else None
         return default if value is None else value
 
-    return Surface(name=material.GetPrim().GetName(),
-                   diffuse=tuple(float(c) for c in authored("diffuseColor", FALLBACK_SURFACE.diffuse)),
-                   roughness=float(authored("roughness", FALLBACK_SURFACE.roughness)),
-                   metallic=float(authored("metallic", FALLBACK_SURFACE.metallic)),
-                   opacity=float(authored("opacity", FALLBACK_SURFACE.opacity)))
+    return Surface(
+        name=material.GetPrim().GetName(),
+        diffuse=tuple(float(c) for c in authored("diffuseColor", FALLBACK_SURFACE.diffuse)),
+        roughness=float(authored("roughness", FALLBACK_SURFACE.roughness)),
+        metallic=float(authored("metallic", FALLBACK_SURFACE.metallic)),
+        opacity=float(authored("opacity", FALLBACK_SURFACE.opacity)),
+    )
 
 
 def _triangulate(counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
     triangles, start = [], 0
     for n in counts:
-        face = indices[start:start + n]
+        face = indices[start : start + n]
         triangles.extend((face[0], face[k], face[k + 1]) for k in range(1, n - 1))
         start += n
     return np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
@@ -70,11 +72,13 @@ def meshes_with_surfaces(stage: Usd.Stage) -> list[tuple[PreviewMesh, Surface]]:
         local = np.asarray(points, dtype=np.float64)
         matrix = np.asarray(cache.GetLocalToWorldTransform(prim), dtype=np.float64)
         world = local @ matrix[:3, :3] + matrix[3, :3]
-        faces = _triangulate(np.asarray(mesh.GetFaceVertexCountsAttr().Get()),
-                             np.asarray(mesh.GetFaceVertexIndicesAttr().Get()))
+        faces = _triangulate(
+            np.asarray(mesh.GetFaceVertexCountsAttr().Get()), np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
+        )
         surface = bound_surface(prim)
-        meshes.append((PreviewMesh(vertices=world, faces=faces, rgb=surface.diffuse, name=str(prim.GetPath())),
-                       surface))
+        meshes.append(
+            (PreviewMesh(vertices=world, faces=faces, rgb=surface.diffuse, name=str(prim.GetPath())), surface)
+        )
     return meshes
 
 

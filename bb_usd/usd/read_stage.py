@@ -14,7 +14,7 @@ from pathlib import Path
 from pxr import Sdf, Tf, Usd, UsdGeom
 from pydantic import ValidationError
 
-from bb_usd.errors import InputError
+from bb_usd.errors import InputError, one_line
 from bb_usd.layout import Attachment, Component, Generator, RuleLayout, Style, describe_validation_error
 from bb_usd.usd import schemas as S
 from bb_usd.usd.stage import EDITS_FILE, MATERIAL_SET, ROOT_FILE, ROOT_PRIM, STYLE_SET
@@ -28,7 +28,7 @@ class Building:
     stage: Usd.Stage
     edits: Sdf.Layer
     layout: RuleLayout
-    paths: dict[str, Sdf.Path]          # component id -> prim path, active components only
+    paths: dict[str, Sdf.Path]  # component id -> prim path, active components only
 
     def prim(self, component_id: str) -> Usd.Prim:
         return self.stage.GetPrimAtPath(self.paths[component_id])
@@ -50,21 +50,18 @@ def open_building(folder: Path) -> Building:
     stage = Usd.Stage.Open(str(root), Usd.Stage.LoadNone)
     if stage is None:
         raise InputError(f"{root}: cannot open as a USD stage")
-    edits = next((layer for layer in stage.GetLayerStack(includeSessionLayers=False)
-                  if Path(layer.realPath or "").resolve() == edits_path.resolve()), None)
+    edits = next(
+        (
+            layer
+            for layer in stage.GetLayerStack(includeSessionLayers=False)
+            if Path(layer.realPath or "").resolve() == edits_path.resolve()
+        ),
+        None,
+    )
     if edits is None:
         raise InputError(f"{root}: {EDITS_FILE} is not among its sublayers")
     layout, paths = composed_layout(stage)
     return Building(folder=folder, stage=stage, edits=edits, layout=layout, paths=paths)
-
-
-def tf_message(text: str) -> str:
-    """The commentary of the first Tf error in an ErrorException's text, on one line."""
-    for line in text.splitlines():
-        if " : '" in line:
-            return " ".join(line.split(" : '", 1)[1].rstrip().rstrip("'").split())
-    lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
-    return lines[-1] if lines else text
 
 
 def open_layer_as_on_disk(path: str) -> Sdf.Layer | None:
@@ -74,7 +71,7 @@ def open_layer_as_on_disk(path: str) -> Sdf.Layer | None:
     cached = Sdf.Layer.Find(path)
     if cached is not None and not cached.dirty:
         cached.Reload()
-    return Sdf.Layer.FindOrOpen(path)    # a strong reference; Find() gives a weak handle
+    return Sdf.Layer.FindOrOpen(path)  # a strong reference; Find() gives a weak handle
 
 
 def check_layer_stack(root: Path) -> None:
@@ -84,14 +81,15 @@ def check_layer_stack(root: Path) -> None:
     would land on a stage missing a whole layer's opinions; here another tool's broken layer is a
     one-line error naming it instead. Each layer is read as it is on disk now, so the stage that
     opens next composes that."""
+
     def visit(path: str, branch: tuple[str, ...]) -> None:
         if path in branch:
-            cycle = " -> ".join(Path(p).name for p in (*branch[branch.index(path):], path))
+            cycle = " -> ".join(Path(p).name for p in (*branch[branch.index(path) :], path))
             raise InputError(f"{branch[-1]}: its sublayers form a cycle ({cycle})")
         try:
             layer = open_layer_as_on_disk(path)
         except Tf.ErrorException as exc:
-            raise InputError(f"{path}: cannot be read as a USD layer: {tf_message(str(exc))}") from None
+            raise InputError(f"{path}: cannot be read as a USD layer: {one_line(exc)}") from None
         if layer is None:
             raise InputError(f"{path}: missing" + (f" (a sublayer of {branch[-1]})" if branch else ""))
         for sublayer in layer.subLayerPaths:
@@ -111,8 +109,10 @@ def _schema_value(prim: Usd.Prim, name: str):
         expected = definition.GetTypeName()
         for spec in attribute.GetPropertyStack(Usd.TimeCode.Default()):
             if spec.typeName.type != expected.type:
-                raise InputError(f"{spec.layer.identifier}: {prim.GetPath()}.{name} is authored as "
-                                 f"{spec.typeName}; the schema makes it {expected}")
+                raise InputError(
+                    f"{spec.layer.identifier}: {prim.GetPath()}.{name} is authored as "
+                    f"{spec.typeName}; the schema makes it {expected}"
+                )
     return attribute.Get()
 
 
@@ -121,10 +121,18 @@ def _variant_selection(prim: Usd.Prim, set_name: str) -> str:
     variant_set = prim.GetVariantSets().GetVariantSet(set_name)
     selection = variant_set.GetVariantSelection()
     if selection and selection not in variant_set.GetVariantNames():
-        layer = next((spec.layer.identifier for spec in prim.GetPrimStack()
-                      if spec.variantSelections.get(set_name) == selection), "a layer")
-        raise InputError(f"{layer}: {prim.GetPath()} selects {set_name} variant '{selection}', which it does "
-                         f"not have (it has {', '.join(variant_set.GetVariantNames())})")
+        layer = next(
+            (
+                spec.layer.identifier
+                for spec in prim.GetPrimStack()
+                if spec.variantSelections.get(set_name) == selection
+            ),
+            "a layer",
+        )
+        raise InputError(
+            f"{layer}: {prim.GetPath()} selects {set_name} variant '{selection}', which it does "
+            f"not have (it has {', '.join(variant_set.GetVariantNames())})"
+        )
     return selection
 
 
@@ -140,21 +148,37 @@ def _component(prim: Usd.Prim, xforms: UsdGeom.XformCache, stage: Usd.Stage) -> 
     targets = prim.GetRelationship(S.REL_ATTACHMENT_TARGET).GetTargets() if prim.HasAPI(S.ATTACHMENT_API) else []
     if targets and stage.GetPrimAtPath(targets[0]).IsActive():
         uv = _schema_value(prim, S.ATTR_ATTACHMENT_UV)
-        attachment = Attachment(target=targets[0].name, face=str(_schema_value(prim, S.ATTR_ATTACHMENT_FACE)),
-                                uv=(float(uv[0]), float(uv[1])))
+        attachment = Attachment(
+            target=targets[0].name,
+            face=str(_schema_value(prim, S.ATTR_ATTACHMENT_FACE)),
+            uv=(float(uv[0]), float(uv[1])),
+        )
     family = _variant_selection(prim, STYLE_SET)
     material = _variant_selection(prim, MATERIAL_SET)
     source = prim.GetAttribute(S.ATTR_STYLE_SOURCE)
     rationale = prim.GetAttribute(S.ATTR_STYLE_RATIONALE)
-    style = Style(family=family, material=material,
-                  source=(source.Get() if source and source.HasAuthoredValue() else "layout"),
-                  rationale=(rationale.Get() if rationale and rationale.HasAuthoredValue() else "")) if family and material else None
+    style = (
+        Style(
+            family=family,
+            material=material,
+            source=(source.Get() if source and source.HasAuthoredValue() else "layout"),
+            rationale=(rationale.Get() if rationale and rationale.HasAuthoredValue() else ""),
+        )
+        if family and material
+        else None
+    )
     box_index = _schema_value(prim, S.ATTR_BOX_INDEX)
     fields = dict(
-        id=name, category=category, center_m=tuple(float(v) for v in centre), size_m=tuple(float(v) for v in size),
-        parent=parent.GetName() if parent.GetTypeName() == S.COMPONENT_TYPE else None, attachment=attachment,
-        style=style, floating=bool(_schema_value(prim, S.ATTR_FLOATING)),
-        box_index=box_index if box_index is not None and box_index >= 0 else None)
+        id=name,
+        category=category,
+        center_m=tuple(float(v) for v in centre),
+        size_m=tuple(float(v) for v in size),
+        parent=parent.GetName() if parent.GetTypeName() == S.COMPONENT_TYPE else None,
+        attachment=attachment,
+        style=style,
+        floating=bool(_schema_value(prim, S.ATTR_FLOATING)),
+        box_index=box_index if box_index is not None and box_index >= 0 else None,
+    )
     try:
         return Component(**fields)
     except ValidationError as exc:
@@ -167,7 +191,7 @@ def composed_layout(stage: Usd.Stage) -> tuple[RuleLayout, dict[str, Sdf.Path]]:
         raise InputError(f"{stage.GetRootLayer().identifier}: no /{ROOT_PRIM} prim")
     xforms = UsdGeom.XformCache()
     components, paths = [], {}
-    for prim in Usd.PrimRange(building):   # active prims only: a removed component is left out
+    for prim in Usd.PrimRange(building):  # active prims only: a removed component is left out
         if prim.GetTypeName() == S.COMPONENT_TYPE:
             components.append(_component(prim, xforms, stage))
             paths[prim.GetName()] = prim.GetPath()
@@ -177,12 +201,18 @@ def composed_layout(stage: Usd.Stage) -> tuple[RuleLayout, dict[str, Sdf.Path]]:
     storeys = _schema_value(building, S.ATTR_STOREYS)
     try:
         layout = RuleLayout(
-            prompt=_schema_value(building, S.ATTR_PROMPT) or "", seed=seed,
+            prompt=_schema_value(building, S.ATTR_PROMPT) or "",
+            seed=seed,
             scale_m=float(_schema_value(building, S.ATTR_SCALE) or 1.0),
-            generator=Generator(source="user"), storeys=storeys, components=components)
+            generator=Generator(source="user"),
+            storeys=storeys,
+            components=components,
+        )
     except ValueError as exc:
-        raise InputError(f"{stage.GetRootLayer().identifier}: the composed stage is not a valid building: "
-                         f"{str(exc).splitlines()[-1].strip()}") from None
+        raise InputError(
+            f"{stage.GetRootLayer().identifier}: the composed stage is not a valid building: "
+            f"{str(exc).splitlines()[-1].strip()}"
+        ) from None
     return layout, paths
 
 

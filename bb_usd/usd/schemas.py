@@ -55,8 +55,19 @@ ATTR_BOX_INDEX = "bb:boxIndex"  # int, fallback -1
 ATTR_FLOATING = "bb:floating"  # bool, fallback false
 
 CATEGORIES = (
-    "accessory", "awning", "balcony", "chimney", "door", "floor", "pillar", "pipe", "railing",
-    "roof", "stair", "wall", "window",
+    "accessory",
+    "awning",
+    "balcony",
+    "chimney",
+    "door",
+    "floor",
+    "pillar",
+    "pipe",
+    "railing",
+    "roof",
+    "stair",
+    "wall",
+    "window",
 )
 
 # --- BBStyleAPI -----------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from bb_usd.layout import Component, RuleLayout
 from bb_usd.pcg.build import ComponentGeometry, geometry_path
 from bb_usd.pcg.payload import GEOM_PRIM
 from bb_usd.usd import schemas as S
+from bb_usd.usd.layers import create_stage
 
 ROOT_PRIM = "Building"
 LOOKS = "Looks"
@@ -35,7 +36,7 @@ SEMANTIC_TAXONOMY = "category"
 EDITS_FILE = "edits.usda"
 STYLES_FILE = "styles.usda"
 LAYOUT_FILE = "layout.usda"
-LAYER_FILES = (EDITS_FILE, STYLES_FILE, LAYOUT_FILE)   # strongest first
+LAYER_FILES = (EDITS_FILE, STYLES_FILE, LAYOUT_FILE)  # strongest first
 ROOT_FILE = "building.usda"
 ASSET_VERSION = "1"
 
@@ -56,20 +57,11 @@ def prim_paths(layout: RuleLayout) -> dict[str, Sdf.Path]:
     return paths
 
 
-def _new_layer_stage(path: Path) -> Usd.Stage:
-    if path.exists():
-        path.unlink()
-    # Payloads stay unloaded while authoring: selecting each variant in turn would otherwise
-    # open (or warn about) every variant's payload.
-    stage = Usd.Stage.CreateNew(str(path), Usd.Stage.LoadNone)
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
-    stage.GetRootLayer().defaultPrim = ROOT_PRIM
-    return stage
-
-
 def _subtree_extent(comp: Component, layout: RuleLayout) -> tuple[np.ndarray, np.ndarray]:
-    lo, hi = np.asarray(comp.center_m) - np.asarray(comp.size_m) / 2, np.asarray(comp.center_m) + np.asarray(comp.size_m) / 2
+    lo, hi = (
+        np.asarray(comp.center_m) - np.asarray(comp.size_m) / 2,
+        np.asarray(comp.center_m) + np.asarray(comp.size_m) / 2,
+    )
     for child in layout.children(comp.id):
         clo, chi = _subtree_extent(child, layout)
         lo, hi = np.minimum(lo, clo), np.maximum(hi, chi)
@@ -102,8 +94,13 @@ def _record_sampling(stage: Usd.Stage, layout: RuleLayout) -> None:
     data = {}
     if layout.verdict is not None:
         v = layout.verdict
-        data["bb:verdict"] = {"candidates": v.candidates, "chosen": v.chosen, "penalty": v.penalty,
-                              "parts": dict(v.parts), "penalties": Vt.DoubleArray(v.penalties)}
+        data["bb:verdict"] = {
+            "candidates": v.candidates,
+            "chosen": v.chosen,
+            "penalty": v.penalty,
+            "parts": dict(v.parts),
+            "penalties": Vt.DoubleArray(v.penalties),
+        }
     if layout.dropped:
         data["bb:dropped"] = Vt.StringArray([f"{d.id}: {d.reason}" for d in layout.dropped])
     if layout.added:
@@ -127,8 +124,15 @@ def _bind(stage: Usd.Stage, prim_path: Sdf.Path, material: str) -> None:
     binding.Bind(UsdShade.Material(stage.GetPrimAtPath(_look_path(material))))
 
 
-def define_component(stage: Usd.Stage, comp: Component, path: Sdf.Path, layout: RuleLayout,
-                      library: AssetLibrary, geometry: ComponentGeometry, paths: dict[str, Sdf.Path]) -> None:
+def define_component(
+    stage: Usd.Stage,
+    comp: Component,
+    path: Sdf.Path,
+    layout: RuleLayout,
+    library: AssetLibrary,
+    geometry: ComponentGeometry,
+    paths: dict[str, Sdf.Path],
+) -> None:
     """Author one component prim at `path` in the stage's edit target: its schema attributes,
     transform relative to its parent, extents, attachment, procedural record and the `style`
     and `material` variant sets (a payload and bindings per variant). layout.usda is written
@@ -149,9 +153,13 @@ def define_component(stage: Usd.Stage, comp: Component, path: Sdf.Path, layout: 
     centre = np.asarray(comp.center_m)
     half = np.asarray(comp.size_m) / 2
     # The baked geometry may reach past the box (a roof's eaves, a wall's cladding).
-    geom_lo, geom_hi = (np.asarray(geometry.extent[0]), np.asarray(geometry.extent[1])) if geometry.extent else (-half, half)
+    geom_lo, geom_hi = (
+        (np.asarray(geometry.extent[0]), np.asarray(geometry.extent[1])) if geometry.extent else (-half, half)
+    )
     lo, hi = _subtree_extent(comp, layout)
-    UsdGeom.ModelAPI(prim).SetExtentsHint(_vec3f_range(np.minimum(lo - centre, geom_lo), np.maximum(hi - centre, geom_hi)))
+    UsdGeom.ModelAPI(prim).SetExtentsHint(
+        _vec3f_range(np.minimum(lo - centre, geom_lo), np.maximum(hi - centre, geom_hi))
+    )
 
     if comp.attachment is not None:
         prim.ApplyAPI(S.ATTACHMENT_API)
@@ -189,10 +197,11 @@ def define_component(stage: Usd.Stage, comp: Component, path: Sdf.Path, layout: 
     materials.SetVariantSelection(default.default_material)
 
 
-def write_layout_layer(path: Path, layout: RuleLayout, library: AssetLibrary,
-                       geometry: dict[str, ComponentGeometry], name: str) -> Path:
+def write_layout_layer(
+    path: Path, layout: RuleLayout, library: AssetLibrary, geometry: dict[str, ComponentGeometry], name: str
+) -> Path:
     """Author layout.usda: everything except the planner's choices and the user's edits."""
-    stage = _new_layer_stage(path)
+    stage = create_stage(path, ROOT_PRIM)
     _define_building(stage, layout, name)
     _record_sampling(stage, layout)
     _define_looks(stage, library)
@@ -206,7 +215,7 @@ def write_layout_layer(path: Path, layout: RuleLayout, library: AssetLibrary,
 
 def write_styles_layer(path: Path, layout: RuleLayout) -> Path:
     """Author styles.usda: the planner's variant selections and BBStyleAPI attributes only."""
-    stage = _new_layer_stage(path)
+    stage = create_stage(path, ROOT_PRIM)
     stage.OverridePrim(f"/{ROOT_PRIM}")
     for comp_id, prim_path in prim_paths(layout).items():
         comp = layout.component(comp_id)
@@ -227,21 +236,22 @@ def write_styles_layer(path: Path, layout: RuleLayout) -> Path:
 def ensure_edits_layer(path: Path) -> Path:
     """Create an empty edits.usda unless one exists: user edits are never overwritten."""
     if not path.exists():
-        stage = _new_layer_stage(path)
+        stage = create_stage(path, ROOT_PRIM)
         stage.GetRootLayer().Save()
     return path
 
 
 def write_root_layer(path: Path) -> Path:
-    stage = _new_layer_stage(path)
+    stage = create_stage(path, ROOT_PRIM)
     stage.GetRootLayer().subLayerPaths = [f"./{name}" for name in LAYER_FILES]
     S.author_fallback_prim_types(stage)
     stage.GetRootLayer().Save()
     return path
 
 
-def write_stage(out_dir: Path, layout: RuleLayout, library: AssetLibrary,
-                geometry: dict[str, ComponentGeometry], name: str) -> Path:
+def write_stage(
+    out_dir: Path, layout: RuleLayout, library: AssetLibrary, geometry: dict[str, ComponentGeometry], name: str
+) -> Path:
     """Write all four layers into `out_dir` and return the root layer's path."""
     write_layout_layer(out_dir / LAYOUT_FILE, layout, library, geometry, name)
     write_styles_layer(out_dir / STYLES_FILE, layout)

@@ -32,11 +32,11 @@ from typing import ClassVar
 
 from pxr import Ar, Gf, Kind, Sdf, Tf, Usd, UsdGeom, UsdSemantics, UsdShade, UsdValidation
 
-from bb_usd.errors import InputError
+from bb_usd.errors import InputError, one_line
 from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder
-from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES, check_geometry
-from bb_usd.usd.read_stage import composed_layout, open_layer_as_on_disk, tf_message
 from bb_usd.usd import schemas as S
+from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES, check_geometry
+from bb_usd.usd.read_stage import composed_layout, open_layer_as_on_disk
 from bb_usd.usd.stage import MATERIAL_SET, ROOT_FILE, ROOT_PRIM, SEMANTIC_TAXONOMY, STYLE_SET
 
 OPENING_CATEGORIES = ("door", "window")
@@ -51,17 +51,20 @@ _SEVERITY_OF_TYPE = {
     UsdValidation.ValidationErrorType.Warn: "warning",
     UsdValidation.ValidationErrorType.Info: "info",
 }
-_TYPE_OF_SEVERITY = {"error": UsdValidation.ValidationErrorType.Error,
-                     "warning": UsdValidation.ValidationErrorType.Warn}
+_TYPE_OF_SEVERITY = {
+    "error": UsdValidation.ValidationErrorType.Error,
+    "warning": UsdValidation.ValidationErrorType.Warn,
+}
 
 
 # --- findings, and the shared helpers the rules use -------------------------------------------
+
 
 @dataclass(frozen=True)
 class Finding:
     """One problem a rule found: at a prim path of the stage, or in a layer."""
 
-    code: str                      # error name, e.g. "NotAttached"
+    code: str  # error name, e.g. "NotAttached"
     message: str
     path: Sdf.Path = Sdf.Path.absoluteRootPath
     severity: str = "error"
@@ -111,15 +114,10 @@ def _open_layer(path: str, reload_stale: bool = False) -> tuple[Sdf.Layer | None
     try:
         layer = open_layer_as_on_disk(resolved) if reload_stale else Sdf.Layer.FindOrOpen(resolved)
     except Tf.ErrorException as exc:
-        return None, f"cannot be opened: {tf_message(str(exc))}"
+        return None, f"cannot be opened: {one_line(exc)}"
     if layer is None:
         return None, "cannot be opened"
     return layer, None
-
-
-def _first_line(text: str) -> str:
-    lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
-    return lines[-1] if lines else text
 
 
 _active_cache: _LayerCache | None = None
@@ -132,9 +130,9 @@ def _layer_cache() -> _LayerCache:
 @dataclass(frozen=True)
 class _StylePayload:
     variant: str
-    geom_path: Sdf.Path          # namespace path of the prim the payload sits on
+    geom_path: Sdf.Path  # namespace path of the prim the payload sits on
     payload: Sdf.Payload
-    anchor: Sdf.Layer            # the layer that authored it (relative paths resolve against it)
+    anchor: Sdf.Layer  # the layer that authored it (relative paths resolve against it)
 
     @property
     def asset_path(self) -> str:
@@ -155,8 +153,11 @@ def _style_payloads(prim: Usd.Prim) -> dict[str, list[_StylePayload]]:
 
 
 def _find_style_payloads(prim: Usd.Prim) -> dict[str, list[_StylePayload]]:
-    names = prim.GetVariantSets().GetVariantSet(STYLE_SET).GetVariantNames() \
-        if prim.GetVariantSets().HasVariantSet(STYLE_SET) else []
+    names = (
+        prim.GetVariantSets().GetVariantSet(STYLE_SET).GetVariantNames()
+        if prim.GetVariantSets().HasVariantSet(STYLE_SET)
+        else []
+    )
     found: dict[str, list[_StylePayload]] = {name: [] for name in names}
     for spec in prim.GetPrimStack():
         if spec.path.ContainsPrimVariantSelection() or STYLE_SET not in spec.variantSets:
@@ -166,8 +167,9 @@ def _find_style_payloads(prim: Usd.Prim) -> dict[str, list[_StylePayload]]:
     return found
 
 
-def _collect_payloads(spec: Sdf.PrimSpec, path: Sdf.Path, layer: Sdf.Layer, variant: str,
-                      out: list[_StylePayload]) -> None:
+def _collect_payloads(
+    spec: Sdf.PrimSpec, path: Sdf.Path, layer: Sdf.Layer, variant: str, out: list[_StylePayload]
+) -> None:
     for payload in spec.payloadList.GetAddedOrExplicitItems():
         out.append(_StylePayload(variant, path, payload, layer))
     for child in spec.nameChildren:
@@ -183,6 +185,7 @@ def _baked(item: _StylePayload) -> bool:
 
 
 # --- the rules --------------------------------------------------------------------------------
+
 
 class Rule:
     """A bb-usd validator. A prim rule runs on each prim of its `schema_types` (TfType names;
@@ -202,8 +205,10 @@ class Rule:
 
 class OpeningAttachedRule(Rule):
     name = "bb:openingAttached"
-    description = ("Every door and window is attached (BBAttachmentAPI) to a wall BBComponent. A "
-                   "warning, not an error, where bb:floating is true (a declared quality metric).")
+    description = (
+        "Every door and window is attached (BBAttachmentAPI) to a wall BBComponent. A "
+        "warning, not an error, where bb:floating is true (a declared quality metric)."
+    )
     schema_types = (S.COMPONENT_TFTYPE,)
 
     def check_prim(self, prim):
@@ -212,21 +217,30 @@ class OpeningAttachedRule(Rule):
             return
         severity = "warning" if prim.GetAttribute(S.ATTR_FLOATING).Get() else "error"
         if S.ATTACHMENT_API not in prim.GetAppliedSchemas():
-            yield Finding("NotAttached", f"{category} is not attached to a wall (no {S.ATTACHMENT_API})",
-                          prim.GetPath(), severity)
+            yield Finding(
+                "NotAttached", f"{category} is not attached to a wall (no {S.ATTACHMENT_API})", prim.GetPath(), severity
+            )
             return
         targets = prim.GetRelationship(S.REL_ATTACHMENT_TARGET).GetTargets()
         if not targets:
-            yield Finding("NotAttached", f"{category} is not attached to a wall ({S.REL_ATTACHMENT_TARGET} "
-                          "has no target)", prim.GetPath(), severity)
+            yield Finding(
+                "NotAttached",
+                f"{category} is not attached to a wall ({S.REL_ATTACHMENT_TARGET} has no target)",
+                prim.GetPath(),
+                severity,
+            )
             return
         for target_path in targets:
             target = prim.GetStage().GetPrimAtPath(target_path) if target_path.IsPrimPath() else None
             if not _is_component(target):
                 continue  # bb:attachmentTarget reports it
             if _category(target) != WALL_CATEGORY:
-                yield Finding("TargetNotWall", f"{category} is not attached to a wall: its target <{target_path}> "
-                              f"is a {_category(target)}", prim.GetPath(), severity)
+                yield Finding(
+                    "TargetNotWall",
+                    f"{category} is not attached to a wall: its target <{target_path}> is a {_category(target)}",
+                    prim.GetPath(),
+                    severity,
+                )
 
 
 class AttachmentTargetRule(Rule):
@@ -237,8 +251,9 @@ class AttachmentTargetRule(Rule):
     def check_prim(self, prim):
         targets = prim.GetRelationship(S.REL_ATTACHMENT_TARGET).GetTargets()
         if len(targets) != 1:
-            yield Finding("TargetCount", f"{S.REL_ATTACHMENT_TARGET} has {len(targets)} targets, expected 1",
-                          prim.GetPath())
+            yield Finding(
+                "TargetCount", f"{S.REL_ATTACHMENT_TARGET} has {len(targets)} targets, expected 1", prim.GetPath()
+            )
         for target_path in targets:
             target = prim.GetStage().GetPrimAtPath(target_path) if target_path.IsPrimPath() else None
             if target_path == prim.GetPath():
@@ -246,8 +261,12 @@ class AttachmentTargetRule(Rule):
             elif not target:
                 yield Finding("TargetMissing", f"attachment target <{target_path}> does not exist", prim.GetPath())
             elif not _is_component(target):
-                yield Finding("TargetNotComponent", f"attachment target <{target_path}> is a "
-                              f"{target.GetTypeName() or 'typeless prim'}, not a {S.COMPONENT_TYPE}", prim.GetPath())
+                yield Finding(
+                    "TargetNotComponent",
+                    f"attachment target <{target_path}> is a "
+                    f"{target.GetTypeName() or 'typeless prim'}, not a {S.COMPONENT_TYPE}",
+                    prim.GetPath(),
+                )
 
 
 class PositiveSizeRule(Rule):
@@ -259,18 +278,23 @@ class PositiveSizeRule(Rule):
         size = prim.GetAttribute(S.ATTR_SIZE).Get()
         if size is None:
             yield Finding("NoSize", f"{S.ATTR_SIZE} has no value", prim.GetPath())
-        elif not isinstance(size, Gf.Vec3f):   # another type authored over ours: USD composes it anyway
+        elif not isinstance(size, Gf.Vec3f):  # another type authored over ours: USD composes it anyway
             yield Finding("SizeNotFloat3", f"{S.ATTR_SIZE} holds a {type(size).__name__}, not a float3", prim.GetPath())
         elif not all(math.isfinite(v) and v > 0 for v in size):
-            yield Finding("NonPositiveSize", f"{S.ATTR_SIZE} is {tuple(round(v, 6) for v in size)}; every "
-                          "component must be finite and > 0", prim.GetPath())
+            yield Finding(
+                "NonPositiveSize",
+                f"{S.ATTR_SIZE} is {tuple(round(v, 6) for v in size)}; every component must be finite and > 0",
+                prim.GetPath(),
+            )
 
 
 class VariantSelectionExistsRule(Rule):
     name = "bb:variantSelectionExists"
-    description = ("Every variant selection on a component names a variant its set has: USD composes "
-                   "an unknown selection as no variant at all, so the component silently loses its "
-                   "geometry or material.")
+    description = (
+        "Every variant selection on a component names a variant its set has: USD composes "
+        "an unknown selection as no variant at all, so the component silently loses its "
+        "geometry or material."
+    )
     schema_types = (S.COMPONENT_TFTYPE,)
 
     def check_prim(self, prim):
@@ -279,15 +303,21 @@ class VariantSelectionExistsRule(Rule):
             variant_set = variant_sets.GetVariantSet(set_name)
             selection = variant_set.GetVariantSelection()
             if selection and selection not in variant_set.GetVariantNames():
-                yield Finding("UnknownVariant", f"selects {set_name} variant '{selection}', which it does not "
-                              f"have (it has {', '.join(variant_set.GetVariantNames())})", prim.GetPath())
+                yield Finding(
+                    "UnknownVariant",
+                    f"selects {set_name} variant '{selection}', which it does not "
+                    f"have (it has {', '.join(variant_set.GetVariantNames())})",
+                    prim.GetPath(),
+                )
 
 
 class PayloadResolvesRule(Rule):
     name = "bb:payloadResolves"
-    description = ("Every payload arc of every `style` variant (selected or not) resolves to a layer "
-                   "that opens and has a default prim (or names an existing prim); the selected "
-                   "variant composes at least one Mesh.")
+    description = (
+        "Every payload arc of every `style` variant (selected or not) resolves to a layer "
+        "that opens and has a default prim (or names an existing prim); the selected "
+        "variant composes at least one Mesh."
+    )
     schema_types = (S.COMPONENT_TFTYPE,)
 
     def check_prim(self, prim):
@@ -304,20 +334,31 @@ class PayloadResolvesRule(Rule):
             for item in payloads:
                 if not _baked(item):
                     advice = "run `bb-usd rebuild`" if variant == selected else "select it, then run `bb-usd rebuild`"
-                    yield Finding("NotBaked", f"{STYLE_SET} variant '{variant}' is not baked (built with --no-bake): "
-                                  f"{advice}", prim.GetPath(), severity="error" if variant == selected else "warning")
+                    yield Finding(
+                        "NotBaked",
+                        f"{STYLE_SET} variant '{variant}' is not baked (built with --no-bake): {advice}",
+                        prim.GetPath(),
+                        severity="error" if variant == selected else "warning",
+                    )
                     selected_ok &= variant != selected
                     continue
                 problem = self._problem(item, cache)
                 if problem:
-                    yield Finding("Unresolved", f"{STYLE_SET} variant '{variant}': payload "
-                                  f"@{item.payload.assetPath}@ on <{item.geom_path}> {problem}", prim.GetPath())
+                    yield Finding(
+                        "Unresolved",
+                        f"{STYLE_SET} variant '{variant}': payload "
+                        f"@{item.payload.assetPath}@ on <{item.geom_path}> {problem}",
+                        prim.GetPath(),
+                    )
                     selected_ok &= variant != selected
         geom = prim.GetChild(GEOM_PRIM)
         if selected_ok and geom and geom.HasAuthoredPayloads():
             if not any(p.IsA(UsdGeom.Mesh) for p in Usd.PrimRange(geom)):
-                yield Finding("NoMesh", f"selected {STYLE_SET} '{selected}' composes no Mesh under <{geom.GetPath()}>",
-                              prim.GetPath())
+                yield Finding(
+                    "NoMesh",
+                    f"selected {STYLE_SET} '{selected}' composes no Mesh under <{geom.GetPath()}>",
+                    prim.GetPath(),
+                )
 
     @staticmethod
     def _problem(item: _StylePayload, cache: _LayerCache) -> str | None:
@@ -338,9 +379,11 @@ class PayloadResolvesRule(Rule):
 
 class ModelHierarchyRule(Rule):
     name = "bb:modelHierarchy"
-    description = ("/Building is an assembly; every BBComponent is a group and its Geom a component; "
-                   "every model's parent is a group or assembly; payloads sit only on component "
-                   "roots and never below another payload.")
+    description = (
+        "/Building is an assembly; every BBComponent is a group and its Geom a component; "
+        "every model's parent is a group or assembly; payloads sit only on component "
+        "roots and never below another payload."
+    )
     on_stage = True
 
     def check_stage(self, stage):
@@ -349,8 +392,11 @@ class ModelHierarchyRule(Rule):
             yield Finding("NoBuilding", f"the stage has no /{ROOT_PRIM} prim")
             return
         if not building.IsA(S.BUILDING_TYPE):
-            yield Finding("NotBuilding", f"/{ROOT_PRIM} is a {building.GetTypeName() or 'typeless prim'}, "
-                          f"not a {S.BUILDING_TYPE}", building.GetPath())
+            yield Finding(
+                "NotBuilding",
+                f"/{ROOT_PRIM} is a {building.GetTypeName() or 'typeless prim'}, not a {S.BUILDING_TYPE}",
+                building.GetPath(),
+            )
         if _kind(building) != Kind.Tokens.assembly:
             yield Finding("WrongKind", f"kind is '{_kind(building)}', expected assembly", building.GetPath())
         payload_roots: set[Sdf.Path] = set()
@@ -367,14 +413,25 @@ class ModelHierarchyRule(Rule):
                 yield Finding("NoGeom", f"{S.COMPONENT_TYPE} has no {GEOM_PRIM} child", path)
         elif prim.GetName() == GEOM_PRIM and _is_component(parent) and kind != Kind.Tokens.component:
             yield Finding("WrongKind", f"{GEOM_PRIM} kind is '{kind}', expected component", path)
-        if kind and Kind.Registry.IsA(kind, Kind.Tokens.model) and not parent.IsPseudoRoot() \
-                and not Kind.Registry.IsA(_kind(parent), Kind.Tokens.group):
-            yield Finding("BrokenChain", f"a {kind} under <{parent.GetPath()}> of kind '{_kind(parent)}': "
-                          "a model's parent must be a group or assembly", path)
+        if (
+            kind
+            and Kind.Registry.IsA(kind, Kind.Tokens.model)
+            and not parent.IsPseudoRoot()
+            and not Kind.Registry.IsA(_kind(parent), Kind.Tokens.group)
+        ):
+            yield Finding(
+                "BrokenChain",
+                f"a {kind} under <{parent.GetPath()}> of kind '{_kind(parent)}': "
+                "a model's parent must be a group or assembly",
+                path,
+            )
         if prim.HasAuthoredPayloads():
             if kind != Kind.Tokens.component:
-                yield Finding("PayloadNotOnComponent", f"payload on a prim of kind '{kind}': payloads belong "
-                              "on component roots", path)
+                yield Finding(
+                    "PayloadNotOnComponent",
+                    f"payload on a prim of kind '{kind}': payloads belong on component roots",
+                    path,
+                )
             outer = next((a for a in path.GetParentPath().GetAncestorsRange() if a in payload_roots), None)
             if outer is not None:
                 yield Finding("NestedPayload", f"payload nested below the payload on <{outer}>", path)
@@ -383,8 +440,7 @@ class ModelHierarchyRule(Rule):
 
 class SemanticsLabelRule(Rule):
     name = "bb:semanticsLabel"
-    description = (f"Every BBComponent has SemanticsLabelsAPI:{SEMANTIC_TAXONOMY} whose labels include "
-                   "its bb:category.")
+    description = f"Every BBComponent has SemanticsLabelsAPI:{SEMANTIC_TAXONOMY} whose labels include its bb:category."
     schema_types = (S.COMPONENT_TFTYPE,)
 
     def check_prim(self, prim):
@@ -397,8 +453,11 @@ class SemanticsLabelRule(Rule):
             return
         labels = UsdSemantics.LabelsAPI(prim, SEMANTIC_TAXONOMY).GetLabelsAttr().Get() or []
         if category not in labels:
-            yield Finding("LabelMismatch", f"semantics labels {list(labels)} do not include its "
-                          f"{S.ATTR_CATEGORY} '{category}'", prim.GetPath())
+            yield Finding(
+                "LabelMismatch",
+                f"semantics labels {list(labels)} do not include its {S.ATTR_CATEGORY} '{category}'",
+                prim.GetPath(),
+            )
 
 
 class ExtentsHintRule(Rule):
@@ -407,39 +466,55 @@ class ExtentsHintRule(Rule):
 
     def check_prim(self, prim):
         kind = _kind(prim)
-        if not kind or Kind.Registry.IsA(kind, Kind.Tokens.assembly) or not (
-                Kind.Registry.IsA(kind, Kind.Tokens.group) or Kind.Registry.IsA(kind, Kind.Tokens.component)):
+        if (
+            not kind
+            or Kind.Registry.IsA(kind, Kind.Tokens.assembly)
+            or not (Kind.Registry.IsA(kind, Kind.Tokens.group) or Kind.Registry.IsA(kind, Kind.Tokens.component))
+        ):
             return
         attr = UsdGeom.ModelAPI(prim).GetExtentsHintAttr()
         hint = attr.Get() if attr and attr.HasAuthoredValue() else None
         if hint is None:
             yield Finding("NoExtentsHint", f"{kind} model has no extentsHint", prim.GetPath())
-        elif len(hint) < 2 or len(hint) % 2 or any(
+        elif (
+            len(hint) < 2
+            or len(hint) % 2
+            or any(
                 lo > hi or not math.isfinite(lo) or not math.isfinite(hi)
-                for a, b in zip(hint[0::2], hint[1::2]) for lo, hi in zip(a, b)):
-            yield Finding("BadExtentsHint", f"extentsHint {[tuple(v) for v in hint]} is not a valid range",
-                          prim.GetPath())
+                for a, b in zip(hint[0::2], hint[1::2])
+                for lo, hi in zip(a, b)
+            )
+        ):
+            yield Finding(
+                "BadExtentsHint", f"extentsHint {[tuple(v) for v in hint]} is not a valid range", prim.GetPath()
+            )
 
 
 class StageMetadataRule(Rule):
     name = "bb:stageMetadata"
-    description = ("Every layer of the root layer stack and every payload layer (of every style "
-                   "variant) sets metersPerUnit = 1, upAxis = Z and defaultPrim; the root layer and "
-                   "every layer that defines BBBuilding/BBComponent prims carry fallbackPrimTypes.")
+    description = (
+        "Every layer of the root layer stack and every payload layer (of every style "
+        "variant) sets metersPerUnit = 1, upAxis = Z and defaultPrim; the root layer and "
+        "every layer that defines BBBuilding/BBComponent prims carry fallbackPrimTypes."
+    )
     on_stage = True
 
     def check_stage(self, stage):
         stack = list(stage.GetLayerStack(includeSessionLayers=False))
-        session = {layer.identifier for layer in stage.GetLayerStack(includeSessionLayers=True)} \
-            - {layer.identifier for layer in stack}
+        session = {layer.identifier for layer in stage.GetLayerStack(includeSessionLayers=True)} - {
+            layer.identifier for layer in stack
+        }
         checked: set[str] = set()
         for layer in stack:
             checked.add(layer.identifier)
             yield from self._metadata(layer)
             needs = set(S.FALLBACK_PRIM_TYPES) if layer == stage.GetRootLayer() else self._bb_types(layer)
             yield from self._fallbacks(layer, needs)
-        payload_layers = [layer for layer in stage.GetUsedLayers()
-                          if layer.identifier not in checked and layer.identifier not in session]
+        payload_layers = [
+            layer
+            for layer in stage.GetUsedLayers()
+            if layer.identifier not in checked and layer.identifier not in session
+        ]
         cache = _layer_cache()
         for prim in _components(stage):
             for payloads in _style_payloads(prim).values():
@@ -458,12 +533,16 @@ class StageMetadataRule(Rule):
         info = layer.pseudoRoot
         mpu = info.GetInfo(UsdGeom.Tokens.metersPerUnit) if info.HasInfo(UsdGeom.Tokens.metersPerUnit) else None
         if mpu != 1.0:
-            yield Finding("MetersPerUnit", f"metersPerUnit is {mpu if mpu is not None else 'not authored'}, "
-                          "expected 1", layer=layer)
+            yield Finding(
+                "MetersPerUnit",
+                f"metersPerUnit is {mpu if mpu is not None else 'not authored'}, expected 1",
+                layer=layer,
+            )
         up = info.GetInfo(UsdGeom.Tokens.upAxis) if info.HasInfo(UsdGeom.Tokens.upAxis) else None
         if up != UsdGeom.Tokens.z:
-            yield Finding("UpAxis", f"upAxis is {repr(str(up)) if up is not None else 'not authored'}, "
-                          "expected 'Z'", layer=layer)
+            yield Finding(
+                "UpAxis", f"upAxis is {repr(str(up)) if up is not None else 'not authored'}, expected 'Z'", layer=layer
+            )
         if not layer.defaultPrim:
             yield Finding("DefaultPrim", "no defaultPrim", layer=layer)
 
@@ -493,8 +572,12 @@ class StageMetadataRule(Rule):
         for type_name in sorted(needs):
             got = list(written.get(type_name, []))
             if got != S.FALLBACK_PRIM_TYPES[type_name]:
-                yield Finding("FallbackPrimTypes", f"fallbackPrimTypes for {type_name} is {got or 'missing'}, "
-                              f"expected {S.FALLBACK_PRIM_TYPES[type_name]}", layer=layer)
+                yield Finding(
+                    "FallbackPrimTypes",
+                    f"fallbackPrimTypes for {type_name} is {got or 'missing'}, "
+                    f"expected {S.FALLBACK_PRIM_TYPES[type_name]}",
+                    layer=layer,
+                )
 
 
 class MaterialBoundRule(Rule):
@@ -509,9 +592,15 @@ class MaterialBoundRule(Rule):
 
 
 RULES: tuple[Rule, ...] = (
-    OpeningAttachedRule(), AttachmentTargetRule(), PositiveSizeRule(), VariantSelectionExistsRule(),
+    OpeningAttachedRule(),
+    AttachmentTargetRule(),
+    PositiveSizeRule(),
+    VariantSelectionExistsRule(),
     PayloadResolvesRule(),
-    ModelHierarchyRule(), SemanticsLabelRule(), ExtentsHintRule(), StageMetadataRule(),
+    ModelHierarchyRule(),
+    SemanticsLabelRule(),
+    ExtentsHintRule(),
+    StageMetadataRule(),
     MaterialBoundRule(),
 )
 RULE_NAMES: tuple[str, ...] = tuple(rule.name for rule in RULES)
@@ -519,11 +608,15 @@ RULE_NAMES: tuple[str, ...] = tuple(rule.name for rule in RULES)
 
 # --- registration with UsdValidation ----------------------------------------------------------
 
+
 def _to_errors(findings: Iterable[Finding], stage: Usd.Stage) -> list[UsdValidation.ValidationError]:
     errors = []
     for f in findings:
-        site = UsdValidation.ValidationErrorSite(f.layer, f.path) if f.layer is not None \
+        site = (
+            UsdValidation.ValidationErrorSite(f.layer, f.path)
+            if f.layer is not None
             else UsdValidation.ValidationErrorSite(stage, f.path)
+        )
         errors.append(UsdValidation.ValidationError(f.code, _TYPE_OF_SEVERITY[f.severity], [site], f.message))
     return errors
 
@@ -533,12 +626,14 @@ def _prim_task(rule: Rule):
         if prim.IsPseudoRoot():
             return []
         return _to_errors(rule.check_prim(prim), prim.GetStage())
+
     return task
 
 
 def _stage_task(rule: Rule):
     def task(stage: Usd.Stage, time_range: UsdValidation.ValidationTimeRange):
         return _to_errors(rule.check_stage(stage), stage)
+
     return task
 
 
@@ -556,8 +651,13 @@ def register_validators() -> list[UsdValidation.Validator]:
                 if not Tf.Type.FindByName(type_name):  # ARCHITECTURE §10: an alias never runs
                     raise RuntimeError(f"{rule.name}: schemaTypes entry {type_name!r} is not a TfType name")
             metadata = UsdValidation.ValidatorMetadata(
-                name=rule.name, keywords=[KEYWORD], doc=rule.description,
-                schemaTypes=list(rule.schema_types), isTimeDependent=False, isSuite=False)
+                name=rule.name,
+                keywords=[KEYWORD],
+                doc=rule.description,
+                schemaTypes=list(rule.schema_types),
+                isTimeDependent=False,
+                isSuite=False,
+            )
             if rule.on_stage:
                 registry.RegisterStageValidator(metadata, _stage_task(rule))
             else:
@@ -567,11 +667,13 @@ def register_validators() -> list[UsdValidation.Validator]:
 
 def usd_validators() -> list[UsdValidation.Validator]:
     """Every validator the installed USD plugins register (Pixar's), not bb-usd's."""
-    return [v for v in UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
-            if v.GetMetadata().name not in RULE_NAMES]
+    return [
+        v for v in UsdValidation.ValidationRegistry().GetOrLoadAllValidators() if v.GetMetadata().name not in RULE_NAMES
+    ]
 
 
 # --- variant combinations ---------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Combination:
@@ -594,7 +696,7 @@ def variant_combinations(stage: Usd.Stage) -> list[Combination]:
             vset = vsets.GetVariantSet(set_name)
             current.setdefault(prim.GetPath(), {})[set_name] = vset.GetVariantSelection()
             names = vset.GetVariantNames()
-            if set_name == STYLE_SET:       # a variant --no-bake left unbuilt has nothing to check yet
+            if set_name == STYLE_SET:  # a variant --no-bake left unbuilt has nothing to check yet
                 payloads = _style_payloads(prim)
                 names = [n for n in names if all(_baked(item) for item in payloads.get(n, []))]
             offered.setdefault((_category(prim) or "?", set_name), {})[prim.GetPath()] = names
@@ -603,8 +705,11 @@ def variant_combinations(stage: Usd.Stage) -> list[Combination]:
         names = sorted({n for names in by_prim.values() for n in names})
         group = []
         for name in names:
-            changes = {path: {set_name: name} for path, names in by_prim.items()
-                       if name in names and current[path][set_name] != name}
+            changes = {
+                path: {set_name: name}
+                for path, names in by_prim.items()
+                if name in names and current[path][set_name] != name
+            }
             if changes:
                 group.append(Combination(f"{category} {set_name}={name}", changes))
         per_group.append(group)
@@ -631,13 +736,14 @@ def _apply(session: Sdf.Layer, combo: Combination) -> None:
 
 # --- the report -------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class Issue:
-    severity: str      # "error" | "warning" (| "info", from a validator that emits Info)
-    path: str          # prim or property path, or a layer path relative to the building folder
-    rule: str          # the validator's name, e.g. bb:openingAttached, usdValidation:CompositionErrorTest
+    severity: str  # "error" | "warning" (| "info", from a validator that emits Info)
+    path: str  # prim or property path, or a layer path relative to the building folder
+    rule: str  # the validator's name, e.g. bb:openingAttached, usdValidation:CompositionErrorTest
     message: str
-    code: str = ""     # the validator's error name
+    code: str = ""  # the validator's error name
     combination: str | None = None  # the first variant combination it appeared in; None: as authored
 
     def line(self) -> str:
@@ -649,11 +755,11 @@ class Issue:
 class ValidationReport:
     root: Path
     issues: list[Issue]
-    combinations: list[str]          # labels of the combinations validated, in order
-    combinations_available: int      # how many there were before the cap
-    validators: list[str]            # names of every validator that ran (USD's and bb-usd's)
+    combinations: list[str]  # labels of the combinations validated, in order
+    combinations_available: int  # how many there were before the cap
+    validators: list[str]  # names of every validator that ran (USD's and bb-usd's)
     seconds: float = 0.0
-    payloads_checked: int = 0        # geometry section: payload files whose geometry was checked
+    payloads_checked: int = 0  # geometry section: payload files whose geometry was checked
 
     @property
     def error_count(self) -> int:
@@ -669,11 +775,16 @@ class ValidationReport:
 
     def summary(self) -> str:
         n = len(self.combinations)
-        capped = (f" (capped: {self.combinations_available - n} more not checked; raise --max-combinations)"
-                  if self.combinations_available > n else "")
-        return (f"validated {n} variant combination{'s' * (n != 1)} and the geometry of "
-                f"{_plural(self.payloads_checked, 'payload file')} of {self.root}: "
-                f"{_plural(self.error_count, 'error')}, {_plural(self.warning_count, 'warning')}{capped}")
+        capped = (
+            f" (capped: {self.combinations_available - n} more not checked; raise --max-combinations)"
+            if self.combinations_available > n
+            else ""
+        )
+        return (
+            f"validated {n} variant combination{'s' * (n != 1)} and the geometry of "
+            f"{_plural(self.payloads_checked, 'payload file')} of {self.root}: "
+            f"{_plural(self.error_count, 'error')}, {_plural(self.warning_count, 'warning')}{capped}"
+        )
 
 
 def _plural(n: int, word: str) -> str:
@@ -712,8 +823,9 @@ def _issue(error: UsdValidation.ValidationError, folder: Path, combination: str 
 USD_ERROR_RULE = "usd:error"  # the rule of an issue made from a Tf error USD posted while validating
 
 
-def _validate_once(context: UsdValidation.ValidationContext, validators: list[UsdValidation.Validator],
-                   stage: Usd.Stage) -> tuple[list[UsdValidation.ValidationError], list[tuple[str, str]]]:
+def _validate_once(
+    context: UsdValidation.ValidationContext, validators: list[UsdValidation.Validator], stage: Usd.Stage
+) -> tuple[list[UsdValidation.ValidationError], list[tuple[str, str]]]:
     """All validators in one context; if USD raises a Tf error from inside one (say, a validator
     that opens a corrupt layer), rerun them one at a time so the others' findings survive.
     Returns (errors, [(validator name, why it could not run)]). Python exceptions, i.e. bugs in
@@ -727,7 +839,7 @@ def _validate_once(context: UsdValidation.ValidationContext, validators: list[Us
         try:
             errors += UsdValidation.ValidationContext([validator]).Validate(stage)
         except Tf.ErrorException as exc:
-            failures.append((str(validator.GetMetadata().name), tf_message(str(exc))))
+            failures.append((str(validator.GetMetadata().name), one_line(exc)))
     return errors, failures
 
 
@@ -796,8 +908,15 @@ def _validate_building(folder: Path, max_combinations: int) -> ValidationReport:
         finally:
             _active_cache = None
             for diagnostic in trap.GetErrors():
-                add(Issue("error", "", USD_ERROR_RULE, " ".join(diagnostic.commentary.split()),
-                          str(diagnostic.errorCodeString)))
+                add(
+                    Issue(
+                        "error",
+                        "",
+                        USD_ERROR_RULE,
+                        " ".join(diagnostic.commentary.split()),
+                        str(diagnostic.errorCodeString),
+                    )
+                )
             trap.Clear()
     payloads_checked = 0
     try:
@@ -805,9 +924,16 @@ def _validate_building(folder: Path, max_combinations: int) -> ValidationReport:
     except (InputError, ValueError, RuntimeError) as exc:
         # A stage that does not compose to a layout (the main section says why) gives PCG nothing
         # to place the payloads against: pydantic and pxr report it as ValueError / RuntimeError.
-        why = _first_line(str(exc))
-        add(Issue("error", "", GEOMETRY_SECTION_RULE, f"geometry not checked: the stage does not compose to a "
-                                                      f"layout ({why})", "Geometry"))
+        why = one_line(exc)
+        add(
+            Issue(
+                "error",
+                "",
+                GEOMETRY_SECTION_RULE,
+                f"geometry not checked: the stage does not compose to a layout ({why})",
+                "Geometry",
+            )
+        )
     else:
         payloads_checked, geometry = check_geometry(folder, layout)
         for finding in geometry:
@@ -815,6 +941,11 @@ def _validate_building(folder: Path, max_combinations: int) -> ValidationReport:
     order = {"error": 0, "warning": 1, "info": 2}
     issues = sorted(found.values(), key=lambda i: (order[i.severity], i.path, i.rule, i.message))
     return ValidationReport(
-        root=root, issues=issues, combinations=[c.label for c in checked], combinations_available=len(combos),
+        root=root,
+        issues=issues,
+        combinations=[c.label for c in checked],
+        combinations_available=len(combos),
         validators=sorted(v.GetMetadata().name for v in theirs) + list(RULE_NAMES) + list(GEOMETRY_RULE_NAMES),
-        seconds=time.perf_counter() - start, payloads_checked=payloads_checked)
+        seconds=time.perf_counter() - start,
+        payloads_checked=payloads_checked,
+    )

@@ -4,6 +4,7 @@ row, each under the prompt its layout.json records. Run from the repository root
     bb-usd city 12 --prompts docs/eval/dozen-own-words.txt --workers 1 --no-bake --out /tmp/dozen
     python docs/eval/dozen_grid.py /tmp/dozen docs/eval/dozen-own-words.png
 """
+
 import json
 import sys
 from pathlib import Path

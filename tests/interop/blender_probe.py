@@ -23,17 +23,23 @@ bpy.ops.wm.read_factory_settings(use_empty=True)
 result = bpy.ops.wm.usd_import(
     filepath=STAGE,
     import_all_materials=True,  # all of /Building/Looks, so a variant switch finds its material
-    merge_parent_xform=False,   # one object per prim, so the hierarchy maps back to prim paths
+    merge_parent_xform=False,  # one object per prim, so the hierarchy maps back to prim paths
 )
 if result != {"FINISHED"}:
     sys.exit(f"usd_import returned {result}")
 
 # Blender's own pxr modules (bundled with the wheel, not on sys.path) share its USD library and
 # so its plugin registry: they tell whether our schema plugin was seen.
-sys.path.append(os.path.join(bpy.utils.resource_path("LOCAL"), "python", "lib",
-                             f"python{sys.version_info.major}.{sys.version_info.minor}",
-                             "site-packages"))
-from pxr import Plug, Usd
+sys.path.append(
+    os.path.join(
+        bpy.utils.resource_path("LOCAL"),
+        "python",
+        "lib",
+        f"python{sys.version_info.major}.{sys.version_info.minor}",
+        "site-packages",
+    )
+)
+from pxr import Plug, Usd  # noqa: E402 (Blender's own pxr, found only through the path above)
 
 stage = Usd.Stage.Open(STAGE, Usd.Stage.LoadNone)
 
@@ -64,13 +70,15 @@ for obj in bpy.data.objects:
     mesh.vertices.foreach_get("co", local)
     matrix = np.array(evaluated.matrix_world)
     world = local.reshape(-1, 3) @ matrix[:3, :3].T + matrix[:3, 3]
-    meshes.append({
-        "name": obj.name,
-        "path": prim_path(obj),
-        "vertices": len(mesh.vertices),
-        "bbox": [world.min(axis=0).tolist(), world.max(axis=0).tolist()] if len(world) else None,
-        "materials": sorted({slot.material.name for slot in obj.material_slots if slot.material}),
-    })
+    meshes.append(
+        {
+            "name": obj.name,
+            "path": prim_path(obj),
+            "vertices": len(mesh.vertices),
+            "bbox": [world.min(axis=0).tolist(), world.max(axis=0).tolist()] if len(world) else None,
+            "materials": sorted({slot.material.name for slot in obj.material_slots if slot.material}),
+        }
+    )
     evaluated.to_mesh_clear()
 
 scene = {

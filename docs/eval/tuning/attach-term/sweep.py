@@ -3,6 +3,7 @@ uses them, best of 8 with two passes, every attachment rule as shipped, on the f
 prompts, seed 0, one thread. Arguments: N, then NAME=CHECKPOINT for each row; rows merge into
 pipeline.json beside this file (or the file named by BB_SWEEP_REPORT). Each row also reads the bare
 storeys of windowed walls cut for the stated storeys, as the tall-storeys sweep does."""
+
 import json
 import os
 import sys
@@ -25,9 +26,17 @@ for argument in sys.argv[2:]:
     name, path = argument.split("=", 1)
     model = load_checkpoint(Path(path))
     chosen, row = sweep_row(model, pairs)
-    counts = [attachment.bare_storeys(c.settled.boxes, stated.storeys)
-              for c, (_, stated) in zip(chosen, pairs) if stated.storeys]
-    out[name] = {"checkpoint": path, "sha256": model.sha256, "prompts": n,
-                 "bare_cut_storeys_share": sum(b for _, b in counts) / max(1, sum(t for t, _ in counts)), **row}
+    counts = [
+        attachment.bare_storeys(c.settled.boxes, stated.storeys)
+        for c, (_, stated) in zip(chosen, pairs)
+        if stated.storeys
+    ]
+    out[name] = {
+        "checkpoint": path,
+        "sha256": model.sha256,
+        "prompts": n,
+        "bare_cut_storeys_share": sum(b for _, b in counts) / max(1, sum(t for t, _ in counts)),
+        **row,
+    }
     print(name, json.dumps(out[name]), flush=True)
     report.write_text(json.dumps(out, indent=1) + "\n")

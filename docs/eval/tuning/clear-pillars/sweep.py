@@ -5,6 +5,7 @@ the val prompts that state a porch or its absence (the first N such). Each row a
 chosen layouts, those whose pillars all stand inside a wall (`layouts_with_buried_porch`) and
 the stated-porch check as the verifier now reads it (`porch_clear`). Arguments: N, then the rows
 to run (0 before, 1 shipped); merged into pipeline.json beside this file."""
+
 import json
 import sys
 from pathlib import Path
@@ -40,10 +41,12 @@ for number, (name, count) in enumerate(ROWS.items()):
     verifier.clear_pillars = count
     chosen, row = sweep_row(model, pairs)
     boxes = [c.settled.boxes for c in chosen]
-    out[name] = {"prompts": len(pairs),
-                 "layouts_with_buried_porch": float(np.mean([every_pillar(b) > 0 and SHIPPED(b) == 0 for b in boxes])),
-                 "porch_clear": float(np.mean([(SHIPPED(b) > 0) == s.has_porch for b, (_, s) in zip(boxes, pairs)])),
-                 **row}
+    out[name] = {
+        "prompts": len(pairs),
+        "layouts_with_buried_porch": float(np.mean([every_pillar(b) > 0 and SHIPPED(b) == 0 for b in boxes])),
+        "porch_clear": float(np.mean([(SHIPPED(b) > 0) == s.has_porch for b, (_, s) in zip(boxes, pairs)])),
+        **row,
+    }
     print(name, json.dumps(out[name]), flush=True)
     report.write_text(json.dumps({k: out[k] for k in ROWS if k in out}, indent=1) + "\n")
 verifier.clear_pillars = SHIPPED

@@ -3,15 +3,20 @@ attachment step may make (`attachment._Walls.may_close`). A wall crossing anothe
 overshoots the corner and is cut back onto it; cutting both ends of a wall onto one wall it
 crosses turned a tenement into a sheet (each side wall cut to a 0.05 m post on one middle wall).
 The rules tried: `any` (every close, as before), `overshoot-X` (cut at most X m off the wall) and
-`min-length` (the shipped rule: never leave the wall shorter than MIN_WALL_LENGTH_M). Best of 8 with two passes as `generate` samples, on the first N val prompts, seed 0. Each
-row also counts the chosen layouts with a stub wall (shorter than STUB_M; the grammar's walls are
-at least 3.1 m long over 400 train buildings) and with a plan narrower than NARROW_M (the
-grammar's shortest plan side is 3.9 m). Rows are named by the rule and the verifier's
+`min-length` (the shipped rule: never leave the wall shorter than MIN_WALL_LENGTH_M). Best of 8
+with two passes as `generate` samples, on the first N val prompts, seed 0. Each row also counts
+the chosen layouts with a stub wall (shorter than STUB_M; the grammar's walls are at least 3.1 m
+long over 400 train buildings) and with a plan narrower than NARROW_M (the grammar's shortest
+plan side is 3.9 m). Rows are named by the rule and the verifier's
 STUB_WALLS_WEIGHT (0: stub walls not penalised); give them as arguments, e.g. `any/0 min-length/1`."""
-import json, sys
+
+import json
+import sys
 from pathlib import Path
+
 import numpy as np
 import torch
+
 import bb_usd.attachment as attachment
 import bb_usd.verifier as verifier
 from bb_usd.dataset.build import load_split
@@ -44,6 +49,7 @@ def may_cut_at_most(limit):
         face = (walls.lo[k] if end == 0 else walls.hi[k])[axis]
         target = walls.close_target(axis, end, j)
         return max(0.0, target - face if end == 0 else face - target) <= limit
+
     return may_close
 
 
@@ -54,6 +60,8 @@ def rule(name):
         return may_cut_at_most(float(name.removeprefix("overshoot-")))
     assert name == "min-length", name
     return SHIPPED
+
+
 pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
 model = shipped_model()
 report = Path("docs/eval/tuning/corners/val.json")

@@ -8,6 +8,7 @@ another's plan by half within 1 m); docs/eval/tuning/tall-storeys/val.json's shi
 code before both. Each row also counts the chosen layouts with such a door and with such a pair
 (the grammar's 400 train buildings: none). Arguments: N, then the rows to run (all when none),
 merged into val.json (or the file named by BB_SWEEP_REPORT)."""
+
 import os
 import sys
 from pathlib import Path
@@ -25,24 +26,37 @@ def defects(boxes):
     high = 0
     for door in (b for b in boxes if b.category == "door"):
         k, _ = attachment._host(door, walls, live)
-        at_balcony = any(b.category == "balcony" and abs(float(b.max[2] - door.min[2])) <= attachment.PIER_M
-                         and attachment._gap(b.min, b.max, door.min, door.max) <= attachment.PIER_M for b in boxes)
+        at_balcony = any(
+            b.category == "balcony"
+            and abs(float(b.max[2] - door.min[2])) <= attachment.PIER_M
+            and attachment._gap(b.min, b.max, door.min, door.max) <= attachment.PIER_M
+            for b in boxes
+        )
         high += k is not None and door.min[2] - walls.lo[k][2] > attachment.DOOR_SILL_MOST_M and not at_balcony
     balconies = [b for b in boxes if b.category == "balcony"]
-    stacked = sum(abs(float(a.max[2] - b.max[2])) < attachment.MIN_STOREY_M
-                  and max(attachment._plan_share(a, b), attachment._plan_share(b, a)) > 0
-                  for n, a in enumerate(balconies) for b in balconies[n + 1:])
+    stacked = sum(
+        abs(float(a.max[2] - b.max[2])) < attachment.MIN_STOREY_M
+        and max(attachment._plan_share(a, b), attachment._plan_share(b, a)) > 0
+        for n, a in enumerate(balconies)
+        for b in balconies[n + 1 :]
+    )
     return {"high_door": high, "balconies_within_a_storey": stacked}
 
 
 def rules(lower, stacked):
     def setup():
         attachment.lower_high_doors, attachment.stacked_balconies = lower, stacked
+
     return setup
 
 
-run_sweep(shipped_model(), Path(os.environ.get("BB_SWEEP_REPORT", "docs/eval/tuning/doors-and-balconies/val.json")),
-          {"without the two rules": rules(lambda boxes, hosts, walls, fixed, removed: 0,
-                                          lambda boxes, fixed, removed: []),
-           "with them (shipped)": rules(*SHIPPED)},
-          sys.argv[1:], defects=defects)
+run_sweep(
+    shipped_model(),
+    Path(os.environ.get("BB_SWEEP_REPORT", "docs/eval/tuning/doors-and-balconies/val.json")),
+    {
+        "without the two rules": rules(lambda boxes, hosts, walls, fixed, removed: 0, lambda boxes, fixed, removed: []),
+        "with them (shipped)": rules(*SHIPPED),
+    },
+    sys.argv[1:],
+    defects=defects,
+)

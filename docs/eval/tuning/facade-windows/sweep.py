@@ -4,6 +4,7 @@ brings windows and doors from a wall inside the building onto the facade before 
 the first N val prompts, seed 0, every other rule and the verifier as shipped. Each row also
 gives the share of openings in walls inside the building and the windows a layout has.
 Arguments: N, then the rows to run (all when none), merged into val.json."""
+
 import sys
 from pathlib import Path
 
@@ -23,17 +24,24 @@ def hidden(boxes):
 def shares(chosen, records):
     boxes = [c.settled.boxes for c in chosen]
     openings = sum(sum(b.category in ("door", "window") for b in layout) for layout in boxes)
-    return {"hidden_openings_share": sum(attachment.hidden_openings(layout) for layout in boxes) / max(1, openings),
-            "windows_per_layout": float(np.mean([sum(b.category == "window" for b in layout) for layout in boxes]))}
+    return {
+        "hidden_openings_share": sum(attachment.hidden_openings(layout) for layout in boxes) / max(1, openings),
+        "windows_per_layout": float(np.mean([sum(b.category == "window" for b in layout) for layout in boxes])),
+    }
 
 
 def row(rule):
     def setup():
         attachment.bring_openings_to_facades = rule
+
     return setup
 
 
-run_sweep(shipped_model(), Path("docs/eval/tuning/facade-windows/val.json"),
-          {"without bringing openings to the facades": row(lambda *args: 0),
-           "with it (shipped)": row(SHIPPED)},
-          sys.argv[1:], readings=shares, defects=hidden)
+run_sweep(
+    shipped_model(),
+    Path("docs/eval/tuning/facade-windows/val.json"),
+    {"without bringing openings to the facades": row(lambda *args: 0), "with it (shipped)": row(SHIPPED)},
+    sys.argv[1:],
+    readings=shares,
+    defects=hidden,
+)

@@ -6,10 +6,14 @@ part, |slab levels - stated storeys| (weight 1), for prompts that state storeys.
 the chosen, settled layouts: storeys by window rows and by slab levels (exact and within one),
 how often the two readings agree, and the structure and faithfulness readings of the other
 sweeps. `python docs/eval/tuning/floor-storeys/sweep.py 60`."""
-import json, sys
+
+import json
+import sys
 from pathlib import Path
+
 import numpy as np
 import torch
+
 from bb_usd import verifier
 from bb_usd.candidates import best_layouts
 from bb_usd.dataset.build import load_split
@@ -36,20 +40,31 @@ prompts = [p for p, _ in pairs]
 model = shipped_model()
 report = Path("docs/eval/tuning/floor-storeys/val.json")
 out = {}
-for name, parts in (("shipped: window rows only", SHIPPED), ("floor levels also scored (weight 1)", with_floor_storeys)):
+for name, parts in (
+    ("shipped: window rows only", SHIPPED),
+    ("floor levels also scored (weight 1)", with_floor_storeys),
+):
     verifier.penalty_parts = parts
-    chosen = [c for i in range(0, n, 5) for c in best_layouts(model, prompts[i:i + 5], candidates=8, seed=0,
-                                                              settings=SamplerSettings())]
+    chosen = [
+        c
+        for i in range(0, n, 5)
+        for c in best_layouts(model, prompts[i : i + 5], candidates=8, seed=0, settings=SamplerSettings())
+    ]
     readings = chosen_readings([stated for _, stated in pairs], chosen)
     stated_storeys = [(stated.storeys, c.settled.boxes) for (_, stated), c in zip(pairs, chosen) if stated.storeys]
     rows = np.array([storeys_from_windows(b) for _, b in stated_storeys])
     slabs = np.array([storeys_from_floors(b) for _, b in stated_storeys])
     target = np.array([s for s, _ in stated_storeys])
     out[name] = {
-        "prompts": n, "prompts_stating_storeys": len(target),
-        "window_rows_exact": float(np.mean(rows == target)), "window_rows_within_one": float(np.mean(abs(rows - target) <= 1)),
-        "slab_levels_exact": float(np.mean(slabs == target)), "slab_levels_within_one": float(np.mean(abs(slabs - target) <= 1)),
+        "prompts": n,
+        "prompts_stating_storeys": len(target),
+        "window_rows_exact": float(np.mean(rows == target)),
+        "window_rows_within_one": float(np.mean(abs(rows - target) <= 1)),
+        "slab_levels_exact": float(np.mean(slabs == target)),
+        "slab_levels_within_one": float(np.mean(abs(slabs - target) <= 1)),
         "readings_agree": float(np.mean(rows == slabs)),
-        **{k: v for k, v in readings.items() if k != "checks"}, **readings["checks"]}
+        **{k: v for k, v in readings.items() if k != "checks"},
+        **readings["checks"],
+    }
     print(name, json.dumps(out[name]), flush=True)
     report.write_text(json.dumps(out, indent=1) + "\n")

@@ -4,6 +4,7 @@ the ground goes). Best of 8 with two passes as `generate` samples, on the first 
 seed 0, every other rule as shipped. Each row counts the chosen layouts with a balcony starting
 under LOWEST_BALCONY_M (the grammar's 400 train buildings: none). Arguments: N, then the rows to
 run (0 without, 1 with, shipped), merged into val.json beside this file."""
+
 import sys
 from pathlib import Path
 
@@ -22,7 +23,13 @@ def rule(find):
     return setting(attachment, "ground_balconies", find)
 
 
-run_sweep(shipped_model(), Path("docs/eval/tuning/ground-balconies/val.json"),
-          {"without the ground-balcony rule": rule(lambda boxes, fixed, removed, ground: []),
-           "with the ground-balcony rule (shipped)": rule(SHIPPED)},
-          sys.argv[1:], defects=low_balcony)
+run_sweep(
+    shipped_model(),
+    Path("docs/eval/tuning/ground-balconies/val.json"),
+    {
+        "without the ground-balcony rule": rule(lambda boxes, fixed, removed, ground: []),
+        "with the ground-balcony rule (shipped)": rule(SHIPPED),
+    },
+    sys.argv[1:],
+    defects=low_balcony,
+)

@@ -5,6 +5,7 @@ one storey for any building), window rows counted at the scale their own count i
 largest N at which N storeys' height reads N rows), and the doors left in (DOOR_HEIGHT_M, for
 reference). Writes doorless.json beside this file: the ratio recovered/true, median, 10th and
 90th percentiles, and the share within 15 %."""
+
 import json
 from pathlib import Path
 
@@ -22,8 +23,12 @@ def wall_height(boxes) -> float:
 
 
 def rows_at(windows, scale: float) -> int:
-    return storeys_from_windows([Box(category="window", center=tuple(v * scale for v in b.center),
-                                     size=tuple(v * scale for v in b.size)) for b in windows])
+    return storeys_from_windows(
+        [
+            Box(category="window", center=tuple(v * scale for v in b.center), size=tuple(v * scale for v in b.size))
+            for b in windows
+        ]
+    )
 
 
 def self_consistent(windows, height: float) -> float:
@@ -34,12 +39,20 @@ def self_consistent(windows, height: float) -> float:
 def summary(ratios) -> dict:
     ratios = np.asarray(ratios)
     p10, p90 = np.percentile(ratios, [10, 90])
-    return {"median": round(float(np.median(ratios)), 3), "p10": round(float(p10), 3), "p90": round(float(p90), 3),
-            "within_15_percent": round(float(np.mean(np.abs(np.log(ratios)) < np.log(1.15))), 3)}
+    return {
+        "median": round(float(np.median(ratios)), 3),
+        "p10": round(float(p10), 3),
+        "p90": round(float(p90), 3),
+        "within_15_percent": round(float(np.mean(np.abs(np.log(ratios)) < np.log(1.15))), 3),
+    }
 
 
-rows = {"window height (shipped)": [], "window rows in unit coordinates (before)": [],
-        "window rows at their own scale": [], "doors kept (door height)": []}
+rows = {
+    "window height (shipped)": [],
+    "window rows in unit coordinates (before)": [],
+    "window rows at their own scale": [],
+    "doors kept (door height)": [],
+}
 records = load_split(Path("data/blocks"), "val")
 for record in records:
     metric = [b.to_box() for b in record.boxes]
@@ -48,7 +61,8 @@ for record in records:
     height = wall_height(unit.boxes)
     rows["window height (shipped)"].append(WINDOW_HEIGHT_M / np.median([b.size[2] for b in windows]) / unit.scale_m)
     rows["window rows in unit coordinates (before)"].append(
-        storeys_height_m(storeys_from_windows(windows)) / height / unit.scale_m)
+        storeys_height_m(storeys_from_windows(windows)) / height / unit.scale_m
+    )
     rows["window rows at their own scale"].append(self_consistent(windows, height) / unit.scale_m)
     with_doors = BoxLayout.from_metric(metric)
     doors = [b.size[2] for b in with_doors.boxes if b.category == "door"]

@@ -9,6 +9,7 @@ churches have tall storeys. This fits the walls' height as `ground + upper * (st
 each function a prompt can state (and once for all, used when it states none), by least squares
 on the relative error, and reports each rule's recovered/true scale on val, whose buildings are
 scaled from their own descriptions (the first), as `generate` scales a sample. Writes fit.json."""
+
 import json
 from collections import defaultdict
 from pathlib import Path
@@ -43,16 +44,21 @@ def recovered(record, rule):
     return (ground + upper * (stated.storeys - 1)) / _wall_height(unit.boxes) / unit.scale_m
 
 
-rules = {"3.0 m a storey (the last rule)": lambda function: (3.0, 3.0),
-         "fitted per function": lambda function: table.get(function, table["(not stated)"])}
+rules = {
+    "3.0 m a storey (the last rule)": lambda function: (3.0, 3.0),
+    "fitted per function": lambda function: table.get(function, table["(not stated)"]),
+}
 report = {"wall_height_m (ground, upper), fitted on train": table, "train buildings": len(train)}
 for split in ("train", "val"):
     records = [r for r in load_split(Path("data/blocks"), split) if parse_prompt(r.descriptions[0]).storeys]
     for name, rule in rules.items():
         ratio = np.array([recovered(r, rule) for r in records])
-        report[f"{split}: {name}"] = {"buildings": len(records), "recovered/true median": round(float(np.median(ratio)), 3),
-                                       "q10": round(float(np.percentile(ratio, 10)), 3),
-                                       "q90": round(float(np.percentile(ratio, 90)), 3),
-                                       "mean |log|": round(float(np.mean(np.abs(np.log(ratio)))), 3)}
+        report[f"{split}: {name}"] = {
+            "buildings": len(records),
+            "recovered/true median": round(float(np.median(ratio)), 3),
+            "q10": round(float(np.percentile(ratio, 10)), 3),
+            "q90": round(float(np.percentile(ratio, 90)), 3),
+            "mean |log|": round(float(np.mean(np.abs(np.log(ratio)))), 3),
+        }
 print(json.dumps(report, indent=1))
 Path("docs/eval/tuning/metric-scale/fit.json").write_text(json.dumps(report, indent=1) + "\n")

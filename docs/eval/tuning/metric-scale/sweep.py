@@ -6,9 +6,12 @@ as shipped. Besides the sweep readings, each row gives the chosen layouts' size 
 building each prompt describes (median ratio of the walls' plan, long and short side, and
 height). Arguments: N, then the rows to run
 (0 the last rule, 1 fitted, shipped), merged into val.json."""
+
 import sys
 from pathlib import Path
+
 import numpy as np
+
 import bb_usd.rules as rules
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
@@ -24,17 +27,27 @@ def plan(boxes):
 
 def against_val(chosen, records):
     ratio = np.median([plan(c.settled.boxes) / plan(r.boxes) for c, r in zip(chosen, records)], 0)
-    return {"plan_long_vs_val": round(float(ratio[0]), 3), "plan_short_vs_val": round(float(ratio[1]), 3),
-            "height_vs_val": round(float(ratio[2]), 3)}
+    return {
+        "plan_long_vs_val": round(float(ratio[0]), 3),
+        "plan_short_vs_val": round(float(ratio[1]), 3),
+        "height_vs_val": round(float(ratio[2]), 3),
+    }
 
 
 def scale(heights, door):
     def setup():
         rules.STOREY_HEIGHTS_M, rules.DOOR_HEIGHT_M = heights, door
+
     return setup
 
 
-run_sweep(shipped_model(), Path("docs/eval/tuning/metric-scale/val.json"),
-          {"3.0 m a storey, 2.1 m doors": scale({k: (3.0, 3.0) for k in FITTED[0]}, 2.1),
-           "storey heights per function, 2.23 m doors (shipped)": scale(*FITTED)},
-          sys.argv[1:], readings=against_val)
+run_sweep(
+    shipped_model(),
+    Path("docs/eval/tuning/metric-scale/val.json"),
+    {
+        "3.0 m a storey, 2.1 m doors": scale({k: (3.0, 3.0) for k in FITTED[0]}, 2.1),
+        "storey heights per function, 2.23 m doors (shipped)": scale(*FITTED),
+    },
+    sys.argv[1:],
+    readings=against_val,
+)

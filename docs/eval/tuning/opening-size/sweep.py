@@ -5,10 +5,14 @@ passes as `generate` samples, on the first N val prompts, seed 0, every other ru
 Each row also counts the chosen layouts with an opening smaller than that, and the share of
 such openings among all. Arguments: N, then the rows to run (0 without, 1 with, shipped),
 merged into val.json."""
-import json, sys
+
+import json
+import sys
 from pathlib import Path
+
 import numpy as np
 import torch
+
 import bb_usd.attachment as attachment
 from bb_usd.dataset.build import load_split
 from bb_usd.metrics.chosen import sweep_row
@@ -30,15 +34,21 @@ pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
 model = shipped_model()
 report = Path("docs/eval/tuning/opening-size/val.json")
 out = json.loads(report.read_text()) if report.exists() else {}
-rows = {"openings as sampled": {k: (0.0, 0.0) for k in SHIPPED}, "openings grown to the grammar's smallest (shipped)": SHIPPED}
+rows = {
+    "openings as sampled": {k: (0.0, 0.0) for k in SHIPPED},
+    "openings grown to the grammar's smallest (shipped)": SHIPPED,
+}
 for number, (name, least) in enumerate(rows.items()):
     if only and number not in only:
         continue
     attachment.MIN_OPENING_M = least
     chosen, row = sweep_row(model, pairs)
     openings = [[b for b in c.settled.boxes if b.category in SHIPPED] for c in chosen]
-    out[name] = {"layouts_with_small_opening": float(np.mean([any(map(small, o)) for o in openings])),
-                 "small_openings": sum(map(small, sum(openings, []))) / max(1, len(sum(openings, []))),
-                 "openings_per_layout": float(np.mean([len(o) for o in openings])), **row}
+    out[name] = {
+        "layouts_with_small_opening": float(np.mean([any(map(small, o)) for o in openings])),
+        "small_openings": sum(map(small, sum(openings, []))) / max(1, len(sum(openings, []))),
+        "openings_per_layout": float(np.mean([len(o) for o in openings])),
+        **row,
+    }
     print(name, json.dumps(out[name]), flush=True)
     report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")

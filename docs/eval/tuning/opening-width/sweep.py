@@ -4,8 +4,10 @@ along the wall (the last rule) against the larger of its two plan extents (shipp
 than wide. Best of 8 with two passes as `generate` samples, on the first N val prompts, seed 0,
 every other rule as shipped. Arguments: N, then the rows to run (0 the last rule, 1 shipped),
 merged into val.json."""
+
 import sys
 from pathlib import Path
+
 import bb_usd.attachment as attachment
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
@@ -26,9 +28,16 @@ def along_the_wall_as_drawn(opening, wall_lo, wall_hi):
 def snapping(snap):
     def setup():
         attachment.snap_opening = snap
+
     return setup
 
 
-run_sweep(shipped_model(), Path("docs/eval/tuning/opening-width/val.json"),
-          {"width as drawn along the wall": snapping(along_the_wall_as_drawn),
-           "width the larger plan extent (shipped)": snapping(SHIPPED)}, sys.argv[1:])
+run_sweep(
+    shipped_model(),
+    Path("docs/eval/tuning/opening-width/val.json"),
+    {
+        "width as drawn along the wall": snapping(along_the_wall_as_drawn),
+        "width the larger plan extent (shipped)": snapping(SHIPPED),
+    },
+    sys.argv[1:],
+)

@@ -5,6 +5,7 @@ plan extent (the width the attachment step gives an opening), height, and that w
 and length; medians, their ratio to the data's, and the share of windows
 deeper than wide. Arguments: N (the first N val prompts), then NAME=CHECKPOINT for each row;
 rows merge into widths.json beside this file."""
+
 import json
 import sys
 from pathlib import Path
@@ -28,14 +29,25 @@ def window_sizes(boxes) -> np.ndarray:
     for window in (b for b in boxes if b.category == "window" and walls):
         host = min(walls, key=lambda w: gap_distance(w, window))
         normal = wall_normal_axis(host)
-        rows.append((window.size[1 - normal], window.size[normal], max(window.size[:2]), window.size[2],
-                     host.size[normal], host.size[1 - normal]))
+        rows.append(
+            (
+                window.size[1 - normal],
+                window.size[normal],
+                max(window.size[:2]),
+                window.size[2],
+                host.size[normal],
+                host.size[1 - normal],
+            )
+        )
     return np.array(rows, dtype=float).reshape(-1, len(READINGS))
 
 
 def summary(sizes: np.ndarray, n: int) -> dict:
-    return {**{k: float(np.median(sizes[:, i])) for i, k in enumerate(READINGS)},
-            "deeper_than_wide": float(np.mean(sizes[:, 1] > sizes[:, 0])), "windows_per_layout": len(sizes) / n}
+    return {
+        **{k: float(np.median(sizes[:, i])) for i, k in enumerate(READINGS)},
+        "deeper_than_wide": float(np.mean(sizes[:, 1] > sizes[:, 0])),
+        "windows_per_layout": len(sizes) / n,
+    }
 
 
 torch.set_num_threads(1)
@@ -44,15 +56,20 @@ n = int(sys.argv[1])
 records = load_split(Path("data/blocks"), "val")[:n]
 prompts = [prompt for prompt, _ in test_prompts(records)]
 out = json.loads(report.read_text()) if report.exists() else {}
-data = summary(np.concatenate([window_sizes(BoxLayout.from_metric([b.to_box() for b in r.boxes]).boxes)
-                               for r in records]), n)
+data = summary(
+    np.concatenate([window_sizes(BoxLayout.from_metric([b.to_box() for b in r.boxes]).boxes) for r in records]), n
+)
 out["val buildings"] = data
 for argument in sys.argv[2:]:
     name, path = argument.split("=", 1)
     model = load_checkpoint(Path(path))
     layouts = sample_layouts(model, prompts, seed=0, settings=SamplerSettings(energy_guidance=False))
     row = summary(np.concatenate([window_sizes(ls[0].boxes) for ls in layouts]), n)
-    out[name] = {"checkpoint": path, "sha256": model.sha256,
-                 **row, **{f"{k}_ratio": row[k] / data[k] for k in READINGS}}
+    out[name] = {
+        "checkpoint": path,
+        "sha256": model.sha256,
+        **row,
+        **{f"{k}_ratio": row[k] / data[k] for k in READINGS},
+    }
     print(name, json.dumps(out[name]), flush=True)
 report.write_text(json.dumps(out, indent=1) + "\n")

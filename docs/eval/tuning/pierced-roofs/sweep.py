@@ -5,9 +5,13 @@ tenement's flat roof sampled at 11.4 m through walls 17 m tall. Best of 8 with t
 corner and slab rules of `docs/eval/tuning/corners/` and `slabs/` included). Each row also counts
 the chosen layouts with such a roof, read by the rule on a copy of the settled boxes.
 Arguments: N, then the rows to run (0 without, 1 with, shipped), merged into val.json."""
-import json, sys
+
+import json
+import sys
 from pathlib import Path
+
 import torch
+
 import bb_usd.attachment as attachment
 from bb_usd.dataset.build import load_split
 from bb_usd.metrics.chosen import sweep_row
@@ -29,8 +33,10 @@ pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
 model = shipped_model()
 report = Path("docs/eval/tuning/pierced-roofs/val.json")
 out = json.loads(report.read_text()) if report.exists() else {}
-rows = {"without raising pierced roofs": lambda boxes, walls, live, fixed: 0,
-        "pierced roofs raised onto their walls (shipped)": SHIPPED}
+rows = {
+    "without raising pierced roofs": lambda boxes, walls, live, fixed: 0,
+    "pierced roofs raised onto their walls (shipped)": SHIPPED,
+}
 for number, (name, rule) in enumerate(rows.items()):
     if only and number not in only:
         continue

@@ -4,8 +4,10 @@ with two passes as `generate` samples, on the first N val prompts, seed 0, every
 shipped. Each row also counts the chosen layouts that leave more than a tenth of their roofs'
 edges over no wall (`roof_edges_walled` below 0.9; the grammar's 400 train buildings: none).
 Arguments: N, then the rows to run (0 without, 1 with, shipped), merged into val.json."""
+
 import sys
 from pathlib import Path
+
 import bb_usd.attachment as attachment
 from bb_usd.metrics.chosen import run_sweep, setting
 from bb_usd.metrics.structure import wall_roof_readings
@@ -24,7 +26,13 @@ def rule(close):
     return setting(attachment, "close_roof_edges", close)
 
 
-run_sweep(shipped_model(), Path("docs/eval/tuning/roof-edges/val.json"),
-          {"without the roof-edge rule": rule(lambda boxes, walls, live, fixed=frozenset(): (0, [])),
-           "with the roof-edge rule (shipped)": rule(SHIPPED)},
-          sys.argv[1:], defects=open_front)
+run_sweep(
+    shipped_model(),
+    Path("docs/eval/tuning/roof-edges/val.json"),
+    {
+        "without the roof-edge rule": rule(lambda boxes, walls, live, fixed=frozenset(): (0, [])),
+        "with the roof-edge rule (shipped)": rule(SHIPPED),
+    },
+    sys.argv[1:],
+    defects=open_front,
+)

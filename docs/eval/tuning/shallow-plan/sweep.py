@@ -3,6 +3,7 @@
 Best of 8 with two passes as `generate` samples, on the first N val prompts, seed 0, every rule
 as shipped. Each row also counts the chosen layouts with such a plan. Arguments: N, then the rows
 to run (all when none), merged into val.json (or the file named by BB_SWEEP_REPORT)."""
+
 import os
 import sys
 from pathlib import Path
@@ -33,9 +34,14 @@ def without_part(settled, openings, stated):
 def row(parts):
     def setup():
         verifier.penalty_parts = parts
+
     return setup
 
 
-run_sweep(shipped_model(), Path(os.environ.get("BB_SWEEP_REPORT", "docs/eval/tuning/shallow-plan/val.json")),
-          {"without shallow_plan": row(without_part), "with shallow_plan (shipped)": row(SHIPPED)},
-          sys.argv[1:], defects=shallow)
+run_sweep(
+    shipped_model(),
+    Path(os.environ.get("BB_SWEEP_REPORT", "docs/eval/tuning/shallow-plan/val.json")),
+    {"without shallow_plan": row(without_part), "with shallow_plan (shipped)": row(SHIPPED)},
+    sys.argv[1:],
+    defects=shallow,
+)

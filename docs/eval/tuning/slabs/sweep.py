@@ -7,9 +7,13 @@ defects reach the built layout. Arguments: N, then the rows to run (0 neither ru
 slabs only, 2 both, shipped), merged into val.json. val.json was measured with slabs dropped
 when more than 0.05 m from every wall; the shipped DETACHED_SLAB_M is 0.5 m (a completion's
 slabs sampled 0.1 m inside the drawn walls were dropped at 0.05 m), not rerun here."""
-import json, sys
+
+import json
+import sys
 from pathlib import Path
+
 import torch
+
 import bb_usd.attachment as attachment
 from bb_usd.dataset.build import load_split
 from bb_usd.metrics.chosen import sweep_row
@@ -17,15 +21,16 @@ from bb_usd.model.evaluate import test_prompts
 from bb_usd.pipeline import shipped_model
 
 SHIPPED = {"stacked_slabs": attachment.stacked_slabs, "detached_floors": attachment.detached_floors}
-OFF = {"stacked_slabs": lambda *args: [],
-       "detached_floors": lambda boxes, walls, live, fixed, removed: []}
+OFF = {"stacked_slabs": lambda *args: [], "detached_floors": lambda boxes, walls, live, fixed, removed: []}
 
 
 def defects(boxes):
     walls = attachment._Walls(boxes)
     live = list(range(len(walls.index)))
-    return {"stacked_slabs": len(SHIPPED["stacked_slabs"](boxes, frozenset(), set())),
-            "detached_floor": len(SHIPPED["detached_floors"](boxes, walls, live, frozenset(), set()))}
+    return {
+        "stacked_slabs": len(SHIPPED["stacked_slabs"](boxes, frozenset(), set())),
+        "detached_floor": len(SHIPPED["detached_floors"](boxes, walls, live, frozenset(), set())),
+    }
 
 
 torch.set_num_threads(1)
@@ -35,8 +40,11 @@ pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])
 model = shipped_model()
 report = Path("docs/eval/tuning/slabs/val.json")
 out = json.loads(report.read_text()) if report.exists() else {}
-rows = {"without the slab rules": OFF, "stacked slabs kept as one": {**OFF, "stacked_slabs": SHIPPED["stacked_slabs"]},
-        "stacked slabs kept as one, detached slabs dropped (shipped)": SHIPPED}
+rows = {
+    "without the slab rules": OFF,
+    "stacked slabs kept as one": {**OFF, "stacked_slabs": SHIPPED["stacked_slabs"]},
+    "stacked slabs kept as one, detached slabs dropped (shipped)": SHIPPED,
+}
 for number, (name, rules) in enumerate(rows.items()):
     if only and number not in only:
         continue

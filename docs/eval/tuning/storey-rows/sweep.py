@@ -5,9 +5,12 @@ rule as shipped. Each row also counts the chosen layouts with a bare storey on a
 (storeys and hosts as the step reads them; the grammar's 400 train buildings: none) and the
 share of such storeys that are bare. Arguments: N, then the rows to run (0 without, 1 with,
 shipped), merged into val.json."""
+
 import sys
 from pathlib import Path
+
 import numpy as np
+
 import bb_usd.attachment as attachment
 from bb_usd.metrics.chosen import run_sweep, setting
 from bb_usd.pipeline import shipped_model
@@ -21,15 +24,24 @@ def bare_storey(boxes):
 
 def bare_share(chosen, records):
     counts = [attachment.bare_storeys(c.settled.boxes) for c in chosen]
-    return {"bare_storeys_share": sum(b for _, b in counts) / max(1, sum(t for t, _ in counts)),
-            "windows_per_layout": float(np.mean([sum(b.category == "window" for b in c.settled.boxes) for c in chosen]))}
+    return {
+        "bare_storeys_share": sum(b for _, b in counts) / max(1, sum(t for t, _ in counts)),
+        "windows_per_layout": float(np.mean([sum(b.category == "window" for b in c.settled.boxes) for c in chosen])),
+    }
 
 
 def rule(repeat):
     return setting(attachment, "repeat_window_rows", repeat)
 
 
-run_sweep(shipped_model(), Path("docs/eval/tuning/storey-rows/val.json"),
-          {"without the storey rule": rule(lambda boxes, hosts, walls, removed: []),
-           "with the storey rule (shipped)": rule(SHIPPED)},
-          sys.argv[1:], readings=bare_share, defects=bare_storey)
+run_sweep(
+    shipped_model(),
+    Path("docs/eval/tuning/storey-rows/val.json"),
+    {
+        "without the storey rule": rule(lambda boxes, hosts, walls, removed: []),
+        "with the storey rule (shipped)": rule(SHIPPED),
+    },
+    sys.argv[1:],
+    readings=bare_share,
+    defects=bare_storey,
+)

@@ -6,6 +6,7 @@ Each row also reads, over the prompts stating storeys, the storeys of windowed w
 way that have no opening, the layouts whose window rows read more storeys than stated (plus
 one), and the windows per layout. Arguments: N, then the rows to run (all when none), merged
 into val.json (or the file named by BB_SWEEP_REPORT)."""
+
 import os
 import sys
 from pathlib import Path
@@ -22,23 +23,32 @@ SHIPPED = attachment.TALL_STOREY_SHARE
 
 
 def tall_storey_readings(chosen, records):
-    attachment.TALL_STOREY_SHARE = SHIPPED        # the same cut reads every row
+    attachment.TALL_STOREY_SHARE = SHIPPED  # the same cut reads every row
     stated = [(c.settled.boxes, s.storeys) for c, (_, s) in zip(chosen, test_prompts(records)) if s.storeys]
     counts = [attachment.bare_storeys(boxes, n) for boxes, n in stated]
-    return {"bare_cut_storeys_share": sum(b for _, b in counts) / max(1, sum(t for t, _ in counts)),
-            "layouts_with_bare_cut_storey": sum(b > 0 for _, b in counts) / max(1, len(counts)),
-            "layouts_reading_too_many_storeys": sum((infer_storeys(boxes) or 0) > n + 1 for boxes, n in stated)
-            / max(1, len(stated)),
-            "windows_per_layout": float(np.mean([sum(b.category == "window" for b in c.settled.boxes) for c in chosen]))}
+    return {
+        "bare_cut_storeys_share": sum(b for _, b in counts) / max(1, sum(t for t, _ in counts)),
+        "layouts_with_bare_cut_storey": sum(b > 0 for _, b in counts) / max(1, len(counts)),
+        "layouts_reading_too_many_storeys": sum((infer_storeys(boxes) or 0) > n + 1 for boxes, n in stated)
+        / max(1, len(stated)),
+        "windows_per_layout": float(np.mean([sum(b.category == "window" for b in c.settled.boxes) for c in chosen])),
+    }
 
 
 def share(value):
     def setup():
         attachment.TALL_STOREY_SHARE = value
+
     return setup
 
 
-run_sweep(shipped_model(), Path(os.environ.get("BB_SWEEP_REPORT", "docs/eval/tuning/tall-storeys/val.json")),
-          {"without the cut of tall storeys": share(float("inf")),
-           f"cut at {SHIPPED} x height over storeys (shipped)": share(SHIPPED)},
-          sys.argv[1:], readings=tall_storey_readings)
+run_sweep(
+    shipped_model(),
+    Path(os.environ.get("BB_SWEEP_REPORT", "docs/eval/tuning/tall-storeys/val.json")),
+    {
+        "without the cut of tall storeys": share(float("inf")),
+        f"cut at {SHIPPED} x height over storeys (shipped)": share(SHIPPED),
+    },
+    sys.argv[1:],
+    readings=tall_storey_readings,
+)

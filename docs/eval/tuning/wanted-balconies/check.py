@@ -3,6 +3,7 @@ own words (not the val split: its grammar descriptions always give a count, and 
 paraphrased set, which is never tuned on). Best of 8 with two passes as `generate` samples,
 seed 0, with the verifier ignoring `wants_balconies` and holding layouts to it; prints and
 writes to result.json the balconies each chosen layout has. Run from the repository root."""
+
 import json
 from pathlib import Path
 
@@ -29,8 +30,9 @@ model = shipped_model()
 parts = verifier.penalty_parts
 out = {}
 for name, ignore in (("ignoring wants_balconies", True), ("holding layouts to it (shipped)", False)):
-    verifier.penalty_parts = ((lambda s, o, stated: parts(s, o, stated.model_copy(update={"wants_balconies": None})))
-                              if ignore else parts)
+    verifier.penalty_parts = (
+        (lambda s, o, stated: parts(s, o, stated.model_copy(update={"wants_balconies": None}))) if ignore else parts
+    )
     chosen = best_layouts(model, PROMPTS, candidates=8, seed=0, settings=SamplerSettings())
     counts = [sum(b.category == "balcony" for b in c.settled.boxes) for c in chosen]
     out[name] = {"balconies": dict(zip(PROMPTS, counts)), "with_balconies": sum(n > 0 for n in counts) / len(counts)}

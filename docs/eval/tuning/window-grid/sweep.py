@@ -7,9 +7,13 @@ shipped. Besides the sweep readings, each row gives the windows per layout and t
 their walls' grid places (columns x rows of the openings on a wall, doors counted) that hold an
 opening; the first 40 val buildings: 15.3 windows, 0.84. Arguments: N, then the rows to run
 (0 neither, 1 grids completed, 2 both, shipped), merged into val.json."""
-import json, sys
+
+import json
+import sys
 from pathlib import Path
+
 import numpy as np
+
 import bb_usd.attachment as attachment
 from bb_usd.dataset.build import load_split
 from bb_usd.layout import OPENINGS
@@ -32,26 +36,41 @@ def grid_fill(boxes):
     for opening in (b for b in boxes if b.category in OPENINGS and walls):
         k = min(range(len(walls)), key=lambda k: gap_distance(walls[k], opening))
         on_wall.setdefault(k, []).append(opening)
-    fills = [len(o) / (groups([b.center[1 - wall_normal_axis(walls[k])] for b in o], attachment.COLUMN_TOLERANCE_M)
-                       * groups([b.min[2] for b in o], attachment.ALIGN_TOLERANCE_M)) for k, o in on_wall.items()]
+    fills = [
+        len(o)
+        / (
+            groups([b.center[1 - wall_normal_axis(walls[k])] for b in o], attachment.COLUMN_TOLERANCE_M)
+            * groups([b.min[2] for b in o], attachment.ALIGN_TOLERANCE_M)
+        )
+        for k, o in on_wall.items()
+    ]
     return float(np.mean(fills)) if fills else 0.0
 
 
 def windows(boxes):
-    return {"windows_per_layout": float(np.mean([sum(b.category == "window" for b in layout) for layout in boxes])),
-            "grid_fill": float(np.mean([grid_fill(layout) for layout in boxes]))}
+    return {
+        "windows_per_layout": float(np.mean([sum(b.category == "window" for b in layout) for layout in boxes])),
+        "grid_fill": float(np.mean([grid_fill(layout) for layout in boxes])),
+    }
 
 
 def rules_(complete, columns):
     def setup():
         attachment.complete_window_grids, attachment.align_columns_across_rows = complete, columns
+
     return setup
 
 
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
 print("val buildings", json.dumps(windows([r.boxes for r in load_split(Path("data/blocks"), "val")[:n]])), flush=True)
-run_sweep(shipped_model(), Path("docs/eval/tuning/window-grid/val.json"),
-          {"grids as sampled": rules_(lambda *args: [], lambda *args: 0),
-           "grids completed": rules_(SHIPPED[0], lambda *args: 0),
-           "columns lined up across rows, grids completed (shipped)": rules_(*SHIPPED)},
-          sys.argv[1:], readings=lambda chosen, records: windows([c.settled.boxes for c in chosen]))
+run_sweep(
+    shipped_model(),
+    Path("docs/eval/tuning/window-grid/val.json"),
+    {
+        "grids as sampled": rules_(lambda *args: [], lambda *args: 0),
+        "grids completed": rules_(SHIPPED[0], lambda *args: 0),
+        "columns lined up across rows, grids completed (shipped)": rules_(*SHIPPED),
+    },
+    sys.argv[1:],
+    readings=lambda chosen, records: windows([c.settled.boxes for c in chosen]),
+)
