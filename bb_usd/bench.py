@@ -214,7 +214,7 @@ def bench_pcg(components: int = 40, runs: int = 5, prompt: str | None = None) ->
     a warm-up that loads the asset library), triangles, output size, and the share of the time
     spent in booleans (wall carving) and in tile unions."""
     import bb_usd.pcg.parts as parts_module
-    from bb_usd.asset_library import load_library
+    from bb_usd.assets.library import load_library
     from bb_usd.pcg.build import all_inputs, build_geometry
 
     prompt = prompt or DEFAULT_PROMPT
@@ -267,7 +267,7 @@ def bench_rebuild(runs: int = 5, prompt: str | None = None, seed: int = 0) -> di
     it), every variant baked, against a full PCG of the same building in the same run."""
     from pxr import Gf, Sdf, Usd
 
-    from bb_usd.asset_library import load_library
+    from bb_usd.assets.library import load_library
     from bb_usd.pcg.build import build_geometry
     from bb_usd.usd.edits import rebuild
     from bb_usd.usd.read_stage import open_building

@@ -140,7 +140,7 @@ def _load_models(layout_source: str, threads: int) -> None:
     (torch's default of one thread per core in every worker oversubscribes it)."""
     import torch
 
-    from bb_usd.asset_library import load_library
+    from bb_usd.assets.library import load_library
     from bb_usd.model.text import text_encoder
     from bb_usd.pipeline import shipped_model
 

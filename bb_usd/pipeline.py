@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Usd
 
-from bb_usd.asset_library import load_library
+from bb_usd.assets.library import load_library
 from bb_usd.errors import InputError
 from bb_usd.files import replacing
 from bb_usd.layout import (

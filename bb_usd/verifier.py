@@ -17,7 +17,7 @@ Structure (each a share in [0, 1], weight 1 unless stated):
 - `hidden_openings`: the share of the openings that open in a wall standing inside the building
   (`bb_usd.attachment.hidden_openings`), weight HIDDEN_OPENINGS_WEIGHT: a window no one sees
   is one missing from a facade;
-- `bare_walls`: how far the windows' share of the walls' faces (`bb_usd.metrics.chosen.glazing`)
+- `bare_walls`: how far the windows' share of the walls' faces (`bb_usd.metrics.structure.glazing`)
   falls short of LEAST_GLAZED, as a fraction of it, weight BARE_WALLS_WEIGHT: the grammar's
   buildings glaze a median 10 % of their walls and only a tenth of them under 4 % (600 train
   buildings), while the model's glaze half what the grammar's do, so among candidates the bare
@@ -47,8 +47,7 @@ import numpy as np
 from bb_usd.attachment import Settled, hidden_openings
 from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import OPENINGS, Box, Verdict
-from bb_usd.metrics.chosen import glazing
-from bb_usd.metrics.structure import supported_mask, wall_roof_readings
+from bb_usd.metrics.structure import glazing, supported_mask, wall_roof_readings
 from bb_usd.prompt import PromptAttributes
 
 COUNT_WEIGHT = 1.0

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 from pxr import Sdf, Usd, UsdGeom, UsdShade, Vt
 
-from bb_usd.asset_authoring import write_library
-from bb_usd.asset_library import STRETCH_RULES, AssetLibrary, load_library
+from bb_usd.assets.library import STRETCH_RULES, AssetLibrary, load_library
+from bb_usd.authoring.library import write_library
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES
 from bb_usd.pcg.parts import build_parts

@@ -10,7 +10,7 @@ from manifold3d import Manifold, Mesh
 from pxr import Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
 
 import bb_usd  # noqa: F401
-from bb_usd.asset_library import load_library
+from bb_usd.assets.library import load_library
 from bb_usd.edit_ops import EditSet, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.pcg.payload import is_placeholder

@@ -32,7 +32,7 @@ def test_a_window_far_from_every_wall_is_read_as_dropped_and_the_house_as_closed
 
 
 def test_glazing_reads_each_windows_width_along_its_wall_and_the_glazed_share_of_the_faces():
-    from bb_usd.metrics.chosen import glazing
+    from bb_usd.metrics.structure import glazing
 
     wall = box("wall", (0, 0, 3), (10, 0.3, 6))
     side = box("wall", (5, 4, 3), (0.3, 8, 6))

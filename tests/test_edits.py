@@ -9,6 +9,7 @@ import pytest
 from pxr import Gf, Sdf, Usd
 
 import bb_usd.files as files_module
+from bb_usd.assets.templates import templates
 from bb_usd.cli import main as cli_main
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
@@ -16,7 +17,6 @@ from bb_usd.layout import Box
 from bb_usd.pcg.build import geometry_path
 from bb_usd.planners.openai_chat import palette_keys
 from bb_usd.rules import wall_normal_axis
-from bb_usd.templates import templates
 from bb_usd.usd.edits import apply_edit_set, rebuild, undo_last_edit_set
 from bb_usd.usd.lock import building_lock
 from bb_usd.usd.read_stage import open_building

@@ -7,7 +7,7 @@ import pytest
 import trimesh
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
 
-from bb_usd.asset_library import load_library
+from bb_usd.assets.library import load_library
 from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
 from bb_usd.usd.edits import rebuild

@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bb_usd.asset_library import load_library
+from bb_usd.assets.library import load_library
+from bb_usd.assets.specs import Border, TileSpec
 from bb_usd.layout import CATEGORIES, Attachment, Component, Generator, RuleLayout
 from bb_usd.pcg.build import all_inputs
 from bb_usd.pcg.parts import (
@@ -20,8 +21,8 @@ from bb_usd.pcg.parts import (
     to_manifold,
 )
 from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ROOF_OVERHANG_M, ComponentInputs
-from bb_usd.pcg.stretch import Border, slice_map, stretch_vertices
-from bb_usd.pcg.tiles import ASPECT_RANGE, TileSpec, build_tiles, pane_counts, step_count
+from bb_usd.pcg.stretch import slice_map, stretch_vertices
+from bb_usd.pcg.tiles import ASPECT_RANGE, build_tiles, pane_counts, step_count
 from bb_usd.usd.geometry_checks import expected_wall_volume, mesh_volume, open_edges
 
 LIBRARY = load_library()

@@ -13,13 +13,13 @@ import textwrap
 import pytest
 
 import bb_usd  # noqa: F401
-from bb_usd.asset_library import load_library
+from bb_usd.assets.library import load_library
+from bb_usd.assets.templates import templates
 from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout
 from bb_usd.planners import check_styles, get_planner
 from bb_usd.planners.embedding import EmbeddingPlanner
 from bb_usd.planners.openai_chat import OpenAIPlanner
-from bb_usd.templates import templates
 
 from planner_helpers import SMALL_HOUSE, FakeServer, accessorised_layout, chat, small_house, unset_llm_environment
 

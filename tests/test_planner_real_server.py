@@ -14,7 +14,7 @@ import pytest
 from pxr import Sdf
 
 import bb_usd  # noqa: F401
-from bb_usd.asset_library import load_library
+from bb_usd.assets.library import load_library
 from bb_usd.layout import RuleLayout
 from bb_usd.planners import check_styles
 from bb_usd.planners.openai_chat import OpenAIPlanner

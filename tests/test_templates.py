@@ -6,13 +6,13 @@ from pathlib import Path
 
 import pytest
 
-from bb_usd.asset_authoring import StyleEntry, write_style_asset
-from bb_usd.asset_library import AssetLibrary, load_library
+from bb_usd.assets.library import AssetLibrary, load_library
+from bb_usd.assets.templates import build_template, templates
+from bb_usd.authoring.library import StyleEntry, write_style_asset
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, Generator, RuleLayout
 from bb_usd.planners.embedding import EmbeddingPlanner
 from bb_usd.planners.openai_chat import palette_keys, style_schema
-from bb_usd.templates import build_template, templates
 
 from planner_helpers import accessorised_layout
 

@@ -12,32 +12,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from bb_usd.layout import OPENINGS, Box
+from bb_usd.layout import OPENINGS
 from bb_usd.metrics.faithfulness import faithfulness
-from bb_usd.metrics.structure import wall_roof_readings
+from bb_usd.metrics.structure import glazing, wall_roof_readings
 from bb_usd.prompt import PromptAttributes
-from bb_usd.rules import gap_distance, wall_normal_axis
 
 if TYPE_CHECKING:
     from bb_usd.candidates import Chosen
 
 # Both kinds are counted whatever the verifier weighs (a sweep may change `verifier.DROPPED_KINDS`).
 DROPPED_OPENING_KINDS = ("unattached", "overlapping")
-
-
-def glazing(boxes: Sequence[Box]) -> tuple[list[float], float]:
-    """Each window's width along its wall (the wall nearest it) and the glazed share of the
-    walls' faces (window area over wall length times height). The val buildings' first 40:
-    1.46 m median width, 0.148 glazed."""
-    walls = [b for b in boxes if b.category == "wall"]
-    widths, glazed = [], 0.0
-    for window in (b for b in boxes if b.category == "window" and walls):
-        host = min(walls, key=lambda w: gap_distance(w, window))
-        width = float(window.size[1 - wall_normal_axis(host)])
-        widths.append(width)
-        glazed += width * float(window.size[2])
-    faces = sum(max(w.size[:2]) * w.size[2] for w in walls)
-    return widths, glazed / faces if faces else 0.0
 
 
 def chosen_readings(stated: Sequence[PromptAttributes], chosen: Sequence[Chosen]) -> dict:

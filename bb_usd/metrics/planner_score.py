@@ -24,7 +24,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from bb_usd.asset_library import load_library
+from bb_usd.assets.library import load_library
 from bb_usd.dataset.build import load_split
 from bb_usd.dataset.records import BuildingRecord
 from bb_usd.layout import CATEGORIES, Generator, RuleLayout, Style

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from bb_usd.asset_library import AssetLibrary
+from bb_usd.assets.library import AssetLibrary
 from bb_usd.layout import Component, RuleLayout
 from bb_usd.pcg.parts import PartMesh, build_parts
 from bb_usd.pcg.payload import write_geometry_payload, write_placeholder_payload

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from manifold3d import Manifold, Mesh, OpType
 
-from bb_usd.asset_library import AssetStyle
+from bb_usd.assets.library import AssetStyle
 from bb_usd.errors import InputError
 from bb_usd.pcg.placement import ComponentInputs
 from bb_usd.pcg.stretch import stretch_vertices, target_size

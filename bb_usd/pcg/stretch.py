@@ -17,26 +17,11 @@ All of this is in the canonical asset frame (x along the face, y outward, z up, 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from bb_usd.assets.specs import Border
+
 AXES = "xyz"
-
-
-@dataclass(frozen=True)
-class Border:
-    """Rigid margins in metres per axis, low side then high side: ((x lo, x hi), (y..), (z..))."""
-
-    margins: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] = ((0, 0), (0, 0), (0, 0))
-
-    def flat(self) -> list[float]:
-        return [float(v) for pair in self.margins for v in pair]
-
-    @classmethod
-    def from_flat(cls, values) -> "Border":
-        v = [float(x) for x in values]
-        return cls(((v[0], v[1]), (v[2], v[3]), (v[4], v[5])))
 
 
 def target_size(natural: np.ndarray, wanted: np.ndarray, stretch_axes: str) -> np.ndarray:

@@ -20,55 +20,16 @@ Modes:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from manifold3d import CrossSection, Manifold, OpType
+
+from bb_usd.assets.specs import TileSpec
 
 ASPECT_RANGE = (0.5, 2.0)
 PANEL_GAP_M = 0.06
 # Elements set on a face sink this far into it, so they touch it instead of floating on it.
 EMBED_M = 0.002
-
-
-@dataclass(frozen=True)
-class TileSpec:
-    mode: str  # grid | posts | panels | steps
-    axes: str = "xz"  # grid and panels: x, z or xz
-    pitch: tuple[float, float] = (0.4, 1.0)  # metres per pane or between posts
-    bar: tuple[float, float] = (0.03, 0.04)  # element width (in the face) and depth (y)
-    margins: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # x lo, x hi, z lo, z hi
-    y: float = 0.0  # the elements' centre on y
-    outer: bool = False  # on the box's +y face instead (wall decor)
-    rise: float = 0.18  # steps only
-    clip: str = ""  # a sibling part whose outline bounds the tiles
-
-    def to_custom_data(self) -> dict:
-        return {
-            "mode": self.mode,
-            "axes": self.axes,
-            "pitch": list(self.pitch),
-            "bar": list(self.bar),
-            "margins": list(self.margins),
-            "y": self.y,
-            "outer": self.outer,
-            "rise": self.rise,
-            "clip": self.clip,
-        }
-
-    @classmethod
-    def from_custom_data(cls, data: dict) -> "TileSpec":
-        return cls(
-            mode=str(data["mode"]),
-            axes=str(data["axes"]),
-            pitch=tuple(float(v) for v in data["pitch"]),
-            bar=tuple(float(v) for v in data["bar"]),
-            margins=tuple(float(v) for v in data["margins"]),
-            y=float(data["y"]),
-            outer=bool(data["outer"]),
-            rise=float(data["rise"]),
-            clip=str(data["clip"]),
-        )
 
 
 def _count_range(length: float, pitch: tuple[float, float]) -> range:

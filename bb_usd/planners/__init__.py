@@ -1,6 +1,6 @@
 """Style planners: `plan(prompt, rule_layout) -> styled rule_layout`, every choice with a rationale.
 
-All planners take their allowed values from the category templates (bb_usd.templates, built from
+All planners take their allowed values from the category templates (bb_usd.assets.templates, built from
 the asset library), so a new asset style extends every planner. `get_planner(name)` is the one
 place that maps a name to an implementation.
 """
@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Protocol
 
+from bb_usd.assets.templates import templates
 from bb_usd.errors import InputError
 from bb_usd.layout import RuleLayout
-from bb_usd.templates import templates
 
 if TYPE_CHECKING:
     from bb_usd.planners.instructions import Instruction

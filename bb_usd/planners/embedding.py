@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bb_usd.assets.templates import Template, Value, templates
 from bb_usd.layout import Component, RuleLayout, Style
 from bb_usd.planners.instructions import Instruction, parse_instruction
 from bb_usd.planners.phrases import (
@@ -38,7 +39,6 @@ from bb_usd.planners.phrases import (
     storey_zone,
 )
 from bb_usd.prompt import parse_prompt
-from bb_usd.templates import Template, Value, templates
 
 # A material the text does not name or clearly describe is the chosen style's own default: the
 # bonus was tuned on val (`bb-usd eval --planner embedding --split val --limit 100`; material

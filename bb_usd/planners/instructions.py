@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bb_usd.asset_library import load_library
+from bb_usd.assets.library import load_library
+from bb_usd.assets.templates import Template, Value, templates
 from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Remove, SetVariant
 from bb_usd.layout import OPENINGS, Box, Component, RuleLayout
 from bb_usd.planners.phrases import (
@@ -43,7 +44,6 @@ from bb_usd.planners.phrases import (
     storey_zone,
 )
 from bb_usd.rules import overlap_volume, wall_normal_axis
-from bb_usd.templates import Template, Value, templates
 
 CLAUSES = re.compile(r"[,;.]|\b(?:and|then|also)\b", re.IGNORECASE)
 REMOVE = re.compile(r"\b(?:remove|delete|drop|demolish|take (?:away|off|out)|get rid of)\b", re.IGNORECASE)

@@ -4,7 +4,7 @@ server, LM Studio all speak `POST {base_url}/chat/completions`).
 The model picks one style family and material per category present in the layout (one palette
 per building; a category whose styles differ by what they stand on, the accessories, gets one
 key per host, "accessory on wall" and "accessory on roof"), constrained by a JSON Schema built
-from the category templates (bb_usd.templates,
+from the category templates (bb_usd.assets.templates,
 from the asset library), so a new asset style extends the schema with no code change. The answer
 is validated again here (servers differ in how strictly they enforce a schema). Bad answers and
 transient HTTP failures are retried within a bounded number of attempts and one total time
@@ -31,13 +31,13 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
 
+from bb_usd.assets.templates import Template, Value, templates
 from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.layout import Component, RuleLayout, Style
 from bb_usd.planners import get_planner
 from bb_usd.planners.instructions import Instruction
 from bb_usd.planners.phrases import component_side, footprint_centre, storey_height, storey_zone
-from bb_usd.templates import Template, Value, templates
 
 log = logging.getLogger(__name__)
 

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
-from bb_usd.asset_library import load_library
+from bb_usd.assets.library import load_library
+from bb_usd.assets.templates import templates
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.files import replacing, write_atomically
@@ -36,7 +37,6 @@ from bb_usd.layout import OPENINGS, Attachment, Box, Component, RuleLayout, Styl
 from bb_usd.pcg.build import PCG_VERSION, ComponentGeometry, all_inputs, build_geometry, geometry_path, inputs_hash
 from bb_usd.pcg.payload import GEOM_PRIM, payload_inputs_hash
 from bb_usd.rules import ATTACH_TARGETS, GRID_M, face_uv, overlap_volume, wall_normal_axis
-from bb_usd.templates import templates
 from bb_usd.usd import schemas as S
 from bb_usd.usd.lock import serialised
 from bb_usd.usd.read_stage import Building, all_component_names, open_building

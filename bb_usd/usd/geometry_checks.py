@@ -19,7 +19,7 @@ from typing import ClassVar
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
-from bb_usd.asset_library import AssetLibrary, AssetStyle, load_library
+from bb_usd.assets.library import AssetLibrary, AssetStyle, load_library
 from bb_usd.layout import OPENINGS, Component, RuleLayout
 from bb_usd.pcg.build import all_inputs, geometry_path, inputs_hash
 from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder, payload_inputs_hash

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade, Vt
 
-from bb_usd.asset_library import AssetLibrary
+from bb_usd.assets.library import AssetLibrary
 from bb_usd.layout import Component, RuleLayout
 from bb_usd.pcg.build import ComponentGeometry, geometry_path
 from bb_usd.pcg.payload import GEOM_PRIM

@@ -16,10 +16,9 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
+from bb_usd.assets.specs import Border, TileSpec
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES
-from bb_usd.pcg.stretch import Border
-from bb_usd.pcg.tiles import TileSpec
 
 STRETCH_RULES = ("scale", "fixed-border", "tile")
 

@@ -1,4 +1,4 @@
-"""The natural-size geometry of every asset style, for the asset generator (asset_authoring).
+"""The natural-size geometry of every asset style, for the asset generator (bb_usd.authoring.library).
 
 Each builder takes the style's natural size (w, d, h) and returns an `AssetShape`: its named
 sub-components with their stretch rules, and the slice border and stretching axes that PCG
@@ -19,8 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from manifold3d import CrossSection, Manifold, OpType
 
-from bb_usd.pcg.stretch import Border
-from bb_usd.pcg.tiles import TileSpec
+from bb_usd.assets.specs import Border, TileSpec
 
 SEGMENTS = 24  # around a full circle
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
-from bb_usd.asset_library import AssetLibrary, load_library, stands_on
+from bb_usd.assets.library import AssetLibrary, load_library, stands_on
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES
 

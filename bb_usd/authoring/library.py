@@ -1,7 +1,7 @@
-"""Writes the component asset library into asset_prims/ (run: python -m bb_usd.asset_authoring).
+"""Writes the component asset library into asset_prims/ (run: python -m bb_usd.authoring).
 
 The written USD files are checked in and are the source of truth at run time: the library
-reader (`bb_usd.asset_library`) and every planner take their allowed styles and materials from
+reader (`bb_usd.assets.library`) and every planner take their allowed styles and materials from
 them, never from this script. This script only exists so the library can be regenerated
 consistently; adding a style means adding an entry here (or writing a USD file by hand) and
 re-running it.
@@ -28,9 +28,10 @@ from manifold3d import Manifold
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdShade, Vt
 
 import bb_usd  # noqa: F401  (registers the schema plugin before any stage use)
-from bb_usd import asset_shapes as shapes
-from bb_usd.asset_shapes import AssetShape
-from bb_usd.pcg.tiles import TileSpec, build_tiles
+from bb_usd.assets.specs import TileSpec
+from bb_usd.authoring import shapes
+from bb_usd.authoring.shapes import AssetShape
+from bb_usd.pcg.tiles import build_tiles
 from bb_usd.usd.layers import create_stage
 
 LIBRARY_VERSION = "1"
@@ -42,7 +43,7 @@ class StyleEntry:
     description: str
     tags: tuple[str, ...]
     size_ratio: tuple[float, float, float]  # natural width, depth, height (metres)
-    # Models the style's sub-components at a given natural size (bb_usd.asset_shapes).
+    # Models the style's sub-components at a given natural size (bb_usd.authoring.shapes).
     shape: Callable[[tuple[float, float, float]], AssetShape] = shapes.block
     # Sub-components whose material never follows the component's `material` variant.
     fixed_materials: dict[str, str] = field(default_factory=dict)

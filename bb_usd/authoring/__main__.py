@@ -1,0 +1,3 @@
+from bb_usd.authoring.library import main
+
+main()
