@@ -218,7 +218,7 @@ def _cmd_dataset_import(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench_render(args: argparse.Namespace) -> int:
-    from bb_usd.render import bench_render
+    from bb_usd.bench import bench_render
 
     print(json.dumps(bench_render(n=args.n, repeats=args.repeats, seed=args.seed), indent=2))
     return 0

@@ -9,8 +9,11 @@ import pytest
 from PIL import Image
 
 from bb_usd import render as R
+from bb_usd.bench import bench_render, random_layout
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, Box, BoxLayout
+from bb_usd.render.common import margin_px
+from bb_usd.render.meshes import _zbuffer_ids
 
 WHITE = np.array([255, 255, 255])
 
@@ -69,7 +72,7 @@ def test_single_box_lands_in_its_rectangle_with_the_blended_colour():
     assert np.all(px[mask] == 255)
     # The rectangle spans 0.2 of the unit square: about 0.2 * (size - 2 margins) pixels.
     covered = np.any(px != 255, axis=2)
-    span = (size - 2 * R._margin_px(size)) * 0.2
+    span = (size - 2 * margin_px(size)) * 0.2
     assert abs(covered.any(axis=0).sum() - span) <= 1
     assert abs(covered.any(axis=1).sum() - span) <= 1
 
@@ -78,7 +81,7 @@ def test_unit_square_maps_to_the_image_less_the_margin():
     size = 128
     img = R.render_layout(_layout(("floor", (0.5, 0.5, 0.5), (1.0, 1.0, 0.1))), "top", size)
     covered = np.any(_pixels(img) != 255, axis=2)
-    m = R._margin_px(size)
+    m = margin_px(size)
     assert covered[m : size - m, m : size - m].all()
     assert not covered[:m].any() and not covered[size - m :].any()
     assert not covered[:, :m].any() and not covered[:, size - m :].any()
@@ -115,7 +118,7 @@ def test_boxes_outside_the_cube_are_clipped():
 
 @pytest.mark.parametrize("view", ["top", "oblique"])
 def test_same_input_gives_identical_bytes(tmp_path, view):
-    layout = R.random_layout(np.random.default_rng(3), 40)
+    layout = random_layout(np.random.default_rng(3), 40)
     a = R.save_layout_png(layout, tmp_path / "a.png", view, 128)
     b = R.save_layout_png(layout, tmp_path / "b.png", view, 128)
     assert a.read_bytes() == b.read_bytes()
@@ -125,7 +128,7 @@ def test_same_input_gives_identical_bytes(tmp_path, view):
 @pytest.mark.parametrize("view", ["top", "oblique"])
 def test_box_order_does_not_change_the_picture(view):
     rng = np.random.default_rng(7)
-    layout = R.random_layout(rng, 40)
+    layout = random_layout(rng, 40)
     # A duplicated box and equal top z values exercise the tie-breaks.
     boxes = list(layout.boxes) + [layout.boxes[0], Box(category="wall", center=(0.5, 0.5, 0.5), size=(0.3, 0.3, 0.2))]
     ref = R.render_layout(BoxLayout(boxes=boxes, scale_m=layout.scale_m), view, 128).tobytes()
@@ -266,10 +269,10 @@ def test_zbuffer_chunking_does_not_change_the_result():
     rng = np.random.default_rng(11)
     pix = rng.uniform(-10, 110, (300, 3, 2))
     depth = rng.uniform(0, 5, (300, 3))
-    ref = R._zbuffer_ids(pix, depth, 100, 100)
+    ref = _zbuffer_ids(pix, depth, 100, 100)
     assert (ref >= 0).any()
-    assert np.array_equal(ref, R._zbuffer_ids(pix, depth, 100, 100, chunk=257))
-    assert np.array_equal(ref, R._zbuffer_ids(pix, depth, 100, 100, chunk=1))
+    assert np.array_equal(ref, _zbuffer_ids(pix, depth, 100, 100, chunk=257))
+    assert np.array_equal(ref, _zbuffer_ids(pix, depth, 100, 100, chunk=1))
 
 
 def test_zbuffer_leaves_no_cracks_between_neighbours():
@@ -279,7 +282,7 @@ def test_zbuffer_leaves_no_cracks_between_neighbours():
     centre = np.array([50.3, 49.7])
     rim = centre + 40 * np.stack([np.cos(angles), np.sin(angles)], axis=1)
     pix = np.stack([np.repeat(centre[None], n, 0), rim[:-1], rim[1:]], axis=1)
-    ids = R._zbuffer_ids(pix, np.zeros((n, 3)), 100, 100)
+    ids = _zbuffer_ids(pix, np.zeros((n, 3)), 100, 100)
     yy, xx = np.mgrid[0:100, 0:100] + 0.5
     inside = np.hypot(xx - centre[0], yy - centre[1]) < 39.0
     assert (ids[inside] >= 0).all()
@@ -315,5 +318,5 @@ def test_box_mesh_is_closed_and_outward_wound():
 
 
 def test_bench_render_reports_rates():
-    result = R.bench_render(n=3, repeats=1, seed=0, size=64)
+    result = bench_render(n=3, repeats=1, seed=0, size=64)
     assert result["top_layouts_per_s"] > 0 and result["oblique_layouts_per_s"] > 0
