@@ -21,6 +21,12 @@ def copy_building(source: Path, target: Path) -> Path:
     return target
 
 
+def payload_writes(folder: Path) -> dict[str, int]:
+    """Every geometry payload under `folder` -> its inode. A payload is written by renaming a new
+    file over it, so a rewrite shows as a new inode even where the bytes come out the same."""
+    return {str(p.relative_to(folder)): p.stat().st_ino for p in sorted((folder / "geometry").rglob("*.usdc"))}
+
+
 def file_hashes(folder: Path) -> dict[str, str]:
     """Every file under `folder` -> its sha256, the edit history included."""
     return {

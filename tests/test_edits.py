@@ -22,7 +22,7 @@ from bb_usd.usd.lock import building_lock
 from bb_usd.usd.read_stage import open_building
 
 from conftest import BB_USD_SCRIPT
-from edit_helpers import copy_building, file_hashes, flattened, generate_office
+from edit_helpers import copy_building, file_hashes, flattened, generate_office, payload_writes
 from planner_helpers import FakeServer, chat, unset_llm_environment
 
 pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
@@ -74,6 +74,7 @@ def test_adding_a_window_builds_it_and_recarves_only_its_wall(bb_usd, office):
     wall_payload = office / geometry_path("Wall_0003", "curtain")
     wall_before = wall_payload.read_bytes()
     layout_before = (office / "layout.usda").read_bytes()
+    written_before = payload_writes(office)
     result = apply_edit_set(
         office, EditSet(ops=[Add(category="window", on="Wall_0003", uv=(0.3, 0.5), size=(1.0, 1.4))])
     )
@@ -81,6 +82,9 @@ def test_adding_a_window_builds_it_and_recarves_only_its_wall(bb_usd, office):
     (applied,) = result.applied
     new_id = applied.rsplit(": ", 1)[1]
     assert set(result.rebuilt) == {"Wall_0003", new_id}
+    written_after = payload_writes(office)
+    rewritten = {p.split("/")[1] for p, inode in written_before.items() if written_after[p] != inode}
+    assert rewritten == {"Wall_0003"}  # no other payload file was written again, even unchanged
     building = open_building(office)
     window = building.layout.component(new_id)
     assert window.parent == "Wall_0003" and window.attachment.target == "Wall_0003"
@@ -101,7 +105,7 @@ def test_adding_a_window_builds_it_and_recarves_only_its_wall(bb_usd, office):
 def test_remove_resize_and_move_in_one_set(office):
     building = open_building(office)
     window = building.layout.component("Window_0035")
-    apply_edit_set(
+    result = apply_edit_set(
         office,
         EditSet(
             ops=[
@@ -117,8 +121,8 @@ def test_remove_resize_and_move_in_one_set(office):
     moved = after.layout.component("Window_0035")
     assert moved.size_m == pytest.approx((1.2, window.size_m[1], 1.6))
     assert moved.center_m == pytest.approx((window.center_m[0] + 0.1, *window.center_m[1:]))
-    assert "Window_0035" in rebuild(office) or True  # already rebuilt by the edit: nothing stale
-    assert rebuild(office) == []
+    assert {"Window_0035", window.parent} <= set(result.rebuilt)  # the edit rebuilt them itself
+    assert rebuild(office) == []  # so nothing is stale after it
 
 
 @pytest.mark.parametrize(
@@ -181,6 +185,12 @@ def test_an_overlapping_window_is_refused(office):
 def test_a_missing_folder_and_a_folder_without_a_building_are_one_line_errors(bb_usd, tmp_path):
     done = bb_usd("edit", str(tmp_path / "nowhere"), "--remove", "Roof_0001")
     assert done.returncode == 2 and "no building.usda in this folder" in done.stderr
+    not_a_building = tmp_path / "notes"
+    not_a_building.mkdir()
+    (not_a_building / "readme.txt").write_text("not a building")
+    done = bb_usd("edit", str(not_a_building), "--remove", "Roof_0001")
+    assert done.returncode == 2 and "no building.usda in this folder" in done.stderr
+    assert [p.name for p in not_a_building.iterdir()] == ["readme.txt"]
 
 
 def test_edits_authored_by_another_tool_are_honoured_by_rebuild(office):
@@ -330,6 +340,9 @@ def test_an_edit_waits_while_another_process_holds_the_buildings_lock(office):
 
 def test_two_edits_at_once_both_land_one_after_the_other(office):
     walls = [c.id for c in open_building(office).layout.components if c.category == "wall"][:2]
+    before = [open_building(office).layout.component(w).style.material for w in walls]
+    assert not {"stone", "timber"} & set(before)
+    edits_before = (office / "edits.usda").read_bytes()
     runs = [
         subprocess.Popen(
             [str(BB_USD_SCRIPT), "edit", str(office), "--set", f"{wall}.material={material}"],
@@ -345,8 +358,13 @@ def test_two_edits_at_once_both_land_one_after_the_other(office):
     layout = open_building(office).layout
     assert {layout.component(w).style.material for w in walls} == {"stone", "timber"}
     assert len(list((office / ".bb-usd" / "edits").glob("*.json"))) == 2
+    # Each set undoes cleanly: neither clobbered the other, so undo peels them off one at a time.
     undo_last_edit_set(office)
-    undo_last_edit_set(office)  # each set undoes cleanly: neither clobbered the other
+    still = [open_building(office).layout.component(w).style.material for w in walls]
+    assert sorted(m == b for m, b in zip(still, before)) == [False, True]
+    undo_last_edit_set(office)
+    assert [open_building(office).layout.component(w).style.material for w in walls] == before
+    assert (office / "edits.usda").read_bytes() == edits_before
 
 
 def test_a_lock_held_too_long_is_a_one_line_error_and_nothing_is_written(office, monkeypatch, capsys):
