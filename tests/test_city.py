@@ -79,6 +79,11 @@ def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_p
     placed = [p for p in buildings.iterdir() if p.name.startswith("B_")]
     assert placed and all((p / "building.usda").is_file() and (p / "layout.json").is_file() for p in placed)
     kept = {p.name: hashes(p) for p in placed}
+    # What a kill at another moment leaves: a building half-written into its temporary folder,
+    # and one swapped out for republishing. Made here, since timing alone rarely leaves them.
+    for leftover in (".B_0002.tmp-4242-0f0f", ".B_0001.old-4242"):
+        (buildings / leftover / "geometry").mkdir(parents=True)
+        (buildings / leftover / "layout.usda").write_text("#usda 1.0\n")
 
     again = subprocess.run(args, capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert again.returncode == 0, again.stderr
