@@ -3,6 +3,7 @@ starts itself; each bound to 127.0.0.1, every file of theirs inside the test's f
 Ray process left when they stop. Plus the one-line errors without ray or without a cluster."""
 
 import contextlib
+import json
 import os
 import secrets
 import shutil
@@ -11,6 +12,7 @@ import socket
 import subprocess
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -47,6 +49,43 @@ def wait_gone(marker: str) -> list[int]:
     for pid in left:
         os.kill(pid, signal.SIGKILL)
     return left
+
+
+def listening_addresses(pids: list[int]) -> set[str]:
+    """The local addresses that the processes `pids` listen on over TCP (from /proc/net)."""
+    inodes = set()
+    for pid in pids:
+        with contextlib.suppress(OSError):
+            for fd in Path(f"/proc/{pid}/fd").iterdir():
+                with contextlib.suppress(OSError):
+                    target = os.readlink(fd)
+                    if target.startswith("socket:["):
+                        inodes.add(target[8:-1])
+    addresses = set()
+    for table, width in (("tcp", 8), ("tcp6", 32)):
+        with contextlib.suppress(OSError):
+            for line in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
+                fields = line.split()
+                if fields[3] == "0A" and fields[9] in inodes:  # 0A: LISTEN
+                    hex_ip = fields[1].split(":")[0]
+                    addresses.add(
+                        socket.inet_ntop(socket.AF_INET, bytes.fromhex(hex_ip)[::-1])
+                        if width == 8
+                        else socket.inet_ntop(
+                            socket.AF_INET6, b"".join(bytes.fromhex(hex_ip[i : i + 8])[::-1] for i in range(0, 32, 8))
+                        )
+                    )
+    return addresses
+
+
+LOOPBACK = {"127.0.0.1", "::ffff:127.0.0.1", "::1"}
+
+ACTORS_PROBE = """
+import json, sys
+import ray
+ray.init(address=sys.argv[1], logging_level="ERROR")
+print(json.dumps(sorted(a["ActorClassName"] for a in ray._private.state.actors().values())))
+"""
 
 
 def free_port() -> int:
@@ -162,6 +201,21 @@ def test_a_city_on_a_running_ray_cluster_then_its_rerun(tmp_path, cluster, bb_us
     assert [p.GetName() for p in children] == ["B_0000", "B_0001", "B_0002"]
     assert all(p.GetTypeName() == "BBBuilding" and p.HasAuthoredPayloads() for p in children)
 
+    # The buildings were made on this cluster's actors, not by a silent fall back to the pool.
+    probe = subprocess.run(
+        [str(RAY_SCRIPT.parent / "python"), "-c", ACTORS_PROBE, address],
+        check=False,
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert probe.returncode == 0, probe.stderr
+    assert json.loads(probe.stdout.strip().splitlines()[-1]).count("_RayBuilder") == 2
+    listening = listening_addresses(processes_with(f"HOME={env['HOME']}\0"))
+    assert listening and listening <= LOOPBACK, listening
+
     again = city(3, out, "--ray-address", address, env=env, cwd=tmp_path)
     assert again.returncode == 0 and "0 built now, 3 already there" in again.stdout, again.stderr
 
@@ -175,8 +229,16 @@ def test_without_an_address_a_throwaway_cluster_leaves_nothing_behind(tmp_path, 
     env = {**os.environ, "HOME": str(home), "RAY_TMPDIR": str(short_tmp)}
     env.pop("RAY_ADDRESS", None)
     out = tmp_path / "city"
-    run = city(1, out, env=env, cwd=Path(__file__).parents[1])
+    marker = f"HOME={home}\0"
+    with ThreadPoolExecutor(1) as pool:
+        running = pool.submit(city, 1, out, env=env, cwd=Path(__file__).parents[1])
+        seen: set[str] = set()
+        while not running.done():  # while the cluster is up, it must listen on loopback only
+            seen |= listening_addresses(processes_with(marker))
+            time.sleep(0.2)
+        run = running.result()
     assert run.returncode == 0, run.stderr
+    assert seen and seen <= LOOPBACK, seen
     assert "1 built now" in run.stdout and "0 failed" in run.stdout
     assert (out / BUILDINGS_DIR / "B_0000" / "building.usda").is_file()
     assert wait_gone(f"HOME={home}\0") == []
