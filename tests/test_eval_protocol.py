@@ -2,6 +2,7 @@
 reference, which is the floor, what the protocol records, and the speed section."""
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -39,11 +40,16 @@ def checkpoint(tmp_path_factory) -> Path:
 
 
 def test_val_split_tuning_never_reads_the_test_split(tmp_path, blocks, checkpoint):
+    # The test split is made unreadable: reading it at all, for any purpose, fails the run.
+    data = tmp_path / "data"
+    shutil.copytree(blocks, data)
+    (data / "test.jsonl").unlink()
+    (data / "test.jsonl").mkdir()
     report = run_eval(
         EvalSettings(
-            data=blocks,
+            data=data,
             checkpoints={"tiny": checkpoint},
-            out=tmp_path,
+            out=tmp_path / "report",
             quick=True,
             steps=2,
             split="val",
@@ -56,9 +62,9 @@ def test_val_split_tuning_never_reads_the_test_split(tmp_path, blocks, checkpoin
     assert protocol["reference"].startswith("Blocks val split")
     assert protocol["floor"] == "train split, same count"
     assert protocol["checkpoints"]["tiny"]["sha256"]
-    written = json.loads((tmp_path / "eval.json").read_text())
+    written = json.loads((tmp_path / "report" / "eval.json").read_text())
     assert set(written["speed"]["tiny"]) == {"eval_set_seconds"}
-    assert "train split (floor)" in (tmp_path / "eval.md").read_text()
+    assert "train split (floor)" in (tmp_path / "report" / "eval.md").read_text()
 
 
 def test_test_split_report_times_both_samplers(tmp_path, blocks, checkpoint):
