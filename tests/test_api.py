@@ -1,6 +1,7 @@
 """The Python API (bb_usd/api.py): the README's example runs as written, and the package stays
 light until the API is used."""
 
+import ast
 import re
 import subprocess
 import sys
@@ -25,7 +26,12 @@ def test_the_readme_example_runs_as_written(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     exec(compile(readme_example(), "README.md", "exec"), {})
     printed = capsys.readouterr().out
-    assert "rebuilt: []" in printed  # the rebuild after undo found nothing stale
+    edited, rebuilt, exported = printed.strip().splitlines()
+    applied, rebuilt_by_edit = (ast.literal_eval(part) for part in edited.split(" rebuilt: "))
+    wall = re.search(r"set (\w+)\.material", applied[0]).group(1)
+    window = re.search(r"resize (\w+) ", applied[1]).group(1)
+    assert set(rebuilt_by_edit) == {wall, window}  # the window's new size, carved anew in its wall
+    assert rebuilt == "rebuilt: []"  # the rebuild after undo found nothing stale
     glb = tmp_path / "out" / "townhouse" / "export" / "building.glb"
     assert glb.is_file() and str(glb.relative_to(tmp_path)) in printed
 
