@@ -375,3 +375,22 @@ def test_a_lock_held_too_long_is_a_one_line_error_and_nothing_is_written(office,
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "another bb-usd process is editing or rebuilding this building" in err
     assert file_hashes(office) == before
+
+
+def test_in_one_process_a_failed_set_leaves_no_opinion_and_an_undo_shows_at_once(office):
+    """A DCC's Python or a farm worker keeps layers cached between calls: what it opens next must
+    be what the files say, after a set that failed halfway and after an undo a moment later."""
+    window = open_building(office).layout.component("Window_0035")
+    with pytest.raises(InputError):
+        apply_edit_set(
+            office, EditSet(ops=[Resize(target="Window_0035", size=(0, 0, 1.1)), Remove(target="Nope_0001")])
+        )
+    assert open_building(office).layout.component("Window_0035").size_m == pytest.approx(window.size_m)
+
+    held = open_building(office)  # a caller holding the building keeps its layers alive
+    apply_edit_set(office, EditSet(ops=[Resize(target="Window_0035", size=(0, 0, 1.1))]))
+    assert open_building(office).layout.component("Window_0035").size_m[2] == pytest.approx(1.1)
+    undone = undo_last_edit_set(office)
+    assert set(undone.rebuilt) >= {"Window_0035"}  # the undo sees its own change, and rebuilds
+    assert open_building(office).layout.component("Window_0035").size_m == pytest.approx(window.size_m)
+    assert rebuild(office) == [] and held.folder == office

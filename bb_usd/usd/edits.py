@@ -293,31 +293,37 @@ def apply_edit_set(folder: Path, edit_set: EditSet, *, bake_all: bool = True) ->
     building.stage.SetEditTarget(building.edits)
     edits_path = Path(building.edits.realPath)
     before = edits_path.read_bytes()
-    result = EditResult()
-    for number, op in enumerate(edit_set.ops, start=1):
-        where = f"edit {number} ({op.op})" if len(edit_set.ops) > 1 else op.op
-        result.applied.append(_apply(building, op, where))
-        building.refresh()
-    if any(isinstance(op, Add) for op in edit_set.ops):  # edits.usda now defines a typed prim
-        S.author_fallback_prim_types(building.edits)
-    result.rebuilt = rebuild_changed(building, bake_all=bake_all)
+    try:
+        result = EditResult()
+        for number, op in enumerate(edit_set.ops, start=1):
+            where = f"edit {number} ({op.op})" if len(edit_set.ops) > 1 else op.op
+            result.applied.append(_apply(building, op, where))
+            building.refresh()
+        if any(isinstance(op, Add) for op in edit_set.ops):  # edits.usda now defines a typed prim
+            S.author_fallback_prim_types(building.edits)
+        result.rebuilt = rebuild_changed(building, bake_all=bake_all)
 
-    with replacing(edits_path) as tmp_layer:  # its rename at the end is the commit point
-        if not building.edits.Export(str(tmp_layer)):
-            raise InputError(f"{edits_path}: cannot write")
-        # The snapshot and the record land before the new layer: undo finds them whenever it is needed.
-        history = _history(building.folder)
-        history.mkdir(parents=True, exist_ok=True)
-        entries = _entries(building.folder)
-        stem = f"{int(entries[-1].stem) + 1 if entries else 1:04d}"
-        (history / f"{stem}.usda").write_bytes(before)
-        record = {
-            "edit_set": edit_set.model_dump(mode="json"),
-            "applied": result.applied,
-            "before_sha256": _sha256(before),
-            "after_sha256": _sha256(tmp_layer.read_bytes()),
-        }
-        write_atomically(history / f"{stem}.json", json.dumps(record, indent=2) + "\n")
+        with replacing(edits_path) as tmp_layer:  # its rename at the end is the commit point
+            if not building.edits.Export(str(tmp_layer)):
+                raise InputError(f"{edits_path}: cannot write")
+            # The snapshot and the record land before the new layer: undo finds them whenever it is needed.
+            history = _history(building.folder)
+            history.mkdir(parents=True, exist_ok=True)
+            entries = _entries(building.folder)
+            stem = f"{int(entries[-1].stem) + 1 if entries else 1:04d}"
+            (history / f"{stem}.usda").write_bytes(before)
+            record = {
+                "edit_set": edit_set.model_dump(mode="json"),
+                "applied": result.applied,
+                "before_sha256": _sha256(before),
+                "after_sha256": _sha256(tmp_layer.read_bytes()),
+            }
+            write_atomically(history / f"{stem}.json", json.dumps(record, indent=2) + "\n")
+    finally:
+        # The operations were authored on this process's cached layer. Whatever happened, it must
+        # again say what the file says: else the next open here composes opinions never written
+        # (a failed set's first operations) or hides a later change of the file (an undo).
+        building.edits.Reload(force=True)
     return result
 
 
