@@ -68,8 +68,9 @@ def test_fd_from_samples_matches_the_gaussians():
     assert frechet_distance(xa, xb) == pytest.approx(frechet_from_stats(mu_a, a, mu_b, b), rel=0.03)
 
 
-def test_fd_matches_scipy_sqrtm_when_available():
-    linalg = pytest.importorskip("scipy.linalg", reason="scipy is optional; used only as a cross-check")
+def test_fd_matches_scipy_sqrtm():
+    from scipy import linalg  # the test extra's reference implementation
+
     rng = np.random.default_rng(4)
     a, b = _random_spd(rng, 8), _random_spd(rng, 8)
     expected = float(np.trace(linalg.sqrtm(a @ b)).real)

@@ -1,6 +1,5 @@
 """The bb-usd schema plugin: registration, names, sources agree, fallbackPrimTypes."""
 
-import importlib.util
 import json
 import os
 import shutil
@@ -121,7 +120,6 @@ def test_generated_schema_is_flat():
     assert {p.name for p in layer.rootPrims} == set(S.TFTYPE_BY_SCHEMA)
 
 
-@pytest.mark.skipif(importlib.util.find_spec("jinja2") is None, reason="Pixar's usdGenSchema needs jinja2")
 def test_agrees_with_pixar_usdgenschema(tmp_path):
     """What Pixar's own generator makes of schema.usda, docs aside, is what we ship."""
     env = {k: v for k, v in os.environ.items() if k != "PXR_PLUGINPATH_NAME"}
