@@ -306,7 +306,15 @@ def test_impossible_constraints_fail_with_one_line(attrs, message):
         sample_spec(np.random.default_rng(0), PromptAttributes(**attrs))
 
 
-@pytest.mark.parametrize("footprint, walls", sorted(grammar._WALLS.items()))
+# Stated here, not read from grammar._WALLS: the budget bound relies on these counts.
+WALLS_PER_FOOTPRINT = {"rect": 4, "L": 7, "T": 8, "U": 10, "courtyard": 12, "setback": 8}
+
+
+def test_the_grammar_budgets_the_walls_it_builds():
+    assert grammar._WALLS == WALLS_PER_FOOTPRINT
+
+
+@pytest.mark.parametrize("footprint, walls", sorted(WALLS_PER_FOOTPRINT.items()))
 def test_wall_topology_per_footprint(footprint, walls):
     """The budget bound relies on these wall counts per footprint."""
     function = "office" if footprint in ("setback",) else "school"

@@ -20,12 +20,14 @@ from bb_usd.pcg.parts import (
     build_parts,
     to_manifold,
 )
-from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ROOF_OVERHANG_M, ComponentInputs
+from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ComponentInputs
 from bb_usd.pcg.stretch import slice_map, stretch_vertices
 from bb_usd.pcg.tiles import ASPECT_RANGE, build_tiles, pane_counts, step_count
 from bb_usd.usd.geometry_checks import expected_wall_volume, mesh_volume, open_edges
 
 LIBRARY = load_library()
+
+OVERHANG_M = 0.3  # the README's roof overhang, stated here rather than read from placement
 
 
 def free(category: str, size) -> ComponentInputs:
@@ -294,10 +296,10 @@ def test_a_roof_sits_on_its_walls_and_overhangs_their_footprint():
     parts = build_parts(LIBRARY.style("roof", "gable"), all_inputs(layout)["Roof_0004"])
     points = np.concatenate([p.vertices for p in parts]) + np.asarray(roof.center_m)
     assert points[:, 2].min() == pytest.approx(3.0, abs=1e-6)  # seated on the walls' top
-    assert points[:, 0].min() == pytest.approx(-4 - ROOF_OVERHANG_M, abs=1e-6)
-    assert points[:, 1].max() == pytest.approx(4 + ROOF_OVERHANG_M, abs=1e-6)
+    assert points[:, 0].min() == pytest.approx(-4 - OVERHANG_M, abs=1e-6)
+    assert points[:, 1].max() == pytest.approx(4 + OVERHANG_M, abs=1e-6)
     # at least ROOF_MIN_PITCH_SHARE of the gable's own pitch (3.5 over 8) high, so the pitch reads
-    least = ROOF_MIN_PITCH_SHARE * 3.5 / 8 * (8 + 2 * ROOF_OVERHANG_M)
+    least = ROOF_MIN_PITCH_SHARE * 3.5 / 8 * (8 + 2 * OVERHANG_M)
     assert least > 4.5 - 3.0
     assert points[:, 2].max() == pytest.approx(3.0 + least, abs=1e-5)
 
@@ -331,7 +333,7 @@ def roof_heights(roof_z: float, roof_height: float) -> dict[str, np.ndarray]:
 def test_a_flat_roof_keeps_its_boxs_height_where_a_gable_is_raised():
     tops = {family: z.max() for family, z in roof_heights(8.45, 0.9).items()}
     assert tops["flat"] == pytest.approx(8.9, abs=1e-5)  # the parapet as tall as the box
-    assert tops["gable"] == pytest.approx(8 + ROOF_MIN_PITCH_SHARE * 3.5 / 8 * (10 + 2 * ROOF_OVERHANG_M), abs=1e-5)
+    assert tops["gable"] == pytest.approx(8 + ROOF_MIN_PITCH_SHARE * 3.5 / 8 * (10 + 2 * OVERHANG_M), abs=1e-5)
 
 
 def test_a_flat_roof_drawn_as_tall_as_a_pitched_one_keeps_a_parapets_height():

@@ -109,11 +109,16 @@ def test_sub_pixel_boxes_still_cover_one_pixel():
     assert np.any(px != 255, axis=2).sum() == 1
 
 
-def test_boxes_outside_the_cube_are_clipped():
+def test_boxes_outside_the_cube_are_clipped_to_the_image():
+    # A wall from x = 0.8 to 1.8 (past the cube and the image) and a door far to the left of it.
     layout = _layout(("wall", (1.3, 0.5, 0.5), (1.0, 0.2, 0.2)), ("door", (-5.0, 0.5, 0.5), (0.1, 0.1, 0.1)))
-    px = _pixels(R.render_layout(layout, "top", 64))
-    assert px.shape == (64, 64, 3)
-    assert np.any(px != 255)
+    drawn = np.any(_pixels(R.render_layout(layout, "top", 64)) != 255, axis=2)
+    left, bottom = R.top_view_pixel(0.8, 0.4, 64)
+    _, top = R.top_view_pixel(0.8, 0.6, 64)
+    rows, columns = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
+    assert columns.tolist() == list(range(int(left), 64))  # from its edge to the image's, no wrap
+    assert rows.tolist() == list(range(int(top), int(bottom)))
+    assert drawn.sum() == len(rows) * len(columns)  # the door off the image draws nothing
 
 
 @pytest.mark.parametrize("view", ["top", "oblique"])

@@ -7,7 +7,6 @@ import bb_usd  # noqa: F401
 from bb_usd.dataset.measure import measured_storeys
 from bb_usd.layout import Box, BoxLayout, Generator
 from bb_usd.rules import (
-    DOOR_HEIGHT_M,
     WINDOW_HEIGHT_M,
     build_rule_layout,
     infer_storeys,
@@ -18,6 +17,8 @@ from bb_usd.rules import (
 )
 
 USER = Generator(source="user")
+
+MEDIAN_DOOR_M = 2.23  # the README's median door of the grammar, stated here rather than read from rules
 
 
 def wall(x, y, sx, sy, h=6.0):
@@ -159,7 +160,7 @@ def test_metric_scale_priority_height_then_storeys_then_doors():
         storeys_height_m(4, "warehouse") / height
     )
     door = next(b for b in unit.boxes if b.category == "door")
-    assert metric_scale(unit) == pytest.approx(DOOR_HEIGHT_M / door.size[2])
+    assert metric_scale(unit) == pytest.approx(MEDIAN_DOOR_M / door.size[2])
     # Without a door the windows set the scale; counting their rows in unit coordinates would
     # read one storey for any building.
     doorless = unit.model_copy(update={"boxes": [b for b in unit.boxes if b.category != "door"]})
@@ -191,7 +192,7 @@ def test_storey_heights_recover_the_grammars_own_scale_better_than_three_metres_
 def test_recovered_metres_put_the_door_at_its_height_and_the_ground_at_zero():
     boxes = recover_metres(_unit_house())
     door = next(b for b in boxes if b.category == "door")
-    assert door.size[2] == pytest.approx(DOOR_HEIGHT_M)
+    assert door.size[2] == pytest.approx(MEDIAN_DOOR_M)
     assert min(b.min[2] for b in boxes) == pytest.approx(0.0)
 
 
