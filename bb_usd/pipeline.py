@@ -96,7 +96,11 @@ def _publish(tmp: Path, out_dir: Path) -> None:
     if out_dir.exists():
         old = out_dir.with_name(f".{out_dir.name}.old-{os.getpid()}")
         os.replace(out_dir, old)
-        os.replace(tmp, out_dir)
+        try:
+            os.replace(tmp, out_dir)
+        except BaseException:
+            os.replace(old, out_dir)  # the building as it was, not a gap where it stood
+            raise
         shutil.rmtree(old)
     else:
         os.replace(tmp, out_dir)

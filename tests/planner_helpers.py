@@ -3,12 +3,12 @@
 import json
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from pathlib import Path
 
 from bb_usd.layout import Box, Generator, RuleLayout
 from bb_usd.rules import build_rule_layout
 
-SMALL_HOUSE = Path(__file__).parent / "data" / "small_house_boxes.json"
+from conftest import SMALL_HOUSE
+
 # A local server needs no proxy in between, and no LLM settings may leak in from the environment.
 LOCAL_ONLY_UNSET = (
     "http_proxy",

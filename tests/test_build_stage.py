@@ -19,13 +19,13 @@ from bb_usd.usd import schemas as S
 from bb_usd.usd.edits import apply_edit_set
 from bb_usd.usd.validate import validate_building
 
-DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
+from conftest import SMALL_HOUSE
 
 
 @pytest.fixture(scope="module")
 def house(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("house") / "out"
-    build(DATA, out, options=BuildOptions())
+    build(SMALL_HOUSE, out, options=BuildOptions())
     return out
 
 
@@ -73,7 +73,7 @@ def test_hierarchy_is_assembly_group_component(house):
     assert building.GetTypeName() == S.BUILDING_TYPE
     assert Usd.ModelAPI(building).GetKind() == "assembly"
     components = [p for p in stage.Traverse() if p.GetTypeName() == S.COMPONENT_TYPE]
-    assert len(components) == len(json.loads(DATA.read_text())["boxes"])
+    assert len(components) == len(json.loads(SMALL_HOUSE.read_text())["boxes"])
     for prim in components:
         assert Usd.ModelAPI(prim).GetKind() == "group"
         assert Usd.ModelAPI(prim.GetParent()).GetKind() in ("group", "assembly")
@@ -105,7 +105,7 @@ def test_every_opening_is_under_its_wall_and_targets_it(house):
 def test_transforms_place_components_at_their_boxes(house):
     stage = Usd.Stage.Open(str(house / "building.usda"))
     cache = UsdGeom.XformCache()
-    boxes = json.loads(DATA.read_text())["boxes"]
+    boxes = json.loads(SMALL_HOUSE.read_text())["boxes"]
     layout = json.loads((house / "layout.json").read_text())
     for comp in layout["components"]:
         prim = next(p for p in stage.Traverse() if p.GetName() == comp["id"])
@@ -170,7 +170,7 @@ def _mesh(path: Path, prim: str) -> trimesh.Trimesh:
 def test_wall_is_carved_through_by_its_openings(house):
     wall = _mesh(house / "geometry/Wall_0000/plain.usdc", "/Geom/body")
     assert wall.is_watertight
-    boxes = json.loads(DATA.read_text())["boxes"]
+    boxes = json.loads(SMALL_HOUSE.read_text())["boxes"]
     slab = np.prod(boxes[0]["size"])
     holes = sum(
         np.prod(b["size"][:1] + b["size"][2:]) * 0.3
@@ -200,22 +200,22 @@ def test_window_frame_keeps_its_border_and_glass_fills_it(house):
 
 def test_rebuilding_replaces_the_folder(house, tmp_path):
     out = tmp_path / "again"
-    build(DATA, out, options=BuildOptions(preview=False))
+    build(SMALL_HOUSE, out, options=BuildOptions(preview=False))
     (out / "layout.json").write_text("stale")
-    build(DATA, out, options=BuildOptions(preview=False))
+    build(SMALL_HOUSE, out, options=BuildOptions(preview=False))
     assert json.loads((out / "layout.json").read_text())["components"]
 
 
 def test_a_foreign_non_empty_folder_is_refused(tmp_path):
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(InputError, match="is not empty and holds no bb-usd building"):
-        build(DATA, tmp_path, options=BuildOptions(preview=False))
+        build(SMALL_HOUSE, tmp_path, options=BuildOptions(preview=False))
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
 
 
 def test_no_bake_builds_only_selected_and_default_variants_and_a_rebuild_bakes_a_switched_one(tmp_path):
     out = tmp_path / "lean"
-    build(DATA, out, options=BuildOptions(bake_all=False, preview=False))
+    build(SMALL_HOUSE, out, options=BuildOptions(bake_all=False, preview=False))
     files = sorted((out / "geometry" / "Window_0005").iterdir())
     baked = [p for p in files if not is_placeholder(Sdf.Layer.FindOrOpen(str(p)))]
     assert 1 <= len(baked) <= 2 and len(files) == len(load_library().styles("window"))
@@ -289,15 +289,50 @@ def test_a_given_style_outside_the_library_is_refused(house, tmp_path, field, va
 
 def test_rebuilding_keeps_the_users_edits(tmp_path):
     out = tmp_path / "kept"
-    build(DATA, out, options=BuildOptions(preview=False))
+    build(SMALL_HOUSE, out, options=BuildOptions(preview=False))
     edits = Sdf.Layer.FindOrOpen(str(out / "edits.usda"))
     spec = Sdf.CreatePrimInLayer(edits, "/Building/Wall_0000")
     spec.specifier = Sdf.SpecifierOver
     spec.variantSelections["style"] = "rusticated"
     edits.Save()
     before = (out / "edits.usda").read_bytes()
-    build(DATA, out, options=BuildOptions(preview=False))
+    build(SMALL_HOUSE, out, options=BuildOptions(preview=False))
     assert (out / "edits.usda").read_bytes() == before
     stage = Usd.Stage.Open(str(out / "building.usda"))
     wall = stage.GetPrimAtPath("/Building/Wall_0000")
     assert wall.GetVariantSets().GetVariantSelection("style") == "rusticated"
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("fails_at", ["writing the stage", "publishing"])
+def test_a_regeneration_that_fails_leaves_the_building_as_it_was(tmp_path, monkeypatch, fails_at):
+    import bb_usd.pipeline as pipeline
+
+    out = tmp_path / "house"
+    options = BuildOptions(bake_all=False, preview=False)
+    build(SMALL_HOUSE, out, options=options)
+    before = _tree(out)
+    if fails_at == "writing the stage":
+
+        def broken(tmp, *args, **kwargs):
+            (tmp / "layout.usda").write_text("#usda 1.0\n")  # half a building in the temporary folder
+            raise RuntimeError("killed mid-write")
+
+        monkeypatch.setattr(pipeline, "write_stage", broken)
+    else:
+        real_replace = pipeline.os.replace
+
+        def broken(src, dst):
+            if Path(dst) == out and ".tmp-" in Path(src).name:
+                raise OSError("disk gone while publishing")
+            real_replace(src, dst)
+
+        monkeypatch.setattr(pipeline.os, "replace", broken)
+    with pytest.raises((RuntimeError, OSError)):
+        build(SMALL_HOUSE, out, options=options)
+    monkeypatch.undo()
+    assert _tree(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["house"]  # no temporary or swapped-out folder

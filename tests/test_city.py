@@ -1,12 +1,14 @@
 """bb-usd city: jobs, prompts, the city stage, and a run killed with SIGKILL that resumes."""
 
 import hashlib
+import json
 import os
 import signal
 import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from PIL import Image
 from pxr import Usd, UsdGeom
@@ -154,3 +156,51 @@ def test_a_ten_thousand_building_city_is_written_and_opens_unloaded(small_house_
     assert not final.IsEmpty() and (final.GetMin() - first.GetMin()).GetLength() > 100  # far down the grid
     stage.Load(last.GetPath())
     assert stage.GetPrimAtPath(last.GetPath()).GetChild("Looks")  # the building composes
+
+
+def test_a_building_that_fails_is_named_with_its_one_line_reason_and_the_run_exits_1(tmp_path, capsys):
+    prompts = tmp_path / "prompts.txt"
+    prompts.write_text("a small stucco cottage with a clay tile roof\nan open pavilion without a porch\n")
+    out = tmp_path / "city"
+    code = cli_main(
+        [
+            "city",
+            "2",
+            "--out",
+            str(out),
+            "--prompts",
+            str(prompts),
+            "--workers",
+            "1",
+            "--layout-source",
+            "procedural",
+            "--no-bake",
+        ]
+    )
+    printed = capsys.readouterr().out.strip().splitlines()
+    assert code == 1
+    assert "1 built now" in printed[0] and "1 failed" in printed[0]
+    assert printed[1:] == ["failed B_0001: has_porch: a pavilion is a roof on a colonnade, so it always has a porch"]
+    assert sorted(p.name for p in (out / BUILDINGS_DIR).iterdir()) == ["B_0000"]
+    city = Usd.Stage.Open(str(out / CITY_FILE), Usd.Stage.LoadNone)
+    assert [p.GetName() for p in city.GetDefaultPrim().GetAllChildren()] == ["B_0000"]
+
+
+def test_plots_are_the_widest_footprint_plus_a_12_m_street(small_house_lean, tmp_path):
+    (tmp_path / BUILDINGS_DIR).mkdir()
+    names = [f"B_{i:04d}" for i in range(4)]
+    for name in names:
+        os.symlink(small_house_lean, tmp_path / BUILDINGS_DIR / name)
+    components = json.loads((small_house_lean / "layout.json").read_text())["components"]
+    lo = np.min([np.subtract(c["center_m"], np.divide(c["size_m"], 2)) for c in components], axis=0)
+    hi = np.max([np.add(c["center_m"], np.divide(c["size_m"], 2)) for c in components], axis=0)
+    plot = max(hi[:2] - lo[:2]) + 12.0
+    stage = Usd.Stage.Open(str(write_city_stage(tmp_path, names)), Usd.Stage.LoadNone)
+    at = [
+        UsdGeom.Xformable(p).ComputeLocalToWorldTransform(0).ExtractTranslation()
+        for p in stage.GetDefaultPrim().GetAllChildren()
+    ]
+    # Four buildings on a 2 x 2 grid, each centred on its plot.
+    assert at[1][0] - at[0][0] == pytest.approx(plot) and at[2][1] - at[0][1] == pytest.approx(plot)
+    assert at[3][0] - at[2][0] == pytest.approx(plot) and at[1][1] == pytest.approx(at[0][1])
+    assert at[0][0] == pytest.approx(-(lo[0] + hi[0]) / 2) and at[0][1] == pytest.approx(-(lo[1] + hi[1]) / 2)

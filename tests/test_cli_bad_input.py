@@ -1,11 +1,10 @@
 """Every bad input of the data model reaches the user as one line, exit code 2, and no files."""
 
 import json
-from pathlib import Path
 
 import pytest
 
-DATA = Path(__file__).parent / "data" / "small_house_boxes.json"
+from conftest import SMALL_HOUSE
 
 
 @pytest.fixture
@@ -14,7 +13,7 @@ def run(bb_usd):
 
 
 def _boxes() -> dict:
-    return json.loads(DATA.read_text())
+    return json.loads(SMALL_HOUSE.read_text())
 
 
 def _rule_layout() -> dict:
@@ -102,7 +101,7 @@ def test_missing_layout_file(tmp_path, run):
     ],
 )
 def test_bad_flags_are_named(flags, message, tmp_path, run):
-    result = run("build", str(DATA), "--out", str(tmp_path / "out"), *flags)
+    result = run("build", str(SMALL_HOUSE), "--out", str(tmp_path / "out"), *flags)
     assert result.returncode == 2
     assert result.stderr.strip().startswith(f"bb-usd: error: {message}")
     assert not (tmp_path / "out").exists()
@@ -110,7 +109,7 @@ def test_bad_flags_are_named(flags, message, tmp_path, run):
 
 def test_the_llm_planner_without_a_server_names_the_setting(tmp_path, run, monkeypatch):
     monkeypatch.delenv("BB_LLM_BASE_URL", raising=False)
-    result = run("build", str(DATA), "--out", str(tmp_path / "out"), "--planner", "openai", "--llm-model", "m")
+    result = run("build", str(SMALL_HOUSE), "--out", str(tmp_path / "out"), "--planner", "openai", "--llm-model", "m")
     assert result.returncode == 2
     assert result.stderr.strip().startswith("bb-usd: error: BB_LLM_BASE_URL: not set")
     assert not (tmp_path / "out").exists()

@@ -5,16 +5,19 @@ import pytest
 
 import bb_usd  # noqa: F401
 from bb_usd.dataset.measure import measured_storeys
-from bb_usd.layout import Box, BoxLayout, Generator
+from bb_usd.layout import Box, BoxLayout, Generator, MetricLayout
 from bb_usd.rules import (
     WINDOW_HEIGHT_M,
     build_rule_layout,
     infer_storeys,
     metric_scale,
     recover_metres,
+    rescale_metric,
     snap_to_grid,
     storeys_height_m,
 )
+
+from conftest import SMALL_HOUSE
 
 USER = Generator(source="user")
 
@@ -210,3 +213,17 @@ def test_windows_whose_sills_spread_within_a_storey_count_one_storey_as_the_veri
         for i, sill in enumerate((0.9, 1.5, 1.8))
     ]
     assert infer_storeys(boxes) == measured_storeys(boxes) == 4
+
+
+def test_height_and_storeys_rescale_a_metric_layout():
+    """The README: `--height` and `--storeys` also rescale a metric layout. The small house's
+    walls stand 6 m from the ground."""
+    boxes = MetricLayout.model_validate_json(SMALL_HOUSE.read_text()).boxes
+    for height in (9.0, 18.0):
+        tall = rescale_metric(boxes, height_m=height)
+        assert max(b.max[2] for b in tall) - min(b.min[2] for b in tall) == pytest.approx(height)
+    # Four storeys of a house: a 3.58 m ground storey and three of 2.88 m (the README's example).
+    four = rescale_metric(boxes, storeys=4, function="house")
+    walls = [b for b in four if b.category == "wall"]
+    assert max(b.max[2] for b in walls) - min(b.min[2] for b in walls) == pytest.approx(3.58 + 3 * 2.88, abs=0.01)
+    assert rescale_metric(boxes) == boxes  # neither given: the metres stay
