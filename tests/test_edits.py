@@ -367,11 +367,14 @@ def test_two_edits_at_once_both_land_one_after_the_other(office):
     assert (office / "edits.usda").read_bytes() == edits_before
 
 
-def test_a_lock_held_too_long_is_a_one_line_error_and_nothing_is_written(office, monkeypatch, capsys):
+@pytest.mark.parametrize("command", [["rebuild"], ["edit", "--undo"], ["plan"], ["edit", "--remove", "Roof_0029"]])
+def test_a_lock_held_too_long_is_a_one_line_error_and_nothing_is_written(office, monkeypatch, capsys, command):
+    """Every command that writes into a building takes its lock: an undo and a re-plan too."""
+    apply_edit_set(office, EditSet(ops=[SetVariant(target="Wall_0000", key="material", value="stone")]))
     monkeypatch.setenv("BB_LOCK_TIMEOUT_S", "0.3")
     before = file_hashes(office)
     with building_lock(office):  # another descriptor: flock conflicts even in-process
-        assert cli_main(["rebuild", str(office)]) == 2
+        assert cli_main([command[0], str(office), *command[1:]]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "another bb-usd process is editing or rebuilding this building" in err
     assert file_hashes(office) == before

@@ -462,3 +462,24 @@ def test_a_dormer_on_the_flat_roof_the_same_answer_chose_is_retried_with_the_rea
     assert (
         "accessory on roof.family: 'dormer' does not stand on a flat roof (styles that do: antenna, rooftop_unit)"
     ) in retry
+
+
+def test_the_api_key_is_never_written_into_the_building_or_its_edit_history(server, tmp_path, monkeypatch, capsys):
+    from bb_usd.cli import main as cli_main
+    from bb_usd.pipeline import BuildOptions, build
+
+    monkeypatch.setenv("BB_LLM_API_KEY", KEY)
+    house = small_house()
+    server.reply = lambda request: chat(json.dumps(unusual_answer(house)))
+    out = tmp_path / "house"
+    options = BuildOptions(planner="openai", llm_base_url=server.base_url, llm_model="m", bake_all=False)
+    build(SMALL_HOUSE, out, options=options)
+    flags = ["--planner", "openai", "--llm-base-url", server.base_url, "--llm-model", "m"]
+    assert cli_main(["edit", str(out), "switch the walls to red brick", *flags]) == 0  # answered by the fallback
+    assert cli_main(["plan", str(out), *flags]) == 0
+    assert len(server.requests) >= 3 and all(r["headers"]["Authorization"] == f"Bearer {KEY}" for r in server.requests)
+    files = [p for p in out.rglob("*") if p.is_file()]
+    assert any(".bb-usd" in p.parts for p in files)  # the history is among them
+    assert [p for p in files if KEY.encode() in p.read_bytes()] == []
+    printed = capsys.readouterr()
+    assert KEY not in printed.out + printed.err
