@@ -4,6 +4,7 @@ import pytest
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom
 
 import bb_usd  # noqa: F401  (registers the schema plugin before any USD use)
+from bb_usd.layout import CATEGORIES
 from bb_usd.usd import schemas as S
 
 THE_13 = [
@@ -77,7 +78,7 @@ def test_property_type_fallback_and_doc(definition, name):
 def test_category_allowed_tokens_are_the_13(definition):
     allowed = definition.GetPropertyMetadata(S.ATTR_CATEGORY, "allowedTokens")
     assert list(allowed) == THE_13
-    assert list(S.CATEGORIES) == THE_13
+    assert list(CATEGORIES) == THE_13  # the data model's, which the tensors index
 
 
 def test_category_allowed_tokens_visible_on_prim(prim):

@@ -49,26 +49,11 @@ ATTR_SCALE = "bb:scale"  # float, metres per normalised layout unit
 ATTR_STOREYS = "bb:storeys"  # int
 
 # --- BBComponent ----------------------------------------------------------------------------
-ATTR_CATEGORY = "bb:category"  # token, one of CATEGORIES
+ATTR_CATEGORY = "bb:category"  # token, one of bb_usd.layout.CATEGORIES
 ATTR_SIZE = "bb:size"  # float3, metres, full extent
 ATTR_BOX_INDEX = "bb:boxIndex"  # int, fallback -1
 ATTR_FLOATING = "bb:floating"  # bool, fallback false
 
-CATEGORIES = (
-    "accessory",
-    "awning",
-    "balcony",
-    "chimney",
-    "door",
-    "floor",
-    "pillar",
-    "pipe",
-    "railing",
-    "roof",
-    "stair",
-    "wall",
-    "window",
-)
 
 # --- BBStyleAPI -----------------------------------------------------------------------------
 ATTR_STYLE_FAMILY = "bb:style:family"
