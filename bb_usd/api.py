@@ -21,7 +21,8 @@ from pathlib import Path
 from bb_usd.city import DEFAULT_MIX, CitySummary, generate_city, read_prompts
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import BBError, InputError
-from bb_usd.pipeline import BuildOptions, build, generate
+from bb_usd.pipeline import BuildOptions, build, generate, regeneration_ops, replan
+from bb_usd.planners.instructions import Instruction
 from bb_usd.usd.edits import EditResult, apply_edit_set, rebuild
 from bb_usd.usd.edits import undo_last_edit_set as undo
 from bb_usd.usd.export import export_building as export
@@ -36,7 +37,11 @@ __all__ = [
     "open_building",
     "Building",
     "edit",
+    "read_instruction",
+    "regeneration_ops",
     "undo",
+    "replan",
+    "preview",
     "rebuild",
     "validate",
     "export",
@@ -48,6 +53,7 @@ __all__ = [
     "Remove",
     "EditSet",
     "EditResult",
+    "Instruction",
     "ValidationReport",
     "CitySummary",
     "DEFAULT_MIX",
@@ -65,3 +71,40 @@ def edit(
     if not ops:
         raise InputError("edit: give at least one operation")
     return apply_edit_set(Path(folder), EditSet(ops=list(ops), instruction=instruction), bake_all=bake_all)
+
+
+def read_instruction(
+    folder: Path | str,
+    instruction: str,
+    *,
+    planner: str = "embedding",
+    llm_base_url: str | None = None,
+    llm_model: str | None = None,
+) -> Instruction:
+    """An edit instruction in words ("make the ground-floor windows arched") read by `planner`
+    against the building in `folder`: the edit operations it maps to, the categories it asks
+    the layout model to regenerate (`regeneration_ops` turns them into operations), and the
+    clauses it could not map. Writes nothing; `edit` applies the operations."""
+    from bb_usd.planners import get_planner
+
+    if not instruction.strip():
+        raise InputError("INSTRUCTION: must not be empty")
+    chosen = get_planner(planner, llm_base_url=llm_base_url, llm_model=llm_model)
+    reading = chosen.instruct(instruction, open_building(Path(folder)).layout)
+    if not reading.ops and not reading.regenerate:
+        raise InputError(f"INSTRUCTION: nothing in {instruction!r} maps to an edit; nothing was written")
+    return reading
+
+
+def preview(folder: Path | str, out: Path | str | None = None, *, size: int = 512) -> Path:
+    """Render the composed stage of the building (or city) in `folder` to `out` (default
+    `folder/preview.png`), headless; what `bb-usd preview` does."""
+    from bb_usd.city import CITY_FILE
+    from bb_usd.usd.preview import write_preview
+    from bb_usd.usd.stage import ROOT_FILE
+
+    folder = Path(folder)
+    root = next((folder / name for name in (ROOT_FILE, CITY_FILE) if (folder / name).is_file()), None)
+    if root is None:
+        raise InputError(f"{folder}: no {ROOT_FILE} or {CITY_FILE} in this folder")
+    return write_preview(root, Path(out) if out is not None else folder / "preview.png", size=size)
