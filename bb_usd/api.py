@@ -27,8 +27,8 @@ from bb_usd.usd.edits import EditResult, apply_edit_set, rebuild
 from bb_usd.usd.edits import undo_last_edit_set as undo
 from bb_usd.usd.export import export_building as export
 from bb_usd.usd.read_stage import Building, open_building
-from bb_usd.usd.validate import ValidationReport
-from bb_usd.usd.validate import validate_building as validate
+from bb_usd.usd.validation import ValidationReport
+from bb_usd.usd.validation import validate_building as validate
 
 __all__ = [
     "generate",

@@ -70,7 +70,7 @@ def run_built_eval(
     from bb_usd.files import write_atomically
     from bb_usd.model.evaluate import portable, test_prompts
     from bb_usd.pipeline import BuildOptions, generate
-    from bb_usd.usd.validate import validate_building
+    from bb_usd.usd.validation import validate_building
 
     reference = load_split(data, "test")[:count]
     prompts = [p for p, _ in test_prompts(reference)]

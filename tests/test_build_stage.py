@@ -17,7 +17,7 @@ from bb_usd.pcg.payload import is_placeholder
 from bb_usd.pipeline import BuildOptions, build
 from bb_usd.usd import schemas as S
 from bb_usd.usd.edits import apply_edit_set
-from bb_usd.usd.validate import validate_building
+from bb_usd.usd.validation import validate_building
 
 from conftest import SMALL_HOUSE
 

@@ -23,7 +23,7 @@ from bb_usd.pcg.parts import (
 from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ComponentInputs
 from bb_usd.pcg.stretch import slice_map, stretch_vertices
 from bb_usd.pcg.tiles import ASPECT_RANGE, build_tiles, pane_counts, step_count
-from bb_usd.usd.geometry_checks import expected_wall_volume, mesh_volume, open_edges
+from bb_usd.usd.validation.geometry import expected_wall_volume, mesh_volume, open_edges
 
 LIBRARY = load_library()
 

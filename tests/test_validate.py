@@ -18,9 +18,11 @@ from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdValidation
 import bb_usd  # noqa: F401  (registers the schema plugin first)
 from bb_usd.errors import InputError
 from bb_usd.usd import schemas as S
-from bb_usd.usd import validate as V
-from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES
-from bb_usd.usd.validate import validate_building
+from bb_usd.usd import validation as V
+from bb_usd.usd.stage import SEMANTIC_TAXONOMY
+from bb_usd.usd.validation import registry as registration
+from bb_usd.usd.validation import validate_building
+from bb_usd.usd.validation.geometry import GEOMETRY_RULE_NAMES
 
 
 @pytest.fixture(scope="module")
@@ -367,9 +369,9 @@ def test_semantics_label_removed_or_wrong(house, facts, tmp_path):
 
     def edit(layer):
         _over(layer, facts.wall).SetInfo(
-            "apiSchemas", Sdf.TokenListOp.Create(deletedItems=[f"SemanticsLabelsAPI:{V.SEMANTIC_TAXONOMY}"])
+            "apiSchemas", Sdf.TokenListOp.Create(deletedItems=[f"SemanticsLabelsAPI:{SEMANTIC_TAXONOMY}"])
         )
-        _attr(layer, facts.roof, f"semantics:labels:{V.SEMANTIC_TAXONOMY}", Sdf.ValueTypeNames.TokenArray, ["wall"])
+        _attr(layer, facts.roof, f"semantics:labels:{SEMANTIC_TAXONOMY}", Sdf.ValueTypeNames.TokenArray, ["wall"])
 
     _edit(broken, edit)
     report = validate_building(broken, max_combinations=1)
@@ -450,7 +452,7 @@ def test_the_alias_trap_is_real_and_registration_refuses_it(house, monkeypatch):
         description = "keyed by the alias"
         schema_types = (S.COMPONENT_TYPE,)
 
-    monkeypatch.setattr(V, "RULES", (AliasRule(),))
+    monkeypatch.setattr(registration, "RULES", (AliasRule(),))
     with pytest.raises(RuntimeError, match="not a TfType name"):
         V.register_validators()
 
@@ -458,7 +460,7 @@ def test_the_alias_trap_is_real_and_registration_refuses_it(house, monkeypatch):
 def test_a_bug_in_a_rule_is_raised_not_swallowed(house, monkeypatch):
     rule = next(r for r in V.RULES if r.name == "bb:positiveSize")
 
-    def boom(prim):
+    def boom(prim, run):
         raise ZeroDivisionError("rule bug")
 
     monkeypatch.setattr(rule, "check_prim", boom)

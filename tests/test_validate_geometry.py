@@ -8,9 +8,9 @@ import pytest
 from pxr import Sdf, Usd, UsdGeom, Vt
 
 from bb_usd.pcg.payload import INPUTS_HASH_KEY
-from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES, STALE_RULE, union_volume
 from bb_usd.usd.read_stage import open_building
-from bb_usd.usd.validate import validate_building
+from bb_usd.usd.validation import validate_building
+from bb_usd.usd.validation.geometry import GEOMETRY_RULE_NAMES, STALE_RULE, union_volume
 
 
 @pytest.fixture(scope="module")
