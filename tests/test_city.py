@@ -42,6 +42,23 @@ def test_bad_prompt_files_are_one_line_errors(tmp_path):
         read_prompts(tmp_path / "long.txt")
 
 
+def quick_city(count: int, out: Path, prompts: Path) -> list[str]:
+    """`bb-usd city` arguments for the cheapest buildings: one worker, the grammar, no baking."""
+    return [
+        "city",
+        str(count),
+        "--out",
+        str(out),
+        "--prompts",
+        str(prompts),
+        "--workers",
+        "1",
+        "--layout-source",
+        "procedural",
+        "--no-bake",
+    ]
+
+
 def hashes(folder: Path) -> dict[str, str]:
     return {
         str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
@@ -54,20 +71,7 @@ def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_p
     prompts = tmp_path / "prompts.txt"
     prompts.write_text("\n".join(PROMPTS) + "\n")
     out = tmp_path / "city"
-    args = [
-        str(BB_USD_SCRIPT),
-        "city",
-        "3",
-        "--out",
-        str(out),
-        "--prompts",
-        str(prompts),
-        "--workers",
-        "1",
-        "--layout-source",
-        "procedural",
-        "--no-bake",
-    ]
+    args = [str(BB_USD_SCRIPT), *quick_city(3, out, prompts)]
     run = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, cwd=tmp_path)
     first = out / BUILDINGS_DIR / "B_0000" / "building.usda"
     deadline = time.monotonic() + 240
@@ -162,21 +166,7 @@ def test_a_building_that_fails_is_named_with_its_one_line_reason_and_the_run_exi
     prompts = tmp_path / "prompts.txt"
     prompts.write_text("a small stucco cottage with a clay tile roof\nan open pavilion without a porch\n")
     out = tmp_path / "city"
-    code = cli_main(
-        [
-            "city",
-            "2",
-            "--out",
-            str(out),
-            "--prompts",
-            str(prompts),
-            "--workers",
-            "1",
-            "--layout-source",
-            "procedural",
-            "--no-bake",
-        ]
-    )
+    code = cli_main(quick_city(2, out, prompts))
     printed = capsys.readouterr().out.strip().splitlines()
     assert code == 1
     assert "1 built now" in printed[0] and "1 failed" in printed[0]
