@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pxr import Sdf, UsdValidation
 
-from bb_usd.usd.geometry_checks import GEOMETRY_RULE_NAMES
+from bb_usd.usd.validation.geometry import GEOMETRY_RULE_NAMES
 from bb_usd.usd.validation.rules import RULE_NAMES
 
 _SEVERITY_OF_TYPE = {
