@@ -6,6 +6,10 @@ them, never from this script. This script only exists so the library can be rege
 consistently; adding a style means adding an entry here (or writing a USD file by hand) and
 re-running it.
 
+Why one file past 450 lines: two thirds of it is `LIBRARY`, the style table (one `StyleEntry`
+per style of every category), which reads best whole, beside the writer that turns it into
+USD; split by category, a reader would lose the one place that lists every style.
+
 Each style is one file, asset_prims/<category>/<style>.usda, holding:
 - a root Xform (kind = component) with assetInfo and customData `bb` = {category, styleTags,
   description, sizeRatio, materials, defaultMaterial, stretch (per sub-component), mounts (what

@@ -9,6 +9,10 @@ Canonical frame: x along the face (width), y out of the building (+y outward, th
 -y), z up, centred on the box. Openings are rectangular in outline whatever their style, so
 the hole carved in a wall fits every style variant of the opening that fills it: an arched
 window is an arch in a rectangular frame, with a tympanum in the spandrels.
+
+Why one file past 450 lines: one builder per category, each a branch per style over the same
+small set of solid helpers at the top; the builders share those helpers and the canonical
+frame, and only the library writer uses them.
 """
 
 from __future__ import annotations

@@ -6,6 +6,10 @@ way people's prompts do. Each description keeps `stated`: exactly the attributes
 states (storeys, roof kind, balconies, chimneys, function, wall material, region, footprint,
 porch, entrance steps). All of these are measurable from the boxes (see measure.py), and
 `parse_prompt(text) == stated` holds for every description (a test checks it).
+
+Why one file past 450 lines: the phrase tables and the templates that use them must change
+together (a synonym added to one template's table is a word the parser has to read), so they
+stay side by side.
 """
 
 from __future__ import annotations
