@@ -87,7 +87,7 @@ class Block(nn.Module):
     The attentions keep `nn.MultiheadAttention`'s parameters (and so its checkpoints) but run
     through `scaled_dot_product_attention` directly: the module's own path re-projects the
     text's keys and values at every call and copies its inputs, 40 % of a sampling step here
-    (BENCHMARKS.md). `tests/test_model_transformer.py` holds the two equal."""
+    (BENCHMARKS.md). `tests/model/test_model_fast_sampling.py` holds the two equal."""
 
     def __init__(self, width: int, heads: int, mlp_ratio: float = 4.0):
         super().__init__()

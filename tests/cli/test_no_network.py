@@ -1,7 +1,7 @@
 """`generate` makes no network call unless an LLM endpoint is configured (see tests/offline.py).
 
 The full run with the shipped model is `test_generate_uses_the_shipped_model_and_validates` in
-tests/test_shipped_model.py, which runs offline; here the harness itself is shown to catch a call.
+tests/model/test_shipped_model.py, which runs offline; here the harness itself is shown to catch a call.
 """
 
 import sys

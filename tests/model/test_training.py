@@ -259,7 +259,7 @@ def test_two_process_ddp_run_on_cpu(tmp_path, blocks):
     assert model.meta["world_size"] == 2 and model.step == 4
 
 
-CONFIGS = sorted((Path(__file__).resolve().parent.parent / "model" / "configs").glob("*.toml"))
+CONFIGS = sorted((Path(__file__).resolve().parents[2] / "model" / "configs").glob("*.toml"))
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])

@@ -4,7 +4,7 @@ a section that exists, and nothing cites a design document the repository does n
 import re
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "ARCHITECTURE.md"
 SKIP = {".venv", "build", "runs", "data", ".git", "__pycache__", ".pytest_cache", ".hypothesis"}
 TEXT = {".py", ".md", ".toml", ".usda", ".txt", ".json"}

@@ -231,7 +231,7 @@ def test_without_an_address_a_throwaway_cluster_leaves_nothing_behind(tmp_path, 
     out = tmp_path / "city"
     marker = f"HOME={home}\0"
     with ThreadPoolExecutor(1) as pool:
-        running = pool.submit(city, 1, out, env=env, cwd=Path(__file__).parents[1])
+        running = pool.submit(city, 1, out, env=env, cwd=Path(__file__).parents[2])
         seen: set[str] = set()
         while not running.done():  # while the cluster is up, it must listen on loopback only
             seen |= listening_addresses(processes_with(marker))

@@ -18,7 +18,7 @@ from offline import run_offline
 pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
 MODEL_DIR = Path(str(resources.files("bb_usd.model")))
-REPORTS = Path(__file__).resolve().parent.parent / "docs" / "eval"
+REPORTS = Path(__file__).resolve().parents[2] / "docs" / "eval"
 
 
 def reports_scoring(sha256: str, split: str) -> list[dict]:

@@ -7,7 +7,7 @@ Every import counts, at module level or inside a function: a deferred import is 
 import ast
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = {"bb_usd": ROOT / "bb_usd", "bb_usd.model": ROOT / "model"}
 
 STAGES = [

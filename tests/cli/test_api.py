@@ -14,7 +14,7 @@ from bb_usd import api
 
 pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
-README = Path(__file__).parents[1] / "README.md"
+README = Path(__file__).parents[2] / "README.md"
 
 
 def readme_example() -> str:

@@ -143,7 +143,7 @@ def test_usdz_opens_with_the_meshes_and_the_stage_metadata(small_house_lean, tmp
 
 
 def test_usdz_leaves_out_only_the_provenance_subsets(small_house_lean, tmp_path):
-    """Viewers take every GeomSubset for a material subset (tests/test_interop_threejs.py)."""
+    """Viewers take every GeomSubset for a material subset (tests/interop/test_interop_threejs.py)."""
     package = Usd.Stage.Open(str(export_building(small_house_lean, "usdz", tmp_path / "house.usdz")))
 
     def subsets(stage: Usd.Stage) -> dict[str, set[str]]:

@@ -10,7 +10,7 @@ import pytest
 
 pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 
 

@@ -1,13 +1,14 @@
 """What the val sweeps read off best of K's winners (`bb_usd.metrics.chosen`)."""
 
 import pytest
-from test_verifier import box, house
 
 from bb_usd.attachment import settle
 from bb_usd.candidates import Chosen
 from bb_usd.layout import Verdict
 from bb_usd.metrics.chosen import chosen_readings
 from bb_usd.prompt import PromptAttributes
+
+from layout_helpers import box, house
 
 
 def chosen(boxes):
