@@ -373,7 +373,7 @@ def bench_city_open(
     columns = max(1, math.ceil(math.sqrt(buildings)))
     for arc in arcs:
         if arc not in ARCS:
-            raise ValueError(f"--arcs: {arc!r} is not one of {', '.join(ARCS)}")
+            raise InputError(f"--arcs: {arc!r} is not one of {', '.join(ARCS)}")
     unloaded: dict[str, list] = {arc: [] for arc in arcs}
     street: dict[str, list] = {arc: [] for arc in arcs}
     with tempfile.TemporaryDirectory() as tmp:

@@ -5,6 +5,8 @@ Every failure a user can cause (a bad layout, a bad flag, a missing file) is rai
 prints that line and exits with `exit_code`; it never shows a traceback for one of these.
 """
 
+from pydantic import ValidationError
+
 
 class BBError(Exception):
     """A user-facing failure with a one-line message."""
@@ -26,15 +28,10 @@ def one_line(exc: BaseException) -> str:
     error gives its first error as "location: message"; a pxr Tf error the commentary of its
     first error (its text is "Error in 'function' at line N in file F : 'commentary'"); anything
     else the first non-blank line of its text, or its type's name."""
-    errors = getattr(exc, "errors", None)
-    if callable(errors) and not isinstance(exc, BBError):
-        try:
-            first = errors()[0]
-        except Exception:  # not pydantic's errors(): read the text like any other exception
-            first = None
-        if isinstance(first, dict) and "msg" in first:
-            where = ".".join(str(part) for part in first.get("loc", ()))
-            return f"{where}: {first['msg']}" if where else str(first["msg"])
+    if isinstance(exc, ValidationError) and exc.errors():
+        first = exc.errors()[0]
+        where = ".".join(str(part) for part in first["loc"])
+        return f"{where}: {first['msg']}" if where else first["msg"]
     text = str(exc)
     for line in text.splitlines():
         if " : '" in line:
