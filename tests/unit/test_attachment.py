@@ -6,7 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bb_usd.attachment import MIN_WALL_LENGTH_M, bare_storeys, hidden_openings, settle
+from bb_usd.attachment import bare_storeys, hidden_openings, settle
+from bb_usd.attachment.tolerances import MIN_WALL_LENGTH_M
 from bb_usd.dataset.grammar import generate_building, sample_spec
 from bb_usd.layout import Box, Generator
 from bb_usd.metrics.structure import wall_roof_readings
