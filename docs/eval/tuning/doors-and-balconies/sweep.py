@@ -11,32 +11,37 @@ merged into val.json (or the file named by BB_SWEEP_REPORT)."""
 
 import os
 import sys
+from importlib import import_module
 from pathlib import Path
 
-import bb_usd.attachment as attachment
+from bb_usd.attachment.geometry import Walls, box_gap, host_wall, plan_share
+from bb_usd.attachment.tolerances import DOOR_SILL_MOST_M, MIN_STOREY_M, PIER_M
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
 
-SHIPPED = (attachment.lower_high_doors, attachment.stacked_balconies)
+# `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
+# `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).
+steps = import_module("bb_usd.attachment.settle")
+
+SHIPPED = (steps.lower_high_doors, steps.stacked_balconies)
 
 
 def defects(boxes):
-    walls = attachment._Walls(boxes)
+    walls = Walls(boxes)
     live = list(range(len(walls.index)))
     high = 0
     for door in (b for b in boxes if b.category == "door"):
-        k, _ = attachment._host(door, walls, live)
+        k, _ = host_wall(door, walls, live)
         at_balcony = any(
             b.category == "balcony"
-            and abs(float(b.max[2] - door.min[2])) <= attachment.PIER_M
-            and attachment._gap(b.min, b.max, door.min, door.max) <= attachment.PIER_M
+            and abs(float(b.max[2] - door.min[2])) <= PIER_M
+            and box_gap(b.min, b.max, door.min, door.max) <= PIER_M
             for b in boxes
         )
-        high += k is not None and door.min[2] - walls.lo[k][2] > attachment.DOOR_SILL_MOST_M and not at_balcony
+        high += k is not None and door.min[2] - walls.lo[k][2] > DOOR_SILL_MOST_M and not at_balcony
     balconies = [b for b in boxes if b.category == "balcony"]
     stacked = sum(
-        abs(float(a.max[2] - b.max[2])) < attachment.MIN_STOREY_M
-        and max(attachment._plan_share(a, b), attachment._plan_share(b, a)) > 0
+        abs(float(a.max[2] - b.max[2])) < MIN_STOREY_M and max(plan_share(a, b), plan_share(b, a)) > 0
         for n, a in enumerate(balconies)
         for b in balconies[n + 1 :]
     )
@@ -45,7 +50,7 @@ def defects(boxes):
 
 def rules(lower, stacked):
     def setup():
-        attachment.lower_high_doors, attachment.stacked_balconies = lower, stacked
+        steps.lower_high_doors, steps.stacked_balconies = lower, stacked
 
     return setup
 

@@ -9,17 +9,26 @@ reaches over the walls it covers. The first three rows ran with DDIM 50 steps, t
 
 import json
 import sys
+from importlib import import_module
 from pathlib import Path
 
 import torch
 
-import bb_usd.attachment as attachment
+import bb_usd.attachment.attachables as attachables
+import bb_usd.attachment.geometry as geometry
+from bb_usd.attachment.tolerances import UNDER_ROOF_M
 from bb_usd.candidates import best_layouts
 from bb_usd.dataset.build import load_split
 from bb_usd.metrics.chosen import chosen_readings
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
 from bb_usd.pipeline import shipped_model
+
+# `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
+# `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).
+steps = import_module("bb_usd.attachment.settle")
+# Each module that reads UNDER_ROOF_M imported its own binding of it, so a row sets it on each of them.
+UNDER_ROOF_READERS = (attachables, geometry)
 
 RULES = (
     "close_open_facades",
@@ -28,7 +37,7 @@ RULES = (
     "reach_roofs_over_walls",
     "trim_roofs_to_eaves",
 )
-ORIGINAL = {name: getattr(attachment, name) for name in RULES}
+ORIGINAL = {name: getattr(steps, name) for name in RULES}
 OFF = {
     "close_open_facades": lambda walls, live, roofs: (0, []),
     "raise_walls_to_roofs": lambda walls, live, roofs: 0,
@@ -42,7 +51,7 @@ NO_WIDENING = {**NO_TRIM, "reach_roofs_over_walls": OFF["reach_roofs_over_walls"
 
 def defects(boxes):
     """What each envelope rule would change in a settled layout, run on a copy."""
-    walls = attachment._Walls(boxes)
+    walls = geometry.Walls(boxes)
     live = list(range(len(walls.index)))
     roofs = [(b.min, b.max) for b in boxes if b.category == "roof"]
     closed, added = ORIGINAL["close_open_facades"](walls, live, roofs)
@@ -63,7 +72,7 @@ prompts = [p for p, _ in pairs]
 model = shipped_model()
 report = Path("docs/eval/tuning/envelope/val.json")
 out = json.loads(report.read_text()) if only and report.exists() else {}
-SHIPPED = attachment.UNDER_ROOF_M
+SHIPPED = UNDER_ROOF_M
 rows = {
     "without envelope rules": (OFF, SHIPPED),
     "with envelope rules, UNDER_ROOF_M 0.5, no roof widening": (NO_WIDENING, 0.5),
@@ -78,8 +87,9 @@ for number, (name, (rules, under_roof)) in enumerate(rows.items()):
     if only and number not in only:
         continue
     for rule, fn in rules.items():
-        setattr(attachment, rule, fn)
-    attachment.UNDER_ROOF_M = under_roof
+        setattr(steps, rule, fn)
+    for module in UNDER_ROOF_READERS:
+        module.UNDER_ROOF_M = under_roof
     chosen = [
         c
         for i in range(0, n, 5)

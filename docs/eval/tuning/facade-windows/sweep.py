@@ -1,11 +1,12 @@
 """Val (run from the repository root): the attachment step without and with its rule that
 brings windows and doors from a wall inside the building onto the facade before it
-(`attachment.bring_openings_to_facades`). Best of 8 with two passes as `generate` samples, on
-the first N val prompts, seed 0, every other rule and the verifier as shipped. Each row also
-gives the share of openings in walls inside the building and the windows a layout has.
-Arguments: N, then the rows to run (all when none), merged into val.json."""
+(`bb_usd.attachment.openings.bring_openings_to_facades`). Best of 8 with two passes as
+`generate` samples, on the first N val prompts, seed 0, every other rule and the verifier as
+shipped. Each row also gives the share of openings in walls inside the building and the windows
+a layout has. Arguments: N, then the rows to run (all when none), merged into val.json."""
 
 import sys
+from importlib import import_module
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,11 @@ import bb_usd.attachment as attachment
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
 
-SHIPPED = attachment.bring_openings_to_facades
+# `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
+# `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).
+steps = import_module("bb_usd.attachment.settle")
+
+SHIPPED = steps.bring_openings_to_facades
 
 
 def hidden(boxes):
@@ -32,7 +37,7 @@ def shares(chosen, records):
 
 def row(rule):
     def setup():
-        attachment.bring_openings_to_facades = rule
+        steps.bring_openings_to_facades = rule
 
     return setup
 

@@ -1,10 +1,10 @@
 """Val (run from the repository root): the attachment step with and without growing a door or
-window to the grammar's smallest (`attachment.MIN_OPENING_M`: windows 0.8 x 1.0 m, doors 0.9 x
-2.1 m over 400 train buildings), as a tenement's 0.2 m slit windows asked. Best of 8 with two
-passes as `generate` samples, on the first N val prompts, seed 0, every other rule as shipped.
-Each row also counts the chosen layouts with an opening smaller than that, and the share of
-such openings among all. Arguments: N, then the rows to run (0 without, 1 with, shipped),
-merged into val.json."""
+window to the grammar's smallest (`bb_usd.attachment.tolerances.MIN_OPENING_M`: windows 0.8 x
+1.0 m, doors 0.9 x 2.1 m over 400 train buildings), as a tenement's 0.2 m slit windows asked.
+Best of 8 with two passes as `generate` samples, on the first N val prompts, seed 0, every other
+rule as shipped. Each row also counts the chosen layouts with an opening smaller than that, and
+the share of such openings among all. Arguments: N, then the rows to run (0 without, 1 with,
+shipped), merged into val.json."""
 
 import json
 import sys
@@ -13,13 +13,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-import bb_usd.attachment as attachment
+import bb_usd.attachment.openings as opening_rules
+from bb_usd.attachment.tolerances import MIN_OPENING_M
 from bb_usd.dataset.build import load_split
 from bb_usd.metrics.chosen import sweep_row
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.pipeline import shipped_model
 
-SHIPPED = dict(attachment.MIN_OPENING_M)
+SHIPPED = dict(MIN_OPENING_M)
 
 
 def small(box):
@@ -41,7 +42,7 @@ rows = {
 for number, (name, least) in enumerate(rows.items()):
     if only and number not in only:
         continue
-    attachment.MIN_OPENING_M = least
+    opening_rules.MIN_OPENING_M = least  # the one module that reads it, through its own imported binding
     chosen, row = sweep_row(model, pairs)
     openings = [[b for b in c.settled.boxes if b.category in SHIPPED] for c in chosen]
     out[name] = {

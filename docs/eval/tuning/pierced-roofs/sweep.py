@@ -1,28 +1,34 @@
 """Val (run from the repository root): the attachment step with and without raising a roof that
-the walls under it pierce by more than seating reaches (`attachment.lift_pierced_roofs`): a
-tenement's flat roof sampled at 11.4 m through walls 17 m tall. Best of 8 with two passes as
-`generate` samples, on the first N val prompts, seed 0, with every other rule as shipped (the
-corner and slab rules of `docs/eval/tuning/corners/` and `slabs/` included). Each row also counts
-the chosen layouts with such a roof, read by the rule on a copy of the settled boxes.
-Arguments: N, then the rows to run (0 without, 1 with, shipped), merged into val.json."""
+the walls under it pierce by more than seating reaches
+(`bb_usd.attachment.roofs.lift_pierced_roofs`): a tenement's flat roof sampled at 11.4 m through
+walls 17 m tall. Best of 8 with two passes as `generate` samples, on the first N val prompts,
+seed 0, with every other rule as shipped (the corner and slab rules of
+`docs/eval/tuning/corners/` and `slabs/` included). Each row also counts the chosen layouts with
+such a roof, read by the rule on a copy of the settled boxes. Arguments: N, then the rows to run
+(0 without, 1 with, shipped), merged into val.json."""
 
 import json
 import sys
+from importlib import import_module
 from pathlib import Path
 
 import torch
 
-import bb_usd.attachment as attachment
+from bb_usd.attachment.geometry import Walls
 from bb_usd.dataset.build import load_split
 from bb_usd.metrics.chosen import sweep_row
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.pipeline import shipped_model
 
-SHIPPED = attachment.lift_pierced_roofs
+# `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
+# `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).
+steps = import_module("bb_usd.attachment.settle")
+
+SHIPPED = steps.lift_pierced_roofs
 
 
 def defects(boxes):
-    walls = attachment._Walls(boxes)
+    walls = Walls(boxes)
     return {"pierced_roof": SHIPPED(list(boxes), walls, list(range(len(walls.index))), frozenset())}
 
 
@@ -40,7 +46,7 @@ rows = {
 for number, (name, rule) in enumerate(rows.items()):
     if only and number not in only:
         continue
-    attachment.lift_pierced_roofs = rule
+    steps.lift_pierced_roofs = rule
     _, out[name] = sweep_row(model, pairs, defects)
     print(name, json.dumps(out[name]), flush=True)
     report.write_text(json.dumps({name: out[name] for name in rows if name in out}, indent=1) + "\n")

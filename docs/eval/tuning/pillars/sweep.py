@@ -1,23 +1,28 @@
 """Val (run from the repository root): pillars dropped only when under no roof (the last rule)
-against pillars that must carry a roof (`attachment.seat_pillars`: one within PILLAR_REACH_M
-of the base of a roof over it reaches that base, the others are dropped), and against that
-with a porch roof added on two or more of the others in front of one wall
-(`attachment.porch_roofs`). Best of 8 with two
-passes as `generate` samples, on the first N val prompts, seed 0, every other rule as shipped.
-Each row also counts the chosen layouts with a pillar whose top is more than 0.05 m from the
-base of every roof over it. Arguments: N, then the rows to run (0 the last rule, 1 pillars
-carry a roof, 2 and porch roofs, shipped), merged into val.json."""
+against pillars that must carry a roof (`bb_usd.attachment.attachables.seat_pillars`: one within
+PILLAR_REACH_M of the base of a roof over it reaches that base, the others are dropped), and
+against that with a porch roof added on two or more of the others in front of one wall
+(`bb_usd.attachment.attachables.porch_roofs`). Best of 8 with two passes as `generate` samples,
+on the first N val prompts, seed 0, every other rule as shipped. Each row also counts the chosen
+layouts with a pillar whose top is more than 0.05 m from the base of every roof over it.
+Arguments: N, then the rows to run (0 the last rule, 1 pillars carry a roof, 2 and porch roofs,
+shipped), merged into val.json."""
 
 import sys
+from importlib import import_module
 from pathlib import Path
 
 import numpy as np
 
-import bb_usd.attachment as attachment
+from bb_usd.attachment.tolerances import UNDER_ROOF_M
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
 
-SHIPPED = attachment.seat_pillars, attachment.porch_roofs
+# `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
+# `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).
+steps = import_module("bb_usd.attachment.settle")
+
+SHIPPED = steps.seat_pillars, steps.porch_roofs
 
 
 def roofs_over(pillar, boxes):
@@ -25,8 +30,8 @@ def roofs_over(pillar, boxes):
         r
         for r in boxes
         if r.category == "roof"
-        and np.all(r.min[:2] - attachment.UNDER_ROOF_M <= pillar.center[:2])
-        and np.all(pillar.center[:2] <= r.max[:2] + attachment.UNDER_ROOF_M)
+        and np.all(r.min[:2] - UNDER_ROOF_M <= pillar.center[:2])
+        and np.all(pillar.center[:2] <= r.max[:2] + UNDER_ROOF_M)
     ]
 
 
@@ -50,7 +55,7 @@ def carrying_nothing(boxes):
 
 def rules_(seat, porches):
     def setup():
-        attachment.seat_pillars, attachment.porch_roofs = seat, porches
+        steps.seat_pillars, steps.porch_roofs = seat, porches
 
     return setup
 

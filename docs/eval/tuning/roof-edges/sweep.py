@@ -1,19 +1,24 @@
 """Val (run from the repository root): the attachment step without and with its roof-edge rule
-(`attachment.close_roof_edges`: a facade under every open stretch of a roof's edge). Best of 8
-with two passes as `generate` samples, on the first N val prompts, seed 0, every other rule as
-shipped. Each row also counts the chosen layouts that leave more than a tenth of their roofs'
-edges over no wall (`roof_edges_walled` below 0.9; the grammar's 400 train buildings: none).
-Arguments: N, then the rows to run (0 without, 1 with, shipped), merged into val.json."""
+(`bb_usd.attachment.roofs.close_roof_edges`: a facade under every open stretch of a roof's
+edge). Best of 8 with two passes as `generate` samples, on the first N val prompts, seed 0,
+every other rule as shipped. Each row also counts the chosen layouts that leave more than a
+tenth of their roofs' edges over no wall (`roof_edges_walled` below 0.9; the grammar's 400 train
+buildings: none). Arguments: N, then the rows to run (0 without, 1 with, shipped), merged into
+val.json."""
 
 import sys
+from importlib import import_module
 from pathlib import Path
 
-import bb_usd.attachment as attachment
 from bb_usd.metrics.chosen import run_sweep, setting
 from bb_usd.metrics.structure import wall_roof_readings
 from bb_usd.pipeline import shipped_model
 
-SHIPPED = attachment.close_roof_edges
+# `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
+# `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).
+steps = import_module("bb_usd.attachment.settle")
+
+SHIPPED = steps.close_roof_edges
 
 
 def open_front(boxes):
@@ -23,7 +28,7 @@ def open_front(boxes):
 
 
 def rule(close):
-    return setting(attachment, "close_roof_edges", close)
+    return setting(steps, "close_roof_edges", close)
 
 
 run_sweep(

@@ -1,12 +1,13 @@
 """Val (run from the repository root): the attachment step without and with its storey rule
-(`attachment.repeat_window_rows`: a bare storey of a windowed wall gets the wall's fullest row).
-Best of 8 with two passes as `generate` samples, on the first N val prompts, seed 0, every other
-rule as shipped. Each row also counts the chosen layouts with a bare storey on a windowed wall
-(storeys and hosts as the step reads them; the grammar's 400 train buildings: none) and the
-share of such storeys that are bare. Arguments: N, then the rows to run (0 without, 1 with,
-shipped), merged into val.json."""
+(`bb_usd.attachment.windows.repeat_window_rows`: a bare storey of a windowed wall gets the
+wall's fullest row). Best of 8 with two passes as `generate` samples, on the first N val
+prompts, seed 0, every other rule as shipped. Each row also counts the chosen layouts with a
+bare storey on a windowed wall (storeys and hosts as the step reads them; the grammar's 400
+train buildings: none) and the share of such storeys that are bare. Arguments: N, then the rows
+to run (0 without, 1 with, shipped), merged into val.json."""
 
 import sys
+from importlib import import_module
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,11 @@ import bb_usd.attachment as attachment
 from bb_usd.metrics.chosen import run_sweep, setting
 from bb_usd.pipeline import shipped_model
 
-SHIPPED = attachment.repeat_window_rows
+# `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
+# `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).
+steps = import_module("bb_usd.attachment.settle")
+
+SHIPPED = steps.repeat_window_rows
 
 
 def bare_storey(boxes):
@@ -31,7 +36,7 @@ def bare_share(chosen, records):
 
 
 def rule(repeat):
-    return setting(attachment, "repeat_window_rows", repeat)
+    return setting(steps, "repeat_window_rows", repeat)
 
 
 run_sweep(

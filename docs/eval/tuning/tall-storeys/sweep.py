@@ -1,11 +1,12 @@
-"""Val (run from the repository root): the storey rule (`attachment.repeat_window_rows`) without
-and with its cut of tall storeys (a storey at least `attachment.TALL_STOREY_SHARE` times the
-walls' height over the storeys the prompt states is cut into that many). Best of 8 with two
-passes as `generate` samples, on the first N val prompts, seed 0, every other rule as shipped.
-Each row also reads, over the prompts stating storeys, the storeys of windowed walls cut that
-way that have no opening, the layouts whose window rows read more storeys than stated (plus
-one), and the windows per layout. Arguments: N, then the rows to run (all when none), merged
-into val.json (or the file named by BB_SWEEP_REPORT)."""
+"""Val (run from the repository root): the storey rule
+(`bb_usd.attachment.windows.repeat_window_rows`) without and with its cut of tall storeys (a
+storey at least `bb_usd.attachment.tolerances.TALL_STOREY_SHARE` times the walls' height over
+the storeys the prompt states is cut into that many). Best of 8 with two passes as `generate`
+samples, on the first N val prompts, seed 0, every other rule as shipped. Each row also reads,
+over the prompts stating storeys, the storeys of windowed walls cut that way that have no
+opening, the layouts whose window rows read more storeys than stated (plus one), and the windows
+per layout. Arguments: N, then the rows to run (all when none), merged into val.json (or the
+file named by BB_SWEEP_REPORT)."""
 
 import os
 import sys
@@ -14,16 +15,19 @@ from pathlib import Path
 import numpy as np
 
 import bb_usd.attachment as attachment
+import bb_usd.attachment.windows as windows
+from bb_usd.attachment.tolerances import TALL_STOREY_SHARE
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.pipeline import shipped_model
 from bb_usd.rules import infer_storeys
 
-SHIPPED = attachment.TALL_STOREY_SHARE
+# windows is the one module that reads TALL_STOREY_SHARE (its own imported binding): a row sets it there.
+SHIPPED = TALL_STOREY_SHARE
 
 
 def tall_storey_readings(chosen, records):
-    attachment.TALL_STOREY_SHARE = SHIPPED  # the same cut reads every row
+    windows.TALL_STOREY_SHARE = SHIPPED  # the same cut reads every row
     stated = [(c.settled.boxes, s.storeys) for c, (_, s) in zip(chosen, test_prompts(records)) if s.storeys]
     counts = [attachment.bare_storeys(boxes, n) for boxes, n in stated]
     return {
@@ -37,7 +41,7 @@ def tall_storey_readings(chosen, records):
 
 def share(value):
     def setup():
-        attachment.TALL_STOREY_SHARE = value
+        windows.TALL_STOREY_SHARE = value
 
     return setup
 

@@ -1,27 +1,32 @@
 """Val (run from the repository root): the attachment step with and without completing each
-wall's grid of window columns and rows (`attachment.complete_window_grids`, step 11), and with
-windows a little off another row's column lined up first (`attachment.align_columns_across_rows`,
-step 6). Best of 8
-with two passes as `generate` samples, on the first N val prompts, seed 0, every other rule as
-shipped. Besides the sweep readings, each row gives the windows per layout and the share of
-their walls' grid places (columns x rows of the openings on a wall, doors counted) that hold an
-opening; the first 40 val buildings: 15.3 windows, 0.84. Arguments: N, then the rows to run
-(0 neither, 1 grids completed, 2 both, shipped), merged into val.json."""
+wall's grid of window columns and rows (`bb_usd.attachment.windows.complete_window_grids`, step
+11), and with windows a little off another row's column lined up first
+(`bb_usd.attachment.openings.align_columns_across_rows`, step 6). Best of 8 with two passes as
+`generate` samples, on the first N val prompts, seed 0, every other rule as shipped. Besides the
+sweep readings, each row gives the windows per layout and the share of their walls' grid places
+(columns x rows of the openings on a wall, doors counted) that hold an opening; the first 40 val
+buildings: 15.3 windows, 0.84. Arguments: N, then the rows to run (0 neither, 1 grids completed,
+2 both, shipped), merged into val.json."""
 
 import json
 import sys
+from importlib import import_module
 from pathlib import Path
 
 import numpy as np
 
-import bb_usd.attachment as attachment
+from bb_usd.attachment.tolerances import ALIGN_TOLERANCE_M, COLUMN_TOLERANCE_M
 from bb_usd.dataset.build import load_split
 from bb_usd.layout import OPENINGS
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
 from bb_usd.rules import gap_distance, wall_normal_axis
 
-SHIPPED = attachment.complete_window_grids, attachment.align_columns_across_rows
+# `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
+# `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).
+steps = import_module("bb_usd.attachment.settle")
+
+SHIPPED = steps.complete_window_grids, steps.align_columns_across_rows
 
 
 def groups(values, tolerance):
@@ -39,8 +44,8 @@ def grid_fill(boxes):
     fills = [
         len(o)
         / (
-            groups([b.center[1 - wall_normal_axis(walls[k])] for b in o], attachment.COLUMN_TOLERANCE_M)
-            * groups([b.min[2] for b in o], attachment.ALIGN_TOLERANCE_M)
+            groups([b.center[1 - wall_normal_axis(walls[k])] for b in o], COLUMN_TOLERANCE_M)
+            * groups([b.min[2] for b in o], ALIGN_TOLERANCE_M)
         )
         for k, o in on_wall.items()
     ]
@@ -56,7 +61,7 @@ def windows(boxes):
 
 def rules_(complete, columns):
     def setup():
-        attachment.complete_window_grids, attachment.align_columns_across_rows = complete, columns
+        steps.complete_window_grids, steps.align_columns_across_rows = complete, columns
 
     return setup
 
