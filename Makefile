@@ -2,7 +2,8 @@
 #   make demo   installs into .venv, generates a building into out/ and validates it
 #   make test   installs into .venv (with the test extras) and runs the test suite
 #   make test-fast   the suite without the tests marked slow: the everyday edit-test loop
-#   make lint   ruff's lint and format check over the whole tree (run by .ci/run)
+#   make lint   ruff's lint and format check over the whole tree, and mypy over the installed
+#               package (run by .ci/run)
 VENV ?= .venv
 PROMPT ?= a three-storey red brick townhouse with a gable roof and two balconies
 SOURCES := pyproject.toml $(shell find bb_usd model schemas_usd asset_prims -type f -not -name '*.pyc' 2>/dev/null)
@@ -23,6 +24,8 @@ test-fast: $(VENV)/.installed
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	# from inside the venv, so that mypy reads the installed bb_usd (with bb_usd.model), not ./bb_usd
+	cd $(VENV) && bin/mypy --config-file ../pyproject.toml -p bb_usd
 
 install: $(VENV)/.installed
 

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 from types import ModuleType
+from typing import TypedDict
 
 import numpy as np
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, Vt
@@ -336,6 +337,14 @@ def _probe_cluster(address: str) -> None:
         raise BBError(f"--ray-address: cannot reach a Ray cluster at {address}: {exc}") from None
 
 
+class _RayInit(TypedDict, total=False):
+    """The keywords ray_session passes to ray.init, typed so that call is checked."""
+
+    address: str | None
+    include_dashboard: bool
+    _temp_dir: str
+
+
 @contextlib.contextmanager
 def ray_session(address: str | None) -> Iterator[ModuleType]:
     """Connect to the cluster at `address`, or start a throwaway one on 127.0.0.1 whose files all
@@ -352,7 +361,7 @@ def ray_session(address: str | None) -> Iterator[ModuleType]:
     import bb_usd
 
     scratch = None
-    options: dict[str, object] = {"address": address}
+    options: _RayInit = {"address": address}
     if address is None:
         scratch = tempfile.mkdtemp(prefix="bb-usd-ray-", dir=os.environ.get("RAY_TMPDIR"))
         options = {"address": "local", "include_dashboard": False, "_temp_dir": scratch}

@@ -14,7 +14,7 @@ variant exists is checked against the composed stage (bb_usd.usd.edits).
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal, TypeVar, Union
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, field_validator
 
@@ -27,6 +27,7 @@ REGENERABLE = ("door", "window", "balcony", "awning", "pipe")
 ComponentId = Annotated[str, Field(pattern=USD_NAME.pattern, max_length=64)]
 Fraction = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+VariantKey = Literal["style", "material"]
 
 
 class _Op(BaseModel):
@@ -36,7 +37,7 @@ class _Op(BaseModel):
 class SetVariant(_Op):
     op: Literal["set"] = "set"
     target: ComponentId
-    key: Literal["style", "material"]
+    key: VariantKey
     value: str = Field(min_length=1)
 
     def describe(self) -> str:
@@ -59,7 +60,10 @@ class Add(_Op):
     uv: tuple[Fraction, Fraction]  # the new component's centre on the face
     size: tuple[PositiveFloat, PositiveFloat]  # width along the face, height
 
-    _known_category = field_validator("category", mode="before")(Box._known_category.__func__)
+    @field_validator("category", mode="before")
+    @classmethod
+    def _known_category(cls, value: object) -> str:
+        return Box._known_category(value)
 
     def describe(self) -> str:
         where = f"on {self.on} at uv {self.uv[0]:g},{self.uv[1]:g}"
@@ -92,6 +96,9 @@ class EditSet(_Op):
     instruction: str = ""  # the natural-language request, when there was one
 
 
+OpT = TypeVar("OpT", bound=_Op)
+
+
 def _numbers(text: str, count: int, flag: str) -> tuple[float, ...]:
     parts = text.split(",")
     try:
@@ -103,7 +110,7 @@ def _numbers(text: str, count: int, flag: str) -> tuple[float, ...]:
     return values
 
 
-def _validated(op: type[_Op], flag: str, **fields) -> _Op:
+def _validated(op: type[OpT], flag: str, **fields: object) -> OpT:
     try:
         return op(**fields)
     except ValidationError as exc:

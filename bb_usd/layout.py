@@ -1,7 +1,7 @@
 """The data model: categories, box layouts (what the model sees) and rule layouts (what people,
 planners and PCG see).
 
-This module imports no other part of bb_usd except its error type, so every stage can depend on
+This module imports no other part of bb_usd except its error type and the vector helpers, so every stage can depend on
 it. Three shapes of layout exist:
 
 * `MetricLayout`: boxes in metres, as a user, the grammar or `bb-usd sample` writes them.
@@ -24,6 +24,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from bb_usd.errors import InputError
+from bb_usd.vectors import vec3
 
 # Stable order: these indices are used in tensors and must never change.
 CATEGORIES: tuple[str, ...] = (
@@ -117,6 +118,12 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+def _category_name(value: object) -> str:
+    if not isinstance(value, str):
+        raise ValueError("must be a category name")
+    return canonical_category(value)
+
+
 class Box(_Strict):
     """One axis-aligned box: centre and full extent (not half), z up."""
 
@@ -127,9 +134,12 @@ class Box(_Strict):
     @field_validator("category", mode="before")
     @classmethod
     def _known_category(cls, value: object) -> str:
-        if not isinstance(value, str):
-            raise ValueError("must be a category name")
-        return canonical_category(value)
+        return _category_name(value)
+
+    @classmethod
+    def from_bounds(cls, category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
+        """The box of `category` spanning lo..hi (metres or unit cube, as the bounds are)."""
+        return cls(category=category, center=vec3((lo + hi) / 2), size=vec3(hi - lo))
 
     @property
     def min(self) -> np.ndarray:
@@ -172,20 +182,20 @@ class BoxLayout(_Strict):
         unit = [
             Box(
                 category=b.category,
-                center=tuple(float(v) for v in (np.asarray(b.center) - centre) / scale + 0.5),
-                size=tuple(float(v) for v in np.asarray(b.size) / scale),
+                center=vec3((np.asarray(b.center) - centre) / scale + 0.5),
+                size=vec3(np.asarray(b.size) / scale),
             )
             for b in boxes
         ]
-        return cls(boxes=unit, scale_m=scale, origin_m=tuple(float(v) for v in centre))
+        return cls(boxes=unit, scale_m=scale, origin_m=vec3(centre))
 
     def to_metric(self) -> list[Box]:
         origin = np.asarray(self.origin_m)
         return [
             Box(
                 category=b.category,
-                center=tuple(float(v) for v in (np.asarray(b.center) - 0.5) * self.scale_m + origin),
-                size=tuple(float(v) * self.scale_m for v in b.size),
+                center=vec3((np.asarray(b.center) - 0.5) * self.scale_m + origin),
+                size=vec3(v * self.scale_m for v in b.size),
             )
             for b in self.boxes
         ]
@@ -241,8 +251,8 @@ class BoxLayout(_Strict):
             boxes.append(
                 Box(
                     category=CATEGORIES[cls_index],
-                    center=tuple(float(v) for v in centre),
-                    size=tuple(float(v) for v in size),
+                    center=vec3(centre),
+                    size=vec3(size),
                 )
             )
         return cls(boxes=boxes, scale_m=scale_m, origin_m=origin_m)
@@ -299,7 +309,10 @@ class Component(_Strict):
     floating: bool = False
     box_index: int | None = None
 
-    _known_category = field_validator("category", mode="before")(Box._known_category.__func__)
+    @field_validator("category", mode="before")
+    @classmethod
+    def _known_category(cls, value: object) -> str:
+        return _category_name(value)
 
     @field_validator("subcomponents")
     @classmethod
@@ -475,7 +488,7 @@ def parse_layout(data: object, source: str = "layout") -> MetricLayout | RuleLay
     if not isinstance(data, dict):
         raise InputError(f"{source}: expected a JSON object with 'boxes' or 'components'")
     if "components" in data:
-        model: type[BaseModel] = RuleLayout
+        model: type[RuleLayout] | type[MetricLayout] = RuleLayout
     elif "boxes" in data:
         model = MetricLayout
     else:

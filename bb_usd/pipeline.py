@@ -16,6 +16,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from pxr import Usd
@@ -220,10 +221,14 @@ def model_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
     --storeys) and settled by the attachment step; what it dropped is recorded."""
     from bb_usd.candidates import best_layouts
     from bb_usd.model.checkpoint import load_checkpoint
-    from bb_usd.model.sample import SamplerSettings
+    from bb_usd.model.sample import Sampler, SamplerSettings
 
     settings = SamplerSettings(
-        sampler=options.sampler, steps=options.steps, guidance=options.guidance, energy_guidance=options.energy_guidance
+        # Unchecked until check() below, which rejects any other sampler with its own message.
+        sampler=cast(Sampler, options.sampler),
+        steps=options.steps,
+        guidance=options.guidance,
+        energy_guidance=options.energy_guidance,
     )
     settings.check()
     model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
@@ -264,10 +269,14 @@ def completed_layout(source: MetricLayout, options: BuildOptions) -> RuleLayout:
     `options.candidates`), settled around them."""
     from bb_usd.candidates import best_completion
     from bb_usd.model.checkpoint import load_checkpoint
-    from bb_usd.model.sample import SamplerSettings
+    from bb_usd.model.sample import Sampler, SamplerSettings
 
     settings = SamplerSettings(
-        sampler=options.sampler, steps=options.steps, guidance=options.guidance, energy_guidance=options.energy_guidance
+        # Unchecked until check() below, which rejects any other sampler with its own message.
+        sampler=cast(Sampler, options.sampler),
+        steps=options.steps,
+        guidance=options.guidance,
+        energy_guidance=options.energy_guidance,
     )
     settings.check()
     model = load_checkpoint(options.checkpoint) if options.checkpoint else shipped_model()
@@ -287,13 +296,17 @@ def regeneration_ops(folder: Path, categories: str, *, seed: int, options: Build
     import sys
 
     from bb_usd.model.checkpoint import load_checkpoint
-    from bb_usd.model.sample import SamplerSettings
+    from bb_usd.model.sample import Sampler, SamplerSettings
     from bb_usd.regeneration import parse_categories, regenerate_ops
 
     chosen = parse_categories(categories)
     _check_options(options)
     settings = SamplerSettings(
-        sampler=options.sampler, steps=options.steps, guidance=options.guidance, energy_guidance=options.energy_guidance
+        # Unchecked until check() below, which rejects any other sampler with its own message.
+        sampler=cast(Sampler, options.sampler),
+        steps=options.steps,
+        guidance=options.guidance,
+        energy_guidance=options.energy_guidance,
     )
     settings.check()
     layout = open_building(Path(folder)).layout

@@ -17,7 +17,7 @@ with the grammar in `bb_usd.dataset`, which builds exactly these.
 from __future__ import annotations
 
 import re
-from typing import Literal, get_args
+from typing import Literal, TypeVar, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -28,6 +28,7 @@ Region = Literal["north_european", "mediterranean", "classical", "modern", "indu
 Footprint = Literal["rect", "L", "U", "T", "courtyard", "setback"]
 RoofKind = Literal["flat", "gable", "hip", "shed", "pyramid", "mansard", "dome"]
 WallMaterial = Literal["brick_red", "brick_yellow", "stone", "concrete", "stucco", "timber", "glass", "metal_panel"]
+T = TypeVar("T")  # a phrase table's value type: one of the Literals above
 
 FUNCTIONS: tuple[str, ...] = get_args(Function)
 REGIONS: tuple[str, ...] = get_args(Region)
@@ -168,13 +169,13 @@ def _wants_balconies(text: str, balconies: int | None) -> bool | None:
 # --- keyword tables: (pattern, value), the earliest match in the text wins ------------------------
 
 
-def _table(entries: list[tuple[str, str]]) -> list[tuple[re.Pattern[str], str]]:
+def _table(entries: list[tuple[str, T]]) -> list[tuple[re.Pattern[str], T]]:
     return [(re.compile(pattern), value) for pattern, value in entries]
 
 
 # Compound names come first so that, at the same position, "apartment block" and "row house"
 # win over "house"; across positions the earliest mention is the building's function.
-_FUNCTION_TABLE = _table(
+_FUNCTION_TABLE: list[tuple[re.Pattern[str], Function]] = _table(
     [
         (r"\b(?:town[\s-]?houses?|row[\s-]?houses?|terrace[d]?[\s-]houses?)\b", "townhouse"),
         (r"\bschool[\s-]?houses?\b", "school"),
@@ -191,7 +192,7 @@ _FUNCTION_TABLE = _table(
     ]
 )
 
-_REGION_TABLE = _table(
+_REGION_TABLE: list[tuple[re.Pattern[str], Region]] = _table(
     [
         (r"\b(?:north(?:ern)?[\s-]+european|nordic|scandinavian)\b", "north_european"),
         (r"\b(?:mediterranean|tuscan)\b", "mediterranean"),
@@ -203,7 +204,7 @@ _REGION_TABLE = _table(
     ]
 )
 
-_FOOTPRINT_TABLE = _table(
+_FOOTPRINT_TABLE: list[tuple[re.Pattern[str], Footprint]] = _table(
     [
         (r"\bl[\s-]?(?:shaped|plan)\b", "L"),
         (r"\bu[\s-]?(?:shaped|plan)\b", "U"),
@@ -215,7 +216,7 @@ _FOOTPRINT_TABLE = _table(
     ]
 )
 
-_ROOF_TABLE = _table(
+_ROOF_TABLE: list[tuple[re.Pattern[str], RoofKind]] = _table(
     [
         (r"\bflat[\s-]+roof|\bflat-roofed\b", "flat"),
         (r"\bgable[ds]?\b", "gable"),
@@ -229,7 +230,7 @@ _ROOF_TABLE = _table(
 _PITCHED = re.compile(r"\bpitched\b")  # a generic pitched roof reads as gable
 
 # Ordered so that "yellow brick" wins over plain "brick" at the same position.
-_MATERIAL_TABLE = _table(
+_MATERIAL_TABLE: list[tuple[re.Pattern[str], WallMaterial]] = _table(
     [
         (r"\b(?:yellow|buff)[\s-]+brick(?:work|s)?\b", "brick_yellow"),
         (r"\b(?:red[\s-]+)?brick(?:work|s|-built)?\b", "brick_red"),
@@ -274,8 +275,8 @@ _NO_STAIR = re.compile(
 )
 
 
-def _earliest(table: list[tuple[re.Pattern[str], str]], text: str) -> str | None:
-    best: tuple[int, int, str] | None = None
+def _earliest(table: list[tuple[re.Pattern[str], T]], text: str) -> T | None:
+    best: tuple[int, int, T] | None = None
     for order, (pattern, value) in enumerate(table):
         match = pattern.search(text)
         if match and (best is None or match.start() < best[0]):
@@ -283,15 +284,15 @@ def _earliest(table: list[tuple[re.Pattern[str], str]], text: str) -> str | None
     return best[2] if best else None
 
 
-def _parse_roof(text: str) -> str | None:
+def _parse_roof(text: str) -> RoofKind | None:
     kind = _earliest(_ROOF_TABLE, text)
     if kind is None and _PITCHED.search(text):
         return "gable"
     return kind
 
 
-def _parse_wall_material(text: str) -> str | None:
-    candidates: list[tuple[int, int, str]] = []
+def _parse_wall_material(text: str) -> WallMaterial | None:
+    candidates: list[tuple[int, int, WallMaterial]] = []
     for order, (pattern, value) in enumerate(_MATERIAL_TABLE):
         for match in pattern.finditer(text):
             following = text[match.end() :].split()[:2]

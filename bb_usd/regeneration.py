@@ -19,6 +19,7 @@ from bb_usd.edit_ops import REGENERABLE, Add, Remove
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORY_ALIASES, OPENINGS, Box, Component, DroppedBox, RuleLayout
 from bb_usd.rules import gap_distance, overlap_volume, wall_normal_axis
+from bb_usd.vectors import vec2, vec3
 
 CLASH_MARGIN_M = 0.002
 
@@ -61,7 +62,7 @@ def _add_op(box: Box, walls: list[Component]) -> tuple[Add, Box]:
     for axis, extent in ((along, width), (2, height)):
         margin = min(0.5, extent / 2 / size[axis])
         uv.append(round(float(np.clip((box.center[axis] - lo[axis]) / size[axis], margin, 1 - margin)), 6))
-    op = Add(category=box.category, on=wall.id, uv=tuple(uv), size=(width, height))
+    op = Add(category=box.category, on=wall.id, uv=vec2(uv), size=(width, height))
     centre = np.asarray(wall.center_m, dtype=float)
     centre[along], centre[2] = lo[along] + uv[0] * size[along], lo[2] + uv[1] * size[2]
     extents = size.copy()
@@ -70,7 +71,7 @@ def _add_op(box: Box, walls: list[Component]) -> tuple[Add, Box]:
 
 
 def _grown(box: Box, margin: float) -> Box:
-    return Box(category=box.category, center=box.center, size=tuple(v + 2 * margin for v in box.size))
+    return Box(category=box.category, center=box.center, size=vec3(v + 2 * margin for v in box.size))
 
 
 def regenerate_ops(

@@ -39,11 +39,13 @@ from bb_usd.layout import (
     BoxLayout,
     Component,
     DroppedBox,
+    Face,
     Generator,
     RuleLayout,
     Verdict,
     component_id,
 )
+from bb_usd.vectors import vec3
 
 # (ground storey, each upper storey) in metres of wall height, per function, fitted on the train
 # split by docs/eval/tuning/metric-scale/fit.py; None (no function stated) is the fit over all.
@@ -107,14 +109,10 @@ def wall_normal_axis(wall: Box) -> int:
     return 0 if wall.size[0] <= wall.size[1] else 1
 
 
-def _box_from_bounds(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
-    return Box(category=category, center=tuple(float(v) for v in (lo + hi) / 2), size=tuple(float(v) for v in hi - lo))
-
-
 def snap_to_grid(box: Box) -> Box:
     lo = np.round(box.min / GRID_M) * GRID_M
     hi = np.maximum(np.round(box.max / GRID_M) * GRID_M, lo + GRID_M)
-    return _box_from_bounds(box.category, np.round(lo, 3), np.round(hi, 3))
+    return Box.from_bounds(box.category, np.round(lo, 3), np.round(hi, 3))
 
 
 # --- Metric scale --------------------------------------------------------------------------------
@@ -158,9 +156,7 @@ def recover_metres(
     out = []
     for b in unit.boxes:
         c = (np.asarray(b.center) - (0.5, 0.5, ground)) * scale
-        out.append(
-            Box(category=b.category, center=tuple(float(v) for v in c), size=tuple(float(v) * scale for v in b.size))
-        )
+        out.append(Box(category=b.category, center=vec3(c), size=vec3(v * scale for v in b.size)))
     return out
 
 
@@ -187,8 +183,18 @@ def _outer_sign(wall: Box, building_centre: np.ndarray) -> int:
     return 1 if wall.center[axis] >= building_centre[axis] else -1
 
 
-def _face_name(axis: int, sign: int) -> str:
-    return ("+" if sign > 0 else "-") + "xyz"[axis] if axis < 2 else ("top" if sign > 0 else "bottom")
+_FACES: dict[tuple[int, int], Face] = {
+    (0, 1): "+x",
+    (0, -1): "-x",
+    (1, 1): "+y",
+    (1, -1): "-y",
+    (2, 1): "top",
+    (2, -1): "bottom",
+}
+
+
+def _face_name(axis: int, sign: int) -> Face:
+    return _FACES[axis, 1 if sign > 0 else -1]
 
 
 def face_uv(target: Box, face: str, point: np.ndarray) -> tuple[float, float]:
@@ -211,7 +217,7 @@ def _run_along(box: Box, target: Box) -> float:
     return max(0.0, float(min(hi[along], t_hi[along]) - max(lo[along], t_lo[along])))
 
 
-def _nearest_face(target: Box, box: Box) -> str:
+def _nearest_face(target: Box, box: Box) -> Face:
     offset = (np.asarray(box.center) - np.asarray(target.center)) / (np.asarray(target.size) / 2)
     axis = int(np.argmax(np.abs(offset)))
     return _face_name(axis, 1 if offset[axis] >= 0 else -1)
@@ -297,7 +303,7 @@ def align_siblings(wall: Box, openings: list[Box]) -> list[Box]:
         if hi[2] - lo[2] <= GRID_M:  # snapping would collapse it: keep the original
             out.append(b)
             continue
-        out.append(snap_to_grid(_box_from_bounds(b.category, lo, hi)))
+        out.append(snap_to_grid(Box.from_bounds(b.category, lo, hi)))
     return out
 
 
@@ -335,13 +341,12 @@ def build_rule_layout(
         if wall.category != "wall":
             continue
         members = [
-            i
+            (i, a)
             for i, a in enumerate(attachments)
             if isinstance(a, Attachment) and a.target == str(wall_index) and boxes[i].category in OPENINGS
         ]
-        for i, aligned in zip(members, align_siblings(wall, [boxes[i] for i in members])):
+        for (i, a), aligned in zip(members, align_siblings(wall, [boxes[i] for i, _ in members])):
             boxes[i] = aligned
-            a = attachments[i]
             attachments[i] = Attachment(
                 target=a.target, face=a.face, uv=face_uv(wall, a.face, np.asarray(aligned.center))
             )

@@ -19,6 +19,7 @@ from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 from bb_usd.assets.specs import Border, TileSpec
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES
+from bb_usd.vectors import vec3
 
 STRETCH_RULES = ("scale", "fixed-border", "tile")
 
@@ -125,7 +126,7 @@ def _read_style(path: Path) -> AssetStyle:
             name=layer.defaultPrim,
             description=meta["description"],
             tags=tuple(meta["styleTags"]),
-            size_ratio=tuple(float(v) for v in meta["sizeRatio"]),
+            size_ratio=vec3(meta["sizeRatio"]),
             materials=tuple(meta["materials"]),
             default_material=meta["defaultMaterial"],
             stretch=stretch,
@@ -158,7 +159,7 @@ def _read_looks(path: Path) -> dict[str, MaterialLook]:
         value = lambda name: shader.GetInput(name).Get()  # noqa: E731
         looks[prim.GetName()] = MaterialLook(
             name=prim.GetName(),
-            diffuse=tuple(float(c) for c in value("diffuseColor")),
+            diffuse=vec3(value("diffuseColor")),
             roughness=float(value("roughness")),
             metallic=float(value("metallic")),
             opacity=float(value("opacity")),

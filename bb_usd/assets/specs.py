@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from bb_usd.vectors import vec2, vec4
+
 
 @dataclass(frozen=True)
 class Border:
@@ -54,9 +56,9 @@ class TileSpec:
         return cls(
             mode=str(data["mode"]),
             axes=str(data["axes"]),
-            pitch=tuple(float(v) for v in data["pitch"]),
-            bar=tuple(float(v) for v in data["bar"]),
-            margins=tuple(float(v) for v in data["margins"]),
+            pitch=vec2(data["pitch"]),
+            bar=vec2(data["bar"]),
+            margins=vec4(data["margins"]),
             y=float(data["y"]),
             outer=bool(data["outer"]),
             rise=float(data["rise"]),

@@ -64,7 +64,7 @@ class Template:
         fitting = tuple(v.name for v in self.styles_on(host, host_style))
         if style not in fitting:
             on_category = style in (v.name for v in self.styles_on(host))  # then only the host's style is wrong
-            on = f"a {host_style + ' ' if on_category else ''}{host}" if host else "nothing"
+            on = f"a {host_style + ' ' if on_category and host_style else ''}{host}" if host else "nothing"
             raise InputError(f"{where}: {style!r} does not stand on {on} (styles that do: {', '.join(fitting)})")
 
     def allowed(self, key: str) -> tuple[str, ...]:

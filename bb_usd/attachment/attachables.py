@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bb_usd.attachment.geometry import Walls, box_gap, box_iou, make_box, normal_axis, span_overlap, support_height
+from bb_usd.attachment.geometry import Walls, box_gap, box_iou, normal_axis, span_overlap, support_height
 from bb_usd.attachment.tolerances import (
     ATTACHABLE_TOLERANCE_M,
     BALCONY_M,
@@ -38,7 +38,7 @@ def _shift_with_railings(boxes: list[Box], i: int, move: np.ndarray, fixed: froz
         and box_gap(r.min, r.max, boxes[i].min, boxes[i].max) <= CORNER_MET_M
     ]
     for j in [i, *carried]:
-        boxes[j] = make_box(boxes[j].category, boxes[j].min + move, boxes[j].max + move)
+        boxes[j] = Box.from_bounds(boxes[j].category, boxes[j].min + move, boxes[j].max + move)
 
 
 def seat_pillars(
@@ -85,7 +85,7 @@ def seat_pillars(
         if lo[2] - standing_on > GROUND_TOLERANCE_M:
             lo[2] = standing_on
         if not (np.allclose(lo, pillar.min, atol=CORNER_MET_M) and np.allclose(hi, pillar.max, atol=CORNER_MET_M)):
-            boxes[i] = make_box("pillar", lo, hi)
+            boxes[i] = Box.from_bounds("pillar", lo, hi)
             seated += 1
         roof = boxes[j]
         if j not in fixed and (
@@ -93,7 +93,7 @@ def seat_pillars(
         ):
             r_lo, r_hi = roof.min.astype(float), roof.max.astype(float)
             r_lo[:2], r_hi[:2] = np.minimum(r_lo[:2], lo[:2]), np.maximum(r_hi[:2], hi[:2])
-            boxes[j] = make_box("roof", r_lo, r_hi)
+            boxes[j] = Box.from_bounds("roof", r_lo, r_hi)
     return seated, out
 
 
@@ -135,7 +135,7 @@ def porch_roofs(
         for i in group:
             hi = boxes[i].max.astype(float)
             hi[2] = top
-            boxes[i] = make_box("pillar", boxes[i].min, hi)
+            boxes[i] = Box.from_bounds("pillar", boxes[i].min, hi)
         lo, hi = np.zeros(3), np.zeros(3)
         lo[along] = min(float(boxes[i].min[along]) for i in group)
         hi[along] = max(float(boxes[i].max[along]) for i in group)
@@ -144,7 +144,7 @@ def porch_roofs(
         else:
             lo[normal], hi[normal] = min(float(boxes[i].min[normal]) for i in group), walls.lo[k][normal]
         lo[2], hi[2] = top, top + PORCH_ROOF_M
-        out.append((make_box("roof", lo, hi), sorted(group), k))
+        out.append((Box.from_bounds("roof", lo, hi), sorted(group), k))
     return out
 
 
@@ -190,14 +190,14 @@ def attach_attachables(boxes: list[Box], fixed: frozenset[int], removed: set[int
             # its wall, not to the eaves above it.
             within = {j: gap for j, gap in zip(targets, gaps) if gap <= ATTACHABLE_TOLERANCE_M}
             preferred = next(name for name in names if any(boxes[j].category == name for j in within))
-            target = boxes[min((j for j in within if boxes[j].category == preferred), key=within.get)]
+            target = boxes[min((j for j in within if boxes[j].category == preferred), key=lambda j: within[j])]
             move = _touching_move(box, target)
             if category == "chimney":
-                move += _into_plan(make_box(category, box.min + move, box.max + move), target)
+                move += _into_plan(Box.from_bounds(category, box.min + move, box.max + move), target)
             if category == "balcony":
                 _shift_with_railings(boxes, i, move, fixed, removed)
             else:
-                boxes[i] = make_box(category, box.min + move, box.max + move)
+                boxes[i] = Box.from_bounds(category, box.min + move, box.max + move)
             moved += 1
     return moved, unattached
 
@@ -278,7 +278,7 @@ def fit_railings(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -> 
         lo[2] = hi[2]
         hi[2] = lo[2] + float(np.clip(railing.size[2], *RAILING_HEIGHT_M))
         if not (np.allclose(lo, railing.min, atol=MOVED_M) and np.allclose(hi, railing.max, atol=MOVED_M)):
-            boxes[i] = make_box("railing", lo, hi)
+            boxes[i] = Box.from_bounds("railing", lo, hi)
             fitted += 1
     return fitted
 
@@ -291,7 +291,7 @@ def thin_balconies(boxes: list[Box], fixed: frozenset[int], removed: set[int]) -
         if balcony.category == "balcony" and i not in fixed and i not in removed and balcony.size[2] > BALCONY_MOST_M:
             lo, hi = balcony.min.astype(float).copy(), balcony.max.astype(float)
             lo[2] = hi[2] - BALCONY_M
-            boxes[i] = make_box("balcony", lo, hi)
+            boxes[i] = Box.from_bounds("balcony", lo, hi)
             thinned += 1
     return thinned
 
@@ -310,7 +310,7 @@ def rail_bare_balconies(boxes: list[Box], removed: set[int]) -> list[tuple[Box, 
         lo, hi = balcony.min.astype(float).copy(), balcony.max.astype(float).copy()
         lo[2] = hi[2]
         hi[2] = lo[2] + RAILING_HEIGHT_M[0]
-        railing = make_box("railing", lo, hi)
+        railing = Box.from_bounds("railing", lo, hi)
         if not any(box_iou(railing, r) > DUPLICATE_IOU for r in railings):  # step 8 would drop it again
             out.append((railing, i))
     return out

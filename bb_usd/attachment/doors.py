@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bb_usd.attachment.geometry import Walls, box_gap, is_inner, make_box, normal_axis, roof_plans_in, span_overlap
+from bb_usd.attachment.geometry import Walls, box_gap, is_inner, normal_axis, roof_plans_in, span_overlap
 from bb_usd.attachment.openings import free_start
 from bb_usd.attachment.tolerances import (
     CORNER_MET_M,
@@ -114,7 +114,7 @@ def _door_on(
         if start is not None:
             lo[along], hi[along] = start, start + width
             lo[2], hi[2] = sill, sill + height
-            return make_box("door", lo, hi), given_up
+            return Box.from_bounds("door", lo, hi), given_up
     return None
 
 
@@ -158,7 +158,7 @@ def lead_stairs_to_doors(
             if i not in fixed and beside[0][0] > MOVED_M:  # one already centred on it stays
                 move = np.zeros(3)
                 move[along] = boxes[beside[0][1]].center[along] - stair.center[along]
-                boxes[i] = make_box("stair", stair.min + move, stair.max + move)
+                boxes[i] = Box.from_bounds("stair", stair.min + move, stair.max + move)
                 slid += 1
             continue
         door = _door_on(boxes, hosts, walls, k, removed, float(stair.max[2]), float(stair.center[along]), None)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bb_usd.attachment.geometry import Walls, box_gap, make_box, support_height
+from bb_usd.attachment.geometry import Walls, box_gap, support_height
 from bb_usd.attachment.tolerances import DETACHED_SLAB_M, GROUND_TOLERANCE_M, MIN_FLOOR_M
 from bb_usd.layout import Box
 
@@ -32,7 +32,7 @@ def clip_floors(boxes: list[Box], walls: Walls, live: list[int], fixed: frozense
         if np.any(hi[:2] - lo[:2] < MIN_FLOOR_M):
             outside.append(i)
             continue
-        boxes[i] = make_box("floor", lo, hi)
+        boxes[i] = Box.from_bounds("floor", lo, hi)
         clipped += 1
     return clipped, outside
 

@@ -5,6 +5,8 @@ what stands under a roof or inside the building.
 
 from __future__ import annotations
 
+from collections.abc import Set as AbstractSet
+
 import numpy as np
 
 from bb_usd.attachment.tolerances import (
@@ -19,10 +21,6 @@ from bb_usd.attachment.tolerances import (
 )
 from bb_usd.layout import Box
 from bb_usd.rules import overlap_volume
-
-
-def make_box(category: str, lo: np.ndarray, hi: np.ndarray) -> Box:
-    return Box(category=category, center=tuple(float(v) for v in (lo + hi) / 2), size=tuple(float(v) for v in hi - lo))
 
 
 def normal_axis(lo: np.ndarray, hi: np.ndarray) -> int:
@@ -64,6 +62,9 @@ def in_face(lo: np.ndarray, hi: np.ndarray, w_lo: np.ndarray, w_hi: np.ndarray, 
         and lo[2] >= w_lo[2] - MOVED_M
         and hi[2] <= w_hi[2] + MOVED_M
     )
+
+
+UNPLACED = -1  # the layout index of a wall a step added, until settle places it
 
 
 class Walls:
@@ -116,8 +117,9 @@ class Walls:
 
 
 def append_wall(walls: Walls, lo: np.ndarray, hi: np.ndarray) -> int:
-    """A wall slot for a wall the step adds (index None until placed in the layout)."""
-    walls.index.append(None)
+    """A wall slot for a wall the step adds. Its layout index is UNPLACED until settle appends
+    the wall to the layout and sets it."""
+    walls.index.append(UNPLACED)
     walls.lo.append(lo)
     walls.hi.append(hi)
     walls.fixed.append(False)
@@ -169,7 +171,7 @@ def support_height(
     return max([ground, *tops])
 
 
-def roof_plans_in(boxes: list[Box], removed: set[int] = frozenset()) -> list[tuple[np.ndarray, np.ndarray]]:
+def roof_plans_in(boxes: list[Box], removed: AbstractSet[int] = frozenset()) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(b.min, b.max) for i, b in enumerate(boxes) if b is not None and b.category == "roof" and i not in removed]
 
 

@@ -14,7 +14,6 @@ from bb_usd.attachment.geometry import (
     clear_of,
     in_face,
     is_inner,
-    make_box,
     normal_axis,
     roof_plans_in,
     span_overlap,
@@ -78,7 +77,7 @@ def snap_opening(opening: Box, wall_lo: np.ndarray, wall_hi: np.ndarray) -> Box:
         grown_from = lo[face_axis] - (max(0.0, size - sampled) / 2 if face_axis != 2 else 0.0)
         start = float(np.clip(grown_from, wall_lo[face_axis], wall_hi[face_axis] - size))
         lo[face_axis], hi[face_axis] = start, start + size
-    return make_box(opening.category, lo, hi)
+    return Box.from_bounds(opening.category, lo, hi)
 
 
 def clear_of_corners(opening: Box, walls: Walls, live: list[int], k: int) -> Box:
@@ -93,7 +92,7 @@ def clear_of_corners(opening: Box, walls: Walls, live: list[int], k: int) -> Box
     size = max(MIN_OPENING_M[opening.category][0], min(hi[along] - lo[along], end - start))
     lo[along] = float(np.clip(lo[along], start, max(start, end - size)))
     hi[along] = lo[along] + size
-    return make_box(opening.category, lo, hi)
+    return Box.from_bounds(opening.category, lo, hi)
 
 
 def align_openings(boxes: list[Box], hosts: dict[int, int], walls: Walls, fixed: frozenset[int]) -> int:
@@ -141,7 +140,7 @@ def align_openings(boxes: list[Box], hosts: dict[int, int], walls: Walls, fixed:
         for i, (new_lo, new_hi) in placed.items():
             if i in held or (np.allclose(new_lo, lo[i], atol=MOVED_M) and np.allclose(new_hi, hi[i], atol=MOVED_M)):
                 continue
-            boxes[i] = make_box(boxes[i].category, new_lo, new_hi)
+            boxes[i] = Box.from_bounds(boxes[i].category, new_lo, new_hi)
             moved += 1
     return moved
 
@@ -169,7 +168,7 @@ def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: Wa
             continue
         columns: list[tuple[float, float]] = []  # (centre, width) of the windows placed
         for row in rows:
-            placed = []
+            placed: list[int] = []
             for i in sorted(row, key=lambda i: (i not in fixed, i)):
                 lo, hi = boxes[i].min.astype(float), boxes[i].max.astype(float)
                 width, centre = hi[along] - lo[along], (lo[along] + hi[along]) / 2
@@ -194,7 +193,7 @@ def align_columns_across_rows(boxes: list[Box], hosts: dict[int, int], walls: Wa
                     )
                 )
                 if abs(target - centre) > MOVED_M and fits:
-                    boxes[i] = make_box("window", lo, hi)
+                    boxes[i] = Box.from_bounds("window", lo, hi)
                     moved += 1
                 else:
                     target = centre
@@ -287,7 +286,7 @@ def clear_overlapping_openings(
                 continue
             start, width = place
             hi[along], lo[along] = start + width, start
-            boxes[i] = make_box(boxes[i].category, lo, hi)
+            boxes[i] = Box.from_bounds(boxes[i].category, lo, hi)
             kept.append(i)
             moved += 1
     return moved, out
@@ -325,7 +324,7 @@ def bring_openings_to_facades(
                 lo, hi, [(boxes[o].min, boxes[o].max) for o, w in hosts.items() if w == j and o not in removed], along
             ):
                 lo[normal], hi[normal] = f_lo[normal], f_hi[normal]
-                boxes[i] = make_box(boxes[i].category, lo, hi)
+                boxes[i] = Box.from_bounds(boxes[i].category, lo, hi)
                 hosts[i] = j
                 moved += 1
                 break
@@ -362,6 +361,6 @@ def even_row_widths(
                 lo[along], hi[along] = centre - widest / 2, centre + widest / 2
                 others = [(boxes[j].min, boxes[j].max) for j in members if j != i]
                 if in_face(lo, hi, w_lo, w_hi, along, end_margin) and clear_of(lo, hi, others, along):
-                    boxes[i] = make_box("window", lo, hi)
+                    boxes[i] = Box.from_bounds("window", lo, hi)
                     widened += 1
     return widened

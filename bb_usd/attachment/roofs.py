@@ -12,7 +12,6 @@ from bb_usd.attachment.geometry import (
     append_wall,
     box_gap,
     host_wall,
-    make_box,
     normal_axis,
     plan_share,
     span_overlap,
@@ -90,7 +89,7 @@ def reach_roofs_over_walls(boxes: list[Box], walls: Walls, live: list[int], fixe
             else:
                 lo[normal] = w_lo[normal]
         if not (np.allclose(lo, boxes[i].min) and np.allclose(hi, boxes[i].max)):
-            boxes[i] = make_box("roof", lo, hi)
+            boxes[i] = Box.from_bounds("roof", lo, hi)
             widened += 1
     return widened
 
@@ -119,7 +118,7 @@ def trim_roofs_to_eaves(boxes: list[Box], walls: Walls, live: list[int], fixed: 
         if np.all(lo[:2] >= eaves_lo - MOVED_M) and np.all(hi[:2] <= eaves_hi + MOVED_M):
             continue  # within its eaves, to float32 rounding
         lo[:2], hi[:2] = np.maximum(lo[:2], eaves_lo), np.minimum(hi[:2], eaves_hi)
-        boxes[i] = make_box("roof", lo, hi)
+        boxes[i] = Box.from_bounds("roof", lo, hi)
         trimmed += 1
     return trimmed
 
@@ -325,15 +324,15 @@ def roof_bare_wings(boxes: list[Box], walls: Walls, live: list[int]) -> list[tup
         ]
         merged = [k] + [j for g in touching for j in g]
         groups = [g for g in groups if g not in touching] + [merged]
-    out = []
+    out: list[tuple[Box, list[int]]] = []
     for group in (g for g in groups if len(g) >= 2):
         lo = np.min([walls.lo[k] for k in group], axis=0)
         hi = np.max([walls.hi[k] for k in group], axis=0)
         lo[2], hi[2] = hi[2], hi[2] + PORCH_ROOF_M
-        roof = make_box("roof", lo, hi)
+        roof = Box.from_bounds("roof", lo, hi)
         if all(
             plan_share(roof, other) <= ROOF_INSIDE_SHARE and plan_share(other, roof) <= ROOF_INSIDE_SHARE
-            for other in [*(make_box("roof", r_lo, r_hi) for r_lo, r_hi in roofs), *(r for r, _ in out)]
+            for other in [*(Box.from_bounds("roof", r_lo, r_hi) for r_lo, r_hi in roofs), *(r for r, _ in out)]
         ):
             out.append((roof, sorted(group)))  # no roof it adds stands within another, nor one within it
     return out
@@ -370,7 +369,7 @@ def seat_roofs(boxes: list[Box], walls: Walls, live: list[int], fixed: frozenset
         drop = float(roof.min[2]) - top
         if CORNER_MET_M < abs(drop) <= ROOF_TOLERANCE_M:
             shift = np.array([0.0, 0.0, -drop])
-            boxes[i] = make_box("roof", roof.min + shift, roof.max + shift)
+            boxes[i] = Box.from_bounds("roof", roof.min + shift, roof.max + shift)
             seated += 1
     return seated
 
@@ -393,6 +392,6 @@ def lift_pierced_roofs(boxes: list[Box], walls: Walls, live: list[int], fixed: f
         ]
         if tops and max(tops) - float(roof.min[2]) > ROOF_TOLERANCE_M:
             shift = np.array([0.0, 0.0, max(tops) - float(roof.min[2])])
-            boxes[i] = make_box("roof", roof.min + shift, roof.max + shift)
+            boxes[i] = Box.from_bounds("roof", roof.min + shift, roof.max + shift)
             lifted += 1
     return lifted

@@ -26,7 +26,7 @@ from bb_usd.attachment.duplicates import (
     stacked_stairs,
 )
 from bb_usd.attachment.floors import clip_floors, detached_floors, ground_stairs
-from bb_usd.attachment.geometry import Walls, box_iou, host_wall, make_box
+from bb_usd.attachment.geometry import Walls, box_iou, host_wall
 from bb_usd.attachment.openings import (
     align_columns_across_rows,
     align_openings,
@@ -176,7 +176,7 @@ def _settle_once(
         reasons[len(out)] = (
             f"the side wall closing the open end between {names[walls.index[a]]} and {names[walls.index[b]]}"
         )
-        out.append(None)
+        out.append(Box.from_bounds("wall", walls.lo[k], walls.hi[k]))  # its final bounds are set below
         live.append(k)
     roof_plans = [(b.min, b.max) for b in out[: len(boxes)] if b.category == "roof"]
     facades, facade_walls = close_open_facades(walls, live, roof_plans)
@@ -186,11 +186,11 @@ def _settle_once(
             f"the wall closing the open facade under the roof between "
             f"{wall_name(walls.index[a])} and {wall_name(walls.index[b])}"
         )
-        out.append(None)
+        out.append(Box.from_bounds("wall", walls.lo[k], walls.hi[k]))  # its final bounds are set below
         live.append(k)
     for k in live:
         if walls.index[k] >= len(boxes):
-            out[walls.index[k]] = make_box("wall", walls.lo[k], walls.hi[k])
+            out[walls.index[k]] = Box.from_bounds("wall", walls.lo[k], walls.hi[k])
     roofs = seat_roofs(out, walls, live, fixed) + lift_pierced_roofs(out, walls, live, fixed)
     widened = reach_roofs_over_walls(out, walls, live, fixed)
     trimmed = trim_roofs_to_eaves(out, walls, live, fixed)
@@ -198,7 +198,7 @@ def _settle_once(
     for k, r in edge_walls:
         walls.index[k] = len(out)
         reasons[len(out)] = f"the facade under the open edge of {names[r]}"
-        out.append(make_box("wall", walls.lo[k], walls.hi[k]))
+        out.append(Box.from_bounds("wall", walls.lo[k], walls.hi[k]))
         live.append(k)
     if edges or edge_walls:
         corners += close_corners(walls, live)
@@ -212,7 +212,7 @@ def _settle_once(
     for k in live:
         i = walls.index[k]
         if not (np.allclose(walls.lo[k], out[i].min) and np.allclose(walls.hi[k], out[i].max)):
-            out[i] = make_box("wall", walls.lo[k], walls.hi[k])
+            out[i] = Box.from_bounds("wall", walls.lo[k], walls.hi[k])
     floors, outside = clip_floors(out, walls, live, fixed)
     dropped: list[DroppedBox] = []
     removed = {walls.index[k] for k in gone}

@@ -29,10 +29,12 @@ from bb_usd.layout import Box
 
 def thin_walls(walls: Walls) -> int:
     """Step 1, in place: thin every wall thicker than MAX_WALL_M; returns how many."""
+    if not walls.lo:
+        return 0
     thickness = [float((hi - lo)[normal_axis(lo, hi)]) for lo, hi in zip(walls.lo, walls.hi)]
     usual = [t for t in thickness if t <= MAX_WALL_M]
     target = float(np.median(usual)) if usual else WALL_M
-    centre = (np.min(walls.lo, axis=0) + np.max(walls.hi, axis=0)) / 2 if walls.lo else None
+    centre = (np.min(walls.lo, axis=0) + np.max(walls.hi, axis=0)) / 2
     thinned = 0
     for k, t in enumerate(thickness):
         if t <= MAX_WALL_M or walls.fixed[k]:

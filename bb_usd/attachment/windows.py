@@ -14,7 +14,6 @@ from bb_usd.attachment.geometry import (
     host_wall,
     in_face,
     is_inner,
-    make_box,
     normal_axis,
     roof_plans_in,
     span_overlap,
@@ -67,7 +66,7 @@ def complete_window_grids(
                 lo[2], hi[2] = np.median([boxes[i].min[2] for i in row]), np.median([boxes[i].max[2] for i in row])
                 if in_face(lo, hi, w_lo, w_hi, along, end_margin) and clear_of(lo, hi, openings, along):
                     openings.append((lo, hi))
-                    out.append((k, make_box("window", lo, hi), column[0], row[0]))
+                    out.append((k, Box.from_bounds("window", lo, hi), column[0], row[0]))
     return out
 
 
@@ -165,7 +164,7 @@ def repeat_window_rows(
                 if inside and clear_of(lo, hi, openings, along):
                     openings.append((lo, hi))
                     sills.append(float(lo[2]))
-                    out.append((k, make_box("window", lo, hi), i, a))
+                    out.append((k, Box.from_bounds("window", lo, hi), i, a))
     return out
 
 
@@ -206,7 +205,7 @@ def dress_added_facades(
             w_lo[normal], w_hi[normal] = lo[normal], hi[normal]
             if in_face(w_lo, w_hi, lo, hi, along, end_margin) and clear_of(w_lo, w_hi, placed, along):
                 placed.append((w_lo, w_hi))
-                out.append((k, make_box("window", w_lo, w_hi), i))
+                out.append((k, Box.from_bounds("window", w_lo, w_hi), i))
     return out
 
 
@@ -246,7 +245,7 @@ def bare_storeys(boxes: list[Box], storeys: int | None = None) -> tuple[int, int
         bands = _storeys(boxes, set(), walls.lo[k], walls.hi[k], storey_m)
         if len(bands) < 2 or not any(o.category == "window" for o in openings):
             continue
-        for a, b in bands:
+        for bottom, top in bands:
             total += 1
-            bare += not any(min(b, o.max[2]) - max(a, o.min[2]) > PIER_M for o in openings)
+            bare += not any(min(top, o.max[2]) - max(bottom, o.min[2]) > PIER_M for o in openings)
     return total, bare

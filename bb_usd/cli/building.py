@@ -358,9 +358,9 @@ def _print_attachment_report(root: Path) -> None:
 
 
 def _edit_ops(args: argparse.Namespace) -> list:
-    from bb_usd.edit_ops import Remove, parse_add, parse_move, parse_set
+    from bb_usd.edit_ops import EditOp, Remove, parse_add, parse_move, parse_set
 
-    ops = [parse_set(text) for text in args.set]
+    ops: list[EditOp] = [parse_set(text) for text in args.set]
     if args.add is not None:
         ops.append(parse_add(args.add, args.on, args.uv, args.size))
     elif args.on or args.uv or args.size:

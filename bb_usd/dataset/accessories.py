@@ -3,13 +3,13 @@ signs, lamps, downpipes, a factory's ducts and vents, rooftop units, antennas an
 
 from __future__ import annotations
 
+from bb_usd.dataset.derivation import Derivation
 from bb_usd.dataset.parts import Door, Infeasible
 from bb_usd.dataset.shapes import Facade
 
 
-class AccessoryRules:
-    """Rules mixed into `assembly.Assembler`; they read and extend its state (spec, rule,
-    palette, rng, levels, masses, facades, parts)."""
+class AccessoryRules(Derivation):
+    """Rules mixed into `assembly.Assembler`; they read and extend the `Derivation` state."""
 
     def chimneys(self) -> None:
         wanted = self.spec.chimneys

@@ -21,16 +21,14 @@ from the boxes.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from bb_usd.dataset.accessories import AccessoryRules
 from bb_usd.dataset.entrance import EntranceRules
 from bb_usd.dataset.facade import FacadeRules
 from bb_usd.dataset.functions import FunctionRule
-from bb_usd.dataset.parts import Door, Infeasible, Part, RoofRecord, overlap
-from bb_usd.dataset.shapes import Facade, Mass, find_facades, split_footprint
+from bb_usd.dataset.parts import Door, Infeasible, Part, RoofRecord
+from bb_usd.dataset.shapes import Mass, find_facades, split_footprint
 from bb_usd.dataset.spec import BuildingSpec
 
 __all__ = ["Assembler", "Infeasible", "Part", "assemble"]
@@ -56,37 +54,6 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
         self.roofs: list[RoofRecord] = []
         self.doors: list[Door] = []
 
-    # --- helpers ---------------------------------------------------------------------------------
-
-    def u(self, lo: float, hi: float) -> float:
-        return float(self.rng.uniform(lo, hi))
-
-    def part(self, category: str, role: str, lo, hi) -> Part:
-        style, material = self.palette[role]
-        return Part(category, tuple(float(v) for v in lo), tuple(float(v) for v in hi), style, material)
-
-    def facade_part(
-        self, category: str, role: str, f: Facade, u0: float, u1: float, z0: float, z1: float, n0: float, n1: float
-    ) -> Part:
-        """A box on facade f: along-facade [u0, u1], height [z0, z1], and [n0, n1] measured
-        outward from the outer face (negative values lie inside the wall)."""
-        if f.side in ("-y", "-x"):
-            c0, c1 = f.plane - n1, f.plane - n0
-        else:
-            c0, c1 = f.plane + n0, f.plane + n1
-        if f.along_x:
-            return self.part(category, role, (u0, c0, z0), (u1, c1, z1))
-        return self.part(category, role, (c0, u0, z0), (c1, u1, z1))
-
-    def free(self, candidate: Part, ignore: tuple[str, ...] = ("wall", "floor")) -> bool:
-        return not any(overlap(candidate, p) for p in self.parts + self.extras if p.category not in ignore)
-
-    def add_if_free(self, candidate: Part, extra: bool = False, ignore: tuple[str, ...] = ("wall", "floor")) -> bool:
-        if not self.free(candidate, ignore):
-            return False
-        (self.extras if extra else self.parts).append(candidate)
-        return True
-
     # --- the derivation --------------------------------------------------------------------------
 
     def run(self) -> list[Part]:
@@ -97,7 +64,7 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
         self.walls()
         self.floors()
         if self.platform is not None:
-            self.colonnade()
+            self.colonnade(self.platform)
         self.roof()
         self.entrances()
         self.plans = self.glazing_plans()
@@ -124,7 +91,7 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
         ground = self.u(*rule.ground_height)
         upper = self.u(*rule.upper_height)
         self.heights = [ground] + [upper] * (n - 1)
-        self.t = {
+        thickness = {
             "brick_red": (0.3, 0.45),
             "brick_yellow": (0.3, 0.45),
             "stone": (0.35, 0.45),
@@ -134,7 +101,7 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
             "glass": (0.15, 0.15),
             "metal_panel": (0.2, 0.25),
         }[spec.wall_material]
-        self.t = self.u(*self.t) if self.t[0] < self.t[1] else self.t[0]
+        self.t = self.u(*thickness) if thickness[0] < thickness[1] else thickness[0]
         self.portico = spec.has_porch and spec.function == "church"
         if spec.has_stair:
             self.plinth = self.u(0.6, 1.5) if self.portico else self.u(0.45, 1.2)
@@ -179,9 +146,6 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
             front[index] = max(options, key=lambda i: self.facades[i].length)
         return front
 
-    def base(self, mass: Mass) -> float:
-        return 0.0 if mass.s0 == 0 else self.levels[mass.s0]
-
     def walls(self) -> None:
         flat = self.spec.roof == "flat"
         for f in self.facades:
@@ -212,15 +176,6 @@ class Assembler(EntranceRules, FacadeRules, AccessoryRules):
                 self.parts.append(
                     self.part("floor", "terrace", (mass.x0 + t, mass.y0 + t, z - slab), (mass.x1 - t, mass.y1 - t, z))
                 )
-
-    def roof_height(self, kind: str, short: float) -> float:
-        if kind == "mansard":
-            return self.u(2.5, 3.5)
-        if kind == "dome":
-            return float(np.clip(short / 2, 2.0, 6.0))
-        if kind == "shed":
-            return float(np.clip(math.tan(math.radians(self.u(10, 25))) * short, 2.0, 6.0))
-        return float(np.clip(math.tan(math.radians(self.u(15, 45))) * short / 2, 2.0, 6.0))
 
     def roof(self) -> None:
         kind = self.spec.roof

@@ -5,28 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from bb_usd.dataset.derivation import Derivation
 from bb_usd.dataset.parts import Door
 from bb_usd.dataset.shapes import Facade
 
 
-class EntranceRules:
-    """Rules mixed into `assembly.Assembler`; they read and extend its state (spec, rule,
-    palette, rng, levels, masses, facades, parts)."""
+class EntranceRules(Derivation):
+    """Rules mixed into `assembly.Assembler`; they read and extend the `Derivation` state."""
 
     # --- entrance: doors, stairs, porch ----------------------------------------------------------
-
-    def bays(self, f: Facade) -> list[float]:
-        """Bay centres along a facade (CGA repeat): equal bays of about the rule's width."""
-        lo, hi = f.ua + self.corner, f.ub - self.corner
-        if hi - lo < 1.0:
-            lo, hi = f.ua + 0.3, f.ub - 0.3
-        n = max(1, int((hi - lo) // self.bay_w))
-        step = (hi - lo) / n
-        return [lo + (k + 0.5) * step for k in range(n)]
-
-    def bay_step(self, f: Facade) -> float:
-        centres = self.bays(f)
-        return centres[1] - centres[0] if len(centres) > 1 else (f.ub - f.ua - 0.6)
 
     def entrances(self) -> None:
         spec, rule = self.spec, self.rule
@@ -151,9 +138,10 @@ class EntranceRules:
                 self.facade_part("pillar", "pillar", f, u - size / 2, u + size / 2, bottom, eaves, depth - size, depth)
             )
 
-    def colonnade(self) -> None:
-        """A pavilion's pillars around its platform edge, 2-3.5 m apart, carrying the roof."""
-        x0, x1, y0, y1 = self.platform
+    def colonnade(self, platform: tuple[float, float, float, float]) -> None:
+        """A pavilion's pillars around the edge of its platform (x0, x1, y0, y1), 2-3.5 m apart,
+        carrying the roof."""
+        x0, x1, y0, y1 = platform
         size = self.pillar_size = self.u(0.3, 0.5)
         kx = int(np.clip(round((x1 - x0) / self.u(2.5, 3.5)), 1, 3))
         ky = int(np.clip(round((y1 - y0) / self.u(2.5, 3.5)), 1, 3))

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from bb_usd.dataset.derivation import Derivation
 from bb_usd.dataset.parts import GlazingPlan, Infeasible, subtract
 
 
-class FacadeRules:
-    """Rules mixed into `assembly.Assembler`; they read and extend its state (spec, rule,
-    palette, rng, levels, masses, facades, parts)."""
+class FacadeRules(Derivation):
+    """Rules mixed into `assembly.Assembler`; they read and extend the `Derivation` state."""
 
     # --- glazing --------------------------------------------------------------------------------
 

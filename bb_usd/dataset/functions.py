@@ -8,6 +8,9 @@ roof, footprint or material when asked).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypedDict
+
+from bb_usd.prompt import Footprint, Region, RoofKind, WallMaterial
 
 Range = tuple[float, float]
 
@@ -15,9 +18,9 @@ Range = tuple[float, float]
 @dataclass(frozen=True)
 class FunctionRule:
     storeys: tuple[int, int]  # sampled when the prompt does not say
-    footprints: dict[str, float]
-    regions: dict[str, float]
-    roofs: dict[str, float]
+    footprints: dict[Footprint, float]
+    regions: dict[Region, float]
+    roofs: dict[RoofKind, float]
     width: Range  # front facade of the main bar
     depth: Range  # depth of the main bar
     ground_height: Range  # storey heights, floor to floor
@@ -36,7 +39,14 @@ class FunctionRule:
     excluded_materials: frozenset[str] = field(default_factory=frozenset)
 
 
-_RESIDENTIAL = dict(ground_height=(2.7, 3.2), upper_height=(2.7, 3.2), window_height=(1.2, 1.6), sill=(0.8, 1.0))
+class _Heights(TypedDict):
+    ground_height: Range
+    upper_height: Range
+    window_height: Range
+    sill: Range
+
+
+_RESIDENTIAL = _Heights(ground_height=(2.7, 3.2), upper_height=(2.7, 3.2), window_height=(1.2, 1.6), sill=(0.8, 1.0))
 _NO_CLADDING = frozenset({"glass", "metal_panel"})
 
 FUNCTION_RULES: dict[str, FunctionRule] = {
@@ -259,7 +269,7 @@ FOOTPRINT_STOREYS: dict[str, tuple[int, int]] = {
 }
 
 # Region / era: the wall materials it builds in, and how it tilts the roof choice.
-REGION_MATERIALS: dict[str, dict[str, float]] = {
+REGION_MATERIALS: dict[Region, dict[WallMaterial, float]] = {
     "north_european": {"brick_red": 4, "brick_yellow": 2, "timber": 2, "stucco": 1},
     "mediterranean": {"stucco": 4, "stone": 3},
     "classical": {"stone": 4, "stucco": 2},
@@ -268,7 +278,7 @@ REGION_MATERIALS: dict[str, dict[str, float]] = {
     "victorian": {"brick_red": 4, "brick_yellow": 2, "stone": 2},
     "colonial": {"timber": 3, "stucco": 2, "brick_red": 2},
 }
-REGION_ROOF_BIAS: dict[str, dict[str, float]] = {
+REGION_ROOF_BIAS: dict[Region, dict[RoofKind, float]] = {
     "north_european": {"gable": 2.0, "flat": 0.5},
     "mediterranean": {"hip": 2.0, "flat": 1.5, "gable": 0.7},
     "classical": {"dome": 2.0, "hip": 1.5, "pyramid": 1.5},

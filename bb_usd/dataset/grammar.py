@@ -33,7 +33,7 @@ from bb_usd.dataset.palettes import choose_palette, pick
 from bb_usd.dataset.spec import MAX_BALCONIES, MAX_CHIMNEYS, MAX_STOREYS, BuildingSpec
 from bb_usd.errors import InputError
 from bb_usd.layout import DEFAULT_SLOTS, MetricLayout
-from bb_usd.prompt import FUNCTIONS, PromptAttributes
+from bb_usd.prompt import FUNCTIONS, Function, PromptAttributes
 
 STYLE_VOCABULARY: dict[str, dict[str, list[str]]] = {
     "wall": {
@@ -73,7 +73,7 @@ STYLE_VOCABULARY: dict[str, dict[str, list[str]]] = {
 }
 
 # Sampling weights of functions over the dataset.
-FUNCTION_WEIGHTS: dict[str, float] = {
+FUNCTION_WEIGHTS: dict[Function, float] = {
     "house": 1.2,
     "villa": 1.0,
     "townhouse": 1.0,
@@ -135,7 +135,7 @@ def minimum_boxes(spec: BuildingSpec) -> int:
     return walls + floors + masses + doors + stairs + porch + windows + 2 * spec.balconies + spec.chimneys
 
 
-def balcony_storeys(balconies: int, footprint: str | None) -> int:
+def balcony_storeys(balconies: int | None, footprint: str | None) -> int:
     """Storeys that `balconies` balconies need: every upper storey has at least four facades
     with room for one (a setback's first tower storey stands on the terrace and has none)."""
     if not balconies:

@@ -198,7 +198,9 @@ def import_layouts(src_dir: Path, out_dir: Path, skip_unknown: bool = False, see
     if unknown and not skip_unknown:
         raise _unknown_error(unknown)
 
-    records, skipped, taken = [], [], set()
+    records: list[BuildingRecord] = []
+    skipped: list[str] = []
+    taken: set[str] = set()
     for path, boxes, descriptions in parsed:
         relative = path.relative_to(src_dir)
         if not boxes:

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Iterable, Sequence
+from typing import cast
 
 from bb_usd.dataset.boxes import LabelledBox
-from bb_usd.prompt import PromptAttributes
+from bb_usd.layout import Box
+from bb_usd.prompt import PromptAttributes, RoofKind, WallMaterial
 
 WINDOW_GAP = 1.25  # metres between window-bottom clusters that start a new storey
 FLOOR_GAP = 0.5  # metres between slab tops that count as different levels
@@ -29,15 +31,15 @@ def _clusters(values: Iterable[float], gap: float) -> int:
     return 1 + sum(1 for a, b in zip(ordered, ordered[1:]) if b - a > gap)
 
 
-def storeys_from_windows(boxes: Sequence[LabelledBox]) -> int:
+def storeys_from_windows(boxes: Sequence[Box]) -> int:
     return _clusters((b.center[2] - b.size[2] / 2 for b in boxes if b.category == "window"), WINDOW_GAP)
 
 
-def storeys_from_floors(boxes: Sequence[LabelledBox]) -> int:
+def storeys_from_floors(boxes: Sequence[Box]) -> int:
     return _clusters((b.center[2] + b.size[2] / 2 for b in boxes if b.category == "floor"), FLOOR_GAP)
 
 
-def measured_storeys(boxes: Sequence[LabelledBox]) -> int:
+def measured_storeys(boxes: Sequence[Box]) -> int:
     """Storeys from the window rows; from floor-slab levels when there are no windows; else 0."""
     return storeys_from_windows(boxes) or storeys_from_floors(boxes)
 
@@ -54,8 +56,10 @@ def measure_attributes(boxes: Sequence[LabelledBox]) -> PromptAttributes:
     storeys = storeys_from_windows(boxes)
     return PromptAttributes(
         storeys=storeys or None,
-        roof=_majority([b.style for b in boxes if b.category == "roof"]),
-        wall_material=_majority([b.material for b in boxes if b.category == "wall"]),
+        # The grammar labels roofs with their kind and walls with their material; PromptAttributes
+        # checks both names against its Literals when it is built.
+        roof=cast(RoofKind | None, _majority([b.style for b in boxes if b.category == "roof"])),
+        wall_material=cast(WallMaterial | None, _majority([b.material for b in boxes if b.category == "wall"])),
         balconies=counts["balcony"],
         chimneys=counts["chimney"],
         has_porch=counts["pillar"] > 0,

@@ -13,15 +13,19 @@ differ.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import TypeVar
+
 import numpy as np
 
 from bb_usd.dataset.spec import BuildingSpec
 
+K = TypeVar("K")  # what is picked: a name, or a (style, material) choice
 Choice = tuple[str, str]
 Options = dict[Choice, float]
 
 
-def pick(rng: np.random.Generator, options: dict) -> object:
+def pick(rng: np.random.Generator, options: Mapping[K, float]) -> K:
     """A weighted choice; keys are kept in insertion order so draws are reproducible."""
     keys = list(options)
     weights = np.asarray([options[k] for k in keys], dtype=float)
@@ -129,7 +133,7 @@ _CHIMNEY: dict[str, Choice] = {
 
 
 def _region_choice(rng: np.random.Generator, spec: BuildingSpec, role: str) -> Choice:
-    return pick(rng, _REGION[spec.region][role])  # type: ignore[return-value]
+    return pick(rng, _REGION[spec.region][role])
 
 
 def choose_palette(spec: BuildingSpec, rng: np.random.Generator) -> dict[str, Choice]:
@@ -138,7 +142,7 @@ def choose_palette(spec: BuildingSpec, rng: np.random.Generator) -> dict[str, Ch
     wall_choice = pick(rng, _WALL_STYLE[wall])
     if region == "industrial" and wall in ("brick_red", "brick_yellow", "metal_panel"):
         wall_choice = ("industrial", wall)
-    palette: dict[str, Choice] = {"wall": wall_choice}  # type: ignore[dict-item]
+    palette: dict[str, Choice] = {"wall": wall_choice}
 
     window = _region_choice(rng, spec, "window")
     if function == "church":
@@ -177,7 +181,7 @@ def choose_palette(spec: BuildingSpec, rng: np.random.Generator) -> dict[str, Ch
     for material, factor in _ROOF_MATERIAL_BIAS.get(region, {}).items():
         if material in roof_materials:
             roof_materials[material] *= factor
-    palette["roof"] = (spec.roof, pick(rng, roof_materials))  # type: ignore[assignment]
+    palette["roof"] = (spec.roof, pick(rng, roof_materials))
 
     for role in ("balcony", "railing", "stair", "pillar"):
         palette[role] = _region_choice(rng, spec, role)

@@ -102,7 +102,7 @@ def compute_stats(splits: dict[str, list[BuildingRecord]], seed: int | None, sou
         of = [b for b in boxes if b.category == category]
         styles[category] = _histogram(b.style for b in of if b.style)
         materials[category] = _histogram(b.material for b in of if b.material)
-    stats = {
+    stats: dict[str, object] = {
         "source": source,
         "seed": seed,
         "buildings": len(records),

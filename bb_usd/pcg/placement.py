@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bb_usd.layout import OPENINGS, Component, RuleLayout
+from bb_usd.vectors import Vec3, vec3
 
 SNAP_DECIMALS = 3  # 1 mm: the grid box bounds snap to before any boolean
 # Cutters overshoot both wall faces (a flush or inset cutter leaves a membrane) by enough to
@@ -175,11 +176,11 @@ def ceded_walls(wall: Component, site: Site) -> list[Component]:
     return owners
 
 
-def _floats(values) -> tuple[float, ...]:
-    return tuple(float(v) + 0.0 for v in values)
+def _floats(values) -> Vec3:
+    return vec3(float(v) + 0.0 for v in values)  # + 0.0: no -0.0
 
 
-def _relative(box: tuple[np.ndarray, np.ndarray], centre: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def _relative(box: tuple[np.ndarray, np.ndarray], centre: np.ndarray) -> tuple[Vec3, Vec3]:
     return _floats(box[0] - centre), _floats(box[1] - centre)
 
 
@@ -246,7 +247,7 @@ def component_inputs(comp: Component, layout: RuleLayout, site: Site) -> Compone
         return _roof_inputs(comp, site)
     parent = layout.component(comp.parent) if comp.parent else None
     on_balcony = comp.category == "railing" and parent is not None and parent.category == "balcony"
-    normal, outward = _frame(parent if on_balcony else comp, site, None)
+    normal, outward = _frame(parent if on_balcony and parent is not None else comp, site, None)
     return ComponentInputs(
         comp.category, quarter_turns(normal, outward), _canonical(size_of(comp), normal), (0.0, 0.0, 0.0)
     )

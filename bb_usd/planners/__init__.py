@@ -70,6 +70,7 @@ def plan_layout(planner_name: str, layout: RuleLayout, **planner_settings) -> Ru
     components = [given.get(c.id, c) for c in planned.components]
     for i, comp in enumerate(components):
         if comp.id in given and not comp.subcomponents:
+            assert comp.style is not None  # comp is the given component, kept for its style
             subcomponents = list(templates()[comp.category].subcomponents[comp.style.family])
             components[i] = comp.model_copy(update={"subcomponents": subcomponents})
     return planned.model_copy(update={"components": components})

@@ -117,7 +117,10 @@ class EmbeddingPlanner:
             query = _query_for(comp.category, zone, component_side(comp, centre), phrases, general)
             host_category = layout.host_category(comp)
             host = styled.get(comp.attachment.target) if comp.attachment else None
-            host_style = host.style.family if host else None
+            host_style = None
+            if host is not None:
+                assert host.style is not None  # styled holds only components already given their style
+                host_style = host.style.family
             key = (comp.category, query.text, host_category, host_style)
             if key not in choices:
                 choices[key] = self._choose(

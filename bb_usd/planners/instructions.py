@@ -44,6 +44,7 @@ from bb_usd.planners.phrases import (
     storey_zone,
 )
 from bb_usd.rules import overlap_volume, wall_normal_axis
+from bb_usd.vectors import vec3
 
 CLAUSES = re.compile(r"[,;.]|\b(?:and|then|also)\b", re.IGNORECASE)
 REMOVE = re.compile(r"\b(?:remove|delete|drop|demolish|take (?:away|off|out)|get rid of)\b", re.IGNORECASE)
@@ -133,7 +134,7 @@ def _free_spot(
         centre[2] = wall.center_m[2] - wall.size_m[2] / 2 + v * wall.size_m[2]
         extent = list(wall.size_m)
         extent[along], extent[2] = size
-        box = Box(category=category, center=tuple(centre), size=tuple(extent))
+        box = Box(category=category, center=vec3(centre), size=vec3(extent))
         siblings = [c for c in layout.children(wall.id) if c.category in OPENINGS]
         if all(overlap_volume(box, Box(category=c.category, center=c.center_m, size=c.size_m)) == 0 for c in siblings):
             return u, v

@@ -27,12 +27,12 @@ import time
 import urllib.error
 import urllib.request
 from collections import Counter
-from typing import Literal
+from typing import Literal, cast
 
 from pydantic import BaseModel, ConfigDict, TypeAdapter, ValidationError
 
 from bb_usd.assets.templates import Template, Value, templates
-from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Move, Remove, Resize, SetVariant
+from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Move, Remove, Resize, SetVariant, VariantKey
 from bb_usd.errors import InputError
 from bb_usd.layout import Component, RuleLayout, Style
 from bb_usd.planners import get_planner
@@ -102,7 +102,8 @@ class AnsweredOp(BaseModel):
     def edit_op(self) -> EditOp:
         n = self.numbers
         if self.op == "set":
-            return SetVariant(target=self.target, key=self.key, value=self.value)
+            # Unchecked here on purpose: SetVariant's validation rejects any other key, UNUSED included.
+            return SetVariant(target=self.target, key=cast(VariantKey, self.key), value=self.value)
         if self.op == "remove":
             return Remove(target=self.target)
         if self.op in ("resize", "move"):

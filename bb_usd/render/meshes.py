@@ -12,6 +12,7 @@ from PIL import Image
 
 from bb_usd.errors import InputError
 from bb_usd.render.common import MESH_BACKGROUND, OrthoCamera, check_size, face_corners, save_png
+from bb_usd.vectors import vec3
 
 # Building previews: a fixed light from above the -y front, a little toward +x (world, z up).
 LIGHT_DIR = (0.30, -0.80, 0.90)
@@ -60,16 +61,16 @@ class PreviewMesh:
 
     @classmethod
     def from_trimesh(cls, mesh, rgb: Sequence[float] = (0.8, 0.8, 0.8), name: str = "") -> "PreviewMesh":
-        return cls(np.asarray(mesh.vertices), np.asarray(mesh.faces), tuple(rgb), name)
+        return cls(np.asarray(mesh.vertices), np.asarray(mesh.faces), vec3(rgb), name)
 
     @classmethod
     def box(
         cls, lo: Sequence[float], hi: Sequence[float], rgb: Sequence[float] = (0.8, 0.8, 0.8), name: str = ""
     ) -> "PreviewMesh":
         """An axis-aligned box, outward-wound (handy for tests and placeholders)."""
-        lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+        low, high = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
         bits = np.array([[(k >> 0) & 1, (k >> 1) & 1, (k >> 2) & 1] for k in range(8)], dtype=bool)
-        vertices = np.where(bits, hi, lo)
+        vertices = np.where(bits, high, low)
         faces = []
         for axis in range(3):
             for side in (0, 1):
@@ -79,7 +80,7 @@ class PreviewMesh:
                 flip = (side == 0) != (axis == 1)
                 tri = [(q[0], q[1], q[2]), (q[0], q[2], q[3])]
                 faces += [t[::-1] for t in tri] if flip else tri
-        return cls(vertices, np.array(faces, dtype=np.int64), tuple(rgb), name)
+        return cls(vertices, np.array(faces, dtype=np.int64), vec3(rgb), name)
 
 
 def _check_meshes(meshes: Sequence[PreviewMesh]) -> list[PreviewMesh]:

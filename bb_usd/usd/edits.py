@@ -24,6 +24,7 @@ import re
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
@@ -33,7 +34,7 @@ from bb_usd.assets.templates import templates
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.files import replacing, write_atomically
-from bb_usd.layout import OPENINGS, Attachment, Box, Component, RuleLayout, Style, component_id
+from bb_usd.layout import OPENINGS, Attachment, Box, Component, Face, RuleLayout, Style, component_id
 from bb_usd.pcg.build import PCG_VERSION, ComponentGeometry, all_inputs, build_geometry, geometry_path, inputs_hash
 from bb_usd.pcg.payload import GEOM_PRIM, payload_inputs_hash
 from bb_usd.rules import ATTACH_TARGETS, GRID_M, face_uv, overlap_volume, wall_normal_axis
@@ -41,6 +42,7 @@ from bb_usd.usd import schemas as S
 from bb_usd.usd.lock import serialised
 from bb_usd.usd.read_stage import Building, all_component_names, open_building
 from bb_usd.usd.stage import EDITS_FILE, MATERIAL_SET, ROOT_FILE, STYLE_SET, define_component
+from bb_usd.vectors import vec3
 
 HISTORY_DIR = Path(".bb-usd") / "edits"
 EDIT_SOURCE = S.STYLE_SOURCE_USER
@@ -200,14 +202,12 @@ def _add(building: Building, op: Add, where: str) -> str:
     face = next((c.attachment.face for c in siblings if c.attachment is not None), None)
     if face is None:  # no opening to copy from: the face away from the building's centre
         middle = np.mean([c.center_m for c in building.layout.components if c.category == "wall"], axis=0)
-        face = ("+" if centre[normal] >= middle[normal] else "-") + "xy"[normal]
+        face = cast(Face, ("+" if centre[normal] >= middle[normal] else "-") + "xy"[normal])
     if op.category not in OPENINGS:  # attached outside the face, not in the slab
         sign = 1 if face.startswith("+") else -1
         size[normal] = min(1.5, max(op.size) / 2)
         centre[normal] = wall.center_m[normal] + sign * (wall.size_m[normal] + size[normal]) / 2
-    box = Box(
-        category=op.category, center=tuple(map(float, np.round(centre, 3))), size=tuple(map(float, np.round(size, 3)))
-    )
+    box = Box(category=op.category, center=vec3(np.round(centre, 3)), size=vec3(np.round(size, 3)))
     if op.category in OPENINGS:
         _check_on_wall(box, wall, where, siblings)
     # Ids continue after the highest index in use, removed components included, so a new id never collides.
@@ -215,6 +215,7 @@ def _add(building: Building, op: Add, where: str) -> str:
         (int(m.group(1)) for name in all_component_names(building.stage) if (m := re.search(r"_(\d+)$", name))),
         default=-1,
     )
+    palette = _palette_style(building.layout, op.category, wall)
     new = Component(
         id=component_id(op.category, index),
         category=op.category,
@@ -222,11 +223,11 @@ def _add(building: Building, op: Add, where: str) -> str:
         size_m=box.size,
         parent=wall.id,
         attachment=Attachment(target=wall.id, face=face, uv=face_uv(wall_box, face, np.asarray(box.center))),
-        style=_palette_style(building.layout, op.category, wall),
+        style=palette,
     )
     layout = building.layout.model_copy(update={"components": [*building.layout.components, new]})
     library = load_library()
-    style = library.style(op.category, new.style.family)
+    style = library.style(op.category, palette.family)
     new = new.model_copy(update={"subcomponents": list(style.subcomponents)})
     paths = {**building.paths, new.id: building.paths[wall.id].AppendChild(new.id)}
     geometry = ComponentGeometry(
@@ -236,8 +237,8 @@ def _add(building: Building, op: Add, where: str) -> str:
     )
     define_component(building.stage, new, paths[new.id], layout, library, geometry, paths)
     prim = building.stage.GetPrimAtPath(paths[new.id])
-    _author_choice(prim, "style", new.style.family, new.style.rationale)
-    _author_choice(prim, "material", new.style.material, new.style.rationale)
+    _author_choice(prim, "style", palette.family, palette.rationale)
+    _author_choice(prim, "material", palette.material, palette.rationale)
     return new.id
 
 

@@ -165,7 +165,7 @@ def write_usdz(stage: Usd.Stage, target: Path) -> None:
         write_export(target, package)
 
 
-def write_export(target: Path, write: Callable[[Path], None]) -> None:
+def write_export(target: Path, write: Callable[[Path], object]) -> None:
     """`write(tmp)` makes the file, which then replaces `target` (bb_usd.files.replacing)."""
     try:
         # Only the default DIR/export/ can be missing (check_out_path vets --out's folder): it is

@@ -12,6 +12,7 @@ from pxr import Usd, UsdGeom, UsdShade
 
 from bb_usd.errors import InputError
 from bb_usd.render import PreviewMesh, save_preview_png
+from bb_usd.vectors import vec3
 
 
 @dataclass(frozen=True)
@@ -42,7 +43,7 @@ def bound_surface(prim: Usd.Prim) -> Surface:
 
     return Surface(
         name=material.GetPrim().GetName(),
-        diffuse=tuple(float(c) for c in authored("diffuseColor", FALLBACK_SURFACE.diffuse)),
+        diffuse=vec3(authored("diffuseColor", FALLBACK_SURFACE.diffuse)),
         roughness=float(authored("roughness", FALLBACK_SURFACE.roughness)),
         metallic=float(authored("metallic", FALLBACK_SURFACE.metallic)),
         opacity=float(authored("opacity", FALLBACK_SURFACE.opacity)),
@@ -50,7 +51,8 @@ def bound_surface(prim: Usd.Prim) -> Surface:
 
 
 def _triangulate(counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    triangles, start = [], 0
+    triangles: list[tuple[int, int, int]] = []
+    start = 0
     for n in counts:
         face = indices[start : start + n]
         triangles.extend((face[0], face[k], face[k + 1]) for k in range(1, n - 1))

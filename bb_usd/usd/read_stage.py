@@ -10,12 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 from pxr import Sdf, Tf, Usd, UsdGeom
 from pydantic import ValidationError
 
 from bb_usd.errors import InputError, one_line
-from bb_usd.layout import Attachment, Component, Generator, RuleLayout, Style, describe_validation_error
+from bb_usd.layout import Attachment, Component, Face, Generator, RuleLayout, Style, describe_validation_error
 from bb_usd.usd import schemas as S
 from bb_usd.usd.stage import EDITS_FILE, MATERIAL_SET, ROOT_FILE, ROOT_PRIM, STYLE_SET
 
@@ -150,7 +151,7 @@ def _component(prim: Usd.Prim, xforms: UsdGeom.XformCache, stage: Usd.Stage) -> 
         uv = _schema_value(prim, S.ATTR_ATTACHMENT_UV)
         attachment = Attachment(
             target=targets[0].name,
-            face=str(_schema_value(prim, S.ATTR_ATTACHMENT_FACE)),
+            face=cast(Face, str(_schema_value(prim, S.ATTR_ATTACHMENT_FACE))),  # Attachment validates it
             uv=(float(uv[0]), float(uv[1])),
         )
     family = _variant_selection(prim, STYLE_SET)

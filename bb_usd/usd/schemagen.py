@@ -240,7 +240,7 @@ def generate_plug_info(schema_path: Path) -> dict:
             base = base_type.typeName
         else:
             base = "UsdAPISchemaBase" if cls.is_api else "UsdTyped"
-        if cls.is_api:
+        if cls.api_kind is not None:
             kind = _API_KINDS[cls.api_kind]
         else:
             kind = "concreteTyped" if cls.spec.typeName else "abstractTyped"

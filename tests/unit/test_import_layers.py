@@ -17,6 +17,7 @@ STAGES = [
         [
             "bb_usd",
             "bb_usd.errors",
+            "bb_usd.vectors",
             "bb_usd.files",
             "bb_usd.layout",
             "bb_usd.prompt",

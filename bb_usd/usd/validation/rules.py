@@ -352,7 +352,7 @@ class ModelHierarchyRule(Rule):
     )
     on_stage = True
 
-    def check_stage(self, stage, run):
+    def check_stage(self, stage: Usd.Stage, run: RunContext) -> Iterator[Finding]:
         building = stage.GetPrimAtPath(f"/{ROOT_PRIM}")
         if not building:
             yield Finding("NoBuilding", f"the stage has no /{ROOT_PRIM} prim")
@@ -465,7 +465,7 @@ class StageMetadataRule(Rule):
     )
     on_stage = True
 
-    def check_stage(self, stage, run):
+    def check_stage(self, stage: Usd.Stage, run: RunContext) -> Iterator[Finding]:
         stack = list(stage.GetLayerStack(includeSessionLayers=False))
         session = {layer.identifier for layer in stage.GetLayerStack(includeSessionLayers=True)} - {
             layer.identifier for layer in stack

@@ -9,8 +9,9 @@ import sys
 from importlib import import_module
 from pathlib import Path
 
-from bb_usd.attachment.geometry import make_box, normal_axis
+from bb_usd.attachment.geometry import normal_axis
 from bb_usd.attachment.tolerances import MOVED_M
+from bb_usd.layout import Box
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.pipeline import shipped_model
 
@@ -28,7 +29,7 @@ def along_the_wall_as_drawn(opening, wall_lo, wall_hi):
     drawn = max(hi[1 - axis] - lo[1 - axis], MOVED_M)
     # Feed the shipped snap a box whose other plan extent cannot exceed the drawn width.
     lo[axis], hi[axis] = (lo[axis] + hi[axis]) / 2 - drawn / 4, (lo[axis] + hi[axis]) / 2 + drawn / 4
-    return SHIPPED(make_box(opening.category, lo, hi), wall_lo, wall_hi)
+    return SHIPPED(Box.from_bounds(opening.category, lo, hi), wall_lo, wall_hi)
 
 
 def snapping(snap):
