@@ -32,21 +32,12 @@ from pxr import Sdf, Tf, Usd, UsdValidation
 from bb_usd.errors import InputError, one_line
 from bb_usd.usd.read_stage import composed_layout
 from bb_usd.usd.stage import ROOT_FILE
-from bb_usd.usd.validation.combinations import DEFAULT_COMBINATION, Combination, _apply, variant_combinations
+from bb_usd.usd.validation.combinations import DEFAULT_COMBINATION, Combination, apply_combination, variant_combinations
+from bb_usd.usd.validation.context import RUNS, Finding, Rule, RunContext, components_of, open_layer, style_payloads
 from bb_usd.usd.validation.geometry import GEOMETRY_RULE_NAMES, check_geometry
 from bb_usd.usd.validation.registry import KEYWORD, register_validators, usd_validators
-from bb_usd.usd.validation.report import Issue, ValidationReport, _issue
-from bb_usd.usd.validation.rules import (
-    _RUNS,
-    RULE_NAMES,
-    RULES,
-    Finding,
-    Rule,
-    RunContext,
-    _components,
-    _open_layer,
-    _style_payloads,
-)
+from bb_usd.usd.validation.report import Issue, ValidationReport, issue_of
+from bb_usd.usd.validation.rules import RULE_NAMES, RULES
 
 GEOMETRY_SECTION_RULE = "bb:geom"
 
@@ -118,7 +109,7 @@ def _validate_building(folder: Path, max_combinations: int) -> ValidationReport:
     theirs = usd_validators()
     validators = theirs + ours
     context = UsdValidation.ValidationContext(validators)
-    root_layer, why = _open_layer(str(root.resolve()), reload_stale=True)
+    root_layer, why = open_layer(str(root.resolve()), reload_stale=True)
     if root_layer is None:
         raise InputError(f"{root}: {why}")
 
@@ -137,25 +128,25 @@ def _validate_building(folder: Path, max_combinations: int) -> ValidationReport:
             if not layer.anonymous and not layer.dirty:
                 layer.Reload()
         run = RunContext()
-        for prim in _components(stage):
-            for payloads in _style_payloads(prim, run).values():
+        for prim in components_of(stage):
+            for payloads in style_payloads(prim, run).values():
                 for item in payloads:
                     if item.payload.assetPath:
                         run.open(item.asset_path, reload_stale=True)
         combos = variant_combinations(stage, run)
         checked = combos[:max_combinations]
-        _RUNS[session.identifier] = run
+        RUNS[session.identifier] = run
         try:
             for combo in checked:
-                _apply(session, combo)
+                apply_combination(session, combo)
                 label = None if combo.label == DEFAULT_COMBINATION else combo.label
                 errors, failures = _validate_once(context, validators, stage)
                 for error in errors:
-                    add(_issue(error, folder, label))
+                    add(issue_of(error, folder, label))
                 for name, message in failures:
                     add(Issue("error", "", name, f"validator could not run: {message}", "Failed", label))
         finally:
-            del _RUNS[session.identifier]
+            del RUNS[session.identifier]
             for diagnostic in trap.GetErrors():
                 add(
                     Issue(

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pxr import Sdf, Usd
 
 from bb_usd.usd.stage import MATERIAL_SET, STYLE_SET
-from bb_usd.usd.validation.rules import RunContext, _baked, _category, _components, _style_payloads
+from bb_usd.usd.validation.context import RunContext, component_category, components_of, is_baked, style_payloads
 
 VARIANT_SETS = (STYLE_SET, MATERIAL_SET)
 DEFAULT_COMBINATION = "as authored"
@@ -31,7 +31,7 @@ def variant_combinations(stage: Usd.Stage, run: RunContext | None = None) -> lis
     run = run or RunContext()
     current: dict[Sdf.Path, dict[str, str]] = {}
     offered: dict[tuple[str, str], dict[Sdf.Path, list[str]]] = {}
-    for prim in _components(stage):
+    for prim in components_of(stage):
         vsets = prim.GetVariantSets()
         for set_name in VARIANT_SETS:
             if not vsets.HasVariantSet(set_name):
@@ -40,9 +40,9 @@ def variant_combinations(stage: Usd.Stage, run: RunContext | None = None) -> lis
             current.setdefault(prim.GetPath(), {})[set_name] = vset.GetVariantSelection()
             names = vset.GetVariantNames()
             if set_name == STYLE_SET:  # a variant --no-bake left unbuilt has nothing to check yet
-                payloads = _style_payloads(prim, run)
-                names = [n for n in names if all(_baked(item, run) for item in payloads.get(n, []))]
-            offered.setdefault((_category(prim) or "?", set_name), {})[prim.GetPath()] = names
+                payloads = style_payloads(prim, run)
+                names = [n for n in names if all(is_baked(item, run) for item in payloads.get(n, []))]
+            offered.setdefault((component_category(prim) or "?", set_name), {})[prim.GetPath()] = names
     per_group: list[list[Combination]] = []
     for (category, set_name), by_prim in sorted(offered.items()):
         names = sorted({n for names in by_prim.values() for n in names})
@@ -67,7 +67,7 @@ def variant_combinations(stage: Usd.Stage, run: RunContext | None = None) -> lis
     return combos
 
 
-def _apply(session: Sdf.Layer, combo: Combination) -> None:
+def apply_combination(session: Sdf.Layer, combo: Combination) -> None:
     with Sdf.ChangeBlock():
         for root in list(session.rootPrims):
             del session.rootPrims[root.name]

@@ -8,7 +8,8 @@ from collections.abc import Iterable
 
 from pxr import Tf, Usd, UsdValidation
 
-from bb_usd.usd.validation.rules import RULE_NAMES, RULES, Finding, Rule, run_of
+from bb_usd.usd.validation.context import Finding, Rule, run_of
+from bb_usd.usd.validation.rules import RULE_NAMES, RULES
 
 KEYWORD = "BBUsdValidators"
 _TYPE_OF_SEVERITY = {

@@ -91,7 +91,7 @@ def _site_path(site: UsdValidation.ValidationErrorSite, folder: Path) -> str:
     return f"{name}<{spec.path}>" if spec is not None and spec.path != Sdf.Path.absoluteRootPath else name
 
 
-def _issue(error: UsdValidation.ValidationError, folder: Path, combination: str | None) -> Issue | None:
+def issue_of(error: UsdValidation.ValidationError, folder: Path, combination: str | None) -> Issue | None:
     severity = _SEVERITY_OF_TYPE.get(error.GetType())
     if severity is None:  # ValidationErrorType.None_: "no error"
         return None

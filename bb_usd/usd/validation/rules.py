@@ -1,173 +1,31 @@
 """bb-usd's own validators: each a small `Rule` with its name and description (in the spirit of
-OpenUSD's complianceChecker.py), the `Finding`s they yield, and the `RunContext` a run hands
-them."""
+OpenUSD's complianceChecker.py). `context.py` holds what they share; `RULES` lists them in the
+order a report reads them."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
-from typing import ClassVar
+from collections.abc import Iterator
 
-from pxr import Ar, Gf, Kind, Sdf, Tf, Usd, UsdGeom, UsdSemantics, UsdShade
+from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade
 
-from bb_usd.errors import one_line
-from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder
+from bb_usd.pcg.payload import GEOM_PRIM
 from bb_usd.usd import schemas as S
-from bb_usd.usd.read_stage import open_layer_as_on_disk
 from bb_usd.usd.stage import ROOT_PRIM, SEMANTIC_TAXONOMY, STYLE_SET
-
-OPENING_CATEGORIES = ("door", "window")
-WALL_CATEGORY = "wall"
-
-
-# --- findings, and the shared helpers the rules use -------------------------------------------
-
-
-@dataclass(frozen=True)
-class Finding:
-    """One problem a rule found: at a prim path of the stage, or in a layer."""
-
-    code: str  # error name, e.g. "NotAttached"
-    message: str
-    path: Sdf.Path = Sdf.Path.absoluteRootPath
-    severity: str = "error"
-    layer: Sdf.Layer | None = None  # set for a problem of a layer, not of a composed prim
-
-
-def _kind(prim: Usd.Prim) -> str:
-    return str(Usd.ModelAPI(prim).GetKind() or "")
-
-
-def _is_component(prim: Usd.Prim) -> bool:
-    return bool(prim) and prim.IsA(S.COMPONENT_TYPE)
-
-
-def _category(prim: Usd.Prim) -> str | None:
-    value = prim.GetAttribute(S.ATTR_CATEGORY).Get()
-    return str(value) if value else None
-
-
-def _components(stage: Usd.Stage) -> list[Usd.Prim]:
-    return [p for p in stage.Traverse() if _is_component(p)]
-
-
-class RunContext:
-    """What the rules of one `validate_building` run share: the payload layers it opened, kept
-    alive across combinations (the stage only holds the selected variants' layers), and results
-    that do not depend on variant selections. `validate_building` fills it before validating, on
-    its own thread; the rules, called from the context's worker threads, are handed it and only
-    look layers up (they never reload one: that would recompose the stage under the other
-    validators' feet). A rule run outside `validate_building` gets a fresh, empty one."""
-
-    def __init__(self) -> None:
-        self._layers: dict[str, tuple[Sdf.Layer | None, str | None]] = {}
-        self._memo: dict[tuple, object] = {}
-
-    def memoised(self, key: tuple, compute):
-        """`compute()`, once per run for each `key`."""
-        if key not in self._memo:
-            self._memo[key] = compute()
-        return self._memo[key]
-
-    def open(self, path: str, reload_stale: bool = False) -> tuple[Sdf.Layer | None, str | None]:
-        """(layer, None), or (None, why it cannot be used)."""
-        found = self._layers.get(path)
-        if found is None:
-            found = self._layers[path] = _open_layer(path, reload_stale)
-        return found
-
-
-def _open_layer(path: str, reload_stale: bool = False) -> tuple[Sdf.Layer | None, str | None]:
-    resolved = str(Ar.GetResolver().Resolve(path))
-    if not resolved:
-        return None, "does not resolve (no such file)"
-    try:
-        layer = open_layer_as_on_disk(resolved) if reload_stale else Sdf.Layer.FindOrOpen(resolved)
-    except Tf.ErrorException as exc:
-        return None, f"cannot be opened: {one_line(exc)}"
-    if layer is None:
-        return None, "cannot be opened"
-    return layer, None
-
-
-# The run each stage being validated belongs to, by its session layer: UsdValidation calls a
-# task with the prim or stage alone, so this is how a rule is handed its run.
-_RUNS: dict[str, RunContext] = {}
-
-
-def run_of(stage: Usd.Stage) -> RunContext:
-    return _RUNS.get(stage.GetSessionLayer().identifier) or RunContext()
-
-
-@dataclass(frozen=True)
-class _StylePayload:
-    variant: str
-    geom_path: Sdf.Path  # namespace path of the prim the payload sits on
-    payload: Sdf.Payload
-    anchor: Sdf.Layer  # the layer that authored it (relative paths resolve against it)
-
-    @property
-    def asset_path(self) -> str:
-        return Sdf.ComputeAssetPathRelativeToLayer(self.anchor, self.payload.assetPath)
-
-
-def _style_payloads(prim: Usd.Prim, run: RunContext) -> dict[str, list[_StylePayload]]:
-    """Every payload arc authored inside each `style` variant of `prim`, selected or not,
-    read from the specs of its prim stack (outside any variant, so the answer is the same for
-    every combination of selections: memoised for the run)."""
-    return run.memoised(("style payloads", prim.GetPath()), lambda: _find_style_payloads(prim))
-
-
-def _find_style_payloads(prim: Usd.Prim) -> dict[str, list[_StylePayload]]:
-    names = (
-        prim.GetVariantSets().GetVariantSet(STYLE_SET).GetVariantNames()
-        if prim.GetVariantSets().HasVariantSet(STYLE_SET)
-        else []
-    )
-    found: dict[str, list[_StylePayload]] = {name: [] for name in names}
-    for spec in prim.GetPrimStack():
-        if spec.path.ContainsPrimVariantSelection() or STYLE_SET not in spec.variantSets:
-            continue
-        for name, variant in spec.variantSets[STYLE_SET].variants.items():
-            _collect_payloads(variant.primSpec, prim.GetPath(), spec.layer, name, found.setdefault(name, []))
-    return found
-
-
-def _collect_payloads(
-    spec: Sdf.PrimSpec, path: Sdf.Path, layer: Sdf.Layer, variant: str, out: list[_StylePayload]
-) -> None:
-    for payload in spec.payloadList.GetAddedOrExplicitItems():
-        out.append(_StylePayload(variant, path, payload, layer))
-    for child in spec.nameChildren:
-        _collect_payloads(child, path.AppendChild(child.name), layer, variant, out)
-
-
-def _baked(item: _StylePayload, run: RunContext) -> bool:
-    """False only for the placeholder payload of a variant that --no-bake left unbuilt."""
-    if not item.payload.assetPath:
-        return True
-    layer, _ = run.open(item.asset_path)
-    return layer is None or not is_placeholder(layer)
-
-
-# --- the rules --------------------------------------------------------------------------------
-
-
-class Rule:
-    """A bb-usd validator. A prim rule runs on each prim of its `schema_types` (TfType names;
-    empty: every prim); a stage rule runs once per stage."""
-
-    name: ClassVar[str]
-    description: ClassVar[str]
-    schema_types: ClassVar[tuple[str, ...]] = ()
-    on_stage: ClassVar[bool] = False
-
-    def check_prim(self, prim: Usd.Prim, run: RunContext) -> Iterable[Finding]:
-        return ()
-
-    def check_stage(self, stage: Usd.Stage, run: RunContext) -> Iterable[Finding]:
-        return ()
+from bb_usd.usd.validation.context import (
+    OPENING_CATEGORIES,
+    WALL_CATEGORY,
+    Finding,
+    Rule,
+    RunContext,
+    StylePayload,
+    component_category,
+    components_of,
+    is_baked,
+    is_component,
+    prim_kind,
+    style_payloads,
+)
 
 
 class OpeningAttachedRule(Rule):
@@ -179,7 +37,7 @@ class OpeningAttachedRule(Rule):
     schema_types = (S.COMPONENT_TFTYPE,)
 
     def check_prim(self, prim, run):
-        category = _category(prim)
+        category = component_category(prim)
         if category not in OPENING_CATEGORIES:
             return
         severity = "warning" if prim.GetAttribute(S.ATTR_FLOATING).Get() else "error"
@@ -199,12 +57,13 @@ class OpeningAttachedRule(Rule):
             return
         for target_path in targets:
             target = prim.GetStage().GetPrimAtPath(target_path) if target_path.IsPrimPath() else None
-            if not _is_component(target):
+            if not is_component(target):
                 continue  # bb:attachmentTarget reports it
-            if _category(target) != WALL_CATEGORY:
+            if component_category(target) != WALL_CATEGORY:
                 yield Finding(
                     "TargetNotWall",
-                    f"{category} is not attached to a wall: its target <{target_path}> is a {_category(target)}",
+                    f"{category} is not attached to a wall: "
+                    f"its target <{target_path}> is a {component_category(target)}",
                     prim.GetPath(),
                     severity,
                 )
@@ -227,7 +86,7 @@ class AttachmentTargetRule(Rule):
                 yield Finding("TargetIsSelf", "attachment target is the component itself", prim.GetPath())
             elif not target:
                 yield Finding("TargetMissing", f"attachment target <{target_path}> does not exist", prim.GetPath())
-            elif not _is_component(target):
+            elif not is_component(target):
                 yield Finding(
                     "TargetNotComponent",
                     f"attachment target <{target_path}> is a "
@@ -293,12 +152,12 @@ class PayloadResolvesRule(Rule):
             return
         selected = prim.GetVariantSets().GetVariantSelection(STYLE_SET)
         selected_ok = True
-        for variant, payloads in sorted(_style_payloads(prim, run).items()):
+        for variant, payloads in sorted(style_payloads(prim, run).items()):
             if not payloads:
                 yield Finding("NoPayload", f"{STYLE_SET} variant '{variant}' authors no payload", prim.GetPath())
                 selected_ok &= variant != selected
             for item in payloads:
-                if not _baked(item, run):
+                if not is_baked(item, run):
                     advice = "run `bb-usd rebuild`" if variant == selected else "select it, then run `bb-usd rebuild`"
                     yield Finding(
                         "NotBaked",
@@ -327,7 +186,7 @@ class PayloadResolvesRule(Rule):
                 )
 
     @staticmethod
-    def _problem(item: _StylePayload, run: RunContext) -> str | None:
+    def _problem(item: StylePayload, run: RunContext) -> str | None:
         if not item.payload.assetPath:
             return None  # an internal payload: composition reports a bad prim path
         layer, why = run.open(item.asset_path)
@@ -363,31 +222,31 @@ class ModelHierarchyRule(Rule):
                 f"/{ROOT_PRIM} is a {building.GetTypeName() or 'typeless prim'}, not a {S.BUILDING_TYPE}",
                 building.GetPath(),
             )
-        if _kind(building) != Kind.Tokens.assembly:
-            yield Finding("WrongKind", f"kind is '{_kind(building)}', expected assembly", building.GetPath())
+        if prim_kind(building) != Kind.Tokens.assembly:
+            yield Finding("WrongKind", f"kind is '{prim_kind(building)}', expected assembly", building.GetPath())
         payload_roots: set[Sdf.Path] = set()
         for prim in stage.Traverse():
             yield from self._check(prim, payload_roots)
 
     @staticmethod
     def _check(prim: Usd.Prim, payload_roots: set[Sdf.Path]) -> Iterator[Finding]:
-        kind, path, parent = _kind(prim), prim.GetPath(), prim.GetParent()
-        if _is_component(prim):
+        kind, path, parent = prim_kind(prim), prim.GetPath(), prim.GetParent()
+        if is_component(prim):
             if kind != Kind.Tokens.group:
                 yield Finding("WrongKind", f"{S.COMPONENT_TYPE} kind is '{kind}', expected group", path)
             if not prim.GetChild(GEOM_PRIM):
                 yield Finding("NoGeom", f"{S.COMPONENT_TYPE} has no {GEOM_PRIM} child", path)
-        elif prim.GetName() == GEOM_PRIM and _is_component(parent) and kind != Kind.Tokens.component:
+        elif prim.GetName() == GEOM_PRIM and is_component(parent) and kind != Kind.Tokens.component:
             yield Finding("WrongKind", f"{GEOM_PRIM} kind is '{kind}', expected component", path)
         if (
             kind
             and Kind.Registry.IsA(kind, Kind.Tokens.model)
             and not parent.IsPseudoRoot()
-            and not Kind.Registry.IsA(_kind(parent), Kind.Tokens.group)
+            and not Kind.Registry.IsA(prim_kind(parent), Kind.Tokens.group)
         ):
             yield Finding(
                 "BrokenChain",
-                f"a {kind} under <{parent.GetPath()}> of kind '{_kind(parent)}': "
+                f"a {kind} under <{parent.GetPath()}> of kind '{prim_kind(parent)}': "
                 "a model's parent must be a group or assembly",
                 path,
             )
@@ -410,7 +269,7 @@ class SemanticsLabelRule(Rule):
     schema_types = (S.COMPONENT_TFTYPE,)
 
     def check_prim(self, prim, run):
-        category = _category(prim)
+        category = component_category(prim)
         if category is None:
             yield Finding("NoCategory", f"{S.ATTR_CATEGORY} has no value", prim.GetPath())
             return
@@ -431,7 +290,7 @@ class ExtentsHintRule(Rule):
     description = "Every group and component model prim has a valid authored extentsHint."
 
     def check_prim(self, prim, run):
-        kind = _kind(prim)
+        kind = prim_kind(prim)
         if (
             not kind
             or Kind.Registry.IsA(kind, Kind.Tokens.assembly)
@@ -481,8 +340,8 @@ class StageMetadataRule(Rule):
             for layer in stage.GetUsedLayers()
             if layer.identifier not in checked and layer.identifier not in session
         ]
-        for prim in _components(stage):
-            for payloads in _style_payloads(prim, run).values():
+        for prim in components_of(stage):
+            for payloads in style_payloads(prim, run).values():
                 for item in payloads:
                     if item.payload.assetPath:
                         layer, _ = run.open(item.asset_path)  # unresolvable: bb:payloadResolves
