@@ -12,7 +12,7 @@ from bb_usd.authoring.library import StyleEntry, write_style_asset
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, Generator, RuleLayout
 from bb_usd.planners.embedding import EmbeddingPlanner
-from bb_usd.planners.openai_chat import palette_keys, style_schema
+from bb_usd.planners.chat_schema import palette_keys, style_schema
 
 from planner_helpers import accessorised_layout
 

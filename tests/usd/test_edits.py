@@ -15,7 +15,7 @@ from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.layout import Box
 from bb_usd.pcg.build import geometry_path
-from bb_usd.planners.openai_chat import palette_keys
+from bb_usd.planners.chat_schema import palette_keys
 from bb_usd.rules import wall_normal_axis
 from bb_usd.usd.edits import apply_edit_set, rebuild, undo_last_edit_set
 from bb_usd.usd.lock import building_lock
