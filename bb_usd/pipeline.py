@@ -24,16 +24,8 @@ from pxr import Usd
 from bb_usd.assets.library import load_library
 from bb_usd.errors import InputError
 from bb_usd.files import replacing
-from bb_usd.layout import (
-    DEFAULT_SLOTS,
-    MAX_SLOTS,
-    Box,
-    BoxLayout,
-    Generator,
-    MetricLayout,
-    RuleLayout,
-    read_layout,
-)
+from bb_usd.layout import DEFAULT_SLOTS, MAX_SLOTS, Box, BoxLayout, Generator, MetricLayout, RuleLayout
+from bb_usd.layout_files import read_layout
 from bb_usd.model import defaults
 from bb_usd.pcg.build import build_geometry
 from bb_usd.planners import DEFAULT_PLANNER, plan_layout

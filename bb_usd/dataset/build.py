@@ -28,7 +28,7 @@ from bb_usd.dataset.grammar import generate_building, sample_spec
 from bb_usd.dataset.plot import save_category_chart
 from bb_usd.dataset.records import SPLITS, BuildingRecord, compute_stats, record_line, split_sizes, stats_text
 from bb_usd.errors import InputError
-from bb_usd.layout import read_json
+from bb_usd.layout_files import read_json
 
 MIN_BUILDINGS = 10  # one building in each of val and test at 80/10/10
 _SPLIT_STREAM = 0x5B117  # a second stream of the seed, for the split permutation

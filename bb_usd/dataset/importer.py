@@ -38,7 +38,8 @@ from bb_usd.dataset.build import assign_splits, check_output_folder, write_datas
 from bb_usd.dataset.descriptions import Description
 from bb_usd.dataset.records import BuildingRecord, compute_stats
 from bb_usd.errors import InputError
-from bb_usd.layout import DEFAULT_SLOTS, canonical_category, read_json
+from bb_usd.layout import DEFAULT_SLOTS, canonical_category
+from bb_usd.layout_files import read_json
 from bb_usd.prompt import parse_prompt
 
 CENTRE_KEYS = ("center", "centre", "location")

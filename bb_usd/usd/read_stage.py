@@ -16,7 +16,8 @@ from pxr import Sdf, Tf, Usd, UsdGeom
 from pydantic import ValidationError
 
 from bb_usd.errors import InputError, one_line
-from bb_usd.layout import Attachment, Component, Face, Generator, RuleLayout, Style, describe_validation_error
+from bb_usd.layout import Attachment, Component, Face, Generator, RuleLayout, Style
+from bb_usd.layout_files import describe_validation_error
 from bb_usd.usd import schemas as S
 from bb_usd.usd.stage import EDITS_FILE, MATERIAL_SET, ROOT_FILE, ROOT_PRIM, STYLE_SET
 

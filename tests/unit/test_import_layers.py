@@ -20,6 +20,7 @@ STAGES = [
             "bb_usd.vectors",
             "bb_usd.files",
             "bb_usd.layout",
+            "bb_usd.layout_files",
             "bb_usd.prompt",
             "bb_usd.edit_ops",
             "bb_usd.render",

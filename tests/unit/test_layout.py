@@ -19,9 +19,8 @@ from bb_usd.layout import (
     MetricLayout,
     RuleLayout,
     canonical_category,
-    parse_layout,
-    read_layout,
 )
+from bb_usd.layout_files import parse_layout, read_layout
 
 
 def test_thirteen_categories_in_the_papers_order():
