@@ -99,7 +99,7 @@ def read_instruction(
 def preview(folder: Path | str, out: Path | str | None = None, *, size: int = 512) -> Path:
     """Render the composed stage of the building (or city) in `folder` to `out` (default
     `folder/preview.png`), headless; what `bb-usd preview` does."""
-    from bb_usd.city import CITY_FILE
+    from bb_usd.city_stage import CITY_FILE
     from bb_usd.usd.preview import write_preview
     from bb_usd.usd.stage import ROOT_FILE
 

@@ -8,7 +8,7 @@ Folder layout:
 Each building is written by the pipeline's atomic publish (a temporary sibling folder, renamed
 when complete), so a building folder that exists is whole. A rerun skips those, removes the
 temporary folders a killed run left behind, and builds the rest; `city.usda` is written last,
-by rename, over every finished building. Each building comes in as a payload (or, on
+by rename (`city_stage.py`), over every finished building. Each building comes in as a payload (or, on
 request, a reference), and payloads stay per component inside each building: `city.usda` opened
 with payloads unloaded reads no building layer at all, and a loaded building still reads no
 geometry until its components are loaded.
@@ -24,7 +24,6 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import logging
-import math
 import os
 import secrets
 import shutil
@@ -41,21 +40,11 @@ from pathlib import Path
 from types import ModuleType
 from typing import TypedDict
 
-import numpy as np
-from pxr import Gf, Kind, Sdf, Usd, UsdGeom, Vt
 from tqdm import tqdm
 
+from bb_usd.city_stage import ARCS, BUILDINGS_DIR, CITY_FILE, write_city_stage
 from bb_usd.errors import BBError, InputError, one_line
-from bb_usd.files import replacing
-from bb_usd.layout import RuleLayout
-from bb_usd.usd.layers import create_stage
-from bb_usd.usd.schemas import BUILDING_TYPE
 
-CITY_FILE = "city.usda"
-BUILDINGS_DIR = "buildings"
-CITY_PRIM = "City"
-ARCS = ("reference", "payload")  # how city.usda brings in each building (write_city_stage)
-STREET_M = 12.0  # the gap between plots: a street with its pavements
 MAX_PROMPT_CHARS = 2000
 EXECUTORS = ("local", "ray")
 RAY_INSTALL = "pip install 'bb-usd[ray]'"
@@ -174,92 +163,6 @@ def _build_one(job: BuildingJob, buildings: Path, layout_source: str, bake_all: 
             f"internal error: {type(exc).__name__}: {exc} ({Path(where.filename).name}:{where.lineno})",
         )
     return job.name, time.perf_counter() - start, None
-
-
-# --- the city stage --------------------------------------------------------------------------------
-
-
-def _footprint(folder: Path) -> tuple[np.ndarray, np.ndarray]:
-    layout = RuleLayout.model_validate_json((folder / "layout.json").read_text(encoding="utf-8"))
-    lo = np.min([np.asarray(c.center_m) - np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
-    hi = np.max([np.asarray(c.center_m) + np.asarray(c.size_m) / 2 for c in layout.components], axis=0)
-    return lo, hi
-
-
-def _define_attribute(
-    spec: Sdf.PrimSpec,
-    name: str,
-    type_name: Sdf.ValueTypeName,
-    value,
-    variability: Sdf.Variability = Sdf.VariabilityVarying,
-) -> None:
-    Sdf.AttributeSpec(spec, name, type_name, variability).default = value
-
-
-def write_city_stage(out_dir: Path, names: list[str], arc: str = "payload") -> Path:
-    """city.usda: the finished buildings on a square street grid, each plot as wide as the
-    widest footprint plus STREET_M, each building centred on its plot. Written by rename.
-
-    `arc` is how each building comes in. A payload (the default) defers the building's layer
-    stack until it is loaded, so the city opens in milliseconds with nothing loaded; each
-    building prim carries its type (BBBuilding, with the layer's fallbackPrimTypes for tools
-    without our plugin), kind and extentsHint, so tools see what and where it is while
-    unloaded. A reference composes every building's layers when the city opens: its prims,
-    variants and bounds are all there at once, but opening costs about 13 ms a building here,
-    85 % of it parsing the text layers (BENCHMARKS.md)."""
-    if arc not in ARCS:
-        raise InputError(f"--arcs: {arc!r} is not one of {', '.join(ARCS)}")
-    footprints = {name: _footprint(out_dir / BUILDINGS_DIR / name) for name in names}
-    target = out_dir / CITY_FILE
-    with replacing(target) as tmp:
-        _write_city_layer(tmp, names, footprints, arc)
-    return target
-
-
-def _write_city_layer(
-    path: Path, names: list[str], footprints: dict[str, tuple[np.ndarray, np.ndarray]], arc: str
-) -> None:
-    plot = max((float(np.max(hi[:2] - lo[:2])) for lo, hi in footprints.values()), default=0.0) + STREET_M
-    columns = max(1, math.ceil(math.sqrt(len(names))))
-    stage = create_stage(path, CITY_PRIM, fallback_prim_types=arc == "payload")
-    city = UsdGeom.Xform.Define(stage, f"/{CITY_PRIM}").GetPrim()
-    Usd.ModelAPI(city).SetKind(Kind.Tokens.assembly)
-    layer = stage.GetRootLayer()
-    city_spec = layer.GetPrimAtPath(city.GetPath())
-    # Authored as specs in one change block: through the Usd API every prim would recompose the
-    # open stage, 2 ms a building (16 s of a 10,000-building city).
-    with Sdf.ChangeBlock():
-        for slot, name in enumerate(names):
-            lo, hi = footprints[name]
-            row, column = divmod(slot, columns)
-            centre = np.array([column * plot, row * plot, 0.0]) - np.array(
-                [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.0]
-            )
-            asset = f"./{BUILDINGS_DIR}/{name}/building.usda"
-            if arc == "payload":
-                spec = Sdf.PrimSpec(city_spec, name, Sdf.SpecifierDef, BUILDING_TYPE)
-                spec.payloadList.Prepend(Sdf.Payload(asset))
-                spec.kind = Kind.Tokens.assembly
-                spec.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["GeomModelAPI"]))
-                _define_attribute(
-                    spec,
-                    UsdGeom.Tokens.extentsHint,
-                    Sdf.ValueTypeNames.Float3Array,
-                    Vt.Vec3fArray([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())]),
-                )
-            else:
-                # Typeless here, so the prim keeps the BBBuilding type (and its fallback) it references.
-                spec = Sdf.PrimSpec(city_spec, name, Sdf.SpecifierDef)
-                spec.referenceList.Prepend(Sdf.Reference(asset))
-            _define_attribute(spec, "xformOp:translate", Sdf.ValueTypeNames.Double3, Gf.Vec3d(*centre.tolist()))
-            _define_attribute(
-                spec,
-                UsdGeom.Tokens.xformOpOrder,
-                Sdf.ValueTypeNames.TokenArray,
-                Vt.TokenArray(["xformOp:translate"]),
-                Sdf.VariabilityUniform,
-            )
-    stage.GetRootLayer().Save()
 
 
 # --- the run ----------------------------------------------------------------------------------

@@ -39,7 +39,7 @@ def seed_list(text: str) -> list[int]:
 
 
 def arc_list(text: str) -> tuple[str, ...]:
-    from bb_usd.city import ARCS
+    from bb_usd.city_stage import ARCS
 
     arcs = tuple(part.strip() for part in text.split(",") if part.strip())
     unknown = [arc for arc in arcs if arc not in ARCS]

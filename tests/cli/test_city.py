@@ -13,7 +13,8 @@ import pytest
 from PIL import Image
 from pxr import Usd, UsdGeom
 
-from bb_usd.city import BUILDINGS_DIR, CITY_FILE, city_jobs, read_prompts, write_city_stage
+from bb_usd.city import city_jobs, read_prompts
+from bb_usd.city_stage import BUILDINGS_DIR, CITY_FILE, write_city_stage
 from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 from pxr import Usd
 
-from bb_usd.city import BUILDINGS_DIR, CITY_FILE
+from bb_usd.city_stage import BUILDINGS_DIR, CITY_FILE
 
 from conftest import BB_USD_SCRIPT
 

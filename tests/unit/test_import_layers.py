@@ -57,6 +57,7 @@ STAGES = [
             "bb_usd.api",
             "bb_usd.cli",
             "bb_usd.city",
+            "bb_usd.city_stage",
             "bb_usd.bench",
             "bb_usd.built_eval",
             "bb_usd.authoring",
