@@ -8,6 +8,7 @@ import time
 from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -99,13 +100,13 @@ def bench_sample(batch: int = 4, steps: int = 50, repeats: int = 2, seed: int = 
         if ddpm and model.diffusion is not None:
             samplers.append(SamplerSettings(sampler="ddpm", energy_guidance=False))
         for settings in samplers:
-            label = (
-                f"{family} {settings.sampler}-{settings.steps if settings.sampler == 'ddim' else model.diffusion.steps}"
-            )
-            if settings.energy_guidance:
-                label += " + energy"
             if model.diffusion is None:
                 label = f"{family} autoregressive"
+            else:
+                chain_steps = settings.steps if settings.sampler == "ddim" else model.diffusion.steps
+                label = f"{family} {settings.sampler}-{chain_steps}"
+                if settings.energy_guidance:
+                    label += " + energy"
             times = []
             for repeat in range(repeats):
                 start = time.perf_counter()
@@ -365,7 +366,7 @@ def bench_city_open(
     import os
     import shutil
 
-    from bb_usd.city import ARCS, BUILDINGS_DIR, CITY_PRIM, write_city_stage
+    from bb_usd.city_stage import ARCS, BUILDINGS_DIR, CITY_PRIM, write_city_stage
 
     names = sorted(p.name for p in (Path(source) / BUILDINGS_DIR).iterdir() if p.name.startswith("B_"))
     if not names:
@@ -398,7 +399,7 @@ def bench_city_open(
                 unloaded[arc].append(_probe(root, []))
                 street[arc].append(_probe(root, row))
     median = lambda rows, key: round(statistics.median(r[key] for r in rows), 3)  # noqa: E731
-    report = {"source": str(source), "buildings": buildings, "runs": runs, "street_buildings": columns}
+    report: dict[str, Any] = {"source": str(source), "buildings": buildings, "runs": runs, "street_buildings": columns}
     for arc in arcs:
         report[arc] = {
             "unloaded_open_median_s": median(unloaded[arc], "open_s"),

@@ -26,6 +26,7 @@ import json
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -138,7 +139,7 @@ def run_built_eval(
             if progress:
                 print(f"{i + 1}/{len(prompts)}: {report.error_count} errors, {len(layout.dropped)} dropped", flush=True)
     grammar_cover = _roof_cover([[b.to_box() for b in r.boxes] for r in reference])
-    summary = {
+    summary: dict[str, Any] = {
         "protocol": {
             "prompts": f"the first {len(prompts)} test prompts of {portable(data)} (the eval's rule)",
             "seed": seed,

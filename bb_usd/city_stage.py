@@ -24,7 +24,6 @@ ARCS = ("reference", "payload")  # how city.usda brings in each building (write_
 STREET_M = 12.0  # the gap between plots: a street with its pavements
 
 
-
 def _footprint(folder: Path) -> tuple[np.ndarray, np.ndarray]:
     layout = RuleLayout.model_validate_json((folder / "layout.json").read_text(encoding="utf-8"))
     lo = np.min([np.asarray(c.center_m) - np.asarray(c.size_m) / 2 for c in layout.components], axis=0)

@@ -40,7 +40,7 @@ VOCAB: dict[str, int] = {
 NAMES: tuple[str, ...] = tuple(VOCAB)
 
 
-def _index(name: str, value: object) -> int:
+def _index(name: str, value: int | str | None) -> int:
     if value is None:
         return NOT_STATED
     if name == "storeys":

@@ -19,8 +19,9 @@ its own with probability `attribute_drop`, and all together with probability
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -113,7 +114,7 @@ class LayoutBatches:
             tokens=text_cond.tokens, mask=text_cond.mask, attributes=torch.from_numpy(np.stack(attributes))
         )
 
-    def state(self) -> dict:
+    def state(self) -> Mapping[str, Any]:
         return self.rng.bit_generator.state
 
     def restore(self, state: dict) -> None:

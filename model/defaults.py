@@ -16,7 +16,11 @@ realism: on 100 val prompts the chain's last row has image FD 18.83 at 50 steps 
 (`docs/eval/tuning/steps/chain-50`, `chain-30`), the price of warm `generate` under 5 s.
 """
 
-SAMPLER = "ddim"
+from typing import Literal
+
+Sampler = Literal["ddpm", "ddim"]
+
+SAMPLER: Sampler = "ddim"
 STEPS = 30
 GUIDANCE = 1.0
 

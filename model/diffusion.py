@@ -71,7 +71,7 @@ def denoise(
 ) -> torch.Tensor:
     """One network call; attributes, and the x̂0 of the step before, go only to a denoiser that
     takes them."""
-    extra = {}
+    extra: dict[str, object] = {}
     if getattr(model, "takes_attributes", False):
         extra["attributes"] = cond.attributes
     if getattr(model, "takes_self_condition", False):
@@ -293,6 +293,7 @@ class GaussianDiffusion:
             else None
         )
         if iou_weight > 0:
+            assert x0_hat is not None  # taken above whenever a term on it is weighted
             boxes = (x0_hat[..., :6].clamp(-1, 1) + 1) / 2
             mask = iou_pair_mask(x0[..., 6:].argmax(-1), (x0[..., :6] + 1) / 2)
             iou = box_iou(boxes, boxes)
@@ -307,6 +308,7 @@ class GaussianDiffusion:
             ("opening_size", opening_size_weight, opening_size_error),
         ):
             if weight > 0:
+                assert x0_hat is not None  # taken above whenever a term on it is weighted
                 error, has_host = error_of(x0_hat, x0)
                 losses[name] = weight * _opening_loss(error, has_host, abar)
                 total = total + losses[name]
@@ -338,7 +340,7 @@ class GaussianDiffusion:
     # --- sampling ---------------------------------------------------------------------------
 
     def _predict(
-        self, model, x_t: torch.Tensor, t: torch.Tensor, cond: Condition, guidance: float, previous: torch.Tensor | None
+        self, model, x_t: torch.Tensor, t: int, cond: Condition, guidance: float, previous: torch.Tensor | None
     ) -> torch.Tensor:
         """The network output for `cond` from `chain_condition`, with classifier-free guidance
         when guidance != 1; `previous` is the step before's x̂0 (None at the first step), for a

@@ -163,6 +163,7 @@ class EnergyGuidance:
             with torch.enable_grad():
                 energies = layout_energies(metres[..., :3], metres[..., 3:6], classes)
                 total = sum(self.weights.get(name, 0.0) * energies[name].sum() for name in ENERGY_NAMES)
+                assert isinstance(total, torch.Tensor)  # a sum of tensors: ENERGY_NAMES is not empty
                 (grad,) = torch.autograd.grad(total, metres) if total.requires_grad else (torch.zeros_like(metres),)
             # Half the gradient of a squared violation is the violation itself: a weight-w step
             # removes the fraction w of a lone violation.

@@ -30,6 +30,7 @@ import time
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -40,6 +41,9 @@ from bb_usd.model import defaults
 from bb_usd.model.checkpoint import LoadedModel, load_checkpoint
 from bb_usd.model.sample import SamplerSettings, sample_layouts
 from bb_usd.rules import recover_metres
+
+if TYPE_CHECKING:
+    from bb_usd.prompt import PromptAttributes
 
 SPEED_BATCH = 16
 
@@ -77,7 +81,7 @@ def shipped_layout_encoder() -> Path:
     return Path(str(resources.files("bb_usd.model"))) / "layout_encoder.pt"
 
 
-def test_prompts(records) -> list[tuple[str, object]]:
+def test_prompts(records) -> list[tuple[str, PromptAttributes]]:
     """(prompt text, stated attributes) per reference building, by the protocol's rule."""
     pairs = []
     for i, record in enumerate(records):
@@ -86,7 +90,7 @@ def test_prompts(records) -> list[tuple[str, object]]:
     return pairs
 
 
-def paraphrased_prompts() -> list[tuple[str, object]]:
+def paraphrased_prompts() -> list[tuple[str, PromptAttributes]]:
     """(prompt, hand-labelled stated attributes) of the hand-written paraphrase set."""
     from bb_usd.prompt import PromptAttributes
 

@@ -7,7 +7,7 @@ turns them into metres by the metric-scale rule.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 import torch
@@ -17,11 +17,13 @@ from bb_usd.layout import BoxLayout
 from bb_usd.model import defaults
 from bb_usd.model.attributes import prompt_attribute_indices
 from bb_usd.model.checkpoint import LoadedModel
+from bb_usd.model.defaults import Sampler
 from bb_usd.model.diffusion import Condition, Inpaint
 from bb_usd.model.energies import EnergyGuidance
 from bb_usd.model.text import text_encoder
 
-Sampler = Literal["ddpm", "ddim"]
+if TYPE_CHECKING:
+    from bb_usd.model.atiss import ATISSModel
 
 
 @dataclass(frozen=True)
@@ -68,7 +70,10 @@ def run_sampler(
     if model.diffusion is None:
         if inpaint is not None:
             raise InputError("inpainting needs a diffusion model, not the autoregressive baseline")
-        return model.network.sample(cond, model.n_slots, generator=generator, temperature=settings.temperature)
+        # The one family without a diffusion is the autoregressive ATISS baseline.
+        return cast("ATISSModel", model.network).sample(
+            cond, model.n_slots, generator=generator, temperature=settings.temperature
+        )
     if settings.sampler == "ddpm":
         return model.diffusion.sample_ddpm(
             model.network,

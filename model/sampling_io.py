@@ -16,6 +16,7 @@ from pathlib import Path
 
 from bb_usd.errors import InputError
 from bb_usd.model.checkpoint import load_checkpoint, shipped_checkpoint
+from bb_usd.model.defaults import Sampler
 from bb_usd.model.sample import SamplerSettings, sample_layouts
 from bb_usd.rules import metric_scale, recover_metres
 
@@ -41,7 +42,7 @@ def write_samples(
     n: int,
     seed: int,
     checkpoint: Path | None,
-    sampler: str,
+    sampler: Sampler,
     steps: int,
     guidance: float,
     storeys: int | None = None,
@@ -51,7 +52,9 @@ def write_samples(
 ) -> int:
     if (prompts is None) == (prompts_file is None):
         raise InputError("give either a PROMPT or --prompts FILE")
-    prompts = prompts if prompts is not None else read_prompts(prompts_file)
+    if prompts is None:
+        assert prompts_file is not None  # exactly one of the two is given (checked above)
+        prompts = read_prompts(prompts_file)
     settings = SamplerSettings(sampler=sampler, steps=steps, guidance=guidance, energy_guidance=energy_guidance)
     settings.check()
     if candidates is not None and candidates < 1:

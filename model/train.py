@@ -35,8 +35,9 @@ import math
 import os
 import time
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 import numpy as np
 import torch
@@ -55,6 +56,9 @@ from bb_usd.model.sample import SamplerSettings, decode, run_sampler
 from bb_usd.model.slots import ORIENTED_DIM
 from bb_usd.model.text import ENCODER_ID, TEXT_DIM, cached_token_embeddings, pad_tokens
 from bb_usd.prompt import parse_prompt
+
+if TYPE_CHECKING:
+    from bb_usd.model.atiss import ATISSModel
 
 STATE_FORMAT = "bb-usd-train-state/2"
 STATE_PART_BYTES = 20 * 1024 * 1024
@@ -148,7 +152,8 @@ class Objective(nn.Module):
     ) -> dict[str, torch.Tensor]:
         cond = Condition(tokens=tokens, mask=mask, attributes=attributes)
         if self.diffusion is None:
-            return self.network.loss(x0, cond)
+            # The one family without a diffusion is the autoregressive ATISS baseline.
+            return cast("ATISSModel", self.network).loss(x0, cond)
         c = self.config
         return self.diffusion.loss(
             self.network,
@@ -280,6 +285,7 @@ class ValProbe:
     @torch.no_grad()
     def losses(self, objective: "Objective", device: str) -> dict[str, float]:
         cond = self.cond
+        assert cond.attributes is not None  # LayoutBatches gives every batch its attribute indices
         with torch.random.fork_rng(devices=[]):  # probing must not move the run's RNG
             values = objective(
                 self.x0.to(device),
@@ -438,7 +444,7 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
         step, elapsed = int(state["step"]), float(state["elapsed_s"])
 
     def save_state() -> None:
-        gathered = [None] * world
+        gathered: list[Mapping[str, Any] | None] = [None] * world
         if world > 1:
             dist.all_gather_object(gathered, batches.state())
         else:
@@ -481,6 +487,7 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
         for group in optimizer.param_groups:
             group["lr"] = learning_rate(config, step)
         x0, cond = batches.next(config.batch)
+        assert cond.attributes is not None  # LayoutBatches gives every batch its attribute indices
         with autocast:
             losses = trained(x0.to(device), cond.tokens.to(device), cond.mask.to(device), cond.attributes.to(device))
         optimizer.zero_grad(set_to_none=True)
@@ -539,6 +546,7 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
             step=step,
             meta=meta,
         )
+        assert log is not None  # opened on rank 0
         log.close()
     if world > 1:
         dist.barrier()

@@ -27,7 +27,9 @@ Design choices, stated where they are made:
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import cast
 
 import torch
 import torch.nn.functional as F
@@ -101,8 +103,9 @@ class Block(nn.Module):
         self.mlp = nn.Sequential(nn.Linear(width, hidden), nn.GELU(approximate="tanh"), nn.Linear(hidden, width))
         # adaLN-Zero: 3 branches x (shift, scale, gate), regressed from the time embedding.
         self.modulation = nn.Sequential(nn.SiLU(), nn.Linear(width, 9 * width))
-        nn.init.zeros_(self.modulation[1].weight)
-        nn.init.zeros_(self.modulation[1].bias)
+        modulation = cast(nn.Linear, self.modulation[1])  # nn.Sequential hands its layers out as plain Modules
+        nn.init.zeros_(modulation.weight)
+        nn.init.zeros_(modulation.bias)
 
     def text_keys_values(self, tokens: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The cross-attention's keys and values of text tokens (B, L, W), each (B, heads, L, D)."""
@@ -118,7 +121,9 @@ class Block(nn.Module):
         (s1, sc1, g1, s2, sc2, g2, s3, sc3, g3) = self.modulation(c)[:, None].chunk(9, dim=-1)
         h = modulate(self.norm1(x), s1, sc1)
         q, k, v = F.linear(h, self.self_attn.in_proj_weight, self.self_attn.in_proj_bias).chunk(3, dim=-1)
-        attended = F.scaled_dot_product_attention(*(split_heads(part, self.heads) for part in (q, k, v)))
+        attended = F.scaled_dot_product_attention(
+            split_heads(q, self.heads), split_heads(k, self.heads), split_heads(v, self.heads)
+        )
         x = torch.addcmul(x, g1, self.self_attn.out_proj(merge_heads(attended)))
         h = modulate(self.norm2(x), s2, sc2)
         width = x.shape[-1]
@@ -178,14 +183,19 @@ class LayoutDenoiser(nn.Module):
                 nn.init.xavier_uniform_(module.weight)
                 if module.bias is not None:
                     nn.init.zeros_(module.bias)
-        for block in self.blocks:
-            nn.init.zeros_(block.modulation[1].weight)
-            nn.init.zeros_(block.modulation[1].bias)
-        nn.init.normal_(self.time_embed[0].weight, std=0.02)
-        nn.init.normal_(self.time_embed[2].weight, std=0.02)
-        for embedding in self.attribute_embeds or ():
+        # nn.Sequential and nn.ModuleList hand their items out as plain Modules; the casts name what
+        # __init__ put there.
+        for block in cast("Iterable[Block]", self.blocks):
+            modulation = cast(nn.Linear, block.modulation[1])
+            nn.init.zeros_(modulation.weight)
+            nn.init.zeros_(modulation.bias)
+        nn.init.normal_(cast(nn.Linear, self.time_embed[0]).weight, std=0.02)
+        nn.init.normal_(cast(nn.Linear, self.time_embed[2]).weight, std=0.02)
+        for embedding in cast("Iterable[nn.Embedding]", self.attribute_embeds or ()):
             nn.init.normal_(embedding.weight, std=0.02)
-        zeroed = [self.final_modulation[1], self.output_proj] + ([self.previous_proj] if self.previous_proj else [])
+        zeroed = [cast(nn.Linear, self.final_modulation[1]), self.output_proj] + (
+            [self.previous_proj] if self.previous_proj else []
+        )
         for layer in zeroed:
             nn.init.zeros_(layer.weight)
             nn.init.zeros_(layer.bias)
@@ -240,12 +250,14 @@ class LayoutDenoiser(nn.Module):
         tokens = self.text_proj(text)
         if self.attribute_embeds is not None:
             tokens, text_mask = self._with_attribute_tokens(tokens, text_mask, attributes, drop_text)
-        keys, values = zip(*(block.text_keys_values(tokens) for block in self.blocks))
+        blocks = cast("Iterable[Block]", self.blocks)  # nn.ModuleList hands its items out as plain Modules
+        keys, values = zip(*(block.text_keys_values(tokens) for block in blocks))
         return TextContext(keys=keys, values=values, mask=text_mask[:, None, None, :])
 
     def _with_attribute_tokens(
         self, tokens: torch.Tensor, mask: torch.Tensor, attributes: torch.Tensor | None, drop_text: torch.Tensor | None
     ) -> tuple[torch.Tensor, torch.Tensor]:
+        assert self.attribute_embeds is not None  # called only for a model that takes attributes
         batch = tokens.shape[0]
         if attributes is None:
             attributes = torch.full(

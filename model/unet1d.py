@@ -167,6 +167,7 @@ class DiffuSceneDenoiser(nn.Module):
         self.final_res = ResnetBlock(2 * width, width, time_dim, groups)
         self.output_conv = conv1x1(width, slot_dim)
         nn.init.zeros_(self.output_conv.weight)
+        assert self.output_conv.bias is not None  # conv1x1 keeps its bias by default
         nn.init.zeros_(self.output_conv.bias)
 
     def forward(

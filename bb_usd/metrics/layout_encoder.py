@@ -111,6 +111,10 @@ class _Block(nn.Module):
 class SetEncoder(nn.Module):
     """Slots (b, n, 20) + mask (b, n) -> feature (b, FEATURE_DIM); invariant to slot order."""
 
+    # Registered buffers, which nn.Module's attribute lookup would type as Tensor | Module.
+    feature_mean: torch.Tensor
+    feature_std: torch.Tensor
+
     def __init__(self, width: int = 64, layers: int = 2, heads: int = 4, feature_dim: int = FEATURE_DIM):
         super().__init__()
         self.embed = nn.Sequential(nn.Linear(INPUT_DIM, width), nn.GELU(), nn.Linear(width, width))

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from bb_usd.layout import Box
+from bb_usd.vectors import vec3
 
 
 def corrupt_boxes(
@@ -38,7 +39,7 @@ def corrupt_boxes(
     for b, cat in zip(boxes, cats):
         centre = np.asarray(b.center) + rng.normal(0.0, jitter * extent, 3) if jitter else np.asarray(b.center)
         size = np.asarray(b.size) * np.exp(rng.normal(0.0, size_jitter, 3)) if size_jitter else np.asarray(b.size)
-        out.append(Box(category=cat, center=tuple(float(v) for v in centre), size=tuple(float(v) for v in size)))
+        out.append(Box(category=cat, center=vec3(centre), size=vec3(size)))
     if drop:
         keep = rng.random(len(out)) >= drop
         if not keep.any():

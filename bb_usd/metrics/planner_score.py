@@ -27,7 +27,7 @@ from tqdm import tqdm
 from bb_usd.assets.library import load_library
 from bb_usd.dataset.build import load_split
 from bb_usd.dataset.records import BuildingRecord
-from bb_usd.layout import CATEGORIES, Generator, RuleLayout, Style
+from bb_usd.layout import CATEGORIES, Component, Generator, RuleLayout, Style
 from bb_usd.planners import get_planner
 from bb_usd.prompt import parse_prompt
 from bb_usd.rules import build_rule_layout
@@ -57,11 +57,16 @@ def _layout(record: BuildingRecord, prompt: str) -> RuleLayout:
     )
 
 
+def _style(component: Component) -> Style:
+    assert component.style is not None  # a planner styles every component of the layout it returns
+    return component.style
+
+
 class _Tally(logging.Handler):
     """Hits per attribute, and the planner's fallback warnings (an `openai` row that fell back
     scores the embedding planner, so the report says how often)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(logging.WARNING)
         self.hits: dict[str, int] = defaultdict(int)
         self.counts: dict[str, int] = defaultdict(int)
@@ -74,7 +79,7 @@ class _Tally(logging.Handler):
     def add(self, record: BuildingRecord, prompt: str, styled: RuleLayout) -> None:
         by_index = {c.box_index: c for c in styled.components}
         for index, truth in enumerate(record.boxes):
-            chosen = by_index[index].style
+            chosen = _style(by_index[index])
             for key, want, got in (
                 ("style", truth.style, chosen.family),
                 ("material", truth.material, chosen.material),
@@ -86,7 +91,7 @@ class _Tally(logging.Handler):
                     self.hits[name] += int(want == got)
         stated = parse_prompt(prompt).wall_material
         if stated is not None:
-            walls = {c.style.material for c in styled.components if c.category == "wall"}
+            walls = {_style(c).material for c in styled.components if c.category == "wall"}
             self.named += 1
             self.coherent += int(len(walls) == 1)
             self.as_named += int(walls == {stated})

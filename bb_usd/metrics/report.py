@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -67,7 +68,7 @@ def _distances(
 
 
 def evaluate(
-    named_sets: dict[str, Sequence[tuple[PromptAttributes | dict | None, Sequence[Box]]]],
+    named_sets: Mapping[str, Sequence[tuple[PromptAttributes | dict | None, Sequence[Box]]]],
     reference: Sequence[Sequence[Box]],
     layout_encoder: LayoutEncoder | None,
     protocol: dict,
@@ -122,6 +123,7 @@ def evaluate(
         layouts = [boxes for _, boxes in pairs]
         entry: dict = {"samples": len(layouts)}
         if layout_encoder is not None:
+            assert ref_layout is not None  # the reference's features are taken whenever there is an encoder
             feats = timed("layout_features", layout_features, layout_encoder, layouts)
             entry["layout_fd"], entry["layout_kid"] = _distances(feats, ref_layout, seed, kid_subsets, kid_subset_size)
         if extractors:
@@ -197,13 +199,14 @@ def evaluate(
 # --- Markdown -------------------------------------------------------------------------------------
 
 
-def _num(value: object, digits: int = 2, scale: float = 1.0) -> str:
+def _num(value: Any, digits: int = 2, scale: float = 1.0) -> str:
+    # A report's JSON value; callers guard a missing entry with `entry and ...`, which types as the entry.
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "—"
     return f"{float(value) * scale:.{digits}f}"
 
 
-def _pct(value: object) -> str:
+def _pct(value: float | None) -> str:
     return "—" if value is None else f"{100 * float(value):.1f} %"
 
 
@@ -339,7 +342,7 @@ _PERCENT = {
 }
 
 
-def _dig(entry: dict, path: tuple[str, ...]) -> float | None:
+def _dig(entry: Any, path: tuple[str, ...]) -> float | None:
     for key in path:
         if not isinstance(entry, dict) or entry.get(key) is None:
             return None
@@ -347,14 +350,14 @@ def _dig(entry: dict, path: tuple[str, ...]) -> float | None:
     return float(entry)
 
 
-def _mean_std(values: list[float]) -> dict:
-    values = [v for v in values if v is not None]
-    if not values:
+def _mean_std(values: list[float | None]) -> dict:
+    present = [v for v in values if v is not None]
+    if not present:
         return {"mean": None, "std": None, "n": 0}
     return {
-        "mean": float(np.mean(values)),
-        "std": float(np.std(values, ddof=1)) if len(values) > 1 else 0.0,
-        "n": len(values),
+        "mean": float(np.mean(present)),
+        "std": float(np.std(present, ddof=1)) if len(present) > 1 else 0.0,
+        "n": len(present),
     }
 
 
@@ -371,7 +374,7 @@ def seed_summary(report: dict, groups: dict[str, list[str]], floor: str) -> dict
             if label.endswith("FD"):
                 base = _dig(floor_entry, path)
                 row[f"{label} excess"] = _mean_std(
-                    [None if base is None or _dig(sets[n], path) is None else _dig(sets[n], path) - base for n in names]
+                    [None if base is None or (value := _dig(sets[n], path)) is None else value - base for n in names]
                 )
         out[model] = row
     reference = report.get("reference", {}).get("structure", {})

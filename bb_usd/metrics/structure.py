@@ -49,6 +49,7 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -222,7 +223,7 @@ def wall_roof_readings(boxes: Sequence[Box]) -> dict:
     cats_arr = np.array(cats)
     wall_idx = np.flatnonzero(cats_arr == "wall") if len(cats) else np.zeros(0, dtype=int)
     roof_idx = np.flatnonzero(cats_arr == "roof") if len(cats) else np.zeros(0, dtype=int)
-    out = {
+    out: dict[str, Any] = {
         "wall_ends": 0,
         "wall_ends_met": 0,
         "roof_cover": None,
