@@ -21,7 +21,8 @@ from pathlib import Path
 from bb_usd.city import DEFAULT_MIX, CitySummary, generate_city, read_prompts
 from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
 from bb_usd.errors import BBError, InputError
-from bb_usd.pipeline import BuildOptions, build, generate, regeneration_ops, replan
+from bb_usd.options import BuildOptions
+from bb_usd.pipeline import build, generate, regeneration_ops, replan
 from bb_usd.planners.instructions import Instruction
 from bb_usd.usd.edits import EditResult, apply_edit_set, rebuild
 from bb_usd.usd.edits import undo_last_edit_set as undo

@@ -14,7 +14,8 @@ import numpy as np
 
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, Box, BoxLayout
-from bb_usd.pipeline import BuildOptions, generate
+from bb_usd.options import BuildOptions
+from bb_usd.pipeline import generate
 
 DEFAULT_PROMPT = "a three-storey red brick townhouse with a gable roof and two balconies"
 
@@ -150,7 +151,7 @@ def _timing(module, name: str, totals: dict[str, float]):
 def pcg_layout(components: int, prompt: str = DEFAULT_PROMPT, max_seed: int = 200):
     """The first procedural layout of `prompt` (seeds 0, 1, ...) with exactly `components`
     components, else the one closest to it."""
-    from bb_usd.pipeline import procedural_layout
+    from bb_usd.layout_sources import procedural_layout
 
     best = None
     for seed in range(max_seed):

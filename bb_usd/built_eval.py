@@ -70,7 +70,8 @@ def run_built_eval(
     from bb_usd.dataset.build import load_split
     from bb_usd.files import write_atomically
     from bb_usd.model.evaluate import portable, test_prompts
-    from bb_usd.pipeline import BuildOptions, generate
+    from bb_usd.options import BuildOptions
+    from bb_usd.pipeline import generate
     from bb_usd.usd.validation import validate_building
 
     reference = load_split(data, "test")[:count]

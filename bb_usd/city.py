@@ -131,8 +131,8 @@ def _load_models(layout_source: str, threads: int) -> None:
     import torch
 
     from bb_usd.assets.library import load_library
+    from bb_usd.layout_sources import shipped_model
     from bb_usd.model.text import text_encoder
-    from bb_usd.pipeline import shipped_model
 
     torch.set_num_threads(threads)
     load_library()
@@ -142,7 +142,8 @@ def _load_models(layout_source: str, threads: int) -> None:
 
 
 def _build_one(job: BuildingJob, buildings: Path, layout_source: str, bake_all: bool) -> Result:
-    from bb_usd.pipeline import BuildOptions, generate
+    from bb_usd.options import BuildOptions
+    from bb_usd.pipeline import generate
 
     start = time.perf_counter()
     try:

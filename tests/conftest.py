@@ -39,7 +39,8 @@ SMALL_HOUSE = Path(__file__).parent / "data" / "small_house_boxes.json"
 
 
 def _build_small_house(tmp_path_factory, name: str, bake_all: bool) -> Path:
-    from bb_usd.pipeline import BuildOptions, build
+    from bb_usd.options import BuildOptions
+    from bb_usd.pipeline import build
 
     out = tmp_path_factory.mktemp(name) / "house"
     build(SMALL_HOUSE, out, options=BuildOptions(bake_all=bake_all, preview=False))

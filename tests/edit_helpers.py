@@ -6,7 +6,8 @@ from pathlib import Path
 
 from pxr import Usd
 
-from bb_usd.pipeline import BuildOptions, generate
+from bb_usd.options import BuildOptions
+from bb_usd.pipeline import generate
 
 OFFICE = "a modern glass office tower with metal window frames"
 

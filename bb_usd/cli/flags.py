@@ -81,7 +81,7 @@ def add_sampler_flags(p: argparse.ArgumentParser) -> None:
 
 
 def build_options(args: argparse.Namespace):
-    from bb_usd.pipeline import BuildOptions
+    from bb_usd.options import BuildOptions
 
     sampling = {
         k: getattr(args, k)
@@ -104,7 +104,7 @@ def build_options(args: argparse.Namespace):
 
 
 def regeneration_options(args: argparse.Namespace):
-    from bb_usd.pipeline import BuildOptions
+    from bb_usd.options import BuildOptions
 
     return BuildOptions(
         candidates=args.candidates,

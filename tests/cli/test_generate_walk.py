@@ -5,15 +5,17 @@
 import pytest
 
 import bb_usd.candidates as candidates
+import bb_usd.layout_sources as layout_sources
 import bb_usd.pipeline as pipeline
-from bb_usd.pipeline import BuildOptions, generate
+from bb_usd.options import BuildOptions
+from bb_usd.pipeline import generate
 
 pytestmark = pytest.mark.slow  # samples the shipped model
 
 # (module, function, stage) in the order the data flows through them.
 STAGES = [
     (candidates, "best_layouts", "layout"),
-    (pipeline, "build_rule_layout", "rules"),
+    (layout_sources, "build_rule_layout", "rules"),
     (pipeline, "plan_layout", "styles"),
     (pipeline, "build_geometry", "geometry"),
     (pipeline, "write_stage", "stage"),

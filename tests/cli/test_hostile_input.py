@@ -11,7 +11,8 @@ from bb_usd.edit_ops import parse_add, parse_move, parse_set
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, RuleLayout
 from bb_usd.layout_files import parse_layout
-from bb_usd.pipeline import BuildOptions, build
+from bb_usd.options import BuildOptions
+from bb_usd.pipeline import build
 from bb_usd.prompt import parse_prompt
 from bb_usd.usd.stage import prim_paths
 

@@ -6,8 +6,8 @@ import pytest
 
 from bb_usd.candidates import STRUCTURE, best_layouts, second_pass
 from bb_usd.errors import InputError
+from bb_usd.layout_sources import shipped_model
 from bb_usd.model.sample import SamplerSettings
-from bb_usd.pipeline import shipped_model
 
 pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 

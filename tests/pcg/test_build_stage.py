@@ -13,8 +13,9 @@ import bb_usd  # noqa: F401
 from bb_usd.assets.library import load_library
 from bb_usd.edit_ops import EditSet, SetVariant
 from bb_usd.errors import InputError
+from bb_usd.options import BuildOptions
 from bb_usd.pcg.payload import is_placeholder
-from bb_usd.pipeline import BuildOptions, build
+from bb_usd.pipeline import build
 from bb_usd.usd import schemas as S
 from bb_usd.usd.edits import apply_edit_set
 from bb_usd.usd.validation import validate_building

@@ -3,7 +3,8 @@
 import pytest
 
 from bb_usd.layout import Box, Generator, RuleLayout
-from bb_usd.pipeline import BuildOptions, procedural_layout
+from bb_usd.layout_sources import procedural_layout
+from bb_usd.options import BuildOptions
 from bb_usd.planners import check_styles, get_planner
 from bb_usd.planners.phrases import has_content, split_phrases
 from bb_usd.rules import build_rule_layout

@@ -466,7 +466,8 @@ def test_a_dormer_on_the_flat_roof_the_same_answer_chose_is_retried_with_the_rea
 
 def test_the_api_key_is_never_written_into_the_building_or_its_edit_history(server, tmp_path, monkeypatch, capsys):
     from bb_usd.cli import main as cli_main
-    from bb_usd.pipeline import BuildOptions, build
+    from bb_usd.options import BuildOptions
+    from bb_usd.pipeline import build
 
     monkeypatch.setenv("BB_LLM_API_KEY", KEY)
     house = small_house()

@@ -11,8 +11,8 @@ from bb_usd.assets.templates import build_template, templates
 from bb_usd.authoring.library import StyleEntry, write_style_asset
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, Generator, RuleLayout
-from bb_usd.planners.embedding import EmbeddingPlanner
 from bb_usd.planners.chat_schema import palette_keys, style_schema
+from bb_usd.planners.embedding import EmbeddingPlanner
 
 from planner_helpers import accessorised_layout
 

@@ -53,6 +53,8 @@ STAGES = [
     (
         "tools",
         [
+            "bb_usd.options",
+            "bb_usd.layout_sources",
             "bb_usd.pipeline",
             "bb_usd.api",
             "bb_usd.cli",

@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 import bb_usd.verifier as verifier
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import run_sweep
-from bb_usd.pipeline import shipped_model
 
 
 def weight(value):

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from bb_usd.attachment.geometry import Walls, box_gap, host_wall, plan_share
 from bb_usd.attachment.tolerances import DOOR_SILL_MOST_M, MIN_STOREY_M, PIER_M
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import run_sweep
-from bb_usd.pipeline import shipped_model
 
 # `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
 # `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).

@@ -10,11 +10,11 @@ import torch
 import bb_usd.model.defaults as D
 from bb_usd.attachment import settle
 from bb_usd.dataset.build import load_split
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.faithfulness import faithfulness
 from bb_usd.metrics.structure import set_structure
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings, sample_layouts
-from bb_usd.pipeline import shipped_model
 from bb_usd.prompt import parse_prompt
 from bb_usd.rules import recover_metres
 

@@ -19,10 +19,10 @@ import bb_usd.attachment.geometry as geometry
 from bb_usd.attachment.tolerances import UNDER_ROOF_M
 from bb_usd.candidates import best_layouts
 from bb_usd.dataset.build import load_split
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import chosen_readings
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
-from bb_usd.pipeline import shipped_model
 
 # `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
 # `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 
 import bb_usd.attachment as attachment
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import run_sweep
-from bb_usd.pipeline import shipped_model
 
 # `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
 # `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).

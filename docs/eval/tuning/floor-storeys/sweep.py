@@ -18,10 +18,10 @@ from bb_usd import verifier
 from bb_usd.candidates import best_layouts
 from bb_usd.dataset.build import load_split
 from bb_usd.dataset.measure import storeys_from_floors, storeys_from_windows
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import chosen_readings
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
-from bb_usd.pipeline import shipped_model
 
 SHIPPED = verifier.penalty_parts
 

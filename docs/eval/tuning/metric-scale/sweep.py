@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 import bb_usd.rules as rules
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import run_sweep
-from bb_usd.pipeline import shipped_model
 
 FITTED = (dict(rules.STOREY_HEIGHTS_M), rules.DOOR_HEIGHT_M)
 

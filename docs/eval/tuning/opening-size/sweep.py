@@ -16,9 +16,9 @@ import torch
 import bb_usd.attachment.openings as opening_rules
 from bb_usd.attachment.tolerances import MIN_OPENING_M
 from bb_usd.dataset.build import load_split
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import sweep_row
 from bb_usd.model.evaluate import test_prompts
-from bb_usd.pipeline import shipped_model
 
 SHIPPED = dict(MIN_OPENING_M)
 

@@ -10,9 +10,9 @@ import sys
 from importlib import import_module
 from pathlib import Path
 
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import run_sweep, setting
 from bb_usd.metrics.structure import wall_roof_readings
-from bb_usd.pipeline import shipped_model
 
 # `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
 # `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).

@@ -9,10 +9,10 @@ from pathlib import Path
 
 from bb_usd.candidates import best_layouts, second_pass
 from bb_usd.dataset.build import load_split
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import chosen_readings
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
-from bb_usd.pipeline import shipped_model
 
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 40
 pairs = test_prompts(load_split(Path("data/blocks"), "val")[:n])

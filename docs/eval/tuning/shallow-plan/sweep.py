@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 import bb_usd.verifier as verifier
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import run_sweep
-from bb_usd.pipeline import shipped_model
 
 SHIPPED = verifier.penalty_parts
 

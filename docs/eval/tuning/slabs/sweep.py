@@ -18,9 +18,9 @@ import torch
 
 from bb_usd.attachment.geometry import Walls
 from bb_usd.dataset.build import load_split
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import sweep_row
 from bb_usd.model.evaluate import test_prompts
-from bb_usd.pipeline import shipped_model
 
 # `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
 # `import bb_usd.attachment.settle as ...`: that gives the package's `settle`, the function).

@@ -16,10 +16,10 @@ import torch
 
 from bb_usd.candidates import best_layouts
 from bb_usd.dataset.build import load_split
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import chosen_readings
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
-from bb_usd.pipeline import shipped_model
 
 torch.set_num_threads(2)
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 60

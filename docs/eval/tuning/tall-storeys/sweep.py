@@ -17,9 +17,9 @@ import numpy as np
 import bb_usd.attachment as attachment
 import bb_usd.attachment.windows as windows
 from bb_usd.attachment.tolerances import TALL_STOREY_SHARE
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import run_sweep
 from bb_usd.model.evaluate import test_prompts
-from bb_usd.pipeline import shipped_model
 from bb_usd.rules import infer_storeys
 
 # windows is the one module that reads TALL_STOREY_SHARE (its own imported binding): a row sets it there.

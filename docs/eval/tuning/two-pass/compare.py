@@ -10,11 +10,11 @@ import torch
 
 from bb_usd.candidates import best_layouts, second_pass
 from bb_usd.dataset.build import load_split
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.faithfulness import faithfulness
 from bb_usd.metrics.structure import wall_roof_readings
 from bb_usd.model.evaluate import test_prompts
 from bb_usd.model.sample import SamplerSettings
-from bb_usd.pipeline import shipped_model
 
 torch.set_num_threads(1)
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 100

@@ -11,8 +11,8 @@ import torch
 
 import bb_usd.verifier as verifier
 from bb_usd.candidates import best_layouts
+from bb_usd.layout_sources import shipped_model
 from bb_usd.model.sample import SamplerSettings
-from bb_usd.pipeline import shipped_model
 
 PROMPTS = [
     "a five floor block of flats with balconies on every level",

@@ -18,8 +18,8 @@ import numpy as np
 from bb_usd.attachment.tolerances import ALIGN_TOLERANCE_M, COLUMN_TOLERANCE_M
 from bb_usd.dataset.build import load_split
 from bb_usd.layout import OPENINGS
+from bb_usd.layout_sources import shipped_model
 from bb_usd.metrics.chosen import run_sweep
-from bb_usd.pipeline import shipped_model
 from bb_usd.rules import gap_distance, wall_normal_axis
 
 # `_settle_once` calls each step as a global of bb_usd.attachment.settle, so a row swaps steps there (not
