@@ -77,7 +77,7 @@ def bench_sample(batch: int = 4, steps: int = 50, repeats: int = 2, seed: int = 
     from bb_usd.model.checkpoint import LoadedModel, build_network
     from bb_usd.model.diffusion import Condition, GaussianDiffusion
     from bb_usd.model.sample import SamplerSettings, run_sampler
-    from bb_usd.model.train import diffusion_kwargs, load_config, model_kwargs
+    from bb_usd.model.train_config import diffusion_kwargs, load_config, model_kwargs
 
     configs = Path(str(resources.files("bb_usd.model"))) / "configs"
     cond = Condition(tokens=torch.randn(batch, 16, 384), mask=torch.ones(batch, 16, dtype=torch.bool))

@@ -1,13 +1,9 @@
 """Training: one loop for the Transformer, the DiffuScene-style and the ATISS-style models.
 
-`bb-usd train --config CONFIG.toml` runs `train(load_config(path))`. The run folder holds
-train.jsonl, the resume state (everything needed to resume: weights, EMA, optimizer, data and
-torch RNG states, elapsed wall time) and, at the end, model.pt (the EMA weights as a shippable
-checkpoint). Re-running the same command resumes from the resume state. That state is written
-as parts of at most STATE_PART_BYTES (last-STEP.part0, .part1, ...) and a small last.json that
-names them and their sha256, written last: so every file stays under the repository's 25 MB
-limit for tracked files, a run can be committed between sittings, and a crash while writing
-leaves the previous state whole.
+`bb-usd train --config CONFIG.toml` runs `train(load_config(path))` (the config:
+`train_config.py`). The run folder holds train.jsonl, the resume state (`resume_state.py`) and,
+at the end, model.pt (the EMA weights as a shippable checkpoint). Re-running the same command
+resumes from the resume state.
 
 train.jsonl has one line per `log_every` steps with every loss group averaged over the
 interval; every `val_every` steps that line also holds the EMA model's losses on one fixed val
@@ -28,40 +24,35 @@ DistributedDataParallel averages gradients (gloo on CPU, NCCL on CUDA); rank 0 a
 from __future__ import annotations
 
 import copy
-import hashlib
-import io
 import json
 import math
 import os
 import time
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 from torch import distributed as dist
 from torch import nn
 from tqdm import tqdm
 
 from bb_usd.errors import InputError
-from bb_usd.layout import DEFAULT_SLOTS, MAX_SLOTS
 from bb_usd.model.attributes import attribute_indices
 from bb_usd.model.checkpoint import LoadedModel, build_network, save_checkpoint
 from bb_usd.model.data import LayoutBatches, prepare
 from bb_usd.model.diffusion import Condition, GaussianDiffusion
+from bb_usd.model.resume_state import load_resume_state, save_resume_state
 from bb_usd.model.sample import SamplerSettings, decode, run_sampler
 from bb_usd.model.slots import ORIENTED_DIM
-from bb_usd.model.text import ENCODER_ID, TEXT_DIM, cached_token_embeddings, pad_tokens
+from bb_usd.model.text import ENCODER_ID, cached_token_embeddings, pad_tokens
+from bb_usd.model.train_config import TrainConfig, diffusion_kwargs, learning_rate, model_kwargs, resumable_fields
 from bb_usd.prompt import parse_prompt
 
 if TYPE_CHECKING:
     from bb_usd.model.atiss import ATISSModel
 
-STATE_FORMAT = "bb-usd-train-state/2"
-STATE_PART_BYTES = 20 * 1024 * 1024
 VAL_BATCH = 64
 STRUCTURE_PROMPTS = 24
 # Raw, as the model samples: the energies (on by default since this probe was written) would hide
@@ -69,66 +60,6 @@ STRUCTURE_PROMPTS = 24
 # sampled with them, so its log reads about 0 % floating where the shipped run's reads 34 %.
 STRUCTURE_SAMPLER = SamplerSettings(sampler="ddim", steps=25, guidance=1.0, energy_guidance=False)
 BF16_MIN_SPEEDUP = 1.2  # bf16 must beat fp32 by this much to be worth its rounding
-
-
-class TrainConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-    data: Path
-    out: Path
-    family: Literal["transformer", "diffuscene", "atiss"] = "transformer"
-    network: dict = Field(default_factory=dict)  # constructor kwargs of the family
-    prediction: Literal["eps", "v"] = "eps"
-    oriented: bool = False  # bb_usd.model.slots; transformer only
-    padding: Literal["real", "zero"] = "real"
-    n_slots: int = Field(DEFAULT_SLOTS, ge=8, le=MAX_SLOTS)
-    steps: int = Field(6000, ge=1)
-    batch: int = Field(64, ge=1)
-    lr: float = Field(3e-4, gt=0)
-    warmup: int = Field(200, ge=0)
-    ema: float = Field(0.999, ge=0, lt=1)
-    precision: Literal["auto", "fp32", "bf16"] = "auto"
-    cond_drop: float = Field(0.1, ge=0, le=1)
-    attribute_drop: float = Field(0.15, ge=0, le=1)  # each attribute on its own
-    attributes_drop: float = Field(0.1, ge=0, le=1)  # all attributes together (text kept)
-    box_weight: float = 1.0
-    class_weight: float = 1.0
-    iou_weight: float = 0.1
-    attach_weight: float = Field(0.0, ge=0)
-    opening_size_weight: float = Field(0.0, ge=0)
-    seed: int = 0
-    log_every: int = Field(25, ge=1)
-    val_every: int = Field(250, ge=0)  # 0: no val loss
-    structure_every: int = Field(2000, ge=0)  # 0: no sampled val structure
-    checkpoint_every: int = Field(250, ge=1)
-    threads: int | None = None
-
-    @field_validator("oriented")
-    @classmethod
-    def _oriented_transformer(cls, value: bool, info) -> bool:
-        if value and info.data.get("family") != "transformer":
-            raise ValueError("only the transformer family samples oriented slots")
-        return value
-
-
-def load_config(path: Path, **overrides) -> TrainConfig:
-    path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"{path}: config not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: malformed TOML: {exc}") from None
-    for key in ("data", "out"):  # relative paths are relative to the config
-        if key in raw and not Path(raw[key]).is_absolute():
-            raw[key] = str((path.parent / raw[key]).resolve())
-    raw.update({k: str(v) if isinstance(v, Path) else v for k, v in overrides.items() if v is not None})
-    try:
-        return TrainConfig.model_validate(raw)
-    except ValidationError as exc:
-        first = exc.errors(include_url=False)[0]
-        field = ".".join(str(p) for p in first["loc"])
-        raise InputError(f"{path}: {field}: {first['msg']}") from None
 
 
 class Objective(nn.Module):
@@ -215,49 +146,11 @@ def choose_precision(
     )
 
 
-def learning_rate(config: TrainConfig, step: int) -> float:
-    """Linear warm-up, then cosine decay to a tenth."""
-    if step < config.warmup:
-        return config.lr * (step + 1) / config.warmup
-    progress = (step - config.warmup) / max(1, config.steps - config.warmup)
-    return config.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(progress, 1.0))))
-
-
 def _distributed() -> tuple[int, int]:
     world = int(os.environ.get("WORLD_SIZE", "1"))
     if world > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
     return (dist.get_rank(), world) if world > 1 else (0, 1)
-
-
-def model_kwargs(config: TrainConfig) -> dict:
-    kwargs = dict(config.network)
-    kwargs.setdefault("text_dim", TEXT_DIM)
-    if config.oriented:
-        kwargs["oriented"] = True
-    if config.family == "diffuscene":
-        kwargs.setdefault("n_slots", config.n_slots)
-    return kwargs
-
-
-def diffusion_kwargs(config: TrainConfig) -> dict | None:
-    if config.family == "atiss":
-        return None
-    return {"steps": 1000, "prediction": config.prediction, **({"oriented": True} if config.oriented else {})}
-
-
-def _resumable(config: dict | None) -> dict | None:
-    """What must match to resume: everything but the step budget (a run may be extended or cut
-    short), the thread count (a machine detail) and the run folder itself (it may be moved). A
-    run saved before a field existed reads as that field's default."""
-    if config is None:
-        return None
-    defaults = {
-        name: field.get_default(call_default_factory=True)
-        for name, field in TrainConfig.model_fields.items()
-        if not field.is_required()
-    }
-    return {k: v for k, v in {**defaults, **config}.items() if k not in ("steps", "threads", "out")}
 
 
 class ValProbe:
@@ -325,58 +218,6 @@ class ValProbe:
         return out
 
 
-def save_resume_state(out: Path, state: dict) -> None:
-    """Writes `state` into `out` as last-STEP.part0, .part1, ... of at most STATE_PART_BYTES, then
-    last.json (format, step, parts, sha256) by an atomic replace: the commit point. Parts of
-    earlier states are removed only after it."""
-    buffer = io.BytesIO()
-    torch.save(state, buffer)
-    data = buffer.getvalue()
-    parts = []
-    for index, start in enumerate(range(0, len(data), STATE_PART_BYTES)):
-        name = f"last-{state['step']:06d}.part{index}"
-        (out / name).write_bytes(data[start : start + STATE_PART_BYTES])
-        parts.append(name)
-    manifest = {
-        "format": STATE_FORMAT,
-        "step": state["step"],
-        "parts": parts,
-        "sha256": hashlib.sha256(data).hexdigest(),
-    }
-    tmp = out / ".last.json.tmp"
-    tmp.write_text(json.dumps(manifest, indent=1) + "\n")
-    os.replace(tmp, out / "last.json")
-    for stale in out.glob("last-*.part*"):
-        if stale.name not in parts:
-            stale.unlink()
-
-
-def load_resume_state(out: Path, device: str) -> dict | None:
-    """The state `save_resume_state` wrote into `out`, or None for a new run. A part that is
-    missing or does not match the manifest's sha256 is an InputError naming the file."""
-    manifest_path = out / "last.json"
-    if not manifest_path.is_file():
-        return None
-    try:
-        manifest = json.loads(manifest_path.read_text())
-        parts = [out / name for name in manifest["parts"]]
-        expected = manifest["sha256"]
-    except (ValueError, KeyError, TypeError):
-        raise InputError(f"{manifest_path}: not a bb-usd resume state") from None
-    if manifest.get("format") != STATE_FORMAT:
-        raise InputError(
-            f"{manifest_path}: resume state format {manifest.get('format')!r}, "
-            f"this version reads {STATE_FORMAT!r}; use another `out`"
-        )
-    missing = [p for p in parts if not p.is_file()]
-    if missing:
-        raise InputError(f"{missing[0]}: part of the resume state is missing")
-    data = b"".join(p.read_bytes() for p in parts)
-    if hashlib.sha256(data).hexdigest() != expected:
-        raise InputError(f"{manifest_path}: its parts do not match its sha256 (truncated, or a Git LFS pointer?)")
-    return torch.load(io.BytesIO(data), map_location=device, weights_only=False)
-
-
 def train(config: TrainConfig, progress: bool = True) -> Path:
     from bb_usd.dataset.build import load_split
 
@@ -434,7 +275,7 @@ def train(config: TrainConfig, progress: bool = True) -> Path:
     step, elapsed = 0, 0.0
     state = load_resume_state(out, device)
     if state is not None:
-        if _resumable(state.get("config")) != _resumable(config.model_dump(mode="json")):
+        if resumable_fields(state.get("config")) != resumable_fields(config.model_dump(mode="json")):
             raise InputError(f"{out / 'last.json'}: a run with another config is in this folder; use another `out`")
         network.load_state_dict(state["network"])
         ema.load_state_dict(state["ema"])

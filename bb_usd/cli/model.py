@@ -40,7 +40,8 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from bb_usd.model.train import load_config, train
+    from bb_usd.model.train import train
+    from bb_usd.model.train_config import load_config
 
     config = load_config(args.config, data=args.data, out=args.out, steps=args.steps, threads=args.threads)
     print(train(config, progress=sys.stderr.isatty()))

@@ -18,10 +18,12 @@ import bb_usd  # noqa: F401
 from bb_usd.dataset.build import build_dataset, load_split
 from bb_usd.errors import InputError
 from bb_usd.model import data as data_module
-from bb_usd.model import train as train_module
+from bb_usd.model import resume_state
 from bb_usd.model.checkpoint import load_checkpoint
+from bb_usd.model.resume_state import load_resume_state
 from bb_usd.model.text import TEXT_DIM, token_cache_key
-from bb_usd.model.train import load_config, load_resume_state, train
+from bb_usd.model.train import train
+from bb_usd.model.train_config import load_config, resumable_fields
 
 pytestmark = pytest.mark.slow  # out of `make test-fast`: see the README
 
@@ -93,7 +95,7 @@ def test_training_resumes_after_a_crash(tmp_path, blocks, monkeypatch):
 
 
 def test_the_resume_state_is_written_in_parts_that_each_fit_under_the_tracked_file_limit(tmp_path, blocks, monkeypatch):
-    monkeypatch.setattr(train_module, "STATE_PART_BYTES", 64 * 1024)
+    monkeypatch.setattr(resume_state, "STATE_PART_BYTES", 64 * 1024)
     config = load_config(_config(tmp_path, blocks, steps=8))
     train(config, progress=False)
     manifest = json.loads((config.out / "last.json").read_text())
@@ -208,9 +210,9 @@ def test_a_run_saved_before_a_config_field_existed_still_resumes(tmp_path, block
     config = load_config(_config(tmp_path, blocks, steps=4))
     train(config, progress=False)
     state = load_resume_state(config.out, "cpu")
-    assert train_module._resumable(
-        {k: v for k, v in state["config"].items() if k != "oriented"}
-    ) == train_module._resumable(config.model_dump(mode="json"))
+    assert resumable_fields({k: v for k, v in state["config"].items() if k != "oriented"}) == resumable_fields(
+        config.model_dump(mode="json")
+    )
 
 
 @pytest.mark.parametrize(
@@ -265,7 +267,7 @@ CONFIGS = sorted((Path(__file__).resolve().parents[2] / "model" / "configs").glo
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
 def test_every_shipped_config_loads_and_builds_its_network(path):
     from bb_usd.model.checkpoint import build_network
-    from bb_usd.model.train import model_kwargs
+    from bb_usd.model.train_config import model_kwargs
 
     config = load_config(path)
     network = build_network(config.family, model_kwargs(config))
