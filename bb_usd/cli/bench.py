@@ -36,7 +36,7 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_bench_render(args: argparse.Namespace) -> int:
-    from bb_usd.bench import bench_render
+    from bb_usd.bench.render import bench_render
 
     print(json.dumps(bench_render(n=args.n, repeats=args.repeats, seed=args.seed), indent=2))
     return 0
@@ -52,7 +52,7 @@ def _add_generate(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_bench_generate(args: argparse.Namespace) -> int:
-    from bb_usd.bench import bench_generate
+    from bb_usd.bench.model import bench_generate
 
     print(
         json.dumps(
@@ -71,7 +71,7 @@ def _add_pcg(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_bench_pcg(args: argparse.Namespace) -> int:
-    from bb_usd.bench import bench_pcg
+    from bb_usd.bench.geometry import bench_pcg
 
     print(json.dumps(bench_pcg(components=args.components, runs=args.repeats, prompt=args.prompt), indent=2))
     return 0
@@ -86,7 +86,7 @@ def _add_rebuild(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_bench_rebuild(args: argparse.Namespace) -> int:
-    from bb_usd.bench import bench_rebuild
+    from bb_usd.bench.geometry import bench_rebuild
 
     print(json.dumps(bench_rebuild(runs=args.repeats, prompt=args.prompt, seed=args.seed), indent=2))
     return 0
@@ -107,7 +107,7 @@ def _add_city_open(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_bench_city_open(args: argparse.Namespace) -> int:
-    from bb_usd.bench import bench_city_open
+    from bb_usd.bench.city import bench_city_open
 
     if not (Path(args.source) / "city.usda").is_file():
         raise InputError(f"--from: {args.source} holds no city.usda (write one with `bb-usd city`)")
@@ -125,7 +125,7 @@ def _add_ray_tasks(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_bench_ray_tasks(args: argparse.Namespace) -> int:
-    from bb_usd.bench import bench_ray_tasks
+    from bb_usd.bench.city import bench_ray_tasks
     from bb_usd.city import require_ray
 
     require_ray()
@@ -145,7 +145,7 @@ def _add_sample(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_bench_sample(args: argparse.Namespace) -> int:
-    from bb_usd.bench import bench_sample
+    from bb_usd.bench.model import bench_sample
 
     print(
         json.dumps(

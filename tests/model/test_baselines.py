@@ -254,7 +254,7 @@ def test_atiss_bad_sample_args_raise():
 
 
 def test_bench_sample_times_every_family_against_ours():
-    from bb_usd.bench import bench_sample
+    from bb_usd.bench.model import bench_sample
 
     report = bench_sample(batch=2, steps=2, repeats=1, ddpm=False)
     assert set(report["results"]) == {

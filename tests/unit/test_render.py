@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from bb_usd import render as R
-from bb_usd.bench import bench_render, random_layout
+from bb_usd.bench.render import bench_render, random_layout
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, Box, BoxLayout
 from bb_usd.render.common import margin_px
