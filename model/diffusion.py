@@ -26,6 +26,10 @@ Every denoiser called here has the signature
     model(x_t, t, text, text_mask, drop_text) -> prediction, all shaped like x_t,
 and a denoiser with `takes_attributes = True` also takes `attributes=` (B, A) prompt-attribute
 indices (`bb_usd.model.attributes`); `denoise` passes them only to such a denoiser.
+
+Why one file past 450 lines: the loss and both samplers are read off one schedule (the same
+q(x_t | x_0), x̂0 and ε/v conversions), as in DiT's and improved-diffusion's
+`gaussian_diffusion.py`; split apart, each half would re-derive or import the other's algebra.
 """
 
 from __future__ import annotations
