@@ -12,10 +12,15 @@ loading them once.
     folder = bb_usd.generate("a two-storey brick house", "out/house", seed=0).parent
     bb_usd.edit(folder, bb_usd.SetVariant(target="Wall_0003", key="material", value="stone"))
     bb_usd.undo(folder)
+
+The model and dataset tools (`train`, `sample_layouts`, `evaluate`, `build_dataset`, ... as
+`bb-usd train`, `sample`, `eval`, `dataset` run them) are here too, loaded on first use
+(`_TOOLS`): they import torch, which a building's verbs would otherwise pay for at every start.
 """
 
 from __future__ import annotations
 
+from importlib import import_module
 from pathlib import Path
 
 from bb_usd.city import DEFAULT_MIX, CitySummary, generate_city, read_prompts
@@ -30,6 +35,33 @@ from bb_usd.usd.export import export_building as export
 from bb_usd.usd.read_stage import Building, open_building
 from bb_usd.usd.validation import ValidationReport
 from bb_usd.usd.validation import validate_building as validate
+
+# name -> (module, attribute): the model and dataset tools, imported by `__getattr__` on first use.
+_TOOLS = {
+    "load_train_config": ("bb_usd.model.train_config", "load_config"),
+    "train": ("bb_usd.model.train", "train"),
+    "load_checkpoint": ("bb_usd.model.checkpoint", "load_checkpoint"),
+    "shipped_checkpoint": ("bb_usd.model.checkpoint", "shipped_checkpoint"),
+    "sample_layouts": ("bb_usd.model.sampling_io", "write_samples"),
+    "write_model_card": ("bb_usd.model.card", "write_card"),
+    "EvalSettings": ("bb_usd.model.evaluate", "EvalSettings"),
+    "parse_checkpoints": ("bb_usd.model.evaluate", "parse_checkpoints"),
+    "evaluate": ("bb_usd.model.evaluate", "run_eval"),
+    "evaluate_built": ("bb_usd.built_eval", "run_built_eval"),
+    "score_planners": ("bb_usd.metrics.planner_score", "score_planners"),
+    "write_planner_report": ("bb_usd.metrics.planner_score", "write_planner_report"),
+    "build_dataset": ("bb_usd.dataset.build", "build_dataset"),
+    "dataset_stats": ("bb_usd.dataset.build", "dataset_stats"),
+    "import_layouts": ("bb_usd.dataset.importer", "import_layouts"),
+}
+
+
+def __getattr__(name: str):
+    if name in _TOOLS:
+        module, attribute = _TOOLS[name]
+        return getattr(import_module(module), attribute)
+    raise AttributeError(f"module 'bb_usd.api' has no attribute {name!r}")
+
 
 __all__ = [
     "generate",
@@ -61,6 +93,7 @@ __all__ = [
     "read_prompts",
     "BBError",
     "InputError",
+    *_TOOLS,
 ]
 
 

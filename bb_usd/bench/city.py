@@ -128,8 +128,9 @@ def bench_ray_tasks(calls: int = 200, runs: int = 3) -> dict:
     starts: the cluster's start, an actor's start, and the round trip of a call that carries a
     building job and its settings and returns a result, timed one at a time (latency) and all
     submitted at once (throughput), medians of `runs`."""
-    from bb_usd.city import BuildingJob, BuildSettings, ray_session
+    from bb_usd.city import BuildingJob, BuildSettings, ray_session, require_ray
 
+    require_ray()
     job = BuildingJob(index=0, prompt=DEFAULT_PROMPT, seed=0)
     settings = BuildSettings(Path(tempfile.gettempdir()).absolute(), "model", True)
     start = time.perf_counter()

@@ -126,9 +126,7 @@ def _add_ray_tasks(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_bench_ray_tasks(args: argparse.Namespace) -> int:
     from bb_usd.bench.city import bench_ray_tasks
-    from bb_usd.city import require_ray
 
-    require_ray()
     print(json.dumps(bench_ray_tasks(calls=args.calls, runs=args.repeats), indent=2))
     return 0
 

@@ -33,9 +33,9 @@ def _add_build(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_dataset_build(args: argparse.Namespace) -> int:
-    from bb_usd.dataset.build import build_dataset
+    import bb_usd.api as api
 
-    stats = build_dataset(args.out, buildings=args.buildings, seed=args.seed, progress=sys.stderr.isatty())
+    stats = api.build_dataset(args.out, buildings=args.buildings, seed=args.seed, progress=sys.stderr.isatty())
     print(json.dumps({k: stats[k] for k in ("buildings", "boxes_per_building", "splits") if k in stats}))
     return 0
 
@@ -47,9 +47,9 @@ def _add_stats(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_dataset_stats(args: argparse.Namespace) -> int:
-    from bb_usd.dataset.build import dataset_stats
+    import bb_usd.api as api
 
-    print(json.dumps(dataset_stats(args.dir), indent=2, sort_keys=True))
+    print(json.dumps(api.dataset_stats(args.dir), indent=2, sort_keys=True))
     return 0
 
 
@@ -62,8 +62,8 @@ def _add_import(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_dataset_import(args: argparse.Namespace) -> int:
-    from bb_usd.dataset.importer import import_layouts
+    import bb_usd.api as api
 
-    report = import_layouts(args.src, args.out, skip_unknown=args.skip_unknown)
+    report = api.import_layouts(args.src, args.out, skip_unknown=args.skip_unknown)
     print(report.summary())
     return 0

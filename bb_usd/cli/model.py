@@ -40,11 +40,10 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from bb_usd.model.train import train
-    from bb_usd.model.train_config import load_config
+    import bb_usd.api as api
 
-    config = load_config(args.config, data=args.data, out=args.out, steps=args.steps, threads=args.threads)
-    print(train(config, progress=sys.stderr.isatty()))
+    config = api.load_train_config(args.config, data=args.data, out=args.out, steps=args.steps, threads=args.threads)
+    print(api.train(config, progress=sys.stderr.isatty()))
     return 0
 
 
@@ -68,10 +67,10 @@ def _add_sample(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_sample(args: argparse.Namespace) -> int:
-    from bb_usd.model.sampling_io import write_samples
+    import bb_usd.api as api
 
     prompts = [args.prompt] if args.prompt else None
-    count = write_samples(
+    count = api.sample_layouts(
         args.out,
         prompts=prompts,
         prompts_file=args.prompts,
@@ -108,8 +107,7 @@ def _add_card(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_card(args: argparse.Namespace) -> int:
-    from bb_usd.model.card import write_card
-    from bb_usd.model.checkpoint import load_checkpoint
+    import bb_usd.api as api
 
     notes = ""
     if args.notes is not None:
@@ -119,8 +117,8 @@ def _cmd_card(args: argparse.Namespace) -> int:
             raise InputError(f"{args.notes}: cannot read the notes file ({exc.strerror})") from None
     out = args.out or args.checkpoint.parent / "MODEL_CARD.md"
     print(
-        write_card(
-            load_checkpoint(args.checkpoint),
+        api.write_model_card(
+            api.load_checkpoint(args.checkpoint),
             out,
             command=args.train_command,
             machine=args.machine,
@@ -208,20 +206,17 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
 def _cmd_eval(args: argparse.Namespace) -> int:
     if args.planner:
         return _eval_planners(args)
-    if args.built is not None:
-        from bb_usd.built_eval import run_built_eval
+    import bb_usd.api as api
 
+    if args.built is not None:
         if args.model:
             raise InputError("--built: builds with the shipped model; leave out --model")
-        run_built_eval(args.data, args.built, args.out, progress=sys.stderr.isatty())
+        api.evaluate_built(args.data, args.built, args.out, progress=sys.stderr.isatty())
         print((args.out / "eval.md").read_text(), end="")
         return 0
-    from bb_usd.model.checkpoint import shipped_checkpoint
-    from bb_usd.model.evaluate import EvalSettings, parse_checkpoints, run_eval
-
-    checkpoints = parse_checkpoints(args.model) if args.model else {"ours": shipped_checkpoint()}
-    run_eval(
-        EvalSettings(
+    checkpoints = api.parse_checkpoints(args.model) if args.model else {"ours": api.shipped_checkpoint()}
+    api.evaluate(
+        api.EvalSettings(
             data=args.data,
             checkpoints=checkpoints,
             out=args.out,
@@ -244,11 +239,11 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _eval_planners(args: argparse.Namespace) -> int:
-    from bb_usd.metrics.planner_score import score_planners, write_planner_report
+    import bb_usd.api as api
 
     if args.model:
         raise InputError("--planner: scores planners; leave out --model")
-    result = score_planners(
+    result = api.score_planners(
         args.data,
         args.planner,
         split=args.split,
@@ -264,5 +259,5 @@ def _eval_planners(args: argparse.Namespace) -> int:
         + (f" --limit {args.limit}" if args.limit else "")
         + f" --data {args.data} --out {args.out}"
     )
-    print(write_planner_report(result, args.out, command).read_text(), end="")
+    print(api.write_planner_report(result, args.out, command).read_text(), end="")
     return 0

@@ -139,3 +139,32 @@ def test_an_upward_import_is_caught():
         "bb_usd.pcg.parts (geometry) imports bb_usd.usd.stage (stage)"
     ]
     assert upward_imports({"bb_usd.usd.stage": {"bb_usd.pcg.parts"}}) == []
+
+
+# The CLI parses arguments and calls the public API (ARCHITECTURE §1): besides bb_usd.api it reads
+# only the data model it prints schemas of, the edit operations its flags parse into, the names
+# and defaults its parsers offer, and (for `bench`) the benchmarks.
+CLI_MAY_IMPORT = (
+    "bb_usd.api",
+    "bb_usd.cli",
+    "bb_usd.errors",
+    "bb_usd.layout",
+    "bb_usd.edit_ops",
+    "bb_usd.options",
+    "bb_usd.model.defaults",
+    "bb_usd.planners",
+    "bb_usd.city_stage",
+    "bb_usd.bench",
+)
+
+
+def test_the_cli_reaches_the_pipeline_only_through_the_api():
+    files = module_files()
+    cli = {module: path for module, path in files.items() if module == "bb_usd.cli" or module.startswith("bb_usd.cli.")}
+    around = sorted(
+        f"{module} imports {target}"
+        for module, path in cli.items()
+        for target in imported(path, set(files))
+        if target != "bb_usd" and not any(target == ok or target.startswith(ok + ".") for ok in CLI_MAY_IMPORT)
+    )
+    assert len(cli) >= 5 and not around
