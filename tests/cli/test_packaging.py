@@ -56,8 +56,21 @@ def test_the_wheel_has_one_import_root_and_its_resources(wheel):
         "bb_usd/metrics/paraphrased_prompts.jsonl",
         "bb_usd/model/baselines/diffuscene.pt",
         "bb_usd/model/baselines/atiss.pt",
+        "bb_usd/py.typed",
     ):
         assert needed in names, needed
+
+
+def test_the_model_package_ships_code_configs_checkpoints_and_the_card_only(wheel):
+    shipped = [n.removeprefix("bb_usd/model/") for n in wheel.namelist() if n.startswith("bb_usd/model/")]
+    others = [
+        n
+        for n in shipped
+        if not (
+            n.endswith((".py", ".pt")) or n == "MODEL_CARD.md" or (n.startswith("configs/") and n.endswith(".toml"))
+        )
+    ]
+    assert len(shipped) > 20 and not others  # results (evals, tuning runs, curves) live in docs/eval
 
 
 def test_the_command_runs_from_any_folder(tmp_path):
