@@ -89,6 +89,7 @@ PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
 Size3 = tuple[PositiveFloat, PositiveFloat, PositiveFloat]
 Face = Literal["+x", "-x", "+y", "-y", "top", "bottom"]
+DropKind = Literal["unattached", "duplicate", "overlapping", "replaced"]  # why a box left the layout
 USD_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -339,7 +340,7 @@ class DroppedBox(_Strict):
 
     id: str
     category: str
-    kind: Literal["unattached", "duplicate", "overlapping", "replaced"]
+    kind: DropKind
     reason: str
 
 

@@ -57,7 +57,7 @@ from bb_usd.attachment.walls import (
     thin_walls,
 )
 from bb_usd.attachment.windows import complete_window_grids, dress_added_facades, repeat_window_rows, stated_storey_m
-from bb_usd.layout import OPENINGS, AddedBox, Box, DroppedBox, component_id
+from bb_usd.layout import OPENINGS, AddedBox, Box, DropKind, DroppedBox, component_id
 
 
 class Settled(BaseModel):
@@ -215,26 +215,19 @@ def _settle_once(
             out[i] = Box.from_bounds("wall", walls.lo[k], walls.hi[k])
     floors, outside = clip_floors(out, walls, live, fixed)
     dropped: list[DroppedBox] = []
-    removed = {walls.index[k] for k in gone}
+    removed: set[int] = set()
+
+    def drop(i: int, category: str, kind: DropKind, reason: str) -> None:
+        """Box i leaves the layout, with what its DroppedBox records."""
+        dropped.append(DroppedBox(id=names[i], category=category, kind=kind, reason=reason))
+        removed.add(i)
+
     for k, into in gone.items():
-        dropped.append(
-            DroppedBox(
-                id=names[walls.index[k]],
-                category="wall",
-                kind="duplicate",
-                reason=f"a duplicate of {names[walls.index[into]]}, merged into it",
-            )
-        )
+        drop(walls.index[k], "wall", "duplicate", f"a duplicate of {names[walls.index[into]]}, merged into it")
     for i in outside:
-        dropped.append(DroppedBox(id=names[i], category="floor", kind="unattached", reason="outside the walls' plan"))
-        removed.add(i)
+        drop(i, "floor", "unattached", "outside the walls' plan")
     for i, nearest in detached_floors(out, walls, live, fixed, removed):
-        dropped.append(
-            DroppedBox(
-                id=names[i], category="floor", kind="unattached", reason=f"touches no wall: {_nearest_wall(nearest)}"
-            )
-        )
-        removed.add(i)
+        drop(i, "floor", "unattached", f"touches no wall: {_nearest_wall(nearest)}")
     snapped = 0
     hosts: dict[int, int] = {}
     for i, box in enumerate(out):
@@ -246,10 +239,7 @@ def _settle_once(
                 hosts[i] = host
             continue
         if host is None:
-            dropped.append(
-                DroppedBox(id=names[i], category=box.category, kind="unattached", reason=_nearest_wall(nearest))
-            )
-            removed.add(i)
+            drop(i, box.category, "unattached", _nearest_wall(nearest))
             continue
         hosts[i] = host
         snapped_box = clear_of_corners(snap_opening(box, walls.lo[host], walls.hi[host]), walls, live, host)
@@ -262,10 +252,7 @@ def _settle_once(
     aligned = align_openings(out, hosts, walls, fixed) + align_columns_across_rows(out, hosts, walls, fixed)
     # Doubled stairs go before the rest come down: one standing on a dropped one falls with it.
     for i, within in stacked_stairs(out, fixed, removed):
-        dropped.append(
-            DroppedBox(id=names[i], category="stair", kind="duplicate", reason=f"stands over {names[within]}'s plan")
-        )
-        removed.add(i)
+        drop(i, "stair", "duplicate", f"stands over {names[within]}'s plan")
     stairs = ground_stairs(out, fixed, removed, _ground(boxes, fixed))
     # A side wall added in this pass has no id yet; it stands where no wall met both ends, so it
     # is no duplicate, and a reason naming it says what it is.
@@ -285,47 +272,16 @@ def _settle_once(
         )
         if twin is not None:
             copy, kept = (twin, i) if i in fixed else (i, twin)  # a fixed box is the one kept
-            dropped.append(
-                DroppedBox(
-                    id=names[copy], category=box.category, kind="duplicate", reason=f"a duplicate of {names[kept]}"
-                )
-            )
-            removed.add(copy)
+            drop(copy, box.category, "duplicate", f"a duplicate of {names[kept]}")
     for i, within in stacked_roofs(out, fixed, removed, roof_carriers(out, walls, live)):
-        dropped.append(
-            DroppedBox(
-                id=names[i], category="roof", kind="duplicate", reason=f"stands within {box_name(within)} in plan"
-            )
-        )
-        removed.add(i)
+        drop(i, "roof", "duplicate", f"stands within {box_name(within)} in plan")
     for i, within in stacked_slabs(out, fixed, removed):
-        dropped.append(
-            DroppedBox(
-                id=names[i], category="floor", kind="duplicate", reason=f"a second slab of {names[within]}'s floor"
-            )
-        )
-        removed.add(i)
+        drop(i, "floor", "duplicate", f"a second slab of {names[within]}'s floor")
     for i, within in stacked_balconies(out, fixed, removed):
-        dropped.append(
-            DroppedBox(
-                id=names[i],
-                category="balcony",
-                kind="duplicate",
-                reason=f"within a storey of {names[within]}, over or under it",
-            )
-        )
-        removed.add(i)
+        drop(i, "balcony", "duplicate", f"within a storey of {names[within]}, over or under it")
     ground = _ground(boxes, fixed)
     for i in ground_balconies(out, fixed, removed, ground):
-        dropped.append(
-            DroppedBox(
-                id=names[i],
-                category="balcony",
-                kind="unattached",
-                reason=f"starts {out[i].min[2] - ground:.1f} m up, on the ground storey",
-            )
-        )
-        removed.add(i)
+        drop(i, "balcony", "unattached", f"starts {out[i].min[2] - ground:.1f} m up, on the ground storey")
     pillars, unseated = seat_pillars(out, fixed, removed, ground)
     roofed = set()
     for roof, carried, k in porch_roofs(out, walls, live, [i for i, _ in unseated]):
@@ -336,12 +292,10 @@ def _settle_once(
         roofed.update(carried)
     for i, why in unseated:
         if i not in roofed:
-            dropped.append(DroppedBox(id=names[i], category="pillar", kind="unattached", reason=why))
-            removed.add(i)
+            drop(i, "pillar", "unattached", why)
     attached, unattachable = attach_attachables(out, fixed, removed)
     for i, why in unattachable:
-        dropped.append(DroppedBox(id=names[i], category=out[i].category, kind="unattached", reason=why))
-        removed.add(i)
+        drop(i, out[i].category, "unattached", why)
     attached += (
         seat_balconies_on_faces(out, fixed, removed)
         + thin_balconies(out, fixed, removed)
@@ -352,16 +306,8 @@ def _settle_once(
         out.append(railing)
     cleared, blocked = clear_overlapping_openings(out, hosts, walls, fixed, removed)
     for i, other in blocked:
-        dropped.append(
-            DroppedBox(
-                id=names[i],
-                category=out[i].category,
-                kind="overlapping",
-                reason=f"overlaps {names[other]} on {wall_name(walls.index[hosts[i]])}, "
-                "with no free place on that wall",
-            )
-        )
-        removed.add(i)
+        where = wall_name(walls.index[hosts[i]])
+        drop(i, out[i].category, "overlapping", f"overlaps {names[other]} on {where}, with no free place on that wall")
     cleared += bring_openings_to_facades(out, hosts, walls, live, fixed, removed)
     aligned += even_row_widths(out, hosts, walls, fixed, removed)
     for k, window, column, row in complete_window_grids(out, hosts, walls, removed):
@@ -390,15 +336,7 @@ def _settle_once(
         k, door, given_up = missing
         reasons[len(out)] = f"the door of a building with none, on {wall_name(walls.index[k])}"
         if given_up is not None:
-            dropped.append(
-                DroppedBox(
-                    id=names[given_up],
-                    category="window",
-                    kind="replaced",
-                    reason=f"gave its place to the door on {wall_name(walls.index[k])}",
-                )
-            )
-            removed.add(given_up)
+            drop(given_up, "window", "replaced", f"gave its place to the door on {wall_name(walls.index[k])}")
         hosts[len(out)] = k
         out.append(door)
     keep = [i for i in range(len(out)) if i not in removed]
