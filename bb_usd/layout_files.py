@@ -65,6 +65,8 @@ def read_json(path: Path) -> object:
         return json.loads(text)  # NaN/Infinity parse, then the models reject them by field
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: malformed JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise InputError(f"{path}: JSON nested too deeply to read (arrays or objects inside one another)") from None
 
 
 def parse_layout(data: object, source: str = "layout") -> MetricLayout | RuleLayout:

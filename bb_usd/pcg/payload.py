@@ -16,7 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-from pxr import Gf, Sdf, UsdGeom, Vt
+from pxr import Gf, Sdf, Tf, UsdGeom, Vt
 
 from bb_usd.files import replacing
 from bb_usd.pcg.parts import PartMesh
@@ -127,9 +127,18 @@ def is_placeholder(layer: Sdf.Layer) -> bool:
     return layer.customLayerData.get(BAKED_KEY, True) is False
 
 
-def payload_inputs_hash(path: Path) -> str | None:
-    """The inputs hash a payload file was built from; None when it is missing or unreadable."""
+def payload_header(path: Path) -> Sdf.Layer | None:
+    """A payload file's layer, metadata only; None when it is missing or cannot be read (a file
+    damaged on disk, or not a USD file at all)."""
     if not path.is_file():
         return None
-    layer = Sdf.Layer.OpenAsAnonymous(str(path), metadataOnly=True)
+    try:
+        return Sdf.Layer.OpenAsAnonymous(str(path), metadataOnly=True)
+    except Tf.ErrorException:
+        return None
+
+
+def payload_inputs_hash(path: Path) -> str | None:
+    """The inputs hash a payload file was built from; None when it is missing or unreadable."""
+    layer = payload_header(path)
     return None if layer is None else layer.customLayerData.get(INPUTS_HASH_KEY)

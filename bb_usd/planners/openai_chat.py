@@ -310,7 +310,7 @@ class OpenAIPlanner:
             raise AttemptFailed(f"connection to {self.url} failed: {type(exc).__name__} {exc}") from None
         try:
             content = json.loads(raw)["choices"][0]["message"]["content"]
-        except (ValueError, KeyError, IndexError, TypeError):
+        except (ValueError, KeyError, IndexError, TypeError, RecursionError):
             raise AttemptFailed("the server's reply is not a chat completion") from None
         if not isinstance(content, str):
             raise AttemptFailed("the server's reply has no text content") from None
@@ -369,5 +369,5 @@ def _error_message(body: bytes) -> str:
     try:
         error = json.loads(text)["error"]
         return str(error["message"] if isinstance(error, dict) else error)
-    except (ValueError, KeyError, TypeError):
+    except (ValueError, KeyError, TypeError, RecursionError):
         return text.strip().splitlines()[0] if text.strip() else ""

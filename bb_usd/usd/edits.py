@@ -36,7 +36,7 @@ from bb_usd.errors import InputError
 from bb_usd.files import replacing, write_atomically
 from bb_usd.layout import OPENINGS, Attachment, Box, Component, Face, RuleLayout, Style, component_id
 from bb_usd.pcg.build import PCG_VERSION, ComponentGeometry, all_inputs, build_geometry, geometry_path, inputs_hash
-from bb_usd.pcg.payload import GEOM_PRIM, payload_inputs_hash
+from bb_usd.pcg.payload import GEOM_PRIM, payload_header, payload_inputs_hash
 from bb_usd.rules import ATTACH_TARGETS, GRID_M, face_uv, overlap_volume, wall_normal_axis
 from bb_usd.usd import schemas as S
 from bb_usd.usd.lock import serialised
@@ -257,14 +257,16 @@ def _apply(building: Building, op, where: str) -> str:
 
 
 def stale_components(folder: Path, layout: RuleLayout) -> list[str]:
-    """Components whose payload files were built from other inputs than the stage now says."""
+    """Components whose selected payload was built from other inputs than the stage now says,
+    or one of whose variants' payload files is missing or unreadable (damaged on disk)."""
     stale = []
     library = load_library()
     inputs = all_inputs(layout)
     for comp in layout.components:
         want = inputs_hash(inputs[comp.id], library)
         payload = folder / geometry_path(comp.id, comp.style.family if comp.style else "")
-        if payload_inputs_hash(payload) != want:
+        variants = (folder / geometry_path(comp.id, style.name) for style in library.styles(comp.category))
+        if payload_inputs_hash(payload) != want or any(payload_header(path) is None for path in variants):
             stale.append(comp.id)
     return stale
 

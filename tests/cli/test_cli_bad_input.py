@@ -66,6 +66,7 @@ CASES = {
         "component Window_0001: attachment.target: 'Wall_0042' does not exist",
     ),
     "neither boxes nor components": ('{"walls": []}', "expected a JSON object with 'boxes' or 'components'"),
+    "nested 100,000 deep": ("[" * 100_000 + "]" * 100_000, "JSON nested too deeply to read"),
 }
 
 

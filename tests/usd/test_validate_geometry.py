@@ -8,9 +8,10 @@ import pytest
 from pxr import Sdf, Usd, UsdGeom, Vt
 
 from bb_usd.pcg.payload import INPUTS_HASH_KEY
+from bb_usd.usd.edits import rebuild
 from bb_usd.usd.read_stage import open_building
 from bb_usd.usd.validation import validate_building
-from bb_usd.usd.validation.geometry import GEOMETRY_RULE_NAMES, STALE_RULE, union_volume
+from bb_usd.usd.validation.geometry import GEOMETRY_RULE_NAMES, READABLE_RULE, STALE_RULE, union_volume
 
 
 @pytest.fixture(scope="module")
@@ -126,3 +127,18 @@ def test_extents_hints_bound_the_baked_geometry_of_every_component(built):
         assert all(
             hint[0][a] <= actual.GetMin()[a] + 1e-5 and actual.GetMax()[a] <= hint[1][a] + 1e-5 for a in range(3)
         ), prim.GetPath()
+
+
+@pytest.mark.parametrize("which", ["selected", "unselected"])
+def test_a_garbage_payload_is_an_error_naming_it_and_a_rebuild_restores_it_byte_for_byte(house, which):
+    _, wall = a_window_and_its_wall(house)
+    selected = open_building(house).layout.component(wall).style.family
+    payloads = sorted((house / "geometry" / wall).glob("*.usdc"))
+    path = next(p for p in payloads if (p.stem == selected) == (which == "selected"))
+    original = path.read_bytes()
+    path.write_bytes(b"garbage")  # as `printf garbage > payload.usdc` leaves it
+    found = [i for i in geometry_issues(house) if i.rule == READABLE_RULE]
+    assert [(i.severity, i.path) for i in found] == [("error", f"geometry/{wall}/{path.name}")]
+    assert wall in rebuild(house)
+    assert path.read_bytes() == original
+    assert not [i for i in validate_building(house, max_combinations=1).issues if i.severity == "error"]

@@ -17,12 +17,12 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
-from pxr import Sdf, Usd, UsdGeom
+from pxr import Tf, Usd, UsdGeom
 
 from bb_usd.assets.library import AssetLibrary, AssetStyle, load_library
 from bb_usd.layout import OPENINGS, Component, RuleLayout
 from bb_usd.pcg.build import all_inputs, geometry_path, inputs_hash
-from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder, payload_inputs_hash
+from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder, payload_header, payload_inputs_hash
 from bb_usd.pcg.placement import ComponentInputs, bounds, centre_of, size_of, thin_axis
 
 VOLUME_TOLERANCE = 0.01  # wall volume identity, relative
@@ -165,6 +165,8 @@ GEOMETRY_RULES: tuple[GeometryRule, ...] = (
 )
 GEOMETRY_RULE_NAMES = tuple(r.name for r in GEOMETRY_RULES)
 STALE_RULE = "bb:geom:current"
+READABLE_RULE = "bb:geom:readable"
+UNREADABLE = "payload file cannot be read (damaged, or not a USD file); run `bb-usd rebuild`"
 
 
 def read_payload_meshes(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -188,14 +190,25 @@ def baked_payloads(folder: Path, layout: RuleLayout, library: AssetLibrary) -> I
         for style in library.styles(comp.category):
             relative = geometry_path(comp.id, style.name)
             path = folder / relative
-            if not path.is_file() or is_placeholder(Sdf.Layer.OpenAsAnonymous(str(path), metadataOnly=True)):
-                continue  # missing or not baked (--no-bake): bb:payloadResolves reports it
+            if not path.is_file():
+                continue  # bb:payloadResolves reports it
+            header = payload_header(path)
+            if header is None:
+                yield GeometryFinding(relative, READABLE_RULE, UNREADABLE)
+                continue
+            if is_placeholder(header):
+                continue  # not baked (--no-bake)
             if payload_inputs_hash(path) != want:
                 yield GeometryFinding(
                     relative,
                     STALE_RULE,
                     "payload was built from other inputs than the stage says; run `bb-usd rebuild`",
                 )
+                continue
+            try:
+                meshes = read_payload_meshes(path)
+            except Tf.ErrorException:  # a header that reads, over a damaged body
+                yield GeometryFinding(relative, READABLE_RULE, UNREADABLE)
                 continue
             yield Payload(
                 path,
@@ -204,7 +217,7 @@ def baked_payloads(folder: Path, layout: RuleLayout, library: AssetLibrary) -> I
                 style,
                 inputs[comp.id],
                 wall if wall is not None and wall.category == "wall" else None,
-                read_payload_meshes(path),
+                meshes,
             )
 
 
