@@ -1,12 +1,13 @@
 """Writes one component's geometry for one style variant as a small .usdc payload layer.
 
 Layout of the layer: defaultPrim `/Geom` (an Xform), one Mesh per sub-component below it, in
-the component's local frame, each with per-face normals, an extent and MaterialBindingAPI
-applied. Bindings themselves are authored by layout.usda's variants: a payload cannot target
-materials outside its own root prim. A wall body's reveal faces are a GeomSubset (family
-`bb:provenance`) with no binding of its own, so they take the wall's material and a user can
-bind another to them. A tile part that its size leaves without elements (a one-pane window's
-muntins) is an empty Mesh: the prim stays, so opinions a user layered on it keep their target.
+the component's local frame, each with per-face normals, face-varying `primvars:st` in metres
+(`uvs.py`), an extent and MaterialBindingAPI applied. Bindings themselves are authored by
+layout.usda's variants: a payload cannot target materials outside its own root prim. A wall
+body's reveal faces are a GeomSubset (family `bb:provenance`) with no binding of its own, so
+they take the wall's material and a user can bind another to them. A tile part that its size
+leaves without elements (a one-pane window's muntins) is an empty Mesh: the prim stays, so
+opinions a user layered on it keep their target.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from pxr import Gf, Sdf, Tf, UsdGeom, Vt
 
 from bb_usd.files import replacing
 from bb_usd.pcg.parts import PartMesh
+from bb_usd.pcg.uvs import metric_uvs
 from bb_usd.usd.layers import set_layer_metadata
 
 GEOM_PRIM = "Geom"
@@ -75,6 +77,13 @@ def _define_mesh(geom: Sdf.PrimSpec, part: PartMesh) -> None:
     )
     normals.SetInfo("interpolation", UsdGeom.Tokens.uniform)
     _attribute(mesh, "points", Sdf.ValueTypeNames.Point3fArray, Vt.Vec3fArray.FromNumpy(vertices))
+    st = _attribute(
+        mesh,
+        "primvars:st",
+        Sdf.ValueTypeNames.TexCoord2fArray,
+        Vt.Vec2fArray.FromNumpy(metric_uvs(part.vertices, part.triangles).astype(np.float32)),
+    )
+    st.SetInfo("interpolation", UsdGeom.Tokens.faceVarying)
     _attribute(mesh, "subdivisionScheme", Sdf.ValueTypeNames.Token, UsdGeom.Tokens.none, uniform=True)
     for name, faces in part.subsets.items():
         _attribute(

@@ -7,7 +7,8 @@ What is exported is what a USD client shows: payloads loaded, the selected `styl
   by its prim path, world transform baked into the vertices; one PBR material per bound
   UsdPreviewSurface (baseColorFactor = diffuseColor + opacity, roughness, metallic; alphaMode
   BLEND where opacity < 1). No normals are written, so viewers shade flat, as USD's uniform
-  normals do.
+  normals do. A mesh's `st` primvar becomes TEXCOORD_0 (OBJ: vt), one vertex per triangle
+  corner, so face-varying UVs survive.
 - obj: `DIR/export/building.obj` with `building.mtl` beside it (Kd from diffuseColor, Ns from
   roughness: trimesh's MTL has no opacity or metallic).
 - Both mesh formats are Y-up, glTF's convention and most OBJ readers': the stage is Z-up, so
@@ -30,12 +31,12 @@ from typing import Callable
 
 import numpy as np
 import trimesh
-from pxr import Sdf, Tf, Usd, UsdUtils
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdUtils
 
 from bb_usd.errors import InputError
 from bb_usd.files import replacing
 from bb_usd.pcg.payload import PROVENANCE_FAMILY
-from bb_usd.usd.preview import Surface, meshes_with_surfaces
+from bb_usd.usd.preview import Surface, fan_corners, meshes_with_surfaces
 from bb_usd.usd.read_stage import open_building
 
 SUFFIXES = {"gltf": ".glb", "obj": ".obj", "usdz": ".usdz"}
@@ -88,14 +89,35 @@ def y_up_scene(stage: Usd.Stage) -> trimesh.Scene:
     for mesh, surface in meshes:
         if surface not in materials:
             materials[surface] = pbr_material(surface)
+        vertices, faces = mesh.vertices @ Z_UP_TO_Y_UP, mesh.faces
+        uvs = corner_uvs(UsdGeom.Mesh(stage.GetPrimAtPath(mesh.name)))
+        if uvs is not None:  # one vertex per triangle corner, so each corner keeps its own UV
+            vertices, faces = vertices[faces].reshape(-1, 3), np.arange(3 * len(faces)).reshape(-1, 3)
         geometry = trimesh.Trimesh(
-            vertices=mesh.vertices @ Z_UP_TO_Y_UP,
-            faces=mesh.faces,
+            vertices=vertices,
+            faces=faces,
             process=False,
-            visual=trimesh.visual.TextureVisuals(material=materials[surface]),
+            visual=trimesh.visual.TextureVisuals(uv=uvs, material=materials[surface]),
         )
         scene.add_geometry(geometry, node_name=mesh.name, geom_name=mesh.name)
     return scene
+
+
+def corner_uvs(mesh: UsdGeom.Mesh) -> np.ndarray | None:
+    """The mesh's `st` at each triangle corner of its fan triangulation, (3 * triangles, 2); None
+    where it has none (a user's mesh) or `st` is neither face-varying nor per vertex."""
+    primvar = UsdGeom.PrimvarsAPI(mesh).GetPrimvar("st")
+    values = primvar.ComputeFlattened() if primvar and primvar.HasValue() else None
+    if values is None:
+        return None
+    st = np.asarray(values, dtype=np.float64).reshape(-1, 2)
+    corners = fan_corners(np.asarray(mesh.GetFaceVertexCountsAttr().Get())).reshape(-1)
+    if primvar.GetInterpolation() == UsdGeom.Tokens.faceVarying and len(st) > corners.max(initial=-1):
+        return st[corners]
+    indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(), dtype=np.int64)
+    if primvar.GetInterpolation() == UsdGeom.Tokens.vertex and len(st) > indices.max(initial=-1):
+        return st[indices[corners]]
+    return None
 
 
 def pbr_material(surface: Surface) -> trimesh.visual.material.PBRMaterial:

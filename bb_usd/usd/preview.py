@@ -50,14 +50,20 @@ def bound_surface(prim: Usd.Prim) -> Surface:
     )
 
 
-def _triangulate(counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    triangles: list[tuple[int, int, int]] = []
+def fan_corners(counts: np.ndarray) -> np.ndarray:
+    """(triangles, 3) positions in a mesh's face-vertex list: each polygon cut into a fan from its
+    first corner. Indexing faceVertexIndices with it gives the triangles, a face-varying primvar
+    the values at their corners."""
+    corners: list[tuple[int, int, int]] = []
     start = 0
     for n in counts:
-        face = indices[start : start + n]
-        triangles.extend((face[0], face[k], face[k + 1]) for k in range(1, n - 1))
+        corners.extend((start, start + k, start + k + 1) for k in range(1, n - 1))
         start += n
-    return np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    return np.asarray(corners, dtype=np.int64).reshape(-1, 3)
+
+
+def _triangulate(counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    return np.asarray(indices, dtype=np.int64)[fan_corners(counts)].reshape(-1, 3)
 
 
 def meshes_with_surfaces(stage: Usd.Stage) -> list[tuple[PreviewMesh, Surface]]:

@@ -59,6 +59,23 @@ def base_color(material) -> list[float] | None:
     return None
 
 
+def uv_over_area(mesh, points: np.ndarray) -> float | None:
+    """The mesh's total area in its first UV map over its total area in object space."""
+    if not mesh.uv_layers:
+        return None
+    mesh.calc_loop_triangles()
+    count = len(mesh.loop_triangles)
+    loops, vertices = np.empty(3 * count, dtype=np.int32), np.empty(3 * count, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("loops", loops)
+    mesh.loop_triangles.foreach_get("vertices", vertices)
+    uv = np.empty(2 * len(mesh.loops))
+    mesh.uv_layers[0].data.foreach_get("uv", uv)
+    corners, uvs = points[vertices].reshape(-1, 3, 3), uv.reshape(-1, 2)[loops].reshape(-1, 3, 2)
+    area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1).sum()
+    e1, e2 = uvs[:, 1] - uvs[:, 0], uvs[:, 2] - uvs[:, 0]
+    return float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum() / area) if area else None
+
+
 depsgraph = bpy.context.evaluated_depsgraph_get()
 meshes = []
 for obj in bpy.data.objects:
@@ -75,6 +92,8 @@ for obj in bpy.data.objects:
             "name": obj.name,
             "path": prim_path(obj),
             "vertices": len(mesh.vertices),
+            "uv_layers": [layer.name for layer in mesh.uv_layers],
+            "uv_over_area": uv_over_area(mesh, local.reshape(-1, 3)),
             "bbox": [world.min(axis=0).tolist(), world.max(axis=0).tolist()] if len(world) else None,
             "materials": sorted({slot.material.name for slot in obj.material_slots if slot.material}),
         }

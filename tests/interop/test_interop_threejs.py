@@ -99,3 +99,10 @@ def test_three_draws_every_face(meshes, three_meshes):
         if m["drawn_triangles"] != m["triangles"]
     }
     assert undrawn == {}
+
+
+def test_every_mesh_arrives_with_a_uv_per_corner(three_meshes):
+    """primvars:st reaches three's `uv` attribute, one per (unindexed) triangle corner."""
+    assert all(m["uvs"] == m["vertices"] > 0 for m in three_meshes.values()), {
+        p: (m["uvs"], m["vertices"]) for p, m in three_meshes.items() if m["uvs"] != m["vertices"]
+    }

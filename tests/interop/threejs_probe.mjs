@@ -53,6 +53,7 @@ root.traverse( ( object ) => {
 		name: object.name,
 		path: primPath( object ),
 		vertices: geometry.attributes.position.count,
+		uvs: geometry.attributes.uv ? geometry.attributes.uv.count : 0,
 		triangles,
 		drawn_triangles: drawn,
 		bbox: [ box.min.toArray(), box.max.toArray() ],

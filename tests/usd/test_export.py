@@ -275,3 +275,28 @@ def test_a_folder_that_is_not_a_building_is_named(tmp_path, capsys, folder):
         f"(is it a bb-usd output folder?)"
     )
     assert [p.name for p in tmp_path.iterdir()] == ["empty"] and not list((tmp_path / "empty").iterdir())
+
+
+def uv_over_3d_area(vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray) -> float:
+    """Total UV area over total 3-D area: 1 when the UVs are in metres."""
+    corners, uvs = vertices[faces], uv[faces]
+    area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1).sum()
+    e1, e2 = uvs[:, 1] - uvs[:, 0], uvs[:, 2] - uvs[:, 0]
+    return float(np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum() / area)
+
+
+@pytest.mark.parametrize("fmt, suffix", [("gltf", ".glb"), ("obj", ".obj")])
+def test_every_exported_mesh_carries_its_metre_uvs(small_house_lean, tmp_path, fmt, suffix):
+    out = export_building(small_house_lean, fmt, tmp_path / f"house{suffix}")
+    scene = trimesh.load(out, process=False)
+    geometries = list(scene.geometry.values())
+    # trimesh reads an OBJ back as one geometry per material; a glb keeps one per mesh prim
+    meshes = stage_materials(small_house_lean)
+    assert len(geometries) == (len(meshes) if fmt == "gltf" else len(set(meshes.values())))
+    for geometry in geometries:
+        uv = geometry.visual.uv
+        assert uv is not None and len(uv) == len(geometry.vertices)
+        # glTF stores v flipped (its origin is the image's top-left); areas do not care.
+        assert uv_over_3d_area(np.asarray(geometry.vertices), np.asarray(geometry.faces), np.asarray(uv)) == (
+            pytest.approx(1.0, rel=1e-3)
+        )
