@@ -177,15 +177,32 @@ def test_a_building_that_fails_is_named_with_its_one_line_reason_and_the_run_exi
     assert [p.GetName() for p in city.GetDefaultPrim().GetAllChildren()] == ["B_0000"]
 
 
+def footprint(layout: dict) -> tuple[np.ndarray, np.ndarray]:
+    components = layout["components"]
+    lo = np.min([np.subtract(c["center_m"], np.divide(c["size_m"], 2)) for c in components], axis=0)
+    hi = np.max([np.add(c["center_m"], np.divide(c["size_m"], 2)) for c in components], axis=0)
+    return lo, hi
+
+
 def test_plots_are_the_widest_footprint_plus_a_12_m_street(small_house_lean, tmp_path):
     (tmp_path / BUILDINGS_DIR).mkdir()
     names = [f"B_{i:04d}" for i in range(4)]
     for name in names:
         os.symlink(small_house_lean, tmp_path / BUILDINGS_DIR / name)
-    components = json.loads((small_house_lean / "layout.json").read_text())["components"]
-    lo = np.min([np.subtract(c["center_m"], np.divide(c["size_m"], 2)) for c in components], axis=0)
-    hi = np.max([np.add(c["center_m"], np.divide(c["size_m"], 2)) for c in components], axis=0)
-    plot = max(hi[:2] - lo[:2]) + 12.0
+    layout = json.loads((small_house_lean / "layout.json").read_text())
+    lo, hi = footprint(layout)
+    # The third building is 10 m wider than the others: every plot takes its width.
+    wide = tmp_path / BUILDINGS_DIR / names[2]
+    wide.unlink()
+    wide.mkdir()
+    for entry in small_house_lean.iterdir():
+        if entry.name != "layout.json":
+            os.symlink(entry, wide / entry.name)
+    layout["components"][0]["size_m"][0] += 10.0
+    (wide / "layout.json").write_text(json.dumps(layout))
+    wide_lo, wide_hi = footprint(layout)
+    plot = max(wide_hi[:2] - wide_lo[:2]) + 12.0
+    assert plot > max(hi[:2] - lo[:2]) + 12.0
     stage = Usd.Stage.Open(str(write_city_stage(tmp_path, names)), Usd.Stage.LoadNone)
     at = [
         UsdGeom.Xformable(p).ComputeLocalToWorldTransform(0).ExtractTranslation()

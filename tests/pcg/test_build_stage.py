@@ -337,3 +337,24 @@ def test_a_regeneration_that_fails_leaves_the_building_as_it_was(tmp_path, monke
     monkeypatch.undo()
     assert _tree(out) == before
     assert [p.name for p in tmp_path.iterdir()] == ["house"]  # no temporary or swapped-out folder
+
+
+@pytest.mark.parametrize("option", ["storeys", "height"])
+def test_storeys_and_height_rescale_a_user_layout_as_it_is_built(tmp_path, option):
+    """`build --storeys 4` (a house: a 3.58 m ground storey and three of 2.88 m) and `--height 9`
+    rescale the user's metres before anything is built."""
+    options = BuildOptions(
+        preview=False, bake_all=False, **({"storeys": 4} if option == "storeys" else {"height_m": 9.0})
+    )
+    build(SMALL_HOUSE, tmp_path / "house", options=options)
+    components = json.loads((tmp_path / "house" / "layout.json").read_text())["components"]
+
+    def extent(cs):
+        return max(c["center_m"][2] + c["size_m"][2] / 2 for c in cs) - min(
+            c["center_m"][2] - c["size_m"][2] / 2 for c in cs
+        )
+
+    if option == "storeys":
+        assert extent([c for c in components if c["category"] == "wall"]) == pytest.approx(3.58 + 3 * 2.88, abs=0.01)
+    else:
+        assert extent(components) == pytest.approx(9.0, abs=0.01)

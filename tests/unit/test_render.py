@@ -110,8 +110,10 @@ def test_sub_pixel_boxes_still_cover_one_pixel():
 
 
 def test_boxes_outside_the_cube_are_clipped_to_the_image():
-    # A wall from x = 0.8 to 1.8 (past the cube and the image) and a door far to the left of it.
-    layout = _layout(("wall", (1.3, 0.5, 0.5), (1.0, 0.2, 0.2)), ("door", (-5.0, 0.5, 0.5), (0.1, 0.1, 0.1)))
+    # A wall from x = 0.8 to 1.8 (past the cube and the image) and a door just left of the image,
+    # within one image width of it: unclipped, numpy's negative indices would wrap it onto the
+    # right-hand side.
+    layout = _layout(("wall", (1.3, 0.5, 0.5), (1.0, 0.2, 0.2)), ("door", (-0.3, 0.5, 0.5), (0.1, 0.1, 0.1)))
     drawn = np.any(_pixels(R.render_layout(layout, "top", 64)) != 255, axis=2)
     left, bottom = R.top_view_pixel(0.8, 0.4, 64)
     _, top = R.top_view_pixel(0.8, 0.6, 64)

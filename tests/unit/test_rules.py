@@ -226,4 +226,7 @@ def test_height_and_storeys_rescale_a_metric_layout():
     four = rescale_metric(boxes, storeys=4, function="house")
     walls = [b for b in four if b.category == "wall"]
     assert max(b.max[2] for b in walls) - min(b.min[2] for b in walls) == pytest.approx(3.58 + 3 * 2.88, abs=0.01)
+    # No function stated: the fallback row of every building, 4.33 m and then 3.03 m storeys.
+    three = [b for b in rescale_metric(boxes, storeys=3) if b.category == "wall"]
+    assert max(b.max[2] for b in three) - min(b.min[2] for b in three) == pytest.approx(4.33 + 2 * 3.03, abs=0.01)
     assert rescale_metric(boxes) == boxes  # neither given: the metres stay
