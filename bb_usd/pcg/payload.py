@@ -6,8 +6,8 @@ the component's local frame, each with per-face normals, face-varying `primvars:
 layout.usda's variants: a payload cannot target materials outside its own root prim. A wall
 body's reveal faces are a GeomSubset (family `bb:provenance`) with no binding of its own, so
 they take the wall's material and a user can bind another to them. A tile part that its size
-leaves without elements (a one-pane window's muntins) is an empty Mesh: the prim stays, so
-opinions a user layered on it keep their target.
+leaves without elements (a one-pane window's muntins) is a typeless prim, not an empty Mesh:
+the path stays, so opinions a user layered on it keep their target.
 """
 
 from __future__ import annotations
@@ -47,10 +47,16 @@ def _attribute(prim: Sdf.PrimSpec, name: str, type_name, value, uniform: bool = 
 def _define_mesh(geom: Sdf.PrimSpec, part: PartMesh) -> None:
     """One sub-component as a UsdGeom Mesh, authored as specs (what UsdGeom.Mesh would write,
     at about half the cost of going through a stage for each of a building's ~200 files)."""
+    if len(part.triangles) == 0:
+        # No empty Mesh: its extent would be a false point at the origin, and readers fail on it.
+        # A typeless prim keeps the path (and the binding layout.usda authors on it).
+        empty = Sdf.PrimSpec(geom, part.name, Sdf.SpecifierDef)
+        empty.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"]))
+        return
     mesh = Sdf.PrimSpec(geom, part.name, Sdf.SpecifierDef, "Mesh")
     mesh.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"]))
     vertices = part.vertices.astype(np.float32)
-    lo, hi = (vertices.min(axis=0), vertices.max(axis=0)) if len(vertices) else (np.zeros(3), np.zeros(3))
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     _attribute(
         mesh,
         "extent",

@@ -358,3 +358,19 @@ def test_storeys_and_height_rescale_a_user_layout_as_it_is_built(tmp_path, optio
         assert extent([c for c in components if c["category"] == "wall"]) == pytest.approx(3.58 + 3 * 2.88, abs=0.01)
     else:
         assert extent(components) == pytest.approx(9.0, abs=0.01)
+
+
+def test_no_payload_authors_an_empty_mesh(house):
+    """A part its size leaves without faces (a one-pane window's muntins) is a typeless prim that
+    keeps its path, not a Mesh with no points and a false extent at the origin."""
+    empty, typeless = [], 0
+    for path in sorted((house / "geometry").rglob("*.usdc")):
+        stage = Usd.Stage.Open(str(path))  # held: its prims die with it
+        for prim in stage.GetPrimAtPath("/Geom").GetChildren():
+            if prim.IsA(UsdGeom.Mesh):
+                mesh = UsdGeom.Mesh(prim)
+                if not mesh.GetPointsAttr().Get() or not mesh.GetFaceVertexCountsAttr().Get():
+                    empty.append(f"{path.parent.name}/{path.name}:{prim.GetName()}")
+            else:
+                typeless += not prim.GetTypeName()
+    assert not empty and typeless > 0  # the small house has one-pane windows

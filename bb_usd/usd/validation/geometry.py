@@ -103,7 +103,10 @@ class GeometryRule(ABC):
 
 class SubComponentsRule(GeometryRule):
     name = "bb:geom:subComponents"
-    description = "The payload holds one Mesh for each sub-component of its asset style, and no other."
+    description = (
+        "The payload holds one prim for each sub-component of its asset style, and no other: a Mesh, or a "
+        "typeless prim where its size leaves the part empty."
+    )
 
     def check(self, payload):
         want, have = set(payload.style.subcomponents), set(payload.meshes)
@@ -175,6 +178,8 @@ def read_payload_meshes(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     for prim in stage.GetPrimAtPath(f"/{GEOM_PRIM}").GetChildren():
         mesh = UsdGeom.Mesh(prim)
         if not mesh:
+            if not prim.GetTypeName():  # a part its size leaves empty: present, with no faces
+                meshes[prim.GetName()] = (np.empty((0, 3)), np.empty((0, 3), dtype=np.int64))
             continue
         points = np.asarray(mesh.GetPointsAttr().Get() or [], dtype=np.float64).reshape(-1, 3)
         triangles = np.asarray(mesh.GetFaceVertexIndicesAttr().Get() or [], dtype=np.int64).reshape(-1, 3)
