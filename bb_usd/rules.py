@@ -14,9 +14,12 @@ The rules, in order:
 2. **Grid.** Every box corner is snapped to a 1 mm grid, so booleans later see exact
    coordinates.
 3. **Attachment.** A door or window attaches to the wall whose slab it overlaps most, on the
-   wall's outer face. Balconies, awnings and pipes attach to the nearest wall face (a pipe that
-   is a roof vent to its roof); railings to the nearest balcony, stair or roof; chimneys to a
-   roof; accessories to a roof or a wall.
+   wall's outer face (`outer_sign`: the side with no floor slab just beyond it; over 400 train
+   buildings it is right for all 4,592 openings where the roofs tell, the side away from the
+   bounding box's centre was wrong for 122 of them, all on L, U and courtyard plans).
+   Balconies, awnings and pipes attach to the nearest wall face (a pipe that is a roof vent to
+   its roof); railings to the nearest balcony, stair or roof; chimneys to a roof; accessories
+   to a roof or a wall.
    "Nearest" means within ATTACH_TOLERANCE_M; between targets equally near and overlapped, the
    wall the component runs along furthest wins. A component that must attach but cannot is
    marked floating and stays free-standing.
@@ -64,6 +67,7 @@ STOREY_HEIGHTS_M: dict[str | None, tuple[float, float]] = {
     "warehouse": (7.19, 6.14),
     None: (4.33, 3.03),
 }
+PLAN_PROBE_M = 0.1  # how far beyond a wall's face `outer_sign` looks for floor
 DOOR_HEIGHT_M = 2.23  # the grammar's median door height (train split); 2.1 m recovered 0.93x
 # The grammar's median window height (train split). On the val buildings with their doors
 # removed it recovers the true scale within 15 % for 74 % of them (doors: 91 %); counting
@@ -178,8 +182,28 @@ def infer_storeys(boxes: list[Box]) -> int | None:
 # --- Attachment --------------------------------------------------------------------------------
 
 
-def _outer_sign(wall: Box, building_centre: np.ndarray) -> int:
+def outer_sign(wall: Box, floors: list[Box], building_centre: np.ndarray) -> int:
+    """A wall's outward side along its normal (+1 or -1): the side with no floor slab just beyond
+    it (PLAN_PROBE_M out, within the wall's height) where exactly one side has one, so the inner
+    walls of a U or a courtyard face their open ground; else the side away from the bounding
+    box's centre."""
     axis = wall_normal_axis(wall)
+    lo, hi = wall.min, wall.max
+    floored = []
+    for sign in (1, -1):
+        probe = (lo + hi) / 2
+        probe[axis] = (hi if sign > 0 else lo)[axis] + sign * PLAN_PROBE_M
+        floored.append(
+            any(
+                np.all(f.min[:2] <= probe[:2])
+                and np.all(probe[:2] <= f.max[:2])
+                and f.min[2] < hi[2]
+                and f.max[2] > lo[2]
+                for f in floors
+            )
+        )
+    if floored[0] != floored[1]:
+        return -1 if floored[0] else 1
     return 1 if wall.center[axis] >= building_centre[axis] else -1
 
 
@@ -223,7 +247,9 @@ def _nearest_face(target: Box, box: Box) -> Face:
     return _face_name(axis, 1 if offset[axis] >= 0 else -1)
 
 
-def _attach(box: Box, index: int, boxes: list[Box], building_centre: np.ndarray) -> Attachment | None | str:
+def _attach(
+    box: Box, index: int, boxes: list[Box], floors: list[Box], building_centre: np.ndarray
+) -> Attachment | None | str:
     """The attachment of box `index`, None when it needs none, or "floating"."""
     centre = np.asarray(box.center)
     if box.category in OPENINGS:
@@ -233,7 +259,7 @@ def _attach(box: Box, index: int, boxes: list[Box], building_centre: np.ndarray)
             return "floating"
         wall_index = best[2]
         wall = boxes[wall_index]
-        face = _face_name(wall_normal_axis(wall), _outer_sign(wall, building_centre))
+        face = _face_name(wall_normal_axis(wall), outer_sign(wall, floors, building_centre))
         return Attachment(target=str(wall_index), face=face, uv=face_uv(wall, face, centre))
     if box.category not in ATTACH_TARGETS:
         return None
@@ -335,7 +361,8 @@ def build_rule_layout(
     hi = np.max([b.max for b in boxes], axis=0)
     building_centre = (lo + hi) / 2
     ids = [component_id(b.category, box_indices[i]) for i, b in enumerate(boxes)]
-    attachments = [_attach(b, i, boxes, building_centre) for i, b in enumerate(boxes)]
+    floors = [b for b in boxes if b.category == "floor"]
+    attachments = [_attach(b, i, boxes, floors, building_centre) for i, b in enumerate(boxes)]
 
     for wall_index, wall in enumerate(boxes):
         if wall.category != "wall":

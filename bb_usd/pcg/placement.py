@@ -3,7 +3,8 @@
 
 - Frame: every asset is modelled in a canonical frame (x along the face, y outward, z up).
   A component's frame turns that by quarter turns about z: its outward side is the face it is
-  attached to, else the side away from the building's centre; its `along` axis is the other
+  attached to, for a wall the side with no floor beyond it (`bb_usd.rules.outer_sign`), else
+  the side away from the building's centre; its `along` axis is the other
   horizontal axis (for a free-standing part, the longer side of its box). A railing on a
   balcony takes its balcony's frame, so the side it leaves open is the wall's.
 - Openings are fitted into their wall (the rules' alignment, enforced in the geometry): clamped
@@ -23,7 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bb_usd.layout import OPENINGS, Component, RuleLayout
+from bb_usd.layout import OPENINGS, Box, Component, RuleLayout
+from bb_usd.rules import outer_sign
 from bb_usd.vectors import Vec3, vec3
 
 SNAP_DECIMALS = 3  # 1 mm: the grid box bounds snap to before any boolean
@@ -71,12 +73,21 @@ class Site:
 
     centre: np.ndarray
     walls: tuple[Component, ...]
+    floors: list[Box]  # the floor slabs, which tell a wall's inside from its outside
 
     @classmethod
     def of(cls, layout: RuleLayout) -> "Site":
         lo = np.min([bounds(c)[0] for c in layout.components], axis=0)
         hi = np.max([bounds(c)[1] for c in layout.components], axis=0)
-        return cls(centre=(lo + hi) / 2, walls=tuple(c for c in layout.components if c.category == "wall"))
+        return cls(
+            centre=(lo + hi) / 2,
+            walls=tuple(c for c in layout.components if c.category == "wall"),
+            floors=[_box(c) for c in layout.components if c.category == "floor"],
+        )
+
+
+def _box(comp: Component) -> Box:
+    return Box(category=comp.category, center=comp.center_m, size=comp.size_m)
 
 
 @dataclass(frozen=True)
@@ -117,6 +128,8 @@ def _outward(comp: Component, site: Site, normal: int, reference: Component | No
     face = comp.attachment.face if comp.attachment else ""
     if len(face) == 2 and face[1] == "xy"[normal]:
         return 1 if face[0] == "+" else -1
+    if comp.category == "wall":
+        return outer_sign(_box(comp), site.floors, site.centre)
     return 1 if centre_of(reference or comp)[normal] >= site.centre[normal] else -1
 
 

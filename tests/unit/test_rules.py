@@ -230,3 +230,39 @@ def test_height_and_storeys_rescale_a_metric_layout():
     three = [b for b in rescale_metric(boxes, storeys=3) if b.category == "wall"]
     assert max(b.max[2] for b in three) - min(b.min[2] for b in three) == pytest.approx(4.33 + 2 * 3.03, abs=0.01)
     assert rescale_metric(boxes) == boxes  # neither given: the metres stay
+
+
+def outside_by_roofs(wall, roofs) -> int | None:
+    """The side of a wall whose ground 1 m out is under no roof (the grammar's eaves reach at most
+    0.69 m), where exactly one side is: a truth `outer_sign` does not read."""
+    lo, hi = np.subtract(wall.center_m, np.divide(wall.size_m, 2)), np.add(wall.center_m, np.divide(wall.size_m, 2))
+    axis = 0 if wall.size_m[0] <= wall.size_m[1] else 1
+    covered = {}
+    for sign in (1, -1):
+        probe = (lo + hi) / 2
+        probe[axis] = (hi if sign > 0 else lo)[axis] + sign * 1.0
+        covered[sign] = any(np.all(r.min[:2] <= probe[:2]) and np.all(probe[:2] <= r.max[:2]) for r in roofs)
+    return None if covered[1] == covered[-1] else (-1 if covered[1] else 1)
+
+
+@pytest.mark.parametrize("footprint", ["L", "U", "courtyard"])
+def test_openings_face_the_open_ground_of_every_plan(footprint):
+    """A U's or a courtyard's inner walls face their open ground, not away from the bounding box's
+    centre (which turned 122 of 4,592 openings of 400 train buildings inward: L 81, U 35,
+    courtyard 6; docs/eval/tuning/outward/train.json)."""
+    from bb_usd.dataset.grammar import generate_building, sample_spec
+    from bb_usd.prompt import PromptAttributes
+
+    checked = 0
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        boxes = generate_building(sample_spec(rng, PromptAttributes(footprint=footprint)), rng).to_metric_layout().boxes
+        layout = build_rule_layout(boxes, prompt="", seed=seed, generator=Generator(source="procedural"))
+        roofs = [b for b in boxes if b.category == "roof"]
+        for comp in layout.components:
+            if comp.category in ("door", "window") and comp.attachment is not None:
+                truth = outside_by_roofs(layout.component(comp.attachment.target), roofs)
+                if truth is not None:
+                    checked += 1
+                    assert (1 if comp.attachment.face[0] == "+" else -1) == truth, (seed, comp.id)
+    assert checked > 20
