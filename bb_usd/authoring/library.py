@@ -689,6 +689,26 @@ def write_style_asset(
     return path
 
 
+def _define_diffuse_texture(stage: Usd.Stage, look: str, rgb) -> None:
+    """A texture slot an artist can fill: a UsdUVTexture reading the meshes' `st` (metres, so a
+    tiling texture of 1 m repeats once a metre) through a UsdPrimvarReader_float2, repeating, its
+    fallback the look's colour. It is left out of the surface (no file ships, and readers would
+    draw an unset texture as missing): connecting `PreviewSurface.inputs:diffuseColor` to its
+    `outputs:rgb` and setting its `inputs:file`, in edits.usda, textures the look."""
+    reader = UsdShade.Shader.Define(stage, f"{look}/st_reader")
+    reader.CreateIdAttr("UsdPrimvarReader_float2")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
+    reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+    texture = UsdShade.Shader.Define(stage, f"{look}/diffuse_texture")
+    texture.CreateIdAttr("UsdUVTexture")
+    texture.CreateInput("file", Sdf.ValueTypeNames.Asset)
+    texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
+    texture.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set("repeat")
+    texture.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("repeat")
+    texture.CreateInput("fallback", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*rgb, 1.0))
+    texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+
+
 def write_materials(folder: Path) -> Path:
     path = folder / "materials.usda"
     if path.exists():
@@ -705,6 +725,7 @@ def write_materials(folder: Path) -> Path:
         shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(metallic)
         shader.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(opacity)
         material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+        _define_diffuse_texture(stage, f"/Looks/{name}", rgb)
     stage.GetRootLayer().Save()
     return path
 
