@@ -15,6 +15,7 @@ from bb_usd.errors import InputError
 from bb_usd.files import replacing
 from bb_usd.layout import RuleLayout
 from bb_usd.usd.layers import create_stage
+from bb_usd.usd.purposes import extents_hint
 from bb_usd.usd.schemas import BUILDING_TYPE
 
 CITY_FILE = "city.usda"
@@ -90,7 +91,7 @@ def _write_city_layer(
                     spec,
                     UsdGeom.Tokens.extentsHint,
                     Sdf.ValueTypeNames.Float3Array,
-                    Vt.Vec3fArray([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())]),
+                    Vt.Vec3fArray(extents_hint(render=(lo, hi), proxy=(lo, hi))),
                 )
             else:
                 # Typeless here, so the prim keeps the BBBuilding type (and its fallback) it references.

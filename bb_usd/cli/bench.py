@@ -21,6 +21,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         _add_pcg,
         _add_rebuild,
         _add_city_open,
+        _add_city_purposes,
         _add_ray_tasks,
         _add_sample,
     ):
@@ -109,12 +110,34 @@ def _add_city_open(sub: argparse._SubParsersAction) -> None:
 def _cmd_bench_city_open(args: argparse.Namespace) -> int:
     from bb_usd.bench.city import bench_city_open
 
-    if not (Path(args.source) / "city.usda").is_file():
-        raise InputError(f"--from: {args.source} holds no city.usda (write one with `bb-usd city`)")
+    _require_city(args.source)
     print(
         json.dumps(bench_city_open(args.source, buildings=args.buildings, runs=args.repeats, arcs=args.arcs), indent=2)
     )
     return 0
+
+
+def _add_city_purposes(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "city-purposes", help="triangles and open-and-draw time of a big city by proxy purpose against render"
+    )
+    p.add_argument("--from", dest="source", type=Path, required=True, help="a folder `bb-usd city` wrote")
+    p.add_argument("--buildings", type=positive_int, default=1000)
+    p.add_argument("--repeats", type=positive_int, default=3)
+    p.set_defaults(run=_cmd_bench_city_purposes)
+
+
+def _cmd_bench_city_purposes(args: argparse.Namespace) -> int:
+    from bb_usd.bench.city import bench_city_purposes
+
+    _require_city(args.source)
+    print(json.dumps(bench_city_purposes(args.source, buildings=args.buildings, runs=args.repeats), indent=2))
+    return 0
+
+
+def _require_city(source: Path) -> None:
+    if not (Path(source) / "city.usda").is_file():
+        raise InputError(f"--from: {source} holds no city.usda (write one with `bb-usd city`)")
 
 
 def _add_ray_tasks(sub: argparse._SubParsersAction) -> None:

@@ -40,8 +40,9 @@ from bb_usd.pcg.payload import GEOM_PRIM, payload_header, payload_inputs_hash
 from bb_usd.rules import ATTACH_TARGETS, GRID_M, face_uv, overlap_volume, wall_normal_axis
 from bb_usd.usd import schemas as S
 from bb_usd.usd.lock import serialised
+from bb_usd.usd.purposes import PROXY_PRIM, extents_hint, set_proxy_box
 from bb_usd.usd.read_stage import Building, all_component_names, open_building
-from bb_usd.usd.stage import EDITS_FILE, MATERIAL_SET, ROOT_FILE, STYLE_SET, define_component
+from bb_usd.usd.stage import EDITS_FILE, MATERIAL_SET, ROOT_FILE, STYLE_SET, define_component, subtree_extent
 from bb_usd.vectors import vec3
 
 HISTORY_DIR = Path(".bb-usd") / "edits"
@@ -112,7 +113,8 @@ def _author_choice(prim: Usd.Prim, key: str, value: str, rationale: str) -> None
 
 
 def _author_box(building: Building, comp: Component, centre: np.ndarray, size: np.ndarray, where: str) -> None:
-    """Author a component's new box: size, translate (relative to its parent) and extents."""
+    """Author a component's new box: size, translate (relative to its parent), its proxy box and
+    the extents of its Geom and of its subtree."""
     prim = building.prim(comp.id)
     translate = next(
         (op for op in UsdGeom.Xformable(prim).GetOrderedXformOps() if op.GetOpType() == UsdGeom.XformOp.TypeTranslate),
@@ -123,8 +125,16 @@ def _author_box(building: Building, comp: Component, centre: np.ndarray, size: n
     prim.GetAttribute(S.ATTR_SIZE).Set(Gf.Vec3f(*map(float, size)))
     parent_centre = np.asarray(building.layout.component(comp.parent).center_m) if comp.parent else np.zeros(3)
     translate.Set(Gf.Vec3d(*map(float, centre - parent_centre)))
-    half = [Gf.Vec3f(*map(float, -size / 2)), Gf.Vec3f(*map(float, size / 2))]
-    UsdGeom.ModelAPI(prim.GetChild(GEOM_PRIM)).SetExtentsHint(half)
+    own = (-size / 2, size / 2)
+    UsdGeom.ModelAPI(prim.GetChild(GEOM_PRIM)).SetExtentsHint(extents_hint(render=own))
+    if prim.GetChild(PROXY_PRIM):
+        set_proxy_box(prim.GetChild(PROXY_PRIM), *own)
+    # The children move with it, so they keep their place relative to its old centre.
+    lo, hi, old_centre = *own, np.asarray(comp.center_m)
+    for child in building.layout.children(comp.id):
+        child_lo, child_hi = subtree_extent(child, building.layout)
+        lo, hi = np.minimum(lo, child_lo - old_centre), np.maximum(hi, child_hi - old_centre)
+    UsdGeom.ModelAPI(prim).SetExtentsHint(extents_hint(render=(lo, hi), proxy=(lo, hi)))
     if comp.attachment is not None:
         target = building.layout.component(comp.attachment.target)
         uv = face_uv(_box(target), comp.attachment.face, centre)

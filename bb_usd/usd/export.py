@@ -3,8 +3,9 @@
 What is exported is what a USD client shows: payloads loaded, the selected `style` and
 `material` variants, the composed transforms; inactive (removed) prims are left out.
 
-- gltf: a binary glTF, `DIR/export/building.glb` by default. One mesh per USD Mesh prim, named
-  by its prim path, world transform baked into the vertices; one PBR material per bound
+- gltf: a binary glTF, `DIR/export/building.glb` by default. One mesh per drawn USD Mesh prim
+  (render or default purpose: the proxies stay out), named by its prim path, world transform
+  baked into the vertices; one PBR material per bound
   UsdPreviewSurface (baseColorFactor = diffuseColor + opacity, roughness, metallic; alphaMode
   BLEND where opacity < 1). No normals are written, so viewers shade flat, as USD's uniform
   normals do. A mesh's `st` primvar becomes TEXCOORD_0 (OBJ: vt), one vertex per triangle
@@ -14,8 +15,9 @@ What is exported is what a USD client shows: payloads loaded, the selected `styl
 - Both mesh formats are Y-up, glTF's convention and most OBJ readers': the stage is Z-up, so
   vertices turn -90 degrees about X, (x, y, z) -> (x, z, -y), and the model stands upright.
 - usdz: the stage flattened (variant selections resolved, payloads inlined) into one .usdc,
-  packaged. It stays as the stage is: Z-up, metres, defaultPrim Building, with one difference:
-  the walls' `reveals` subsets (family bb:provenance, no material of their own) are left out.
+  packaged. It stays as the stage is: Z-up, metres, defaultPrim Building, with two differences:
+  the components' proxy boxes are left out (viewers draw every purpose), and so are the walls'
+  `reveals` subsets (family bb:provenance, no material of their own).
   A usdz goes to viewers, and viewers read every GeomSubset as a material subset: three.js
   (r187) then draws only a wall's reveal faces and none of the rest.
 
@@ -35,8 +37,9 @@ from pxr import Sdf, Tf, Usd, UsdGeom, UsdUtils
 
 from bb_usd.errors import InputError
 from bb_usd.files import replacing
-from bb_usd.pcg.payload import PROVENANCE_FAMILY
+from bb_usd.pcg.payload import GEOM_PRIM, PROVENANCE_FAMILY
 from bb_usd.usd.preview import Surface, fan_corners, meshes_with_surfaces
+from bb_usd.usd.purposes import PROXY_PRIM, PROXY_REL
 from bb_usd.usd.read_stage import open_building
 
 SUFFIXES = {"gltf": ".glb", "obj": ".obj", "usdz": ".usdz"}
@@ -152,6 +155,26 @@ def write_obj(stage: Usd.Stage, target: Path) -> None:
     write_export(target, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
+def remove_proxies(layer: Sdf.Layer) -> None:
+    """Every component's proxy box, and Geom's proxyPrim naming it, out of the flattened layer:
+    viewers (three.js r187 among them) draw every Mesh whatever its purpose, over the geometry
+    it stands in for."""
+    doomed: list[Sdf.Path] = []
+
+    def visit(path: Sdf.Path) -> None:
+        spec = layer.GetPrimAtPath(path)
+        if spec and spec.name == PROXY_PRIM and spec.typeName == "Mesh":
+            doomed.append(path)
+
+    layer.Traverse(Sdf.Path.absoluteRootPath, visit)
+    for path in doomed:
+        parent = layer.GetPrimAtPath(path.GetParentPath())
+        del parent.nameChildren[path.name]
+        geom = parent.nameChildren.get(GEOM_PRIM)
+        if geom is not None and PROXY_REL in geom.relationships:
+            geom.RemoveProperty(geom.relationships[PROXY_REL])  # it would name a prim that is gone
+
+
 def remove_provenance_subsets(layer: Sdf.Layer) -> None:
     """Remove every GeomSubset of family bb:provenance, and its family's type, from `layer`."""
     subsets: list[Sdf.PrimSpec] = []
@@ -174,6 +197,7 @@ def remove_provenance_subsets(layer: Sdf.Layer) -> None:
 def write_usdz(stage: Usd.Stage, target: Path) -> None:
     flattened = stage.Flatten()
     remove_provenance_subsets(flattened)
+    remove_proxies(flattened)
     with tempfile.TemporaryDirectory() as scratch:
         # The package's root layer keeps this name inside the .usdz.
         layer = Path(scratch) / f"{EXPORT_STEM}.usdc"

@@ -12,6 +12,7 @@ from pxr import Usd, UsdGeom, UsdShade
 
 from bb_usd.errors import InputError
 from bb_usd.render import PreviewMesh, save_preview_png
+from bb_usd.usd.purposes import is_drawn
 from bb_usd.vectors import vec3
 
 
@@ -71,7 +72,7 @@ def meshes_with_surfaces(stage: Usd.Stage) -> list[tuple[PreviewMesh, Surface]]:
     cache = UsdGeom.XformCache()
     meshes = []
     for prim in stage.Traverse():
-        if not prim.IsA(UsdGeom.Mesh):
+        if not prim.IsA(UsdGeom.Mesh) or not is_drawn(prim):  # a proxy stands in; it is not drawn
             continue
         mesh = UsdGeom.Mesh(prim)
         points = mesh.GetPointsAttr().Get()

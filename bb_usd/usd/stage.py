@@ -1,8 +1,9 @@
 """Authors a building's layered stage from a styled RuleLayout (ARCHITECTURE §3).
 
 Files, all in one output folder:
-- `layout.usda`: the hierarchy, schemas, box attributes, semantics labels, extentsHint, and
-  the `style` and `material` variant sets with every variant's payload and bindings. Its
+- `layout.usda`: the hierarchy, schemas, box attributes, semantics labels, extentsHint (by
+  purpose), each component's render `Geom` and its `Proxy` box (`purposes.py`), and the
+  `style` and `material` variant sets with every variant's payload and bindings. Its
   default selections are the planner-free choice (the asset retrieved by size ratio, with its
   default material).
 - `styles.usda`: only the planner's variant selections and the BBStyleAPI attributes, so
@@ -27,6 +28,7 @@ from bb_usd.pcg.build import ComponentGeometry, geometry_path
 from bb_usd.pcg.payload import GEOM_PRIM
 from bb_usd.usd import schemas as S
 from bb_usd.usd.layers import create_stage
+from bb_usd.usd.purposes import define_proxy, extents_hint, set_display_colour
 
 ROOT_PRIM = "Building"
 LOOKS = "Looks"
@@ -57,19 +59,16 @@ def prim_paths(layout: RuleLayout) -> dict[str, Sdf.Path]:
     return paths
 
 
-def _subtree_extent(comp: Component, layout: RuleLayout) -> tuple[np.ndarray, np.ndarray]:
+def subtree_extent(comp: Component, layout: RuleLayout) -> tuple[np.ndarray, np.ndarray]:
+    """The world box holding a component's box and all its descendants' (metres)."""
     lo, hi = (
         np.asarray(comp.center_m) - np.asarray(comp.size_m) / 2,
         np.asarray(comp.center_m) + np.asarray(comp.size_m) / 2,
     )
     for child in layout.children(comp.id):
-        clo, chi = _subtree_extent(child, layout)
+        clo, chi = subtree_extent(child, layout)
         lo, hi = np.minimum(lo, clo), np.maximum(hi, chi)
     return lo, hi
-
-
-def _vec3f_range(lo, hi) -> list[Gf.Vec3f]:
-    return [Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))]
 
 
 def _define_building(stage: Usd.Stage, layout: RuleLayout, name: str) -> Usd.Prim:
@@ -118,6 +117,11 @@ def _look_path(material: str) -> Sdf.Path:
     return Sdf.Path(f"/{ROOT_PRIM}/{LOOKS}/{material}")
 
 
+def _look_colour(stage: Usd.Stage, material: str) -> Gf.Vec3f:
+    surface = UsdShade.Material(stage.GetPrimAtPath(_look_path(material))).ComputeSurfaceSource()[0]
+    return surface.GetInput("diffuseColor").Get()
+
+
 def _bind(stage: Usd.Stage, prim_path: Sdf.Path, material: str) -> None:
     prim = stage.OverridePrim(prim_path)
     binding = UsdShade.MaterialBindingAPI.Apply(prim)
@@ -156,10 +160,9 @@ def define_component(
     geom_lo, geom_hi = (
         (np.asarray(geometry.extent[0]), np.asarray(geometry.extent[1])) if geometry.extent else (-half, half)
     )
-    lo, hi = _subtree_extent(comp, layout)
-    UsdGeom.ModelAPI(prim).SetExtentsHint(
-        _vec3f_range(np.minimum(lo - centre, geom_lo), np.maximum(hi - centre, geom_hi))
-    )
+    lo, hi = subtree_extent(comp, layout)
+    subtree = (np.minimum(lo - centre, geom_lo), np.maximum(hi - centre, geom_hi))
+    UsdGeom.ModelAPI(prim).SetExtentsHint(extents_hint(render=subtree, proxy=subtree))
 
     if comp.attachment is not None:
         prim.ApplyAPI(S.ATTACHMENT_API)
@@ -175,8 +178,10 @@ def define_component(
 
     geom = UsdGeom.Xform.Define(stage, path.AppendChild(GEOM_PRIM)).GetPrim()
     Usd.ModelAPI(geom).SetKind(Kind.Tokens.component)
-    UsdGeom.ModelAPI(geom).SetExtentsHint(_vec3f_range(geom_lo, geom_hi))
+    UsdGeom.ModelAPI(geom).SetExtentsHint(extents_hint(render=(geom_lo, geom_hi)))
     UsdShade.MaterialBindingAPI.Apply(geom)
+    proxy = define_proxy(stage, path, geom_lo, geom_hi)
+    UsdShade.MaterialBindingAPI.Apply(proxy)
 
     styles = prim.GetVariantSets().AddVariantSet(STYLE_SET)
     for style in library.styles(comp.category):
@@ -194,6 +199,8 @@ def define_component(
         materials.SetVariantSelection(material)
         with materials.GetVariantEditContext():
             _bind(stage, geom.GetPath(), material)
+            _bind(stage, proxy.GetPath(), material)
+            set_display_colour(proxy, _look_colour(stage, material))
     materials.SetVariantSelection(default.default_material)
 
 

@@ -114,8 +114,9 @@ def test_a_city_killed_midway_resumes_without_redoing_or_losing_a_building(tmp_p
     assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0 and UsdGeom.GetStageUpAxis(stage) == "Z"
     origins = [UsdGeom.Xformable(p).ComputeLocalToWorldTransform(0).ExtractTranslation() for p in children]
     assert len({(round(o[0]), round(o[1])) for o in origins}) == 3  # one plot each
-    bounds = UsdGeom.BBoxCache(0, ["default"], useExtentsHint=True).ComputeWorldBound(children[1]).ComputeAlignedRange()
-    assert not bounds.IsEmpty() and bounds.GetSize()[2] > 2
+    for purposes in (["default", "render"], ["default", "proxy"]):  # a final-render and a viewport bound
+        bounds = UsdGeom.BBoxCache(0, purposes, useExtentsHint=True).ComputeWorldBound(children[1])
+        assert not bounds.ComputeAlignedRange().IsEmpty() and bounds.ComputeAlignedRange().GetSize()[2] > 2
     placed_at = UsdGeom.Xformable(children[1]).ComputeLocalToWorldTransform(0)
     stage.Load("/City/B_0001")
     loaded = stage.GetPrimAtPath("/City/B_0001")
@@ -156,7 +157,7 @@ def test_a_ten_thousand_building_city_is_written_and_opens_unloaded(small_house_
     last = children[-1]
     assert last.GetTypeName() == "BBBuilding" and last.HasAuthoredPayloads() and not last.GetChildren()
     assert stage.GetRootLayer().pseudoRoot.GetInfo("fallbackPrimTypes")["BBBuilding"] == ["Xform"]
-    cache = UsdGeom.BBoxCache(0, ["default"], useExtentsHint=True)
+    cache = UsdGeom.BBoxCache(0, ["default", "proxy"], useExtentsHint=True)
     first, final = (cache.ComputeWorldBound(p).ComputeAlignedRange() for p in (children[0], last))
     assert not final.IsEmpty() and (final.GetMin() - first.GetMin()).GetLength() > 100  # far down the grid
     stage.Load(last.GetPath())

@@ -12,6 +12,7 @@ import pytest
 from interop_blender import blender_import
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
+from bb_usd.usd.purposes import is_drawn
 from bb_usd.usd.schemas import plugin_folder
 
 pytestmark = [pytest.mark.interop, pytest.mark.slow]
@@ -20,15 +21,16 @@ MM = 1e-3
 
 
 def usd_meshes(usda, styles: dict[str, str] | None = None) -> dict[str, dict]:
-    """Every non-empty Mesh prim of the composed stage, payloads loaded -> its point count, world
-    bbox and bound materials; `styles` (component path -> style) switches variants in memory."""
+    """Every non-empty drawn Mesh prim of the composed stage (render purpose: Blender leaves the
+    proxy boxes out by default), payloads loaded -> its point count, world bbox and bound
+    materials; `styles` (component path -> style) switches variants in memory."""
     stage = Usd.Stage.Open(str(usda))
     with Usd.EditContext(stage, stage.GetSessionLayer()):
         for path, style in (styles or {}).items():
             stage.GetPrimAtPath(path).GetVariantSet("style").SetVariantSelection(style)
     meshes = {}
     for prim in stage.Traverse():
-        points = prim.GetAttribute("points").Get() if prim.IsA(UsdGeom.Mesh) else None
+        points = prim.GetAttribute("points").Get() if prim.IsA(UsdGeom.Mesh) and is_drawn(prim) else None
         if not points:
             continue
         matrix = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))

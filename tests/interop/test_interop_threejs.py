@@ -6,6 +6,8 @@ import pytest
 from interop_threejs import threejs_load
 from pxr import Usd, UsdGeom, UsdShade
 
+from bb_usd.usd.purposes import is_drawn
+
 pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 MM = 1e-3
@@ -33,8 +35,9 @@ def stage(building) -> Usd.Stage:
 
 @pytest.fixture(scope="module")
 def meshes(stage) -> dict[str, UsdGeom.Mesh]:
-    """Prim path -> Mesh, for the meshes with geometry (an empty one has nothing to draw)."""
-    found = (UsdGeom.Mesh(p) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh))
+    """Prim path -> Mesh, for the drawn meshes with geometry (an empty one has nothing to draw;
+    the proxy boxes the .usdz leaves out)."""
+    found = (UsdGeom.Mesh(p) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh) and is_drawn(p))
     return {str(m.GetPath()): m for m in found if len(m.GetPointsAttr().Get() or [])}
 
 

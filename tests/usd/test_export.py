@@ -12,6 +12,7 @@ from bb_usd.cli import main as cli_main
 from bb_usd.errors import InputError
 from bb_usd.usd.edits import rebuild
 from bb_usd.usd.export import export_building
+from bb_usd.usd.purposes import PROXY_PRIM, PROXY_REL, is_drawn
 
 from edit_helpers import file_hashes
 
@@ -23,14 +24,18 @@ def composed(folder: Path) -> Usd.Stage:
 
 
 def mesh_prims(stage: Usd.Stage) -> list[Usd.Prim]:
-    """The Mesh prims with geometry: a tile part its size leaves empty (a one-pane window's
-    muntins) has nothing to export."""
-    return [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh) and len(UsdGeom.Mesh(p).GetPointsAttr().Get() or [])]
+    """The drawn Mesh prims with geometry: a tile part its size leaves empty (a one-pane window's
+    muntins) has nothing to export, and the proxy boxes stand in for the rest."""
+    return [
+        p
+        for p in stage.Traverse()
+        if p.IsA(UsdGeom.Mesh) and is_drawn(p) and len(UsdGeom.Mesh(p).GetPointsAttr().Get() or [])
+    ]
 
 
 def world_range(stage: Usd.Stage) -> tuple[np.ndarray, np.ndarray]:
     bound = (
-        UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_])
+        UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_, UsdGeom.Tokens.render])
         .ComputeWorldBound(stage.GetPseudoRoot())
         .ComputeAlignedRange()
     )
@@ -139,6 +144,9 @@ def test_usdz_opens_with_the_meshes_and_the_stage_metadata(small_house_lean, tmp
     assert package.GetDefaultPrim().GetPath() == Sdf.Path("/Building")
     assert not package.GetRootLayer().subLayerPaths  # flattened: one layer
     assert not [p for p in package.Traverse() if p.HasAuthoredPayloads() or p.GetVariantSets().GetNames()]
+    assert not [
+        p for p in package.Traverse() if p.GetName() == PROXY_PRIM or p.GetRelationship(PROXY_REL).HasAuthoredTargets()
+    ]
     np.testing.assert_allclose(np.array(world_range(package)), np.array(world_range(stage)), atol=MM)
 
 

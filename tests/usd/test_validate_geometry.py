@@ -117,15 +117,17 @@ def test_union_volume_counts_overlaps_once():
 
 
 def test_extents_hints_bound_the_baked_geometry_of_every_component(built):
+    """Geom's hint holds (default, render) ranges: its baked meshes are all render purpose."""
     stage = Usd.Stage.Open(str(built / "building.usda"))
-    cache = UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_])
-    for prim in stage.Traverse():
-        if prim.GetName() != "Geom":
-            continue
+    cache = UsdGeom.BBoxCache(Usd.TimeCode.Default(), [UsdGeom.Tokens.default_, UsdGeom.Tokens.render])
+    geoms = [prim for prim in stage.Traverse() if prim.GetName() == "Geom"]
+    assert geoms
+    for prim in geoms:
         hint = UsdGeom.ModelAPI(prim).GetExtentsHint()
         actual = cache.ComputeUntransformedBound(prim).ComputeAlignedRange()
+        assert not actual.IsEmpty(), prim.GetPath()
         assert all(
-            hint[0][a] <= actual.GetMin()[a] + 1e-5 and actual.GetMax()[a] <= hint[1][a] + 1e-5 for a in range(3)
+            hint[2][a] <= actual.GetMin()[a] + 1e-5 and actual.GetMax()[a] <= hint[3][a] + 1e-5 for a in range(3)
         ), prim.GetPath()
 
 

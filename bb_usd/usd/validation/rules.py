@@ -287,7 +287,10 @@ class SemanticsLabelRule(Rule):
 
 class ExtentsHintRule(Rule):
     name = "bb:extentsHint"
-    description = "Every group and component model prim has a valid authored extentsHint."
+    description = (
+        "Every group and component model prim has a valid authored extentsHint: one range per purpose, "
+        "each finite and ordered or UsdGeom's empty range, at least one of them not empty."
+    )
 
     def check_prim(self, prim, run):
         kind = prim_kind(prim)
@@ -304,15 +307,22 @@ class ExtentsHintRule(Rule):
         elif (
             len(hint) < 2
             or len(hint) % 2
-            or any(
-                lo > hi or not math.isfinite(lo) or not math.isfinite(hi)
-                for a, b in zip(hint[0::2], hint[1::2])
-                for lo, hi in zip(a, b)
-            )
+            or len(hint) > 8
+            or any(not _empty(a, b) and not _ordered(a, b) for a, b in zip(hint[0::2], hint[1::2]))
+            or all(_empty(a, b) for a, b in zip(hint[0::2], hint[1::2]))
         ):
             yield Finding(
                 "BadExtentsHint", f"extentsHint {[tuple(v) for v in hint]} is not a valid range", prim.GetPath()
             )
+
+
+def _empty(lo, hi) -> bool:
+    """UsdGeom's empty range (its minimum above its maximum on every axis): a purpose with nothing."""
+    return all(a > b for a, b in zip(lo, hi))
+
+
+def _ordered(lo, hi) -> bool:
+    return all(math.isfinite(a) and math.isfinite(b) and a <= b for a, b in zip(lo, hi))
 
 
 class StageMetadataRule(Rule):
