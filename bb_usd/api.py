@@ -11,6 +11,7 @@ loading them once.
     import bb_usd
     folder = bb_usd.generate("a two-storey brick house", "out/house", seed=0).parent
     bb_usd.edit(folder, bb_usd.SetVariant(target="Wall_0003", key="material", value="stone"))
+    bb_usd.edit(folder, bb_usd.Restyle(category="window", key="style", value="arched"))  # all of them
     bb_usd.undo(folder)
 
 The model and dataset tools (`train`, `sample_layouts`, `evaluate`, `build_dataset`, ... as
@@ -24,7 +25,7 @@ from importlib import import_module
 from pathlib import Path
 
 from bb_usd.city import DEFAULT_MIX, CitySummary, generate_city, read_prompts
-from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
+from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, Restyle, SetVariant
 from bb_usd.errors import BBError, InputError
 from bb_usd.options import BuildOptions
 from bb_usd.pipeline import build, generate, regeneration_ops, replan
@@ -80,6 +81,7 @@ __all__ = [
     "export",
     "generate_city",
     "SetVariant",
+    "Restyle",
     "Resize",
     "Move",
     "Add",
@@ -98,7 +100,10 @@ __all__ = [
 
 
 def edit(
-    folder: Path | str, *ops: SetVariant | Resize | Move | Add | Remove, instruction: str = "", bake_all: bool = True
+    folder: Path | str,
+    *ops: SetVariant | Restyle | Resize | Move | Add | Remove,
+    instruction: str = "",
+    bake_all: bool = True,
 ) -> EditResult:
     """Apply `ops` to the building in `folder` as one edit set (one undo step), authored into its
     edits.usda, and rebuild the geometry they change; what `bb-usd edit` does."""

@@ -3,6 +3,8 @@
 An edit set is a list of operations applied together and undone together. The operations:
 
     set      a variant of a component: `--set Wall_0003.style=plain`, `--set Wall_0003.material=stone`
+    restyle  a variant of every component of a category, as one opinion on its class:
+             `--set window.style=arched` (a component's own `set` still wins over it)
     resize   a component's full extent: `--set Window_0012.size=1.2,0,1.6` (0 keeps that axis)
     add      a component on a wall face: `--add window --on Wall_0003 --uv 0.3,0.5 --size 1.0,1.4`
     remove   a component (deactivated, so a DCC can still see and restore it): `--remove Chimney_0002`
@@ -19,7 +21,7 @@ from typing import Annotated, Literal, TypeVar, Union
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, field_validator
 
 from bb_usd.errors import InputError
-from bb_usd.layout import USD_NAME, Box, FiniteFloat, PositiveFloat
+from bb_usd.layout import CATEGORIES, USD_NAME, Box, FiniteFloat, PositiveFloat
 
 # The categories `edit --regenerate` can resample: those an `add` can put on a wall.
 REGENERABLE = ("door", "window", "balcony", "awning", "pipe")
@@ -42,6 +44,21 @@ class SetVariant(_Op):
 
     def describe(self) -> str:
         return f"set {self.target}.{self.key} = {self.value}"
+
+
+class Restyle(_Op):
+    op: Literal["restyle"] = "restyle"
+    category: str
+    key: VariantKey
+    value: str = Field(min_length=1)
+
+    @field_validator("category", mode="before")
+    @classmethod
+    def _known_category(cls, value: object) -> str:
+        return Box._known_category(value)
+
+    def describe(self) -> str:
+        return f"set every {self.category}'s {self.key} = {self.value}"
 
 
 class Resize(_Op):
@@ -87,7 +104,7 @@ class Move(_Op):
         return f"move {self.target} by {','.join(f'{v:g}' for v in self.by)} m"
 
 
-EditOp = Annotated[Union[SetVariant, Resize, Add, Remove, Move], Field(discriminator="op")]
+EditOp = Annotated[Union[SetVariant, Restyle, Resize, Add, Remove, Move], Field(discriminator="op")]
 EDIT_OPS = TypeAdapter(list[EditOp])
 
 
@@ -119,16 +136,21 @@ def _validated(op: type[OpT], flag: str, **fields: object) -> OpT:
         raise InputError(f"{flag}: {where}: {error['msg'].removeprefix('Value error, ')}") from None
 
 
-def parse_set(text: str) -> SetVariant | Resize:
-    """`ID.key=value`, where key is style, material or size."""
+def parse_set(text: str) -> SetVariant | Restyle | Resize:
+    """`ID.key=value`, where key is style, material or size; or `category.key=value` (a
+    lower-case category name, e.g. window.style=arched) for style or material."""
     target, dot, rest = text.partition(".")
     key, equals, value = rest.partition("=")
     if not (dot and equals and target and key and value):
         raise InputError(f"--set: expected ID.key=value (e.g. Wall_0003.style=plain), got {text!r}")
-    if key == "size":
+    category = target in CATEGORIES
+    if key == "size" and not category:
         return _validated(Resize, "--set", target=target, size=_numbers(value, 3, "--set size"))
     if key not in ("style", "material"):
-        raise InputError(f"--set: {key!r} is not an editable attribute (editable: style, material, size)")
+        editable = "style, material" if category else "style, material, size"
+        raise InputError(f"--set: {key!r} is not an editable attribute of {target} (editable: {editable})")
+    if category:
+        return _validated(Restyle, "--set", category=target, key=key, value=value)
     return _validated(SetVariant, "--set", target=target, key=key, value=value)
 
 

@@ -15,6 +15,8 @@ chimney"); each clause is read for what it does and what it is about:
 - **set** (anything else): the style and/or material the clause names for that category
   ("red brick" names brick_red); if it names none, the value nearest to what it says about the
   look ("dark metal"), by MiniLM similarity, when that is close enough (SIMILARITY_FLOOR).
+  A clause about a whole category ("make all the windows arched": no storey, no side) is one
+  Restyle of the category's class; one limited to a storey or a side sets each component.
 
 What cannot be mapped (no category, no value, nothing matching) is returned with the reason,
 so the caller can say so; nothing is guessed silently.
@@ -30,7 +32,7 @@ import numpy as np
 
 from bb_usd.assets.library import load_library
 from bb_usd.assets.templates import Template, Value, templates
-from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Remove, SetVariant
+from bb_usd.edit_ops import REGENERABLE, Add, EditOp, Remove, Restyle, SetVariant, VariantKey
 from bb_usd.layout import OPENINGS, Box, Component, RuleLayout
 from bb_usd.planners.phrases import (
     FILLER,
@@ -83,7 +85,11 @@ def _matching(layout: RuleLayout, clause: str) -> tuple[list[str], list[Componen
     return categories, chosen
 
 
-def _set_ops(clause: str, components: list[Component], template: Template, nearest: Nearest | None) -> list[EditOp]:
+def _set_ops(
+    clause: str, category: str, components: list[Component], whole: bool, template: Template, nearest: Nearest | None
+) -> list[EditOp]:
+    """The clause's style and material for `components`; for a whole category (no storey or
+    side named), one Restyle of its class instead of one set per component."""
     family = named_value(template.style_names, clause)
     material = named_value(template.material_names, clause)
     wanted = _value_words(clause)
@@ -95,13 +101,11 @@ def _set_ops(clause: str, components: list[Component], template: Template, neare
                 family = style_guess
             else:
                 material = material_guess
-    ops: list[EditOp] = []
-    for comp in components:
-        if family is not None:
-            ops.append(SetVariant(target=comp.id, key="style", value=family))
-        if material is not None:
-            ops.append(SetVariant(target=comp.id, key="material", value=material))
-    return ops
+    named: tuple[tuple[VariantKey, str | None], ...] = (("style", family), ("material", material))
+    chosen = [(key, value) for key, value in named if value is not None]
+    if whole:
+        return [Restyle(category=category, key=key, value=value) for key, value in chosen]
+    return [SetVariant(target=comp.id, key=key, value=value) for comp in components for key, value in chosen]
 
 
 def _value_words(clause: str) -> str:
@@ -207,10 +211,12 @@ def parse_instruction(text: str, layout: RuleLayout, nearest: Nearest | None = N
             result.ops.extend(Remove(target=c.id) for c in components)
             continue
         before = len(result.ops)
+        phrase = read_phrase(clause)
+        whole = phrase.zone is None and phrase.side is None
         for category in categories:
-            result.ops.extend(
-                _set_ops(clause, [c for c in components if c.category == category], templates()[category], nearest)
-            )
+            members = [c for c in components if c.category == category]
+            if members:
+                result.ops.extend(_set_ops(clause, category, members, whole, templates()[category], nearest))
         if len(result.ops) == before:
             result.unmapped.append(f"'{clause}': names no {' or '.join(categories)} style or material")
     return result

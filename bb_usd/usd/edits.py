@@ -31,7 +31,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 
 from bb_usd.assets.library import load_library
 from bb_usd.assets.templates import templates
-from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, SetVariant
+from bb_usd.edit_ops import Add, EditSet, Move, Remove, Resize, Restyle, SetVariant
 from bb_usd.errors import InputError
 from bb_usd.files import replacing, write_atomically
 from bb_usd.layout import OPENINGS, Attachment, Box, Component, Face, RuleLayout, Style, component_id
@@ -39,6 +39,7 @@ from bb_usd.pcg.build import PCG_VERSION, ComponentGeometry, all_inputs, build_g
 from bb_usd.pcg.payload import GEOM_PRIM, payload_header, payload_inputs_hash
 from bb_usd.rules import ATTACH_TARGETS, GRID_M, face_uv, overlap_volume, wall_normal_axis
 from bb_usd.usd import schemas as S
+from bb_usd.usd.classes import choices_path, class_path
 from bb_usd.usd.lock import serialised
 from bb_usd.usd.purposes import PROXY_PRIM, extents_hint, set_proxy_box
 from bb_usd.usd.read_stage import Building, all_component_names, open_building
@@ -94,7 +95,7 @@ def _set_variant(building: Building, op: SetVariant, where: str) -> None:
         host = building.layout.component(comp.attachment.target) if comp.attachment else None
         host_style = host.style.family if host and host.style else None
         template.check_stands_on(op.value, host.category if host else None, host_style, f"{where}: {op.target}.style")
-    variant_set = STYLE_SET if op.key == "style" else MATERIAL_SET
+    variant_set = _variant_set(op.key)
     prim = building.prim(op.target)
     variants = prim.GetVariantSets().GetVariantSet(variant_set)
     if op.value not in variants.GetVariantNames():
@@ -102,9 +103,32 @@ def _set_variant(building: Building, op: SetVariant, where: str) -> None:
     _author_choice(prim, op.key, op.value, f"edit: {op.describe()}")
 
 
+def _restyle(building: Building, op: Restyle, where: str) -> None:
+    """One selection on the category's class: every component of it that has no opinion of its
+    own follows. Each one must be able to take the value, as a per-component set checks."""
+    members = [c for c in building.layout.components if c.category == op.category]
+    if not members:
+        raise InputError(f"{where}: this building has no {op.category}")
+    template = templates()[op.category]
+    template.check(op.key, op.value, f"{where}: {op.category}.{op.key}")
+    for comp in members:
+        if op.key == "style":
+            host = building.layout.component(comp.attachment.target) if comp.attachment else None
+            host_style = host.style.family if host and host.style else None
+            template.check_stands_on(op.value, host.category if host else None, host_style, f"{where}: {comp.id}.style")
+        variants = building.prim(comp.id).GetVariantSets().GetVariantSet(_variant_set(op.key))
+        if op.value not in variants.GetVariantNames():
+            raise InputError(f"{where}: {comp.id} has no {_variant_set(op.key)} variant {op.value!r}")
+    _author_choice(building.stage.OverridePrim(class_path(op.category)), op.key, op.value, f"edit: {op.describe()}")
+
+
+def _variant_set(key: str) -> str:
+    return STYLE_SET if key == "style" else MATERIAL_SET
+
+
 def _author_choice(prim: Usd.Prim, key: str, value: str, rationale: str) -> None:
     """Select the variant and record it in BBStyleAPI, with the edit as its source."""
-    prim.GetVariantSets().GetVariantSet(STYLE_SET if key == "style" else MATERIAL_SET).SetVariantSelection(value)
+    prim.GetVariantSets().SetSelection(_variant_set(key), value)
     prim.ApplyAPI(S.STYLE_API)
     attribute = S.ATTR_STYLE_FAMILY if key == "style" else S.ATTR_STYLE_MATERIAL
     prim.CreateAttribute(attribute, Sdf.ValueTypeNames.String).Set(value)
@@ -246,15 +270,18 @@ def _add(building: Building, op: Add, where: str) -> str:
         library.retrieve(new.category, None, new.size_m, "wall").name,
     )
     define_component(building.stage, new, paths[new.id], layout, library, geometry, paths)
-    prim = building.stage.GetPrimAtPath(paths[new.id])
-    _author_choice(prim, "style", palette.family, palette.rationale)
-    _author_choice(prim, "material", palette.material, palette.rationale)
+    # Its generated choice, like a planner's: a class opinion, now or later, still restyles it.
+    choices = building.stage.OverridePrim(choices_path(new.id))
+    _author_choice(choices, "style", palette.family, palette.rationale)
+    _author_choice(choices, "material", palette.material, palette.rationale)
     return new.id
 
 
 def _apply(building: Building, op, where: str) -> str:
     if isinstance(op, SetVariant):
         _set_variant(building, op, where)
+    elif isinstance(op, Restyle):
+        _restyle(building, op, where)
     elif isinstance(op, Resize):
         _resize(building, op, where)
     elif isinstance(op, Move):

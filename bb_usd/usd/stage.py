@@ -2,12 +2,13 @@
 
 Files, all in one output folder:
 - `layout.usda`: the hierarchy, schemas, box attributes, semantics labels, extentsHint (by
-  purpose), each component's render `Geom` and its `Proxy` box (`purposes.py`), and the
-  `style` and `material` variant sets with every variant's payload and bindings. Its
-  default selections are the planner-free choice (the asset retrieved by size ratio, with its
-  default material).
-- `styles.usda`: only the planner's variant selections and the BBStyleAPI attributes, so
-  re-planning never touches layout.usda.
+  purpose), each component's render `Geom` and its `Proxy` box (`purposes.py`), the
+  `style` and `material` variant sets with every variant's payload and bindings, and the
+  category classes every component inherits (`classes.py`). Its default selections, on each
+  component's `/_choices/<id>` class, are the planner-free choice (the asset retrieved by
+  size ratio, with its default material).
+- `styles.usda`: only the planner's variant selections and the BBStyleAPI attributes (on the
+  same `/_choices/<id>` classes), so re-planning never touches layout.usda.
 - `edits.usda`: created empty once and never overwritten; user edits land there.
 - `building.usda`: the root: sublayers [edits, styles, layout] (strongest first).
 
@@ -23,10 +24,11 @@ import numpy as np
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdSemantics, UsdShade, Vt
 
 from bb_usd.assets.library import AssetLibrary
-from bb_usd.layout import Component, RuleLayout
+from bb_usd.layout import CATEGORIES, Component, RuleLayout
 from bb_usd.pcg.build import ComponentGeometry, geometry_path
 from bb_usd.pcg.payload import GEOM_PRIM
 from bb_usd.usd import schemas as S
+from bb_usd.usd.classes import add_class_inherits, choices_path, define_classes
 from bb_usd.usd.layers import create_stage
 from bb_usd.usd.purposes import define_proxy, extents_hint, set_display_colour
 
@@ -143,6 +145,7 @@ def define_component(
     with it, and so is a component that `bb-usd edit --add` puts into edits.usda."""
     prim = stage.DefinePrim(path, S.COMPONENT_TYPE)
     Usd.ModelAPI(prim).SetKind(Kind.Tokens.group)
+    choices = add_class_inherits(prim, comp.category)
     prim.GetAttribute(S.ATTR_CATEGORY).Set(comp.category)
     prim.GetAttribute(S.ATTR_SIZE).Set(Gf.Vec3f(*comp.size_m))
     if comp.box_index is not None:
@@ -191,7 +194,7 @@ def define_component(
             geom.GetPayloads().AddPayload(Sdf.Payload(f"./{geometry_path(comp.id, style.name)}"))
             for part, material in style.fixed_materials.items():
                 _bind(stage, geom.GetPath().AppendChild(part), material)
-    styles.SetVariantSelection(default.name)
+    styles.ClearVariantSelection()  # the selections go on the choices class, below the category's
 
     materials = prim.GetVariantSets().AddVariantSet(MATERIAL_SET)
     for material in library.materials(comp.category):
@@ -201,7 +204,9 @@ def define_component(
             _bind(stage, geom.GetPath(), material)
             _bind(stage, proxy.GetPath(), material)
             set_display_colour(proxy, _look_colour(stage, material))
-    materials.SetVariantSelection(default.default_material)
+    materials.ClearVariantSelection()
+    choices.GetVariantSets().SetSelection(STYLE_SET, default.name)
+    choices.GetVariantSets().SetSelection(MATERIAL_SET, default.default_material)
 
 
 def write_layout_layer(
@@ -212,6 +217,7 @@ def write_layout_layer(
     _define_building(stage, layout, name)
     _record_sampling(stage, layout)
     _define_looks(stage, library)
+    define_classes(stage, set(CATEGORIES))
     paths = prim_paths(layout)
     for comp in sorted(layout.components, key=lambda c: len(paths[c.id].pathString)):
         define_component(stage, comp, paths[comp.id], layout, library, geometry[comp.id], paths)
@@ -221,14 +227,14 @@ def write_layout_layer(
 
 
 def write_styles_layer(path: Path, layout: RuleLayout) -> Path:
-    """Author styles.usda: the planner's variant selections and BBStyleAPI attributes only."""
+    """Author styles.usda: the planner's variant selections and BBStyleAPI attributes only, on
+    each component's choices class (`classes.py`), so a category class opinion still wins."""
     stage = create_stage(path, ROOT_PRIM)
     stage.OverridePrim(f"/{ROOT_PRIM}")
-    for comp_id, prim_path in prim_paths(layout).items():
-        comp = layout.component(comp_id)
+    for comp in layout.components:
         if comp.style is None:
             continue
-        prim = stage.OverridePrim(prim_path)
+        prim = stage.OverridePrim(choices_path(comp.id))
         prim.ApplyAPI(S.STYLE_API)
         prim.GetVariantSets().GetVariantSet(STYLE_SET).SetVariantSelection(comp.style.family)
         prim.GetVariantSets().GetVariantSet(MATERIAL_SET).SetVariantSelection(comp.style.material)

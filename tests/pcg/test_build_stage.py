@@ -153,12 +153,16 @@ def test_material_switch_changes_the_binding_not_the_geometry(house):
 
 
 def test_planner_choices_live_in_styles_usda(house):
+    """On the wall's choices class (usd/classes.py), in styles.usda over the default in layout.usda."""
     styles = Sdf.Layer.FindOrOpen(str(house / "styles.usda"))
-    spec = styles.GetPrimAtPath("/Building/Wall_0000")
+    spec = styles.GetPrimAtPath("/_choices/Wall_0000")
     assert spec.specifier == Sdf.SpecifierOver
     assert spec.variantSelections["material"] == "brick_red"  # "red brick" in the prompt
     layout_layer = Sdf.Layer.FindOrOpen(str(house / "layout.usda"))
-    assert layout_layer.GetPrimAtPath("/Building/Wall_0000").variantSelections["style"]
+    assert layout_layer.GetPrimAtPath("/_choices/Wall_0000").variantSelections["style"]
+    assert dict(layout_layer.GetPrimAtPath("/Building/Wall_0000").variantSelections) == {}  # the class can win
+    stage = Usd.Stage.Open(str(house / "building.usda"), Usd.Stage.LoadNone)
+    assert stage.GetPrimAtPath("/Building/Wall_0000").GetVariantSets().GetVariantSelection("material") == "brick_red"
 
 
 def _mesh(path: Path, prim: str) -> trimesh.Trimesh:

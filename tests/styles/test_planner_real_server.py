@@ -19,7 +19,8 @@ from bb_usd.layout import RuleLayout
 from bb_usd.planners import check_styles
 from bb_usd.planners.openai_chat import OpenAIPlanner
 from bb_usd.usd import schemas as S
-from bb_usd.usd.stage import MATERIAL_SET, STYLE_SET, prim_paths, write_styles_layer
+from bb_usd.usd.classes import choices_path
+from bb_usd.usd.stage import MATERIAL_SET, STYLE_SET, write_styles_layer
 
 from planner_helpers import small_house, unset_llm_environment
 
@@ -117,9 +118,8 @@ def test_the_planner_styles_a_house_through_the_real_server(real_llm, house, cap
 
     # ... and the choices land in the stage's styles layer.
     styles = Sdf.Layer.FindOrOpen(str(write_styles_layer(tmp_path / "styles.usda", styled)))
-    for comp_id, path in prim_paths(styled).items():
-        comp = styled.component(comp_id)
-        spec = styles.GetPrimAtPath(path)
+    for comp in styled.components:
+        spec = styles.GetPrimAtPath(choices_path(comp.id))
         assert spec.variantSelections[STYLE_SET] == comp.style.family
         assert spec.variantSelections[MATERIAL_SET] == comp.style.material
         assert spec.attributes[S.ATTR_STYLE_SOURCE].default == "openai"
