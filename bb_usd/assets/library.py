@@ -16,12 +16,13 @@ from pathlib import Path
 import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdShade
 
-from bb_usd.assets.specs import Border, TileSpec
+from bb_usd.assets.specs import Border, ProfileSpec, TileSpec
 from bb_usd.errors import InputError
-from bb_usd.layout import CATEGORIES
+from bb_usd.layout import CATEGORIES, OPENINGS
 from bb_usd.vectors import vec3
 
-STRETCH_RULES = ("scale", "fixed-border", "tile")
+STRETCH_RULES = ("scale", "fixed-border", "tile", "profile")
+PROFILE_PIECES = {"arch": ("arch", "glass", "leaf", "tympanum"), "round": ("frame", "glass", "tympanum")}
 
 
 def stands_on(mounts: tuple[str, ...], host: str | None, host_style: str | None = None) -> bool:
@@ -44,6 +45,10 @@ def mount_parts(mount: str) -> tuple[str, str]:
     return category, style
 
 
+# Where an opening's asset declares no setback: the frame's outer face 5 cm behind the wall's.
+DEFAULT_SETBACK_M = 0.05
+
+
 @dataclass(frozen=True)
 class AssetStyle:
     category: str
@@ -57,9 +62,12 @@ class AssetStyle:
     stretch_axes: str  # the axes the asset stretches on (others keep natural size)
     border: Border  # the slice border of fixed-border parts
     tiles: dict[str, TileSpec]  # tile sub-components' parameters
+    profiles: dict[str, ProfileSpec]  # profile sub-components' outlines
     fixed_materials: dict[str, str]
     mounts: tuple[str, ...]  # the categories it stands on; empty: any its category attaches to
     path: Path
+    # Doors and windows: how far the frame's outer face sits behind its wall's outer face (m).
+    setback_m: float = 0.0
 
     @property
     def asset_id(self) -> str:
@@ -70,8 +78,9 @@ class AssetStyle:
         return tuple(self.stretch)
 
     def part_meshes(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """The natural-size (vertices, triangles) of each scale and fixed-border sub-component."""
-        return _part_meshes(self.path, tuple(n for n, rule in self.stretch.items() if rule != "tile"))
+        """The natural-size (vertices, triangles) of each scale and fixed-border sub-component
+        (tile and profile parts are drawn at each size instead)."""
+        return _part_meshes(self.path, tuple(n for n, rule in self.stretch.items() if rule not in ("tile", "profile")))
 
 
 @dataclass(frozen=True)
@@ -133,9 +142,11 @@ def _read_style(path: Path) -> AssetStyle:
             stretch_axes=str(meta["stretchAxes"]),
             border=Border.from_flat(meta["border"]),
             tiles={name: TileSpec.from_custom_data(dict(spec)) for name, spec in dict(meta["tiles"]).items()},
+            profiles={name: ProfileSpec.from_custom_data(dict(s)) for name, s in dict(meta["profiles"]).items()},
             fixed_materials=dict(meta["fixedMaterials"]),
             mounts=tuple(meta["mounts"]),
             path=path,
+            setback_m=float(meta.get("setback", DEFAULT_SETBACK_M if meta["category"] in OPENINGS else 0.0)),
         )
     except KeyError as exc:
         raise InputError(f"{path}: asset metadata lacks {exc.args[0]!r}") from None
@@ -148,6 +159,15 @@ def _read_style(path: Path) -> AssetStyle:
             )
         if rule == "tile" and name not in style.tiles:
             raise InputError(f"{path}: tile sub-component {name!r} has no tile parameters")
+        if rule == "profile":
+            profile = style.profiles.get(name)
+            if profile is None or profile.piece not in PROFILE_PIECES.get(profile.head, ()):
+                raise InputError(
+                    f"{path}: profile sub-component {name!r} needs a profile with a head of "
+                    f"{' or '.join(PROFILE_PIECES)} and one of its pieces"
+                )
+    if not (np.isfinite(style.setback_m) and style.setback_m >= 0):
+        raise InputError(f"{path}: setback must be a distance of 0 m or more, got {style.setback_m}")
     return style
 
 

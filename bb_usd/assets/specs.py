@@ -1,7 +1,7 @@
 """What an asset file declares about how its parts follow a component's size: the rigid borders
-of a fixed-border part (`Border`) and the repeat of a tiled part (`TileSpec`). Both are stored in
-the asset's `bb` customData; PCG reads them here and applies them (`pcg/stretch.py`,
-`pcg/tiles.py`).
+of a fixed-border part (`Border`), the repeat of a tiled part (`TileSpec`) and the outline of a
+curved opening part (`ProfileSpec`). All are stored in the asset's `bb` customData; PCG reads
+them here and applies them (`pcg/stretch.py`, `pcg/tiles.py`, `pcg/profiles.py`).
 """
 
 from __future__ import annotations
@@ -63,4 +63,26 @@ class TileSpec:
             outer=bool(data["outer"]),
             rise=float(data["rise"]),
             clip=str(data["clip"]),
+        )
+
+
+@dataclass(frozen=True)
+class ProfileSpec:
+    head: str  # arch | round
+    piece: str  # frame | arch | glass | leaf | tympanum (pcg/profiles.py)
+    bar: float  # the frame's width in the face
+    sill: float  # the frame's depth at the bottom
+    depth: float  # along y at the asset's natural depth
+
+    def to_custom_data(self) -> dict:
+        return {"head": self.head, "piece": self.piece, "bar": self.bar, "sill": self.sill, "depth": self.depth}
+
+    @classmethod
+    def from_custom_data(cls, data: dict) -> "ProfileSpec":
+        return cls(
+            head=str(data["head"]),
+            piece=str(data["piece"]),
+            bar=float(data["bar"]),
+            sill=float(data["sill"]),
+            depth=float(data["depth"]),
         )

@@ -32,9 +32,12 @@ from manifold3d import Manifold
 from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdShade, Vt
 
 import bb_usd  # noqa: F401  (registers the schema plugin before any stage use)
+from bb_usd.assets.library import DEFAULT_SETBACK_M
 from bb_usd.assets.specs import TileSpec
 from bb_usd.authoring import shapes
 from bb_usd.authoring.shapes import AssetShape
+from bb_usd.layout import OPENINGS
+from bb_usd.pcg.profiles import build_profile
 from bb_usd.pcg.tiles import build_tiles
 from bb_usd.usd.layers import create_stage
 
@@ -57,6 +60,8 @@ class StyleEntry:
     # grammar puts signs and lamps on facades, rooftop units, antennas and dormers on roofs);
     # empty: any the rules attach the category to.
     mounts: tuple[str, ...] = ()
+    # Doors and windows: how far the frame's outer face sits behind the wall's outer face.
+    setback_m: float = DEFAULT_SETBACK_M
 
 
 # Materials: name -> (diffuse RGB, roughness, metallic, opacity, description). The description is
@@ -661,7 +666,9 @@ def write_style_asset(
         }
     )
     shape = entry.shape(entry.size_ratio)
-    solids = {name: solid for name, (rule, solid) in shape.parts.items() if rule != "tile"}
+    profiles = {name: spec for name, (rule, spec) in shape.parts.items() if rule == "profile"}
+    solids = {name: solid for name, (rule, solid) in shape.parts.items() if rule not in ("tile", "profile")}
+    solids |= {name: build_profile(spec, entry.size_ratio, entry.size_ratio) for name, spec in profiles.items()}
     tiles = {name: spec for name, (rule, spec) in shape.parts.items() if rule == "tile"}
     root.SetCustomDataByKey(
         "bb",
@@ -676,12 +683,14 @@ def write_style_asset(
             "stretchAxes": shape.stretch_axes,
             "border": Vt.DoubleArray(shape.border.flat()),
             "tiles": {name: spec.to_custom_data() for name, spec in tiles.items()},
+            "profiles": {name: spec.to_custom_data() for name, spec in profiles.items()},
             "fixedMaterials": dict(entry.fixed_materials),
             "mounts": Vt.StringArray(list(entry.mounts)),
+            **({"setback": float(entry.setback_m)} if category in OPENINGS else {}),
         },
     )
     for name, (rule, item) in shape.parts.items():
-        solid = item if rule != "tile" else build_tiles(item, entry.size_ratio, solids.get(item.clip))
+        solid = build_tiles(item, entry.size_ratio, solids.get(item.clip)) if rule == "tile" else solids[name]
         material = entry.fixed_materials.get(name, entry.default_material or default_material)
         _define_part_mesh(stage, f"/{entry.name}/{name}", solid, MATERIALS[material][0])
     _add_material_variants(stage, root, materials, entry.default_material or default_material, entry.fixed_materials)

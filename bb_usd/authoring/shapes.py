@@ -3,7 +3,8 @@
 Each builder takes the style's natural size (w, d, h) and returns an `AssetShape`: its named
 sub-components with their stretch rules, and the slice border and stretching axes that PCG
 applies (bb_usd.pcg.stretch). A `scale` or `fixed-border` part is a solid modelled here; a
-`tile` part is a `TileSpec`, built by bb_usd.pcg.tiles at any size.
+`tile` part is a `TileSpec`, built by bb_usd.pcg.tiles at any size, and a `profile` part (an
+arch, a round window) a `ProfileSpec`, drawn by bb_usd.pcg.profiles at any size.
 
 Canonical frame: x along the face (width), y out of the building (+y outward, the wall side is
 -y), z up, centred on the box. Openings are rectangular in outline whatever their style, so
@@ -17,20 +18,18 @@ frame, and only the library writer uses them.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from manifold3d import CrossSection, Manifold, OpType
 
-from bb_usd.assets.specs import Border, TileSpec
-
-SEGMENTS = 24  # around a full circle
+from bb_usd.assets.specs import Border, ProfileSpec, TileSpec
+from bb_usd.pcg.profiles import SEGMENTS, extrude_xz, rect, ring
 
 
 @dataclass(frozen=True)
 class AssetShape:
-    parts: dict[str, tuple[str, Manifold | TileSpec]]  # name -> (stretch rule, solid or tile spec)
+    parts: dict[str, tuple[str, Manifold | TileSpec | ProfileSpec]]  # name -> (stretch rule, solid or spec)
     border: Border = field(default_factory=Border)
     stretch_axes: str = "xyz"
 
@@ -46,36 +45,10 @@ def union(*solids: Manifold) -> Manifold:
     return Manifold.batch_boolean(list(solids), OpType.Add)
 
 
-def extrude_xz(outline: CrossSection, depth: float, y: float = 0.0) -> Manifold:
-    """An outline drawn in the (x, z) plane, given thickness `depth` along y around `y`."""
-    solid = Manifold.extrude(outline, depth)
-    return solid.transform(np.array([[1, 0, 0, 0], [0, 0, -1, y + depth / 2], [0, 1, 0, 0]], dtype=float))
-
-
 def extrude_yz(outline: CrossSection, length: float) -> Manifold:
     """A profile drawn in the (y, z) plane, run along x over `length`, centred."""
     solid = Manifold.extrude(outline, length)
     return solid.transform(np.array([[0, 0, 1, -length / 2], [1, 0, 0, 0], [0, 1, 0, 0]], dtype=float))
-
-
-def rect(x0: float, x1: float, z0: float, z1: float) -> CrossSection:
-    return CrossSection([[(x0, z0), (x1, z0), (x1, z1), (x0, z1)]])
-
-
-def arch(x0: float, x1: float, z0: float, spring: float) -> CrossSection:
-    """A round-headed outline: straight sides from z0 up to `spring`, then a semicircle."""
-    r = (x1 - x0) / 2
-    cx = (x0 + x1) / 2
-    points = [(x0, z0), (x1, z0), (x1, spring)]
-    points += [
-        (cx + r * math.cos(a), spring + r * math.sin(a)) for a in np.linspace(0, math.pi, SEGMENTS // 2 + 1)[1:-1]
-    ]
-    points += [(x0, spring)]
-    return CrossSection([points])
-
-
-def disc(cx: float, cz: float, r: float) -> CrossSection:
-    return CrossSection.circle(r, SEGMENTS).translate((cx, cz))
 
 
 def cylinder_z(radius: float, height: float, centre=(0.0, 0.0, 0.0), top_radius: float | None = None) -> Manifold:
@@ -88,10 +61,6 @@ def hull(points) -> Manifold:
 
 
 # --- openings -----------------------------------------------------------------------------------
-
-
-def _ring(w: float, h: float, bar: float, sill: float) -> CrossSection:
-    return rect(-w / 2, w / 2, -h / 2, h / 2) - rect(-w / 2 + bar, w / 2 - bar, -h / 2 + sill, h / 2 - bar)
 
 
 def window(
@@ -111,30 +80,19 @@ def window(
     parts: dict = {}
     border = Border(((bar, bar), (0, 0), (sill, bar)))
     if head == "flat":
-        parts["frame"] = ("fixed-border", extrude_xz(_ring(w, h, bar, sill), d))
+        parts["frame"] = ("fixed-border", extrude_xz(ring(w, h, bar, sill), d))
         parts["glass"] = (
             "scale",
             box((inner[1] - inner[0], glass_d, inner[3] - inner[2]), (0, 0, (inner[2] + inner[3]) / 2)),
         )
-    elif head == "arch":
-        r = (inner[1] - inner[0]) / 2
-        spring = inner[3] - r
-        opening = arch(inner[0], inner[1], inner[2], spring)
-        curve = (opening - arch(inner[0] + bar, inner[1] - bar, inner[2], spring)) - rect(
-            inner[0], inner[1], inner[2], spring
-        )
-        parts["frame"] = ("fixed-border", extrude_xz(_ring(w, h, bar, sill), d))
-        parts["arch"] = ("fixed-border", extrude_xz(curve, d))
-        parts["glass"] = ("fixed-border", extrude_xz(opening - curve, glass_d))
-        parts["tympanum"] = ("fixed-border", extrude_xz(rect(*inner) - opening, d / 2))
-        border = Border(((bar, bar), (0, 0), (sill, bar + r)))
-    elif head == "round":
-        r = min(inner[1] - inner[0], inner[3] - inner[2]) / 2
-        cz = (inner[2] + inner[3]) / 2
-        circle_ring = disc(0, cz, r) - disc(0, cz, r - bar)
-        parts["frame"] = ("fixed-border", extrude_xz(_ring(w, h, bar, sill) + circle_ring, d))
-        parts["glass"] = ("scale", extrude_xz(disc(0, cz, r - bar), glass_d))
-        parts["tympanum"] = ("scale", extrude_xz(rect(*inner) - disc(0, cz, r), d / 2))
+    elif head in ("arch", "round"):
+        # Drawn at every size (pcg/profiles.py), so the arch or circle stays one.
+        depths = {"frame": d, "arch": d, "glass": glass_d, "tympanum": d / 2}
+        pieces = ("arch", "glass", "tympanum") if head == "arch" else ("frame", "glass", "tympanum")
+        if head == "arch":
+            parts["frame"] = ("fixed-border", extrude_xz(ring(w, h, bar, sill), d))
+        for piece in pieces:
+            parts[piece] = ("profile", ProfileSpec(head, piece, bar, sill, depths[piece]))
     parts["muntins"] = (
         "tile",
         TileSpec(
@@ -152,7 +110,7 @@ def window(
 def door(size, *, kind: str, bar: float = 0.07) -> AssetShape:
     w, d, h = size
     leaf_d = 0.05
-    frame = extrude_xz(_ring(w, h, bar, 0.0), d)
+    frame = extrude_xz(ring(w, h, bar, 0.0), d)
     inside = (-w / 2 + bar, w / 2 - bar, -h / 2, h / 2 - bar)
     leaf_box = box((inside[1] - inside[0], leaf_d, inside[3] - inside[2]), (0, 0, (inside[2] + inside[3]) / 2))
     border = Border(((bar, bar), (0, 0), (0, bar)))
@@ -230,15 +188,11 @@ def door(size, *, kind: str, bar: float = 0.07) -> AssetShape:
         }
         border = Border(((bar, bar), (0, 0), (0, bar + housing_h)))
     elif kind == "arched":
-        r = (inside[1] - inside[0]) / 2
-        spring = inside[3] - r
-        opening = arch(inside[0], inside[1], inside[2], spring)
         parts = {
             "frame": ("fixed-border", frame),
-            "leaf": ("fixed-border", extrude_xz(opening, leaf_d)),
-            "tympanum": ("fixed-border", extrude_xz(rect(*inside) - opening, d / 2)),
+            "leaf": ("profile", ProfileSpec("arch", "leaf", bar, 0.0, leaf_d)),
+            "tympanum": ("profile", ProfileSpec("arch", "tympanum", bar, 0.0, d / 2)),
         }
-        border = Border(((bar, bar), (0, 0), (0, bar + r)))
     elif kind == "revolving":
         r = (inside[1] - inside[0]) / 2
         zc, height = (inside[2] + inside[3]) / 2, inside[3] - inside[2]

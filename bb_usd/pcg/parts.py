@@ -2,9 +2,11 @@
 
     asset parts at natural size --stretch rules--> canonical box --quarter turns--> component frame
 
-A railing box as deep as a balcony is built as several such runs (`railing_runs`).
+A railing box as deep as a balcony is built as several such runs (`railing_runs`); a door or
+window fitted through its wall's thickness is set back toward the outer face (`set_back`).
 `scale` and `fixed-border` parts are the asset's own meshes moved by bb_usd.pcg.stretch; `tile`
-parts are rebuilt at the new size by bb_usd.pcg.tiles. A wall's parts are then carved: one
+parts are rebuilt at the new size by bb_usd.pcg.tiles, and `profile` parts (arches, round
+windows) by bb_usd.pcg.profiles, so their curves stay circles. A wall's parts are then carved: one
 `batch_boolean` per part subtracts every cutter and every ceded wall box at once. The faces a
 cutter leaves behind (the reveals) keep their provenance through Manifold's original ids and
 are recorded as a `reveals` face subset of the wall body, which takes the wall's material.
@@ -19,7 +21,9 @@ from manifold3d import Manifold, Mesh, OpType
 
 from bb_usd.assets.library import AssetStyle
 from bb_usd.errors import InputError
+from bb_usd.layout import OPENINGS
 from bb_usd.pcg.placement import ComponentInputs
+from bb_usd.pcg.profiles import build_profile
 from bb_usd.pcg.stretch import stretch_vertices, target_size
 from bb_usd.pcg.tiles import build_tiles
 
@@ -85,6 +89,8 @@ def stretched_parts(style: AssetStyle, size) -> dict[str, Manifold]:
     for name, (vertices, triangles) in style.part_meshes().items():
         moved = stretch_vertices(vertices, style.stretch[name], natural, target, style.border)
         solids[name] = to_manifold(moved, triangles, f"{style.path}: sub-component {name!r}")
+    for name, profile in style.profiles.items():
+        solids[name] = build_profile(profile, natural, target)
     for name, spec in style.tiles.items():
         solids[name] = build_tiles(spec, tuple(target), solids.get(spec.clip) if spec.clip else None)
     return {name: solids[name] for name in style.stretch}
@@ -132,6 +138,20 @@ def fitted_rise(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
     return replace(inputs, size=(width, depth, fitted), offset=(ox, oy, oz + (fitted - height) / 2))
 
 
+def set_back(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
+    """An opening's inputs moved toward its wall's outer face (canonical +y): the asset at its
+    own depth, its frame's outer face `style.setback_m` behind the wall's, leaving a reveal
+    outside it; centred in the wall, as fitted, where the wall is too thin for the setback."""
+    width, thickness, height = inputs.size
+    depth = min(float(style.size_ratio[1]), thickness)
+    shift = (thickness - depth) / 2 - style.setback_m
+    if shift <= 0:
+        return inputs
+    (_, b), (_, d) = TURNS[inputs.turns]
+    ox, oy, oz = inputs.offset
+    return replace(inputs, size=(width, depth, height), offset=(ox + b * shift, oy + d * shift, oz))
+
+
 def railing_runs(inputs: ComponentInputs, style: AssetStyle) -> list[ComponentInputs]:
     """The straight runs a railing is built from: itself, or, deeper than RAILING_RUN_DEEPEST_M,
     one run of the asset's own depth along its front (canonical +y) and one along each side,
@@ -163,6 +183,8 @@ def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
     """Every sub-component mesh of a component in the style `style`."""
     if inputs.category == "roof":
         inputs = fitted_rise(inputs, style)
+    elif inputs.category in OPENINGS:
+        inputs = set_back(inputs, style)
     runs = [(run, stretched_parts(style, run.size)) for run in railing_runs(inputs, style)]
     parts = []
     for name in style.stretch:

@@ -72,7 +72,10 @@ def test_structured_categories_have_their_sub_components(category, parts):
 def test_windows_muntins_and_railing_posts_are_tiles_and_frames_are_fixed_border():
     library = load_library()
     for style in library.styles("window"):
-        assert style.stretch["muntins"] == "tile" and style.stretch["frame"] == "fixed-border"
+        frame = "profile" if style.name == "round" else "fixed-border"  # its circle is drawn at each size
+        assert style.stretch["muntins"] == "tile" and style.stretch["frame"] == frame
+    curved = {(c, s.name) for c in ("window", "door") for s in library.styles(c) if "profile" in s.stretch.values()}
+    assert curved == {("window", "arched"), ("window", "round"), ("door", "arched")}
     assert library.style("railing", "bars").stretch["posts"] == "tile"
     assert library.style("pipe", "downpipe").stretch["elbows"] == "fixed-border"
 
@@ -136,9 +139,9 @@ def _inputs(category, style):
 
 
 def test_a_missing_or_broken_sub_component_mesh_names_the_asset_and_the_part(library_copy):
-    path = library_copy / "window" / "arched.usda"
+    path = library_copy / "window" / "casement.usda"
     layer = Sdf.Layer.FindOrOpen(str(path))
-    del layer.GetPrimAtPath("/arched").nameChildren["glass"]
+    del layer.GetPrimAtPath("/casement").nameChildren["glass"]
     layer.Save()
     path = library_copy / "pillar" / "doric.usda"
     stage = Usd.Stage.Open(str(path))
@@ -148,9 +151,9 @@ def test_a_missing_or_broken_sub_component_mesh_names_the_asset_and_the_part(lib
     stage.GetRootLayer().Save()
 
     library = AssetLibrary(library_copy)
-    arched = library.style("window", "arched")
-    with pytest.raises(InputError, match=r"window/arched\.usda: sub-component 'glass' has no Mesh prim"):
-        build_parts(arched, _inputs("window", arched))
+    casement = library.style("window", "casement")
+    with pytest.raises(InputError, match=r"window/casement\.usda: sub-component 'glass' has no Mesh prim"):
+        build_parts(casement, _inputs("window", casement))
     doric = library.style("pillar", "doric")
     with pytest.raises(InputError, match=r"pillar/doric\.usda: sub-component 'shaft'.*not a closed manifold mesh"):
         build_parts(doric, _inputs("pillar", doric))

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bb_usd.assets.library import load_library
+from bb_usd.assets.library import DEFAULT_SETBACK_M, load_library
 from bb_usd.assets.specs import Border, TileSpec
 from bb_usd.layout import CATEGORIES, Attachment, Component, Generator, RuleLayout
 from bb_usd.pcg.build import all_inputs
@@ -261,6 +261,37 @@ def test_an_opening_deeper_than_its_wall_is_fitted_inside_it(thickness):
                     continue
                 y = part.vertices[:, 1] + layout.component("Window_0001").center_m[1]
                 assert y.min() >= -thickness / 2 - 1e-6 and y.max() <= thickness / 2 + 1e-6, f"{style.name}/{part.name}"
+
+
+@pytest.mark.parametrize("face", ["-y", "+y"])
+def test_every_door_and_window_is_set_back_toward_its_walls_outer_face(face):
+    """The frame's outer face DEFAULT_SETBACK_M behind the wall's, where the wall has room;
+    a wall too thin for it keeps the opening centred in its thickness."""
+    layout = wall_with_windows()
+    layout = layout.model_copy(
+        update={
+            "components": [
+                c.model_copy(update={"attachment": c.attachment.model_copy(update={"face": face})})
+                if c.attachment
+                else c
+                for c in layout.components
+            ]
+        }
+    )
+    outward = 1 if face == "+y" else -1
+    inputs = all_inputs(layout)["Window_0001"]
+    assert inputs.size[1] == pytest.approx(0.3)  # fitted through the whole wall
+    for category in ("window", "door"):
+        for style in LIBRARY.styles(category):
+            assert style.setback_m == DEFAULT_SETBACK_M
+            ys = np.concatenate([p.vertices[:, 1] for p in build_parts(style, replace(inputs, category=category))])
+            outer, inner = (ys.max(), ys.min()) if outward > 0 else (-ys.min(), -ys.max())
+            depth = style.size_ratio[1]
+            if depth + 2 * DEFAULT_SETBACK_M < 0.3:
+                assert outer == pytest.approx(0.15 - DEFAULT_SETBACK_M, abs=1e-6), f"{category}/{style.name}"
+                assert inner == pytest.approx(0.15 - DEFAULT_SETBACK_M - depth, abs=1e-6)
+            else:
+                assert outer == pytest.approx(-inner, abs=1e-6), f"{category}/{style.name}"  # centred
 
 
 def test_overlapping_walls_merge_into_their_union_without_doubled_volume():
