@@ -33,7 +33,7 @@ from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdShade, Vt
 
 import bb_usd  # noqa: F401  (registers the schema plugin before any stage use)
 from bb_usd.assets.library import DEFAULT_SETBACK_M
-from bb_usd.assets.specs import TileSpec
+from bb_usd.assets.specs import ProfileSpec, TileSpec
 from bb_usd.authoring import shapes
 from bb_usd.authoring.shapes import AssetShape
 from bb_usd.layout import OPENINGS
@@ -666,10 +666,10 @@ def write_style_asset(
         }
     )
     shape = entry.shape(entry.size_ratio)
-    profiles = {name: spec for name, (rule, spec) in shape.parts.items() if rule == "profile"}
-    solids = {name: solid for name, (rule, solid) in shape.parts.items() if rule not in ("tile", "profile")}
+    profiles = {name: spec for name, (_, spec) in shape.parts.items() if isinstance(spec, ProfileSpec)}
+    tiles = {name: spec for name, (_, spec) in shape.parts.items() if isinstance(spec, TileSpec)}
+    solids = {name: solid for name, (_, solid) in shape.parts.items() if isinstance(solid, Manifold)}
     solids |= {name: build_profile(spec, entry.size_ratio, entry.size_ratio) for name, spec in profiles.items()}
-    tiles = {name: spec for name, (rule, spec) in shape.parts.items() if rule == "tile"}
     root.SetCustomDataByKey(
         "bb",
         {
@@ -689,8 +689,9 @@ def write_style_asset(
             **({"setback": float(entry.setback_m)} if category in OPENINGS else {}),
         },
     )
-    for name, (rule, item) in shape.parts.items():
-        solid = build_tiles(item, entry.size_ratio, solids.get(item.clip)) if rule == "tile" else solids[name]
+    for name in shape.parts:
+        tile = tiles.get(name)
+        solid = build_tiles(tile, entry.size_ratio, solids.get(tile.clip)) if tile else solids[name]
         material = entry.fixed_materials.get(name, entry.default_material or default_material)
         _define_part_mesh(stage, f"/{entry.name}/{name}", solid, MATERIALS[material][0])
     _add_material_variants(stage, root, materials, entry.default_material or default_material, entry.fixed_materials)
