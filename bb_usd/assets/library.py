@@ -66,8 +66,10 @@ class AssetStyle:
     fixed_materials: dict[str, str]
     mounts: tuple[str, ...]  # the categories it stands on; empty: any its category attaches to
     path: Path
-    # Doors and windows: how far the frame's outer face sits behind its wall's outer face (m).
+    # Doors and windows: how far the frame's outer face sits behind its wall's outer face (m),
+    # and how far a bay stands out of it (0: the opening sits within the wall).
     setback_m: float = 0.0
+    projection_m: float = 0.0
 
     @property
     def asset_id(self) -> str:
@@ -147,6 +149,7 @@ def _read_style(path: Path) -> AssetStyle:
             mounts=tuple(meta["mounts"]),
             path=path,
             setback_m=float(meta.get("setback", DEFAULT_SETBACK_M if meta["category"] in OPENINGS else 0.0)),
+            projection_m=float(meta.get("projection", 0.0)),
         )
     except KeyError as exc:
         raise InputError(f"{path}: asset metadata lacks {exc.args[0]!r}") from None
@@ -166,8 +169,11 @@ def _read_style(path: Path) -> AssetStyle:
                     f"{path}: profile sub-component {name!r} needs a profile with a head of "
                     f"{' or '.join(PROFILE_PIECES)} and one of its pieces"
                 )
-    if not (np.isfinite(style.setback_m) and style.setback_m >= 0):
-        raise InputError(f"{path}: setback must be a distance of 0 m or more, got {style.setback_m}")
+    for key, value in (("setback", style.setback_m), ("projection", style.projection_m)):
+        if not (np.isfinite(value) and value >= 0):
+            raise InputError(f"{path}: {key} must be a distance of 0 m or more, got {value}")
+    if style.projection_m > style.size_ratio[1]:
+        raise InputError(f"{path}: projection {style.projection_m} m is more than the asset's depth")
     return style
 
 
@@ -240,11 +246,13 @@ class AssetLibrary:
         self, category: str, family: str | None, size: tuple[float, float, float], host: str | None = None
     ) -> AssetStyle:
         """Category, then style (with none given, those that stand on a box of category `host`,
-        where any does), then the closest size ratio; ties break on the style name."""
+        where any does, and no bay), then the closest size ratio; ties break on the style name."""
         candidates = [self.style(category, family)] if family else self.styles(category)
         if not candidates:
             raise InputError(f"asset library has no {category} styles")
         if not family:
+            # A bay changes the facade: it is chosen by name (a planner, an edit), never by size.
+            candidates = [s for s in candidates if s.projection_m == 0] or candidates
             candidates = [s for s in candidates if stands_on(s.mounts, host)] or candidates
 
         def ratio_distance(style: AssetStyle) -> tuple[float, str]:

@@ -62,6 +62,8 @@ class StyleEntry:
     mounts: tuple[str, ...] = ()
     # Doors and windows: how far the frame's outer face sits behind the wall's outer face.
     setback_m: float = DEFAULT_SETBACK_M
+    # A bay: how far it stands out of the wall's outer face (0: it sits within the wall).
+    projection_m: float = 0.0
 
 
 # Materials: name -> (diffuse RGB, roughness, metallic, opacity, description). The description is
@@ -192,6 +194,16 @@ LIBRARY: dict[str, tuple[tuple[str, ...], str, tuple[StyleEntry, ...]]] = {
                 (1.0, 0.12, 1.8),
                 build(shapes.window, head="arch"),
                 GLASS,
+            ),
+            StyleEntry(
+                "bay",
+                "a projecting bay window, glazed on three faces under its own little roof, of Victorian and "
+                "Edwardian houses",
+                ("victorian", "residential"),
+                (1.8, 0.7, 1.8),
+                build(shapes.bay, projection=0.6),
+                GLASS,
+                projection_m=0.6,
             ),
             StyleEntry(
                 "round",
@@ -686,7 +698,11 @@ def write_style_asset(
             "profiles": {name: spec.to_custom_data() for name, spec in profiles.items()},
             "fixedMaterials": dict(entry.fixed_materials),
             "mounts": Vt.StringArray(list(entry.mounts)),
-            **({"setback": float(entry.setback_m)} if category in OPENINGS else {}),
+            **(
+                {"setback": float(entry.setback_m), "projection": float(entry.projection_m)}
+                if category in OPENINGS
+                else {}
+            ),
         },
     )
     for name in shape.parts:

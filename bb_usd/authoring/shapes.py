@@ -107,6 +107,33 @@ def window(
     return AssetShape(parts=parts, border=border, stretch_axes="xz")
 
 
+def bay(size, *, projection: float, bar: float = 0.08, glass_d: float = 0.02) -> AssetShape:
+    """A bay window: a box standing `projection` out of the wall (canonical +y), glazed on its
+    front and both sides between corner posts, on a sill board and under a head board, capped by
+    its own lean-to roof that rises back to the wall. The rest of the depth, behind, is a frame
+    ring that sits in the wall's hole (PCG seats it there: pcg/parts.seat_opening)."""
+    w, d, h = size
+    wall_y = d / 2 - projection  # the wall's outer face
+    rise = min(0.3, 0.2 * h)  # the roof's, inside the box's height
+    top = h / 2 - rise  # the bay's body below its roof
+    out = wall_y + projection / 2
+    posts = [box((bar, bar, top + h / 2), (x * (w / 2 - bar / 2), d / 2 - bar / 2, (top - h / 2) / 2)) for x in (-1, 1)]
+    frame = union(
+        extrude_xz(ring(w, h, bar, bar), d - projection, (wall_y - d / 2) / 2),
+        box((w, projection, bar), (0, out, -h / 2 + bar / 2)),
+        box((w, projection, bar), (0, out, top - bar / 2)),
+        *posts,
+    )
+    pane_h, pane_z = top - bar - (-h / 2 + bar), (top - bar + (-h / 2 + bar)) / 2
+    glass = union(
+        box((w - 2 * bar, glass_d, pane_h), (0, d / 2 - bar / 2, pane_z)),
+        *(box((glass_d, projection - bar, pane_h), (x * (w / 2 - bar / 2), out - bar / 2, pane_z)) for x in (-1, 1)),
+    )
+    roof = extrude_yz(CrossSection([[(wall_y, top), (d / 2, top), (wall_y, h / 2)]]), w)
+    parts = {"frame": ("fixed-border", frame), "glass": ("fixed-border", glass), "roof": ("fixed-border", roof)}
+    return AssetShape(parts=parts, border=Border(((bar, bar), (0, 0), (bar, bar + rise))), stretch_axes="xz")
+
+
 def door(size, *, kind: str, bar: float = 0.07) -> AssetShape:
     w, d, h = size
     leaf_d = 0.05

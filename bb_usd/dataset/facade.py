@@ -60,6 +60,8 @@ class FacadeRules(Derivation):
                     # A shop front is glazed across its ground storey whatever the upper
                     # storeys do, so it stands in for the bays there too.
                     plan.bays[s], plan.bay_z[s], plan.bay_role[s] = plan.band[s], plan.band_z[s], role
+                elif s == 0 and "bay" in self.palette and fi in self.front.values():
+                    plan.bay_role[s] = "bay"  # a Victorian front's ground-floor windows stand out as bays
             storeys = mass.s1 - mass.s0
             plan.mode = "band" if (rule.banded or glass or len(centres) * storeys > 12) else "bays"
             plan.included = f.along_x or self.rng.random() < rule.side_windows

@@ -41,7 +41,7 @@ STYLE_VOCABULARY: dict[str, dict[str, list[str]]] = {
         "materials": ["brick_red", "brick_yellow", "stone", "concrete", "stucco", "timber", "glass", "metal_panel"],
     },
     "window": {
-        "styles": ["casement", "sliding", "double_hung", "arched", "round", "curtain"],
+        "styles": ["casement", "sliding", "double_hung", "arched", "round", "curtain", "bay"],
         "materials": ["timber", "aluminium", "steel", "pvc"],
     },
     "door": {

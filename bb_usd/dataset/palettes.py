@@ -149,6 +149,8 @@ def choose_palette(spec: BuildingSpec, rng: np.random.Generator) -> dict[str, Ch
         window = pick(rng, {("arched", "timber"): 3, ("arched", "steel"): 1, ("round", "timber"): 0.5})
     glazing_frame = "aluminium" if region in ("modern", "classical") or wall == "glass" else "steel"
     palette["window"] = window
+    if region == "victorian" and function in ("house", "townhouse", "villa"):
+        palette["bay"] = ("bay", window[1])  # the front's ground-floor windows (facade.py)
     palette["band"] = ("curtain", "aluminium") if wall == "glass" else ("sliding", glazing_frame)
     palette["shopfront"] = ("curtain", pick(rng, {"aluminium": 2, "steel": 1, "timber": 1}))
 

@@ -3,7 +3,8 @@
     asset parts at natural size --stretch rules--> canonical box --quarter turns--> component frame
 
 A railing box as deep as a balcony is built as several such runs (`railing_runs`); a door or
-window fitted through its wall's thickness is set back toward the outer face (`set_back`).
+window fitted through its wall's thickness is set back toward the outer face, or a bay stood
+out of it (`seat_opening`).
 `scale` and `fixed-border` parts are the asset's own meshes moved by bb_usd.pcg.stretch; `tile`
 parts are rebuilt at the new size by bb_usd.pcg.tiles, and `profile` parts (arches, round
 windows) by bb_usd.pcg.profiles, so their curves stay circles. A wall's parts are then carved: one
@@ -138,15 +139,21 @@ def fitted_rise(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
     return replace(inputs, size=(width, depth, fitted), offset=(ox, oy, oz + (fitted - height) / 2))
 
 
-def set_back(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
-    """An opening's inputs moved toward its wall's outer face (canonical +y): the asset at its
-    own depth, its frame's outer face `style.setback_m` behind the wall's, leaving a reveal
-    outside it; centred in the wall, as fitted, where the wall is too thin for the setback."""
+def seat_opening(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
+    """An opening's inputs, fitted through its wall's thickness, moved to where its style sits:
+    at its own depth, with its frame's outer face `style.setback_m` behind the wall's outer face
+    (canonical +y), leaving a reveal outside it; centred, as fitted, where the wall is too thin
+    for that. A bay instead stands `style.projection_m` out of the outer face at its full
+    depth, the rest of it in the wall's hole."""
     width, thickness, height = inputs.size
-    depth = min(float(style.size_ratio[1]), thickness)
-    shift = (thickness - depth) / 2 - style.setback_m
-    if shift <= 0:
-        return inputs
+    if style.projection_m > 0:
+        depth = float(style.size_ratio[1])
+        shift = thickness / 2 + style.projection_m - depth / 2
+    else:
+        depth = min(float(style.size_ratio[1]), thickness)
+        shift = (thickness - depth) / 2 - style.setback_m
+        if shift <= 0:
+            return inputs
     (_, b), (_, d) = TURNS[inputs.turns]
     ox, oy, oz = inputs.offset
     return replace(inputs, size=(width, depth, height), offset=(ox + b * shift, oy + d * shift, oz))
@@ -184,7 +191,7 @@ def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
     if inputs.category == "roof":
         inputs = fitted_rise(inputs, style)
     elif inputs.category in OPENINGS:
-        inputs = set_back(inputs, style)
+        inputs = seat_opening(inputs, style)
     runs = [(run, stretched_parts(style, run.size)) for run in railing_runs(inputs, style)]
     parts = []
     for name in style.stretch:

@@ -65,6 +65,9 @@ def test_every_asset_is_a_browsable_usd_file_with_its_metadata_and_sub_component
 )
 def test_structured_categories_have_their_sub_components(category, parts):
     for style in load_library().styles(category):
+        if style.projection_m:  # a bay: frame, glass and its own roof
+            assert set(style.subcomponents) == {"frame", "glass", "roof"}
+            continue
         assert parts <= set(style.subcomponents), style.name
         assert len(style.subcomponents) >= (1 if category in ("stair", "roof") else 2)
 
@@ -73,7 +76,8 @@ def test_windows_muntins_and_railing_posts_are_tiles_and_frames_are_fixed_border
     library = load_library()
     for style in library.styles("window"):
         frame = "profile" if style.name == "round" else "fixed-border"  # its circle is drawn at each size
-        assert style.stretch["muntins"] == "tile" and style.stretch["frame"] == frame
+        assert style.stretch["frame"] == frame
+        assert style.stretch.get("muntins") == ("tile" if style.name != "bay" else None)  # a bay has none
     curved = {(c, s.name) for c in ("window", "door") for s in library.styles(c) if "profile" in s.stretch.values()}
     assert curved == {("window", "arched"), ("window", "round"), ("door", "arched")}
     assert library.style("railing", "bars").stretch["posts"] == "tile"

@@ -43,6 +43,7 @@ def test_the_file_set(house):
         assert (house / name).is_file(), name
     assert sorted(p.name for p in (house / "geometry" / "Window_0005").iterdir()) == [
         "arched.usdc",
+        "bay.usdc",
         "casement.usdc",
         "curtain.usdc",
         "double_hung.usdc",

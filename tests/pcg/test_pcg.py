@@ -184,7 +184,10 @@ def test_every_style_builds_closed_meshes_inside_its_box_at_any_size(category, s
             assert open_edges(part.triangles) == 0, f"{category}/{style}/{part.name} at {size}"
             if len(part.vertices):
                 slack = 0.03 + (0.11 if category == "wall" else 0)  # wall cladding stands on the face
-                assert np.all(np.abs(part.vertices) <= size / 2 + slack), f"{category}/{style}/{part.name}"
+                vertices = part.vertices.copy()
+                # A bay stands out of its wall face (+y) by its projection, its own test says how.
+                vertices[:, 1] -= LIBRARY.style(category, style).projection_m
+                assert np.all(np.abs(vertices) <= size / 2 + slack), f"{category}/{style}/{part.name}"
 
 
 # --- walls, openings and roofs in a layout -----------------------------------------------------------
@@ -256,6 +259,8 @@ def test_an_opening_deeper_than_its_wall_is_fitted_inside_it(thickness):
     inputs = all_inputs(layout)
     for category in ("window", "door"):
         for style in LIBRARY.styles(category):
+            if style.projection_m:  # a bay stands out of the wall on purpose
+                continue
             for part in build_parts(style, replace(inputs["Window_0001"], category=category)):
                 if not len(part.vertices):
                     continue
@@ -283,6 +288,8 @@ def test_every_door_and_window_is_set_back_toward_its_walls_outer_face(face):
     assert inputs.size[1] == pytest.approx(0.3)  # fitted through the whole wall
     for category in ("window", "door"):
         for style in LIBRARY.styles(category):
+            if style.projection_m:  # a bay stands out instead (the next test)
+                continue
             assert style.setback_m == DEFAULT_SETBACK_M
             ys = np.concatenate([p.vertices[:, 1] for p in build_parts(style, replace(inputs, category=category))])
             outer, inner = (ys.max(), ys.min()) if outward > 0 else (-ys.min(), -ys.max())
@@ -292,6 +299,39 @@ def test_every_door_and_window_is_set_back_toward_its_walls_outer_face(face):
                 assert inner == pytest.approx(0.15 - DEFAULT_SETBACK_M - depth, abs=1e-6)
             else:
                 assert outer == pytest.approx(-inner, abs=1e-6), f"{category}/{style.name}"  # centred
+
+
+@pytest.mark.parametrize("face", ["-y", "+y"])
+def test_a_bay_stands_out_of_its_wall_by_its_projection_with_its_back_in_the_hole(face):
+    layout = wall_with_windows()
+    layout = layout.model_copy(
+        update={
+            "components": [
+                c.model_copy(update={"attachment": c.attachment.model_copy(update={"face": face})})
+                if c.attachment
+                else c
+                for c in layout.components
+            ]
+        }
+    )
+    bay = LIBRARY.style("window", "bay")
+    assert bay.projection_m == pytest.approx(0.6)
+    parts = {p.name: p for p in build_parts(bay, all_inputs(layout)["Window_0001"])}
+    assert set(parts) == {"frame", "glass", "roof"}
+    outward = 1 if face == "+y" else -1
+    ys = outward * np.concatenate([p.vertices[:, 1] for p in parts.values()])
+    assert ys.max() == pytest.approx(0.15 + bay.projection_m, abs=1e-6)  # out of the 0.3 m wall's face
+    assert ys.min() == pytest.approx(0.15 + bay.projection_m - bay.size_ratio[1], abs=1e-6)  # back in the hole
+    xs, zs = (np.concatenate([p.vertices[:, axis] for p in parts.values()]) for axis in (0, 2))
+    assert xs.max() - xs.min() == pytest.approx(1.0) and zs.max() - zs.min() == pytest.approx(1.2)  # fits its box
+    glass_y = outward * parts["glass"].vertices[:, 1]
+    assert glass_y.min() >= 0.15 - 1e-6  # all three glazed faces stand outside the wall
+
+
+def test_size_retrieval_never_picks_a_bay_but_a_planner_may_name_it():
+    for size in [(1.8, 0.7, 1.8), (1.0, 0.3, 1.0), (2.0, 0.6, 2.0)]:
+        assert LIBRARY.retrieve("window", None, size, "wall").name != "bay"
+    assert LIBRARY.retrieve("window", "bay", (1.8, 0.3, 1.8), "wall").name == "bay"
 
 
 def test_overlapping_walls_merge_into_their_union_without_doubled_volume():

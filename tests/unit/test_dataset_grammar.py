@@ -189,6 +189,26 @@ def test_labels_use_the_style_vocabulary(buildings):
         assert sum(1 for s in vocab["styles"] if used[(category, s)]) >= min(2, len(vocab["styles"])), category
 
 
+def test_a_victorian_house_has_bays_on_its_front_ground_floor_only():
+    attrs = parse_prompt("a two-storey Victorian brick house")
+    houses = [
+        generate_building(sample_spec(np.random.default_rng(i), attrs), np.random.default_rng(i)) for i in range(6)
+    ]
+    with_bays = 0
+    for house in houses:
+        windows = [x for x in house.boxes if x.category == "window"]
+        bays = [w for w in windows if w.style == "bay"]
+        with_bays += bool(bays)
+        assert all(b.lo[2] < 2.0 for b in bays)  # the ground floor's
+        assert any(w.style != "bay" and w.lo[2] > 2.0 for w in windows)  # the storey above keeps its windows
+    assert with_bays >= 4  # bays-mode facades have them; banded ones do not
+    # A house of another region gets none.
+    other = generate_building(
+        sample_spec(np.random.default_rng(0), parse_prompt("a two-storey colonial house")), np.random.default_rng(0)
+    )
+    assert not [x for x in other.boxes if x.style == "bay"]
+
+
 def test_modern_glass_office_is_coherent():
     attrs = parse_prompt("a modern glass office tower of ten storeys")
     b = generate_building(sample_spec(np.random.default_rng(4), attrs), np.random.default_rng(5))

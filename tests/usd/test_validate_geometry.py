@@ -79,7 +79,7 @@ def test_a_wall_thinner_than_its_box_fails_the_volume_identity(house):
 
 def test_a_window_part_standing_out_of_its_wall_is_found(house):
     window, _ = a_window_and_its_wall(house)
-    path = next((house / "geometry" / window).glob("*.usdc"))
+    path = house / "geometry" / window / "casement.usdc"
     stage = Usd.Stage.Open(str(path))
     normal = 0 if "x" in open_building(house).layout.component(window).attachment.face else 1
 
@@ -92,6 +92,22 @@ def test_a_window_part_standing_out_of_its_wall_is_found(house):
     edit_mesh(path, "frame", push_out)
     found = [i for i in geometry_issues(house) if i.rule == "bb:geom:openingInsideWall"]
     assert found and "frame stands" in found[0].message
+
+
+def test_a_bay_may_stand_out_of_its_wall_by_its_projection_and_no_further(house):
+    assert not [i for i in geometry_issues(house) if i.rule == "bb:geom:openingInsideWall"]  # bays baked too
+    window, _ = a_window_and_its_wall(house)
+    path = house / "geometry" / window / "bay.usdc"
+    normal = 0 if "x" in open_building(house).layout.component(window).attachment.face else 1
+
+    def push_further_out(mesh):
+        points = np.array(mesh.GetPointsAttr().Get(), dtype=np.float64)
+        points[:, normal] += 0.05 * np.sign(points[:, normal].mean())  # the way the bay stands
+        mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
+
+    edit_mesh(path, "roof", push_further_out)
+    found = [i for i in geometry_issues(house) if i.rule == "bb:geom:openingInsideWall"]
+    assert found and "roof stands" in found[0].message and "bay.usdc" in found[0].path
 
 
 def test_a_missing_sub_component_and_a_stale_payload_are_found(house):
