@@ -12,9 +12,11 @@ from bb_usd.cli import main as cli_main
 from bb_usd.edit_ops import EditSet, Restyle, SetVariant, parse_set
 from bb_usd.planners.instructions import parse_instruction
 from bb_usd.usd.classes import choices_path, class_path
-from bb_usd.usd.edits import apply_edit_set, rebuild, stale_components
+from bb_usd.usd.edits import apply_edit_set, rebuild, stale_components, undo_last_edit_set
 from bb_usd.usd.read_stage import open_building
 from bb_usd.usd.stage import EDITS_FILE, STYLES_FILE
+
+from edit_helpers import file_hashes
 
 
 @pytest.fixture
@@ -64,6 +66,15 @@ def test_one_class_opinion_restyles_every_window_and_rebuild_builds_what_it_need
     assert stale_components(house, open_building(house).layout) == [] and rebuild(house) == []
     for window in before:
         assert (house / "geometry" / window / "round.usdc").is_file()
+
+
+def test_undo_of_a_class_edit_restores_every_file(house):
+    before = {k: v for k, v in file_hashes(house).items() if not k.startswith(".bb-usd")}
+    apply_edit_set(house, EditSet(ops=[Restyle(category="window", key="style", value="round")]))
+    assert file_hashes(house) != before
+    undo_last_edit_set(house)
+    after = {k: v for k, v in file_hashes(house).items() if not k.startswith(".bb-usd")}
+    assert after == before
 
 
 def test_a_components_own_opinion_beats_its_class_whichever_came_first(house):
