@@ -43,9 +43,15 @@ def define_classes(stage: Usd.Stage, categories: set[str]) -> None:
 
 
 def add_class_inherits(prim: Usd.Prim, category: str) -> Usd.Prim:
-    """Make `prim` inherit its category's class, then its own choices; returns the choices prim
-    (an over in the edit target), where its generated selections go."""
+    """Make `prim` inherit its category's class, then its own choices; returns the choices prim,
+    where its generated selections go. It is authored as a class in the edit target, not an
+    over: an over that nothing defines reads as dangling (NVIDIA's asset validator fails it)."""
     inherits = prim.GetInherits()
     inherits.AddInherit(class_path(category), Usd.ListPositionBackOfPrependList)
-    inherits.AddInherit(choices_path(prim.GetName()), Usd.ListPositionBackOfPrependList)
-    return prim.GetStage().OverridePrim(choices_path(prim.GetName()))
+    path = choices_path(prim.GetName())
+    inherits.AddInherit(path, Usd.ListPositionBackOfPrependList)
+    layer = prim.GetStage().GetEditTarget().GetLayer()
+    root = layer.GetPrimAtPath(path.GetParentPath()) or Sdf.PrimSpec(layer.pseudoRoot, CHOICES_PRIM, Sdf.SpecifierClass)
+    if not layer.GetPrimAtPath(path):
+        Sdf.PrimSpec(root, path.name, Sdf.SpecifierClass)
+    return prim.GetStage().GetPrimAtPath(path)

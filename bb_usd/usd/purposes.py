@@ -19,8 +19,9 @@ PROXY_REL = UsdGeom.Tokens.proxyPrim
 # UsdGeom's empty extent: the range a purpose with no geometry reports.
 EMPTY_RANGE = [Gf.Range3f().GetMin(), Gf.Range3f().GetMax()]
 # The box's six faces as quads of its corners (corner k has bit 0 for x, 1 for y, 2 for z),
-# each wound counter-clockwise seen from outside.
+# each wound counter-clockwise seen from outside, and their normals (-z, +z, -y, +y, -x, +x).
 BOX_QUADS = ((0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5))
+BOX_NORMALS = ((0, 0, -1), (0, 0, 1), (0, -1, 0), (0, 1, 0), (-1, 0, 0), (1, 0, 0))
 
 
 def _range(lo, hi) -> list[Gf.Vec3f]:
@@ -49,6 +50,8 @@ def define_proxy(stage: Usd.Stage, component: Sdf.Path, lo, hi) -> Usd.Prim:
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray([4] * len(BOX_QUADS)))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray([k for quad in BOX_QUADS for k in quad]))
+    mesh.CreateNormalsAttr(Vt.Vec3fArray([Gf.Vec3f(*n) for n in BOX_NORMALS]))
+    mesh.SetNormalsInterpolation(UsdGeom.Tokens.uniform)
     set_proxy_box(mesh.GetPrim(), lo, hi)
     geom = UsdGeom.Imageable(stage.GetPrimAtPath(component.AppendChild(GEOM_PRIM)))
     geom.CreatePurposeAttr(UsdGeom.Tokens.render)

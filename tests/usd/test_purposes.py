@@ -59,6 +59,11 @@ def test_every_component_pairs_its_render_geom_with_a_proxy_box_of_its_size(smal
         indices = np.array(proxy.GetFaceVertexIndicesAttr().Get()).reshape(6, 4)
         edges = [(q[i], q[(i + 1) % 4]) for q in indices for i in range(4)]
         assert len(set(edges)) == 24 and all((b, a) in edges for a, b in edges)
+        # Each face's uniform normal points away from the box's centre.
+        points, normals = np.array(proxy.GetPointsAttr().Get()), np.array(proxy.GetNormalsAttr().Get())
+        assert proxy.GetNormalsInterpolation() == UsdGeom.Tokens.uniform and len(normals) == 6
+        for quad, normal in zip(indices, normals):
+            assert np.dot(points[quad].mean(axis=0) - points.mean(axis=0), normal) > 0
 
 
 def test_a_proxy_wears_its_components_look_in_colour_and_binding(house):
