@@ -97,11 +97,14 @@ def stretched_parts(style: AssetStyle, size) -> dict[str, Manifold]:
     return {name: solids[name] for name in style.stretch}
 
 
-def carve(solid: Manifold, inputs: ComponentInputs) -> tuple[Manifold, set[int]]:
-    """`solid` minus every cutter and ceded wall box, in one batch_boolean; also the cutters'
-    original ids, which mark the reveal faces they leave."""
+def carve(solid: Manifold, inputs: ComponentInputs, cladding: bool = False) -> tuple[Manifold, set[int]]:
+    """`solid` minus every cutter and ceded wall box (and, for a cladding part, every abutting
+    wall's box), in one batch_boolean; also the cutters' original ids, which mark the reveal
+    faces they leave. The body never loses an abutting wall's box: the two would both give up
+    their shared volume and leave a hole."""
     cutters = [box(lo, hi).as_original() for lo, hi in inputs.cutters]
-    tools = cutters + [box(lo, hi) for lo, hi in inputs.ceded]
+    walls = (*inputs.ceded, *(inputs.abutting if cladding else ()))
+    tools = cutters + [box(lo, hi) for lo, hi in walls]
     if not tools or solid.is_empty():
         return solid, set()
     return Manifold.batch_boolean([solid, *tools], OpType.Subtract), {c.original_id() for c in cutters}
@@ -197,7 +200,7 @@ def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
     for name in style.stretch:
         pieces = [placed(solids[name], run) for run, solids in runs]
         solid = pieces[0] if len(pieces) == 1 else Manifold.batch_boolean(pieces, OpType.Add)
-        solid, cutter_ids = carve(solid, inputs)
+        solid, cutter_ids = carve(solid, inputs, cladding=name != "body")
         vertices, triangles, mesh = _arrays(solid)
         reveals = _faces_from(mesh, cutter_ids) if name == "body" else np.zeros(0, np.int32)
         # A cutter that ends up cutting nothing (it lies in a corner the wall ceded) leaves no

@@ -12,7 +12,9 @@
   same fitted box is the cutter that carves the wall, so every opening fits its part.
 - Walls: their cutters, and the overlap they cede to an overlapping wall. Where two walls
   overlap, the overlap belongs to the larger one (then the lower index), so the walls together
-  are the union of their boxes with no doubled faces, and each stays its own payload.
+  are the union of their boxes with no doubled faces, and each stays its own payload. A wall's
+  cladding, standing on its outer face, is also cut back from every other wall it would reach
+  into (`abutting_walls`), so at a corner or a junction it stops at the neighbour's face.
 - Roofs are fitted to the walls they stand on: seated on their top and spanning their footprint
   plus ROOF_OVERHANG_M. How steep each style at least rises is the parts' business
   (`bb_usd.pcg.parts.fitted_rise`): a gable and a flat roof share these inputs.
@@ -37,6 +39,8 @@ ROOF_SEAT_M = 1.5  # walls whose top is this close to a roof's bottom carry it
 ROOF_REACH_M = 1.0  # a roof spans the walls below at most this far beyond its own box
 ROOF_MIN_M = 0.1  # a roof box below its walls' top still rises this far above them
 MIN_OPENING_M = 0.05
+# Past the deepest cladding the asset library has (11 cm of rustication or battens on the face).
+CLADDING_REACH_M = 0.15
 
 
 def snapped(values) -> np.ndarray:
@@ -97,7 +101,8 @@ class ComponentInputs:
 
     `size` is the canonical (w, d, h) the asset fills, `offset` where that canonical box's centre
     sits, `turns` the quarter turns about z from the canonical frame. Walls also carry their
-    cutters and the wall boxes they cede, as (lo, hi) pairs."""
+    cutters, the wall boxes they cede, and the other walls their cladding could stand in (within
+    CLADDING_REACH_M of their box), as (lo, hi) pairs."""
 
     category: str
     turns: int
@@ -105,6 +110,7 @@ class ComponentInputs:
     offset: tuple[float, float, float]
     cutters: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = field(default=())
     ceded: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = field(default=())
+    abutting: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = field(default=())
 
     def to_json(self) -> dict:
         return {
@@ -114,6 +120,7 @@ class ComponentInputs:
             "offset": self.offset,
             "cutters": self.cutters,
             "ceded": self.ceded,
+            "abutting": self.abutting,
         }
 
 
@@ -189,6 +196,15 @@ def ceded_walls(wall: Component, site: Site) -> list[Component]:
     return owners
 
 
+def abutting_walls(wall: Component, site: Site) -> list[Component]:
+    """The walls, other than those `wall` cedes to, that come within CLADDING_REACH_M of its
+    box: where its cladding, standing on its outer face, could reach into them."""
+    lo, hi = bounds(wall)
+    reach = (lo - CLADDING_REACH_M, hi + CLADDING_REACH_M)
+    owners = ceded_walls(wall, site)
+    return [w for w in site.walls if w is not wall and w not in owners and _overlap(reach, bounds(w)) > 0]
+
+
 def _floats(values) -> Vec3:
     return vec3(float(v) + 0.0 for v in values)  # + 0.0: no -0.0
 
@@ -207,6 +223,7 @@ def _wall_inputs(wall: Component, layout: RuleLayout, site: Site) -> ComponentIn
         hi[normal] += CUTTER_OVERSHOOT_M
         cutters.append(_relative((lo, hi), centre))
     ceded = [_relative(bounds(w), centre) for w in ceded_walls(wall, site)]
+    abutting = [_relative(bounds(w), centre) for w in abutting_walls(wall, site)]
     return ComponentInputs(
         "wall",
         quarter_turns(normal, outward),
@@ -214,6 +231,7 @@ def _wall_inputs(wall: Component, layout: RuleLayout, site: Site) -> ComponentIn
         (0.0, 0.0, 0.0),
         tuple(cutters),
         tuple(ceded),
+        tuple(abutting),
     )
 
 

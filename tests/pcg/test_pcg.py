@@ -334,6 +334,30 @@ def test_size_retrieval_never_picks_a_bay_but_a_planner_may_name_it():
     assert LIBRARY.retrieve("window", "bay", (1.8, 0.3, 1.8), "wall").name == "bay"
 
 
+@pytest.mark.parametrize("style", [s.name for s in LIBRARY.styles("wall") if len(s.subcomponents) > 1])
+def test_cladding_stops_at_the_face_of_a_wall_it_would_stand_in(style):
+    """A long wall (the larger, so it owns the junction) crossed by a short one that runs out
+    past its outer face: the long wall's cladding must not stand inside the short one."""
+    long = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(6, 0.3, 3))
+    cross = Component(id="Wall_0001", category="wall", center_m=(1.0, -1.0, 1.5), size_m=(0.3, 2.3, 3))
+    floor = Component(id="Floor_0002", category="floor", center_m=(0, 2.0, 0.1), size_m=(6, 4, 0.2))
+    layout = RuleLayout(scale_m=6, generator=Generator(source="user"), components=[long, cross, floor])
+    inputs = all_inputs(layout)["Wall_0000"]
+    assert inputs.abutting and not inputs.ceded
+    lo, hi = (np.asarray(v) for v in inputs.abutting[0])  # the cross wall, in the long wall's frame
+    reached = 0
+    for part in build_parts(LIBRARY.style("wall", style), inputs):
+        if part.name == "body" or not len(part.vertices):
+            continue
+        inside = np.all((part.vertices > lo + 1e-4) & (part.vertices < hi - 1e-4), axis=1)
+        assert not inside.any(), f"{style}/{part.name}: {int(inside.sum())} vertices inside the cross wall"
+        reached += int(np.any(part.vertices[:, 1] < -0.15))  # it is on the outer face (-y), by the cross wall
+    assert reached
+    # The body still keeps the junction: the long wall owns it.
+    body = next(p for p in build_parts(LIBRARY.style("wall", style), inputs) if p.name == "body")
+    assert mesh_volume(body.vertices, body.triangles) == pytest.approx(6 * 0.3 * 3, rel=1e-6)
+
+
 def test_overlapping_walls_merge_into_their_union_without_doubled_volume():
     a = Component(id="Wall_0000", category="wall", center_m=(0, 0, 1.5), size_m=(6, 0.3, 3))
     b = Component(id="Wall_0001", category="wall", center_m=(2.85, 2, 1.5), size_m=(0.3, 4.3, 3))
