@@ -209,6 +209,15 @@ def wall_with_windows(window_depth: float = 0.3, window_y: float = 0.0, thicknes
     return RuleLayout(scale_m=6, generator=Generator(source="user"), components=[wall, *windows])
 
 
+def windows_on_face(layout: RuleLayout, face: str) -> RuleLayout:
+    """The same layout with every attachment on `face` of its wall."""
+    moved = [
+        c.model_copy(update={"attachment": c.attachment.model_copy(update={"face": face})}) if c.attachment else c
+        for c in layout.components
+    ]
+    return layout.model_copy(update={"components": moved})
+
+
 def test_a_wall_is_its_box_less_its_openings_cut_through_with_reveals_kept():
     layout = wall_with_windows()
     inputs = all_inputs(layout)
@@ -272,17 +281,7 @@ def test_an_opening_deeper_than_its_wall_is_fitted_inside_it(thickness):
 def test_every_door_and_window_is_set_back_toward_its_walls_outer_face(face):
     """The frame's outer face DEFAULT_SETBACK_M behind the wall's, where the wall has room;
     a wall too thin for it keeps the opening centred in its thickness."""
-    layout = wall_with_windows()
-    layout = layout.model_copy(
-        update={
-            "components": [
-                c.model_copy(update={"attachment": c.attachment.model_copy(update={"face": face})})
-                if c.attachment
-                else c
-                for c in layout.components
-            ]
-        }
-    )
+    layout = windows_on_face(wall_with_windows(), face)
     outward = 1 if face == "+y" else -1
     inputs = all_inputs(layout)["Window_0001"]
     assert inputs.size[1] == pytest.approx(0.3)  # fitted through the whole wall
@@ -303,17 +302,7 @@ def test_every_door_and_window_is_set_back_toward_its_walls_outer_face(face):
 
 @pytest.mark.parametrize("face", ["-y", "+y"])
 def test_a_bay_stands_out_of_its_wall_by_its_projection_with_its_back_in_the_hole(face):
-    layout = wall_with_windows()
-    layout = layout.model_copy(
-        update={
-            "components": [
-                c.model_copy(update={"attachment": c.attachment.model_copy(update={"face": face})})
-                if c.attachment
-                else c
-                for c in layout.components
-            ]
-        }
-    )
+    layout = windows_on_face(wall_with_windows(), face)
     bay = LIBRARY.style("window", "bay")
     assert bay.projection_m == pytest.approx(0.6)
     parts = {p.name: p for p in build_parts(bay, all_inputs(layout)["Window_0001"])}
