@@ -42,6 +42,8 @@ class Template:
     style_default_material: dict[str, str]
     subcomponents: dict[str, tuple[str, ...]]  # style -> its sub-component prims
     style_mounts: dict[str, tuple[str, ...]]  # style -> the categories it stands on (empty: any)
+    # Styles chosen only when named (a bay changes the facade): never a nearest-description pick.
+    by_name_only: frozenset[str] = frozenset()
 
     @property
     def style_names(self) -> tuple[str, ...]:
@@ -93,6 +95,7 @@ def build_template(library: AssetLibrary, category: str) -> Template:
         style_default_material={s.name: s.default_material for s in styles},
         subcomponents={s.name: s.subcomponents for s in styles},
         style_mounts={s.name: s.mounts for s in styles},
+        by_name_only=frozenset(s.name for s in styles if s.projection_m > 0),
     )
 
 

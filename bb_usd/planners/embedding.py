@@ -164,6 +164,7 @@ class EmbeddingPlanner:
         elif named_style:
             family, why_family = named_style, f"named in {about}"
         else:
+            styles = tuple(v for v in styles if v.name not in template.by_name_only) or styles
             scores = self._score(query, general, [v.text for v in styles])
             best = int(np.argmax(scores))
             family = styles[best].name

@@ -84,6 +84,21 @@ def test_a_named_value_is_taken_as_said(planner):
 
 
 @pytest.mark.parametrize(
+    "prompt",
+    [
+        "a three-storey red brick townhouse with a gable roof and two balconies",
+        "a two-storey Victorian house with a porch, a chimney and a slate hip roof",
+        "an Edwardian terraced house",
+    ],
+)
+def test_a_bay_is_never_a_nearest_description_pick_only_a_named_one(planner, prompt):
+    styled = planner.plan(prompt, storey_walls())
+    assert "bay" not in {c.style.family for c in styled.components if c.category == "window"}
+    named = planner.plan(prompt + " with bay windows", storey_walls())
+    assert {c.style.family for c in named.components if c.category == "window"} == {"bay"}
+
+
+@pytest.mark.parametrize(
     "text, expected",
     [
         (
