@@ -116,7 +116,13 @@ def _restyle(building: Building, op: Restyle, where: str) -> None:
             host = building.layout.component(comp.attachment.target) if comp.attachment else None
             host_style = host.style.family if host and host.style else None
             template.check_stands_on(op.value, host.category if host else None, host_style, f"{where}: {comp.id}.style")
-        variants = building.prim(comp.id).GetVariantSets().GetVariantSet(_variant_set(op.key))
+        prim = building.prim(comp.id)
+        if class_path(op.category) not in prim.GetInherits().GetAllDirectInherits():
+            raise InputError(
+                f"{where}: {comp.id} does not inherit {class_path(op.category)} (a building written before "
+                f"category classes): regenerate it, or set each {op.category} on its own"
+            )
+        variants = prim.GetVariantSets().GetVariantSet(_variant_set(op.key))
         if op.value not in variants.GetVariantNames():
             raise InputError(f"{where}: {comp.id} has no {_variant_set(op.key)} variant {op.value!r}")
     _author_choice(building.stage.OverridePrim(class_path(op.category)), op.key, op.value, f"edit: {op.describe()}")

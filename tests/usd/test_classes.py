@@ -139,6 +139,21 @@ def test_a_bad_class_edit_is_one_line_exit_2_and_nothing_is_written(house, capsy
     assert (house / EDITS_FILE).read_bytes() == before
 
 
+def test_a_building_without_category_classes_refuses_a_class_edit_instead_of_ignoring_it(house, capsys):
+    """A building written before the classes: its windows inherit nothing, so an opinion on the
+    class would change nothing. Simulated by removing the inherits in the layout layer."""
+    layout = Sdf.Layer.FindOrOpen(str(house / "layout.usda"))
+    window = next(c for c in open_building(house).layout.components if c.category == "window")
+    spec = layout.GetPrimAtPath(open_building(house).paths[window.id])
+    spec.inheritPathList.ClearEdits()
+    layout.Save()
+    before = (house / EDITS_FILE).read_bytes()
+    assert cli_main(["edit", str(house), "--set", "window.style=round"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"{window.id} does not inherit /_class_window" in err and len(err.splitlines()) == 1
+    assert (house / EDITS_FILE).read_bytes() == before
+
+
 def test_a_category_name_parses_as_a_restyle_and_an_id_as_a_set():
     assert parse_set("window.style=arched") == Restyle(category="window", key="style", value="arched")
     assert parse_set("Window_0003.style=arched") == SetVariant(target="Window_0003", key="style", value="arched")
