@@ -29,7 +29,7 @@ from bb_usd.pcg.parts import PartMesh, build_parts
 from bb_usd.pcg.payload import write_geometry_payload, write_placeholder_payload
 from bb_usd.pcg.placement import ComponentInputs, Site, component_inputs
 
-PCG_VERSION = 9  # 9: cladding cut back from abutting walls; 8: openings set back, arches drawn at size
+PCG_VERSION = 10  # 10: a bay in a thin wall; 9: cladding cut back; 8: openings set back, arches drawn at size
 
 
 @dataclass(frozen=True)

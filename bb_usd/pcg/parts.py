@@ -142,6 +142,16 @@ def fitted_rise(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
     return replace(inputs, size=(width, depth, fitted), offset=(ox, oy, oz + (fitted - height) / 2))
 
 
+def stand_out(style: AssetStyle, thickness: float) -> float:
+    """How far an opening of `style` stands out of the outer face of a wall `thickness` thick:
+    a bay its projection, or more where the wall is thinner than the bay's back, which then
+    sits flush with the wall's inner face instead of poking through it; other styles 0."""
+    if style.projection_m <= 0:
+        return 0.0
+    back = float(style.size_ratio[1]) - style.projection_m
+    return style.projection_m + max(0.0, back - thickness)
+
+
 def seat_opening(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
     """An opening's inputs, fitted through its wall's thickness, moved to where its style sits:
     at its own depth, with its frame's outer face `style.setback_m` behind the wall's outer face
@@ -151,7 +161,7 @@ def seat_opening(inputs: ComponentInputs, style: AssetStyle) -> ComponentInputs:
     width, thickness, height = inputs.size
     if style.projection_m > 0:
         depth = float(style.size_ratio[1])
-        shift = thickness / 2 + style.projection_m - depth / 2
+        shift = thickness / 2 + stand_out(style, thickness) - depth / 2
     else:
         depth = min(float(style.size_ratio[1]), thickness)
         shift = (thickness - depth) / 2 - style.setback_m

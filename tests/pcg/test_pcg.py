@@ -300,21 +300,23 @@ def test_every_door_and_window_is_set_back_toward_its_walls_outer_face(face):
                 assert outer == pytest.approx(-inner, abs=1e-6), f"{category}/{style.name}"  # centred
 
 
+@pytest.mark.parametrize("thickness", [0.3, 0.05])  # the second thinner than the bay's 10 cm back
 @pytest.mark.parametrize("face", ["-y", "+y"])
-def test_a_bay_stands_out_of_its_wall_by_its_projection_with_its_back_in_the_hole(face):
-    layout = windows_on_face(wall_with_windows(), face)
+def test_a_bay_stands_out_of_its_wall_by_its_projection_with_its_back_in_the_hole(face, thickness):
+    layout = windows_on_face(wall_with_windows(thickness=thickness), face)
     bay = LIBRARY.style("window", "bay")
     assert bay.projection_m == pytest.approx(0.6)
     parts = {p.name: p for p in build_parts(bay, all_inputs(layout)["Window_0001"])}
     assert set(parts) == {"frame", "glass", "roof"}
     outward = 1 if face == "+y" else -1
     ys = outward * np.concatenate([p.vertices[:, 1] for p in parts.values()])
-    assert ys.max() == pytest.approx(0.15 + bay.projection_m, abs=1e-6)  # out of the 0.3 m wall's face
-    assert ys.min() == pytest.approx(0.15 + bay.projection_m - bay.size_ratio[1], abs=1e-6)  # back in the hole
+    back = bay.size_ratio[1] - bay.projection_m
+    assert ys.max() == pytest.approx(thickness / 2 + bay.projection_m + max(0, back - thickness), abs=1e-6)
+    assert ys.min() == pytest.approx(max(thickness / 2 - back, -thickness / 2), abs=1e-6)  # back in the hole
     xs, zs = (np.concatenate([p.vertices[:, axis] for p in parts.values()]) for axis in (0, 2))
     assert xs.max() - xs.min() == pytest.approx(1.0) and zs.max() - zs.min() == pytest.approx(1.2)  # fits its box
     glass_y = outward * parts["glass"].vertices[:, 1]
-    assert glass_y.min() >= 0.15 - 1e-6  # all three glazed faces stand outside the wall
+    assert glass_y.min() >= thickness / 2 - 1e-6  # all three glazed faces stand outside the wall
 
 
 def test_size_retrieval_never_picks_a_bay_but_a_planner_may_name_it():

@@ -22,7 +22,7 @@ from pxr import Tf, Usd, UsdGeom
 from bb_usd.assets.library import AssetLibrary, AssetStyle, load_library
 from bb_usd.layout import OPENINGS, Component, RuleLayout
 from bb_usd.pcg.build import all_inputs, geometry_path, inputs_hash
-from bb_usd.pcg.parts import TURNS
+from bb_usd.pcg.parts import TURNS, stand_out
 from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder, payload_header, payload_inputs_hash
 from bb_usd.pcg.placement import ComponentInputs, bounds, centre_of, size_of, thin_axis
 
@@ -156,15 +156,16 @@ class OpeningInsideWallRule(GeometryRule):
         wlo, whi = (b - centre for b in bounds(payload.wall))
         (_, b), (_, d) = TURNS[payload.inputs.turns]  # where canonical +y, the outer face, points
         outward = b if normal == 0 else d
-        allowed_lo = PIERCE_TOLERANCE_M + (payload.style.projection_m if outward < 0 else 0.0)
-        allowed_hi = PIERCE_TOLERANCE_M + (payload.style.projection_m if outward > 0 else 0.0)
+        projection = stand_out(payload.style, float(whi[normal] - wlo[normal]))
+        allowed_lo = PIERCE_TOLERANCE_M + (projection if outward < 0 else 0.0)
+        allowed_hi = PIERCE_TOLERANCE_M + (projection if outward > 0 else 0.0)
         for name, (points, _) in payload.meshes.items():
             if len(points) == 0:
                 continue
             below, above = wlo[normal] - points[:, normal].min(), points[:, normal].max() - whi[normal]
-            if below > allowed_lo or above > allowed_hi:
-                out = max(below, above)
-                yield f"{name} stands {out * 100:.1f} cm out of its wall's face"
+            for out, allowed in ((below, allowed_lo), (above, allowed_hi)):
+                if out > allowed:
+                    yield f"{name} stands {out * 100:.1f} cm out of its wall's face"
 
 
 GEOMETRY_RULES: tuple[GeometryRule, ...] = (
