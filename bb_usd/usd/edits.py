@@ -92,9 +92,7 @@ def _set_variant(building: Building, op: SetVariant, where: str) -> None:
     template = templates()[comp.category]
     template.check(op.key, op.value, f"{where}: {op.target}.{op.key}")
     if op.key == "style":
-        host = building.layout.component(comp.attachment.target) if comp.attachment else None
-        host_style = host.style.family if host and host.style else None
-        template.check_stands_on(op.value, host.category if host else None, host_style, f"{where}: {op.target}.style")
+        _check_stands_on(building, comp, op.value, f"{where}: {op.target}.style")
     variant_set = _variant_set(op.key)
     prim = building.prim(op.target)
     variants = prim.GetVariantSets().GetVariantSet(variant_set)
@@ -113,9 +111,7 @@ def _restyle(building: Building, op: Restyle, where: str) -> None:
     template.check(op.key, op.value, f"{where}: {op.category}.{op.key}")
     for comp in members:
         if op.key == "style":
-            host = building.layout.component(comp.attachment.target) if comp.attachment else None
-            host_style = host.style.family if host and host.style else None
-            template.check_stands_on(op.value, host.category if host else None, host_style, f"{where}: {comp.id}.style")
+            _check_stands_on(building, comp, op.value, f"{where}: {comp.id}.style")
         prim = building.prim(comp.id)
         if class_path(op.category) not in prim.GetInherits().GetAllDirectInherits():
             raise InputError(
@@ -126,6 +122,13 @@ def _restyle(building: Building, op: Restyle, where: str) -> None:
         if op.value not in variants.GetVariantNames():
             raise InputError(f"{where}: {comp.id} has no {_variant_set(op.key)} variant {op.value!r}")
     _author_choice(building.stage.OverridePrim(class_path(op.category)), op.key, op.value, f"edit: {op.describe()}")
+
+
+def _check_stands_on(building: Building, comp: Component, style: str, where: str) -> None:
+    """A one-line InputError unless `style` stands on the component's host as it is styled now."""
+    host = building.layout.component(comp.attachment.target) if comp.attachment else None
+    host_style = host.style.family if host and host.style else None
+    templates()[comp.category].check_stands_on(style, host.category if host else None, host_style, where)
 
 
 def _variant_set(key: str) -> str:

@@ -119,11 +119,6 @@ def _look_path(material: str) -> Sdf.Path:
     return Sdf.Path(f"/{ROOT_PRIM}/{LOOKS}/{material}")
 
 
-def _look_colour(stage: Usd.Stage, material: str) -> Gf.Vec3f:
-    surface = UsdShade.Material(stage.GetPrimAtPath(_look_path(material))).ComputeSurfaceSource()[0]
-    return surface.GetInput("diffuseColor").Get()
-
-
 def _bind(stage: Usd.Stage, prim_path: Sdf.Path, material: str) -> None:
     prim = stage.OverridePrim(prim_path)
     binding = UsdShade.MaterialBindingAPI.Apply(prim)
@@ -203,7 +198,7 @@ def define_component(
         with materials.GetVariantEditContext():
             _bind(stage, geom.GetPath(), material)
             _bind(stage, proxy.GetPath(), material)
-            set_display_colour(proxy, _look_colour(stage, material))
+            set_display_colour(proxy, library.looks[material].diffuse)
     materials.ClearVariantSelection()
     choices.GetVariantSets().SetSelection(STYLE_SET, default.name)
     choices.GetVariantSets().SetSelection(MATERIAL_SET, default.default_material)
