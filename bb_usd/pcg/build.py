@@ -8,8 +8,9 @@ so every payload arc still resolves; selecting one and running a rebuild builds 
 Each component's inputs hash covers everything its geometry is built from: its
 `ComponentInputs` (bb_usd.pcg.placement: frame, size, and a wall's cutters and ceded overlaps,
 so a wall rebuilds when its openings change), PCG_VERSION, and the digest of its category's
-asset files (so regenerating the library rebuilds what it changes). Styles are not in the hash
-because every baked variant is built from the same inputs.
+asset files (so regenerating the library rebuilds what it changes). A component's own style is
+not in the hash because every baked variant is built from the same inputs; the one style that
+is, a covering roof's, is another component's (see bb_usd.pcg.placement).
 """
 
 from __future__ import annotations
@@ -25,11 +26,13 @@ from tqdm import tqdm
 
 from bb_usd.assets.library import AssetLibrary
 from bb_usd.layout import Component, RuleLayout
-from bb_usd.pcg.parts import PartMesh, build_parts
+from bb_usd.pcg.parts import PartMesh, build_parts, roof_envelope
 from bb_usd.pcg.payload import write_geometry_payload, write_placeholder_payload
 from bb_usd.pcg.placement import ComponentInputs, Site, component_inputs
 
-PCG_VERSION = 10  # 10: a bay in a thin wall; 9: cladding cut back; 8: openings set back, arches drawn at size
+# 11: roofs trimmed by the roofs covering them; 10: a bay in a thin wall; 9: cladding cut back;
+# 8: openings set back, arches drawn at size
+PCG_VERSION = 11
 
 
 @dataclass(frozen=True)
@@ -61,7 +64,8 @@ def all_inputs(layout: RuleLayout) -> dict[str, ComponentInputs]:
 
 
 def component_parts(inputs: ComponentInputs, style_name: str, library: AssetLibrary) -> list[PartMesh]:
-    return build_parts(library.style(inputs.category, style_name), inputs)
+    covers = [roof_envelope(library.style("roof", c.style), c.inputs).translate(c.shift) for c in inputs.covering]
+    return build_parts(library.style(inputs.category, style_name), inputs, covers)
 
 
 def styles_to_bake(comp: Component, default_style: str, library: AssetLibrary, bake_all: bool) -> list[str]:

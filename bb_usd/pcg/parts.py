@@ -15,6 +15,7 @@ are recorded as a `reveals` face subset of the wall body, which takes the wall's
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -97,14 +98,16 @@ def stretched_parts(style: AssetStyle, size) -> dict[str, Manifold]:
     return {name: solids[name] for name in style.stretch}
 
 
-def carve(solid: Manifold, inputs: ComponentInputs, cladding: bool = False) -> tuple[Manifold, set[int]]:
+def carve(
+    solid: Manifold, inputs: ComponentInputs, cladding: bool = False, covers: Sequence[Manifold] = ()
+) -> tuple[Manifold, set[int]]:
     """`solid` minus every cutter and ceded wall box (and, for a cladding part, every abutting
-    wall's box), in one batch_boolean; also the cutters' original ids, which mark the reveal
-    faces they leave. The body never loses an abutting wall's box: the two would both give up
-    their shared volume and leave a hole."""
+    wall's box) and every covering roof's envelope, in one batch_boolean; also the cutters'
+    original ids, which mark the reveal faces they leave. The body never loses an abutting
+    wall's box: the two would both give up their shared volume and leave a hole."""
     cutters = [box(lo, hi).as_original() for lo, hi in inputs.cutters]
     walls = (*inputs.ceded, *(inputs.abutting if cladding else ()))
-    tools = cutters + [box(lo, hi) for lo, hi in walls]
+    tools = cutters + [box(lo, hi) for lo, hi in walls] + list(covers)
     if not tools or solid.is_empty():
         return solid, set()
     return Manifold.batch_boolean([solid, *tools], OpType.Subtract), {c.original_id() for c in cutters}
@@ -199,8 +202,20 @@ def railing_runs(inputs: ComponentInputs, style: AssetStyle) -> list[ComponentIn
     ]
 
 
-def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
-    """Every sub-component mesh of a component in the style `style`."""
+def roof_envelope(style: AssetStyle, inputs: ComponentInputs) -> Manifold:
+    """The space a roof in `style` takes, in its own frame, for the roofs it covers to cede: its
+    solid, or a flat roof's whole box, since the space its parapet encloses is roof too (a
+    neighbour's parapet standing on its deck is what trimming it must remove)."""
+    fitted = fitted_rise(inputs, style)
+    if style.name == "flat":
+        centre, half = np.asarray(fitted.offset), np.asarray(fitted.framed_size) / 2
+        return box(centre - half, centre + half)
+    return Manifold.batch_boolean([placed(s, fitted) for s in stretched_parts(style, fitted.size).values()], OpType.Add)
+
+
+def build_parts(style: AssetStyle, inputs: ComponentInputs, covers: Sequence[Manifold] = ()) -> list[PartMesh]:
+    """Every sub-component mesh of a component in the style `style`; a roof less the envelopes
+    of the roofs covering it (`roof_envelope`, moved into its frame)."""
     if inputs.category == "roof":
         inputs = fitted_rise(inputs, style)
     elif inputs.category in OPENINGS:
@@ -210,7 +225,7 @@ def build_parts(style: AssetStyle, inputs: ComponentInputs) -> list[PartMesh]:
     for name in style.stretch:
         pieces = [placed(solids[name], run) for run, solids in runs]
         solid = pieces[0] if len(pieces) == 1 else Manifold.batch_boolean(pieces, OpType.Add)
-        solid, cutter_ids = carve(solid, inputs, cladding=name != "body")
+        solid, cutter_ids = carve(solid, inputs, cladding=name != "body", covers=covers)
         vertices, triangles, mesh = _arrays(solid)
         reveals = _faces_from(mesh, cutter_ids) if name == "body" else np.zeros(0, np.int32)
         # A cutter that ends up cutting nothing (it lies in a corner the wall ceded) leaves no

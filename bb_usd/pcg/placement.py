@@ -18,11 +18,18 @@
 - Roofs are fitted to the walls they stand on: seated on their top and spanning their footprint
   plus ROOF_OVERHANG_M. How steep each style at least rises is the parts' business
   (`bb_usd.pcg.parts.fitted_rise`): a gable and a flat roof share these inputs.
+- Where two roofs of a building overlap, the overlap belongs to the larger one (then the lower
+  index), as with walls; the other roof is trimmed against what the owner really is in its
+  selected style (`covering_roofs`). That makes a roof's geometry depend on another
+  component's style, so the owner's style is one of its inputs: restyling a roof rebuilds the
+  roofs it covers, and a variant switched in a DCC leaves them stale until `bb-usd rebuild`
+  (validate says so). Trimming against the owner's box alone would keep every variant
+  independent, but cut visible roof away wherever a pitched owner's box is empty.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -77,6 +84,7 @@ class Site:
 
     centre: np.ndarray
     walls: tuple[Component, ...]
+    roofs: tuple[Component, ...]
     floors: list[Box]  # the floor slabs, which tell a wall's inside from its outside
 
     @classmethod
@@ -86,6 +94,7 @@ class Site:
         return cls(
             centre=(lo + hi) / 2,
             walls=tuple(c for c in layout.components if c.category == "wall"),
+            roofs=tuple(c for c in layout.components if c.category == "roof"),
             floors=[_box(c) for c in layout.components if c.category == "floor"],
         )
 
@@ -102,7 +111,7 @@ class ComponentInputs:
     `size` is the canonical (w, d, h) the asset fills, `offset` where that canonical box's centre
     sits, `turns` the quarter turns about z from the canonical frame. Walls also carry their
     cutters, the wall boxes they cede, and the other walls their cladding could stand in (within
-    CLADDING_REACH_M of their box), as (lo, hi) pairs."""
+    CLADDING_REACH_M of their box), as (lo, hi) pairs; roofs the roofs that own their overlap."""
 
     category: str
     turns: int
@@ -111,6 +120,13 @@ class ComponentInputs:
     cutters: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = field(default=())
     ceded: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = field(default=())
     abutting: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...] = field(default=())
+    covering: tuple["CoveringRoof", ...] = field(default=())
+
+    @property
+    def framed_size(self) -> tuple[float, float, float]:
+        """`size` turned into the component's frame."""
+        width, depth, height = self.size
+        return (width, depth, height) if self.turns % 2 == 0 else (depth, width, height)
 
     def to_json(self) -> dict:
         return {
@@ -121,7 +137,21 @@ class ComponentInputs:
             "cutters": self.cutters,
             "ceded": self.ceded,
             "abutting": self.abutting,
+            "covering": [c.to_json() for c in self.covering],
         }
+
+
+@dataclass(frozen=True)
+class CoveringRoof:
+    """A roof that owns its overlap with the roof being built: its selected style, and its own
+    inputs, whose frame sits `shift` from the covered roof's."""
+
+    style: str
+    inputs: ComponentInputs
+    shift: tuple[float, float, float]
+
+    def to_json(self) -> dict:
+        return {"style": self.style, "inputs": self.inputs.to_json(), "shift": self.shift}
 
 
 def quarter_turns(normal_axis: int, outward: int) -> int:
@@ -246,7 +276,7 @@ def _opening_inputs(comp: Component, wall: Component, site: Site) -> ComponentIn
     )
 
 
-def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
+def _fitted_roof(roof: Component, site: Site) -> ComponentInputs:
     lo, hi = bounds(roof)
     below = []
     for wall in site.walls:
@@ -266,6 +296,40 @@ def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
     return ComponentInputs(
         "roof", quarter_turns(normal, 1), _canonical(size, normal), _floats((lo + hi) / 2 - centre_of(roof))
     )
+
+
+def _roof_reach(roof: Component, inputs: ComponentInputs) -> tuple[np.ndarray, np.ndarray]:
+    """Where a roof can stand in any style: its fitted plan, from its seat up as far as a style
+    could raise it (no style rises more than its span)."""
+    centre = centre_of(roof) + np.asarray(inputs.offset)
+    half = np.asarray(inputs.framed_size) / 2
+    lo, hi = centre - half, centre + half
+    hi[2] += 2 * float(min(half[:2]))
+    return lo, hi
+
+
+def covering_roofs(roof: Component, site: Site) -> list[Component]:
+    """The roofs that own their overlap with `roof`: those that could meet it and rank above it
+    (the larger fitted plan, then the lower index)."""
+    fitted = {r.id: _fitted_roof(r, site) for r in site.roofs}
+    area = lambda r: float(fitted[r.id].size[0] * fitted[r.id].size[1])  # noqa: E731
+    rank = lambda r: (-area(r), site.roofs.index(r))  # noqa: E731
+    reach = _roof_reach(roof, fitted[roof.id])
+    return [
+        other
+        for other in site.roofs
+        if other is not roof and rank(other) < rank(roof) and _overlap(reach, _roof_reach(other, fitted[other.id])) > 0
+    ]
+
+
+def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
+    covering = []
+    for owner in covering_roofs(roof, site):
+        if owner.style is None:
+            raise ValueError(f"{owner.id}: a roof that covers another needs its style before PCG")
+        shift = _floats(centre_of(owner) - centre_of(roof))
+        covering.append(CoveringRoof(owner.style.family, _fitted_roof(owner, site), shift))
+    return replace(_fitted_roof(roof, site), covering=tuple(covering))
 
 
 def component_inputs(comp: Component, layout: RuleLayout, site: Site) -> ComponentInputs:
