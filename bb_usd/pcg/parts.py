@@ -10,7 +10,8 @@ parts are rebuilt at the new size by bb_usd.pcg.tiles, and `profile` parts (arch
 windows) by bb_usd.pcg.profiles, so their curves stay circles. A wall's parts are then carved: one
 `batch_boolean` per part subtracts every cutter and every ceded wall box at once. The faces a
 cutter leaves behind (the reveals) keep their provenance through Manifold's original ids and
-are recorded as a `reveals` face subset of the wall body, which takes the wall's material.
+are recorded as a `reveals` face subset of the wall body, which takes the wall's material. The
+slivers booleans leave are then removed, the mesh kept closed (bb_usd.pcg.clean).
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ from manifold3d import Manifold, Mesh, OpType
 from bb_usd.assets.library import AssetStyle
 from bb_usd.errors import InputError
 from bb_usd.layout import OPENINGS
-from bb_usd.pcg.placement import ComponentInputs
+from bb_usd.pcg.clean import drop_degenerate
+from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ComponentInputs
 from bb_usd.pcg.profiles import build_profile
 from bb_usd.pcg.stretch import stretch_vertices, target_size
 from bb_usd.pcg.tiles import build_tiles
@@ -46,6 +48,7 @@ FLAT_ROOF_MOST_M = 1.2
 # a balcony's enclosure (every grammar railing takes its balcony's plan, and so does the
 # attachment step's): stretched as one run it read as a dark plate lying on the balcony.
 RAILING_RUN_DEEPEST_M = 0.4
+FLUSH_M = 1e-6  # a ceded box within this of a face of its wall reaches that face
 
 
 @dataclass(frozen=True)
@@ -98,6 +101,19 @@ def stretched_parts(style: AssetStyle, size) -> dict[str, Manifold]:
     return {name: solids[name] for name in style.stretch}
 
 
+def through_faces(lo, hi, inputs: ComponentInputs) -> tuple[np.ndarray, np.ndarray]:
+    """A ceded box carried CUTTER_OVERSHOOT_M past each face of the component's own box that it
+    reaches. Flush with a face, Manifold keeps the coplanar face and leaves a zero-thickness
+    membrane of the ceded volume (co-located points a DCC's weld check flags). Only the body
+    is carved so: it lies within its box, and the overshoot cuts nothing else of it."""
+    centre, half = np.asarray(inputs.offset), np.asarray(inputs.framed_size) / 2
+    own_lo, own_hi = centre - half, centre + half
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    lo = np.where(lo <= own_lo + FLUSH_M, np.minimum(lo, own_lo - CUTTER_OVERSHOOT_M), lo)
+    hi = np.where(hi >= own_hi - FLUSH_M, np.maximum(hi, own_hi + CUTTER_OVERSHOOT_M), hi)
+    return lo, hi
+
+
 def carve(
     solid: Manifold, inputs: ComponentInputs, cladding: bool = False, covers: Sequence[Manifold] = ()
 ) -> tuple[Manifold, set[int]]:
@@ -106,7 +122,10 @@ def carve(
     original ids, which mark the reveal faces they leave. The body never loses an abutting
     wall's box: the two would both give up their shared volume and leave a hole."""
     cutters = [box(lo, hi).as_original() for lo, hi in inputs.cutters]
-    walls = (*inputs.ceded, *(inputs.abutting if cladding else ()))
+    if cladding:
+        walls = [*inputs.ceded, *inputs.abutting]
+    else:
+        walls = [through_faces(lo, hi, inputs) for lo, hi in inputs.ceded]
     tools = cutters + [box(lo, hi) for lo, hi in walls] + list(covers)
     if not tools or solid.is_empty():
         return solid, set()
@@ -227,7 +246,9 @@ def build_parts(style: AssetStyle, inputs: ComponentInputs, covers: Sequence[Man
         solid = pieces[0] if len(pieces) == 1 else Manifold.batch_boolean(pieces, OpType.Add)
         solid, cutter_ids = carve(solid, inputs, cladding=name != "body", covers=covers)
         vertices, triangles, mesh = _arrays(solid)
-        reveals = _faces_from(mesh, cutter_ids) if name == "body" else np.zeros(0, np.int32)
+        vertices, triangles, origin = drop_degenerate(vertices, triangles)
+        cut = _faces_from(mesh, cutter_ids) if name == "body" else np.zeros(0, np.int32)
+        reveals = np.flatnonzero(np.isin(origin, cut)).astype(np.int32)
         # A cutter that ends up cutting nothing (it lies in a corner the wall ceded) leaves no
         # reveal, and an empty subset family is invalid USD: author the subset only with faces.
         subsets = {REVEALS: reveals} if len(reveals) else {}

@@ -2,8 +2,9 @@
 
 Layout of the layer: defaultPrim `/Geom` (an Xform), one Mesh per sub-component below it, in
 the component's local frame, each with per-face normals, face-varying `primvars:st` in metres
-(`uvs.py`), an extent and MaterialBindingAPI applied. Bindings themselves are authored by
-layout.usda's variants: a payload cannot target materials outside its own root prim. A wall
+(`uvs.py`; indexed, so a planar face's shared corners store their value once), an extent and
+MaterialBindingAPI applied. Bindings themselves are authored by layout.usda's variants: a
+payload cannot target materials outside its own root prim. A wall
 body's reveal faces are a GeomSubset (family `bb:provenance`) with no binding of its own, so
 they take the wall's material and a user can bind another to them. A tile part that its size
 leaves without elements (a one-pane window's muntins) is a typeless prim, not an empty Mesh:
@@ -83,13 +84,18 @@ def _define_mesh(geom: Sdf.PrimSpec, part: PartMesh) -> None:
     )
     normals.SetInfo("interpolation", UsdGeom.Tokens.uniform)
     _attribute(mesh, "points", Sdf.ValueTypeNames.Point3fArray, Vt.Vec3fArray.FromNumpy(vertices))
-    st = _attribute(
-        mesh,
-        "primvars:st",
-        Sdf.ValueTypeNames.TexCoord2fArray,
-        Vt.Vec2fArray.FromNumpy(metric_uvs(part.vertices, part.triangles).astype(np.float32)),
+    # Indexed: the corners of a planar face share their values, so each is stored once.
+    values, indices = np.unique(
+        metric_uvs(part.vertices, part.triangles).astype(np.float32), axis=0, return_inverse=True
     )
+    st = _attribute(mesh, "primvars:st", Sdf.ValueTypeNames.TexCoord2fArray, Vt.Vec2fArray.FromNumpy(values))
     st.SetInfo("interpolation", UsdGeom.Tokens.faceVarying)
+    _attribute(
+        mesh,
+        "primvars:st:indices",
+        Sdf.ValueTypeNames.IntArray,
+        Vt.IntArray.FromNumpy(indices.reshape(-1).astype(np.int32)),
+    )
     _attribute(mesh, "subdivisionScheme", Sdf.ValueTypeNames.Token, UsdGeom.Tokens.none, uniform=True)
     for name, faces in part.subsets.items():
         _attribute(

@@ -1,12 +1,13 @@
 """A second, independent validator: NVIDIA's asset validator (omniverse-asset-validator, Pixar's
 ComplianceChecker with Omniverse's rules, its default rule set) on a building from the grammar
 and one from the shipped model, on their selected variants. Every variant combination takes
-minutes and stays out of the suite.
+minutes and stays out of the suite (`docs/eval/nvidia_every_variant.py`).
 
-It must report no failure and no error. Its warnings are allowed, and they are these:
-IndexedPrimvarChecker (faceVarying `st` could be indexed: a size optimisation), WeldChecker
-(co-located points where faceVarying UVs and flat shading split vertices), and ZeroAreaFace /
-NormalsValid on a railing's handrail, whose stretched slices leave degenerate faces."""
+It reports nothing on them: no failure, no error and no warning. The warnings it gave before
+were mended, each where it arose: zero-area faces and zero-length normals (slivers the booleans
+left, bb_usd.pcg.clean), co-located points (a zero-thickness membrane where a wall ceded a box
+flush with its faces, bb_usd.pcg.parts.through_faces), and `st` that could be indexed.
+"""
 
 import csv
 import shutil
@@ -46,13 +47,10 @@ def findings(stage: Path, tmp_path: Path) -> list[dict]:
         return list(csv.DictReader(rows))
 
 
-def test_the_asset_validator_finds_no_failure_and_no_error(building, tmp_path):
+def test_the_asset_validator_finds_nothing(building, tmp_path):
     rows = findings(building / "building.usda", tmp_path)
-    assert rows  # it ran its rules: the warnings above are always there
-    bad = [
-        f"{r['Rule']} ({r['Severity']}): {r['Message']} at {r['Location']}" for r in rows if r["Severity"] != "Warning"
-    ]
-    assert not bad, "\n".join(bad)
+    found = [f"{r['Rule']} ({r['Severity']}): {r['Message']} at {r['Location']}" for r in rows]
+    assert not found, "\n".join(found)
 
 
 def test_it_does_fail_a_dangling_over(building, tmp_path):

@@ -365,6 +365,22 @@ def test_overlapping_walls_merge_into_their_union_without_doubled_volume():
     assert volumes["Wall_0000"] == pytest.approx(6 * 0.3 * 3, rel=1e-6)  # the larger wall keeps the corner
 
 
+@pytest.mark.parametrize("style", ["plain", "panelled"])
+def test_a_wall_ceding_its_whole_end_keeps_no_membrane_of_it(style):
+    """The ceded box is flush with the wall's end and both faces: carved flush, Manifold kept a
+    zero-thickness sheet there, whose doubled points NVIDIA's weld check flagged."""
+    short = Component(id="Wall_0000", category="wall", center_m=(0, 0, 3), size_m=(5, 0.4, 6))
+    cross = Component(id="Wall_0001", category="wall", center_m=(-2.3, -2.9, 3), size_m=(0.4, 6.2, 6))
+    layout = RuleLayout(scale_m=6, generator=Generator(source="user"), components=[short, cross])
+    inputs = all_inputs(layout)["Wall_0000"]
+    assert inputs.ceded
+    body = next(p for p in build_parts(LIBRARY.style("wall", style), inputs) if p.name == "body")
+    _, counts = np.unique(np.round(body.vertices, 6), axis=0, return_counts=True)
+    assert counts.max() == 1, "co-located points"
+    assert body.vertices[:, 0].min() == pytest.approx(-2.1, abs=1e-6)
+    assert mesh_volume(body.vertices, body.triangles) == pytest.approx(4.6 * 0.4 * 6, rel=1e-6)
+
+
 def test_a_roof_sits_on_its_walls_and_overhangs_their_footprint():
     walls = [
         Component(id=f"Wall_000{i}", category="wall", center_m=c, size_m=s)

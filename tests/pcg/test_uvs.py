@@ -67,7 +67,8 @@ def test_every_baked_mesh_of_a_house_has_metre_uvs_on_every_face(small_house):
             assert primvar.GetTypeName().role == "TextureCoordinate"
             points = np.asarray(mesh.GetPointsAttr().Get(), dtype=np.float64)
             triangles = np.asarray(mesh.GetFaceVertexIndicesAttr().Get()).reshape(-1, 3)
-            uvs = np.asarray(primvar.Get(), dtype=np.float64)
+            assert primvar.IsIndexed() and len(primvar.Get()) < 3 * len(triangles)  # shared values stored once
+            uvs = np.asarray(primvar.ComputeFlattened(), dtype=np.float64)
             assert len(uvs) == 3 * len(triangles), prim.GetPath()
             corners = points[triangles]
             faces = (
