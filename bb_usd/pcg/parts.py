@@ -25,15 +25,14 @@ from manifold3d import Manifold, Mesh, OpType
 from bb_usd.assets.library import AssetStyle
 from bb_usd.errors import InputError
 from bb_usd.layout import OPENINGS
+from bb_usd.pcg.asset_uvs import asset_uvs
 from bb_usd.pcg.clean import drop_degenerate
-from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, ComponentInputs
+from bb_usd.pcg.placement import CUTTER_OVERSHOOT_M, TURNS, ComponentInputs
 from bb_usd.pcg.profiles import build_profile
 from bb_usd.pcg.stretch import stretch_vertices, target_size
 from bb_usd.pcg.tiles import build_tiles
 
 REVEALS = "reveals"
-# Quarter turns about +z as exact integer matrices: a float rotation would leave 1e-17 residues.
-TURNS = {0: ((1, 0), (0, 1)), 1: ((0, -1), (1, 0)), 2: ((-1, 0), (0, -1)), 3: ((0, 1), (-1, 0))}
 # A roof rises at least this share of its asset's own pitch (natural height over its shorter plan
 # side), so a gable squashed by the sampler still reads as pitched (0.26 of its span) while a flat
 # roof's parapet keeps the box's height down to 0.06 of the span: one pitch for every style had
@@ -61,6 +60,7 @@ class PartMesh:
     triangles: np.ndarray  # (m, 3) int32
     material: str | None
     subsets: dict[str, np.ndarray] = field(default_factory=dict)
+    asset_uvs: np.ndarray | None = None  # (3 * m, 2) face-varying `st1` (bb_usd.pcg.asset_uvs)
 
 
 def box(lo, hi) -> Manifold:
@@ -123,10 +123,10 @@ def carve(
     wall's box: the two would both give up their shared volume and leave a hole."""
     cutters = [box(lo, hi).as_original() for lo, hi in inputs.cutters]
     if cladding:
-        walls = [*inputs.ceded, *inputs.abutting]
+        walls = [box(lo, hi) for lo, hi in (*inputs.ceded, *inputs.abutting)]
     else:
-        walls = [through_faces(lo, hi, inputs) for lo, hi in inputs.ceded]
-    tools = cutters + [box(lo, hi) for lo, hi in walls] + list(covers)
+        walls = [box(*through_faces(lo, hi, inputs)) for lo, hi in inputs.ceded]
+    tools = cutters + walls + list(covers)
     if not tools or solid.is_empty():
         return solid, set()
     return Manifold.batch_boolean([solid, *tools], OpType.Subtract), {c.original_id() for c in cutters}
@@ -242,13 +242,18 @@ def build_parts(style: AssetStyle, inputs: ComponentInputs, covers: Sequence[Man
     runs = [(run, stretched_parts(style, run.size)) for run in railing_runs(inputs, style)]
     parts = []
     for name in style.stretch:
-        pieces = [placed(solids[name], run) for run, solids in runs]
+        pieces = [placed(solids[name], run).as_original() for run, solids in runs]
         solid = pieces[0] if len(pieces) == 1 else Manifold.batch_boolean(pieces, OpType.Add)
         solid, cutter_ids = carve(solid, inputs, cladding=name != "body", covers=covers)
         vertices, triangles, mesh = _arrays(solid)
+        # Which run placed each face; a cutter's or a cover's face lies in the first run's frame.
+        run_of = np.zeros(len(triangles), np.int64)
+        for index, piece in enumerate(pieces):
+            run_of[_faces_from(mesh, {piece.original_id()})] = index
         vertices, triangles, origin = drop_degenerate(vertices, triangles)
         cut = _faces_from(mesh, cutter_ids) if name == "body" else np.zeros(0, np.int32)
         reveals = np.flatnonzero(np.isin(origin, cut)).astype(np.int32)
+        layout_uvs = asset_uvs(style, name, vertices, triangles, [run for run, _ in runs], run_of[origin])
         # A cutter that ends up cutting nothing (it lies in a corner the wall ceded) leaves no
         # reveal, and an empty subset family is invalid USD: author the subset only with faces.
         subsets = {REVEALS: reveals} if len(reveals) else {}
@@ -259,6 +264,7 @@ def build_parts(style: AssetStyle, inputs: ComponentInputs, covers: Sequence[Man
                 triangles=triangles,
                 material=style.fixed_materials.get(name),
                 subsets=subsets,
+                asset_uvs=layout_uvs,
             )
         )
     return parts

@@ -1,13 +1,13 @@
 """Writes one component's geometry for one style variant as a small .usdc payload layer.
 
 Layout of the layer: defaultPrim `/Geom` (an Xform), one Mesh per sub-component below it, in
-the component's local frame, each with per-face normals, face-varying `primvars:st` in metres
-(`uvs.py`; indexed, so a planar face's shared corners store their value once), an extent and
-MaterialBindingAPI applied. Bindings themselves are authored by layout.usda's variants: a
+the component's local frame, each with per-face normals, two indexed face-varying UV sets
+(`primvars:st` in metres, `uvs.py`, and the asset's own 0..1 layout `primvars:st1`,
+`asset_uvs.py`), an extent and MaterialBindingAPI applied. Bindings themselves are authored by layout.usda's variants: a
 payload cannot target materials outside its own root prim. A wall
 body's reveal faces are a GeomSubset (family `bb:provenance`) with no binding of its own, so
 they take the wall's material and a user can bind another to them. A tile part that its size
-leaves without elements (a one-pane window's muntins) is a typeless prim, not an empty Mesh:
+leaves without elements (a one-pane window's muntins) is a Scope, not an empty Mesh:
 the path stays, so opinions a user layered on it keep their target.
 """
 
@@ -26,6 +26,7 @@ from bb_usd.pcg.uvs import metric_uvs
 from bb_usd.usd.layers import set_layer_metadata
 
 GEOM_PRIM = "Geom"
+EMPTY_PART_TYPE = "Scope"  # a part its size leaves without faces
 
 
 def face_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -45,13 +46,28 @@ def _attribute(prim: Sdf.PrimSpec, name: str, type_name, value, uniform: bool = 
     return attr
 
 
+def _define_uvs(mesh: Sdf.PrimSpec, name: str, uvs: np.ndarray) -> None:
+    """A face-varying texCoord2f primvar, indexed: a planar face's shared corners store their
+    value once."""
+    values, indices = np.unique(uvs.astype(np.float32), axis=0, return_inverse=True)
+    primvar = _attribute(mesh, name, Sdf.ValueTypeNames.TexCoord2fArray, Vt.Vec2fArray.FromNumpy(values))
+    primvar.SetInfo("interpolation", UsdGeom.Tokens.faceVarying)
+    _attribute(
+        mesh,
+        f"{name}:indices",
+        Sdf.ValueTypeNames.IntArray,
+        Vt.IntArray.FromNumpy(indices.reshape(-1).astype(np.int32)),
+    )
+
+
 def _define_mesh(geom: Sdf.PrimSpec, part: PartMesh) -> None:
     """One sub-component as a UsdGeom Mesh, authored as specs (what UsdGeom.Mesh would write,
     at about half the cost of going through a stage for each of a building's ~200 files)."""
     if len(part.triangles) == 0:
         # No empty Mesh: its extent would be a false point at the origin, and readers fail on it.
-        # A typeless prim keeps the path (and the binding layout.usda authors on it).
-        empty = Sdf.PrimSpec(geom, part.name, Sdf.SpecifierDef)
+        # A Scope keeps the path (and the binding layout.usda authors on it); typed, since
+        # validators fail a typeless prim.
+        empty = Sdf.PrimSpec(geom, part.name, Sdf.SpecifierDef, EMPTY_PART_TYPE)
         empty.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"]))
         return
     mesh = Sdf.PrimSpec(geom, part.name, Sdf.SpecifierDef, "Mesh")
@@ -84,18 +100,9 @@ def _define_mesh(geom: Sdf.PrimSpec, part: PartMesh) -> None:
     )
     normals.SetInfo("interpolation", UsdGeom.Tokens.uniform)
     _attribute(mesh, "points", Sdf.ValueTypeNames.Point3fArray, Vt.Vec3fArray.FromNumpy(vertices))
-    # Indexed: the corners of a planar face share their values, so each is stored once.
-    values, indices = np.unique(
-        metric_uvs(part.vertices, part.triangles).astype(np.float32), axis=0, return_inverse=True
-    )
-    st = _attribute(mesh, "primvars:st", Sdf.ValueTypeNames.TexCoord2fArray, Vt.Vec2fArray.FromNumpy(values))
-    st.SetInfo("interpolation", UsdGeom.Tokens.faceVarying)
-    _attribute(
-        mesh,
-        "primvars:st:indices",
-        Sdf.ValueTypeNames.IntArray,
-        Vt.IntArray.FromNumpy(indices.reshape(-1).astype(np.int32)),
-    )
+    _define_uvs(mesh, "primvars:st", metric_uvs(part.vertices, part.triangles))
+    if part.asset_uvs is not None:
+        _define_uvs(mesh, "primvars:st1", part.asset_uvs)
     _attribute(mesh, "subdivisionScheme", Sdf.ValueTypeNames.Token, UsdGeom.Tokens.none, uniform=True)
     for name, faces in part.subsets.items():
         _attribute(

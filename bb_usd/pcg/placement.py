@@ -46,6 +46,8 @@ ROOF_SEAT_M = 1.5  # walls whose top is this close to a roof's bottom carry it
 ROOF_REACH_M = 1.0  # a roof spans the walls below at most this far beyond its own box
 ROOF_MIN_M = 0.1  # a roof box below its walls' top still rises this far above them
 MIN_OPENING_M = 0.05
+# Quarter turns about +z as exact integer matrices: a float rotation would leave 1e-17 residues.
+TURNS = {0: ((1, 0), (0, 1)), 1: ((0, -1), (1, 0)), 2: ((-1, 0), (0, -1)), 3: ((0, 1), (-1, 0))}
 # Past the deepest cladding the asset library has (11 cm of rustication or battens on the face).
 CLADDING_REACH_M = 0.15
 

@@ -7,11 +7,12 @@ and they are drawn here, at natural size for the asset file and at the target si
 payload, in the canonical frame (x along the face, z up, centred; y the depth).
 
 Heads, inside the frame's inner rectangle:
-- arch: straight sides up to the springing line, then a circular arc to the crown. A
+- arch: straight sides up to the springing line, then a circular arc to the crown (CLEARANCE_M
+  below the top, so the tympanum stays one piece). A
   semicircle where the opening is tall enough; where it is not, a segmental arch (still a
   circle, of radius (half span² + rise²) / (2 rise)) whose rise is ARCH_RISE_SHARE of the inner
   height.
-- round: the largest circle the inner rectangle holds, centred in it.
+- round: the largest circle the inner rectangle holds (less CLEARANCE_M), centred in it.
 
 Pieces: frame (round: the rectangular ring and the circle's ring), arch (the arc's band, one bar
 wide), glass (a window's glazing: the opening less the arch band; round: inside the ring), leaf
@@ -30,6 +31,10 @@ from bb_usd.assets.specs import ProfileSpec
 SEGMENTS = 24  # around a full circle
 ARCH_RISE_SHARE = 0.5
 _THINNEST_M = 1e-4  # an inner rectangle narrower than this holds no outline
+# An arch's crown stops this far below the inner rectangle's top, and a round window's circle
+# this far inside it: touching, the tympanum's two spandrels met in one point (and a round
+# frame's rings too), which a DCC's weld check flags as co-located points.
+CLEARANCE_M = 0.002
 
 
 def rect(x0: float, x1: float, z0: float, z1: float) -> CrossSection:
@@ -67,11 +72,11 @@ def arch_outline(x0: float, x1: float, z0: float, centre_z: float, radius: float
 
 def _arch_pieces(inner: tuple[float, float, float, float], bar: float) -> dict[str, CrossSection]:
     x0, x1, z0, z1 = inner
-    half = (x1 - x0) / 2
-    rise = min(half, ARCH_RISE_SHARE * (z1 - z0))
+    half, crown = (x1 - x0) / 2, max(z1 - CLEARANCE_M, (z0 + z1) / 2)
+    rise = min(half, ARCH_RISE_SHARE * (crown - z0))
     radius = (half**2 + rise**2) / (2 * rise)
-    centre_z = z1 - radius
-    spring = z1 - rise
+    centre_z = crown - radius
+    spring = crown - rise
     opening = arch_outline(x0, x1, z0, centre_z, radius)
     inside = arch_outline(x0 + bar, x1 - bar, z0, centre_z, radius - bar) if half > bar else CrossSection()
     band = (opening - inside) - rect(x0, x1, z0, spring)
@@ -80,7 +85,8 @@ def _arch_pieces(inner: tuple[float, float, float, float], bar: float) -> dict[s
 
 def _round_pieces(w: float, h: float, inner: tuple[float, float, float, float], bar: float, sill: float):
     x0, x1, z0, z1 = inner
-    radius, cz = min(x1 - x0, z1 - z0) / 2, (z0 + z1) / 2
+    fits = min(x1 - x0, z1 - z0) / 2
+    radius, cz = max(fits - CLEARANCE_M, fits / 2), (z0 + z1) / 2
     glass = disc(0, cz, radius - bar) if radius > bar else CrossSection()
     return {
         "frame": ring(w, h, bar, sill) + (disc(0, cz, radius) - glass),

@@ -32,8 +32,8 @@ def target_size(natural: np.ndarray, wanted: np.ndarray, stretch_axes: str) -> n
     )
 
 
-def slice_map(values: np.ndarray, natural: float, target: float, low: float, high: float) -> np.ndarray:
-    """Map coordinates on one axis of a centred box from `natural` to `target` length."""
+def _slices(natural: float, target: float, low: float, high: float) -> tuple[float, float, float, float, float, float]:
+    """(natural and target inner bounds, the rigid slabs' scale, the middle's scale) of one axis."""
     if low + high > target:
         shrink = target / (low + high)
         low, high = low * shrink, high * shrink
@@ -44,6 +44,12 @@ def slice_map(values: np.ndarray, natural: float, target: float, low: float, hig
     t_lo, t_hi = -target / 2 + low, target / 2 - high
     inner = n_hi - n_lo
     scale = (t_hi - t_lo) / inner if inner > 1e-12 else 0.0
+    return n_lo, n_hi, t_lo, t_hi, rigid, scale
+
+
+def slice_map(values: np.ndarray, natural: float, target: float, low: float, high: float) -> np.ndarray:
+    """Map coordinates on one axis of a centred box from `natural` to `target` length."""
+    n_lo, n_hi, t_lo, t_hi, rigid, scale = _slices(natural, target, low, high)
     return np.where(
         values <= n_lo,
         t_lo - (n_lo - values) * rigid,
@@ -51,11 +57,25 @@ def slice_map(values: np.ndarray, natural: float, target: float, low: float, hig
     )
 
 
-def map_points(points: np.ndarray, natural: np.ndarray, target: np.ndarray, border: Border) -> np.ndarray:
+def slice_unmap(values: np.ndarray, natural: float, target: float, low: float, high: float) -> np.ndarray:
+    """slice_map's inverse: where in the natural box a stretched coordinate came from (a middle
+    stretched from nothing maps to its one natural coordinate)."""
+    n_lo, n_hi, t_lo, t_hi, rigid, scale = _slices(natural, target, low, high)
+    middle = n_lo + (values - t_lo) / scale if scale > 0 else np.full_like(values, n_lo)
+    return np.where(
+        values <= t_lo,
+        n_lo - (t_lo - values) / rigid,
+        np.where(values >= t_hi, n_hi + (values - t_hi) / rigid, middle),
+    )
+
+
+def map_points(
+    points: np.ndarray, natural: np.ndarray, target: np.ndarray, border: Border, mapping=slice_map
+) -> np.ndarray:
     out = np.empty_like(points, dtype=np.float64)
     for axis in range(3):
         low, high = border.margins[axis]
-        out[:, axis] = slice_map(points[:, axis], float(natural[axis]), float(target[axis]), low, high)
+        out[:, axis] = mapping(points[:, axis], float(natural[axis]), float(target[axis]), low, high)
     return out
 
 
@@ -71,3 +91,20 @@ def stretch_vertices(
     new_lo, new_hi = map_points(np.stack([lo, hi]), natural, target, border)
     extent = np.where(hi - lo > 1e-12, hi - lo, 1.0)
     return new_lo + (vertices - lo) * ((new_hi - new_lo) / extent)
+
+
+def unstretch_points(
+    points: np.ndarray, rule: str, natural: np.ndarray, target: np.ndarray, border: Border, bounds=None
+) -> np.ndarray:
+    """Where in the natural asset box stretched points came from: for a `scale` part, whose
+    natural `bounds` (lo, hi) must be given, stretch_vertices' inverse; for every other part the
+    slice map's, as if it had moved vertex by vertex (exact for `fixed-border`; a `tile` or
+    `profile` part, rebuilt at its size, lines up with the fixed borders around it)."""
+    if rule != "scale":
+        return map_points(points, natural, target, border, mapping=slice_unmap)
+    if bounds is None:
+        raise ValueError("a scale part's natural bounds are needed to unstretch it")
+    lo, hi = bounds
+    new_lo, new_hi = map_points(np.stack([lo, hi]), natural, target, border)
+    span = np.where(new_hi - new_lo > 1e-12, new_hi - new_lo, 1.0)
+    return lo + (points - new_lo) * ((hi - lo) / span)

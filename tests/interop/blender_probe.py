@@ -60,8 +60,8 @@ def base_color(material) -> list[float] | None:
 
 
 def uv_over_area(mesh, points: np.ndarray) -> float | None:
-    """The mesh's total area in its first UV map over its total area in object space."""
-    if not mesh.uv_layers:
+    """The mesh's total area in its `st` UV map over its total area in object space."""
+    if "st" not in mesh.uv_layers:
         return None
     mesh.calc_loop_triangles()
     count = len(mesh.loop_triangles)
@@ -69,7 +69,7 @@ def uv_over_area(mesh, points: np.ndarray) -> float | None:
     mesh.loop_triangles.foreach_get("loops", loops)
     mesh.loop_triangles.foreach_get("vertices", vertices)
     uv = np.empty(2 * len(mesh.loops))
-    mesh.uv_layers[0].data.foreach_get("uv", uv)
+    mesh.uv_layers["st"].data.foreach_get("uv", uv)
     corners, uvs = points[vertices].reshape(-1, 3, 3), uv.reshape(-1, 2)[loops].reshape(-1, 3, 2)
     area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1).sum()
     e1, e2 = uvs[:, 1] - uvs[:, 0], uvs[:, 2] - uvs[:, 0]

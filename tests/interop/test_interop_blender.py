@@ -173,8 +173,10 @@ def test_each_mesh_has_its_bound_material_with_its_diffuse_colour(building, scen
         assert scene["materials"][name]["base_color"] == pytest.approx(colour, abs=1e-6), name
 
 
-def test_every_mesh_arrives_with_its_uv_map_in_metres(scene):
-    """primvars:st becomes a UV map on every mesh object, at one UV unit per metre."""
+def test_every_mesh_arrives_with_its_uv_maps_st_in_metres(scene):
+    """primvars:st and st1 (the asset's own layout) become UV maps on every mesh object, st at
+    one UV unit per metre."""
     meshes = list(blender_meshes(scene).values())
-    assert meshes and all(m["uv_layers"] == ["st"] for m in meshes), sorted({str(m["uv_layers"]) for m in meshes})
+    layers = sorted({str(m["uv_layers"]) for m in meshes})
+    assert meshes and all(sorted(m["uv_layers"]) == ["st", "st1"] for m in meshes), layers
     assert all(m["uv_over_area"] == pytest.approx(1.0, rel=1e-3) for m in meshes)

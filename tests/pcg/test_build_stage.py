@@ -366,9 +366,10 @@ def test_storeys_and_height_rescale_a_user_layout_as_it_is_built(tmp_path, optio
 
 
 def test_no_payload_authors_an_empty_mesh(house):
-    """A part its size leaves without faces (a one-pane window's muntins) is a typeless prim that
-    keeps its path, not a Mesh with no points and a false extent at the origin."""
-    empty, typeless = [], 0
+    """A part its size leaves without faces (a one-pane window's muntins) is a Scope that keeps
+    its path, not a Mesh with no points and a false extent at the origin (nor a typeless prim,
+    which validators fail)."""
+    empty, scopes = [], 0
     for path in sorted((house / "geometry").rglob("*.usdc")):
         stage = Usd.Stage.Open(str(path))  # held: its prims die with it
         for prim in stage.GetPrimAtPath("/Geom").GetChildren():
@@ -377,5 +378,6 @@ def test_no_payload_authors_an_empty_mesh(house):
                 if not mesh.GetPointsAttr().Get() or not mesh.GetFaceVertexCountsAttr().Get():
                     empty.append(f"{path.parent.name}/{path.name}:{prim.GetName()}")
             else:
-                typeless += not prim.GetTypeName()
-    assert not empty and typeless > 0  # the small house has one-pane windows
+                assert prim.GetTypeName() == "Scope", prim.GetPath()
+                scopes += 1
+    assert not empty and scopes > 0  # the small house has one-pane windows

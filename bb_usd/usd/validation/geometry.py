@@ -22,9 +22,9 @@ from pxr import Tf, Usd, UsdGeom
 from bb_usd.assets.library import AssetLibrary, AssetStyle, load_library
 from bb_usd.layout import OPENINGS, Component, RuleLayout
 from bb_usd.pcg.build import all_inputs, geometry_path, inputs_hash
-from bb_usd.pcg.parts import TURNS, stand_out
-from bb_usd.pcg.payload import GEOM_PRIM, is_placeholder, payload_header, payload_inputs_hash
-from bb_usd.pcg.placement import ComponentInputs, bounds, centre_of, size_of, thin_axis
+from bb_usd.pcg.parts import stand_out
+from bb_usd.pcg.payload import EMPTY_PART_TYPE, GEOM_PRIM, is_placeholder, payload_header, payload_inputs_hash
+from bb_usd.pcg.placement import TURNS, ComponentInputs, bounds, centre_of, size_of, thin_axis
 
 VOLUME_TOLERANCE = 0.01  # wall volume identity, relative
 PIERCE_TOLERANCE_M = 0.01  # how far an opening's part may stand out of its wall's face
@@ -106,7 +106,7 @@ class SubComponentsRule(GeometryRule):
     name = "bb:geom:subComponents"
     description = (
         "The payload holds one prim for each sub-component of its asset style, and no other: a Mesh, or a "
-        "typeless prim where its size leaves the part empty."
+        "Scope where its size leaves the part empty."
     )
 
     def check(self, payload):
@@ -186,7 +186,7 @@ def read_payload_meshes(path: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     for prim in stage.GetPrimAtPath(f"/{GEOM_PRIM}").GetChildren():
         mesh = UsdGeom.Mesh(prim)
         if not mesh:
-            if not prim.GetTypeName():  # a part its size leaves empty: present, with no faces
+            if prim.GetTypeName() == EMPTY_PART_TYPE:  # a part its size leaves empty: present, no faces
                 meshes[prim.GetName()] = (np.empty((0, 3)), np.empty((0, 3), dtype=np.int64))
             continue
         points = np.asarray(mesh.GetPointsAttr().Get() or [], dtype=np.float64).reshape(-1, 3)
