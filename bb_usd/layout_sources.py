@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from bb_usd.layout import Box, Generator, MetricLayout, RuleLayout
+from bb_usd.layout import Box, Generator, MetricLayout, RuleLayout, Style
 from bb_usd.options import BuildOptions, sampler_settings
 from bb_usd.prompt import parse_prompt
 from bb_usd.rules import build_rule_layout, rescale_metric
@@ -54,6 +54,13 @@ def layout_from_boxes(
     )
 
 
+# The grammar's style labels the layout keeps; the planner styles everything else. A bay stands
+# out of its wall, so it is the layout's shape rather than a look, and no planner infers it
+# from a window's box (size retrieval never picks it).
+GRAMMAR_STYLES_KEPT = {("window", "bay")}
+GRAMMAR_RATIONALE = "the grammar's own choice: a Victorian front's ground-floor windows stand out as bays"
+
+
 def procedural_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayout:
     """The grammar as layout source, driven by the attributes parsed from the prompt."""
     from bb_usd.dataset.grammar import generate_building, sample_spec
@@ -65,7 +72,7 @@ def procedural_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayo
     building = generate_building(sample_spec(rng, attrs), rng)
     metric = building.to_metric_layout()
     metric.check_slots(options.slots, "procedural layout")
-    return layout_from_boxes(
+    layout = layout_from_boxes(
         metric.boxes,
         prompt=prompt,
         seed=seed,
@@ -74,6 +81,15 @@ def procedural_layout(prompt: str, seed: int, options: BuildOptions) -> RuleLayo
         storeys=building.spec.storeys,
         footprint=building.spec.footprint,
     )
+    kept = {}
+    for comp in layout.components:
+        label = building.boxes[comp.box_index] if comp.box_index is not None else None
+        if label is None or label.style is None or label.material is None:
+            continue
+        if (label.category, label.style) in GRAMMAR_STYLES_KEPT:
+            style = Style(family=label.style, material=label.material, source="grammar", rationale=GRAMMAR_RATIONALE)
+            kept[comp.id] = comp.model_copy(update={"style": style})
+    return layout.model_copy(update={"components": [kept.get(c.id, c) for c in layout.components]})
 
 
 def _chosen_layout(chosen, *, prompt: str, seed: int | None, generator: Generator, storeys: int | None) -> RuleLayout:

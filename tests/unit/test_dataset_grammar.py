@@ -14,6 +14,9 @@ from bb_usd.dataset.measure import measure_attributes, storeys_from_floors, stor
 from bb_usd.dataset.spec import BuildingSpec
 from bb_usd.errors import InputError
 from bb_usd.layout import CATEGORIES, DEFAULT_SLOTS, BoxLayout
+from bb_usd.layout_sources import procedural_layout
+from bb_usd.options import BuildOptions
+from bb_usd.planners import plan_layout
 from bb_usd.prompt import FOOTPRINTS, FUNCTIONS, REGIONS, ROOF_KINDS, WALL_MATERIALS, PromptAttributes, parse_prompt
 
 TOL = 2e-4  # boxes are rounded to 0.1 mm
@@ -207,6 +210,17 @@ def test_a_victorian_house_has_bays_on_its_front_ground_floor_only():
         sample_spec(np.random.default_rng(0), parse_prompt("a two-storey colonial house")), np.random.default_rng(0)
     )
     assert not [x for x in other.boxes if x.style == "bay"]
+
+
+def test_the_procedural_source_keeps_the_grammars_bays_through_planning():
+    """The layout keeps the grammar's bay label (a shape, not a look), so the planner, which
+    styles everything else, does not undo it; nothing else of the grammar's styles is kept."""
+    prompt = "a two-storey Victorian house with a porch, a chimney and a slate hip roof"
+    layout = procedural_layout(prompt, 0, BuildOptions())
+    given = [c for c in layout.components if c.style is not None]
+    assert given and {(c.category, c.style.family, c.style.source) for c in given} == {("window", "bay", "grammar")}
+    planned = plan_layout("embedding", layout)
+    assert {c.id for c in planned.components if c.style.family == "bay"} == {c.id for c in given}
 
 
 def test_modern_glass_office_is_coherent():
