@@ -1,7 +1,8 @@
 """Builds every component's geometry payloads for a styled RuleLayout.
 
 By default every style variant of every component is baked, so switching a variant in a DCC
-needs no rerun; `bake_all=False` builds only the variants the stage can select without edits
+needs no rerun (except a roof that covers another: the covered roof was trimmed against its
+old style, see bb_usd.pcg.placement); `bake_all=False` builds only the variants the stage can select without edits
 (the planner's choice and the layout's default) and writes an empty placeholder for the others,
 so every payload arc still resolves; selecting one and running a rebuild builds it.
 
