@@ -6,7 +6,7 @@ import json
 
 import pytest
 from manifold3d import Manifold, OpType
-from pxr import Sdf
+from pxr import Sdf, Usd
 
 from bb_usd.assets.library import load_library
 from bb_usd.cli import main as cli_main
@@ -21,6 +21,8 @@ from bb_usd.usd.classes import choices_path
 from bb_usd.usd.edits import rebuild, stale_components
 from bb_usd.usd.read_stage import open_building
 from bb_usd.usd.stage import EDITS_FILE
+from bb_usd.usd.validation import validate_building
+from bb_usd.usd.validation.combinations import variant_combinations
 
 LIBRARY = load_library()
 MATERIAL = LIBRARY.materials("roof")[0]
@@ -125,7 +127,7 @@ L_HOUSE = {
 def l_house(tmp_path_factory):
     folder = tmp_path_factory.mktemp("l_house")
     (folder / "boxes.json").write_text(json.dumps(L_HOUSE), encoding="utf-8")
-    build(folder / "boxes.json", folder / "house", options=BuildOptions(bake_all=False, preview=False))
+    build(folder / "boxes.json", folder / "house", options=BuildOptions(preview=False))  # every style baked
     return folder / "house"
 
 
@@ -139,6 +141,17 @@ def roofs_of(folder):
 
 def selected_hash(folder, comp) -> str | None:
     return payload_inputs_hash(folder / geometry_path(comp.id, comp.style.family))
+
+
+def test_validate_checks_the_geometry_against_the_stage_as_authored(l_house):
+    """Validate tries variant combinations on a session layer. Ending on one that switches the
+    roofs' style, the geometry check must still compose the stage as authored, or the covered
+    roof reads stale against the style that combination selected."""
+    stage = Usd.Stage.Open(str(l_house / "building.usda"), Usd.Stage.LoadNone)
+    labels = [c.label for c in variant_combinations(stage)]
+    roof_switch = next(i for i, label in enumerate(labels) if label.startswith("roof style="))
+    report = validate_building(l_house, max_combinations=roof_switch + 1)
+    assert report.error_count == 0, [f"{i.path} {i.rule} {i.message}" for i in report.issues]
 
 
 def test_an_edit_restyling_the_owner_rebuilds_the_roof_it_covers(l_house, tmp_path):

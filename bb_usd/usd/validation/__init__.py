@@ -158,6 +158,9 @@ def _validate_building(folder: Path, max_combinations: int) -> ValidationReport:
                     )
                 )
             trap.Clear()
+    # The geometry is checked against the stage as authored, not the last combination tried: a
+    # covering roof's selected style is an input of the roof it covers.
+    session.Clear()
     payloads_checked = 0
     try:
         layout, _ = composed_layout(stage)
