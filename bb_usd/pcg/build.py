@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from bb_usd.assets.library import AssetLibrary
-from bb_usd.layout import Component, RuleLayout
+from bb_usd.assets.library import AssetLibrary, load_library
+from bb_usd.layout import Component, RuleLayout, Style
 from bb_usd.pcg.parts import PartMesh, build_parts, roof_envelope
 from bb_usd.pcg.payload import write_geometry_payload, write_placeholder_payload
 from bb_usd.pcg.placement import ComponentInputs, Site, component_inputs
@@ -57,11 +57,32 @@ def inputs_hash(inputs: ComponentInputs, library: AssetLibrary) -> str:
     return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def layout_default_style(comp: Component, layout: RuleLayout, library: AssetLibrary) -> str:
+    """The style the stage selects for a component that nothing else styles (layout.usda's)."""
+    return library.retrieve(comp.category, None, comp.size_m, layout.host_category(comp)).name
+
+
 def all_inputs(layout: RuleLayout) -> dict[str, ComponentInputs]:
     if not layout.components:  # every component removed: a site has no extent to measure
         return {}
+    layout = _roofs_styled(layout)
     site = Site.of(layout)
     return {c.id: component_inputs(c, layout, site) for c in layout.components}
+
+
+def _roofs_styled(layout: RuleLayout) -> RuleLayout:
+    """A roof's style is an input of the roofs it covers: one not styled yet (PCG run on a layout
+    before planning, as the bench does) counts as the default its stage would select."""
+    library = load_library()
+    components = []
+    for comp in layout.components:
+        if comp.category == "roof" and comp.style is None:
+            name = layout_default_style(comp, layout, library)
+            comp = comp.model_copy(
+                update={"style": Style(family=name, material=library.style("roof", name).default_material)}
+            )
+        components.append(comp)
+    return layout.model_copy(update={"components": components})
 
 
 def component_parts(inputs: ComponentInputs, style_name: str, library: AssetLibrary) -> list[PartMesh]:
@@ -90,7 +111,7 @@ def build_geometry(
     inputs = all_inputs(layout)
     records: dict[str, ComponentGeometry] = {}
     for comp in tqdm(layout.components, desc="geometry", unit="component", disable=not progress, leave=False):
-        default_style = library.retrieve(comp.category, None, comp.size_m, layout.host_category(comp)).name
+        default_style = layout_default_style(comp, layout, library)
         digest = inputs_hash(inputs[comp.id], library)
         if wanted is not None and comp.id not in wanted:
             records[comp.id] = ComponentGeometry(digest, PCG_VERSION, default_style)

@@ -1,10 +1,9 @@
 """The asset's own UV layout (`st1`): a texture made for an asset at its natural size stays where
-it was on every part at any size, fixed borders keep their share of it, it reads unmirrored
-from outside, and every baked mesh carries it."""
+it was on every part at any size, fixed borders keep their share of it, and it reads unmirrored
+from outside (that every baked mesh carries it: test_uvs.py)."""
 
 import numpy as np
 import pytest
-from pxr import Usd, UsdGeom
 
 from bb_usd.assets.library import load_library
 from bb_usd.pcg.parts import build_parts
@@ -72,19 +71,3 @@ def test_every_run_of_a_balcony_railing_maps_into_its_own_layout():
     for part in build_parts(asset, ComponentInputs("railing", 0, size, (0.0, 0.0, 0.0))):
         if len(part.triangles):
             assert part.asset_uvs.min() >= -1e-6 and part.asset_uvs.max() <= 1 + 1e-6, part.name
-
-
-def test_every_baked_mesh_of_a_house_carries_st1(small_house):
-    meshes = 0
-    for path in sorted((small_house / "geometry").rglob("*.usdc")):
-        stage = Usd.Stage.Open(str(path))
-        for prim in stage.Traverse():
-            mesh = UsdGeom.Mesh(prim)
-            if not mesh:
-                continue
-            meshes += 1
-            primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st1")
-            assert primvar and primvar.IsIndexed(), (path.name, prim.GetName())
-            assert primvar.GetInterpolation() == UsdGeom.Tokens.faceVarying
-            assert len(primvar.ComputeFlattened()) == len(mesh.GetFaceVertexIndicesAttr().Get())
-    assert meshes > 100

@@ -181,3 +181,15 @@ def test_an_owner_switched_in_a_dcc_leaves_the_covered_roof_stale_until_rebuild(
     assert covered.id in stale_components(house, open_building(house).layout)
     assert covered.id in rebuild(house)
     assert stale_components(house, open_building(house).layout) == []
+
+
+def test_an_unstyled_owner_counts_as_the_default_its_stage_selects():
+    """PCG may run before planning (the bench does): the owner's style is then the layout's
+    default, the one layout.usda selects when nothing else does."""
+    layout = crossing_roofs("gable", "hip")
+    unstyled = layout.model_copy(
+        update={"components": [c.model_copy(update={"style": None}) for c in layout.components]}
+    )
+    owner = unstyled.component("Roof_0000")
+    default = LIBRARY.retrieve("roof", None, owner.size_m, unstyled.host_category(owner)).name
+    assert [c.style for c in all_inputs(unstyled)["Roof_0001"].covering] == [default]

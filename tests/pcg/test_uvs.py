@@ -53,7 +53,7 @@ def test_any_triangle_keeps_its_area_in_uv_space(coordinates):
     assert np.allclose(uv_over_3d_area(vertices, triangles, metric_uvs(vertices, triangles)), 1.0, atol=1e-6)
 
 
-def test_every_baked_mesh_of_a_house_has_metre_uvs_on_every_face(small_house):
+def test_every_baked_mesh_of_a_house_has_metre_uvs_on_every_face_and_the_assets_own(small_house):
     meshes = 0
     for path in sorted((small_house / "geometry").rglob("*.usdc")):
         stage = Usd.Stage.Open(str(path))
@@ -76,4 +76,7 @@ def test_every_baked_mesh_of_a_house_has_metre_uvs_on_every_face(small_house):
             )
             ratio = uv_over_3d_area(points, triangles[faces], uvs.reshape(-1, 3, 2)[faces].reshape(-1, 2))
             assert np.all(np.abs(ratio - 1) < TOLERANCE), (path.name, prim.GetName(), ratio.min(), ratio.max())
+            asset = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st1")  # the asset's own layout (test_asset_uvs.py)
+            assert asset and asset.IsIndexed() and asset.GetInterpolation() == UsdGeom.Tokens.faceVarying
+            assert len(asset.ComputeFlattened()) == 3 * len(triangles), prim.GetPath()
     assert meshes > 100
