@@ -1,10 +1,11 @@
 """Builds every component's geometry payloads for a styled RuleLayout.
 
 By default every style variant of every component is baked, so switching a variant in a DCC
-needs no rerun (except a roof that covers another: the covered roof was trimmed against its
-old style, see bb_usd.pcg.placement); `bake_all=False` builds only the variants the stage can select without edits
-(the planner's choice and the layout's default) and writes an empty placeholder for the others,
-so every payload arc still resolves; selecting one and running a rebuild builds it.
+needs no rerun (except on a roof that covers another: the covered roof was trimmed against its
+old style, see bb_usd.pcg.placement); `bake_all=False` builds only the variants the stage can
+select without edits (the planner's choice and the layout's default) and writes an empty
+placeholder for the others, so every payload arc still resolves; selecting one and running a
+rebuild builds it.
 
 Each component's inputs hash covers everything its geometry is built from: its
 `ComponentInputs` (bb_usd.pcg.placement: frame, size, and a wall's cutters and ceded overlaps,
@@ -23,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from manifold3d import Manifold
 from tqdm import tqdm
 
 from bb_usd.assets.library import AssetLibrary, load_library
@@ -85,9 +87,14 @@ def _roofs_styled(layout: RuleLayout) -> RuleLayout:
     return layout.model_copy(update={"components": components})
 
 
+def covering_envelopes(inputs: ComponentInputs, library: AssetLibrary) -> list[Manifold]:
+    """The envelopes of the roofs covering a roof, in its frame: the same for each of its styles."""
+    return [roof_envelope(library.style("roof", c.style), c.inputs).translate(c.shift) for c in inputs.covering]
+
+
 def component_parts(inputs: ComponentInputs, style_name: str, library: AssetLibrary) -> list[PartMesh]:
-    covers = [roof_envelope(library.style("roof", c.style), c.inputs).translate(c.shift) for c in inputs.covering]
-    return build_parts(library.style(inputs.category, style_name), inputs, covers)
+    """One component's parts in one style, as build_geometry bakes them."""
+    return build_parts(library.style(inputs.category, style_name), inputs, covering_envelopes(inputs, library))
 
 
 def styles_to_bake(comp: Component, default_style: str, library: AssetLibrary, bake_all: bool) -> list[str]:
@@ -122,8 +129,9 @@ def build_geometry(
             path = out_dir / geometry_path(comp.id, style.name)
             if style.name not in baked and not path.exists():
                 write_placeholder_payload(path)
+        covers = covering_envelopes(inputs[comp.id], library)  # built once, not once per style
         for style_name in baked:
-            parts = component_parts(inputs[comp.id], style_name, library)
+            parts = build_parts(library.style(comp.category, style_name), inputs[comp.id], covers)
             write_geometry_payload(out_dir / geometry_path(comp.id, style_name), parts, digest)
             points += [p.vertices for p in parts if len(p.vertices)]
         extent = None

@@ -3,8 +3,8 @@
 Layout of the layer: defaultPrim `/Geom` (an Xform), one Mesh per sub-component below it, in
 the component's local frame, each with per-face normals, two indexed face-varying UV sets
 (`primvars:st` in metres, `uvs.py`, and the asset's own 0..1 layout `primvars:st1`,
-`asset_uvs.py`), an extent and MaterialBindingAPI applied. Bindings themselves are authored by layout.usda's variants: a
-payload cannot target materials outside its own root prim. A wall
+`asset_uvs.py`), an extent and MaterialBindingAPI applied. Bindings themselves are authored
+by layout.usda's variants: a payload cannot target materials outside its own root prim. A wall
 body's reveal faces are a GeomSubset (family `bb:provenance`) with no binding of its own, so
 they take the wall's material and a user can bind another to them. A tile part that its size
 leaves without elements (a one-pane window's muntins) is a Scope, not an empty Mesh:

@@ -327,8 +327,7 @@ def covering_roofs(roof: Component, site: Site) -> list[Component]:
 def _roof_inputs(roof: Component, site: Site) -> ComponentInputs:
     covering = []
     for owner in covering_roofs(roof, site):
-        if owner.style is None:
-            raise ValueError(f"{owner.id}: a roof that covers another needs its style before PCG")
+        assert owner.style is not None  # bb_usd.pcg.build.all_inputs styles every roof first
         shift = _floats(centre_of(owner) - centre_of(roof))
         covering.append(CoveringRoof(owner.style.family, _fitted_roof(owner, site), shift))
     return replace(_fitted_roof(roof, site), covering=tuple(covering))
